@@ -1,0 +1,242 @@
+//! Case input: the schema, the built-in cases A-J, reading and writing case files as TOML,
+//! `--set` overrides, and validation.
+//!
+//! The usual way in is [`resolve`]: a built-in name or a file, then overrides, then
+//! [`validate`]. Every error names the dotted field (`tether.diameter_m`) or the file, says
+//! what is wrong and what is allowed.
+
+mod schema;
+pub use schema::*;
+
+mod keys;
+mod presets;
+mod set;
+mod validate;
+mod write;
+
+pub use validate::validate;
+
+use std::path::{Path, PathBuf};
+
+/// Why a case could not be read, overridden or accepted.
+#[derive(Debug, thiserror::Error)]
+pub enum CaseError {
+    /// The case file could not be read.
+    #[error("cannot read case file {}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why it could not be read.
+        source: std::io::Error,
+    },
+    /// The text is not TOML. `line` and `column` count from 1 (0: position unknown).
+    #[error("{}", parse_message(origin, *line, *column, message))]
+    Parse {
+        /// The file name, or whatever labels the text.
+        origin: String,
+        /// Line of the error, from 1.
+        line: usize,
+        /// Column of the error in characters, from 1.
+        column: usize,
+        /// The TOML parser's message.
+        message: String,
+    },
+    /// A key the schema does not have. `section` is `""` at the top level.
+    #[error("{}", unknown_key_message(key, section, suggestion.as_deref()))]
+    UnknownKey {
+        /// The key as written.
+        key: String,
+        /// The section it is in (`"tether"`, `"jam"`), `""` at the top level.
+        section: String,
+        /// The closest key of that section, if one is close.
+        suggestion: Option<String>,
+    },
+    /// A value that is missing, of the wrong type, or out of range.
+    #[error("{field}: {message}")]
+    Invalid {
+        /// Dotted path of the field (`tether.diameter_m`, `jam[0].time_s`).
+        field: String,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
+    /// No built-in case has this name.
+    #[error("unknown built-in case `{name}`; the built-in cases are {}", available.join(", "))]
+    UnknownCase {
+        /// The name asked for.
+        name: String,
+        /// The built-in names.
+        available: Vec<String>,
+    },
+    /// A `--set KEY=VALUE` that names no key or gives a value the key cannot take.
+    #[error("--set {arg}: {message}")]
+    BadSet {
+        /// The whole `KEY=VALUE` argument.
+        arg: String,
+        /// What is wrong with it.
+        message: String,
+    },
+}
+
+fn parse_message(origin: &str, line: usize, column: usize, message: &str) -> String {
+    if line == 0 {
+        format!("{origin}: malformed TOML: {message}")
+    } else {
+        format!("{origin}: malformed TOML at line {line}, column {column}: {message}")
+    }
+}
+
+fn unknown_key_message(key: &str, section: &str, suggestion: Option<&str>) -> String {
+    let hint = suggestion
+        .map(|s| format!("; did you mean `{s}`?"))
+        .unwrap_or_default();
+    format!(
+        "unknown key `{key}` {}{hint} (allowed there: {})",
+        keys::section_label(section),
+        keys::allowed_keys(section)
+    )
+}
+
+/// Where a case comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CaseSource {
+    /// A built-in case by name (`"A"`..`"J"`, any case).
+    Builtin(String),
+    /// A TOML case file.
+    File(PathBuf),
+}
+
+/// The names of the built-in cases: `["A", "B", ..., "J"]`.
+pub fn builtin_names() -> &'static [&'static str] {
+    presets::NAMES
+}
+
+/// A built-in case by name, ignoring letter case (`"e"` is case E).
+pub fn builtin(name: &str) -> Result<Case, CaseError> {
+    presets::preset(&name.trim().to_ascii_uppercase()).ok_or_else(|| CaseError::UnknownCase {
+        name: name.to_string(),
+        available: builtin_names().iter().map(|s| s.to_string()).collect(),
+    })
+}
+
+/// A built-in case as complete TOML text (every key written, defaults included), which
+/// [`from_toml_str`] reads back to an equal [`Case`].
+pub fn builtin_toml(name: &str) -> Result<String, CaseError> {
+    builtin(name).map(|case| to_toml(&case))
+}
+
+/// A case as TOML text, keys in schema order and every field written.
+///
+/// # Panics
+///
+/// Only if a count in `case` exceeds `i64::MAX`, which TOML cannot hold (no case read from
+/// TOML can have one).
+pub fn to_toml(case: &Case) -> String {
+    write::document(&tree(case).expect("a case with TOML-sized integers serializes"))
+}
+
+/// Reads a case from TOML text. `origin` (a file name, `"--case A"`, ...) labels parse errors.
+///
+/// Malformed TOML gives [`CaseError::Parse`] with a 1-based line and column; a key the schema
+/// does not have gives [`CaseError::UnknownKey`] with the closest key of its section; a missing
+/// key or a value of the wrong type gives [`CaseError::Invalid`] naming the field. Ranges are
+/// not checked here: see [`validate`].
+pub fn from_toml_str(text: &str, origin: &str) -> Result<Case, CaseError> {
+    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        let (line, column) = e
+            .span()
+            .map(|span| line_column(text, span.start))
+            .unwrap_or((0, 0));
+        CaseError::Parse {
+            origin: origin.to_string(),
+            line,
+            column,
+            message: e.message().to_string(),
+        }
+    })?;
+    keys::check_tree(&table)?;
+    from_tree(table)
+}
+
+/// Reads a case file (see [`from_toml_str`]).
+pub fn load(path: &Path) -> Result<Case, CaseError> {
+    let text = std::fs::read_to_string(path).map_err(|source| CaseError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    from_toml_str(&text, &path.display().to_string())
+}
+
+/// Applies `--set` overrides in order, each `dotted.key=VALUE` with VALUE in TOML syntax
+/// (`tether.density_kgpm3=1.44`, `spin.rate_degps=[0,0,0.5]`, `name="x"`,
+/// `jam=[{tether=1,time_s=100.0}]`); a VALUE that is not TOML is taken as a string
+/// (`name=run7`). Optional keys the case leaves out can be set too. Does not validate.
+pub fn apply_sets(case: Case, sets: &[String]) -> Result<Case, CaseError> {
+    if sets.is_empty() {
+        return Ok(case);
+    }
+    let mut table = tree(&case)?;
+    for arg in sets {
+        set::apply(&mut table, arg)?;
+    }
+    from_tree(table)
+}
+
+/// The case to run: loaded from `source`, overridden by `sets`, validated.
+pub fn resolve(source: CaseSource, sets: &[String]) -> Result<Case, CaseError> {
+    let case = match source {
+        CaseSource::Builtin(name) => builtin(&name)?,
+        CaseSource::File(path) => load(&path)?,
+    };
+    let case = apply_sets(case, sets)?;
+    validate(&case)?;
+    Ok(case)
+}
+
+/// The TOML tree of a case.
+fn tree(case: &Case) -> Result<toml::Table, CaseError> {
+    match toml::Value::try_from(case) {
+        Ok(toml::Value::Table(table)) => Ok(table),
+        other => Err(CaseError::Invalid {
+            field: "case".into(),
+            message: match other {
+                Err(e) => format!("cannot be written as TOML: {e}"),
+                Ok(_) => "did not serialize to a TOML table".into(),
+            },
+        }),
+    }
+}
+
+/// A case from a tree that has passed [`keys::check_tree`]. Serde refuses nothing that check
+/// lets through unless the key schema and `schema.rs` disagree; the field is named even then.
+fn from_tree(table: toml::Table) -> Result<Case, CaseError> {
+    toml::Value::Table(table)
+        .try_into()
+        .map_err(|e: toml::de::Error| {
+            let text = e.to_string();
+            // The tree deserializer appends "in `dotted.key`" to its message.
+            let (message, field) = match text.trim_end().rsplit_once("\nin `") {
+                Some((message, field)) => (message.trim(), field.trim_end_matches('`')),
+                None => (text.trim(), "case"),
+            };
+            CaseError::Invalid {
+                field: field.to_string(),
+                message: message.to_string(),
+            }
+        })
+}
+
+/// 1-based line and column (in characters) of byte offset `at` in `text`.
+fn line_column(text: &str, at: usize) -> (usize, usize) {
+    let before = &text.as_bytes()[..at.min(text.len())];
+    let line_start = before
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |i| i + 1);
+    let line = 1 + before.iter().filter(|&&b| b == b'\n').count();
+    // Count characters, not bytes: skip UTF-8 continuation bytes.
+    let column = 1 + before[line_start..]
+        .iter()
+        .filter(|&&b| b & 0xC0 != 0x80)
+        .count();
+    (line, column)
+}

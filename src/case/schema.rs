@@ -1,0 +1,177 @@
+//! The case file: every key a user can write, with SI units in the name.
+//!
+//! `deny_unknown_fields` everywhere: a misspelt key is an error, never silently ignored.
+
+use serde::{Deserialize, Serialize};
+
+/// One simulation case: a whole case file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Case {
+    /// Names the output directory: letters, digits, `_`, `.`, `-` only.
+    pub name: String,
+    /// One line for humans.
+    #[serde(default)]
+    pub description: String,
+    /// `[hub]`.
+    pub hub: Hub,
+    /// `[orbit]`.
+    pub orbit: Orbit,
+    /// `[spin]`.
+    pub spin: Spin,
+    /// `[tether]`.
+    pub tether: Tether,
+    /// `[deployment]`.
+    pub deployment: Deployment,
+    /// `[thrust]`; zero thrust if absent.
+    #[serde(default)]
+    pub thrust: Thrust,
+    /// `[integrator]`.
+    pub integrator: Integrator,
+    /// `[output]`.
+    pub output: Output,
+    /// `[[jam]]` entries; none by default.
+    #[serde(default, rename = "jam", skip_serializing_if = "Vec::is_empty")]
+    pub jams: Vec<Jam>,
+}
+
+/// The central spacecraft, a homogeneous cylinder about body z.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Hub {
+    /// Hub mass (kg).
+    pub mass_kg: f64,
+    /// Cylinder radius (m).
+    pub radius_m: f64,
+    /// Cylinder height along body z (m).
+    pub height_m: f64,
+}
+
+/// The circular heliocentric orbit of the hub's centre of mass.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Orbit {
+    /// Orbit radius (AU, 1 AU = 1.495978707e11 m).
+    pub radius_au: f64,
+    /// Sun's gravitational parameter (m^3/s^2).
+    pub mu_sun_m3ps2: f64,
+    /// `false`: no solar gravity at all (for checks).
+    #[serde(default = "yes")]
+    pub gravity: bool,
+}
+
+/// The hub's spin and its PD attitude controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Spin {
+    /// Initial and desired body rate (deg/s, body axes).
+    pub rate_degps: [f64; 3],
+    /// Proportional gain (diagonal), >= 0.
+    pub kp: f64,
+    /// Derivative gain (diagonal), >= 0.
+    pub kd: f64,
+    /// `false`: control torque identically zero (closed system, for conservation checks).
+    /// Zero gains alone still leave the computed-torque feed-forward.
+    #[serde(default = "yes")]
+    pub control: bool,
+}
+
+/// The tethers: all alike except for their anchor (and initial angles).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Tether {
+    /// Number of tethers, >= 1.
+    pub count: usize,
+    /// Anchor of each tether on the hub, body frame (m), one per tether, off the spin axis.
+    pub anchors_m: Vec<[f64; 3]>,
+    /// Tether material density (kg/m^3).
+    pub density_kgpm3: f64,
+    /// Tether wire diameter (m).
+    pub diameter_m: f64,
+    /// Young's modulus (Pa).
+    pub youngs_modulus_pa: f64,
+    /// Unstretched length each tether starts with (m).
+    pub initial_length_m: f64,
+    /// Mass at each tether's tip (kg).
+    pub remote_unit_mass_kg: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Initial in-plane angle of each tether from radial, in (-90, 90) deg; 0 if absent.
+    pub initial_alpha_deg: Option<Vec<f64>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Initial out-of-plane angle of each tether, in (-90, 90) deg; 0 if absent.
+    pub initial_beta_deg: Option<Vec<f64>>,
+    /// Equal elements each tether starts with (constant-length studies). Default 1.
+    #[serde(default = "one")]
+    pub initial_elements: usize,
+    /// Start pre-stretched to the relative equilibrium of the spinning sail. Default true.
+    #[serde(default = "yes")]
+    pub prestretch: bool,
+}
+
+/// Reeling out and element splitting.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Deployment {
+    /// Reel-out speed (m/s), >= 0 (0: constant length).
+    pub speed_mps: f64,
+    /// `true`: "multiple elements per tether" (split the drum element past `L_max`).
+    pub split: bool,
+    /// `L_s` of tether 1; tether `j` uses `[1 + 0.01 (j - 1)] L_s`.
+    pub element_length_m: f64,
+    /// `L_max = ratio * L_s`.
+    pub max_element_ratio: f64,
+}
+
+/// Thrust at the remote units.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Thrust {
+    /// Tangential force on each remote unit along the spin direction at its anchor.
+    pub force_n: f64,
+}
+
+/// The 2-stage Gauss-Legendre integrator and its Newton iteration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Integrator {
+    /// Time step (s).
+    pub dt_s: f64,
+    /// End time (s).
+    pub t_end_s: f64,
+    /// Newton converged when `|g| / n <= tolerance`.
+    pub tolerance: f64,
+    /// Newton iterations allowed per step before the run fails.
+    pub max_iterations: usize,
+}
+
+/// What is written, and how often (simulated seconds).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// One timeseries row per interval.
+    pub interval_s: f64,
+    /// Atomic checkpoint of the whole state every this many simulated seconds (off if absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_interval_s: Option<f64>,
+    /// One VTK PolyData snapshot every this many simulated seconds (off if absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vtk_interval_s: Option<f64>,
+}
+
+/// A tether whose drum stops at `time_s`: it deploys no more, and its thrust is switched off.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Jam {
+    /// Tether number, from 1.
+    pub tether: usize,
+    /// When it jams (s), inside (0, integrator.t_end_s).
+    pub time_s: f64,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn one() -> usize {
+    1
+}

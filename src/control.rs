@@ -1,0 +1,100 @@
+//! PD computed-torque spin controller (MODEL.md section 8, paper Eqs. 29-36 corrected):
+//! `M_c = J^T [ -K_D (theta_dot - theta_dot_d) - K_P (theta - theta_d) + Mt theta_dd_d
+//! + Nt theta_dot_d ] - M_g`, about a desired constant body rate.
+
+use crate::frame::{body_rates, body_rates_dot, euler_rates, exp_rotation, skew, zyx_angles};
+use crate::scalar::Real;
+use nalgebra::{Matrix3, Vector3};
+
+#[derive(Debug, Clone, Copy)]
+pub struct Controller {
+    /// Desired body rate (rad/s), constant in the body frame.
+    pub omega_d: Vector3<f64>,
+    pub kp: f64,
+    pub kd: f64,
+    /// `false`: `M_c = 0` (closed system).
+    pub enabled: bool,
+}
+
+/// Desired Euler angles, rates and accelerations at time `t`.
+pub struct Desired {
+    pub angles: Vector3<f64>,
+    pub rates: Vector3<f64>,
+    pub accels: Vector3<f64>,
+}
+
+impl Controller {
+    /// Closed form: `Rz Ry Rx (theta_d) = exp(S(omega_d) t)` from `theta_d(0) = 0`, yaw unwrapped.
+    pub fn desired(&self, t: f64) -> Desired {
+        let angles = zyx_angles(&exp_rotation(&self.omega_d, t), self.omega_d[2] * t);
+        let j = euler_rates(&angles);
+        let rates = j * self.omega_d;
+        // d/dt J = -J (d/dt J1) J
+        let jdot = -j * body_rates_dot(&angles, &rates) * j;
+        Desired {
+            angles,
+            rates,
+            accels: jdot * self.omega_d,
+        }
+    }
+
+    /// `M_c + M_g`: the torque the controller makes the hub feel in total (body axes).
+    pub fn total_torque<T: Real>(
+        &self,
+        des: &Desired,
+        inertia: &Vector3<f64>,
+        att: &Vector3<T>,
+        rate: &Vector3<T>,
+    ) -> Vector3<T> {
+        let j = euler_rates(att);
+        let j1 = body_rates(att);
+        let ed = j * rate;
+        let h = Matrix3::from_diagonal(&inertia.map(T::c));
+        let mt = j1.transpose() * h * j1;
+        let nt = j1.transpose() * h * body_rates_dot(att, &ed)
+            + j1.transpose() * skew(&(j1 * ed)) * h * j1;
+        let q = -(ed - des.rates.map(T::c)) * T::c(self.kd)
+            - (att - des.angles.map(T::c)) * T::c(self.kp)
+            + mt * des.accels.map(T::c)
+            + nt * des.rates.map(T::c);
+        j.transpose() * q
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn desired_trajectory_satisfies_its_kinematics() {
+        let c = Controller {
+            omega_d: Vector3::new(2e-7, 0.0, 0.48f64.to_radians()),
+            kp: 1e6,
+            kd: 1e6,
+            enabled: true,
+        };
+        for t in [0.0, 10.0, 400.0, 749.0, 2000.0] {
+            let h = 1e-3;
+            let (a, b, m) = (c.desired(t - h), c.desired(t + h), c.desired(t));
+            assert_relative_eq!((b.angles - a.angles) / (2.0 * h), m.rates, epsilon = 1e-9);
+            assert_relative_eq!((b.rates - a.rates) / (2.0 * h), m.accels, epsilon = 1e-9);
+        }
+    }
+
+    #[test]
+    fn on_track_the_torque_is_the_rigid_body_torque() {
+        // theta = theta_d, omega = omega_d: M = H omega_dot_d + omega x (H omega) = omega x (H omega).
+        let c = Controller {
+            omega_d: Vector3::new(0.01, -0.02, 0.3),
+            kp: 1e6,
+            kd: 1e6,
+            enabled: true,
+        };
+        let inertia = Vector3::new(533.3, 533.3, 800.0);
+        let d = c.desired(37.0);
+        let m = c.total_torque(&d, &inertia, &d.angles, &c.omega_d);
+        let expect = c.omega_d.cross(&c.omega_d.component_mul(&inertia));
+        assert_relative_eq!(m, expect, epsilon = 1e-9);
+    }
+}

@@ -1,0 +1,97 @@
+//! Solar gravity in Encke form (MODEL.md section 2): every position is relative to an exact
+//! circular reference orbit `O_r(t)`, and gravity enters as the differential acceleration
+//! `dg(x) = g(O_r + x) - g(O_r)`, evaluated without cancellation (Battin's `f(q)`).
+
+use crate::scalar::Real;
+use nalgebra::Vector3;
+
+pub const AU_M: f64 = 1.495978707e11;
+
+#[derive(Debug, Clone, Copy)]
+pub struct Orbit {
+    pub radius_m: f64,
+    pub mu: f64,
+    /// `false`: no solar gravity at all (the reference orbit still moves; it is unobservable).
+    pub gravity: bool,
+}
+
+impl Orbit {
+    pub fn rate(&self) -> f64 {
+        (self.mu / self.radius_m.powi(3)).sqrt()
+    }
+
+    /// Heliocentric position of the reference point at time `t` (circular orbit about `+Z_g`).
+    pub fn reference(&self, t: f64) -> Vector3<f64> {
+        let a = self.rate() * t;
+        Vector3::new(a.cos(), a.sin(), 0.0) * self.radius_m
+    }
+
+    /// Differential gravity `g(O_r + x) - g(O_r)` at relative position `x`.
+    pub fn differential<T: Real>(&self, o_r: &Vector3<f64>, x: &Vector3<T>) -> Vector3<T> {
+        if !self.gravity {
+            return Vector3::zeros();
+        }
+        let o = o_r.map(T::c);
+        let r2 = o_r.norm_squared();
+        let q = x.dot(&(x + o * T::c(2.0))) / T::c(r2);
+        let f = q * (T::c(3.0) + q * T::c(3.0) + q * q) / (T::one() + (T::one() + q).powf(1.5));
+        let big = x + o;
+        let r3 = big.dot(&big).powf(1.5);
+        -(x - o * f) * (T::c(self.mu) / r3)
+    }
+
+    /// Gravity-gradient torque on a rigid body (body axes), paper's `M_g`.
+    pub fn gradient_torque<T: Real>(
+        &self,
+        o_r: &Vector3<f64>,
+        x: &Vector3<T>,
+        g2b: &nalgebra::Matrix3<T>,
+        inertia: &Vector3<T>,
+    ) -> Vector3<T> {
+        if !self.gravity {
+            return Vector3::zeros();
+        }
+        let big = x + o_r.map(T::c);
+        let r = big.dot(&big).sqrt();
+        let rb = g2b * big / r;
+        let hr = Vector3::new(inertia[0] * rb[0], inertia[1] * rb[1], inertia[2] * rb[2]);
+        rb.cross(&hr) * (T::c(3.0 * self.mu) / (r * r * r))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn differential_gravity_matches_direct_difference_where_that_is_accurate() {
+        // At a large offset the naive difference is accurate enough to check signs and size.
+        let orbit = Orbit {
+            radius_m: AU_M,
+            mu: 1.3271244e20,
+            gravity: true,
+        };
+        let o = orbit.reference(1234.0);
+        let x = Vector3::new(3.0e7, -2.0e7, 1.0e7);
+        let g = |p: Vector3<f64>| -p * orbit.mu / p.norm().powi(3);
+        let direct = g(o + x) - g(o);
+        let enc = orbit.differential(&o, &x);
+        assert!((enc - direct).norm() <= 1e-6 * direct.norm());
+    }
+
+    #[test]
+    fn differential_gravity_is_linear_tidal_field_for_small_offsets() {
+        // For |x| << R, dg = mu/R^3 (3 (x.u) u - x): the tidal field, no cancellation noise.
+        let orbit = Orbit {
+            radius_m: AU_M,
+            mu: 1.3271244e20,
+            gravity: true,
+        };
+        let o = orbit.reference(0.0);
+        let u = o / o.norm();
+        let x = Vector3::new(12.0, 3.0, -4.0);
+        let tidal = (u * (3.0 * x.dot(&u)) - x) * (orbit.mu / AU_M.powi(3));
+        let enc = orbit.differential(&o, &x);
+        assert!((enc - tidal).norm() <= 1e-9 * tidal.norm());
+    }
+}

@@ -1,0 +1,3 @@
+//! Loads that act on the model, kept apart from the elements they act on.
+
+pub mod gravity;

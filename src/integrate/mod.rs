@@ -1,0 +1,81 @@
+//! How the model is integrated: the 2-stage Gauss-Legendre collocation of the DAE, Newton on
+//! its stage equations, and the sparse linear solver. Nothing here knows tether physics: the
+//! model is seen only through [`Dae`].
+
+pub mod gauss_legendre;
+pub mod linear;
+pub mod newton;
+
+/// A semi-explicit index-2 DAE `A(z) z' = f(z, lambda, t)`, `G(z) z' -> 0` written as the
+/// residual of one Runge-Kutta stage: rows `[A(z) k - f(z, lambda, t); g(z, t)]` with the
+/// constraints at velocity level.
+pub trait Dae {
+    fn n_states(&self) -> usize;
+    fn n_multipliers(&self) -> usize;
+    /// Changes whenever the sparsity pattern of the Jacobian does (a mesh change).
+    fn structure(&self) -> u64;
+    fn residual(&self, t: f64, z: &[f64], k: &[f64], lam: &[f64], r: &mut [f64]);
+    /// The three partial derivatives of the stage residual. For a fixed `structure()` the
+    /// entries must be pushed in the same order every call (their values may be zero).
+    fn jacobian(&self, t: f64, z: &[f64], k: &[f64], lam: &[f64], jac: &mut StageJacobian);
+}
+
+/// Coordinate lists `(row, col, value)`; duplicates add.
+#[derive(Debug, Default, Clone)]
+pub struct Triplets {
+    pub rows: Vec<usize>,
+    pub cols: Vec<usize>,
+    pub vals: Vec<f64>,
+}
+
+impl Triplets {
+    pub fn clear(&mut self) {
+        self.rows.clear();
+        self.cols.clear();
+        self.vals.clear();
+    }
+
+    pub fn push(&mut self, r: usize, c: usize, v: f64) {
+        self.rows.push(r);
+        self.cols.push(c);
+        self.vals.push(v);
+    }
+
+    /// A dense block `m` whose row `i` goes to `rows[i]` and column `j` to `cols[j]`.
+    pub fn block<const R: usize, const C: usize>(
+        &mut self,
+        rows: &[usize; R],
+        cols: &[usize; C],
+        m: &nalgebra::SMatrix<f64, R, C>,
+    ) {
+        for (j, &c) in cols.iter().enumerate() {
+            for (i, &r) in rows.iter().enumerate() {
+                self.push(r, c, m[(i, j)]);
+            }
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.vals.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.vals.is_empty()
+    }
+}
+
+/// `d r / d k`, `d r / d z` and `d r / d lambda` of one stage residual.
+#[derive(Debug, Default, Clone)]
+pub struct StageJacobian {
+    pub dk: Triplets,
+    pub dz: Triplets,
+    pub dl: Triplets,
+}
+
+impl StageJacobian {
+    pub fn clear(&mut self) {
+        self.dk.clear();
+        self.dz.clear();
+        self.dl.clear();
+    }
+}

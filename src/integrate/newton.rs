@@ -1,0 +1,142 @@
+//! Newton-Raphson with a Jacobian-reuse policy (simplified Newton): the factorisation is kept
+//! across iterations and steps while the residual contracts fast enough, and refreshed when it
+//! does not. Convergence is the paper's rule, `|g|_2 / n <= tolerance`.
+
+use super::linear::LinearError;
+
+/// A square nonlinear system `g(x) = 0` with a factorisable linearisation.
+pub trait NonlinearSystem {
+    fn dim(&self) -> usize;
+    fn residual(&mut self, x: &[f64], g: &mut [f64]);
+    /// Linearise at `x` and factorise.
+    fn refresh(&mut self, x: &[f64]) -> Result<(), LinearError>;
+    fn has_factors(&self) -> bool;
+    /// Overwrite `rhs` with `J^-1 rhs` using the current factors.
+    fn solve(&mut self, rhs: &mut [f64]);
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JacobianPolicy {
+    /// Fresh Jacobian and factorisation at every iteration (the reference).
+    Full,
+    /// Reuse the factorisation while the residual contracts by at least `contraction`.
+    Reuse,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    pub tolerance: f64,
+    pub max_iterations: usize,
+    /// At least this many corrections per solve, even if the first guess already satisfies
+    /// the tolerance (keeps the error of a good predictor from accumulating).
+    pub min_iterations: usize,
+    pub policy: JacobianPolicy,
+    /// Refresh the Jacobian when `res_new / res_old` exceeds this.
+    pub contraction: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-10,
+            max_iterations: 100,
+            min_iterations: 1,
+            policy: JacobianPolicy::Reuse,
+            contraction: 0.25,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct Report {
+    pub iterations: usize,
+    pub refreshes: usize,
+    pub residual: f64,
+    /// `|g| / n` before each correction, then the final value.
+    pub history: Vec<f64>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum Failure {
+    #[error("Newton did not converge in {iterations} iterations (residual history {history:?})")]
+    NoConvergence {
+        iterations: usize,
+        history: Vec<f64>,
+    },
+    #[error("the residual became non-finite after {iterations} iterations (history {history:?})")]
+    NonFinite {
+        iterations: usize,
+        history: Vec<f64>,
+    },
+    #[error(transparent)]
+    Linear(#[from] LinearError),
+}
+
+/// Workspace-owning Newton solver.
+#[derive(Default)]
+pub struct Newton {
+    g: Vec<f64>,
+    dx: Vec<f64>,
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+impl Newton {
+    pub fn solve<S: NonlinearSystem>(
+        &mut self,
+        sys: &mut S,
+        x: &mut [f64],
+        set: &Settings,
+    ) -> Result<Report, Failure> {
+        let n = sys.dim();
+        self.g.resize(n, 0.0);
+        self.dx.resize(n, 0.0);
+        let scale = 1.0 / n as f64;
+        let mut rep = Report::default();
+        if set.policy == JacobianPolicy::Full || !sys.has_factors() {
+            sys.refresh(x)?;
+            rep.refreshes += 1;
+        }
+        sys.residual(x, &mut self.g);
+        let mut res = norm(&self.g) * scale;
+        rep.history.push(res);
+        loop {
+            if !res.is_finite() {
+                return Err(Failure::NonFinite {
+                    iterations: rep.iterations,
+                    history: rep.history,
+                });
+            }
+            if res <= set.tolerance && rep.iterations >= set.min_iterations {
+                rep.residual = res;
+                return Ok(rep);
+            }
+            if rep.iterations >= set.max_iterations {
+                return Err(Failure::NoConvergence {
+                    iterations: rep.iterations,
+                    history: rep.history,
+                });
+            }
+            for (d, g) in self.dx.iter_mut().zip(&self.g) {
+                *d = -g;
+            }
+            sys.solve(&mut self.dx);
+            for (xi, d) in x.iter_mut().zip(&self.dx) {
+                *xi += d;
+            }
+            rep.iterations += 1;
+            sys.residual(x, &mut self.g);
+            let new = norm(&self.g) * scale;
+            rep.history.push(new);
+            let slow = new.is_nan() || new > set.contraction * res;
+            let converged = new <= set.tolerance && rep.iterations >= set.min_iterations;
+            if set.policy == JacobianPolicy::Full || (slow && !converged) {
+                sys.refresh(x)?;
+                rep.refreshes += 1;
+            }
+            res = new;
+        }
+    }
+}

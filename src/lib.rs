@@ -1,0 +1,24 @@
+//! esail: radial deployment of electric solar wind sail tethers from a spinning spacecraft
+//! (Li, Zhu, Du, Nonlinear Dynamics 2021; equations in MODEL.md).
+//!
+//! What is integrated (`tether`, `hub`, `constraint`, `force`, `control`, assembled in
+//! `system`) is kept apart from how (`integrate`), and both from the edges (`case`,
+//! `output`, the CLI).
+
+// Index loops over DOFs read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
+pub mod case;
+pub mod constraint;
+pub mod control;
+pub mod force;
+pub mod frame;
+pub mod hub;
+pub mod integrate;
+pub mod observe;
+pub mod output;
+pub mod scalar;
+pub mod setup;
+pub mod sim;
+pub mod system;
+pub mod tether;

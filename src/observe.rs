@@ -1,0 +1,153 @@
+//! Derived outputs (MODEL.md section 10): libration angles, tensions, remote-unit spin,
+//! drum force, hub rates and attitude, energy, momenta and constraint residuals.
+
+use crate::hub::{self, attitude};
+use crate::system::Model;
+use crate::tether::element::{self, Dofs, Geometry};
+use nalgebra::Vector3;
+
+#[derive(Debug, Clone, Default)]
+pub struct TetherObs {
+    /// Deployed (unstretched) length `p_N - p_1`.
+    pub length: f64,
+    pub elements: usize,
+    /// In-plane libration angle (rad), positive in the spin direction.
+    pub alpha: f64,
+    /// Out-of-plane libration angle (rad).
+    pub beta: f64,
+    /// Tension of the drum element (hub side) and of the element at the remote unit.
+    pub tension_hub: f64,
+    pub tension_tip: f64,
+    /// Spin rate of the remote unit about the spin axis (rad/s).
+    pub ru_spin: f64,
+    /// `lambda_2`, the force the drum holds (paper's sign).
+    pub drum_force: f64,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct Observation {
+    pub t: f64,
+    /// Body rate (rad/s).
+    pub omega: Vector3<f64>,
+    /// Euler angles roll, pitch, yaw (rad, yaw unwrapped).
+    pub euler: Vector3<f64>,
+    pub tethers: Vec<TetherObs>,
+    /// Kinetic + elastic strain energy (J).
+    pub energy: f64,
+    /// Total linear momentum (G axes) and angular momentum about the system's centre of mass.
+    pub momentum: Vector3<f64>,
+    pub angular_momentum: Vector3<f64>,
+    /// `|C_1|` over all anchors (m) and `|C_2, C_3|` over all material coordinates (m).
+    pub anchor_residual: f64,
+    pub material_residual: f64,
+}
+
+impl Observation {
+    pub fn constraint_residual(&self) -> f64 {
+        self.anchor_residual.hypot(self.material_residual)
+    }
+}
+
+fn v3(s: &[f64]) -> Vector3<f64> {
+    Vector3::new(s[0], s[1], s[2])
+}
+
+fn element_dofs(z: &[f64], a: usize) -> (Dofs<f64>, Dofs<f64>) {
+    let q = Dofs::from_fn(|i, _| if i < 4 { z[a + i] } else { z[a + 4 + i] });
+    let v = Dofs::from_fn(|i, _| if i < 4 { z[a + 4 + i] } else { z[a + 8 + i] });
+    (q, v)
+}
+
+/// Observe state `z` at time `t`; `lam` are multipliers for the drum force (e.g. the mean of a
+/// step's stage multipliers), or empty.
+pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
+    let xs = v3(&z[hub::POS..]);
+    let vs = v3(&z[hub::VEL..]);
+    let att = v3(&z[hub::ATT..]);
+    let rate = v3(&z[hub::RATE..]);
+    let tb2g = attitude(&att);
+    let spin_axis = tb2g.column(2).into_owned();
+    let m_hub = model.hub_mass(t);
+    let inertia = model.hub_inertia(t);
+
+    // Mass and centre of mass first (angular momentum is taken about it).
+    let mut mass = m_hub;
+    let mut first = xs * m_hub;
+    for (j, tether) in model.tethers.iter().enumerate() {
+        for e in 0..tether.elements() {
+            let (q, _) = element_dofs(z, model.node(j, e));
+            let g = Geometry::new(&q);
+            let m = tether.section.mu * g.ell;
+            mass += m;
+            first += (g.xa + g.xb) * (0.5 * m);
+        }
+        mass += tether.tip_mass;
+        first += v3(&z[model.node(j, tether.elements())..]) * tether.tip_mass;
+    }
+    let cm = first / mass;
+
+    let mut energy =
+        0.5 * m_hub * vs.norm_squared() + 0.5 * rate.dot(&rate.component_mul(&inertia));
+    let mut momentum = vs * m_hub;
+    let mut ang = (xs - cm).cross(&vs) * m_hub + tb2g * rate.component_mul(&inertia);
+    let mut anchor_sq = 0.0;
+    let mut material_sq = 0.0;
+    let mut tethers = Vec::with_capacity(model.tethers.len());
+    for (j, tether) in model.tethers.iter().enumerate() {
+        let ne = tether.elements();
+        let mut tensions = Vec::with_capacity(ne);
+        for e in 0..ne {
+            let (q, v) = element_dofs(z, model.node(j, e));
+            let g = Geometry::new(&q);
+            tensions.push(element::tension(&tether.section, &g));
+            energy += element::kinetic_energy(&tether.section, &q, &v)
+                + element::strain_energy(&tether.section, &g);
+            let (lin, am) = element::momenta(&tether.section, &q, &v, &cm);
+            momentum += lin;
+            ang += am;
+        }
+        let b1 = model.node(j, 0);
+        let bn = model.node(j, ne);
+        let (x1, xn, vn) = (v3(&z[b1..]), v3(&z[bn..]), v3(&z[bn + 4..]));
+        energy += 0.5 * tether.tip_mass * vn.norm_squared();
+        momentum += vn * tether.tip_mass;
+        ang += (xn - cm).cross(&vn) * tether.tip_mass;
+
+        let rb = tb2g.transpose() * (xn - x1);
+        let (ex, ey) = (tether.radial, tether.spin_direction());
+        let (rx, ry, rz) = (rb.dot(&ex), rb.dot(&ey), rb.z);
+        let r = xn - xs;
+        let v = vn - vs;
+        let r_perp = r - spin_axis * r.dot(&spin_axis);
+        let ru_spin = r.cross(&v).dot(&spin_axis) / r_perp.norm_squared();
+
+        let c1 = xs + tb2g * tether.anchor - x1;
+        anchor_sq += c1.norm_squared();
+        material_sq += (z[b1 + 3] - tether.p_drum(t)).powi(2);
+        for i in 1..=ne {
+            material_sq += (z[model.node(j, i) + 3] - tether.p_ref[i]).powi(2);
+        }
+        let lo = model.layout.lam_off[j];
+        tethers.push(TetherObs {
+            length: z[bn + 3] - z[b1 + 3],
+            elements: ne,
+            alpha: ry.atan2(rx),
+            beta: rz.atan2(rx.hypot(ry)),
+            tension_hub: tensions[0],
+            tension_tip: tensions[ne - 1],
+            ru_spin,
+            drum_force: lam.get(lo + 3).copied().unwrap_or(f64::NAN),
+        });
+    }
+    Observation {
+        t,
+        omega: rate,
+        euler: att,
+        tethers,
+        energy,
+        momentum,
+        angular_momentum: ang,
+        anchor_residual: anchor_sq.sqrt(),
+        material_residual: material_sq.sqrt(),
+    }
+}

@@ -1,0 +1,68 @@
+//! `summary.json`: how the run ended and what it cost.
+
+use crate::sim::{Outcome, Status};
+use serde::Serialize;
+
+#[derive(Debug, Serialize)]
+pub struct WrapJson {
+    pub tether: usize,
+    pub time_s: f64,
+    pub length_m: f64,
+    pub angle: String,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Summary {
+    pub case: String,
+    pub status: String,
+    pub t_final_s: f64,
+    pub steps: u64,
+    pub newton_iters_max: usize,
+    pub newton_iters_mean: f64,
+    pub residual_max: f64,
+    pub constraint_residual_max: f64,
+    pub factorizations: u64,
+    pub splits: u64,
+    pub wall_s: f64,
+    pub steps_per_s: f64,
+    pub wrap: Option<WrapJson>,
+    pub message: String,
+}
+
+impl Summary {
+    pub fn new(case: &str, o: &Outcome, wall_s: f64) -> Self {
+        Self {
+            case: case.to_string(),
+            status: o.status.as_str().to_string(),
+            t_final_s: o.t_final,
+            steps: o.steps,
+            newton_iters_max: o.newton_iters_max,
+            newton_iters_mean: if o.steps > 0 {
+                o.newton_iters_total as f64 / o.steps as f64
+            } else {
+                0.0
+            },
+            residual_max: o.residual_max,
+            constraint_residual_max: o.constraint_residual_max,
+            factorizations: o.factorizations,
+            splits: o.splits,
+            wall_s,
+            steps_per_s: if wall_s > 0.0 {
+                o.steps as f64 / wall_s
+            } else {
+                0.0
+            },
+            wrap: o.wrap.as_ref().map(|w| WrapJson {
+                tether: w.tether,
+                time_s: w.time_s,
+                length_m: w.length_m,
+                angle: w.angle.to_string(),
+            }),
+            message: o.message.clone(),
+        }
+    }
+
+    pub fn failed(&self) -> bool {
+        self.status == Status::Failed.as_str()
+    }
+}

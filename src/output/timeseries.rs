@@ -1,0 +1,108 @@
+//! `timeseries.csv`: one row per output interval, written and flushed row by row so that a
+//! run killed at any moment leaves every complete line a complete row.
+
+use crate::observe::Observation;
+use crate::sim::Window;
+use std::fmt::Write as _;
+use std::io::Write;
+
+pub const PER_TETHER: [&str; 8] = [
+    "length_m",
+    "elements",
+    "alpha_deg",
+    "beta_deg",
+    "tension_hub_n",
+    "tension_tip_n",
+    "ru_spin_degps",
+    "drum_force_n",
+];
+
+pub fn header(tethers: usize) -> String {
+    let mut cols: Vec<String> = [
+        "t_s",
+        "omega_x_degps",
+        "omega_y_degps",
+        "omega_z_degps",
+        "roll_deg",
+        "pitch_deg",
+        "yaw_deg",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for j in 1..=tethers {
+        for name in &PER_TETHER {
+            cols.push(format!("{name}_{j}"));
+        }
+    }
+    for name in [
+        "newton_iters",
+        "residual",
+        "constraint_residual",
+        "anchor_residual_m",
+        "material_residual_m",
+        "energy",
+        "angular_momentum_x",
+        "angular_momentum_y",
+        "angular_momentum_z",
+    ] {
+        cols.push(name.to_string());
+    }
+    cols.join(",")
+}
+
+/// One CSV line (no newline) for an observation.
+pub fn line(obs: &Observation, win: &Window) -> String {
+    let mut s = String::with_capacity(512);
+    let deg = f64::to_degrees;
+    let _ = write!(s, "{}", obs.t);
+    for v in obs.omega.iter().chain(obs.euler.iter()) {
+        let _ = write!(s, ",{:e}", deg(*v));
+    }
+    for t in &obs.tethers {
+        let _ = write!(
+            s,
+            ",{},{},{:e},{:e},{:e},{:e},{:e},{:e}",
+            t.length,
+            t.elements,
+            deg(t.alpha),
+            deg(t.beta),
+            t.tension_hub,
+            t.tension_tip,
+            deg(t.ru_spin),
+            t.drum_force
+        );
+    }
+    let l = obs.angular_momentum;
+    let _ = write!(
+        s,
+        ",{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+        win.newton_iters_max,
+        win.residual_max,
+        obs.constraint_residual(),
+        obs.anchor_residual,
+        obs.material_residual,
+        obs.energy,
+        l.x,
+        l.y,
+        l.z
+    );
+    s
+}
+
+pub struct Writer<W: Write> {
+    out: W,
+}
+
+impl<W: Write> Writer<W> {
+    pub fn new(mut out: W, tethers: usize) -> std::io::Result<Self> {
+        writeln!(out, "{}", header(tethers))?;
+        out.flush()?;
+        Ok(Self { out })
+    }
+
+    pub fn row(&mut self, obs: &Observation, win: &Window) -> std::io::Result<()> {
+        writeln!(self.out, "{}", line(obs, win))?;
+        self.out.flush()
+    }
+}

@@ -1,0 +1,243 @@
+//! The run: steps the model from its initial state to the end time, handles the events
+//! between steps (jams, splits, wraps) and hands observations to the output sinks.
+
+use crate::case::Case;
+use crate::integrate::gauss_legendre::GaussLegendre;
+use crate::integrate::newton::{self, Settings};
+use crate::observe::{Observation, observe};
+use crate::setup;
+use crate::system::Model;
+
+/// What happened since the previous timeseries row.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Window {
+    pub newton_iters_max: usize,
+    pub residual_max: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Status {
+    Completed,
+    Wrapped,
+    Failed,
+}
+
+impl Status {
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Status::Completed => "completed",
+            Status::Wrapped => "wrapped",
+            Status::Failed => "failed",
+        }
+    }
+}
+
+/// A tether passing 90 deg of libration (a result: the tether wraps around the hub).
+#[derive(Debug, Clone)]
+pub struct Wrap {
+    pub tether: usize,
+    pub time_s: f64,
+    pub length_m: f64,
+    pub angle: &'static str,
+}
+
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub status: Status,
+    pub t_final: f64,
+    pub steps: u64,
+    pub newton_iters_max: usize,
+    pub newton_iters_total: u64,
+    pub residual_max: f64,
+    pub constraint_residual_max: f64,
+    pub factorizations: u64,
+    pub splits: u64,
+    pub wrap: Option<Wrap>,
+    pub message: String,
+}
+
+/// Receives every output row; an error stops the run.
+pub trait Sink {
+    fn row(&mut self, model: &Model, obs: &Observation, win: &Window) -> anyhow::Result<()>;
+    /// Called after every step with the simulated time (for progress display).
+    fn progress(&mut self, _t: f64, _obs_length: f64) {}
+}
+
+pub struct Simulation {
+    pub model: Model,
+    pub z: Vec<f64>,
+    pub t: f64,
+    pub steps: u64,
+    pub integrator: GaussLegendre,
+    dt: f64,
+    t_end: f64,
+    interval: f64,
+    jams: Vec<(usize, f64, bool)>,
+    /// Step count inside the current constant-dt segment, and the segment's start time.
+    seg_steps: u64,
+    seg_start: f64,
+}
+
+impl Simulation {
+    pub fn new(case: &Case) -> Self {
+        let (model, z) = setup::build(case);
+        let settings = Settings {
+            tolerance: case.integrator.tolerance,
+            max_iterations: case.integrator.max_iterations,
+            ..Settings::default()
+        };
+        Self {
+            model,
+            z,
+            t: 0.0,
+            steps: 0,
+            integrator: GaussLegendre::new(settings),
+            dt: case.integrator.dt_s,
+            t_end: case.integrator.t_end_s,
+            interval: case.output.interval_s,
+            jams: case
+                .jams
+                .iter()
+                .map(|j| (j.tether - 1, j.time_s, false))
+                .collect(),
+            seg_steps: 0,
+            seg_start: 0.0,
+        }
+    }
+
+    pub fn observe(&self) -> Observation {
+        let lam = self.stage_mean_multipliers();
+        observe(&self.model, self.t, &self.z, &lam)
+    }
+
+    /// Mean of the last step's two stage multipliers (the step's multiplier, to O(dt^2)).
+    fn stage_mean_multipliers(&self) -> Vec<f64> {
+        let (nz, nl) = (self.model.layout.n_z, self.model.layout.n_lam);
+        let s = self.integrator.last_stages();
+        if s.len() != 2 * (nz + nl) {
+            return Vec::new();
+        }
+        (0..nl)
+            .map(|m| 0.5 * (s[2 * nz + m] + s[2 * nz + nl + m]))
+            .collect()
+    }
+
+    fn next_event(&self) -> Option<f64> {
+        self.jams
+            .iter()
+            .filter(|j| !j.2)
+            .map(|j| j.1)
+            .min_by(f64::total_cmp)
+    }
+
+    /// One step, shortened to end exactly on an event or on the end time.
+    pub fn step(&mut self) -> Result<usize, newton::Failure> {
+        let mut t_next = self.seg_start + (self.seg_steps + 1) as f64 * self.dt;
+        let mut cut = false;
+        for limit in self
+            .next_event()
+            .into_iter()
+            .chain(std::iter::once(self.t_end))
+        {
+            if t_next >= limit - 1e-9 * self.dt {
+                t_next = limit;
+                cut = true;
+            }
+        }
+        let h = t_next - self.t;
+        let rep = self.integrator.step(&self.model, self.t, h, &mut self.z)?;
+        self.steps += 1;
+        self.t = t_next;
+        if cut {
+            self.seg_start = t_next;
+            self.seg_steps = 0;
+        } else {
+            self.seg_steps += 1;
+        }
+        self.apply_events();
+        Ok(rep.newton.iterations)
+    }
+
+    /// Jams due at the current time: the drum stops and the thrust switches off; the state is
+    /// made consistent with the new velocity constraint (`p_dot_1 := 0`).
+    fn apply_events(&mut self) {
+        let t = self.t;
+        let mut changed = false;
+        for jam in self.jams.iter_mut().filter(|j| !j.2 && j.1 <= t + 1e-12) {
+            jam.2 = true;
+            let tether = &mut self.model.tethers[jam.0];
+            tether.drum.stop(t);
+            tether.thrust = 0.0;
+            let b = self.model.node(jam.0, 0);
+            self.z[b + 7] = 0.0;
+            changed = true;
+        }
+        if changed {
+            self.integrator.reset_history();
+        }
+    }
+
+    pub fn done(&self) -> bool {
+        self.t >= self.t_end - 1e-9 * self.dt
+    }
+
+    /// Run to the end, writing a row at `t = 0` and then one per output interval.
+    pub fn run(&mut self, sink: &mut dyn Sink) -> anyhow::Result<Outcome> {
+        let mut out = Outcome {
+            status: Status::Completed,
+            t_final: self.t,
+            steps: 0,
+            newton_iters_max: 0,
+            newton_iters_total: 0,
+            residual_max: 0.0,
+            constraint_residual_max: 0.0,
+            factorizations: 0,
+            splits: 0,
+            wrap: None,
+            message: String::new(),
+        };
+        let mut win = Window::default();
+        let obs = self.observe();
+        out.constraint_residual_max = obs.constraint_residual();
+        sink.row(&self.model, &obs, &win)?;
+        let mut next_row = 1u64;
+        while !self.done() {
+            match self.step() {
+                Ok(iters) => {
+                    let res = self.integrator.last_residual;
+                    win.newton_iters_max = win.newton_iters_max.max(iters);
+                    win.residual_max = win.residual_max.max(res);
+                    out.newton_iters_max = out.newton_iters_max.max(iters);
+                    out.newton_iters_total += iters as u64;
+                    out.residual_max = out.residual_max.max(res);
+                }
+                Err(e) => {
+                    out.status = Status::Failed;
+                    out.message = format!(
+                        "step {} from t = {:.6} s (dt = {} s): {e}",
+                        self.steps + 1,
+                        self.t,
+                        self.dt
+                    );
+                    break;
+                }
+            }
+            let row_due = self.t >= next_row as f64 * self.interval - 1e-9 * self.dt;
+            if row_due || self.done() {
+                let obs = self.observe();
+                out.constraint_residual_max =
+                    out.constraint_residual_max.max(obs.constraint_residual());
+                sink.row(&self.model, &obs, &win)?;
+                win = Window::default();
+                while next_row as f64 * self.interval <= self.t + 1e-9 * self.dt {
+                    next_row += 1;
+                }
+            }
+            sink.progress(self.t, 0.0);
+        }
+        out.t_final = self.t;
+        out.steps = self.steps;
+        out.factorizations = self.integrator.factorizations();
+        Ok(out)
+    }
+}

@@ -1,0 +1,393 @@
+//! The assembled system (what is integrated): hub, tethers, constraints and loads, with its
+//! DOF map. It implements [`Dae`]: the stage residual `[A(Z) K - f(Z, lambda, t); C_v]` and its
+//! exact partial derivatives (dual numbers, block by block).
+//!
+//! State layout `Z`: hub `(X_s, V_s, theta, omega)` (12), then per tether and node
+//! `(x, p, x_dot, p_dot)` (8), nodes numbered from the drum. Multipliers per tether:
+//! `lambda_1` (3, anchor), `lambda_2` (1, drum node), `lambda_3` (1 per normal node).
+//! The paper's sign convention: `M a + C_q^T lambda = F`.
+
+use crate::constraint;
+use crate::control::Controller;
+use crate::force::gravity::Orbit;
+use crate::hub::{self, Cylinder};
+use crate::integrate::{Dae, StageJacobian};
+use crate::scalar::{Dual, Real, seed, split};
+use crate::tether::{Tether, element};
+use nalgebra::{SMatrix, SVector, Vector3};
+
+/// Where each tether's states and multipliers sit.
+#[derive(Debug, Clone, Default)]
+pub struct Layout {
+    pub n_z: usize,
+    pub n_lam: usize,
+    pub z_off: Vec<usize>,
+    pub lam_off: Vec<usize>,
+    /// Bumped on every mesh change.
+    pub id: u64,
+}
+
+#[derive(Debug, Clone)]
+pub struct Model {
+    pub orbit: Orbit,
+    pub hub: Cylinder,
+    pub control: Controller,
+    pub tethers: Vec<Tether>,
+    pub layout: Layout,
+}
+
+fn v3(s: &[f64]) -> Vector3<f64> {
+    Vector3::new(s[0], s[1], s[2])
+}
+
+fn dofs<T: Real>(s: &[f64]) -> element::Dofs<T> {
+    element::Dofs::from_fn(|i, _| T::c(s[i]))
+}
+
+fn add<const M: usize, T: Real>(r: &mut [f64], at: usize, v: &SVector<T, M>) {
+    for i in 0..M {
+        r[at + i] += v[i].re();
+    }
+}
+
+impl Model {
+    pub fn new(orbit: Orbit, hub: Cylinder, control: Controller, tethers: Vec<Tether>) -> Self {
+        let mut m = Self {
+            orbit,
+            hub,
+            control,
+            tethers,
+            layout: Layout::default(),
+        };
+        m.relayout();
+        m
+    }
+
+    /// Recompute the DOF map after a mesh change.
+    pub fn relayout(&mut self) {
+        let mut z = hub::N;
+        let mut l = 0;
+        let (mut z_off, mut lam_off) = (Vec::new(), Vec::new());
+        for t in &self.tethers {
+            z_off.push(z);
+            lam_off.push(l);
+            z += 8 * t.nodes();
+            l += 4 + t.elements();
+        }
+        let id = self.layout.id + 1;
+        self.layout = Layout {
+            n_z: z,
+            n_lam: l,
+            z_off,
+            lam_off,
+            id,
+        };
+    }
+
+    /// Index in `Z` of node `i` of tether `j`.
+    pub fn node(&self, j: usize, i: usize) -> usize {
+        self.layout.z_off[j] + 8 * i
+    }
+
+    /// Hub mass after the tether paid out so far (paper Eq. 18).
+    pub fn hub_mass(&self, t: f64) -> f64 {
+        self.hub.mass
+            - self
+                .tethers
+                .iter()
+                .map(|x| x.section.mu * x.drum.paid(t))
+                .sum::<f64>()
+    }
+
+    pub fn hub_inertia(&self, t: f64) -> Vector3<f64> {
+        self.hub.inertia(self.hub_mass(t))
+    }
+
+    /// Hub rows `(V_s, theta, omega)` without tether reactions, as functions of
+    /// `(X_s, theta, omega)`; `k` is the hub part of the stage derivative.
+    fn hub_rows<T: Real>(&self, t: f64, x: &SVector<T, 9>, k: &[f64]) -> SVector<T, 9> {
+        let m = self.hub_mass(t);
+        let inertia = self.hub.inertia(m);
+        let o_r = self.orbit.reference(t);
+        let xs = Vector3::new(x[0], x[1], x[2]);
+        let att = Vector3::new(x[3], x[4], x[5]);
+        let rate = Vector3::new(x[6], x[7], x[8]);
+        let trans =
+            v3(&k[hub::VEL..]).map(T::c) * T::c(m) - self.orbit.differential(&o_r, &xs) * T::c(m);
+        let (kin, mut rot) = hub::rotation_rows(
+            &inertia,
+            &att,
+            &rate,
+            &v3(&k[hub::ATT..]),
+            &v3(&k[hub::RATE..]),
+        );
+        if self.control.enabled {
+            let des = self.control.desired(t);
+            rot -= self.control.total_torque(&des, &inertia, &att, &rate);
+        } else {
+            let g2b = hub::attitude(&att).transpose();
+            rot -= self
+                .orbit
+                .gradient_torque(&o_r, &xs, &g2b, &inertia.map(T::c));
+        }
+        SVector::<T, 9>::from_fn(|i, _| match i {
+            0..3 => trans[i],
+            3..6 => kin[i - 3],
+            _ => rot[i - 6],
+        })
+    }
+
+    /// Remote-unit rows of the tip node: point mass, differential gravity and thrust, as
+    /// functions of `(x_N, theta)`.
+    fn tip_rows<T: Real>(&self, j: usize, t: f64, x: &SVector<T, 6>, k: &[f64]) -> SVector<T, 3> {
+        let tether = &self.tethers[j];
+        let o_r = self.orbit.reference(t);
+        let xn = Vector3::new(x[0], x[1], x[2]);
+        let att = Vector3::new(x[3], x[4], x[5]);
+        let m = T::c(tether.tip_mass);
+        let thrust = hub::attitude(&att) * tether.spin_direction().map(T::c) * T::c(tether.thrust);
+        v3(k).map(T::c) * m - self.orbit.differential(&o_r, &xn) * m - thrust
+    }
+
+    fn element_input(&self, z: &[f64], k: &[f64], a: usize) -> ([f64; 8], [f64; 8], [f64; 8]) {
+        let mut q = [0.0; 8];
+        let mut v = [0.0; 8];
+        let mut acc = [0.0; 8];
+        for n in 0..2 {
+            let b = a + 8 * n;
+            q[4 * n..4 * n + 4].copy_from_slice(&z[b..b + 4]);
+            v[4 * n..4 * n + 4].copy_from_slice(&z[b + 4..b + 8]);
+            acc[4 * n..4 * n + 4].copy_from_slice(&k[b + 4..b + 8]);
+        }
+        (q, v, acc)
+    }
+
+    /// Velocity rows of both nodes of an element: `[a+4..a+8, a+12..a+16]`.
+    fn element_rows_idx(a: usize) -> [usize; 8] {
+        std::array::from_fn(|i| if i < 4 { a + 4 + i } else { a + 8 + i })
+    }
+
+    fn element_pos_idx(a: usize) -> [usize; 8] {
+        std::array::from_fn(|i| if i < 4 { a + i } else { a + 4 + i })
+    }
+}
+
+const HUB_IN: [usize; 9] = [0, 1, 2, 6, 7, 8, 9, 10, 11];
+const HUB_ROWS: [usize; 9] = [3, 4, 5, 6, 7, 8, 9, 10, 11];
+
+impl Dae for Model {
+    fn n_states(&self) -> usize {
+        self.layout.n_z
+    }
+
+    fn n_multipliers(&self) -> usize {
+        self.layout.n_lam
+    }
+
+    fn structure(&self) -> u64 {
+        self.layout.id
+    }
+
+    fn residual(&self, t: f64, z: &[f64], k: &[f64], lam: &[f64], r: &mut [f64]) {
+        let nz = self.layout.n_z;
+        r.fill(0.0);
+        let o_r = self.orbit.reference(t);
+        // Hub.
+        for i in 0..3 {
+            r[hub::POS + i] = k[hub::POS + i] - z[hub::VEL + i];
+        }
+        let hx = SVector::<f64, 9>::from_fn(|i, _| z[HUB_IN[i]]);
+        let hr = self.hub_rows(t, &hx, k);
+        add(r, hub::VEL, &hr);
+        let att = v3(&z[hub::ATT..]);
+        let rate = v3(&z[hub::RATE..]);
+        let vs = v3(&z[hub::VEL..]);
+        for (j, tether) in self.tethers.iter().enumerate() {
+            let base = self.node(j, 0);
+            let nn = tether.nodes();
+            for i in 0..nn {
+                let b = base + 8 * i;
+                for c in 0..4 {
+                    r[b + c] = k[b + c] - z[b + 4 + c];
+                }
+            }
+            for e in 0..nn - 1 {
+                let a = base + 8 * e;
+                let (q, v, acc) = self.element_input(z, k, a);
+                let rows = element::rows::<f64>(
+                    &tether.section,
+                    &dofs(&q),
+                    &dofs(&v),
+                    &dofs(&acc),
+                    &self.orbit,
+                    &o_r,
+                );
+                for (i, &row) in Self::element_rows_idx(a).iter().enumerate() {
+                    r[row] += rows[i];
+                }
+            }
+            let tip = base + 8 * (nn - 1);
+            let tx = SVector::<f64, 6>::from_fn(|i, _| {
+                if i < 3 {
+                    z[tip + i]
+                } else {
+                    z[hub::ATT + i - 3]
+                }
+            });
+            add(r, tip + 4, &self.tip_rows(j, t, &tx, &k[tip + 4..]));
+            // Constraint reactions and velocity-level constraint rows.
+            let lo = self.layout.lam_off[j];
+            let l1 = v3(&lam[lo..]);
+            let v1 = v3(&z[base + 4..]);
+            for i in 0..3 {
+                r[hub::VEL + i] += l1[i];
+                r[base + 4 + i] -= l1[i];
+            }
+            add(
+                r,
+                hub::RATE,
+                &constraint::anchor_torque(&tether.anchor, &att, &l1),
+            );
+            let c1 = vs + constraint::anchor_velocity(&tether.anchor, &att, &rate) - v1;
+            for i in 0..3 {
+                r[nz + lo + i] = c1[i];
+            }
+            r[base + 7] += lam[lo + 3];
+            r[nz + lo + 3] = z[base + 7] + tether.drum.speed;
+            for i in 1..nn {
+                let b = base + 8 * i;
+                r[b + 7] += lam[lo + 3 + i];
+                r[nz + lo + 3 + i] = z[b + 7];
+            }
+        }
+    }
+
+    fn jacobian(&self, t: f64, z: &[f64], k: &[f64], lam: &[f64], jac: &mut StageJacobian) {
+        jac.clear();
+        let nz = self.layout.n_z;
+        let o_r = self.orbit.reference(t);
+        let inertia = self.hub_inertia(t);
+        let m = self.hub_mass(t);
+        // Hub.
+        for i in 0..3 {
+            jac.dk.push(hub::POS + i, hub::POS + i, 1.0);
+            jac.dz.push(hub::POS + i, hub::VEL + i, -1.0);
+            jac.dk.push(hub::VEL + i, hub::VEL + i, m);
+            jac.dk.push(hub::ATT + i, hub::ATT + i, 1.0);
+            jac.dk.push(hub::RATE + i, hub::RATE + i, inertia[i]);
+        }
+        let hx = SVector::<f64, 9>::from_fn(|i, _| z[HUB_IN[i]]);
+        let (_, dh) = split(&self.hub_rows(t, &seed(&hx), k));
+        jac.dz.block(&HUB_ROWS, &HUB_IN, &dh);
+        let att = v3(&z[hub::ATT..]);
+        let rate = v3(&z[hub::RATE..]);
+        for (j, tether) in self.tethers.iter().enumerate() {
+            let base = self.node(j, 0);
+            let nn = tether.nodes();
+            for i in 0..nn {
+                let b = base + 8 * i;
+                for c in 0..4 {
+                    jac.dk.push(b + c, b + c, 1.0);
+                    jac.dz.push(b + c, b + 4 + c, -1.0);
+                }
+            }
+            for e in 0..nn - 1 {
+                let a = base + 8 * e;
+                let (q, v, acc) = self.element_input(z, k, a);
+                let qv = SVector::<f64, 16>::from_fn(|i, _| if i < 8 { q[i] } else { v[i - 8] });
+                let x = seed(&qv);
+                let qd = element::Dofs::from_fn(|i, _| x[i]);
+                let vd = element::Dofs::from_fn(|i, _| x[8 + i]);
+                let ad = element::Dofs::from_fn(|i, _| Dual::<16>::from(acc[i]));
+                let (_, d) = split(&element::rows(
+                    &tether.section,
+                    &qd,
+                    &vd,
+                    &ad,
+                    &self.orbit,
+                    &o_r,
+                ));
+                let rows = Self::element_rows_idx(a);
+                let pos = Self::element_pos_idx(a);
+                jac.dz
+                    .block(&rows, &pos, &d.fixed_view::<8, 8>(0, 0).into_owned());
+                jac.dz
+                    .block(&rows, &rows, &d.fixed_view::<8, 8>(0, 8).into_owned());
+                let mm = element::mass_matrix(&tether.section, &SVector::from(q));
+                jac.dk.block(&rows, &rows, &mm);
+            }
+            let tip = base + 8 * (nn - 1);
+            for i in 0..3 {
+                jac.dk.push(tip + 4 + i, tip + 4 + i, tether.tip_mass);
+            }
+            let tx = SVector::<f64, 6>::from_fn(|i, _| {
+                if i < 3 {
+                    z[tip + i]
+                } else {
+                    z[hub::ATT + i - 3]
+                }
+            });
+            let (_, dt) = split(&self.tip_rows(j, t, &seed(&tx), &k[tip + 4..]));
+            let trows = [tip + 4, tip + 5, tip + 6];
+            jac.dz.block(
+                &trows,
+                &[tip, tip + 1, tip + 2, hub::ATT, hub::ATT + 1, hub::ATT + 2],
+                &dt,
+            );
+            // Anchor constraint: reactions on hub and drum node, and its velocity-level row.
+            let lo = self.layout.lam_off[j];
+            for i in 0..3 {
+                jac.dl.push(hub::VEL + i, lo + i, 1.0);
+                jac.dl.push(base + 4 + i, lo + i, -1.0);
+                jac.dz.push(nz + lo + i, hub::VEL + i, 1.0);
+                jac.dz.push(nz + lo + i, base + 4 + i, -1.0);
+            }
+            let l1 = v3(&lam[lo..]);
+            let tl = SVector::<f64, 6>::from_fn(|i, _| if i < 3 { att[i] } else { l1[i - 3] });
+            let s = seed(&tl);
+            let torque = constraint::anchor_torque(
+                &tether.anchor,
+                &Vector3::new(s[0], s[1], s[2]),
+                &Vector3::new(s[3], s[4], s[5]),
+            );
+            let (_, dtq) = split(&torque);
+            let rate_rows = [hub::RATE, hub::RATE + 1, hub::RATE + 2];
+            jac.dz.block(
+                &rate_rows,
+                &[hub::ATT, hub::ATT + 1, hub::ATT + 2],
+                &dtq.fixed_view::<3, 3>(0, 0).into_owned(),
+            );
+            jac.dl.block(
+                &rate_rows,
+                &[lo, lo + 1, lo + 2],
+                &dtq.fixed_view::<3, 3>(0, 3).into_owned(),
+            );
+            let aw = SVector::<f64, 6>::from_fn(|i, _| if i < 3 { att[i] } else { rate[i - 3] });
+            let s = seed(&aw);
+            let va = constraint::anchor_velocity(
+                &tether.anchor,
+                &Vector3::new(s[0], s[1], s[2]),
+                &Vector3::new(s[3], s[4], s[5]),
+            );
+            let (_, dva): (_, SMatrix<f64, 3, 6>) = split(&va);
+            jac.dz.block(
+                &[nz + lo, nz + lo + 1, nz + lo + 2],
+                &[
+                    hub::ATT,
+                    hub::ATT + 1,
+                    hub::ATT + 2,
+                    hub::RATE,
+                    hub::RATE + 1,
+                    hub::RATE + 2,
+                ],
+                &dva,
+            );
+            // Material-coordinate constraints (drum node and normal nodes).
+            for i in 0..nn {
+                let b = base + 8 * i;
+                jac.dl.push(b + 7, lo + 3 + i, 1.0);
+                jac.dz.push(nz + lo + 3 + i, b + 7, 1.0);
+            }
+        }
+    }
+}

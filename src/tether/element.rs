@@ -1,0 +1,211 @@
+//! The 2-node NPFEM-ALE tether element (MODEL.md section 4).
+//!
+//! Element DOFs `(x_a, p_a, x_b, p_b)`: node positions and material (unstretched arc-length)
+//! coordinates. Because a material point's `xi` moves when `p_a, p_b` move, the element's
+//! inertia couples positions and material coordinates through `P = [I, -d]`, `d = Delta / ell`.
+
+use crate::force::gravity::Orbit;
+use crate::scalar::Real;
+use nalgebra::{SMatrix, SVector, Vector3};
+
+pub type Dofs<T> = SVector<T, 8>;
+
+/// Mass per unstretched length and axial stiffness of a tether.
+#[derive(Debug, Clone, Copy)]
+pub struct Section {
+    /// `rho A` (kg/m).
+    pub mu: f64,
+    /// `E A` (N).
+    pub ea: f64,
+}
+
+/// Geometry of an element derived from its positions and material coordinates.
+pub struct Geometry<T> {
+    pub xa: Vector3<T>,
+    pub xb: Vector3<T>,
+    /// Unstretched length `p_b - p_a`.
+    pub ell: T,
+    /// `Delta / ell`.
+    pub d: Vector3<T>,
+    /// Current length `|Delta|`.
+    pub len: T,
+}
+
+impl<T: Real> Geometry<T> {
+    pub fn new(q: &Dofs<T>) -> Self {
+        let xa = Vector3::new(q[0], q[1], q[2]);
+        let xb = Vector3::new(q[4], q[5], q[6]);
+        let ell = q[7] - q[3];
+        let delta = xb - xa;
+        let len = delta.dot(&delta).sqrt();
+        Self {
+            xa,
+            xb,
+            ell,
+            d: delta / ell,
+            len,
+        }
+    }
+
+    pub fn strain(&self) -> T {
+        self.len / self.ell - T::one()
+    }
+
+    /// `P^T w` for a 3-vector `w`: the generalised force on one node's `(x, p)`.
+    fn pt(&self, w: &Vector3<T>) -> [T; 4] {
+        [w[0], w[1], w[2], -self.d.dot(w)]
+    }
+
+    /// `P a` for one node's `(x, p)` rates or accelerations: the material-point part.
+    fn p(&self, a: &[T]) -> Vector3<T> {
+        Vector3::new(a[0], a[1], a[2]) - self.d * a[3]
+    }
+}
+
+fn put<T: Real>(out: &mut Dofs<T>, node: usize, f: [T; 4]) {
+    for (k, v) in f.into_iter().enumerate() {
+        out[4 * node + k] += v;
+    }
+}
+
+/// `M_e(q) a`, the consistent mass matrix times the element accelerations.
+pub fn inertia<T: Real>(s: &Section, g: &Geometry<T>, a: &Dofs<T>) -> Dofs<T> {
+    let m = g.ell * T::c(s.mu);
+    let (pa, pb) = (g.p(&a.as_slice()[0..4]), g.p(&a.as_slice()[4..8]));
+    let wa = (pa * T::c(1.0 / 3.0) + pb * T::c(1.0 / 6.0)) * m;
+    let wb = (pa * T::c(1.0 / 6.0) + pb * T::c(1.0 / 3.0)) * m;
+    let mut out = Dofs::zeros();
+    put(&mut out, 0, g.pt(&wa));
+    put(&mut out, 1, g.pt(&wb));
+    out
+}
+
+/// The consistent mass matrix `M_e = mu ell [[1/3, 1/6], [1/6, 1/3]] (x) P^T P`.
+pub fn mass_matrix(s: &Section, q: &Dofs<f64>) -> SMatrix<f64, 8, 8> {
+    let g = Geometry::new(q);
+    let mut pp = SMatrix::<f64, 4, 4>::identity();
+    for i in 0..3 {
+        pp[(i, 3)] = -g.d[i];
+        pp[(3, i)] = -g.d[i];
+    }
+    pp[(3, 3)] = g.d.norm_squared();
+    let m = s.mu * g.ell;
+    let mut out = SMatrix::<f64, 8, 8>::zeros();
+    for (a, b, w) in [
+        (0, 0, 1.0 / 3.0),
+        (0, 1, 1.0 / 6.0),
+        (1, 0, 1.0 / 6.0),
+        (1, 1, 1.0 / 3.0),
+    ] {
+        out.fixed_view_mut::<4, 4>(4 * a, 4 * b)
+            .copy_from(&(pp * (m * w)));
+    }
+    out
+}
+
+/// `d_dot = (u_b - u_a) / ell`, with `u = x_dot - d p_dot`.
+pub fn d_dot<T: Real>(g: &Geometry<T>, v: &Dofs<T>) -> Vector3<T> {
+    (g.p(&v.as_slice()[4..8]) - g.p(&v.as_slice()[0..4])) / g.ell
+}
+
+/// ALE transport force `F_p` (the part of the material acceleration not in `N_e Xdd_e`).
+pub fn transport<T: Real>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> Dofs<T> {
+    let dd = d_dot(g, v);
+    let m = g.ell * T::c(-2.0 * s.mu);
+    let (dpa, dpb) = (v[3], v[7]);
+    let sa = m * (dpa * T::c(1.0 / 3.0) + dpb * T::c(1.0 / 6.0));
+    let sb = m * (dpa * T::c(1.0 / 6.0) + dpb * T::c(1.0 / 3.0));
+    let mut out = Dofs::zeros();
+    put(&mut out, 0, g.pt(&(dd * sa)));
+    put(&mut out, 1, g.pt(&(dd * sb)));
+    out
+}
+
+/// Axial tension, zero when slack (no compressive stiffness).
+pub fn tension<T: Real>(s: &Section, g: &Geometry<T>) -> T {
+    let eps = g.strain();
+    if eps.re() > 0.0 {
+        eps * T::c(s.ea)
+    } else {
+        T::zero()
+    }
+}
+
+/// Elastic force `F_e = -dU/dX_e`, `U = EA ell eps^2 / 2` while taut.
+pub fn elastic<T: Real>(s: &Section, g: &Geometry<T>) -> Dofs<T> {
+    let t = tension(s, g);
+    let e = (g.xb - g.xa) / g.len;
+    let axial = t * (T::one() + g.strain() * T::c(0.5));
+    let mut out = Dofs::zeros();
+    put(&mut out, 0, [e[0] * t, e[1] * t, e[2] * t, -axial]);
+    put(&mut out, 1, [-e[0] * t, -e[1] * t, -e[2] * t, axial]);
+    out
+}
+
+/// Elastic strain energy of the element.
+pub fn strain_energy(s: &Section, g: &Geometry<f64>) -> f64 {
+    let eps = g.strain().max(0.0);
+    0.5 * s.ea * g.ell * eps * eps
+}
+
+/// Consistent differential-gravity load `mu ell int N^T dg(x(xi)) dxi` (2-point Gauss).
+pub fn gravity<T: Real>(
+    s: &Section,
+    g: &Geometry<T>,
+    orbit: &Orbit,
+    o_r: &Vector3<f64>,
+) -> Dofs<T> {
+    let mut out = Dofs::zeros();
+    if !orbit.gravity {
+        return out;
+    }
+    let h = 3f64.sqrt() / 6.0;
+    for xi in [0.5 - h, 0.5 + h] {
+        let x = g.xa * T::c(1.0 - xi) + g.xb * T::c(xi);
+        let f = orbit.differential(o_r, &x) * (g.ell * T::c(0.5 * s.mu));
+        put(&mut out, 0, g.pt(&(f * T::c(1.0 - xi))));
+        put(&mut out, 1, g.pt(&(f * T::c(xi))));
+    }
+    out
+}
+
+/// The element's share of its velocity rows of `A K - f`: `M_e a + F_p - F_e - F_g`.
+pub fn rows<T: Real>(
+    s: &Section,
+    q: &Dofs<T>,
+    v: &Dofs<T>,
+    a: &Dofs<T>,
+    orbit: &Orbit,
+    o_r: &Vector3<f64>,
+) -> Dofs<T> {
+    let g = Geometry::new(q);
+    inertia(s, &g, a) + transport(s, &g, v) - elastic(s, &g) - gravity(s, &g, orbit, o_r)
+}
+
+/// Kinetic energy of the element's material (velocities are linear in `xi`).
+pub fn kinetic_energy(s: &Section, q: &Dofs<f64>, v: &Dofs<f64>) -> f64 {
+    0.5 * v.dot(&(mass_matrix(s, q) * v))
+}
+
+/// Material velocity `u = x_dot - d p_dot` at both nodes.
+pub fn node_material_velocities(q: &Dofs<f64>, v: &Dofs<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let g = Geometry::new(q);
+    (g.p(&v.as_slice()[0..4]), g.p(&v.as_slice()[4..8]))
+}
+
+/// Linear momentum and angular momentum (about `c`) of the element's material.
+pub fn momenta(
+    s: &Section,
+    q: &Dofs<f64>,
+    v: &Dofs<f64>,
+    c: &Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let g = Geometry::new(q);
+    let (ua, ub) = node_material_velocities(q, v);
+    let m = s.mu * g.ell;
+    let (ra, rb) = (g.xa - c, g.xb - c);
+    let lin = (ua + ub) * (0.5 * m);
+    let ang =
+        (ra.cross(&ua) / 3.0 + ra.cross(&ub) / 6.0 + rb.cross(&ua) / 6.0 + rb.cross(&ub) / 3.0) * m;
+    (lin, ang)
+}

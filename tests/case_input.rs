@@ -1,0 +1,999 @@
+//! Case input: the built-in cases A-J, reading and writing case TOML, `--set` overrides and
+//! validation. Every rejected input must say which field (dotted path) or file is at fault,
+//! and no input, however mangled, may panic the reader or the validator.
+
+use esail::case::*;
+use proptest::prelude::*;
+
+/// Case A as the issue specifies it (spin.control, tether.initial_elements and
+/// tether.prestretch left to their defaults).
+const CASE_A: &str = r#"
+name = "A"
+description = "constant-length tethers, validation"
+[hub]
+mass_kg = 400.0
+radius_m = 2.0
+height_m = 2.0
+[orbit]
+radius_au = 1.0
+mu_sun_m3ps2 = 1.3271244e20
+gravity = true
+[spin]
+rate_degps = [1.141e-5, 0.0, 0.48]
+kp = 1.0e6
+kd = 1.0e6
+[tether]
+count = 4
+anchors_m = [[2.0, 0.0, 0.0], [0.0, 2.0, 0.0], [-2.0, 0.0, 0.0], [0.0, -2.0, 0.0]]
+density_kgpm3 = 1440.0
+diameter_m = 7.38e-5
+youngs_modulus_pa = 7.0e10
+initial_length_m = 10.0
+remote_unit_mass_kg = 1.5
+initial_alpha_deg = [0.0, 0.0, 0.0, 0.0]
+initial_beta_deg = [0.0, 0.0, 0.0, 0.0]
+[deployment]
+speed_mps = 0.0
+split = false
+element_length_m = 20.0
+max_element_ratio = 1.65
+[thrust]
+force_n = 0.0
+[integrator]
+dt_s = 5.0e-4
+t_end_s = 750.0
+tolerance = 1.0e-10
+max_iterations = 100
+[output]
+interval_s = 0.5
+"#;
+
+fn case(name: &str) -> Case {
+    builtin(name).unwrap()
+}
+
+fn sets(items: &[&str]) -> Vec<String> {
+    items.iter().map(|s| s.to_string()).collect()
+}
+
+/// `case` with `items` set; panics if the overrides themselves are refused.
+fn with(name: &str, items: &[&str]) -> Case {
+    apply_sets(case(name), &sets(items)).unwrap()
+}
+
+/// Asserts that `case` fails validation with `Invalid` on `field`, and that the message names it.
+fn assert_invalid(case: &Case, field: &str) {
+    match validate(case) {
+        Err(e @ CaseError::Invalid { .. }) => {
+            assert!(
+                matches!(&e, CaseError::Invalid { field: f, .. } if f == field),
+                "wrong field in: {e}"
+            );
+            assert!(e.to_string().contains(field), "{e} does not name {field}");
+        }
+        other => panic!("expected Invalid on {field}, got {other:?}"),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Built-in cases
+
+#[test]
+fn builtin_names_are_a_to_j() {
+    assert_eq!(
+        builtin_names(),
+        ["A", "B", "C", "D", "E", "F", "G", "H", "I", "J"]
+    );
+}
+
+#[test]
+fn case_a_is_the_issue_contract() {
+    let parsed = from_toml_str(CASE_A, "CASE_A").unwrap();
+    assert_eq!(case("A"), parsed);
+    assert!(parsed.spin.control);
+    assert_eq!(parsed.tether.initial_elements, 1);
+    assert!(parsed.tether.prestretch);
+    assert!(parsed.jams.is_empty());
+}
+
+#[test]
+fn cases_b_to_j_follow_table_3() {
+    // name, v_deploy, thrust, split, jam
+    let table = [
+        ("B", 0.2, 0.0, false, false),
+        ("C", 0.2, 0.0, true, false),
+        ("D", 0.2, 0.005, false, false),
+        ("E", 0.2, 0.005, true, false),
+        ("F", 0.1, 0.005, true, false),
+        ("G", 0.4, 0.005, true, false),
+        ("H", 0.2, 0.010, true, false),
+        ("I", 0.2, 0.002, true, false),
+        ("J", 0.2, 0.005, true, true),
+    ];
+    let a = case("A");
+    for (name, speed, force, split, jam) in table {
+        let c = case(name);
+        assert_eq!(c.name, name);
+        assert!(!c.description.is_empty() && !c.description.contains('\n'));
+        assert_eq!(c.deployment.speed_mps, speed, "{name}");
+        assert_eq!(c.thrust.force_n, force, "{name}");
+        assert_eq!(c.deployment.split, split, "{name}");
+        if jam {
+            assert_eq!(
+                c.jams,
+                [Jam {
+                    tether: 1,
+                    time_s: 100.0
+                }]
+            );
+        } else {
+            assert!(c.jams.is_empty(), "{name}");
+        }
+        // Everything else is case A.
+        let mut same = c.clone();
+        same.name = a.name.clone();
+        same.description = a.description.clone();
+        same.deployment = a.deployment.clone();
+        same.thrust = a.thrust.clone();
+        same.jams.clear();
+        assert_eq!(same, a, "{name} differs from A beyond Table 3");
+        assert_eq!(c.deployment.element_length_m, 20.0);
+        assert_eq!(c.deployment.max_element_ratio, 1.65);
+    }
+    let descriptions: std::collections::BTreeSet<_> = builtin_names()
+        .iter()
+        .map(|n| case(n).description)
+        .collect();
+    assert_eq!(descriptions.len(), 10, "descriptions must differ");
+}
+
+#[test]
+fn builtin_names_ignore_letter_case() {
+    assert_eq!(case("e"), case("E"));
+    assert_eq!(case(" j "), case("J"));
+}
+
+#[test]
+fn unknown_builtin_lists_the_available_ones() {
+    let e = builtin("K").unwrap_err();
+    assert!(matches!(e, CaseError::UnknownCase { .. }));
+    let text = e.to_string();
+    assert!(text.contains('K') && text.contains("A, B, C"), "{text}");
+    assert!(builtin_toml("nope").is_err());
+}
+
+#[test]
+fn every_builtin_validates() {
+    for name in builtin_names() {
+        validate(&case(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Writing and reading back
+
+#[test]
+fn every_builtin_round_trips_through_toml() {
+    for name in builtin_names() {
+        let text = builtin_toml(name).unwrap();
+        assert_eq!(text, to_toml(&case(name)));
+        let back = from_toml_str(&text, name).unwrap_or_else(|e| panic!("{name}: {e}\n{text}"));
+        assert_eq!(back, case(name), "{name}");
+        assert!(!text.contains('#'), "builtin TOML is comment-free");
+    }
+}
+
+#[test]
+fn builtin_toml_is_complete() {
+    // Defaults are written out, so the text is the whole case.
+    let text = builtin_toml("J").unwrap();
+    for key in [
+        "control = true",
+        "initial_elements = 1",
+        "prestretch = true",
+        "gravity = true",
+        "[thrust]",
+        "[[jam]]",
+        "mu_sun_m3ps2 = 1.3271244e20",
+    ] {
+        assert!(text.contains(key), "missing {key:?} in\n{text}");
+    }
+}
+
+#[test]
+fn optional_fields_round_trip() {
+    let mut c = case("E");
+    c.output.checkpoint_interval_s = Some(10.0);
+    c.output.vtk_interval_s = Some(2.5);
+    c.tether.initial_alpha_deg = None;
+    c.tether.initial_beta_deg = Some(vec![1.0, -2.0, 3.5, 1e-300]);
+    c.description = "quote \" backslash \\ tab \t newline \n é".into();
+    c.spin.rate_degps = [f64::MIN_POSITIVE, -1e300, 0.1 + 0.2];
+    c.jams = vec![
+        Jam {
+            tether: 2,
+            time_s: 1.0,
+        },
+        Jam {
+            tether: 4,
+            time_s: 700.0,
+        },
+    ];
+    let back = from_toml_str(&to_toml(&c), "t").unwrap();
+    assert_eq!(back, c);
+}
+
+#[test]
+fn non_finite_values_are_written_and_read() {
+    let mut c = case("A");
+    c.thrust.force_n = f64::INFINITY;
+    c.hub.mass_kg = f64::NAN;
+    let back = from_toml_str(&to_toml(&c), "t").unwrap();
+    assert_eq!(back.thrust.force_n, f64::INFINITY);
+    assert!(back.hub.mass_kg.is_nan());
+    assert!(validate(&back).is_err());
+}
+
+/// The key schema used for suggestions and ordering lists exactly the fields of `schema.rs`:
+/// a case with every optional field present writes every key, and removing any one key the
+/// case needs is reported on that key.
+#[test]
+fn key_schema_matches_the_structs() {
+    let mut c = case("J");
+    c.output.checkpoint_interval_s = Some(1.0);
+    c.output.vtk_interval_s = Some(1.0);
+    let text = to_toml(&c);
+    let keys_written = text.lines().filter(|l| l.contains(" = ")).count();
+    // 2 top level + hub 3 + orbit 3 + spin 4 + tether 11 + deployment 4 + thrust 1
+    // + integrator 4 + output 3 + jam 2.
+    assert_eq!(keys_written, 37, "\n{text}");
+    // Serde and the key schema agree on what may be left out.
+    let lines: Vec<&str> = text.lines().collect();
+    for (i, line) in lines.iter().enumerate() {
+        let Some((key, _)) = line.split_once(" = ") else {
+            continue;
+        };
+        let without: String = lines
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| *j != i)
+            .map(|(_, l)| format!("{l}\n"))
+            .collect();
+        let optional = [
+            "description",
+            "gravity",
+            "control",
+            "initial_alpha_deg",
+            "initial_beta_deg",
+            "initial_elements",
+            "prestretch",
+            "checkpoint_interval_s",
+            "vtk_interval_s",
+        ];
+        match from_toml_str(&without, "t") {
+            Ok(_) => assert!(optional.contains(&key), "{key} is required by serde"),
+            Err(e) => {
+                assert!(!optional.contains(&key), "{key} optional, got {e}");
+                assert!(e.to_string().contains(key), "{e} does not name {key}");
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Reading errors
+
+#[test]
+fn malformed_toml_gives_line_and_column() {
+    let text = "name = \"A\"\n[hub]\nmass_kg = = 3\n";
+    match from_toml_str(text, "bad.toml").unwrap_err() {
+        e @ CaseError::Parse { .. } => {
+            let CaseError::Parse {
+                origin,
+                line,
+                column,
+                message,
+            } = &e
+            else {
+                unreachable!()
+            };
+            assert_eq!(origin, "bad.toml");
+            assert_eq!((*line, *column), (3, 11));
+            assert!(!message.is_empty());
+            let text = e.to_string();
+            assert!(
+                text.contains("bad.toml") && text.contains("line 3, column 11"),
+                "{text}"
+            );
+        }
+        other => panic!("expected Parse, got {other:?}"),
+    }
+}
+
+#[test]
+fn parse_error_columns_count_characters() {
+    let text = "description = \"ééé\" x\n";
+    let CaseError::Parse { line, column, .. } = from_toml_str(text, "t").unwrap_err() else {
+        panic!("expected a parse error");
+    };
+    assert_eq!(
+        (line, column),
+        (1, 21),
+        "the `x` after three two-byte characters"
+    );
+}
+
+#[test]
+fn duplicate_key_is_a_parse_error() {
+    let text = builtin_toml("A")
+        .unwrap()
+        .replace("radius_m = 2.0\n", "radius_m = 2.0\nradius_m = 3.0\n");
+    let CaseError::Parse { line, .. } = from_toml_str(&text, "t").unwrap_err() else {
+        panic!("expected a parse error");
+    };
+    assert_eq!(line, 7);
+}
+
+#[test]
+fn unknown_key_suggests_the_closest() {
+    let text = builtin_toml("A")
+        .unwrap()
+        .replace("density_kgpm3", "densty_kgpm3");
+    let e = from_toml_str(&text, "t").unwrap_err();
+    let CaseError::UnknownKey {
+        key,
+        section,
+        suggestion,
+    } = &e
+    else {
+        panic!("expected UnknownKey, got {e:?}");
+    };
+    assert_eq!(key, "densty_kgpm3");
+    assert_eq!(section, "tether");
+    assert_eq!(suggestion.as_deref(), Some("density_kgpm3"));
+    let text = e.to_string();
+    assert!(text.contains("densty_kgpm3") && text.contains("[tether]"));
+    assert!(text.contains("did you mean `density_kgpm3`"), "{text}");
+}
+
+#[test]
+fn unknown_keys_in_every_place() {
+    let a = builtin_toml("A").unwrap();
+    let j = builtin_toml("J").unwrap();
+    let cases = [
+        (
+            a.replace("[tether]", "[tethr]"),
+            "tethr",
+            "",
+            Some("tether"),
+        ),
+        (a.replace("name = ", "nme = "), "nme", "", Some("name")),
+        (
+            j.replace("time_s = 100.0", "tme_s = 100.0"),
+            "tme_s",
+            "jam",
+            Some("time_s"),
+        ),
+        (a.replace("mass_kg", "mass"), "mass", "hub", Some("mass_kg")),
+        (
+            a.replace("[output]", "[output]\nfrobnicate = 1"),
+            "frobnicate",
+            "output",
+            None,
+        ),
+    ];
+    for (text, want_key, want_section, want_suggestion) in cases {
+        match from_toml_str(&text, "t") {
+            Err(CaseError::UnknownKey {
+                key,
+                section,
+                suggestion,
+            }) => {
+                assert_eq!(key, want_key);
+                assert_eq!(section, want_section);
+                assert_eq!(suggestion.as_deref(), want_suggestion, "{key}");
+            }
+            other => panic!("{want_key}: expected UnknownKey, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn wrong_types_name_the_field() {
+    let a = builtin_toml("A").unwrap();
+    let cases = [
+        (a.replace("count = 4", "count = 4.0"), "tether.count"),
+        (a.replace("count = 4", "count = -4"), "tether.count"),
+        (a.replace("count = 4", "count = \"4\""), "tether.count"),
+        (
+            a.replace("mass_kg = 400.0", "mass_kg = \"heavy\""),
+            "hub.mass_kg",
+        ),
+        (a.replace("gravity = true", "gravity = 1"), "orbit.gravity"),
+        (a.replace("name = \"A\"", "name = 3"), "name"),
+        (
+            a.replace("[1.141e-5, 0.0, 0.48]", "[0.0, 0.48]"),
+            "spin.rate_degps",
+        ),
+        (
+            a.replace("[1.141e-5, 0.0, 0.48]", "[0.0, true, 0.48]"),
+            "spin.rate_degps[1]",
+        ),
+        (
+            a.replace("[[2.0, 0.0, 0.0],", "[[2.0, 0.0],"),
+            "tether.anchors_m[0]",
+        ),
+        (
+            a.replace("max_iterations = 100", "max_iterations = 1e2"),
+            "integrator.max_iterations",
+        ),
+        (
+            a.replace("[thrust]\nforce_n = 0.0\n", "")
+                .replace("name = \"A\"\n", "name = \"A\"\nthrust = 3\n"),
+            "thrust",
+        ),
+        (a.replace("mass_kg = 400.0\n", ""), "hub.mass_kg"),
+        (
+            a.replace(
+                "[hub]\nmass_kg = 400.0\nradius_m = 2.0\nheight_m = 2.0\n",
+                "",
+            ),
+            "hub",
+        ),
+    ];
+    for (text, field) in cases {
+        match from_toml_str(&text, "t") {
+            Err(e @ CaseError::Invalid { .. }) => {
+                assert!(
+                    matches!(&e, CaseError::Invalid { field: f, .. } if f == field),
+                    "{e}"
+                );
+                assert!(e.to_string().starts_with(field), "{e}");
+            }
+            other => panic!("{field}: expected Invalid, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn integers_are_accepted_for_floats() {
+    let text = builtin_toml("A")
+        .unwrap()
+        .replace("mass_kg = 400.0", "mass_kg = 400");
+    assert_eq!(from_toml_str(&text, "t").unwrap().hub.mass_kg, 400.0);
+}
+
+#[test]
+fn thrust_section_may_be_left_out() {
+    let text = builtin_toml("A")
+        .unwrap()
+        .replace("[thrust]\nforce_n = 0.0\n", "");
+    assert_eq!(from_toml_str(&text, "t").unwrap().thrust.force_n, 0.0);
+}
+
+#[test]
+fn load_reads_files_and_names_missing_ones() {
+    let dir = std::env::temp_dir().join(format!("esail-case-input-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = dir.join("good.toml");
+    std::fs::write(&good, builtin_toml("D").unwrap()).unwrap();
+    assert_eq!(load(&good).unwrap(), case("D"));
+    assert_eq!(
+        resolve(CaseSource::File(good.clone()), &sets(&["name=D2"]))
+            .unwrap()
+            .name,
+        "D2"
+    );
+
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "name = \"x\"\n[hub\n").unwrap();
+    let e = load(&bad).unwrap_err();
+    assert!(matches!(e, CaseError::Parse { line: 2, .. }), "{e:?}");
+    assert!(e.to_string().contains("bad.toml"), "{e}");
+
+    let missing = dir.join("missing.toml");
+    let e = load(&missing).unwrap_err();
+    assert!(matches!(e, CaseError::Io { .. }));
+    assert!(e.to_string().contains("missing.toml"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+// ---------------------------------------------------------------------------------------------
+// --set
+
+#[test]
+fn set_good_values() {
+    let c = with(
+        "A",
+        &[
+            "tether.density_kgpm3=1.44",
+            "spin.rate_degps=[0,0,0.5]",
+            "name=\"x\"",
+            "description=two words",
+            "hub.mass_kg = 500",
+            "orbit.gravity=false",
+            "tether.initial_elements=8",
+            "output.vtk_interval_s=2.0",
+            "tether.initial_alpha_deg=[1.0, 2.0, 3.0, 4.0]",
+            "jam=[{tether=1,time_s=100.0}]",
+        ],
+    );
+    assert_eq!(c.tether.density_kgpm3, 1.44);
+    assert_eq!(c.spin.rate_degps, [0.0, 0.0, 0.5]);
+    assert_eq!(c.name, "x");
+    assert_eq!(c.description, "two words");
+    assert_eq!(c.hub.mass_kg, 500.0);
+    assert!(!c.orbit.gravity);
+    assert_eq!(c.tether.initial_elements, 8);
+    assert_eq!(c.output.vtk_interval_s, Some(2.0));
+    assert_eq!(c.tether.initial_alpha_deg, Some(vec![1.0, 2.0, 3.0, 4.0]));
+    assert_eq!(
+        c.jams,
+        [Jam {
+            tether: 1,
+            time_s: 100.0
+        }]
+    );
+    validate(&c).unwrap();
+}
+
+#[test]
+fn set_bare_word_is_a_string_and_later_sets_win() {
+    assert_eq!(with("A", &["name=run7"]).name, "run7");
+    assert_eq!(with("A", &["name=a", "name=b"]).name, "b");
+    assert_eq!(with("B", &[]), case("B"));
+}
+
+#[test]
+fn set_whole_section() {
+    let c = with("A", &["hub={mass_kg=1.0, radius_m=1.0, height_m=3.0}"]);
+    assert_eq!(c.hub.height_m, 3.0);
+    assert_eq!(with("J", &["jam=[]"]).jams, []);
+}
+
+#[test]
+fn set_bad_paths_and_values() {
+    // (argument, text the message must contain)
+    let cases = [
+        ("tether.densty_kgpm3=1", "tether.density_kgpm3"),
+        ("tethr.count=3", "tether.count"),
+        ("nonsense", "KEY=VALUE"),
+        ("=3", "dotted key"),
+        ("hub..mass_kg=3", "dotted key"),
+        ("hub.mass_kg.x=1", "hub.mass_kg"),
+        ("jam.tether=1", "jam=[{tether=1,time_s=100.0}]"),
+        ("tether.count=four", "tether.count"),
+        ("tether.count=4.5", "tether.count"),
+        ("hub.mass_kg=heavy", "hub.mass_kg"),
+        ("spin.rate_degps=[1,2]", "spin.rate_degps"),
+        ("spin.control=yes", "spin.control"),
+        ("hub=3", "hub"),
+        ("hub={mass_kg=1.0}", "hub.radius_m"),
+        ("jam=[{tether=1,tim_s=3.0}]", "time_s"),
+        ("jam=[3]", "jam[0]"),
+        ("output.interval_s=[1]", "output.interval_s"),
+    ];
+    for (arg, needle) in cases {
+        match apply_sets(case("A"), &sets(&[arg])) {
+            Err(e @ CaseError::BadSet { .. }) => {
+                let text = e.to_string();
+                assert!(text.contains(arg), "{text:?} does not quote {arg:?}");
+                assert!(
+                    text.contains(needle),
+                    "{text:?} does not contain {needle:?}"
+                );
+            }
+            other => panic!("{arg}: expected BadSet, got {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn set_error_names_the_failing_argument() {
+    let e = apply_sets(case("A"), &sets(&["name=ok", "hub.mas_kg=1"])).unwrap_err();
+    let CaseError::BadSet { arg, .. } = &e else {
+        panic!("{e:?}")
+    };
+    assert_eq!(arg, "hub.mas_kg=1");
+    assert!(e.to_string().contains("hub.mass_kg"), "{e}");
+}
+
+#[test]
+fn resolve_loads_sets_and_validates() {
+    let c = resolve(
+        CaseSource::Builtin("e".into()),
+        &sets(&["thrust.force_n=0.004"]),
+    )
+    .unwrap();
+    assert_eq!(c.thrust.force_n, 0.004);
+    assert_eq!(c.name, "E");
+    let e = resolve(CaseSource::Builtin("A".into()), &sets(&["hub.mass_kg=-1"])).unwrap_err();
+    assert!(e.to_string().contains("hub.mass_kg"), "{e}");
+    assert!(matches!(
+        resolve(CaseSource::Builtin("Q".into()), &[]),
+        Err(CaseError::UnknownCase { .. })
+    ));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Validation: each rule, one bad value, the message names the field
+
+#[test]
+fn each_rule_rejects_a_bad_value_naming_the_field() {
+    // (base case, overrides, field named)
+    let cases: &[(&str, &[&str], &str)] = &[
+        ("A", &["hub.mass_kg=0"], "hub.mass_kg"),
+        ("A", &["hub.mass_kg=nan"], "hub.mass_kg"),
+        ("A", &["hub.radius_m=-2"], "hub.radius_m"),
+        ("A", &["hub.height_m=inf"], "hub.height_m"),
+        ("A", &["orbit.radius_au=0"], "orbit.radius_au"),
+        ("A", &["orbit.mu_sun_m3ps2=-1e20"], "orbit.mu_sun_m3ps2"),
+        ("A", &["spin.rate_degps=[0,nan,0.48]"], "spin.rate_degps[1]"),
+        ("A", &["spin.kp=-1"], "spin.kp"),
+        ("A", &["spin.kd=-inf"], "spin.kd"),
+        ("A", &["tether.count=0"], "tether.count"),
+        ("A", &["tether.count=3"], "tether.anchors_m"),
+        (
+            "A",
+            &["tether.anchors_m=[[2,0,0],[0,2,0],[-2,0,0],[0,0,2]]"],
+            "tether.anchors_m[3]",
+        ),
+        (
+            "A",
+            &["tether.anchors_m=[[2,0,0],[0,2,0],[2,0,0],[0,-2,0]]"],
+            "tether.anchors_m[2]",
+        ),
+        (
+            "A",
+            &["tether.anchors_m=[[2,0,0],[0,2,0],[-2,0,nan],[0,-2,0]]"],
+            "tether.anchors_m[2][2]",
+        ),
+        ("A", &["tether.density_kgpm3=0"], "tether.density_kgpm3"),
+        ("A", &["tether.diameter_m=-7e-5"], "tether.diameter_m"),
+        (
+            "A",
+            &["tether.youngs_modulus_pa=0"],
+            "tether.youngs_modulus_pa",
+        ),
+        (
+            "A",
+            &["tether.initial_length_m=0"],
+            "tether.initial_length_m",
+        ),
+        (
+            "A",
+            &["tether.remote_unit_mass_kg=0"],
+            "tether.remote_unit_mass_kg",
+        ),
+        (
+            "A",
+            &["tether.initial_alpha_deg=[0,0,0]"],
+            "tether.initial_alpha_deg",
+        ),
+        (
+            "A",
+            &["tether.initial_alpha_deg=[0,90,0,0]"],
+            "tether.initial_alpha_deg[1]",
+        ),
+        (
+            "A",
+            &["tether.initial_beta_deg=[0,0,-90,0]"],
+            "tether.initial_beta_deg[2]",
+        ),
+        (
+            "A",
+            &["tether.initial_beta_deg=[0,0,0,nan]"],
+            "tether.initial_beta_deg[3]",
+        ),
+        (
+            "A",
+            &["tether.initial_elements=0"],
+            "tether.initial_elements",
+        ),
+        (
+            "A",
+            &["tether.initial_elements=10001"],
+            "tether.initial_elements",
+        ),
+        ("A", &["deployment.speed_mps=nan"], "deployment.speed_mps"),
+        (
+            "A",
+            &["deployment.element_length_m=0"],
+            "deployment.element_length_m",
+        ),
+        (
+            "A",
+            &["deployment.max_element_ratio=1.0"],
+            "deployment.max_element_ratio",
+        ),
+        ("A", &["thrust.force_n=inf"], "thrust.force_n"),
+        ("A", &["integrator.dt_s=0"], "integrator.dt_s"),
+        ("A", &["integrator.t_end_s=-1"], "integrator.t_end_s"),
+        (
+            "A",
+            &[
+                "integrator.dt_s=2",
+                "integrator.t_end_s=1",
+                "output.interval_s=2",
+            ],
+            "integrator.dt_s",
+        ),
+        ("A", &["integrator.tolerance=0"], "integrator.tolerance"),
+        (
+            "A",
+            &["integrator.max_iterations=0"],
+            "integrator.max_iterations",
+        ),
+        ("A", &["output.interval_s=1e-4"], "output.interval_s"),
+        (
+            "A",
+            &["output.checkpoint_interval_s=1e-5"],
+            "output.checkpoint_interval_s",
+        ),
+        ("A", &["output.vtk_interval_s=nan"], "output.vtk_interval_s"),
+        ("J", &["jam=[{tether=0,time_s=100.0}]"], "jam[0].tether"),
+        ("J", &["jam=[{tether=5,time_s=100.0}]"], "jam[0].tether"),
+        (
+            "J",
+            &["jam=[{tether=1,time_s=1.0},{tether=2,time_s=0.0}]"],
+            "jam[1].time_s",
+        ),
+        ("J", &["jam=[{tether=1,time_s=750.0}]"], "jam[0].time_s"),
+        ("J", &["jam=[{tether=1,time_s=nan}]"], "jam[0].time_s"),
+        ("A", &["name=\"\""], "name"),
+        ("A", &["name=\"a/b\""], "name"),
+        ("A", &["name=\"a b\""], "name"),
+        ("A", &["name=\"..\""], "name"),
+        ("A", &["name=\"é\""], "name"),
+    ];
+    for (base, overrides, field) in cases {
+        assert_invalid(&with(base, overrides), field);
+    }
+}
+
+#[test]
+fn retrieval_is_refused_by_name() {
+    let c = with("B", &["deployment.speed_mps=-0.2"]);
+    assert_eq!(
+        validate(&c).unwrap_err().to_string(),
+        "deployment.speed_mps: retrieval (negative speed) is not supported"
+    );
+}
+
+#[test]
+fn boundary_values_that_are_allowed() {
+    let c = with(
+        "J",
+        &[
+            "spin.kp=0",
+            "spin.kd=0",
+            "deployment.speed_mps=0",
+            "thrust.force_n=-0.01",
+            "integrator.dt_s=750",
+            "output.interval_s=750",
+            "integrator.max_iterations=1",
+            "tether.initial_elements=10000",
+            "tether.initial_alpha_deg=[89.9,-89.9,0,0]",
+            "tether.anchors_m=[[2,0,5],[0,2,-1],[-2,0,0],[0,1e-6,0]]",
+            "jam=[{tether=4,time_s=749.9}]",
+            "name=\"Run_1.v-2\"",
+        ],
+    );
+    validate(&c).unwrap();
+}
+
+// ---------------------------------------------------------------------------------------------
+// No input panics
+
+/// One edit of a case file's text.
+#[derive(Debug, Clone)]
+enum Edit {
+    /// Overwrite the byte at this (wrapped) position with an ASCII character.
+    Replace(usize, u8),
+    Insert(usize, u8),
+    Delete(usize),
+    DeleteLine(usize),
+    /// Swap the values of two `key = value` lines.
+    SwapValues(usize, usize),
+}
+
+/// ASCII characters that matter to TOML, so that edits make interesting near-misses.
+const INTERESTING: &[u8] = b"[]{}=\".,#'\n 0123456789-+_eE.aznif";
+
+fn edit() -> impl Strategy<Value = Edit> {
+    let ch = prop::sample::select(INTERESTING);
+    prop_oneof![
+        (any::<usize>(), ch.clone()).prop_map(|(i, c)| Edit::Replace(i, c)),
+        (any::<usize>(), ch).prop_map(|(i, c)| Edit::Insert(i, c)),
+        any::<usize>().prop_map(Edit::Delete),
+        any::<usize>().prop_map(Edit::DeleteLine),
+        (any::<usize>(), any::<usize>()).prop_map(|(i, j)| Edit::SwapValues(i, j)),
+    ]
+}
+
+fn apply_edit(text: &str, edit: &Edit) -> String {
+    // The builtin text is ASCII and every edit keeps it so: byte edits are safe.
+    let mut bytes = text.as_bytes().to_vec();
+    match *edit {
+        Edit::Replace(i, c) if !bytes.is_empty() => {
+            let n = bytes.len();
+            bytes[i % n] = c;
+        }
+        Edit::Insert(i, c) => bytes.insert(i % (bytes.len() + 1), c),
+        Edit::Delete(i) if !bytes.is_empty() => {
+            let n = bytes.len();
+            bytes.remove(i % n);
+        }
+        Edit::DeleteLine(i) => {
+            let mut lines: Vec<&str> = text.lines().collect();
+            if !lines.is_empty() {
+                let n = lines.len();
+                lines.remove(i % n);
+            }
+            return lines.join("\n");
+        }
+        Edit::SwapValues(i, j) => {
+            let mut lines: Vec<String> = text.lines().map(String::from).collect();
+            let assigns: Vec<usize> = (0..lines.len())
+                .filter(|&k| lines[k].contains(" = "))
+                .collect();
+            if !assigns.is_empty() {
+                let (a, b) = (assigns[i % assigns.len()], assigns[j % assigns.len()]);
+                let (ka, va) = lines[a]
+                    .split_once(" = ")
+                    .map(|(k, v)| (k.to_string(), v.to_string()))
+                    .unwrap();
+                let (kb, vb) = lines[b]
+                    .split_once(" = ")
+                    .map(|(k, v)| (k.to_string(), v.to_string()))
+                    .unwrap();
+                lines[a] = format!("{ka} = {vb}");
+                lines[b] = format!("{kb} = {va}");
+            }
+            return lines.join("\n");
+        }
+        _ => {}
+    }
+    String::from_utf8(bytes).expect("edits keep the text ASCII")
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    /// Mangled case files are read and validated without panicking; an error always has a
+    /// message, and a parse error a position inside the text.
+    #[test]
+    fn mangled_case_text_never_panics(
+        name in prop::sample::select(builtin_names()),
+        edits in prop::collection::vec(edit(), 1..6),
+    ) {
+        let mut text = builtin_toml(name).unwrap();
+        for e in &edits {
+            text = apply_edit(&text, e);
+        }
+        match from_toml_str(&text, "mangled") {
+            Ok(case) => {
+                let _ = validate(&case);
+                // What was read is written back and read again to the same case.
+                if !has_nan(&case) {
+                    prop_assert_eq!(from_toml_str(&to_toml(&case), "again").unwrap(), case);
+                }
+            }
+            Err(e) => {
+                prop_assert!(!e.to_string().is_empty());
+                if let CaseError::Parse { line, column, .. } = e {
+                    prop_assert!(line >= 1 && line <= text.lines().count() + 1);
+                    prop_assert!(column >= 1);
+                }
+            }
+        }
+    }
+
+    /// Any f64, finite or not, set into any numeric key is either accepted or refused with an
+    /// error, never a panic.
+    #[test]
+    fn random_numbers_in_numeric_keys_never_panic(
+        name in prop::sample::select(builtin_names()),
+        picks in prop::collection::vec(
+            (prop::sample::select(NUMERIC_KEYS), number()),
+            1..4,
+        ),
+    ) {
+        let overrides: Vec<String> = picks
+            .iter()
+            .map(|(key, x)| format!("{key}={}", toml_number(*x, key)))
+            .collect();
+        match apply_sets(case(name), &overrides) {
+            Ok(c) => {
+                if let Err(e) = validate(&c) {
+                    prop_assert!(matches!(e, CaseError::Invalid { .. }), "{:?}", e);
+                }
+            }
+            Err(e) => prop_assert!(matches!(e, CaseError::BadSet { .. }), "{:?}", e),
+        }
+    }
+}
+
+fn has_nan(case: &Case) -> bool {
+    to_toml(case).contains("nan")
+}
+
+/// Every key that holds numbers (arrays included).
+const NUMERIC_KEYS: &[&str] = &[
+    "hub.mass_kg",
+    "hub.radius_m",
+    "hub.height_m",
+    "orbit.radius_au",
+    "orbit.mu_sun_m3ps2",
+    "spin.rate_degps",
+    "spin.kp",
+    "spin.kd",
+    "tether.count",
+    "tether.anchors_m",
+    "tether.density_kgpm3",
+    "tether.diameter_m",
+    "tether.youngs_modulus_pa",
+    "tether.initial_length_m",
+    "tether.remote_unit_mass_kg",
+    "tether.initial_alpha_deg",
+    "tether.initial_beta_deg",
+    "tether.initial_elements",
+    "deployment.speed_mps",
+    "deployment.element_length_m",
+    "deployment.max_element_ratio",
+    "thrust.force_n",
+    "integrator.dt_s",
+    "integrator.t_end_s",
+    "integrator.tolerance",
+    "integrator.max_iterations",
+    "output.interval_s",
+    "output.checkpoint_interval_s",
+    "output.vtk_interval_s",
+];
+
+/// Ordinary, tiny, huge, negative, zero and non-finite numbers.
+fn number() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        -1e3..1e3f64,
+        any::<f64>(),
+        prop::sample::select(vec![
+            0.0,
+            -0.0,
+            1.0,
+            4.0,
+            -1.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            1e300,
+            -1e300,
+            5e-324,
+            9.3e18,
+        ]),
+    ]
+}
+
+/// `x` as a TOML value for `key`: an integer where it is integral (so integer keys can take
+/// it), an array of 3 for vectors, an array of arrays for the anchors.
+fn toml_number(x: f64, key: &str) -> String {
+    let scalar = if x.is_nan() {
+        "nan".to_string()
+    } else if x.is_infinite() {
+        if x > 0.0 { "inf" } else { "-inf" }.to_string()
+    } else if x.fract() == 0.0 && x.abs() < 1e19 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:e}")
+    };
+    match key {
+        "spin.rate_degps" => format!("[{scalar}, 0.0, 0.48]"),
+        "tether.initial_alpha_deg" | "tether.initial_beta_deg" => {
+            format!("[{scalar}, 0.0, 0.0, 0.0]")
+        }
+        "tether.anchors_m" => format!("[[{scalar}, 0, 0], [0, 2, 0], [-2, 0, 0], [0, -2, 0]]"),
+        _ => scalar,
+    }
+}
