@@ -186,6 +186,7 @@ mod tests {
         let eps = s[1] / ell - 1.0;
         let rb = r_a + s[1];
         let rhs = w * w * (m * rb + sec.mu * ell * (r_a / 6.0 + rb / 3.0));
-        assert!((sec.ea * eps - rhs).abs() <= 1e-14 * rhs);
+        // eps = s / ell - 1 loses ~10 digits to cancellation at eps ~ 4e-6.
+        assert!((sec.ea * eps - rhs).abs() <= 1e-9 * rhs);
     }
 }

@@ -106,19 +106,25 @@ impl Simulation {
     }
 
     pub fn observe(&self) -> Observation {
-        let lam = self.stage_mean_multipliers();
+        let lam = self.multipliers_at_fraction(1.0);
         observe(&self.model, self.t, &self.z, &lam)
     }
 
-    /// Mean of the last step's two stage multipliers (the step's multiplier, to O(dt^2)).
-    fn stage_mean_multipliers(&self) -> Vec<f64> {
+    /// The last step's multipliers, extrapolated linearly from its two stage values to a
+    /// fraction `theta` of the step (1: its end).
+    fn multipliers_at_fraction(&self, theta: f64) -> Vec<f64> {
+        use crate::integrate::gauss_legendre::C;
         let (nz, nl) = (self.model.layout.n_z, self.model.layout.n_lam);
         let s = self.integrator.last_stages();
         if s.len() != 2 * (nz + nl) {
             return Vec::new();
         }
+        let w = (theta - C[0]) / (C[1] - C[0]);
         (0..nl)
-            .map(|m| 0.5 * (s[2 * nz + m] + s[2 * nz + nl + m]))
+            .map(|m| {
+                let (a, b) = (s[2 * nz + m], s[2 * nz + nl + m]);
+                a + w * (b - a)
+            })
             .collect()
     }
 
@@ -197,9 +203,9 @@ impl Simulation {
             message: String::new(),
         };
         let mut win = Window::default();
-        let obs = self.observe();
-        out.constraint_residual_max = obs.constraint_residual();
-        sink.row(&self.model, &obs, &win)?;
+        // The row at t = 0 waits for the first step: its stage multipliers, extrapolated back
+        // to t = 0, give the initial drum force.
+        let mut first = Some(self.observe());
         let mut next_row = 1u64;
         while !self.done() {
             match self.step() {
@@ -222,6 +228,15 @@ impl Simulation {
                     break;
                 }
             }
+            if let Some(mut obs) = first.take() {
+                let lam = self.multipliers_at_fraction(0.0);
+                for (j, t) in obs.tethers.iter_mut().enumerate() {
+                    let lo = self.model.layout.lam_off[j];
+                    t.drum_force = lam.get(lo + 3).copied().unwrap_or(f64::NAN);
+                }
+                out.constraint_residual_max = obs.constraint_residual();
+                sink.row(&self.model, &obs, &Window::default())?;
+            }
             let row_due = self.t >= next_row as f64 * self.interval - 1e-9 * self.dt;
             if row_due || self.done() {
                 let obs = self.observe();
@@ -234,6 +249,10 @@ impl Simulation {
                 }
             }
             sink.progress(self.t, 0.0);
+        }
+        if let Some(obs) = first.take() {
+            // The first step failed: the initial row still belongs in the output.
+            sink.row(&self.model, &obs, &win)?;
         }
         out.t_final = self.t;
         out.steps = self.steps;

@@ -71,7 +71,8 @@ pub struct Spin {
     /// Derivative gain (diagonal), >= 0.
     pub kd: f64,
     /// `false`: control torque identically zero (closed system, for conservation checks).
-    /// Zero gains alone still leave the computed-torque feed-forward.
+    /// `kp = kd = 0` also switches the controller off (`M_c = 0`, feed-forward included), as
+    /// the case-file contract says; any other gains keep the full computed-torque law.
     #[serde(default = "yes")]
     pub control: bool,
 }

@@ -241,3 +241,133 @@ impl GaussLegendre {
         Ok(StepReport { newton: rep })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::newton::JacobianPolicy;
+
+    /// Planar pendulum of unit length in Cartesian coordinates, index 2: the constraint
+    /// `x vx + y vy = 0` at velocity level, its reaction `-(x, y) lambda`.
+    struct Pendulum;
+
+    const G: f64 = 9.81;
+
+    impl Dae for Pendulum {
+        fn n_states(&self) -> usize {
+            4
+        }
+        fn n_multipliers(&self) -> usize {
+            1
+        }
+        fn structure(&self) -> u64 {
+            1
+        }
+        fn residual(&self, _t: f64, z: &[f64], k: &[f64], l: &[f64], r: &mut [f64]) {
+            r[0] = k[0] - z[2];
+            r[1] = k[1] - z[3];
+            r[2] = k[2] + z[0] * l[0];
+            r[3] = k[3] + G + z[1] * l[0];
+            r[4] = z[0] * z[2] + z[1] * z[3];
+        }
+        fn jacobian(&self, _t: f64, z: &[f64], _k: &[f64], l: &[f64], j: &mut StageJacobian) {
+            j.clear();
+            for i in 0..4 {
+                j.dk.push(i, i, 1.0);
+            }
+            j.dz.push(0, 2, -1.0);
+            j.dz.push(1, 3, -1.0);
+            j.dz.push(2, 0, l[0]);
+            j.dz.push(3, 1, l[0]);
+            j.dl.push(2, 0, z[0]);
+            j.dl.push(3, 0, z[1]);
+            for i in 0..4 {
+                j.dz.push(4, i, z[(i + 2) % 4]);
+            }
+        }
+    }
+
+    #[test]
+    fn newton_matrix_is_the_derivative_of_the_stage_residual() {
+        let z0 = [0.6, -0.8, 1.2, 0.9];
+        let x: Vec<f64> = (0..10).map(|i| 0.1 * (i as f64 + 1.0).sin()).collect();
+        let mut ws = Workspace::default();
+        let mut sys = StageSystem {
+            dae: &Pendulum,
+            t: 0.0,
+            dt: 0.05,
+            z0: &z0,
+            ws: &mut ws,
+        };
+        sys.refresh(&x).unwrap();
+        let nj = sys.ws.newton_jac.clone();
+        let mut dense = [[0.0; 10]; 10];
+        for n in 0..nj.len() {
+            dense[nj.rows[n]][nj.cols[n]] += nj.vals[n];
+        }
+        let (mut gp, mut gm) = ([0.0; 10], [0.0; 10]);
+        for c in 0..10 {
+            let h = 1e-6;
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[c] += h;
+            xm[c] -= h;
+            sys.residual(&xp, &mut gp);
+            sys.residual(&xm, &mut gm);
+            for r in 0..10 {
+                let fd = (gp[r] - gm[r]) / (2.0 * h);
+                assert!(
+                    (fd - dense[r][c]).abs() < 1e-8,
+                    "({r}, {c}): {fd} vs {}",
+                    dense[r][c]
+                );
+            }
+        }
+    }
+
+    fn pendulum(dt: f64, t_end: f64, policy: JacobianPolicy) -> [f64; 4] {
+        let mut z = [1.0, 0.0, 0.0, 0.0];
+        let settings = Settings {
+            tolerance: 1e-14,
+            policy,
+            ..Settings::default()
+        };
+        let mut gl = GaussLegendre::new(settings);
+        let n = (t_end / dt).round() as usize;
+        for i in 0..n {
+            gl.step(&Pendulum, i as f64 * dt, dt, &mut z).unwrap();
+        }
+        z
+    }
+
+    #[test]
+    fn fourth_order_in_the_positions() {
+        let reference = pendulum(1e-4, 1.0, JacobianPolicy::Full);
+        let err = |dt| {
+            let z = pendulum(dt, 1.0, JacobianPolicy::Full);
+            ((z[0] - reference[0]).powi(2) + (z[1] - reference[1]).powi(2)).sqrt()
+        };
+        let (e1, e2) = (err(0.02), err(0.01));
+        let order = (e1 / e2).log2();
+        assert!(
+            order > 3.7 && order < 4.5,
+            "observed order {order} ({e1:e}, {e2:e})"
+        );
+    }
+
+    #[test]
+    fn reused_factorisation_gives_the_reference_trajectory() {
+        let a = pendulum(0.01, 2.0, JacobianPolicy::Full);
+        let b = pendulum(0.01, 2.0, JacobianPolicy::Reuse);
+        for i in 0..4 {
+            assert!((a[i] - b[i]).abs() < 1e-11, "{a:?} vs {b:?}");
+        }
+    }
+
+    #[test]
+    fn pendulum_energy_and_length_are_kept() {
+        let z = pendulum(0.01, 10.0, JacobianPolicy::Reuse);
+        let energy = 0.5 * (z[2] * z[2] + z[3] * z[3]) + G * z[1];
+        assert!(energy.abs() < 1e-6, "energy drift {energy:e}");
+        assert!((z[0].hypot(z[1]) - 1.0).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,52 @@
+//! A closed system (no gravity, no control torque, no thrust, drums at rest) conserves its
+//! angular momentum and linear momentum; 2-stage Gauss-Legendre is symplectic, so its energy
+//! error stays bounded; and the constraints hold at step ends (C_2, C_3 to the Newton
+//! tolerance, C_1 to the O(dt^5) quadrature error of the anchor motion).
+
+mod common;
+
+use common::{case, closed};
+use esail::sim::Simulation;
+
+#[test]
+fn closed_sail_conserves_momenta_and_energy_over_ten_thousand_steps() {
+    let mut c = closed(case("A"));
+    // Excite in-plane and out-of-plane libration and the hub's reaction to it.
+    c.tether.initial_elements = 2;
+    c.tether.initial_alpha_deg = Some(vec![8.0, -5.0, 3.0, 0.0]);
+    c.tether.initial_beta_deg = Some(vec![2.0, 0.0, -4.0, 1.0]);
+    c.integrator.dt_s = 2e-3;
+    c.integrator.tolerance = 1e-13;
+    let mut sim = Simulation::new(&c);
+    let o0 = sim.observe();
+    let (l0, p_scale, e0) = (o0.angular_momentum, o0.momentum.norm().max(1e-3), o0.energy);
+    let (mut dl, mut dp, mut de, mut c1, mut c23) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let mut alpha_range = (f64::MAX, f64::MIN);
+    for _ in 0..10_000 {
+        sim.step().expect("step converges");
+        let o = sim.observe();
+        dl = dl.max((o.angular_momentum - l0).norm() / l0.norm());
+        dp = dp.max((o.momentum - o0.momentum).norm() / p_scale);
+        de = de.max((o.energy - e0).abs() / e0);
+        c1 = c1.max(o.anchor_residual);
+        c23 = c23.max(o.material_residual);
+        alpha_range = (
+            alpha_range.0.min(o.tethers[0].alpha),
+            alpha_range.1.max(o.tethers[0].alpha),
+        );
+    }
+    // The test is only meaningful if something moved.
+    assert!(
+        alpha_range.1 - alpha_range.0 > 1e-4,
+        "no libration: {alpha_range:?}"
+    );
+    eprintln!("dL {dl:e} dP {dp:e} dE {de:e} C1 {c1:e} C23 {c23:e} alpha {alpha_range:?}");
+    assert!(dl <= 1e-10, "angular momentum drift {dl:e}");
+    assert!(dp <= 1e-10, "linear momentum drift {dp:e}");
+    assert!(de <= 1e-8, "energy error {de:e}");
+    assert!(c1 <= 1e-9, "anchor constraint residual {c1:e} m");
+    assert!(
+        c23 <= 1e-9,
+        "material-coordinate constraint residual {c23:e} m"
+    );
+}

@@ -1,0 +1,195 @@
+//! The NPFEM-ALE element against MODEL.md section 4, checked independently: the material
+//! acceleration of points of a moving-`p` element by finite differences of their positions,
+//! D'Alembert's principle integrated by quadrature, and the elastic force as `-dU/dX`.
+
+#![allow(clippy::needless_range_loop)]
+
+use esail::tether::element::{self, Dofs, Geometry, Section};
+use nalgebra::{SMatrix, Vector3};
+
+const SEC: Section = Section {
+    mu: 6.16e-6,
+    ea: 299.4,
+};
+
+/// Smooth node trajectories `(x_a, p_a, x_b, p_b)(t)` with both material coordinates moving.
+fn q_at(t: f64) -> Dofs<f64> {
+    Dofs::from_column_slice(&[
+        2.0 + 0.3 * t.sin(),
+        0.1 * t * t,
+        -0.2 * (2.0 * t).cos(),
+        -0.2 * t + 0.05 * (3.0 * t).sin(),
+        12.0 + 0.5 * t,
+        3.0 * (0.7 * t).sin(),
+        0.4 * t.cos(),
+        10.0 + 0.03 * (2.0 * t).cos() + 0.01 * t * t,
+    ])
+}
+
+fn deriv(f: impl Fn(f64) -> Dofs<f64>, t: f64, h: f64) -> Dofs<f64> {
+    (f(t + h) - f(t - h)) / (2.0 * h)
+}
+
+/// Position of the material point with coordinate `p` at time `t`.
+fn material_point(p: f64, t: f64) -> Vector3<f64> {
+    let g = Geometry::new(&q_at(t));
+    let xi = (p - q_at(t)[3]) / g.ell;
+    g.xa * (1.0 - xi) + g.xb * xi
+}
+
+fn shape(g: &Geometry<f64>, xi: f64) -> SMatrix<f64, 3, 8> {
+    let mut n = SMatrix::<f64, 3, 8>::zeros();
+    for i in 0..3 {
+        n[(i, i)] = 1.0 - xi;
+        n[(i, 3)] = -(1.0 - xi) * g.d[i];
+        n[(i, 4 + i)] = xi;
+        n[(i, 7)] = -xi * g.d[i];
+    }
+    n
+}
+
+#[test]
+fn material_acceleration_is_shape_times_nodal_plus_transport_term() {
+    let t = 0.8;
+    let h = 1e-4;
+    let q = q_at(t);
+    let v = deriv(q_at, t, h);
+    let a = deriv(|s| deriv(q_at, s, h), t, h);
+    let g = Geometry::new(&q);
+    for xi in [0.0, 0.2, 0.55, 1.0] {
+        let p = q[3] + xi * g.ell;
+        let fd = (material_point(p, t + h) - material_point(p, t) * 2.0 + material_point(p, t - h))
+            / (h * h);
+        // MODEL.md: a = N_e Xdd_e + a_p, a_p = -2 d_dot ((1 - xi) dp_a + xi dp_b).
+        let ap = element::d_dot(&g, &v) * (-2.0 * ((1.0 - xi) * v[3] + xi * v[7]));
+        let closed = shape(&g, xi) * a + ap;
+        assert!(
+            (fd - closed).norm() < 1e-6 * closed.norm().max(1e-3),
+            "xi {xi}: {fd} vs {closed}"
+        );
+    }
+}
+
+#[test]
+fn mass_matrix_and_transport_force_follow_from_dalembert() {
+    // M_e Xdd + F_p = mu ell int_0^1 N^T a(xi) dxi, a(xi) from finite differences of the
+    // material points' positions; 3-point Gauss is exact for this quadratic integrand.
+    let t = 1.3;
+    let h = 1e-4;
+    let q = q_at(t);
+    let v = deriv(q_at, t, h);
+    let a = deriv(|s| deriv(q_at, s, h), t, h);
+    let g = Geometry::new(&q);
+    let mut integral = Dofs::zeros();
+    let r = (0.6f64).sqrt();
+    for (xi, w) in [
+        (0.5 - 0.5 * r, 5.0 / 18.0),
+        (0.5, 8.0 / 18.0),
+        (0.5 + 0.5 * r, 5.0 / 18.0),
+    ] {
+        let p = q[3] + xi * g.ell;
+        let acc = (material_point(p, t + h) - material_point(p, t) * 2.0
+            + material_point(p, t - h))
+            / (h * h);
+        integral += shape(&g, xi).transpose() * acc * (w * SEC.mu * g.ell);
+    }
+    let model = element::inertia(&SEC, &g, &a) + element::transport(&SEC, &g, &v);
+    assert!(
+        (model - integral).norm() < 1e-6 * integral.norm(),
+        "{model} vs {integral}"
+    );
+    // And the inertia term is the closed-form matrix times the accelerations.
+    let m = element::mass_matrix(&SEC, &q);
+    assert!((m * a - element::inertia(&SEC, &g, &a)).norm() < 1e-14 * (m * a).norm());
+}
+
+#[test]
+fn mass_matrix_closed_form_and_null_vectors() {
+    let q = q_at(0.4);
+    let g = Geometry::new(&q);
+    let m = element::mass_matrix(&SEC, &q);
+    let mut p = SMatrix::<f64, 3, 4>::zeros();
+    for i in 0..3 {
+        p[(i, i)] = 1.0;
+        p[(i, 3)] = -g.d[i];
+    }
+    let ptp = p.transpose() * p;
+    let w = [[1.0 / 3.0, 1.0 / 6.0], [1.0 / 6.0, 1.0 / 3.0]];
+    for a in 0..2 {
+        for b in 0..2 {
+            let block = m.fixed_view::<4, 4>(4 * a, 4 * b);
+            assert!((block - ptp * (SEC.mu * g.ell * w[a][b])).norm() < 1e-18);
+        }
+    }
+    // Moving a node along d while shifting its p by the same amount moves no material.
+    for node in 0..2 {
+        let mut nv = Dofs::zeros();
+        for i in 0..3 {
+            nv[4 * node + i] = g.d[i];
+        }
+        nv[4 * node + 3] = 1.0;
+        assert!((m * nv).norm() < 1e-18);
+    }
+}
+
+#[test]
+fn kinetic_energy_is_that_of_the_material() {
+    let t = 0.9;
+    let h = 1e-5;
+    let q = q_at(t);
+    let v = deriv(q_at, t, h);
+    let g = Geometry::new(&q);
+    let r = (0.6f64).sqrt();
+    let mut ke = 0.0;
+    for (xi, w) in [
+        (0.5 - 0.5 * r, 5.0 / 18.0),
+        (0.5, 8.0 / 18.0),
+        (0.5 + 0.5 * r, 5.0 / 18.0),
+    ] {
+        let p = q[3] + xi * g.ell;
+        let vel = (material_point(p, t + h) - material_point(p, t - h)) / (2.0 * h);
+        ke += 0.5 * SEC.mu * g.ell * w * vel.norm_squared();
+    }
+    let model = element::kinetic_energy(&SEC, &q, &v);
+    assert!((model - ke).abs() < 1e-8 * ke);
+}
+
+#[test]
+fn elastic_force_is_minus_the_strain_energy_gradient() {
+    let mut q = q_at(0.2);
+    // Stretch it: x_b further out than its unstretched length.
+    q[4] = q[0] + 10.3;
+    let f = element::elastic(&SEC, &Geometry::new(&q));
+    for i in 0..8 {
+        let h = 1e-6;
+        let (mut qp, mut qm) = (q, q);
+        qp[i] += h;
+        qm[i] -= h;
+        let du = (element::strain_energy(&SEC, &Geometry::new(&qp))
+            - element::strain_energy(&SEC, &Geometry::new(&qm)))
+            / (2.0 * h);
+        assert!(
+            (f[i] + du).abs() < 1e-6 * f.norm(),
+            "dof {i}: {} vs {}",
+            f[i],
+            -du
+        );
+    }
+    // Tension pulls node a towards b, and the drum-side p row carries -T (1 + eps / 2).
+    let g = Geometry::new(&q);
+    let t = element::tension(&SEC, &g);
+    assert!(t > 0.0 && f[0] * (q[4] - q[0]) > 0.0);
+    assert!((f[3] + t * (1.0 + 0.5 * g.strain())).abs() < 1e-15);
+}
+
+#[test]
+fn slack_element_carries_no_force() {
+    let mut q = q_at(0.2);
+    q[4] = q[0] + 9.0;
+    q[5] = q[1];
+    q[6] = q[2];
+    let g = Geometry::new(&q);
+    assert!(g.strain() < 0.0);
+    assert_eq!(element::tension(&SEC, &g), 0.0);
+    assert_eq!(element::elastic(&SEC, &g).norm(), 0.0);
+}

@@ -1,0 +1,130 @@
+//! Every Jacobian block of the stage residual against central finite differences.
+//!
+//! The blocks are computed with dual numbers (exact to round-off); this checks them, and the
+//! assembly of the hand-written constant blocks, against an independent differentiation of
+//! the residual itself, at a generic state: several elements per tether, moving drum nodes,
+//! thrust, control on, initial libration, random perturbations of every state, stage
+//! derivative and multiplier, and a reference orbit close enough to the "Sun" for the
+//! gravity and gravity-gradient blocks to be visible.
+
+mod common;
+
+use common::{Lcg, case};
+use esail::integrate::{Dae, StageJacobian, Triplets};
+use esail::setup;
+use nalgebra::DMatrix;
+
+fn dense(t: &Triplets, rows: usize, cols: usize) -> DMatrix<f64> {
+    let mut m = DMatrix::zeros(rows, cols);
+    for n in 0..t.len() {
+        m[(t.rows[n], t.cols[n])] += t.vals[n];
+    }
+    m
+}
+
+#[derive(Clone, Copy)]
+enum Wrt {
+    K,
+    Z,
+    L,
+}
+
+fn check(c: &esail::case::Case, seed: u64) {
+    let (model, z0) = setup::build(c);
+    let (nz, nl) = (model.n_states(), model.n_multipliers());
+    let mut rng = Lcg(seed);
+    let z: Vec<f64> = z0.iter().map(|&v| v + 1e-3 * rng.next()).collect();
+    let k: Vec<f64> = (0..nz).map(|_| 1e-2 * rng.next()).collect();
+    let lam: Vec<f64> = (0..nl).map(|_| 1e-2 * rng.next()).collect();
+    let t = 3.7;
+    let mut jac = StageJacobian::default();
+    model.jacobian(t, &z, &k, &lam, &mut jac);
+    let nr = nz + nl;
+    for (wrt, trip, n) in [
+        (Wrt::K, &jac.dk, nz),
+        (Wrt::Z, &jac.dz, nz),
+        (Wrt::L, &jac.dl, nl),
+    ] {
+        let analytic = dense(trip, nr, n);
+        let mut fd = DMatrix::zeros(nr, n);
+        // Round-off in a central difference: ~1e-16 |r| / h per row and column.
+        let mut noise = DMatrix::zeros(nr, n);
+        let (mut rp, mut rm) = (vec![0.0; nr], vec![0.0; nr]);
+        for col in 0..n {
+            let (mut zp, mut kp, mut lp) = (z.clone(), k.clone(), lam.clone());
+            let (mut zm, mut km, mut lm) = (z.clone(), k.clone(), lam.clone());
+            let base = match wrt {
+                Wrt::K => k[col],
+                Wrt::Z => z[col],
+                Wrt::L => lam[col],
+            };
+            let h = 1e-6 * base.abs().max(1e-2);
+            match wrt {
+                Wrt::K => {
+                    kp[col] += h;
+                    km[col] -= h
+                }
+                Wrt::Z => {
+                    zp[col] += h;
+                    zm[col] -= h
+                }
+                Wrt::L => {
+                    lp[col] += h;
+                    lm[col] -= h
+                }
+            }
+            model.residual(t, &zp, &kp, &lp, &mut rp);
+            model.residual(t, &zm, &km, &lm, &mut rm);
+            for r in 0..nr {
+                fd[(r, col)] = (rp[r] - rm[r]) / (2.0 * h);
+                noise[(r, col)] = 1e-14 * rp[r].abs().max(rm[r].abs()) / h;
+            }
+        }
+        for r in 0..nr {
+            let scale = analytic.row(r).amax().max(fd.row(r).amax()).max(1e-12);
+            for col in 0..n {
+                let (a, f) = (analytic[(r, col)], fd[(r, col)]);
+                assert!(
+                    (a - f).abs() <= 1e-6 * scale + 1e-7 * a.abs() + noise[(r, col)],
+                    "row {r} col {col} ({}): analytic {a:e} vs finite difference {f:e} (row scale {scale:e})",
+                    match wrt {
+                        Wrt::K => "d/dK",
+                        Wrt::Z => "d/dZ",
+                        Wrt::L => "d/dlambda",
+                    }
+                );
+            }
+        }
+    }
+}
+
+fn generic_case() -> esail::case::Case {
+    let mut c = case("E");
+    c.tether.initial_elements = 3;
+    c.tether.initial_alpha_deg = Some(vec![5.0, -3.0, 1.0, 0.5]);
+    c.tether.initial_beta_deg = Some(vec![-2.0, 4.0, 0.0, 1.0]);
+    c.thrust.force_n = 0.05;
+    c
+}
+
+#[test]
+fn stage_jacobian_matches_finite_differences() {
+    check(&generic_case(), 1);
+}
+
+#[test]
+fn gravity_blocks_match_finite_differences_near_a_strong_attractor() {
+    // 10 km from a body with mu = 1e9: gravity gradient 2e-3 s^-2, large enough to check.
+    let mut c = generic_case();
+    c.orbit.radius_au = 1.0e4 / esail::force::gravity::AU_M;
+    c.orbit.mu_sun_m3ps2 = 1.0e9;
+    check(&c, 2);
+}
+
+#[test]
+fn jacobian_matches_without_control_and_with_one_element() {
+    let mut c = generic_case();
+    c.spin.control = false;
+    c.tether.initial_elements = 1;
+    check(&c, 3);
+}
