@@ -58,6 +58,22 @@ fn element_dofs(z: &[f64], a: usize) -> (Dofs<f64>, Dofs<f64>) {
     (q, v)
 }
 
+/// Libration angles `(alpha, beta)` of tether `j`: the virtual straight tether from the drum
+/// node to the remote unit, in the tether's anchor frame (MODEL.md section 10).
+pub fn libration(model: &Model, z: &[f64], j: usize) -> (f64, f64) {
+    let tether = &model.tethers[j];
+    let tb2g = attitude(&v3(&z[hub::ATT..]));
+    let x1 = v3(&z[model.node(j, 0)..]);
+    let xn = v3(&z[model.node(j, tether.elements())..]);
+    let rb = tb2g.transpose() * (xn - x1);
+    let (rx, ry, rz) = (
+        rb.dot(&tether.radial),
+        rb.dot(&tether.spin_direction()),
+        rb.z,
+    );
+    (ry.atan2(rx), rz.atan2(rx.hypot(ry)))
+}
+
 /// Observe state `z` at time `t`; `lam` are multipliers for the drum force (e.g. the mean of a
 /// step's stage multipliers), or empty.
 pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
@@ -113,9 +129,7 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
         momentum += vn * tether.tip_mass;
         ang += (xn - cm).cross(&vn) * tether.tip_mass;
 
-        let rb = tb2g.transpose() * (xn - x1);
-        let (ex, ey) = (tether.radial, tether.spin_direction());
-        let (rx, ry, rz) = (rb.dot(&ex), rb.dot(&ey), rb.z);
+        let (alpha, beta) = libration(model, z, j);
         let r = xn - xs;
         let v = vn - vs;
         let r_perp = r - spin_axis * r.dot(&spin_axis);
@@ -131,8 +145,8 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
         tethers.push(TetherObs {
             length: z[bn + 3] - z[b1 + 3],
             elements: ne,
-            alpha: ry.atan2(rx),
-            beta: rz.atan2(rx.hypot(ry)),
+            alpha,
+            beta,
             tension_hub: tensions[0],
             tension_tip: tensions[ne - 1],
             ru_spin,

@@ -4,7 +4,7 @@
 use crate::case::Case;
 use crate::integrate::gauss_legendre::GaussLegendre;
 use crate::integrate::newton::{self, Settings};
-use crate::observe::{Observation, observe};
+use crate::observe::{Observation, libration, observe};
 use crate::setup;
 use crate::system::Model;
 
@@ -164,6 +164,50 @@ impl Simulation {
         Ok(rep.newton.iterations)
     }
 
+    /// Split every drum element that has reached `L_max`; returns how many were split.
+    fn apply_splits(&mut self) -> u64 {
+        let due = self.model.due_splits(&self.z);
+        for &j in &due {
+            let stages = self.integrator.last_stages().to_vec();
+            let (z, stages) = self.model.split_drum_element(j, &self.z, &stages);
+            self.z = z;
+            self.integrator.set_history(&self.model, stages);
+        }
+        due.len() as u64
+    }
+
+    /// The first tether (and angle) whose libration passed 90 deg, with the crossing time
+    /// interpolated inside the last step.
+    fn wrapped(&self, before: &[(f64, f64)], t_before: f64) -> Option<Wrap> {
+        let limit = std::f64::consts::FRAC_PI_2;
+        for j in 0..self.model.tethers.len() {
+            let (a, b) = libration(&self.model, &self.z, j);
+            for (name, now, then) in [("alpha", a, before[j].0), ("beta", b, before[j].1)] {
+                if now.abs() > limit {
+                    let f = ((limit - then.abs()) / (now.abs() - then.abs())).clamp(0.0, 1.0);
+                    let time_s = t_before + f * (self.t - t_before);
+                    let tether = &self.model.tethers[j];
+                    let zb = |i: usize| self.z[self.model.node(j, i) + 3];
+                    let len_now = zb(tether.elements()) - zb(0);
+                    let length_m = len_now - tether.drum.speed * (self.t - time_s);
+                    return Some(Wrap {
+                        tether: j + 1,
+                        time_s,
+                        length_m,
+                        angle: name,
+                    });
+                }
+            }
+        }
+        None
+    }
+
+    fn librations(&self) -> Vec<(f64, f64)> {
+        (0..self.model.tethers.len())
+            .map(|j| libration(&self.model, &self.z, j))
+            .collect()
+    }
+
     /// Jams due at the current time: the drum stops and the thrust switches off; the state is
     /// made consistent with the new velocity constraint (`p_dot_1 := 0`).
     fn apply_events(&mut self) {
@@ -207,7 +251,9 @@ impl Simulation {
         // to t = 0, give the initial drum force.
         let mut first = Some(self.observe());
         let mut next_row = 1u64;
+        let mut angles = self.librations();
         while !self.done() {
+            let t_before = self.t;
             match self.step() {
                 Ok(iters) => {
                     let res = self.integrator.last_residual;
@@ -237,8 +283,15 @@ impl Simulation {
                 out.constraint_residual_max = obs.constraint_residual();
                 sink.row(&self.model, &obs, &Window::default())?;
             }
+            out.wrap = self.wrapped(&angles, t_before);
+            if out.wrap.is_some() {
+                out.status = Status::Wrapped;
+            } else {
+                out.splits += self.apply_splits();
+                angles = self.librations();
+            }
             let row_due = self.t >= next_row as f64 * self.interval - 1e-9 * self.dt;
-            if row_due || self.done() {
+            if row_due || self.done() || out.wrap.is_some() {
                 let obs = self.observe();
                 out.constraint_residual_max =
                     out.constraint_residual_max.max(obs.constraint_residual());
@@ -249,6 +302,9 @@ impl Simulation {
                 }
             }
             sink.progress(self.t, 0.0);
+            if out.wrap.is_some() {
+                break;
+            }
         }
         if let Some(obs) = first.take() {
             // The first step failed: the initial row still belongs in the output.

@@ -13,6 +13,7 @@ use crate::force::gravity::Orbit;
 use crate::hub::{self, Cylinder};
 use crate::integrate::{Dae, StageJacobian};
 use crate::scalar::{Dual, Real, seed, split};
+use crate::tether::split::{self, NodeKinematics};
 use crate::tether::{Tether, element};
 use nalgebra::{SMatrix, SVector, Vector3};
 
@@ -87,6 +88,86 @@ impl Model {
     /// Index in `Z` of node `i` of tether `j`.
     pub fn node(&self, j: usize, i: usize) -> usize {
         self.layout.z_off[j] + 8 * i
+    }
+
+    /// Tethers whose drum element has grown to `L_max` (splitting enabled).
+    pub fn due_splits(&self, z: &[f64]) -> Vec<usize> {
+        (0..self.tethers.len())
+            .filter(|&j| {
+                let t = &self.tethers[j];
+                let b = self.node(j, 0);
+                t.split && z[b + 11] - z[b + 3] >= t.max_length
+            })
+            .collect()
+    }
+
+    /// Split the drum element of tether `j` (MODEL.md section 7): a material node at
+    /// `p_new = p_2 - L_s`, numbered 2. Returns the new state, and `stages` (the integrator's
+    /// last stage unknowns `(K_1, K_2, lambda^(1), lambda^(2))`) remapped to the new layout
+    /// with the new node's stage velocities and accelerations those of its material point.
+    pub fn split_drum_element(
+        &mut self,
+        j: usize,
+        z: &[f64],
+        stages: &[f64],
+    ) -> (Vec<f64>, Vec<f64>) {
+        let (nz, nl) = (self.layout.n_z, self.layout.n_lam);
+        let b0 = self.node(j, 0);
+        let lo = self.layout.lam_off[j];
+        let kin = |s: &[f64], at: usize| NodeKinematics {
+            x: v3(&s[at..]),
+            p: s[at + 3],
+            v: v3(&s[at + 4..]),
+            pd: s[at + 7],
+        };
+        let (a, b) = (kin(z, b0), kin(z, b0 + 8));
+        let p_new = b.p - self.tethers[j].split_length;
+        debug_assert!(p_new > a.p, "split point outside the drum element");
+        let node = split::material_node(&a, &b, p_new);
+        let mut zn = Vec::with_capacity(nz + 8);
+        zn.extend_from_slice(&z[..b0 + 8]);
+        zn.extend_from_slice(node.x.as_slice());
+        zn.push(node.p);
+        zn.extend_from_slice(node.v.as_slice());
+        zn.push(0.0);
+        zn.extend_from_slice(&z[b0 + 8..]);
+
+        let mut sn = Vec::new();
+        if stages.len() == 2 * (nz + nl) {
+            for i in 0..2 {
+                let k = &stages[i * nz..(i + 1) * nz];
+                // Stage rates of the two nodes, on the step-end geometry.
+                let rate = |at: usize| NodeKinematics {
+                    v: v3(&k[at..]),
+                    pd: k[at + 3],
+                    ..kin(z, at)
+                };
+                let (ra, rb) = (rate(b0), rate(b0 + 8));
+                let vel = split::material_node(&ra, &rb, p_new).v;
+                let acc = split::material_acceleration(
+                    &a,
+                    &b,
+                    (v3(&k[b0 + 4..]), k[b0 + 7]),
+                    (v3(&k[b0 + 12..]), k[b0 + 15]),
+                    p_new,
+                );
+                sn.extend_from_slice(&k[..b0 + 8]);
+                sn.extend_from_slice(vel.as_slice());
+                sn.push(0.0);
+                sn.extend_from_slice(acc.as_slice());
+                sn.push(0.0);
+                sn.extend_from_slice(&k[b0 + 8..]);
+            }
+            for i in 0..2 {
+                let l = &stages[2 * nz + i * nl..2 * nz + (i + 1) * nl];
+                sn.extend_from_slice(&l[..lo + 4]);
+                sn.push(l[lo + 4]);
+                sn.extend_from_slice(&l[lo + 4..]);
+            }
+        }
+        self.tethers[j].p_ref.insert(1, p_new);
+        self.relayout();
+        (zn, sn)
     }
 
     /// Hub mass after the tether paid out so far (paper Eq. 18).

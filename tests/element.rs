@@ -193,3 +193,35 @@ fn slack_element_carries_no_force() {
     assert_eq!(element::tension(&SEC, &g), 0.0);
     assert_eq!(element::elastic(&SEC, &g).norm(), 0.0);
 }
+
+#[test]
+fn split_node_has_the_material_velocity_and_acceleration() {
+    use esail::tether::split::{NodeKinematics, material_acceleration, material_node};
+    let t = 0.7;
+    let h = 1e-4;
+    let q = q_at(t);
+    let v = deriv(q_at, t, h);
+    let a = deriv(|s| deriv(q_at, s, h), t, h);
+    let node = |o: usize| NodeKinematics {
+        x: Vector3::new(q[o], q[o + 1], q[o + 2]),
+        p: q[o + 3],
+        v: Vector3::new(v[o], v[o + 1], v[o + 2]),
+        pd: v[o + 3],
+    };
+    let (na, nb) = (node(0), node(4));
+    let p = q[3] + 0.3 * (q[7] - q[3]);
+    let new = material_node(&na, &nb, p);
+    let fd_v = (material_point(p, t + h) - material_point(p, t - h)) / (2.0 * h);
+    let fd_a = (material_point(p, t + h) - material_point(p, t) * 2.0 + material_point(p, t - h))
+        / (h * h);
+    assert!((new.x - material_point(p, t)).norm() < 1e-12);
+    assert!((new.v - fd_v).norm() < 1e-7 * fd_v.norm());
+    let acc = material_acceleration(
+        &na,
+        &nb,
+        (Vector3::new(a[0], a[1], a[2]), a[3]),
+        (Vector3::new(a[4], a[5], a[6]), a[7]),
+        p,
+    );
+    assert!((acc - fd_a).norm() < 1e-6 * fd_a.norm());
+}

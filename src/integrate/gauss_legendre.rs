@@ -190,6 +190,18 @@ impl GaussLegendre {
         self.last_structure = None;
     }
 
+    /// Replace the predictor's history after the model changed its layout (a mesh change):
+    /// `stages` are the last step's unknowns mapped to the new layout (empty: no history).
+    pub fn set_history<D: Dae>(&mut self, dae: &D, stages: Vec<f64>) {
+        let n = 2 * (dae.n_states() + dae.n_multipliers());
+        if stages.len() == n {
+            self.last = stages;
+            self.last_structure = Some(dae.structure());
+        } else {
+            self.last_structure = None;
+        }
+    }
+
     /// Stage derivatives `K_i` and multipliers `lambda^(i)` of the last accepted step.
     pub fn last_stages(&self) -> &[f64] {
         &self.last

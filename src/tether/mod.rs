@@ -1,6 +1,7 @@
 //! Tethers: the NPFEM-ALE element, and each tether's mesh, drum and remote unit.
 
 pub mod element;
+pub mod split;
 
 use element::Section;
 use nalgebra::Vector3;

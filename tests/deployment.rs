@@ -1,0 +1,220 @@
+//! Deployment (MODEL.md sections 3, 5, 6, 7): the moving drum node pays tether out at exactly
+//! `v t`, the hub loses that mass (paper Eq. 18), the drum element splits by the rule, a split
+//! moves no material and changes no momentum or energy, and the splitting does not change the
+//! answer (B = C before the first split; halving `L_s` changes the libration negligibly).
+
+mod common;
+
+use common::case;
+use esail::observe::Observation;
+use esail::sim::{Simulation, Sink, Status, Window};
+use esail::system::Model;
+
+#[test]
+fn deployed_length_hub_mass_and_split_rule() {
+    let mut c = case("C");
+    c.deployment.element_length_m = 4.0;
+    c.integrator.dt_s = 2e-3;
+    let mut sim = Simulation::new(&c);
+    let mu = sim.model.tethers[0].section.mu;
+    let (l0, v) = (c.tether.initial_length_m, c.deployment.speed_mps);
+    let mut splits_seen = 0;
+    for _ in 0..20_000 {
+        sim.step().unwrap();
+        let before: usize = sim.model.tethers.iter().map(|t| t.elements()).sum();
+        let t = sim.t;
+        // The run loop splits between steps; do the same here through a split-only run step.
+        let due = sim.model.due_splits(&sim.z);
+        for j in due {
+            let st = sim.integrator.last_stages().to_vec();
+            let (z, st) = sim.model.split_drum_element(j, &sim.z, &st);
+            sim.z = z;
+            sim.integrator.set_history(&sim.model, st);
+        }
+        let after: usize = sim.model.tethers.iter().map(|t| t.elements()).sum();
+        splits_seen += after - before;
+        let o = sim.observe();
+        let expect_mass = c.hub.mass_kg - 4.0 * mu * v * t;
+        assert!((sim.model.hub_mass(t) - expect_mass).abs() <= 1e-12 * expect_mass);
+        for (j, tether) in sim.model.tethers.iter().enumerate() {
+            let length = l0 + v * t;
+            assert!(
+                (o.tethers[j].length - length).abs() <= 1e-11 * length,
+                "t {t}: {}",
+                o.tethers[j].length
+            );
+            // Elements split off so far: L_max reached, then every further L_s.
+            let (ls, lmax) = (tether.split_length, tether.max_length);
+            let n_split = if length >= lmax {
+                ((length - lmax) / ls).floor() as usize + 1
+            } else {
+                0
+            };
+            // Within one step of a split boundary the count may lag by one.
+            let x = (length - lmax) / ls;
+            let boundary = (x - x.round()).abs() * ls < v * c.integrator.dt_s * 1.01;
+            if !boundary {
+                assert_eq!(tether.elements(), n_split + 1, "tether {} at t {t}", j + 1);
+            }
+            let b = sim.model.node(j, 0);
+            let p: Vec<f64> = (0..tether.nodes()).map(|i| sim.z[b + 8 * i + 3]).collect();
+            for w in p.windows(2).skip(1) {
+                assert!((w[1] - w[0] - ls).abs() < 1e-12 * ls);
+            }
+            assert!(p[1] - p[0] < lmax);
+        }
+    }
+    assert!(splits_seen >= 12, "only {splits_seen} splits");
+}
+
+fn material_point(model: &Model, z: &[f64], j: usize, p: f64) -> nalgebra::Vector3<f64> {
+    let n = model.tethers[j].nodes();
+    let b = model.node(j, 0);
+    for e in 0..n - 1 {
+        let (pa, pb) = (z[b + 8 * e + 3], z[b + 8 * e + 11]);
+        if p >= pa && p <= pb {
+            let xi = (p - pa) / (pb - pa);
+            let xa = nalgebra::Vector3::new(z[b + 8 * e], z[b + 8 * e + 1], z[b + 8 * e + 2]);
+            let xb = nalgebra::Vector3::new(z[b + 8 * e + 8], z[b + 8 * e + 9], z[b + 8 * e + 10]);
+            return xa * (1.0 - xi) + xb * xi;
+        }
+    }
+    panic!("p {p} outside tether {j}");
+}
+
+#[test]
+fn a_split_moves_no_material_and_changes_no_momentum_or_energy() {
+    let mut c = case("C");
+    c.tether.initial_alpha_deg = Some(vec![10.0, -4.0, 2.0, 6.0]);
+    c.tether.initial_beta_deg = Some(vec![3.0, 0.0, -2.0, 1.0]);
+    c.deployment.split = false;
+    // Split by hand below, 5 m (to 5.15 m) off the ~12 m drum elements.
+    c.deployment.element_length_m = 5.0;
+    c.integrator.dt_s = 5e-3;
+    let mut sim = Simulation::new(&c);
+    for _ in 0..2000 {
+        sim.step().unwrap();
+    }
+    let before = sim.observe();
+    let z0 = sim.z.clone();
+    let m0 = sim.model.clone();
+    for j in 0..4 {
+        let st = sim.integrator.last_stages().to_vec();
+        let (z, _) = sim.model.split_drum_element(j, &sim.z, &st);
+        sim.z = z;
+    }
+    let after = sim.observe();
+    let rel = |a: f64, b: f64, scale: f64| (a - b).abs() / scale;
+    let ls = before.momentum.norm().max(1e-30);
+    let lsa = before.angular_momentum.norm();
+    assert!(
+        (after.momentum - before.momentum).norm() <= 1e-12 * ls.max(1e-6),
+        "{:e}",
+        (after.momentum - before.momentum).norm()
+    );
+    assert!((after.angular_momentum - before.angular_momentum).norm() <= 1e-12 * lsa);
+    assert!(rel(after.energy, before.energy, before.energy) <= 1e-12);
+    for j in 0..4 {
+        assert_eq!(sim.model.tethers[j].elements(), 2);
+        let (p1, pn) = (z0[m0.node(j, 0) + 3], z0[m0.node(j, 1) + 3]);
+        for k in 0..=20 {
+            let p = p1 + (pn - p1) * k as f64 / 20.0;
+            let (a, b) = (
+                material_point(&m0, &z0, j, p),
+                material_point(&sim.model, &sim.z, j, p),
+            );
+            assert!(
+                (a - b).norm() <= 1e-12 * a.norm(),
+                "tether {j} p {p}: moved {:e} m",
+                (a - b).norm()
+            );
+        }
+    }
+    // And the integrator carries on from the split state.
+    for _ in 0..100 {
+        sim.step().unwrap();
+    }
+}
+
+/// Collects libration histories.
+#[derive(Default)]
+struct Alphas {
+    rows: Vec<(f64, Vec<f64>)>,
+}
+
+impl Sink for Alphas {
+    fn row(&mut self, _m: &Model, o: &Observation, _w: &Window) -> anyhow::Result<()> {
+        self.rows.push((
+            o.t,
+            o.tethers.iter().map(|t| t.alpha.to_degrees()).collect(),
+        ));
+        Ok(())
+    }
+}
+
+fn alphas(mut c: esail::case::Case, dt: f64, t_end: f64) -> (Alphas, esail::sim::Outcome) {
+    c.integrator.dt_s = dt;
+    c.integrator.t_end_s = t_end;
+    c.output.interval_s = 1.0;
+    let mut sink = Alphas::default();
+    let out = Simulation::new(&c).run(&mut sink).unwrap();
+    (sink, out)
+}
+
+#[test]
+fn one_and_multiple_elements_agree_until_the_first_split() {
+    // Tether 1 first reaches L_max = 33 m at t = 115 s.
+    let (b, _) = alphas(case("B"), 5e-3, 114.0);
+    let (c, out) = alphas(case("C"), 5e-3, 114.0);
+    assert_eq!(out.splits, 0);
+    for (rb, rc) in b.rows.iter().zip(&c.rows) {
+        for (ab, ac) in rb.1.iter().zip(&rc.1) {
+            assert!((ab - ac).abs() <= 1e-6, "t {}: {ab} vs {ac}", rb.0);
+        }
+    }
+    // Something happened: the tethers lag the spin by tens of degrees by then.
+    assert!(b.rows.last().unwrap().1[0] < -30.0);
+}
+
+#[test]
+fn halving_the_split_length_changes_the_libration_negligibly() {
+    // The remote unit (1.5 kg) outweighs the deployed tether (6.2e-5 kg/m x 30 m) some 800
+    // times, so the tether stays close to straight and its in-plane angle is set by the
+    // remote unit: more elements resolve a bow that is tiny. 1e-4 deg is 100 times finer than
+    // the paper's Table 4 resolution (0.01 deg).
+    let (a, _) = alphas(case("C"), 5e-3, 60.0);
+    let mut fine = case("C");
+    fine.deployment.element_length_m = 10.0;
+    let (b, out) = alphas(fine, 5e-3, 60.0);
+    assert!(
+        out.splits >= 4,
+        "the halved run must have split ({})",
+        out.splits
+    );
+    let worst = a
+        .rows
+        .iter()
+        .zip(&b.rows)
+        .flat_map(|(ra, rb)| ra.1.iter().zip(&rb.1).map(|(x, y)| (x - y).abs()))
+        .fold(0.0, f64::max);
+    assert!(worst <= 1e-4, "alpha differs by {worst} deg");
+}
+
+#[test]
+fn case_b_wraps_near_the_papers_231_s() {
+    let (rows, out) = alphas(case("B"), 5e-3, 750.0);
+    assert_eq!(out.status, Status::Wrapped);
+    let wrap = out.wrap.expect("wrap");
+    assert_eq!(wrap.angle, "alpha");
+    // The paper: 231 s. The crossing lies inside the last step, which is the last row.
+    assert!(
+        (wrap.time_s - 231.0).abs() / 231.0 < 0.02,
+        "wrap at {} s",
+        wrap.time_s
+    );
+    assert!(wrap.time_s <= out.t_final && wrap.time_s > out.t_final - 5e-3);
+    let last = rows.rows.last().unwrap();
+    assert_eq!(last.0, out.t_final);
+    assert!(last.1.iter().any(|a| a.abs() > 90.0));
+    assert!((wrap.length_m - (10.0 + 0.2 * wrap.time_s)).abs() < 1e-9);
+}
