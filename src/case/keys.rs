@@ -107,6 +107,7 @@ const OUTPUT: &[Key] = &[
     req("interval_s", Kind::Float),
     opt("checkpoint_interval_s", Kind::Float),
     opt("vtk_interval_s", Kind::Float),
+    opt("geometry_interval_s", Kind::Float),
 ];
 
 const JAM: &[Key] = &[req("tether", Kind::UInt), req("time_s", Kind::Float)];

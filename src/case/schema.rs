@@ -157,6 +157,10 @@ pub struct Output {
     /// One VTK PolyData snapshot every this many simulated seconds (off if absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vtk_interval_s: Option<f64>,
+    /// Node positions in the hub frame (`geometry.csv`) every this many simulated seconds
+    /// (off if absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub geometry_interval_s: Option<f64>,
 }
 
 /// A tether whose drum stops at `time_s`: it deploys no more, and its thrust is switched off.

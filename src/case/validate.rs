@@ -79,6 +79,9 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
     if let Some(every) = out.checkpoint_interval_s {
         at_least_dt("output.checkpoint_interval_s", every, int.dt_s)?;
     }
+    if let Some(every) = out.geometry_interval_s {
+        at_least_dt("output.geometry_interval_s", every, int.dt_s)?;
+    }
     if let Some(every) = out.vtk_interval_s {
         at_least_dt("output.vtk_interval_s", every, int.dt_s)?;
     }
