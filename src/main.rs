@@ -1,18 +1,13 @@
-//! `esail`: command-line front end. Exit codes: 0 completed (or wrapped), 1 numerical failure,
-//! 2 bad input.
+//! `esail`: command-line front end. Exit codes: 0 completed (or wrapped), 1 numerical failure
+//! (or an output that could not be written), 2 bad input.
 
 use clap::{Parser, Subcommand};
 use esail::case::{self, CaseSource};
-use esail::observe::Observation;
-use esail::output::{atomic_write, summary::Summary, timeseries};
-use esail::sim::{Simulation, Sink, Window};
-use esail::system::Model;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::fs::File;
-use std::io::{BufWriter, IsTerminal};
-use std::path::PathBuf;
+use esail::output::run_dir::RunDir;
+use esail::output::summary::Summary;
+use esail::sim::Simulation;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::time::Instant;
 
 #[derive(Parser)]
 #[command(
@@ -44,6 +39,12 @@ enum Command {
         #[arg(long, short)]
         quiet: bool,
     },
+    /// Continue a stopped run from the last checkpoint in its output directory.
+    Resume {
+        dir: PathBuf,
+        #[arg(long, short)]
+        quiet: bool,
+    },
     /// List the built-in cases.
     Cases,
     /// Print a built-in case as TOML.
@@ -56,23 +57,42 @@ enum Fail {
     Io(String),
 }
 
-struct Outputs {
-    csv: timeseries::Writer<BufWriter<File>>,
-    bar: ProgressBar,
+fn report(s: &Summary, dir: &Path) {
+    let wrap = s
+        .wrap
+        .as_ref()
+        .map(|w| {
+            format!(
+                ", tether {} wrapped ({}) at {:.3} s with {:.3} m deployed",
+                w.tether, w.angle, w.time_s, w.length_m
+            )
+        })
+        .unwrap_or_default();
+    eprintln!(
+        "case {}: {} at t = {} s{wrap}; {} steps, Newton iterations max {} mean {:.3}, residual max {:.2e}, {:.1} s wall ({:.0} steps/s) -> {}",
+        s.case,
+        s.status,
+        s.t_final_s,
+        s.steps,
+        s.newton_iters_max,
+        s.newton_iters_mean,
+        s.residual_max,
+        s.wall_s,
+        s.steps_per_s,
+        dir.display()
+    );
 }
 
-impl Sink for Outputs {
-    fn row(&mut self, _m: &Model, obs: &Observation, win: &Window) -> anyhow::Result<()> {
-        self.csv.row(obs, win)?;
-        if let Some(t) = obs.tethers.first() {
-            self.bar.set_message(format!("L1 {:.2} m", t.length));
-        }
-        Ok(())
+fn execute(sim: &mut Simulation, out: &mut RunDir) -> Result<(), Fail> {
+    let outcome = sim.run(out).map_err(|e| Fail::Io(format!("{e:#}")))?;
+    let summary = out
+        .finish(&outcome)
+        .map_err(|e| Fail::Io(format!("{e:#}")))?;
+    report(&summary, &out.dir);
+    if summary.failed() {
+        return Err(Fail::Numerical(summary.message));
     }
-
-    fn progress(&mut self, t: f64, _l: f64) {
-        self.bar.set_position((t * 1000.0) as u64);
-    }
+    Ok(())
 }
 
 fn run(
@@ -91,62 +111,38 @@ fn run(
             ));
         }
     };
+    // Everything about the input is checked before anything is written.
     let case = case::resolve(source, sets).map_err(|e| Fail::Input(e.to_string()))?;
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&case.name));
-    std::fs::create_dir_all(&dir).map_err(|e| {
-        Fail::Input(format!(
-            "cannot create output directory {}: {e}",
+    if dir.exists() && !dir.is_dir() {
+        return Err(Fail::Input(format!(
+            "--out {}: exists and is not a directory",
             dir.display()
-        ))
-    })?;
-    let io = |e: std::io::Error| Fail::Io(format!("writing {}: {e}", dir.display()));
-    atomic_write(&dir.join("case.toml"), case::to_toml(&case).as_bytes()).map_err(io)?;
-    let csv = timeseries::Writer::new(
-        BufWriter::new(File::create(dir.join("timeseries.csv")).map_err(io)?),
-        case.tether.count,
-    )
-    .map_err(io)?;
-    let bar = if quiet || !std::io::stderr().is_terminal() {
-        ProgressBar::hidden()
-    } else {
-        let b = ProgressBar::with_draw_target(
-            Some((case.integrator.t_end_s * 1000.0) as u64),
-            ProgressDrawTarget::stderr(),
-        );
-        b.set_style(
-            ProgressStyle::with_template(
-                "{prefix} [{bar:30}] {percent}% t={pos}ms {msg} ({elapsed} < {eta})",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        b.set_prefix(format!("case {}", case.name));
-        b
-    };
-    let mut sink = Outputs { csv, bar };
-    let start = Instant::now();
-    let mut sim = Simulation::new(&case);
-    let outcome = sim.run(&mut sink).map_err(|e| Fail::Io(e.to_string()))?;
-    sink.bar.finish_and_clear();
-    let summary = Summary::new(&case.name, &outcome, start.elapsed().as_secs_f64());
-    let json = serde_json::to_string_pretty(&summary).unwrap_or_default();
-    atomic_write(&dir.join("summary.json"), json.as_bytes()).map_err(io)?;
-    eprintln!(
-        "case {}: {} at t = {} s, {} steps, Newton iterations max {} mean {:.3}, residual max {:.2e}, {:.1} s wall ({:.0} steps/s) -> {}",
-        case.name,
-        summary.status,
-        summary.t_final_s,
-        summary.steps,
-        summary.newton_iters_max,
-        summary.newton_iters_mean,
-        summary.residual_max,
-        summary.wall_s,
-        summary.steps_per_s,
-        dir.display()
-    );
-    if summary.failed() {
-        return Err(Fail::Numerical(summary.message));
+        )));
     }
-    Ok(())
+    let mut sink = RunDir::create(&dir, &case, quiet)
+        .map_err(|e| Fail::Io(format!("writing {}: {e}", dir.display())))?;
+    let mut sim = Simulation::new(&case);
+    sink.start(&sim).map_err(|e| Fail::Io(format!("{e:#}")))?;
+    execute(&mut sim, &mut sink)
+}
+
+fn resume(dir: &Path, quiet: bool) -> Result<(), Fail> {
+    if !dir.is_dir() {
+        return Err(Fail::Input(format!(
+            "{}: no such run directory",
+            dir.display()
+        )));
+    }
+    let (mut sink, mut sim) =
+        RunDir::resume(dir, quiet).map_err(|e| Fail::Input(format!("{e:#}")))?;
+    eprintln!(
+        "resuming case {} at t = {} s (step {})",
+        sink.case().name,
+        sim.t,
+        sim.steps
+    );
+    execute(&mut sim, &mut sink)
 }
 
 fn main() -> ExitCode {
@@ -159,6 +155,7 @@ fn main() -> ExitCode {
             sets,
             quiet,
         } => run(file, case, out, &sets, quiet),
+        Command::Resume { dir, quiet } => resume(&dir, quiet),
         Command::Cases => {
             for name in case::builtin_names() {
                 let c = case::builtin(name)

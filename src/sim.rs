@@ -3,19 +3,22 @@
 
 use crate::case::Case;
 use crate::integrate::gauss_legendre::GaussLegendre;
+use crate::integrate::gauss_legendre::IntegratorState;
 use crate::integrate::newton::{self, Settings};
 use crate::observe::{Observation, libration, observe};
 use crate::setup;
 use crate::system::Model;
+use crate::tether::Drum;
+use serde::{Deserialize, Serialize};
 
 /// What happened since the previous timeseries row.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
 pub struct Window {
     pub newton_iters_max: usize,
     pub residual_max: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Status {
     Completed,
     Wrapped,
@@ -33,15 +36,15 @@ impl Status {
 }
 
 /// A tether passing 90 deg of libration (a result: the tether wraps around the hub).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Wrap {
     pub tether: usize,
     pub time_s: f64,
     pub length_m: f64,
-    pub angle: &'static str,
+    pub angle: String,
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Outcome {
     pub status: Status,
     pub t_final: f64,
@@ -52,16 +55,56 @@ pub struct Outcome {
     pub constraint_residual_max: f64,
     pub factorizations: u64,
     pub splits: u64,
+    /// Half steps taken where a full step's Newton failed.
+    pub substeps: u64,
     pub wrap: Option<Wrap>,
     pub message: String,
 }
 
-/// Receives every output row; an error stops the run.
+/// Receives the outputs of a run; an error stops the run.
 pub trait Sink {
+    /// One timeseries row.
     fn row(&mut self, model: &Model, obs: &Observation, win: &Window) -> anyhow::Result<()>;
-    /// Called after every step with the simulated time (for progress display).
-    fn progress(&mut self, _t: f64, _obs_length: f64) {}
+    /// After every accepted step and its events (snapshots, checkpoints, progress).
+    fn after_step(&mut self, _sim: &Simulation) -> anyhow::Result<()> {
+        Ok(())
+    }
 }
+
+/// The bookkeeping of a run in progress (part of a checkpoint).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunState {
+    pub outcome: Outcome,
+    pub window: Window,
+    /// Index of the next timeseries row time (`next_row * interval`).
+    pub next_row: u64,
+    pub first_row_written: bool,
+}
+
+/// The mutable part of a tether: its mesh and drum.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TetherState {
+    pub p_ref: Vec<f64>,
+    pub drum: Drum,
+    pub thrust: f64,
+}
+
+/// Everything needed to continue a run bit for bit.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SimState {
+    pub t: f64,
+    pub steps: u64,
+    pub z: Vec<f64>,
+    pub seg_steps: u64,
+    pub seg_start: f64,
+    pub jams_done: Vec<bool>,
+    pub tethers: Vec<TetherState>,
+    pub integrator: IntegratorState,
+    pub run: RunState,
+}
+
+/// How many times a failing step may be halved before the run fails.
+pub const MAX_HALVINGS: u32 = 4;
 
 pub struct Simulation {
     pub model: Model,
@@ -76,6 +119,7 @@ pub struct Simulation {
     /// Step count inside the current constant-dt segment, and the segment's start time.
     seg_steps: u64,
     seg_start: f64,
+    pub run: RunState,
 }
 
 impl Simulation {
@@ -102,7 +146,80 @@ impl Simulation {
                 .collect(),
             seg_steps: 0,
             seg_start: 0.0,
+            run: RunState {
+                outcome: Outcome {
+                    status: Status::Completed,
+                    t_final: 0.0,
+                    steps: 0,
+                    newton_iters_max: 0,
+                    newton_iters_total: 0,
+                    residual_max: 0.0,
+                    constraint_residual_max: 0.0,
+                    factorizations: 0,
+                    splits: 0,
+                    substeps: 0,
+                    wrap: None,
+                    message: String::new(),
+                },
+                window: Window::default(),
+                next_row: 1,
+                first_row_written: false,
+            },
         }
+    }
+
+    /// The state to write into a checkpoint.
+    pub fn state(&self) -> SimState {
+        SimState {
+            t: self.t,
+            steps: self.steps,
+            z: self.z.clone(),
+            seg_steps: self.seg_steps,
+            seg_start: self.seg_start,
+            jams_done: self.jams.iter().map(|j| j.2).collect(),
+            tethers: self
+                .model
+                .tethers
+                .iter()
+                .map(|t| TetherState {
+                    p_ref: t.p_ref.clone(),
+                    drum: t.drum,
+                    thrust: t.thrust,
+                })
+                .collect(),
+            integrator: self.integrator.state(),
+            run: self.run.clone(),
+        }
+    }
+
+    /// Continue from a checkpoint of a run of `case`.
+    pub fn restore(case: &Case, st: SimState) -> anyhow::Result<Self> {
+        let mut sim = Self::new(case);
+        anyhow::ensure!(
+            st.tethers.len() == sim.model.tethers.len() && st.jams_done.len() == sim.jams.len(),
+            "the checkpoint does not belong to this case"
+        );
+        for (t, s) in sim.model.tethers.iter_mut().zip(st.tethers) {
+            t.p_ref = s.p_ref;
+            t.drum = s.drum;
+            t.thrust = s.thrust;
+        }
+        sim.model.relayout();
+        anyhow::ensure!(
+            st.z.len() == sim.model.layout.n_z,
+            "checkpoint state has the wrong size"
+        );
+        for (j, done) in sim.jams.iter_mut().zip(st.jams_done) {
+            j.2 = done;
+        }
+        sim.t = st.t;
+        sim.steps = st.steps;
+        sim.z = st.z;
+        sim.seg_steps = st.seg_steps;
+        sim.seg_start = st.seg_start;
+        sim.run = st.run;
+        sim.integrator.restore(&sim.model, st.integrator)?;
+        Ok(sim)
     }
 
     pub fn observe(&self) -> Observation {
@@ -151,7 +268,7 @@ impl Simulation {
             }
         }
         let h = t_next - self.t;
-        let rep = self.integrator.step(&self.model, self.t, h, &mut self.z)?;
+        let iterations = self.advance(self.t, h, 0)?;
         self.steps += 1;
         self.t = t_next;
         if cut {
@@ -161,7 +278,22 @@ impl Simulation {
             self.seg_steps += 1;
         }
         self.apply_events();
-        Ok(rep.newton.iterations)
+        Ok(iterations)
+    }
+
+    /// Integrate over `[t, t + h]`; where Newton fails (a slack/taut kink, a jam transient),
+    /// retry as two half steps, down to `h / 2^MAX_HALVINGS`.
+    fn advance(&mut self, t: f64, h: f64, depth: u32) -> Result<usize, newton::Failure> {
+        match self.integrator.step(&self.model, t, h, &mut self.z) {
+            Ok(rep) => Ok(rep.newton.iterations),
+            Err(_) if depth < MAX_HALVINGS => {
+                self.run.outcome.substeps += 2;
+                let a = self.advance(t, 0.5 * h, depth + 1)?;
+                let b = self.advance(t + 0.5 * h, 0.5 * h, depth + 1)?;
+                Ok(a + b)
+            }
+            Err(e) => Err(e),
+        }
     }
 
     /// Split every drum element that has reached `L_max`; returns how many were split.
@@ -194,7 +326,7 @@ impl Simulation {
                         tether: j + 1,
                         time_s,
                         length_m,
-                        angle: name,
+                        angle: name.to_string(),
                     });
                 }
             }
@@ -223,7 +355,9 @@ impl Simulation {
             changed = true;
         }
         if changed {
+            // The constraint and the thrust changed: restart the predictor and linearise anew.
             self.integrator.reset_history();
+            self.integrator.invalidate();
         }
     }
 
@@ -231,32 +365,24 @@ impl Simulation {
         self.t >= self.t_end - 1e-9 * self.dt
     }
 
-    /// Run to the end, writing a row at `t = 0` and then one per output interval.
+    /// Whether the run has ended (end time, wrap or failure).
+    pub fn finished(&self) -> bool {
+        self.done() || self.run.outcome.status != Status::Completed
+    }
+
+    /// Run to the end, writing a row at `t = 0` and then one per output interval. A restored
+    /// simulation continues where its checkpoint left off.
     pub fn run(&mut self, sink: &mut dyn Sink) -> anyhow::Result<Outcome> {
-        let mut out = Outcome {
-            status: Status::Completed,
-            t_final: self.t,
-            steps: 0,
-            newton_iters_max: 0,
-            newton_iters_total: 0,
-            residual_max: 0.0,
-            constraint_residual_max: 0.0,
-            factorizations: 0,
-            splits: 0,
-            wrap: None,
-            message: String::new(),
-        };
-        let mut win = Window::default();
         // The row at t = 0 waits for the first step: its stage multipliers, extrapolated back
         // to t = 0, give the initial drum force.
-        let mut first = Some(self.observe());
-        let mut next_row = 1u64;
+        let mut first = (!self.run.first_row_written).then(|| self.observe());
         let mut angles = self.librations();
-        while !self.done() {
+        while !self.finished() {
             let t_before = self.t;
             match self.step() {
                 Ok(iters) => {
                     let res = self.integrator.last_residual;
+                    let (win, out) = (&mut self.run.window, &mut self.run.outcome);
                     win.newton_iters_max = win.newton_iters_max.max(iters);
                     win.residual_max = win.residual_max.max(res);
                     out.newton_iters_max = out.newton_iters_max.max(iters);
@@ -264,9 +390,9 @@ impl Simulation {
                     out.residual_max = out.residual_max.max(res);
                 }
                 Err(e) => {
-                    out.status = Status::Failed;
-                    out.message = format!(
-                        "step {} from t = {:.6} s (dt = {} s): {e}",
+                    self.run.outcome.status = Status::Failed;
+                    self.run.outcome.message = format!(
+                        "step {} from t = {:.6} s (dt = {} s, halved {MAX_HALVINGS} times): {e}",
                         self.steps + 1,
                         self.t,
                         self.dt
@@ -280,39 +406,46 @@ impl Simulation {
                     let lo = self.model.layout.lam_off[j];
                     t.drum_force = lam.get(lo + 3).copied().unwrap_or(f64::NAN);
                 }
-                out.constraint_residual_max = obs.constraint_residual();
+                self.run.outcome.constraint_residual_max = obs.constraint_residual();
                 sink.row(&self.model, &obs, &Window::default())?;
+                self.run.first_row_written = true;
             }
-            out.wrap = self.wrapped(&angles, t_before);
-            if out.wrap.is_some() {
-                out.status = Status::Wrapped;
+            let wrap = self.wrapped(&angles, t_before);
+            if wrap.is_some() {
+                self.run.outcome.status = Status::Wrapped;
+                self.run.outcome.wrap = wrap;
             } else {
-                out.splits += self.apply_splits();
+                self.run.outcome.splits += self.apply_splits();
                 angles = self.librations();
             }
-            let row_due = self.t >= next_row as f64 * self.interval - 1e-9 * self.dt;
-            if row_due || self.done() || out.wrap.is_some() {
+            let row_due = self.t >= self.run.next_row as f64 * self.interval - 1e-9 * self.dt;
+            if row_due || self.finished() {
                 let obs = self.observe();
+                let out = &mut self.run.outcome;
                 out.constraint_residual_max =
                     out.constraint_residual_max.max(obs.constraint_residual());
-                sink.row(&self.model, &obs, &win)?;
-                win = Window::default();
-                while next_row as f64 * self.interval <= self.t + 1e-9 * self.dt {
-                    next_row += 1;
+                sink.row(&self.model, &obs, &self.run.window)?;
+                self.run.window = Window::default();
+                while self.run.next_row as f64 * self.interval <= self.t + 1e-9 * self.dt {
+                    self.run.next_row += 1;
                 }
             }
-            sink.progress(self.t, 0.0);
-            if out.wrap.is_some() {
-                break;
-            }
+            self.sync_outcome();
+            sink.after_step(self)?;
         }
         if let Some(obs) = first.take() {
             // The first step failed: the initial row still belongs in the output.
-            sink.row(&self.model, &obs, &win)?;
+            sink.row(&self.model, &obs, &self.run.window)?;
+            self.run.first_row_written = true;
         }
+        self.sync_outcome();
+        Ok(self.run.outcome.clone())
+    }
+
+    fn sync_outcome(&mut self) {
+        let out = &mut self.run.outcome;
         out.t_final = self.t;
         out.steps = self.steps;
         out.factorizations = self.integrator.factorizations();
-        Ok(out)
     }
 }

@@ -34,6 +34,27 @@ pub struct Workspace {
     structure: u64,
     /// Factorisations done with solvers of earlier meshes.
     retired: u64,
+    /// Where the current factors were linearised: `(t, dt, z0, x)`. With it a restored run
+    /// rebuilds exactly the factors it had, and so continues bit for bit.
+    jac_point: Option<JacPoint>,
+}
+
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct JacPoint {
+    pub t: f64,
+    pub dt: f64,
+    pub z0: Vec<f64>,
+    pub x: Vec<f64>,
+}
+
+/// The integrator's memory between steps: predictor history and linearisation point.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
+pub struct IntegratorState {
+    pub last: Option<Vec<f64>>,
+    pub last_dt: f64,
+    pub last_residual: f64,
+    pub factorizations: u64,
+    pub jac_point: Option<JacPoint>,
 }
 
 impl<D: Dae> StageSystem<'_, D> {
@@ -94,6 +115,12 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
 
     fn refresh(&mut self, x: &[f64]) -> Result<(), LinearError> {
         let (nz, nl) = (self.nz(), self.nl());
+        self.ws.jac_point = Some(JacPoint {
+            t: self.t,
+            dt: self.dt,
+            z0: self.z0.to_vec(),
+            x: x.to_vec(),
+        });
         self.stage_states(x);
         let mut nj = std::mem::take(&mut self.ws.newton_jac);
         nj.clear();
@@ -165,6 +192,7 @@ pub struct GaussLegendre {
     trial: Vec<f64>,
     /// Final `|g| / n` of the last step.
     pub last_residual: f64,
+    last_dt: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -183,6 +211,50 @@ impl GaussLegendre {
     /// Numeric factorisations done so far.
     pub fn factorizations(&self) -> u64 {
         self.ws.lu.as_ref().map_or(0, |l| l.factorizations) + self.ws.retired
+    }
+
+    /// Drop the factors: the next step linearises anew.
+    pub fn invalidate(&mut self) {
+        if let Some(lu) = self.ws.lu.as_mut() {
+            lu.invalidate();
+        }
+        self.ws.jac_point = None;
+    }
+
+    pub fn state(&self) -> IntegratorState {
+        let factored = self.ws.lu.as_ref().is_some_and(|l| l.is_factored());
+        IntegratorState {
+            last: self.last_structure.map(|_| self.last.clone()),
+            last_dt: self.last_dt,
+            last_residual: self.last_residual,
+            factorizations: self.factorizations(),
+            jac_point: if factored {
+                self.ws.jac_point.clone()
+            } else {
+                None
+            },
+        }
+    }
+
+    /// Continue from a saved state: history as saved, factors rebuilt at the saved point.
+    pub fn restore<D: Dae>(&mut self, dae: &D, st: IntegratorState) -> Result<(), LinearError> {
+        self.set_history(dae, st.last.unwrap_or_default());
+        self.last_dt = st.last_dt;
+        self.last_residual = st.last_residual;
+        if let Some(jp) = st.jac_point {
+            let mut sys = StageSystem {
+                dae,
+                t: jp.t,
+                dt: jp.dt,
+                z0: &jp.z0,
+                ws: &mut self.ws,
+            };
+            sys.refresh(&jp.x)?;
+        }
+        // The rebuild is bookkeeping, not work of the run: keep the saved count.
+        let current = self.ws.lu.as_ref().map_or(0, |l| l.factorizations);
+        self.ws.retired = st.factorizations.saturating_sub(current);
+        Ok(())
     }
 
     /// Forget the predictor history (after an event that changes the solution's smoothness).
@@ -221,8 +293,9 @@ impl GaussLegendre {
         if self.last_structure == Some(dae.structure()) && self.last.len() == n {
             // Extrapolate the linear stage-derivative polynomial through (c_1, K_1), (c_2, K_2)
             // to the next step's stage times (same for the multipliers).
+            let ratio = dt / self.last_dt;
             for i in 0..STAGES {
-                let w = (1.0 + C[i] - C[0]) / (C[1] - C[0]);
+                let w = (1.0 + C[i] * ratio - C[0]) / (C[1] - C[0]);
                 for m in 0..nz {
                     self.trial[i * nz + m] = self.last[m] + w * (self.last[nz + m] - self.last[m]);
                 }
@@ -249,6 +322,7 @@ impl GaussLegendre {
         }
         std::mem::swap(&mut self.last, &mut self.trial);
         self.last_residual = rep.residual;
+        self.last_dt = dt;
         self.last_structure = Some(dae.structure());
         Ok(StepReport { newton: rep })
     }

@@ -84,6 +84,11 @@ impl SparseLu {
         self.factored
     }
 
+    /// Forget the factors (the next solve needs a new factorisation).
+    pub fn invalidate(&mut self) {
+        self.factored = false;
+    }
+
     /// Numeric factorisation of the matrix whose triplet values (in the analysed order) are `vals`.
     pub fn factor(&mut self, vals: &[f64]) -> Result<(), LinearError> {
         self.values.fill(0.0);

@@ -77,6 +77,8 @@ pub enum Failure {
 pub struct Newton {
     g: Vec<f64>,
     dx: Vec<f64>,
+    x_old: Vec<f64>,
+    g_old: Vec<f64>,
 }
 
 fn norm(v: &[f64]) -> f64 {
@@ -93,11 +95,16 @@ impl Newton {
         let n = sys.dim();
         self.g.resize(n, 0.0);
         self.dx.resize(n, 0.0);
+        self.x_old.resize(n, 0.0);
+        self.g_old.resize(n, 0.0);
         let scale = 1.0 / n as f64;
         let mut rep = Report::default();
+        // Whether the current factors were linearised at the current iterate.
+        let mut fresh = false;
         if set.policy == JacobianPolicy::Full || !sys.has_factors() {
             sys.refresh(x)?;
             rep.refreshes += 1;
+            fresh = true;
         }
         sys.residual(x, &mut self.g);
         let mut res = norm(&self.g) * scale;
@@ -123,18 +130,48 @@ impl Newton {
                 *d = -g;
             }
             sys.solve(&mut self.dx);
+            self.x_old.copy_from_slice(x);
+            std::mem::swap(&mut self.g, &mut self.g_old);
             for (xi, d) in x.iter_mut().zip(&self.dx) {
                 *xi += d;
             }
             rep.iterations += 1;
             sys.residual(x, &mut self.g);
-            let new = norm(&self.g) * scale;
+            let mut new = norm(&self.g) * scale;
+            if new.is_nan() || new >= res {
+                if !fresh {
+                    // Stale factors made things worse: go back and linearise where we were.
+                    x.copy_from_slice(&self.x_old);
+                    std::mem::swap(&mut self.g, &mut self.g_old);
+                    rep.history.push(res);
+                    sys.refresh(x)?;
+                    rep.refreshes += 1;
+                    fresh = true;
+                    continue;
+                }
+                // A fresh Newton step that does not decrease the residual (a slack/taut kink
+                // makes full steps cycle): backtrack along it.
+                let mut lambda = 0.5;
+                while lambda >= 1.0 / 64.0 {
+                    for ((xi, xo), d) in x.iter_mut().zip(&self.x_old).zip(&self.dx) {
+                        *xi = xo + lambda * d;
+                    }
+                    sys.residual(x, &mut self.g);
+                    new = norm(&self.g) * scale;
+                    if new < res {
+                        break;
+                    }
+                    lambda *= 0.5;
+                }
+            }
             rep.history.push(new);
+            fresh = false;
             let slow = new.is_nan() || new > set.contraction * res;
             let converged = new <= set.tolerance && rep.iterations >= set.min_iterations;
             if set.policy == JacobianPolicy::Full || (slow && !converged) {
                 sys.refresh(x)?;
                 rep.refreshes += 1;
+                fresh = true;
             }
             res = new;
         }

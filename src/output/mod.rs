@@ -2,6 +2,8 @@
 //! and outcomes, never the integrator.
 
 pub mod figures;
+pub mod geometry;
+pub mod run_dir;
 pub mod summary;
 pub mod timeseries;
 

@@ -23,6 +23,7 @@ pub struct Summary {
     pub constraint_residual_max: f64,
     pub factorizations: u64,
     pub splits: u64,
+    pub substeps: u64,
     pub wall_s: f64,
     pub steps_per_s: f64,
     pub wrap: Option<WrapJson>,
@@ -46,6 +47,7 @@ impl Summary {
             constraint_residual_max: o.constraint_residual_max,
             factorizations: o.factorizations,
             splits: o.splits,
+            substeps: o.substeps,
             wall_s,
             steps_per_s: if wall_s > 0.0 {
                 o.steps as f64 / wall_s

@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 
 /// The drum of one tether: its pay-out history, in closed form so that every stage time gets
 /// the exact prescribed material coordinate `p_pre(t) = p_1(0) - (paid-out length)(t)`.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct Drum {
     /// Reel-out speed now (m/s); 0 once jammed.
     pub speed: f64,

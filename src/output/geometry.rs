@@ -1,0 +1,175 @@
+//! Node geometry in the hub frame: `geometry.csv` rows and VTK PolyData snapshots for
+//! ParaView (`.vtp` per snapshot plus a `.pvd` collection).
+
+use crate::hub::{self, attitude};
+use crate::system::Model;
+use crate::tether::element::{self, Dofs, Geometry};
+use nalgebra::Vector3;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// One node as written: hub-frame position (relative to the hub centre), material
+/// coordinate, and the tension carried at the node (mean of the adjacent elements).
+#[derive(Debug, Clone, Copy)]
+pub struct NodeOut {
+    pub tether: usize,
+    pub node: usize,
+    pub x: Vector3<f64>,
+    pub p: f64,
+    pub tension: f64,
+}
+
+fn v3(s: &[f64]) -> Vector3<f64> {
+    Vector3::new(s[0], s[1], s[2])
+}
+
+/// Every node of every tether, in the hub frame (`hub_frame`) or in the Encke frame.
+pub fn nodes(model: &Model, z: &[f64], hub_frame: bool) -> Vec<NodeOut> {
+    let tg2b = attitude(&v3(&z[hub::ATT..])).transpose();
+    let xs = v3(&z[hub::POS..]);
+    let mut out = Vec::new();
+    for (j, tether) in model.tethers.iter().enumerate() {
+        let tensions: Vec<f64> = (0..tether.elements())
+            .map(|e| {
+                let a = model.node(j, e);
+                let q = Dofs::from_fn(|i, _| if i < 4 { z[a + i] } else { z[a + 4 + i] });
+                element::tension(&tether.section, &Geometry::new(&q))
+            })
+            .collect();
+        for i in 0..tether.nodes() {
+            let b = model.node(j, i);
+            let x = v3(&z[b..]);
+            let left = i.checked_sub(1).map(|e| tensions[e]);
+            let right = tensions.get(i).copied();
+            let tension = match (left, right) {
+                (Some(l), Some(r)) => 0.5 * (l + r),
+                (Some(t), None) | (None, Some(t)) => t,
+                (None, None) => 0.0,
+            };
+            out.push(NodeOut {
+                tether: j + 1,
+                node: i + 1,
+                x: if hub_frame { tg2b * (x - xs) } else { x },
+                p: z[b + 3],
+                tension,
+            });
+        }
+    }
+    out
+}
+
+pub const CSV_HEADER: &str = "t_s,tether,node,x_m,y_m,z_m,p_m,tension_n";
+
+/// `geometry.csv` rows of one snapshot (hub frame), newline-terminated.
+pub fn csv_rows(t: f64, nodes: &[NodeOut]) -> String {
+    let mut s = String::new();
+    for n in nodes {
+        let _ = writeln!(
+            s,
+            "{t},{},{},{:e},{:e},{:e},{},{:e}",
+            n.tether, n.node, n.x.x, n.x.y, n.x.z, n.p, n.tension
+        );
+    }
+    s
+}
+
+/// A VTK XML PolyData file: each tether a polyline; point data tension and material
+/// coordinate; field data TIME.
+pub fn vtp(t: f64, nodes: &[NodeOut]) -> String {
+    let mut s = String::new();
+    let tethers = nodes.iter().map(|n| n.tether).max().unwrap_or(0);
+    let _ = writeln!(s, r#"<?xml version="1.0"?>"#);
+    let _ = writeln!(
+        s,
+        r#"<VTKFile type="PolyData" version="0.1" byte_order="LittleEndian">"#
+    );
+    let _ = writeln!(s, "<PolyData>");
+    let _ = writeln!(
+        s,
+        r#"<FieldData><DataArray type="Float64" Name="TIME" NumberOfTuples="1" format="ascii">{t}</DataArray></FieldData>"#
+    );
+    let _ = writeln!(
+        s,
+        r#"<Piece NumberOfPoints="{}" NumberOfLines="{tethers}">"#,
+        nodes.len()
+    );
+    let _ = writeln!(s, r#"<PointData Scalars="tension_n">"#);
+    let _ = write!(
+        s,
+        r#"<DataArray type="Float64" Name="tension_n" format="ascii">"#
+    );
+    for n in nodes {
+        let _ = write!(s, " {:e}", n.tension);
+    }
+    let _ = writeln!(s, "</DataArray>");
+    let _ = write!(
+        s,
+        r#"<DataArray type="Float64" Name="material_coordinate_m" format="ascii">"#
+    );
+    for n in nodes {
+        let _ = write!(s, " {}", n.p);
+    }
+    let _ = writeln!(s, "</DataArray>");
+    let _ = write!(
+        s,
+        r#"<DataArray type="Int32" Name="tether" format="ascii">"#
+    );
+    for n in nodes {
+        let _ = write!(s, " {}", n.tether);
+    }
+    let _ = writeln!(s, "</DataArray>\n</PointData>");
+    let _ = write!(
+        s,
+        r#"<Points><DataArray type="Float64" NumberOfComponents="3" format="ascii">"#
+    );
+    for n in nodes {
+        let _ = write!(s, " {:e} {:e} {:e}", n.x.x, n.x.y, n.x.z);
+    }
+    let _ = writeln!(s, "</DataArray></Points>");
+    let _ = write!(
+        s,
+        r#"<Lines><DataArray type="Int32" Name="connectivity" format="ascii">"#
+    );
+    for i in 0..nodes.len() {
+        let _ = write!(s, " {i}");
+    }
+    let _ = writeln!(s, "</DataArray>");
+    let _ = write!(
+        s,
+        r#"<DataArray type="Int32" Name="offsets" format="ascii">"#
+    );
+    for (i, n) in nodes.iter().enumerate() {
+        if nodes.get(i + 1).is_none_or(|m| m.tether != n.tether) {
+            let _ = write!(s, " {}", i + 1);
+        }
+    }
+    let _ = writeln!(s, "</DataArray></Lines>\n</Piece>\n</PolyData>\n</VTKFile>");
+    s
+}
+
+/// The `.pvd` collection of snapshots `(time, file name relative to the collection)`.
+pub fn pvd(entries: &[(f64, String)]) -> String {
+    let mut s = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n",
+    );
+    for (t, f) in entries {
+        let _ = writeln!(s, r#"<DataSet timestep="{t}" part="0" file="{f}"/>"#);
+    }
+    s.push_str("</Collection>\n</VTKFile>\n");
+    s
+}
+
+/// Write one snapshot file and the updated collection (atomically).
+pub fn write_vtk(
+    dir: &Path,
+    index: usize,
+    t: f64,
+    nodes: &[NodeOut],
+    entries: &mut Vec<(f64, String)>,
+) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir.join("vtk"))?;
+    let name = format!("vtk/geometry_{index:06}.vtp");
+    super::atomic_write(&dir.join(&name), vtp(t, nodes).as_bytes())?;
+    entries.push((t, name));
+    super::atomic_write(&dir.join("geometry.pvd"), pvd(entries).as_bytes())
+}

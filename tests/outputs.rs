@@ -1,0 +1,138 @@
+//! Run directories: rows flushed as they come, checkpoints that resume bit for bit, and
+//! VTK snapshots that ParaView can read (checked here by reading them back).
+
+mod common;
+
+use common::case;
+use esail::observe::Observation;
+use esail::output::run_dir::RunDir;
+use esail::sim::{Simulation, Sink, Window};
+use esail::system::Model;
+use std::path::PathBuf;
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("esail-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// Delegates to a run directory and "dies" (returns an error) once `t` passes `kill_at`.
+struct Dies {
+    inner: RunDir,
+    kill_at: f64,
+}
+
+impl Sink for Dies {
+    fn row(&mut self, m: &Model, o: &Observation, w: &Window) -> anyhow::Result<()> {
+        self.inner.row(m, o, w)
+    }
+    fn after_step(&mut self, sim: &Simulation) -> anyhow::Result<()> {
+        self.inner.after_step(sim)?;
+        anyhow::ensure!(sim.t < self.kill_at, "killed");
+        Ok(())
+    }
+}
+
+#[test]
+fn a_resumed_run_is_bit_identical_to_an_uninterrupted_one() {
+    // Deploying with splits (the mesh changes between checkpoint and end) and a jam.
+    let mut c = case("J");
+    c.deployment.element_length_m = 5.0;
+    c.jams[0].time_s = 3.3;
+    c.integrator.dt_s = 1e-3;
+    c.integrator.t_end_s = 8.0;
+    c.output.interval_s = 0.1;
+    c.output.checkpoint_interval_s = Some(1.0);
+    c.output.geometry_interval_s = Some(1.0);
+    c.output.vtk_interval_s = Some(2.0);
+
+    let whole = temp("whole");
+    let mut sink = RunDir::create(&whole, &c, true).unwrap();
+    let mut sim = Simulation::new(&c);
+    sink.start(&sim).unwrap();
+    let o1 = sim.run(&mut sink).unwrap();
+    sink.finish(&o1).unwrap();
+
+    let part = temp("part");
+    let mut sink = Dies {
+        inner: RunDir::create(&part, &c, true).unwrap(),
+        kill_at: 5.5,
+    };
+    let mut sim2 = Simulation::new(&c);
+    sink.inner.start(&sim2).unwrap();
+    assert!(sim2.run(&mut sink).is_err());
+    // The checkpoint is at t = 5 s; the files hold rows past it, which resume cuts away.
+    let (mut sink, mut sim3) = RunDir::resume(&part, true).unwrap();
+    assert!((sim3.t - 5.0).abs() < 1e-9, "resumed at {}", sim3.t);
+    let o3 = sim3.run(&mut sink).unwrap();
+    sink.finish(&o3).unwrap();
+
+    assert!(o1.splits > 0);
+    assert_eq!(sim.z, sim3.z, "final states differ");
+    assert_eq!(o1.steps, o3.steps);
+    assert_eq!(o1.newton_iters_total, o3.newton_iters_total);
+    for f in ["timeseries.csv", "geometry.csv", "geometry.pvd"] {
+        let (a, b) = (
+            std::fs::read(whole.join(f)).unwrap(),
+            std::fs::read(part.join(f)).unwrap(),
+        );
+        assert!(a == b, "{f} differs");
+    }
+    let _ = std::fs::remove_dir_all(&whole);
+    let _ = std::fs::remove_dir_all(&part);
+}
+
+fn numbers(xml: &str, name: &str) -> Vec<f64> {
+    let start = xml.find(&format!("Name=\"{name}\"")).expect(name);
+    let open = start + xml[start..].find('>').unwrap() + 1;
+    let close = open + xml[open..].find('<').unwrap();
+    xml[open..close]
+        .split_whitespace()
+        .map(|s| s.parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn vtk_snapshots_read_back_to_the_hub_frame_geometry() {
+    let mut c = case("C");
+    c.deployment.element_length_m = 4.0;
+    c.integrator.dt_s = 5e-3;
+    c.integrator.t_end_s = 2.0;
+    c.output.vtk_interval_s = Some(1.0);
+    let dir = temp("vtk");
+    let mut sink = RunDir::create(&dir, &c, true).unwrap();
+    let mut sim = Simulation::new(&c);
+    sink.start(&sim).unwrap();
+    let out = sim.run(&mut sink).unwrap();
+    sink.finish(&out).unwrap();
+    let pvd = std::fs::read_to_string(dir.join("geometry.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), 3, "snapshots at 0, 1, 2 s");
+    let last = std::fs::read_to_string(dir.join("vtk/geometry_000002.vtp")).unwrap();
+    let nodes = esail::output::geometry::nodes(&sim.model, &sim.z, true);
+    let n_nodes: usize = sim.model.tethers.iter().map(|t| t.nodes()).sum();
+    assert_eq!(nodes.len(), n_nodes);
+    assert!(last.contains(&format!("NumberOfPoints=\"{n_nodes}\"")));
+    let xyz = {
+        let open = last.find("<Points><DataArray").unwrap();
+        let open = open + last[open..].find('>').unwrap() + 1;
+        let open = open + last[open..].find('>').unwrap() + 1;
+        let close = open + last[open..].find('<').unwrap();
+        last[open..close]
+            .split_whitespace()
+            .map(|s| s.parse::<f64>().unwrap())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(xyz.len(), 3 * n_nodes);
+    for (i, n) in nodes.iter().enumerate() {
+        for k in 0..3 {
+            assert!((xyz[3 * i + k] - n.x[k]).abs() <= 1e-12 * n.x.norm());
+        }
+    }
+    // Hub frame: tether 1's drum node sits at its anchor (2, 0, 0).
+    assert!((nodes[0].x - nalgebra::Vector3::new(2.0, 0.0, 0.0)).norm() < 1e-9);
+    let time = numbers(&last, "TIME");
+    assert_eq!(time, vec![2.0]);
+    let p = numbers(&last, "material_coordinate_m");
+    assert_eq!(p.len(), n_nodes);
+    let _ = std::fs::remove_dir_all(&dir);
+}
