@@ -1,1 +1,896 @@
-//! Benchmark suite (issue 6): steps per second, Newton iterations and factorisations per step.
+//! Benchmark suite (issue 6): steps per second, Newton iterations and factorisations per step,
+//! wall time, for
+//!
+//! * `caseA`: case A over 10 s, constant length, pre-meshed into n = 1, 2, 4, 8, 16 equal
+//!   elements per tether, with 1 kg tip masses and no pre-stretch, against the peer Exudyn
+//!   model of the same sail (one thread); target at least 5x Exudyn's steps per second;
+//! * `caseE`: case E (deployment with splitting) over its first 160 s and its full 750 s;
+//!   target: the full run in at most 60 s wall;
+//! * `scaling`: constant-length spinning sails of 4, 16, 64, 100 tethers x 1..64 elements;
+//!   targets: 100 x 32 at >= 500 steps/s, and seconds per step growing at most like
+//!   (total elements)^1.1 (least-squares slope of log(s/step) vs log(elements)).
+//!
+//! Only the stepping loop is timed (`Instant` around it; building the model, validation and
+//! the initial state are not). Each point runs in a one-thread rayon pool so that any
+//! rayon-parallel code in the model stays on one thread, as the Exudyn comparison requires.
+//! Memory: before each point the kernel's peak-RSS counter is reset (`5` written to
+//! `/proc/self/clear_refs`) and `VmHWM` is read after the point, so each point's memory is the
+//! peak RSS it reached minus the RSS before it was built; where the reset is refused the
+//! growth of `VmRSS` while the point's model is alive is reported instead (allocator reuse of
+//! freed memory can then hide part of it). Either figure includes allocator slack and page
+//! granularity: only the large points say much.
+
+use crate::case::{self, Case};
+use crate::observe::Observation;
+use crate::sim::{Outcome, Simulation, Sink, Status, Window};
+use crate::system::Model;
+use std::fmt::Write as _;
+use std::time::Instant;
+
+/// One measured point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchPoint {
+    /// `caseA`, `caseE` or `scaling`.
+    pub group: String,
+    /// Names the point inside its group (`n=4`, `750s`, `100x32`).
+    pub label: String,
+    pub tethers: usize,
+    /// Elements per tether at the start (case E splits: more later).
+    pub elements_per_tether: usize,
+    /// Simulated time covered by the timed steps (s).
+    pub simulated_s: f64,
+    /// Timed steps.
+    pub steps: u64,
+    /// Wall time of the timed stepping loop (s).
+    pub wall_s: f64,
+    pub steps_per_s: f64,
+    /// Newton iterations per timed step (NaN where not known: a `caseE` point stopped by its
+    /// wall budget).
+    pub newton_iters_per_step: f64,
+    /// Numeric LU factorisations per timed step.
+    pub factorizations_per_step: f64,
+    /// Exudyn's steps per second for the same point, where one was measured.
+    pub reference_steps_per_s: Option<f64>,
+    /// Why the point stopped early, how it was sampled, or how the run ended; empty if it
+    /// ran its whole window normally.
+    pub note: String,
+    /// Memory of the point (KiB): its peak RSS minus the RSS before it was built (if
+    /// `hwm_reset`), else the RSS growth while its model was alive.
+    pub mem_kib: Option<u64>,
+    /// `VmHWM` read after the point (KiB): since the reset before it if `hwm_reset`, else the
+    /// whole process so far.
+    pub vm_hwm_kib: Option<u64>,
+    /// Whether the peak-RSS counter could be reset before the point.
+    pub hwm_reset: bool,
+}
+
+/// What to run.
+#[derive(Debug, Clone, Default)]
+pub struct BenchOptions {
+    /// Shorter simulated windows and fewer points, for smoke tests.
+    pub quick: bool,
+    /// Run only the points whose group name contains this, or whose `group/label` equals it
+    /// (`scaling/100x32`).
+    pub filter: Option<String>,
+}
+
+/// The peer Exudyn model, one thread: steps per second at 1, 2, 4, 8, 16 elements per tether.
+pub const EXUDYN_STEPS_PER_S: [(usize, f64); 5] = [
+    (1, 15_650.0),
+    (2, 9_390.0),
+    (4, 6_510.0),
+    (8, 4_110.0),
+    (16, 2_180.0),
+];
+/// `caseA` target: at least this many times Exudyn's steps per second.
+pub const TARGET_EXUDYN_RATIO: f64 = 5.0;
+/// `caseE` target: the full 750 s in at most this wall time (s).
+pub const TARGET_CASE_E_WALL_S: f64 = 60.0;
+/// `scaling` target: 100 tethers x 32 elements at least this many steps per second.
+pub const TARGET_100X32_STEPS_PER_S: f64 = 500.0;
+/// `scaling` target: fitted exponent of seconds per step vs total elements at most this.
+pub const TARGET_EXPONENT: f64 = 1.1;
+
+/// Wall budgets (s): a point that has not finished by then stops and reports what it did.
+const BUDGET_CASE_A_S: f64 = 60.0;
+const BUDGET_CASE_E_S: f64 = 180.0;
+const BUDGET_SCALING_S: f64 = 10.0;
+
+/// How a point is stepped.
+#[derive(Debug, Clone, Copy)]
+enum Mode {
+    /// `Simulation::step` from 0 to `t_end_s` (cases without events: no splits, no jams).
+    Window { budget_s: f64 },
+    /// A cost sample: `warmup` untimed steps (symbolic analysis, cold predictor), then timed
+    /// steps until both `min_steps` and `min_wall_s` are reached, or `budget_s`.
+    Sample {
+        warmup: u64,
+        min_steps: u64,
+        min_wall_s: f64,
+        budget_s: f64,
+    },
+    /// `Simulation::run` to `t_end_s` with a sink that writes nothing: splits, wrap checks and
+    /// observations included, as in `esail run` less its output.
+    Run { budget_s: f64 },
+}
+
+struct Spec {
+    group: &'static str,
+    label: String,
+    case: Case,
+    reference: Option<f64>,
+    mode: Mode,
+}
+
+impl Spec {
+    fn selected(&self, filter: Option<&str>) -> bool {
+        match filter {
+            None => true,
+            Some(f) => self.group.contains(f) || format!("{}/{}", self.group, self.label) == f,
+        }
+    }
+}
+
+/// Case A as the Exudyn comparison ran it: constant length, `n` equal elements, 1 kg tips,
+/// no pre-stretch, dt = 5e-4 s.
+fn case_a(n: usize, t_end_s: f64) -> anyhow::Result<Case> {
+    let mut c = case::builtin("A")?;
+    c.name = format!("bench-A-n{n}");
+    c.tether.initial_elements = n;
+    c.tether.remote_unit_mass_kg = 1.0;
+    c.tether.prestretch = false;
+    c.integrator.t_end_s = t_end_s;
+    Ok(c)
+}
+
+fn case_e(t_end_s: f64) -> anyhow::Result<Case> {
+    let mut c = case::builtin("E")?;
+    c.name = format!("bench-E-{t_end_s}s");
+    c.integrator.t_end_s = t_end_s;
+    Ok(c)
+}
+
+/// A constant-length sail of `count` tethers of `n` elements each: case A otherwise, anchors
+/// evenly spaced on a circle of radius 2 m in the spin plane z = 0, zero initial angles.
+pub fn scaling_case(count: usize, n: usize) -> anyhow::Result<Case> {
+    let mut c = case::builtin("A")?;
+    c.name = format!("bench-scaling-{count}x{n}");
+    c.tether.count = count;
+    c.tether.anchors_m = (0..count)
+        .map(|j| {
+            let phi = std::f64::consts::TAU * j as f64 / count as f64;
+            [2.0 * phi.cos(), 2.0 * phi.sin(), 0.0]
+        })
+        .collect();
+    c.tether.initial_alpha_deg = Some(vec![0.0; count]);
+    c.tether.initial_beta_deg = Some(vec![0.0; count]);
+    c.tether.initial_elements = n;
+    Ok(c)
+}
+
+fn exudyn(n: usize) -> Option<f64> {
+    EXUDYN_STEPS_PER_S
+        .iter()
+        .find(|(m, _)| *m == n)
+        .map(|&(_, s)| s)
+}
+
+fn plan(quick: bool) -> anyhow::Result<Vec<Spec>> {
+    let mut specs = Vec::new();
+    let (a_ns, a_t): (&[usize], f64) = if quick {
+        (&[1, 4, 16], 1.0)
+    } else {
+        (&[1, 2, 4, 8, 16], 10.0)
+    };
+    for &n in a_ns {
+        specs.push(Spec {
+            group: "caseA",
+            label: format!("n={n}"),
+            case: case_a(n, a_t)?,
+            reference: exudyn(n),
+            mode: Mode::Window {
+                budget_s: BUDGET_CASE_A_S,
+            },
+        });
+    }
+    let e_windows: &[f64] = if quick { &[5.0] } else { &[160.0, 750.0] };
+    for &t in e_windows {
+        specs.push(Spec {
+            group: "caseE",
+            label: format!("{t}s"),
+            case: case_e(t)?,
+            reference: None,
+            mode: Mode::Run {
+                budget_s: BUDGET_CASE_E_S,
+            },
+        });
+    }
+    let grid: Vec<(usize, usize)> = if quick {
+        vec![(4, 1), (4, 4), (16, 4), (100, 2)]
+    } else {
+        let mut g = Vec::new();
+        for count in [4, 16, 64, 100] {
+            for n in [1, 2, 4, 8, 16, 32, 64] {
+                g.push((count, n));
+            }
+        }
+        g
+    };
+    let mode = if quick {
+        Mode::Sample {
+            warmup: 1,
+            min_steps: 100,
+            min_wall_s: 0.1,
+            budget_s: BUDGET_SCALING_S,
+        }
+    } else {
+        Mode::Sample {
+            warmup: 1,
+            min_steps: 200,
+            min_wall_s: 1.0,
+            budget_s: BUDGET_SCALING_S,
+        }
+    };
+    for (count, n) in grid {
+        specs.push(Spec {
+            group: "scaling",
+            label: format!("{count}x{n}"),
+            case: scaling_case(count, n)?,
+            reference: None,
+            mode,
+        });
+    }
+    for s in &specs {
+        case::validate(&s.case)?;
+    }
+    Ok(specs)
+}
+
+/// Runs the selected points one after the other, calling `progress` after each.
+pub fn run(
+    opts: &BenchOptions,
+    progress: &mut dyn FnMut(&BenchPoint),
+) -> anyhow::Result<Vec<BenchPoint>> {
+    let specs: Vec<Spec> = plan(opts.quick)?
+        .into_iter()
+        .filter(|s| s.selected(opts.filter.as_deref()))
+        .collect();
+    if specs.is_empty() {
+        anyhow::bail!(
+            "no benchmark point matches filter {:?} (groups: caseA, caseE, scaling)",
+            opts.filter.as_deref().unwrap_or("")
+        );
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let mut points = Vec::with_capacity(specs.len());
+    for spec in &specs {
+        let point = pool.install(|| measure(spec));
+        progress(&point);
+        points.push(point);
+    }
+    Ok(points)
+}
+
+/// A `Sink` that keeps nothing and stops the run (with [`BudgetStop`]) past the budget.
+struct NullSink {
+    start: Instant,
+    budget_s: f64,
+}
+
+#[derive(Debug)]
+struct BudgetStop;
+
+impl std::fmt::Display for BudgetStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("wall budget reached")
+    }
+}
+
+impl std::error::Error for BudgetStop {}
+
+impl Sink for NullSink {
+    fn row(&mut self, _m: &Model, _o: &Observation, _w: &Window) -> anyhow::Result<()> {
+        if self.start.elapsed().as_secs_f64() > self.budget_s {
+            return Err(BudgetStop.into());
+        }
+        Ok(())
+    }
+}
+
+/// What the timed part of a point did.
+struct Timed {
+    steps: u64,
+    simulated_s: f64,
+    wall_s: f64,
+    newton: f64,
+    factorizations: u64,
+    note: String,
+}
+
+fn short(msg: impl std::fmt::Display) -> String {
+    let s = msg.to_string();
+    match s.char_indices().nth(160) {
+        Some((i, _)) => format!("{}...", &s[..i]),
+        None => s,
+    }
+}
+
+/// Hands memory freed by earlier points back to the kernel (glibc), so that the next point's
+/// allocations show up as RSS growth instead of reusing pages already counted.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+fn trim_heap() {
+    unsafe extern "C" {
+        fn malloc_trim(pad: usize) -> std::ffi::c_int;
+    }
+    // SAFETY: glibc's malloc_trim only releases free heap memory; it takes no pointers.
+    unsafe {
+        malloc_trim(0);
+    }
+}
+
+#[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+fn trim_heap() {}
+
+fn measure(spec: &Spec) -> BenchPoint {
+    trim_heap();
+    let hwm_reset = std::fs::write("/proc/self/clear_refs", "5").is_ok();
+    let rss_before = proc_status_kib("VmRSS");
+    let mut sim = Simulation::new(&spec.case);
+    let timed = match spec.mode {
+        Mode::Window { budget_s } => step_window(&mut sim, budget_s),
+        Mode::Sample {
+            warmup,
+            min_steps,
+            min_wall_s,
+            budget_s,
+        } => step_sample(&mut sim, warmup, min_steps, min_wall_s, budget_s),
+        Mode::Run { budget_s } => run_full(&mut sim, spec.case.integrator.t_end_s, budget_s),
+    };
+    let rss_alive = proc_status_kib("VmRSS");
+    let vm_hwm = proc_status_kib("VmHWM");
+    drop(sim);
+    let mem_kib = match (hwm_reset, rss_before) {
+        (true, Some(b)) => vm_hwm.map(|h| h.saturating_sub(b)),
+        (false, Some(b)) => rss_alive.map(|a| a.saturating_sub(b)),
+        _ => None,
+    };
+    let steps = timed.steps.max(1) as f64;
+    BenchPoint {
+        group: spec.group.to_string(),
+        label: spec.label.clone(),
+        tethers: spec.case.tether.count,
+        elements_per_tether: spec.case.tether.initial_elements,
+        simulated_s: timed.simulated_s,
+        steps: timed.steps,
+        wall_s: timed.wall_s,
+        steps_per_s: if timed.wall_s > 0.0 {
+            timed.steps as f64 / timed.wall_s
+        } else {
+            f64::NAN
+        },
+        newton_iters_per_step: timed.newton / steps,
+        factorizations_per_step: timed.factorizations as f64 / steps,
+        reference_steps_per_s: spec.reference,
+        note: timed.note,
+        mem_kib,
+        vm_hwm_kib: vm_hwm,
+        hwm_reset,
+    }
+}
+
+fn step_window(sim: &mut Simulation, budget_s: f64) -> Timed {
+    let (t0, f0) = (sim.t, sim.integrator.factorizations());
+    let mut newton = 0u64;
+    let mut note = String::new();
+    let start = Instant::now();
+    while !sim.done() {
+        match sim.step() {
+            Ok(iters) => newton += iters as u64,
+            Err(e) => {
+                note = short(format_args!("Newton failed at t = {:.4} s: {e}", sim.t));
+                break;
+            }
+        }
+        // Checking the clock every 64 steps keeps its cost out of the small points.
+        if sim.steps.is_multiple_of(64) && start.elapsed().as_secs_f64() > budget_s {
+            note = format!("stopped at the {budget_s} s wall budget");
+            break;
+        }
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    Timed {
+        steps: sim.steps,
+        simulated_s: sim.t - t0,
+        wall_s,
+        newton: newton as f64,
+        factorizations: sim.integrator.factorizations() - f0,
+        note,
+    }
+}
+
+fn step_sample(
+    sim: &mut Simulation,
+    warmup: u64,
+    min_steps: u64,
+    min_wall_s: f64,
+    budget_s: f64,
+) -> Timed {
+    for _ in 0..warmup {
+        if let Err(e) = sim.step() {
+            return Timed {
+                steps: 0,
+                simulated_s: 0.0,
+                wall_s: 0.0,
+                newton: 0.0,
+                factorizations: 0,
+                note: short(format_args!("Newton failed in the warm-up: {e}")),
+            };
+        }
+    }
+    let (t0, s0, f0) = (sim.t, sim.steps, sim.integrator.factorizations());
+    let mut newton = 0u64;
+    let mut note = String::new();
+    let start = Instant::now();
+    loop {
+        if sim.done() {
+            break;
+        }
+        match sim.step() {
+            Ok(iters) => newton += iters as u64,
+            Err(e) => {
+                note = short(format_args!("Newton failed at t = {:.4} s: {e}", sim.t));
+                break;
+            }
+        }
+        let n = sim.steps - s0;
+        if n >= min_steps || n.is_multiple_of(16) {
+            let wall = start.elapsed().as_secs_f64();
+            if n >= min_steps && wall >= min_wall_s {
+                break;
+            }
+            if wall > budget_s {
+                note = format!("stopped at the {budget_s} s wall budget");
+                break;
+            }
+        }
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    Timed {
+        steps: sim.steps - s0,
+        simulated_s: sim.t - t0,
+        wall_s,
+        newton: newton as f64,
+        factorizations: sim.integrator.factorizations() - f0,
+        note,
+    }
+}
+
+fn run_full(sim: &mut Simulation, t_end_s: f64, budget_s: f64) -> Timed {
+    let f0 = sim.integrator.factorizations();
+    let mut sink = NullSink {
+        start: Instant::now(),
+        budget_s,
+    };
+    let start = Instant::now();
+    sink.start = start;
+    let result = sim.run(&mut sink);
+    let wall_s = start.elapsed().as_secs_f64();
+    let (newton, note) = match result {
+        Ok(Outcome {
+            status,
+            newton_iters_total,
+            message,
+            ..
+        }) => {
+            let note = match status {
+                Status::Completed => String::new(),
+                Status::Wrapped => format!("run ended: a tether wrapped at t = {:.3} s", sim.t),
+                Status::Failed => short(format_args!("run failed: {message}")),
+            };
+            (newton_iters_total as f64, note)
+        }
+        Err(e) if e.downcast_ref::<BudgetStop>().is_some() => (
+            f64::NAN,
+            format!(
+                "stopped at the {budget_s} s wall budget at t = {:.2} of {t_end_s} s",
+                sim.t
+            ),
+        ),
+        Err(e) => (f64::NAN, short(format_args!("run error: {e}"))),
+    };
+    Timed {
+        steps: sim.steps,
+        simulated_s: sim.t,
+        wall_s,
+        newton,
+        factorizations: sim.integrator.factorizations() - f0,
+        note,
+    }
+}
+
+/// A `kB` field of `/proc/self/status` (`VmRSS`, `VmHWM`), in KiB; `None` off Linux.
+fn proc_status_kib(key: &str) -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/self/status").ok()?;
+    text.lines()
+        .find_map(|l| l.strip_prefix(key)?.strip_prefix(':'))
+        .and_then(|v| v.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+}
+
+/// Least-squares slope of `log y` against `log x` over pairs with both positive and finite.
+fn loglog_slope(pairs: impl Iterator<Item = (f64, f64)>) -> Option<f64> {
+    let pts: Vec<(f64, f64)> = pairs
+        .filter(|(x, y)| x.is_finite() && y.is_finite() && *x > 0.0 && *y > 0.0)
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
+    let n = pts.len() as f64;
+    if pts.len() < 2 {
+        return None;
+    }
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx) * (p.0 - mx)).sum();
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    if sxx <= 1e-12 {
+        return None;
+    }
+    Some(sxy / sxx)
+}
+
+fn total_elements(p: &BenchPoint) -> usize {
+    p.tethers * p.elements_per_tether
+}
+
+fn scaling_points(points: &[BenchPoint], min_elements: usize) -> impl Iterator<Item = &BenchPoint> {
+    points
+        .iter()
+        .filter(move |p| p.group == "scaling" && p.steps > 0 && total_elements(p) >= min_elements)
+}
+
+fn fit_from(points: &[BenchPoint], min_elements: usize) -> Option<f64> {
+    loglog_slope(
+        scaling_points(points, min_elements)
+            .map(|p| (total_elements(p) as f64, p.wall_s / p.steps as f64)),
+    )
+}
+
+/// Exponent `k` of seconds per step ~ (tethers x elements per tether)^k over the `scaling`
+/// points (least squares in log-log); `None` with fewer than two distinct sizes.
+pub fn fit_exponent(points: &[BenchPoint]) -> Option<f64> {
+    fit_from(points, 0)
+}
+
+/// The same fit for the per-point memory, over points of at least `min_elements` elements.
+fn fit_memory_exponent(points: &[BenchPoint], min_elements: usize) -> Option<f64> {
+    loglog_slope(
+        scaling_points(points, min_elements)
+            .filter_map(|p| Some((total_elements(p) as f64, p.mem_kib? as f64))),
+    )
+}
+
+fn verdict(ok: bool) -> &'static str {
+    if ok { "PASS" } else { "FAIL" }
+}
+
+fn num(x: f64, decimals: usize) -> String {
+    if x.is_finite() {
+        format!("{x:.decimals$}")
+    } else {
+        "-".into()
+    }
+}
+
+fn mem(p: &BenchPoint) -> String {
+    p.mem_kib
+        .map(|k| format!("{:.1}", k as f64 / 1024.0))
+        .unwrap_or_else(|| "-".into())
+}
+
+/// Tables for BENCHMARKS.md, one per group present, with the targets and PASS/FAIL.
+pub fn markdown(points: &[BenchPoint]) -> String {
+    let mut s = String::new();
+    let group = |g: &'static str| points.iter().filter(move |p| p.group == g);
+
+    if group("caseA").next().is_some() {
+        let _ = writeln!(
+            s,
+            "### caseA: case A, constant length, 1 kg tips, no pre-stretch, dt = 5e-4 s\n\n\
+             Target: >= {TARGET_EXUDYN_RATIO}x Exudyn's steps/s (one thread) at every n.\n\n\
+             | n el/tether | simulated s | steps | wall s | steps/s | Newton it/step | \
+             factorisations/step | Exudyn steps/s | ratio to Exudyn | ratio to 5x target | \
+             target | note |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|---|"
+        );
+        for p in group("caseA") {
+            let (ex, ratio, to_target, pass) = match p.reference_steps_per_s {
+                Some(r) => {
+                    let ratio = p.steps_per_s / r;
+                    (
+                        format!("{r:.0}"),
+                        num(ratio, 2),
+                        num(ratio / TARGET_EXUDYN_RATIO, 2),
+                        verdict(ratio >= TARGET_EXUDYN_RATIO),
+                    )
+                }
+                None => ("-".into(), "-".into(), "-".into(), "-"),
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {ex} | {ratio} | {to_target} | {pass} | {} |",
+                p.elements_per_tether,
+                num(p.simulated_s, 3),
+                p.steps,
+                num(p.wall_s, 3),
+                num(p.steps_per_s, 0),
+                num(p.newton_iters_per_step, 2),
+                num(p.factorizations_per_step, 4),
+                p.note
+            );
+        }
+        s.push('\n');
+    }
+
+    if group("caseE").next().is_some() {
+        let _ = writeln!(
+            s,
+            "### caseE: case E (deployment 0.2 m/s, thrust, splitting), `Simulation::run` without output\n\n\
+             Target: the full 750 s in <= {TARGET_CASE_E_WALL_S} s wall.\n\n\
+             | window | simulated s | steps | wall s | steps/s | Newton it/step | \
+             factorisations/step | target | note |\n\
+             |---|---|---|---|---|---|---|---|---|"
+        );
+        for p in group("caseE") {
+            let full = p.simulated_s >= 750.0 - 1e-6;
+            let target = if full {
+                verdict(p.wall_s <= TARGET_CASE_E_WALL_S && p.note.is_empty()).to_string()
+            } else if p.label == "750s" {
+                "FAIL (did not finish)".to_string()
+            } else {
+                "n/a (not the full run)".to_string()
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {target} | {} |",
+                p.label,
+                num(p.simulated_s, 2),
+                p.steps,
+                num(p.wall_s, 2),
+                num(p.steps_per_s, 0),
+                num(p.newton_iters_per_step, 2),
+                num(p.factorizations_per_step, 4),
+                p.note
+            );
+        }
+        if !group("caseE").any(|p| p.label == "750s") {
+            let _ = writeln!(
+                s,
+                "\nThe full 750 s was not run here. Case E's tethers gain elements as they \
+                 deploy, so its cost per step grows with time: the window above does not \
+                 predict the full run."
+            );
+        }
+        s.push('\n');
+    }
+
+    if group("scaling").next().is_some() {
+        let _ = writeln!(
+            s,
+            "### scaling: constant-length sails, anchors on a 2 m circle, case A otherwise\n\n\
+             Each point: one untimed warm-up step, then timed steps (at least 200 and 1 s wall \
+             in the full suite, 100 and 0.1 s in quick mode), stopped at a {BUDGET_SCALING_S} s wall \
+             budget. mem: peak RSS during the point (VmHWM after a reset) minus the RSS \
+             before its model was built, freed heap trimmed first (MiB; allocator slack and \
+             page granularity make small points noise).\n\n\
+             | tethers | el/tether | total el | timed steps | simulated s | wall s | steps/s | \
+             us/step | us/step/element | Newton it/step | factorisations/step | mem MiB | note |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        );
+        for p in group("scaling") {
+            let per_step = p.wall_s / p.steps.max(1) as f64;
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                p.tethers,
+                p.elements_per_tether,
+                total_elements(p),
+                p.steps,
+                num(p.simulated_s, 4),
+                num(p.wall_s, 3),
+                num(p.steps_per_s, 0),
+                num(per_step * 1e6, 1),
+                num(per_step * 1e6 / total_elements(p) as f64, 2),
+                num(p.newton_iters_per_step, 2),
+                num(p.factorizations_per_step, 4),
+                mem(p),
+                p.note
+            );
+        }
+        s.push('\n');
+        match group("scaling").find(|p| p.tethers == 100 && p.elements_per_tether == 32) {
+            Some(p) => {
+                let _ = writeln!(
+                    s,
+                    "- Target 100 tethers x 32 elements >= {TARGET_100X32_STEPS_PER_S} steps/s: \
+                     {} steps/s, **{}**",
+                    num(p.steps_per_s, 0),
+                    verdict(p.steps_per_s >= TARGET_100X32_STEPS_PER_S)
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "- Target 100 tethers x 32 elements >= {TARGET_100X32_STEPS_PER_S} steps/s: \
+                     not measured in this run"
+                );
+            }
+        }
+        let n = scaling_points(points, 0).count();
+        match fit_exponent(points) {
+            Some(k) => {
+                let _ = writeln!(
+                    s,
+                    "- Fitted exponent of s/step vs total elements (least squares, log-log, \
+                     {n} points): {k:.3}; target <= {TARGET_EXPONENT}: **{}**",
+                    verdict(k <= TARGET_EXPONENT)
+                );
+            }
+            None => {
+                let _ = writeln!(s, "- Fitted exponent: fewer than two sizes measured");
+            }
+        }
+        if let Some(k) = fit_from(points, 256) {
+            let _ = writeln!(
+                s,
+                "- The same fit over the points of >= 256 elements only (fixed per-step costs \
+                 matter less there): {k:.3} ({} points)",
+                scaling_points(points, 256).count()
+            );
+        }
+        match fit_memory_exponent(points, 64) {
+            Some(k) => {
+                let _ = writeln!(
+                    s,
+                    "- Memory exponent (per-point memory vs total elements, points of >= 64 \
+                     elements): {k:.3} (proportional: 1)"
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "- Memory exponent: too few points of >= 64 elements with a memory figure"
+                );
+            }
+        }
+        let peak = points.iter().filter_map(|p| p.vm_hwm_kib).max();
+        let reset = points.iter().all(|p| p.hwm_reset);
+        if let Some(peak) = peak {
+            let _ = writeln!(
+                s,
+                "- Peak RSS of the whole run (VmHWM{}): {:.1} MiB",
+                if reset {
+                    ", largest of the per-point peaks"
+                } else {
+                    ", cumulative"
+                },
+                peak as f64 / 1024.0
+            );
+        }
+        if !reset {
+            let _ = writeln!(
+                s,
+                "- The peak-RSS counter could not be reset: mem is the RSS growth while each \
+                 point's model was alive, which allocator reuse can understate"
+            );
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(tethers: usize, n: usize, s_per_step: f64) -> BenchPoint {
+        BenchPoint {
+            group: "scaling".into(),
+            label: format!("{tethers}x{n}"),
+            tethers,
+            elements_per_tether: n,
+            simulated_s: 0.05,
+            steps: 100,
+            wall_s: 100.0 * s_per_step,
+            steps_per_s: 1.0 / s_per_step,
+            newton_iters_per_step: 2.0,
+            factorizations_per_step: 1.0,
+            reference_steps_per_s: None,
+            note: String::new(),
+            mem_kib: Some((tethers * n) as u64 * 10),
+            vm_hwm_kib: Some(1000),
+            hwm_reset: true,
+        }
+    }
+
+    #[test]
+    fn fit_exponent_recovers_known_exponents() {
+        for k in [0.5, 1.0, 1.3] {
+            let pts: Vec<_> = [(4, 1), (4, 8), (16, 4), (64, 16), (100, 64)]
+                .iter()
+                .map(|&(t, n)| point(t, n, 3e-6 * ((t * n) as f64).powf(k)))
+                .collect();
+            let fit = fit_exponent(&pts).unwrap();
+            assert!((fit - k).abs() < 1e-9, "k = {k}, fit = {fit}");
+        }
+        // Other groups are ignored; one size alone gives no fit.
+        let mut pts = vec![point(4, 4, 1e-5)];
+        assert_eq!(fit_exponent(&pts), None);
+        let mut other = point(64, 64, 1.0);
+        other.group = "caseA".into();
+        pts.push(other);
+        assert_eq!(fit_exponent(&pts), None);
+        pts.push(point(4, 1, 1e-5));
+        assert!(fit_exponent(&pts).unwrap().abs() < 1e-9);
+    }
+
+    #[test]
+    fn markdown_reports_targets() {
+        let pts: Vec<_> = [(4, 1), (16, 4), (100, 32)]
+            .iter()
+            .map(|&(t, n)| point(t, n, 2e-6 * (t * n) as f64))
+            .collect();
+        let md = markdown(&pts);
+        assert!(md.contains("### scaling"));
+        assert!(md.contains("target <= 1.1: **PASS**"), "{md}");
+        assert!(md.contains(">= 500 steps/s: 156 steps/s, **FAIL**"), "{md}");
+    }
+
+    #[test]
+    fn filter_selects_one_point() {
+        let specs = plan(true).unwrap();
+        let hits: Vec<_> = specs
+            .iter()
+            .filter(|s| s.selected(Some("scaling/4x1")))
+            .collect();
+        assert_eq!(hits.len(), 1);
+        assert!(specs.iter().filter(|s| s.selected(Some("case"))).count() >= 2);
+        // The full plan builds and validates too (not run here).
+        assert_eq!(
+            plan(false)
+                .unwrap()
+                .iter()
+                .filter(|s| s.group == "scaling")
+                .count(),
+            28
+        );
+    }
+
+    #[test]
+    fn tiny_quick_run() {
+        let opts = BenchOptions {
+            quick: true,
+            filter: Some("scaling/4x1".into()),
+        };
+        let mut seen = 0;
+        let pts = run(&opts, &mut |_| seen += 1).unwrap();
+        assert_eq!(pts.len(), 1);
+        assert_eq!(seen, 1);
+        let p = &pts[0];
+        assert_eq!((p.tethers, p.elements_per_tether), (4, 1));
+        assert!(p.steps >= 100, "{p:?}");
+        for x in [
+            p.simulated_s,
+            p.wall_s,
+            p.steps_per_s,
+            p.newton_iters_per_step,
+        ] {
+            assert!(x.is_finite() && x > 0.0, "{p:?}");
+        }
+        // The warm-up step's factorisation may serve every timed step: 0 per step is fine.
+        assert!(p.factorizations_per_step.is_finite() && p.factorizations_per_step >= 0.0);
+        assert!(markdown(&pts).contains("| 4 | 1 | 4 | "));
+        let none = BenchOptions {
+            quick: true,
+            filter: Some("nothing".into()),
+        };
+        assert!(run(&none, &mut |_| {}).is_err());
+    }
+}

@@ -18,6 +18,7 @@ pub mod hub;
 pub mod integrate;
 pub mod observe;
 pub mod output;
+pub mod paper;
 pub mod scalar;
 pub mod setup;
 pub mod sim;

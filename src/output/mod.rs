@@ -3,6 +3,7 @@
 
 pub mod figures;
 pub mod geometry;
+pub mod report;
 pub mod run_dir;
 pub mod summary;
 pub mod timeseries;

@@ -214,6 +214,16 @@ impl RunDir {
         &self.case
     }
 
+    /// A progress bar styled for `case` (hidden when quiet or stderr is not a terminal).
+    pub fn bar_for(case: &Case, quiet: bool) -> ProgressBar {
+        progress_bar(case, quiet)
+    }
+
+    /// Draw progress on this bar instead (e.g. one of several in a `MultiProgress`).
+    pub fn set_bar(&mut self, bar: ProgressBar) {
+        self.bar = bar;
+    }
+
     fn snapshots(&mut self, sim: &Simulation, force: bool) -> anyhow::Result<()> {
         let mut nodes: Option<Vec<NodeOut>> = None;
         let get = |sim: &Simulation| geometry::nodes(&sim.model, &sim.z, true);

@@ -3,7 +3,7 @@
 use crate::sim::{Outcome, Status};
 use serde::Serialize;
 
-#[derive(Debug, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct WrapJson {
     pub tether: usize,
     pub time_s: f64,
@@ -11,7 +11,7 @@ pub struct WrapJson {
     pub angle: String,
 }
 
-#[derive(Debug, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     pub case: String,
     pub status: String,

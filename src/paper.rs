@@ -1,0 +1,127 @@
+//! `esail paper`: the paper's study (its Table 3 cases A-J, plus the convergence runs the
+//! report needs) run in parallel, then the report and the figures.
+
+use crate::case::{self, Case};
+use crate::output::report::{self, RunRecord};
+use crate::output::run_dir::RunDir;
+use crate::sim::Simulation;
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone)]
+pub struct Options {
+    pub out: PathBuf,
+    pub jobs: usize,
+    /// Shorten every run to this end time (for smoke tests); `None`: the paper's 750 s.
+    pub t_end: Option<f64>,
+    /// Also run the time-step and element-length convergence study of the report.
+    pub convergence: bool,
+    pub quiet: bool,
+}
+
+/// A convergence run: its name, the case it varies, and the variation.
+type Variant = (&'static str, &'static str, fn(&mut Case));
+
+/// One run of the study: a name (its directory) and its case.
+pub fn plan(opts: &Options) -> Vec<(String, Case)> {
+    let mut runs = Vec::new();
+    for name in case::builtin_names() {
+        if let Ok(c) = case::builtin(name) {
+            runs.push((name.to_string(), c));
+        }
+    }
+    if opts.convergence {
+        let variants: [Variant; 5] = [
+            ("E_dt1e-3", "E", |c| c.integrator.dt_s = 1e-3),
+            ("E_dt2.5e-4", "E", |c| c.integrator.dt_s = 2.5e-4),
+            ("E_Ls10", "E", |c| c.deployment.element_length_m = 10.0),
+            ("D_dt1e-3", "D", |c| c.integrator.dt_s = 1e-3),
+            ("B_dt1e-3", "B", |c| c.integrator.dt_s = 1e-3),
+        ];
+        for (name, base, edit) in variants {
+            if let Ok(mut c) = case::builtin(base) {
+                edit(&mut c);
+                c.name = name.to_string();
+                c.description = format!("{} (convergence study)", c.description);
+                runs.push((name.to_string(), c));
+            }
+        }
+    }
+    for (_, c) in runs.iter_mut() {
+        // Snapshots for the geometry figures.
+        c.output.geometry_interval_s = Some(10.0);
+        if let Some(t) = opts.t_end {
+            c.integrator.t_end_s = t.min(c.integrator.t_end_s);
+            c.output.geometry_interval_s = Some((t / 5.0).max(c.integrator.dt_s));
+            c.jams.retain(|j| j.time_s < t);
+            for j in c.jams.iter_mut() {
+                j.time_s = j.time_s.min(0.5 * t);
+            }
+        }
+    }
+    // The longest runs first, so that the pool stays busy.
+    runs.sort_by_key(|(n, _)| match n.as_str() {
+        "J" | "E" | "G" | "E_Ls10" | "E_dt2.5e-4" => 0,
+        _ => 1,
+    });
+    runs
+}
+
+fn run_one(dir: &Path, c: &Case, bar: ProgressBar) -> anyhow::Result<RunRecord> {
+    let mut sink = RunDir::create(dir, c, true)?;
+    sink.set_bar(bar);
+    let mut sim = Simulation::new(c);
+    sink.start(&sim)?;
+    let outcome = sim.run(&mut sink)?;
+    let summary = sink.finish(&outcome)?;
+    Ok(RunRecord {
+        name: c.name.clone(),
+        dir: dir.to_path_buf(),
+        summary,
+    })
+}
+
+/// Run the study and write `report.md` and the figures into `opts.out`.
+pub fn run(opts: &Options) -> anyhow::Result<PathBuf> {
+    std::fs::create_dir_all(&opts.out)?;
+    let runs = plan(opts);
+    let multi = if opts.quiet || !std::io::stderr().is_terminal() {
+        MultiProgress::with_draw_target(ProgressDrawTarget::hidden())
+    } else {
+        MultiProgress::new()
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.jobs.max(1))
+        .build()?;
+    let started = std::time::Instant::now();
+    let records: Vec<anyhow::Result<RunRecord>> = pool.install(|| {
+        runs.par_iter()
+            .map(|(name, c)| {
+                let bar = multi.add(RunDir::bar_for(c, opts.quiet));
+                let r = run_one(&opts.out.join(name), c, bar);
+                match &r {
+                    Ok(rec) => {
+                        let _ = multi.println(format!(
+                            "{name}: {} at {:.1} s, {:.0} s wall",
+                            rec.summary.status, rec.summary.t_final_s, rec.summary.wall_s
+                        ));
+                    }
+                    Err(e) => {
+                        let _ = multi.println(format!("{name}: could not run: {e:#}"));
+                    }
+                }
+                r
+            })
+            .collect()
+    });
+    let wall = started.elapsed().as_secs_f64();
+    let mut ok = BTreeMap::new();
+    for r in records {
+        let r = r?;
+        ok.insert(r.name.clone(), r);
+    }
+    report::write(&ok, &opts.out, wall, opts.jobs)
+}
