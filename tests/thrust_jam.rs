@@ -83,10 +83,7 @@ fn a_jam_stops_one_drum_and_its_thrust_on_a_step_boundary() {
     let mut sim = Simulation::new(&c);
     let mut sink = StepTimes::default();
     sim.run(&mut sink).unwrap();
-    assert!(
-        sink.times.iter().any(|&t| t == t_jam),
-        "no step ends at the jam time"
-    );
+    assert!(sink.times.contains(&t_jam), "no step ends at the jam time");
     let length_at_jam = 10.0 + 0.2 * t_jam;
     for o in sink.rows.iter().filter(|o| o.t >= t_jam) {
         assert!(
