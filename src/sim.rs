@@ -104,7 +104,7 @@ pub struct SimState {
 }
 
 /// How many times a failing step may be halved before the run fails.
-pub const MAX_HALVINGS: u32 = 4;
+pub const MAX_HALVINGS: u32 = 6;
 
 pub struct Simulation {
     pub model: Model,
@@ -281,19 +281,32 @@ impl Simulation {
         Ok(iterations)
     }
 
-    /// Integrate over `[t, t + h]`; where Newton fails (a slack/taut kink, a jam transient),
-    /// retry as two half steps, down to `h / 2^MAX_HALVINGS`.
+    /// Integrate over `[t, t + h]`, halving the step (down to `h / 2^MAX_HALVINGS`) where
+    /// Newton fails (a slack/taut kink, a jam transient) or where an element whose axial
+    /// vibration the step does not resolve changes between slack and taut. Gauss-Legendre has
+    /// no numerical damping: stepping such an element across the kink of its tension law with
+    /// `omega dt > 1` pumps energy into it (seen: fine meshes of slack tethers at the paper's
+    /// dt gaining 10^7 times their energy), so those transitions are resolved in time instead.
     fn advance(&mut self, t: f64, h: f64, depth: u32) -> Result<usize, newton::Failure> {
-        match self.integrator.step(&self.model, t, h, &mut self.z) {
-            Ok(rep) => Ok(rep.newton.iterations),
-            Err(_) if depth < MAX_HALVINGS => {
-                self.run.outcome.substeps += 2;
-                let a = self.advance(t, 0.5 * h, depth + 1)?;
-                let b = self.advance(t + 0.5 * h, 0.5 * h, depth + 1)?;
-                Ok(a + b)
-            }
-            Err(e) => Err(e),
+        let watch = depth < MAX_HALVINGS && self.model.fastest_axial_frequency(&self.z) * h > 1.0;
+        let saved = watch.then(|| (self.z.clone(), self.integrator.history()));
+        let result = self.integrator.step(&self.model, t, h, &mut self.z);
+        let rejected = match (&result, &saved) {
+            (Ok(_), Some((z0, _))) => self.model.unresolved_slack_change(z0, &self.z, h),
+            (Ok(_), None) => false,
+            (Err(_), _) => depth < MAX_HALVINGS,
+        };
+        if !rejected {
+            return result.map(|rep| rep.newton.iterations);
         }
+        if let Some((z0, hist)) = saved {
+            self.z = z0;
+            self.integrator.set_history_raw(hist);
+        }
+        self.run.outcome.substeps += 2;
+        let a = self.advance(t, 0.5 * h, depth + 1)?;
+        let b = self.advance(t + 0.5 * h, 0.5 * h, depth + 1)?;
+        Ok(a + b)
     }
 
     /// Split every drum element that has reached `L_max`; returns how many were split.

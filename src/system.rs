@@ -170,6 +170,44 @@ impl Model {
         (zn, sn)
     }
 
+    /// Strain of element `e` of tether `j`.
+    fn strain(&self, z: &[f64], j: usize, e: usize) -> f64 {
+        let a = self.node(j, e);
+        let q = element::Dofs::from_fn(|i, _| if i < 4 { z[a + i] } else { z[a + 4 + i] });
+        element::Geometry::new(&q).strain()
+    }
+
+    /// Axial frequency `sqrt(2 EA / mu) / ell` of element `e` (lumped: a node of half the
+    /// element's mass on its stiffness).
+    fn axial_frequency(&self, z: &[f64], j: usize, e: usize) -> f64 {
+        let a = self.node(j, e);
+        let s = &self.tethers[j].section;
+        (2.0 * s.ea / s.mu).sqrt() / (z[a + 11] - z[a + 3])
+    }
+
+    /// The highest element axial frequency (rad/s): what a step must resolve at a slack/taut
+    /// transition.
+    pub fn fastest_axial_frequency(&self, z: &[f64]) -> f64 {
+        let mut w: f64 = 0.0;
+        for (j, t) in self.tethers.iter().enumerate() {
+            for e in 0..t.elements() {
+                w = w.max(self.axial_frequency(z, j, e));
+            }
+        }
+        w
+    }
+
+    /// Whether an element whose axial frequency the step `h` does not resolve went from slack
+    /// to taut or back between states `z0` and `z1` (same mesh).
+    pub fn unresolved_slack_change(&self, z0: &[f64], z1: &[f64], h: f64) -> bool {
+        self.tethers.iter().enumerate().any(|(j, t)| {
+            (0..t.elements()).any(|e| {
+                self.axial_frequency(z1, j, e) * h > 1.0
+                    && (self.strain(z0, j, e) > 0.0) != (self.strain(z1, j, e) > 0.0)
+            })
+        })
+    }
+
     /// Hub mass after the tether paid out so far (paper Eq. 18).
     pub fn hub_mass(&self, t: f64) -> f64 {
         self.hub.mass

@@ -50,3 +50,29 @@ fn closed_sail_conserves_momenta_and_energy_over_ten_thousand_steps() {
         "material-coordinate constraint residual {c23:e} m"
     );
 }
+
+#[test]
+fn slack_fine_mesh_keeps_its_energy() {
+    // Unstretched at t = 0, the tethers ring between slack and taut. With 8 elements a node
+    // weighs 8e-6 kg on a 240 N/m element: omega dt ~ 4 at the paper's dt, and Gauss-Legendre
+    // (no numerical damping) stepping across the kink of the tension law pumped energy into
+    // those modes until the tethers wrapped (10^7 times the energy by 5 s). The integrator
+    // resolves such transitions in time; the closed system's energy must stay put.
+    let mut c = closed(case("A"));
+    c.tether.initial_elements = 8;
+    c.tether.prestretch = false;
+    c.tether.remote_unit_mass_kg = 1.0;
+    let mut sim = Simulation::new(&c);
+    let e0 = sim.observe().energy;
+    let mut worst = 0.0f64;
+    let mut slack_seen = false;
+    for _ in 0..10_000 {
+        sim.step().expect("step converges");
+        let o = sim.observe();
+        worst = worst.max((o.energy - e0).abs() / e0);
+        slack_seen |= o.tethers.iter().any(|t| t.tension_hub == 0.0);
+    }
+    assert!(slack_seen, "the test needs slack");
+    assert!(sim.run.outcome.substeps > 0, "no transition was resolved");
+    assert!(worst <= 1e-6, "energy error {worst:e}");
+}

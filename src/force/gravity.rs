@@ -34,9 +34,12 @@ impl Orbit {
         let o = o_r.map(T::c);
         let r2 = o_r.norm_squared();
         let q = x.dot(&(x + o * T::c(2.0))) / T::c(r2);
-        let f = q * (T::c(3.0) + q * T::c(3.0) + q * q) / (T::one() + (T::one() + q).powf(1.5));
+        // sqrt instead of powf(1.5): the same numbers, a third of the cost.
+        let q1 = T::one() + q;
+        let f = q * (T::c(3.0) + q * T::c(3.0) + q * q) / (T::one() + q1 * q1.sqrt());
         let big = x + o;
-        let r3 = big.dot(&big).powf(1.5);
+        let r2 = big.dot(&big);
+        let r3 = r2 * r2.sqrt();
         -(x - o * f) * (T::c(self.mu) / r3)
     }
 

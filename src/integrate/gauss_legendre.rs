@@ -47,6 +47,15 @@ pub struct JacPoint {
     pub x: Vec<f64>,
 }
 
+/// The predictor's memory of the last step.
+#[derive(Debug, Clone)]
+pub struct History {
+    last: Vec<f64>,
+    structure: Option<u64>,
+    dt: f64,
+    residual: f64,
+}
+
 /// The integrator's memory between steps: predictor history and linearisation point.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct IntegratorState {
@@ -272,6 +281,23 @@ impl GaussLegendre {
         } else {
             self.last_structure = None;
         }
+    }
+
+    /// The predictor's memory, to put back if the caller rejects the next step.
+    pub fn history(&self) -> History {
+        History {
+            last: self.last.clone(),
+            structure: self.last_structure,
+            dt: self.last_dt,
+            residual: self.last_residual,
+        }
+    }
+
+    pub fn set_history_raw(&mut self, h: History) {
+        self.last = h.last;
+        self.last_structure = h.structure;
+        self.last_dt = h.dt;
+        self.last_residual = h.residual;
     }
 
     /// Stage derivatives `K_i` and multipliers `lambda^(i)` of the last accepted step.

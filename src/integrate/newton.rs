@@ -31,7 +31,8 @@ pub struct Settings {
     /// the tolerance (keeps the error of a good predictor from accumulating).
     pub min_iterations: usize,
     pub policy: JacobianPolicy,
-    /// Refresh the Jacobian when `res_new / res_old` exceeds this.
+    /// Refresh the Jacobian when `res_new / res_old` exceeds this (and the iterate has not
+    /// converged). Small: a refresh is cheap next to a second iteration on every later step.
     pub contraction: f64,
 }
 
@@ -42,7 +43,7 @@ impl Default for Settings {
             max_iterations: 100,
             min_iterations: 1,
             policy: JacobianPolicy::Reuse,
-            contraction: 0.25,
+            contraction: 0.01,
         }
     }
 }
