@@ -11,8 +11,8 @@
 //!   (total elements)^1.1 (least-squares slope of log(s/step) vs log(elements)).
 //!
 //! Only the stepping loop is timed (`Instant` around it; building the model, validation and
-//! the initial state are not). Each point runs in a one-thread rayon pool so that any
-//! rayon-parallel code in the model stays on one thread, as the Exudyn comparison requires.
+//! the initial state are not). The model steps on one thread, as the Exudyn comparison
+//! requires.
 //! Memory: before each point the kernel's peak-RSS counter is reset (`5` written to
 //! `/proc/self/clear_refs`) and `VmHWM` is read after the point, so each point's memory is the
 //! peak RSS it reached minus the RSS before it was built; where the reset is refused the
@@ -261,10 +261,9 @@ pub fn run(
             opts.filter.as_deref().unwrap_or("")
         );
     }
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let mut points = Vec::with_capacity(specs.len());
     for spec in &specs {
-        let point = pool.install(|| measure(spec));
+        let point = measure(spec);
         progress(&point);
         points.push(point);
     }

@@ -6,7 +6,6 @@ use crate::output::report::{self, RunRecord};
 use crate::output::run_dir::RunDir;
 use crate::sim::Simulation;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget};
-use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -93,30 +92,38 @@ pub fn run(opts: &Options) -> anyhow::Result<PathBuf> {
     } else {
         MultiProgress::new()
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.jobs.max(1))
-        .build()?;
     let started = std::time::Instant::now();
-    let records: Vec<anyhow::Result<RunRecord>> = pool.install(|| {
-        runs.par_iter()
-            .map(|(name, c)| {
-                let bar = multi.add(RunDir::bar_for(c, opts.quiet));
-                let r = run_one(&opts.out.join(name), c, bar);
-                match &r {
-                    Ok(rec) => {
-                        let _ = multi.println(format!(
+    // A queue in plan order (longest runs first) served by `jobs` worker threads.
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<anyhow::Result<RunRecord>>>> =
+        runs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..opts.jobs.clamp(1, runs.len().max(1)) {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    let Some((name, c)) = runs.get(i) else { break };
+                    let bar = multi.add(RunDir::bar_for(c, opts.quiet));
+                    let r = run_one(&opts.out.join(name), c, bar);
+                    let line = match &r {
+                        Ok(rec) => format!(
                             "{name}: {} at {:.1} s, {:.0} s wall",
                             rec.summary.status, rec.summary.t_final_s, rec.summary.wall_s
-                        ));
-                    }
-                    Err(e) => {
-                        let _ = multi.println(format!("{name}: could not run: {e:#}"));
+                        ),
+                        Err(e) => format!("{name}: could not run: {e:#}"),
+                    };
+                    let _ = multi.println(line);
+                    if let Ok(mut slot) = slots[i].lock() {
+                        *slot = Some(r);
                     }
                 }
-                r
-            })
-            .collect()
+            });
+        }
     });
+    let records: Vec<anyhow::Result<RunRecord>> = slots
+        .into_iter()
+        .filter_map(|m| m.into_inner().ok().flatten())
+        .collect();
     let wall = started.elapsed().as_secs_f64();
     let mut ok = BTreeMap::new();
     for r in records {

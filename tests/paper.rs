@@ -47,7 +47,7 @@ fn shortened_study_writes_the_report_and_all_figures() {
             "figure {n} is not a PNG"
         );
         assert!(
-            text.contains(&format!("Fig. {n}:")),
+            text.contains(&format!("- Fig. {n} ")),
             "report does not list figure {n}"
         );
     }

@@ -53,7 +53,19 @@ impl SparseLu {
         }
         let nnz = row_idx.len();
         let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
-        let symbolic = factorize_symbolic_lu(pattern.as_ref(), LuSymbolicParams::default())
+        // Rows and columns with more than ~100 entries are the hub's: ordering them last
+        // keeps the fill of the arrowhead (tethers coupled only through the hub) linear in
+        // the model size. (faer's COLAMD counts `dense * n` entries, not `dense * sqrt(n)`.)
+        let dense = 100.0 / n.max(1) as f64;
+        let params = LuSymbolicParams {
+            colamd_params: faer::sparse::linalg::colamd::Control {
+                dense_row: dense,
+                dense_col: dense,
+                aggressive: true,
+            },
+            ..Default::default()
+        };
+        let symbolic = factorize_symbolic_lu(pattern.as_ref(), params)
             .map_err(|e| LinearError::Symbolic(format!("{e:?}")))?;
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),

@@ -67,7 +67,7 @@ impl Series {
     /// `y` interpolated linearly at `length_m_1 = at`; `None` if not reached.
     pub fn at_length(&self, y: &[f64], at: f64) -> Option<f64> {
         let l = self.col("length_m_1").ok()?;
-        (1..l.len())
+        let found = (1..l.len())
             .find(|&i| l[i - 1] <= at && l[i] >= at)
             .map(|i| {
                 let f = if l[i] > l[i - 1] {
@@ -76,7 +76,10 @@ impl Series {
                     0.0
                 };
                 y[i - 1] + f * (y[i] - y[i - 1])
-            })
+            });
+        // A run that ends on the length itself (160 m at 750 s) may fall short by round-off.
+        let last_is_it = l.last().is_some_and(|&last| (last - at).abs() <= 1e-6 * at);
+        found.or_else(|| if last_is_it { y.last().copied() } else { None })
     }
 }
 
@@ -346,8 +349,7 @@ pub fn write(
                     .collect();
                 let _ = writeln!(
                     r,
-                    "- Fig. {}: {} - `{rel_file}` (from {})\n\n  ![]({rel_file})",
-                    f.number,
+                    "- {} - `{rel_file}` (from {})\n\n  ![]({rel_file})",
                     f.title,
                     sources.join(", ")
                 );
