@@ -1,0 +1,64 @@
+//! Every fast path against the reference path: the reused factorisation (simplified Newton,
+//! with its predictor and refresh policy) must give the trajectory of full Newton (a fresh
+//! Jacobian and factorisation at every iteration), through element splits.
+
+mod common;
+
+use common::case;
+use esail::integrate::newton::JacobianPolicy;
+use esail::sim::Simulation;
+
+fn run(policy: JacobianPolicy) -> (Simulation, u64) {
+    let mut c = case("E");
+    c.deployment.element_length_m = 4.0;
+    c.integrator.dt_s = 1e-3;
+    c.integrator.tolerance = 1e-12;
+    let mut sim = Simulation::new(&c);
+    sim.integrator.settings.policy = policy;
+    for _ in 0..3000 {
+        sim.step().unwrap();
+        let due = sim.model.due_splits(&sim.z);
+        for j in due {
+            let st = sim.integrator.last_stages().to_vec();
+            let (z, st) = sim.model.split_drum_element(j, &sim.z, &st);
+            sim.z = z;
+            sim.integrator.set_history(&sim.model, st);
+        }
+    }
+    let f = sim.integrator.factorizations();
+    (sim, f)
+}
+
+#[test]
+fn reused_factorisation_follows_full_newton() {
+    let (full, f_full) = run(JacobianPolicy::Full);
+    let (fast, f_fast) = run(JacobianPolicy::Reuse);
+    assert!(
+        f_fast * 20 < f_full,
+        "the fast path should factorise far less ({f_fast} vs {f_full})"
+    );
+    assert_eq!(full.model.layout.n_z, fast.model.layout.n_z, "same splits");
+    // Both solve the same stage equations to |g|/n <= 1e-12 (a force, N). Positions agree to
+    // that level; the velocities of the light interior nodes (3e-5 kg each) carry the force
+    // tolerance divided by their mass (~1e-7 m/s after 3000 steps; 1e-6 allowed).
+    let m = &full.model;
+    let (mut dx, mut dv) = (0.0f64, 0.0f64);
+    for (j, t) in m.tethers.iter().enumerate() {
+        for i in 0..t.nodes() {
+            let b = m.node(j, i);
+            for k in 0..4 {
+                dx = dx.max((full.z[b + k] - fast.z[b + k]).abs());
+                dv = dv.max((full.z[b + 4 + k] - fast.z[b + 4 + k]).abs());
+            }
+        }
+    }
+    assert!(dx <= 1e-9, "positions differ by {dx:e} m");
+    assert!(dv <= 1e-6, "velocities differ by {dv:e} m/s");
+    let (a, b) = (full.observe(), fast.observe());
+    for (ta, tb) in a.tethers.iter().zip(&b.tethers) {
+        assert!((ta.alpha - tb.alpha).abs() < 1e-9);
+        // A tension is EA eps with eps ~ 4e-6: 1e-10 m of position difference on a 4 m element
+        // is already 6e-6 of it.
+        assert!((ta.tension_hub - tb.tension_hub).abs() <= 1e-4 * ta.tension_hub.max(1e-6));
+    }
+}
