@@ -136,3 +136,34 @@ fn vtk_snapshots_read_back_to_the_hub_frame_geometry() {
     assert_eq!(p.len(), n_nodes);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_numerical_failure_is_reported_and_leaves_valid_outputs() {
+    // An unreachable tolerance: Newton cannot converge, the step is halved to its limit, and
+    // the run fails on its first step.
+    let mut c = case("A");
+    c.integrator.tolerance = 1e-300;
+    c.integrator.max_iterations = 2;
+    c.integrator.t_end_s = 1.0;
+    let dir = temp("fail");
+    let mut sink = RunDir::create(&dir, &c, true).unwrap();
+    let mut sim = Simulation::new(&c);
+    let out = sim.run(&mut sink).unwrap();
+    let summary = sink.finish(&out).unwrap();
+    assert!(summary.failed());
+    for needle in ["t = 0", "dt = 0.0005", "halved", "residual history"] {
+        assert!(
+            summary.message.contains(needle),
+            "message lacks {needle:?}: {}",
+            summary.message
+        );
+    }
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["status"], "failed");
+    let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 2, "header and the t = 0 row");
+    assert_eq!(lines[0].split(',').count(), lines[1].split(',').count());
+    let _ = std::fs::remove_dir_all(&dir);
+}
