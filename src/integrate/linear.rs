@@ -63,6 +63,10 @@ impl SparseLu {
                 dense_col: dense,
                 aggressive: true,
             },
+            // Measured (BENCHMARKS.md): faer's automatic switch to supernodal LU made the
+            // 100-tether sail 1.6x slower; these banded-arrowhead patterns favour simplicial.
+            supernodal_flop_ratio_threshold:
+                faer::sparse::linalg::SupernodalThreshold::FORCE_SIMPLICIAL,
             ..Default::default()
         };
         let symbolic = factorize_symbolic_lu(pattern.as_ref(), params)
