@@ -309,8 +309,9 @@ impl Simulation {
         Ok(a + b)
     }
 
-    /// Split every drum element that has reached `L_max`; returns how many were split.
-    fn apply_splits(&mut self) -> u64 {
+    /// Split every drum element that has reached `L_max`; returns how many were split. The
+    /// run loop calls it after every step; a caller stepping with [`Self::step`] does too.
+    pub fn apply_splits(&mut self) -> u64 {
         let due = self.model.due_splits(&self.z);
         for &j in &due {
             let stages = self.integrator.last_stages().to_vec();

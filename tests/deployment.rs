@@ -23,14 +23,8 @@ fn deployed_length_hub_mass_and_split_rule() {
         sim.step().unwrap();
         let before: usize = sim.model.tethers.iter().map(|t| t.elements()).sum();
         let t = sim.t;
-        // The run loop splits between steps; do the same here through a split-only run step.
-        let due = sim.model.due_splits(&sim.z);
-        for j in due {
-            let st = sim.integrator.last_stages().to_vec();
-            let (z, st) = sim.model.split_drum_element(j, &sim.z, &st);
-            sim.z = z;
-            sim.integrator.set_history(&sim.model, st);
-        }
+        // The run loop splits between steps; do the same here.
+        sim.apply_splits();
         let after: usize = sim.model.tethers.iter().map(|t| t.elements()).sum();
         splits_seen += after - before;
         let o = sim.observe();

@@ -17,13 +17,7 @@ fn run(policy: JacobianPolicy) -> (Simulation, u64) {
     sim.integrator.settings.policy = policy;
     for _ in 0..3000 {
         sim.step().unwrap();
-        let due = sim.model.due_splits(&sim.z);
-        for j in due {
-            let st = sim.integrator.last_stages().to_vec();
-            let (z, st) = sim.model.split_drum_element(j, &sim.z, &st);
-            sim.z = z;
-            sim.integrator.set_history(&sim.model, st);
-        }
+        sim.apply_splits();
     }
     let f = sim.integrator.factorizations();
     (sim, f)
