@@ -167,3 +167,38 @@ fn a_numerical_failure_is_reported_and_leaves_valid_outputs() {
     assert_eq!(lines[0].split(',').count(), lines[1].split(',').count());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn vtk_snapshots_can_be_written_in_the_encke_frame() {
+    let mut c = case("A");
+    c.integrator.dt_s = 5e-3;
+    c.integrator.t_end_s = 1.0;
+    c.output.vtk_interval_s = Some(1.0);
+    c.output.vtk_frame = Some("encke".into());
+    esail::case::validate(&c).unwrap();
+    let dir = temp("vtk-encke");
+    let mut sink = RunDir::create(&dir, &c, true).unwrap();
+    let mut sim = Simulation::new(&c);
+    sink.start(&sim).unwrap();
+    let out = sim.run(&mut sink).unwrap();
+    sink.finish(&out).unwrap();
+    let last = std::fs::read_to_string(dir.join("vtk/geometry_000001.vtp")).unwrap();
+    let open = last.find("<Points><DataArray").unwrap();
+    let open = open + last[open..].find('>').unwrap() + 1;
+    let open = open + last[open..].find('>').unwrap() + 1;
+    let close = open + last[open..].find('<').unwrap();
+    let xyz: Vec<f64> = last[open..close]
+        .split_whitespace()
+        .map(|s| s.parse().unwrap())
+        .collect();
+    // Node 1 of tether 1, as integrated (relative to the reference orbit, G axes).
+    let b = sim.model.node(0, 0);
+    for k in 0..3 {
+        assert!((xyz[k] - sim.z[b + k]).abs() <= 1e-12 * 10.0);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+
+    c.output.vtk_frame = Some("body".into());
+    let err = esail::case::validate(&c).unwrap_err().to_string();
+    assert!(err.contains("output.vtk_frame"), "{err}");
+}

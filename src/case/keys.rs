@@ -107,6 +107,7 @@ const OUTPUT: &[Key] = &[
     req("interval_s", Kind::Float),
     opt("checkpoint_interval_s", Kind::Float),
     opt("vtk_interval_s", Kind::Float),
+    opt("vtk_frame", Kind::Str),
     opt("geometry_interval_s", Kind::Float),
 ];
 

@@ -90,6 +90,7 @@ fn case_a() -> Case {
             interval_s: 0.5,
             checkpoint_interval_s: None,
             vtk_interval_s: None,
+            vtk_frame: None,
             geometry_interval_s: None,
         },
         jams: Vec::new(),

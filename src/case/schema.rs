@@ -157,6 +157,10 @@ pub struct Output {
     /// One VTK PolyData snapshot every this many simulated seconds (off if absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vtk_interval_s: Option<f64>,
+    /// Frame of the VTK snapshots: `"hub"` (body axes about the hub centre, the default) or
+    /// `"encke"` (non-rotating axes translating with the reference orbit).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vtk_frame: Option<String>,
     /// Node positions in the hub frame (`geometry.csv`) every this many simulated seconds
     /// (off if absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -82,6 +82,15 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
     if let Some(every) = out.geometry_interval_s {
         at_least_dt("output.geometry_interval_s", every, int.dt_s)?;
     }
+    if let Some(frame) = out.vtk_frame.as_deref()
+        && frame != "hub"
+        && frame != "encke"
+    {
+        return Err(CaseError::Invalid {
+            field: "output.vtk_frame".into(),
+            message: format!("must be \"hub\" or \"encke\", found {frame:?}"),
+        });
+    }
     if let Some(every) = out.vtk_interval_s {
         at_least_dt("output.vtk_interval_s", every, int.dt_s)?;
     }

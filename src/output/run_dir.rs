@@ -237,7 +237,14 @@ impl RunDir {
         if let Some(s) = self.state.vtk.as_mut()
             && (s.due(sim.t) || force)
         {
-            let n = nodes.get_or_insert_with(|| get(sim));
+            let hub_frame = self.case.output.vtk_frame.as_deref() != Some("encke");
+            let other;
+            let n = if hub_frame {
+                nodes.get_or_insert_with(|| get(sim))
+            } else {
+                other = geometry::nodes(&sim.model, &sim.z, false);
+                &other
+            };
             let index = self.state.vtk_entries.len();
             geometry::write_vtk(&self.dir, index, sim.t, n, &mut self.state.vtk_entries)?;
         }
