@@ -193,8 +193,8 @@ fn vtk_snapshots_can_be_written_in_the_encke_frame() {
         .collect();
     // Node 1 of tether 1, as integrated (relative to the reference orbit, G axes).
     let b = sim.model.node(0, 0);
-    for k in 0..3 {
-        assert!((xyz[k] - sim.z[b + k]).abs() <= 1e-12 * 10.0);
+    for (k, x) in xyz.iter().take(3).enumerate() {
+        assert!((x - sim.z[b + k]).abs() <= 1e-12 * 10.0);
     }
     let _ = std::fs::remove_dir_all(&dir);
 
