@@ -120,6 +120,8 @@ pub struct Simulation {
     seg_steps: u64,
     seg_start: f64,
     pub run: RunState,
+    /// State and predictor memory saved before a watched step, per halving level.
+    saved: Vec<(Vec<f64>, crate::integrate::gauss_legendre::History)>,
 }
 
 impl Simulation {
@@ -146,6 +148,7 @@ impl Simulation {
                 .collect(),
             seg_steps: 0,
             seg_start: 0.0,
+            saved: Vec::new(),
             run: RunState {
                 outcome: Outcome {
                     status: Status::Completed,
@@ -288,20 +291,32 @@ impl Simulation {
     /// `omega dt > 1` pumps energy into it (seen: fine meshes of slack tethers at the paper's
     /// dt gaining 10^7 times their energy), so those transitions are resolved in time instead.
     fn advance(&mut self, t: f64, h: f64, depth: u32) -> Result<usize, newton::Failure> {
+        let d = depth as usize;
         let watch = depth < MAX_HALVINGS && self.model.fastest_axial_frequency(&self.z) * h > 1.0;
-        let saved = watch.then(|| (self.z.clone(), self.integrator.history()));
+        if watch {
+            // One buffer per halving level, reused from step to step.
+            if self.saved.len() <= d {
+                self.saved.resize_with(d + 1, Default::default);
+            }
+            self.saved[d].0.clone_from(&self.z);
+            self.integrator.save_history(&mut self.saved[d].1);
+        }
         let result = self.integrator.step(&self.model, t, h, &mut self.z);
-        let rejected = match (&result, &saved) {
-            (Ok(_), Some((z0, _))) => self.model.unresolved_slack_change(z0, &self.z, h),
-            (Ok(_), None) => false,
-            (Err(_), _) => depth < MAX_HALVINGS,
+        let rejected = match &result {
+            Ok(_) => {
+                watch
+                    && self
+                        .model
+                        .unresolved_slack_change(&self.saved[d].0, &self.z, h)
+            }
+            Err(_) => depth < MAX_HALVINGS,
         };
         if !rejected {
             return result.map(|rep| rep.newton.iterations);
         }
-        if let Some((z0, hist)) = saved {
-            self.z = z0;
-            self.integrator.set_history_raw(hist);
+        if watch {
+            self.z.clone_from(&self.saved[d].0);
+            self.integrator.restore_history(&self.saved[d].1);
         }
         self.run.outcome.substeps += 2;
         let a = self.advance(t, 0.5 * h, depth + 1)?;

@@ -22,48 +22,14 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
+/// The header the run writer produces, less the column `skip`: the figures must read what
+/// `esail run` writes.
 fn header(skip: Option<&str>) -> String {
-    let mut cols: Vec<String> = [
-        "t_s",
-        "omega_x_degps",
-        "omega_y_degps",
-        "omega_z_degps",
-        "roll_deg",
-        "pitch_deg",
-        "yaw_deg",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    for j in 1..=TETHERS {
-        for c in [
-            "length_m",
-            "elements",
-            "alpha_deg",
-            "beta_deg",
-            "tension_hub_n",
-            "tension_tip_n",
-            "ru_spin_degps",
-            "drum_force_n",
-        ] {
-            cols.push(format!("{c}_{j}"));
-        }
-    }
-    for c in [
-        "newton_iters",
-        "residual",
-        "constraint_residual",
-        "anchor_residual_m",
-        "material_residual_m",
-        "energy",
-        "angular_momentum_x",
-        "angular_momentum_y",
-        "angular_momentum_z",
-    ] {
-        cols.push(c.to_string());
-    }
-    cols.retain(|c| Some(c.as_str()) != skip);
-    cols.join(",")
+    esail::output::timeseries::header(TETHERS)
+        .split(',')
+        .filter(|c| Some(*c) != skip)
+        .collect::<Vec<_>>()
+        .join(",")
 }
 
 /// A timeseries with `rows` rows; `k` varies the curves between cases. Contains a NaN, `0e0`

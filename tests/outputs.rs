@@ -92,6 +92,18 @@ fn numbers(xml: &str, name: &str) -> Vec<f64> {
         .collect()
 }
 
+/// The point coordinates of a `.vtp` file.
+fn points(xml: &str) -> Vec<f64> {
+    let open = xml.find("<Points><DataArray").unwrap();
+    let open = open + xml[open..].find('>').unwrap() + 1;
+    let open = open + xml[open..].find('>').unwrap() + 1;
+    let close = open + xml[open..].find('<').unwrap();
+    xml[open..close]
+        .split_whitespace()
+        .map(|s| s.parse().unwrap())
+        .collect()
+}
+
 #[test]
 fn vtk_snapshots_read_back_to_the_hub_frame_geometry() {
     let mut c = case("C");
@@ -112,16 +124,7 @@ fn vtk_snapshots_read_back_to_the_hub_frame_geometry() {
     let n_nodes: usize = sim.model.tethers.iter().map(|t| t.nodes()).sum();
     assert_eq!(nodes.len(), n_nodes);
     assert!(last.contains(&format!("NumberOfPoints=\"{n_nodes}\"")));
-    let xyz = {
-        let open = last.find("<Points><DataArray").unwrap();
-        let open = open + last[open..].find('>').unwrap() + 1;
-        let open = open + last[open..].find('>').unwrap() + 1;
-        let close = open + last[open..].find('<').unwrap();
-        last[open..close]
-            .split_whitespace()
-            .map(|s| s.parse::<f64>().unwrap())
-            .collect::<Vec<_>>()
-    };
+    let xyz = points(&last);
     assert_eq!(xyz.len(), 3 * n_nodes);
     for (i, n) in nodes.iter().enumerate() {
         for k in 0..3 {
@@ -183,14 +186,7 @@ fn vtk_snapshots_can_be_written_in_the_encke_frame() {
     let out = sim.run(&mut sink).unwrap();
     sink.finish(&out).unwrap();
     let last = std::fs::read_to_string(dir.join("vtk/geometry_000001.vtp")).unwrap();
-    let open = last.find("<Points><DataArray").unwrap();
-    let open = open + last[open..].find('>').unwrap() + 1;
-    let open = open + last[open..].find('>').unwrap() + 1;
-    let close = open + last[open..].find('<').unwrap();
-    let xyz: Vec<f64> = last[open..close]
-        .split_whitespace()
-        .map(|s| s.parse().unwrap())
-        .collect();
+    let xyz = points(&last);
     // Node 1 of tether 1, as integrated (relative to the reference orbit, G axes).
     let b = sim.model.node(0, 0);
     for (k, x) in xyz.iter().take(3).enumerate() {

@@ -48,7 +48,7 @@ pub struct JacPoint {
 }
 
 /// The predictor's memory of the last step.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct History {
     last: Vec<f64>,
     structure: Option<u64>,
@@ -283,21 +283,20 @@ impl GaussLegendre {
         }
     }
 
-    /// The predictor's memory, to put back if the caller rejects the next step.
-    pub fn history(&self) -> History {
-        History {
-            last: self.last.clone(),
-            structure: self.last_structure,
-            dt: self.last_dt,
-            residual: self.last_residual,
-        }
+    /// Copy the predictor's memory into `into` (reusing its allocation), to put back with
+    /// [`Self::restore_history`] if the caller rejects the next step.
+    pub fn save_history(&self, into: &mut History) {
+        into.last.clone_from(&self.last);
+        into.structure = self.last_structure;
+        into.dt = self.last_dt;
+        into.residual = self.last_residual;
     }
 
-    pub fn set_history_raw(&mut self, h: History) {
-        self.last = h.last;
-        self.last_structure = h.structure;
-        self.last_dt = h.dt;
-        self.last_residual = h.residual;
+    pub fn restore_history(&mut self, from: &History) {
+        self.last.clone_from(&from.last);
+        self.last_structure = from.structure;
+        self.last_dt = from.dt;
+        self.last_residual = from.residual;
     }
 
     /// Stage derivatives `K_i` and multipliers `lambda^(i)` of the last accepted step.
