@@ -87,15 +87,15 @@ fn timeseries(k: usize, rows: usize, skip: Option<&str>) -> String {
             }
         }
         for (c, v) in [
-            ("newton_iters", format!("{}", 6 + (r % 5))),
-            ("residual", format!("{:e}", 1e-12 * (1.0 + r as f64))),
-            ("constraint_residual", "1.5e-14".to_string()),
+            ("newton_iters_max", format!("{}", 6 + (r % 5))),
+            ("newton_residual_max", format!("{:e}", 1e-12 * (1.0 + r as f64))),
+            ("constraint_residual_m", "1.5e-14".to_string()),
             ("anchor_residual_m", "0e0".to_string()),
             ("material_residual_m", "2e-15".to_string()),
-            ("energy", format!("{:e}", 100.0 + 0.01 * t)),
-            ("angular_momentum_x", "0e0".to_string()),
-            ("angular_momentum_y", "0e0".to_string()),
-            ("angular_momentum_z", "3.2e3".to_string()),
+            ("energy_j", format!("{:e}", 100.0 + 0.01 * t)),
+            ("angular_momentum_x_kgm2ps", "0e0".to_string()),
+            ("angular_momentum_y_kgm2ps", "0e0".to_string()),
+            ("angular_momentum_z_kgm2ps", "3.2e3".to_string()),
         ] {
             vals.push((c.to_string(), v));
         }
@@ -226,16 +226,16 @@ fn missing_column_is_an_error_naming_it() {
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(
         dir.join("timeseries.csv"),
-        timeseries(0, 10, Some("residual")),
+        timeseries(0, 10, Some("newton_residual_max")),
     )
     .unwrap();
     let runs = BTreeMap::from([("A".to_string(), dir)]);
     let out = root.join("figures");
     let err = figures::draw(4, &runs, &out).unwrap_err();
-    assert!(format!("{err:#}").contains("`residual`"), "{err:#}");
+    assert!(format!("{err:#}").contains("`newton_residual_max`"), "{err:#}");
     // draw_all reports it too, after drawing what it can (Figs. 5 and 6 need no residual).
     let err = figures::draw_all(&runs, &out).unwrap_err();
-    assert!(format!("{err:#}").contains("`residual`"), "{err:#}");
+    assert!(format!("{err:#}").contains("`newton_residual_max`"), "{err:#}");
     assert!(out.join("fig05_hub_rates_caseA.png").is_file());
     std::fs::remove_dir_all(&root).ok();
 }

@@ -209,8 +209,8 @@ const L_AXIS: &str = "deployed length p_N − p_1, tether 1 (m)";
 
 fn fig4(ctx: &Ctx, file: &Path) -> Result<(String, Vec<PathBuf>)> {
     let a = ctx.ts("A")?;
-    let residual = a.col("residual")?;
-    let iters = a.col("newton_iters")?;
+    let residual = a.col("newton_residual_max")?;
+    let iters = a.col("newton_iters_max")?;
     let t = a.col("t_s")?;
     let panels = vec![
         Panel::new(

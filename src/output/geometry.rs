@@ -66,7 +66,7 @@ pub fn csv_rows(t: f64, nodes: &[NodeOut]) -> String {
     for n in nodes {
         let _ = writeln!(
             s,
-            "{t},{},{},{:e},{:e},{:e},{},{:e}",
+            "{t:?},{},{},{:e},{:e},{:e},{},{:e}",
             n.tether, n.node, n.x.x, n.x.y, n.x.z, n.p, n.tension
         );
     }

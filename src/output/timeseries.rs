@@ -36,15 +36,15 @@ pub fn header(tethers: usize) -> String {
         }
     }
     for name in [
-        "newton_iters",
-        "residual",
-        "constraint_residual",
+        "newton_iters_max",
+        "newton_residual_max",
+        "constraint_residual_m",
         "anchor_residual_m",
         "material_residual_m",
-        "energy",
-        "angular_momentum_x",
-        "angular_momentum_y",
-        "angular_momentum_z",
+        "energy_j",
+        "angular_momentum_x_kgm2ps",
+        "angular_momentum_y_kgm2ps",
+        "angular_momentum_z_kgm2ps",
     ] {
         cols.push(name.to_string());
     }
@@ -55,7 +55,7 @@ pub fn header(tethers: usize) -> String {
 pub fn line(obs: &Observation, win: &Window) -> String {
     let mut s = String::with_capacity(512);
     let deg = f64::to_degrees;
-    let _ = write!(s, "{}", obs.t);
+    let _ = write!(s, "{:?}", obs.t);
     for v in obs.omega.iter().chain(obs.euler.iter()) {
         let _ = write!(s, ",{:e}", deg(*v));
     }
