@@ -88,7 +88,10 @@ fn timeseries(k: usize, rows: usize, skip: Option<&str>) -> String {
         }
         for (c, v) in [
             ("newton_iters_max", format!("{}", 6 + (r % 5))),
-            ("newton_residual_max", format!("{:e}", 1e-12 * (1.0 + r as f64))),
+            (
+                "newton_residual_max",
+                format!("{:e}", 1e-12 * (1.0 + r as f64)),
+            ),
             ("constraint_residual_m", "1.5e-14".to_string()),
             ("anchor_residual_m", "0e0".to_string()),
             ("material_residual_m", "2e-15".to_string()),
@@ -232,10 +235,16 @@ fn missing_column_is_an_error_naming_it() {
     let runs = BTreeMap::from([("A".to_string(), dir)]);
     let out = root.join("figures");
     let err = figures::draw(4, &runs, &out).unwrap_err();
-    assert!(format!("{err:#}").contains("`newton_residual_max`"), "{err:#}");
+    assert!(
+        format!("{err:#}").contains("`newton_residual_max`"),
+        "{err:#}"
+    );
     // draw_all reports it too, after drawing what it can (Figs. 5 and 6 need no residual).
     let err = figures::draw_all(&runs, &out).unwrap_err();
-    assert!(format!("{err:#}").contains("`newton_residual_max`"), "{err:#}");
+    assert!(
+        format!("{err:#}").contains("`newton_residual_max`"),
+        "{err:#}"
+    );
     assert!(out.join("fig05_hub_rates_caseA.png").is_file());
     std::fs::remove_dir_all(&root).ok();
 }
