@@ -485,6 +485,7 @@ fn run_full(sim: &mut Simulation, t_end_s: f64, budget_s: f64) -> Timed {
                 Status::Completed => String::new(),
                 Status::Wrapped => format!("run ended: a tether wrapped at t = {:.3} s", sim.t),
                 Status::Failed => short(format_args!("run failed: {message}")),
+                Status::Interrupted => "run interrupted".to_string(),
             };
             (newton_iters_total as f64, note)
         }

@@ -16,6 +16,7 @@ pub mod force;
 pub mod frame;
 pub mod hub;
 pub mod integrate;
+pub mod interrupt;
 pub mod observe;
 pub mod output;
 pub mod paper;

@@ -3,7 +3,7 @@
 
 use clap::{Parser, Subcommand};
 use esail::case::{self, CaseSource};
-use esail::output::run_dir::RunDir;
+use esail::output::run_dir::{Resumed, RunDir, RunDirError};
 use esail::output::summary::Summary;
 use esail::sim::Simulation;
 use std::path::{Path, PathBuf};
@@ -22,26 +22,41 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run a case: a built-in (`--case A`) or a TOML file.
+    /// Run a case: a built-in (`--case A`) or a TOML file (`-`: read it from stdin).
     Run {
-        /// Case file.
+        /// Case file in TOML (`esail case A > my.toml` gives one to edit); `-` reads stdin.
         file: Option<PathBuf>,
         /// Built-in case name (see `esail cases`).
-        #[arg(long, conflicts_with = "file")]
+        #[arg(long, conflicts_with = "file", value_name = "NAME")]
         case: Option<String>,
-        /// Output directory (default `out/<name>`).
-        #[arg(long)]
+        /// Output directory (default `out/<file stem>` for a case file, `out/<name>` for a
+        /// built-in case or stdin). A directory that holds a run is refused without --force.
+        #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
-        /// Override a case key by its dotted path, e.g. `--set tether.density_kgpm3=1.44`.
+        /// Replace the run already in the output directory (removes esail's files there,
+        /// nothing else).
+        #[arg(long)]
+        force: bool,
+        /// Override a case key by its dotted path (value in TOML syntax), e.g.
+        /// `--set tether.density_kgpm3=1440.0`; repeatable. `esail keys` lists the keys.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
-        /// No progress bar.
+        /// No progress output.
         #[arg(long, short)]
         quiet: bool,
     },
-    /// Continue a stopped run from the last checkpoint in its output directory.
+    /// Continue a stopped run from the last checkpoint in its output directory; with
+    /// `--set integrator.t_end_s=...` extend a finished one.
     Resume {
+        /// The run directory (what `esail run` wrote, e.g. `out/A`).
+        #[arg(value_name = "DIR")]
         dir: PathBuf,
+        /// Change the end time or an output interval (`integrator.t_end_s`,
+        /// `output.interval_s`, `output.geometry_interval_s`, `output.vtk_interval_s`,
+        /// `output.checkpoint_interval_s`); repeatable. Other keys cannot change mid-run.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// No progress output.
         #[arg(long, short)]
         quiet: bool,
     },
@@ -95,6 +110,18 @@ enum Fail {
     Input(String),
     Numerical(String),
     Io(String),
+    /// Stopped by a signal: exit 128 + its number.
+    Interrupted(String),
+}
+
+impl From<RunDirError> for Fail {
+    fn from(e: RunDirError) -> Self {
+        if e.is_input() {
+            Fail::Input(e.to_string())
+        } else {
+            Fail::Io(e.to_string())
+        }
+    }
 }
 
 fn report(s: &Summary, dir: &Path) {
@@ -132,6 +159,13 @@ fn execute(sim: &mut Simulation, out: &mut RunDir) -> Result<(), Fail> {
     if summary.failed() {
         return Err(Fail::Numerical(summary.message));
     }
+    if summary.status == esail::sim::Status::Interrupted.as_str() {
+        return Err(Fail::Interrupted(format!(
+            "interrupted at t = {} s; checkpoint written, continue with `esail resume {}`",
+            summary.t_final_s,
+            out.dir.display()
+        )));
+    }
     Ok(())
 }
 
@@ -139,50 +173,58 @@ fn run(
     file: Option<PathBuf>,
     name: Option<String>,
     out: Option<PathBuf>,
+    force: bool,
     sets: &[String],
     quiet: bool,
 ) -> Result<(), Fail> {
     let source = match (file, name) {
+        (Some(f), None) if f.as_os_str() == "-" => {
+            let mut text = String::new();
+            std::io::Read::read_to_string(&mut std::io::stdin(), &mut text)
+                .map_err(|e| Fail::Input(format!("cannot read the case from stdin: {e}")))?;
+            CaseSource::Text(text, "<stdin>".into())
+        }
         (Some(f), None) => CaseSource::File(f),
         (None, Some(n)) => CaseSource::Builtin(n),
         _ => {
             return Err(Fail::Input(
-                "give a case file or --case NAME (see `esail cases`)".into(),
+                "give a case file (`-`: stdin) or --case NAME (see `esail cases`)".into(),
             ));
         }
     };
+    // A case file's runs go to out/<file stem>, not to a built-in case's directory.
+    let stem = match &source {
+        CaseSource::File(f) => f.file_stem().map(|s| s.to_string_lossy().to_string()),
+        _ => None,
+    };
     // Everything about the input is checked before anything is written.
     let case = case::resolve(source, sets).map_err(|e| Fail::Input(e.to_string()))?;
-    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&case.name));
-    if dir.exists() && !dir.is_dir() {
-        return Err(Fail::Input(format!(
-            "--out {}: exists and is not a directory",
-            dir.display()
-        )));
-    }
-    let mut sink = RunDir::create(&dir, &case, quiet)
-        .map_err(|e| Fail::Io(format!("writing {}: {e}", dir.display())))?;
+    let dir = out.unwrap_or_else(|| PathBuf::from("out").join(stem.as_ref().unwrap_or(&case.name)));
+    esail::interrupt::watch().map_err(|e| Fail::Io(format!("installing signal handlers: {e}")))?;
+    let mut sink = RunDir::create_checked(&dir, &case, quiet, force)?;
     let mut sim = Simulation::new(&case);
     sink.start(&sim).map_err(|e| Fail::Io(format!("{e:#}")))?;
     execute(&mut sim, &mut sink)
 }
 
-fn resume(dir: &Path, quiet: bool) -> Result<(), Fail> {
-    if !dir.is_dir() {
-        return Err(Fail::Input(format!(
-            "{}: no such run directory",
-            dir.display()
-        )));
+fn resume(dir: &Path, sets: &[String], quiet: bool) -> Result<(), Fail> {
+    esail::interrupt::watch().map_err(|e| Fail::Io(format!("installing signal handlers: {e}")))?;
+    match RunDir::reopen(dir, sets, quiet)? {
+        Resumed::Nothing(why) => {
+            eprintln!("{why}");
+            Ok(())
+        }
+        Resumed::Continue(mut sink, mut sim) => {
+            eprintln!(
+                "resuming case {} at t = {} s (step {}) to t = {} s",
+                sink.case().name,
+                sim.t,
+                sim.steps,
+                sink.case().integrator.t_end_s
+            );
+            execute(&mut sim, &mut sink)
+        }
     }
-    let (mut sink, mut sim) =
-        RunDir::resume(dir, quiet).map_err(|e| Fail::Input(format!("{e:#}")))?;
-    eprintln!(
-        "resuming case {} at t = {} s (step {})",
-        sink.case().name,
-        sim.t,
-        sim.steps
-    );
-    execute(&mut sim, &mut sink)
 }
 
 fn paper(
@@ -275,10 +317,11 @@ fn main() -> ExitCode {
             file,
             case,
             out,
+            force,
             sets,
             quiet,
-        } => run(file, case, out, &sets, quiet),
-        Command::Resume { dir, quiet } => resume(&dir, quiet),
+        } => run(file, case, out, force, &sets, quiet),
+        Command::Resume { dir, sets, quiet } => resume(&dir, &sets, quiet),
         Command::Paper {
             out,
             jobs,
@@ -322,6 +365,10 @@ fn main() -> ExitCode {
         Err(Fail::Io(m)) => {
             eprintln!("error: {m}");
             ExitCode::from(1)
+        }
+        Err(Fail::Interrupted(m)) => {
+            eprintln!("{m}");
+            ExitCode::from(esail::interrupt::exit_code())
         }
     }
 }

@@ -23,6 +23,8 @@ pub enum Status {
     Completed,
     Wrapped,
     Failed,
+    /// Stopped on request (Ctrl-C, SIGTERM) after a step; resumable from its checkpoint.
+    Interrupted,
 }
 
 impl Status {
@@ -31,6 +33,7 @@ impl Status {
             Status::Completed => "completed",
             Status::Wrapped => "wrapped",
             Status::Failed => "failed",
+            Status::Interrupted => "interrupted",
         }
     }
 }
@@ -68,6 +71,10 @@ pub trait Sink {
     /// After every accepted step and its events (snapshots, checkpoints, progress).
     fn after_step(&mut self, _sim: &Simulation) -> anyhow::Result<()> {
         Ok(())
+    }
+    /// Whether the run should stop after this step (polled after [`Self::after_step`]).
+    fn stop_requested(&self) -> bool {
+        false
     }
 }
 
@@ -461,6 +468,11 @@ impl Simulation {
             }
             self.sync_outcome();
             sink.after_step(self)?;
+            if !self.finished() && sink.stop_requested() {
+                self.run.outcome.status = Status::Interrupted;
+                self.run.outcome.message = format!("interrupted after the step to t = {} s", self.t);
+                break;
+            }
         }
         if let Some(obs) = first.take() {
             // The first step failed: the initial row still belongs in the output.

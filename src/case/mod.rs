@@ -103,6 +103,8 @@ pub enum CaseSource {
     Builtin(String),
     /// A TOML case file.
     File(PathBuf),
+    /// TOML text (read from stdin) and the label its errors carry.
+    Text(String, String),
 }
 
 /// The names of the built-in cases: `["A", "B", ..., "J"]`.
@@ -186,6 +188,7 @@ pub fn resolve(source: CaseSource, sets: &[String]) -> Result<Case, CaseError> {
     let case = match source {
         CaseSource::Builtin(name) => builtin(&name)?,
         CaseSource::File(path) => load(&path)?,
+        CaseSource::Text(text, origin) => from_toml_str(&text, &origin)?,
     };
     let case = apply_sets(case, sets)?;
     validate(&case)?;
@@ -239,4 +242,34 @@ fn line_column(text: &str, at: usize) -> (usize, usize) {
         .filter(|&&b| b & 0xC0 != 0x80)
         .count();
     (line, column)
+}
+
+/// The dotted keys whose values differ between two cases (`integrator.t_end_s`, `jam`),
+/// in schema order.
+pub fn differences(a: &Case, b: &Case) -> Vec<String> {
+    fn walk(prefix: &str, a: &toml::Table, b: &toml::Table, out: &mut Vec<String>) {
+        let mut keys: Vec<&String> = a.keys().collect();
+        keys.extend(b.keys().filter(|k| !a.contains_key(*k)));
+        for k in keys {
+            let path = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            match (a.get(k), b.get(k)) {
+                (Some(toml::Value::Table(x)), Some(toml::Value::Table(y))) => {
+                    walk(&path, x, y, out)
+                }
+                (x, y) if x != y => out.push(path),
+                _ => {}
+            }
+        }
+    }
+    let mut out = Vec::new();
+    if let (Ok(x), Ok(y)) = (tree(a), tree(b)) {
+        walk("", &x, &y, &mut out);
+    } else if a != b {
+        out.push("case".into());
+    }
+    out
 }

@@ -3,6 +3,7 @@
 
 pub mod figures;
 pub mod geometry;
+pub mod lock;
 pub mod report;
 pub mod run_dir;
 pub mod summary;

@@ -3,11 +3,12 @@
 //! files, and a checkpointed run can be resumed and appended to.
 
 use super::geometry::{self, NodeOut};
+use super::lock::{LockError, RunLock};
 use super::summary::Summary;
 use super::{atomic_write, timeseries};
 use crate::case::{self, Case};
 use crate::observe::Observation;
-use crate::sim::{Outcome, SimState, Simulation, Sink, Window};
+use crate::sim::{Outcome, SimState, Simulation, Sink, Status, Window};
 use crate::system::Model;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::{Deserialize, Serialize};
@@ -27,6 +28,22 @@ pub struct Schedule {
 impl Schedule {
     fn new(interval: Option<f64>) -> Option<Self> {
         interval.map(|interval| Self { interval, next: 0 })
+    }
+
+    /// A schedule of `interval` whose next time is the first one after `t` (a resumed run
+    /// whose interval changed; what was due at `t` has been written).
+    fn after(interval: f64, t: f64) -> Self {
+        let next = ((t + 1e-9 * interval) / interval).floor() as u64 + 1;
+        Self { interval, next }
+    }
+
+    /// The schedule of a resumed run for the interval now asked for.
+    fn retime(old: Option<Self>, interval: Option<f64>, t: f64) -> Option<Self> {
+        match (old, interval) {
+            (Some(s), Some(i)) if s.interval == i => Some(s),
+            (_, Some(i)) => Some(Self::after(i, t)),
+            (_, None) => None,
+        }
     }
 
     /// Due at `t`? Advances past `t` when it is.
@@ -64,6 +81,109 @@ pub struct Checkpoint {
 const FORMAT: u32 = 1;
 pub const CHECKPOINT: &str = "checkpoint";
 
+/// The files esail writes into a run directory (besides `vtk/geometry_NNNNNN.vtp`): what
+/// marks a directory as holding a run, and all that `--force` removes.
+pub const OWN_FILES: [&str; 6] = [
+    "case.toml",
+    "timeseries.csv",
+    "geometry.csv",
+    "geometry.pvd",
+    "summary.json",
+    CHECKPOINT,
+];
+
+/// What a run directory cannot be used for, and why.
+#[derive(Debug, thiserror::Error)]
+pub enum RunDirError {
+    /// The directory is locked by another process.
+    #[error(transparent)]
+    Busy(LockError),
+    /// Bad input: the directory or the request cannot be used (exit code 2).
+    #[error("{0}")]
+    Input(String),
+    /// Reading or writing failed (exit code 1).
+    #[error("{0}")]
+    Io(String),
+}
+
+impl RunDirError {
+    /// Whether the user can fix it by asking differently (exit code 2).
+    pub fn is_input(&self) -> bool {
+        !matches!(self, RunDirError::Io(_) | RunDirError::Busy(LockError::Io { .. }))
+    }
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunDirError + '_ {
+    move |e| RunDirError::Io(format!("{}: {e}", path.display()))
+}
+
+/// The snapshot files `vtk/geometry_NNNNNN.vtp` in `dir`.
+fn vtk_files(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir.join("vtk")) else {
+        return Vec::new();
+    };
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("geometry_") && n.ends_with(".vtp"))
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+/// esail's files present in `dir` (empty: it holds no run).
+pub fn existing_run(dir: &Path) -> Vec<String> {
+    let mut found: Vec<String> = OWN_FILES
+        .iter()
+        .filter(|f| dir.join(f).exists())
+        .map(|f| f.to_string())
+        .collect();
+    let vtk = vtk_files(dir).len();
+    if vtk > 0 {
+        found.push(format!("{vtk} vtk/geometry_*.vtp"));
+    }
+    found
+}
+
+/// Remove esail's own files from `dir` (and `vtk/` once empty); nothing else is touched.
+fn clear(dir: &Path) -> std::io::Result<()> {
+    let gone = |r: std::io::Result<()>| match r {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
+        _ => Ok(()),
+    };
+    for f in OWN_FILES {
+        gone(std::fs::remove_file(dir.join(f)))?;
+        gone(std::fs::remove_file(dir.join(format!(".{f}.tmp"))))?;
+    }
+    for f in vtk_files(dir) {
+        gone(std::fs::remove_file(f))?;
+    }
+    // Only if empty: a user's own files there stay.
+    let _ = std::fs::remove_dir(dir.join("vtk"));
+    Ok(())
+}
+
+/// How `resume` found a run directory.
+pub enum Resumed {
+    /// Continue this run.
+    Continue(Box<RunDir>, Box<Simulation>),
+    /// Nothing left to run (why).
+    Nothing(String),
+}
+
+/// The keys a resumed run may change: when it ends and how often it writes.
+pub const RESUMABLE_KEYS: [&str; 5] = [
+    "integrator.t_end_s",
+    "output.interval_s",
+    "output.geometry_interval_s",
+    "output.vtk_interval_s",
+    "output.checkpoint_interval_s",
+];
+
 struct Counted<W: Write> {
     inner: W,
     bytes: u64,
@@ -90,6 +210,7 @@ pub struct RunDir {
     started: Instant,
     last_draw: Instant,
     steps_at_start: u64,
+    _lock: RunLock,
 }
 
 fn open_append(path: &Path, keep: u64) -> std::io::Result<Counted<BufWriter<File>>> {
@@ -121,12 +242,46 @@ fn progress_bar(case: &Case, quiet: bool) -> ProgressBar {
 }
 
 impl RunDir {
-    /// A new run directory for `case` (created if needed; earlier outputs replaced).
+    /// A new run directory for `case` (created if needed; esail's earlier outputs there
+    /// removed first). See [`Self::create_checked`] for one that refuses to replace a run.
     pub fn create(dir: &Path, case: &Case, quiet: bool) -> std::io::Result<Self> {
-        std::fs::create_dir_all(dir)?;
+        Self::create_checked(dir, case, quiet, true).map_err(|e| match e {
+            RunDirError::Busy(LockError::Io { source, .. }) => source,
+            e => std::io::Error::other(e.to_string()),
+        })
+    }
+
+    /// A new run directory for `case`, locked for this process. A directory that already
+    /// holds a run is refused unless `force`, which removes esail's files there (only those).
+    pub fn create_checked(
+        dir: &Path,
+        case: &Case,
+        quiet: bool,
+        force: bool,
+    ) -> Result<Self, RunDirError> {
+        if dir.exists() && !dir.is_dir() {
+            return Err(RunDirError::Input(format!(
+                "--out {}: exists and is not a directory",
+                dir.display()
+            )));
+        }
+        let lock = RunLock::acquire(dir).map_err(RunDirError::Busy)?;
+        let found = existing_run(dir);
+        if !found.is_empty() && !force {
+            return Err(RunDirError::Input(format!(
+                "{d} already holds a run ({}); continue it with `esail resume {d}`, write \
+                 elsewhere with --out DIR, or replace it with --force (removes esail's files \
+                 there, nothing else)",
+                found.join(", "),
+                d = dir.display()
+            )));
+        }
+        clear(dir).map_err(io_err(dir))?;
+        Self::fresh(dir, case, quiet, lock).map_err(io_err(dir))
+    }
+
+    fn fresh(dir: &Path, case: &Case, quiet: bool, lock: RunLock) -> std::io::Result<Self> {
         atomic_write(&dir.join("case.toml"), case::to_toml(case).as_bytes())?;
-        let _ = std::fs::remove_file(dir.join(CHECKPOINT));
-        let _ = std::fs::remove_file(dir.join("summary.json"));
         let mut csv = Counted {
             inner: BufWriter::new(File::create(dir.join("timeseries.csv"))?),
             bytes: 0,
@@ -166,47 +321,175 @@ impl RunDir {
             started: Instant::now(),
             last_draw: Instant::now(),
             steps_at_start: 0,
+            _lock: lock,
         })
     }
 
     /// Reopen a run directory at its last checkpoint: outputs are cut back to what they held
-    /// then, and the simulation is restored from it.
+    /// then, and the simulation is restored from it. Fails where there is nothing to resume.
     pub fn resume(dir: &Path, quiet: bool) -> anyhow::Result<(Self, Simulation)> {
+        match Self::reopen(dir, &[], quiet)? {
+            Resumed::Continue(sink, sim) => Ok((*sink, *sim)),
+            Resumed::Nothing(why) => anyhow::bail!(why),
+        }
+    }
+
+    /// Reopen a run directory to continue it, with `sets` (and any edit of its `case.toml`)
+    /// applied where they change only [`RESUMABLE_KEYS`]; any other change is refused, since
+    /// the physics cannot change mid-run. `case.toml` is rewritten to say what runs.
+    pub fn reopen(dir: &Path, sets: &[String], quiet: bool) -> Result<Resumed, RunDirError> {
+        let d = dir.display();
+        if dir.is_file() {
+            return Err(RunDirError::Input(format!(
+                "{d} is a file; `esail resume` takes the directory a run wrote (e.g. out/A)"
+            )));
+        }
+        if !dir.is_dir() {
+            return Err(RunDirError::Input(format!("{d}: no such run directory")));
+        }
+        let lock = RunLock::acquire(dir).map_err(RunDirError::Busy)?;
         let path = dir.join(CHECKPOINT);
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            anyhow::anyhow!("no checkpoint to resume from at {}: {e}", path.display())
-        })?;
-        let cp: Checkpoint = serde_json::from_str(&text)
-            .map_err(|e| anyhow::anyhow!("{} is not a valid checkpoint: {e}", path.display()))?;
-        anyhow::ensure!(
-            cp.format == FORMAT,
-            "checkpoint format {} is not {FORMAT}",
-            cp.format
-        );
-        let sim = Simulation::restore(&cp.case, cp.sim)?;
-        let csv = open_append(&dir.join("timeseries.csv"), cp.outputs.timeseries_bytes)?;
-        let geo = match cp.outputs.geometry {
-            Some(_) => Some(open_append(
-                &dir.join("geometry.csv"),
-                cp.outputs.geometry_bytes,
-            )?),
-            None => None,
+        let bytes = match std::fs::read(&path) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Err(RunDirError::Input(format!(
+                    "{d}: no checkpoint to resume from (one is written every \
+                     output.checkpoint_interval_s, on Ctrl-C or SIGTERM, and when a run completes)"
+                )));
+            }
+            Err(e) => return Err(io_err(&path)(e)),
         };
-        let _ = std::fs::remove_file(dir.join("summary.json"));
+        let corrupt = |why: String| {
+            RunDirError::Input(format!(
+                "checkpoint corrupt: {}: {why}; start the run again (esail run ... --force)",
+                path.display()
+            ))
+        };
+        let cp: Checkpoint = serde_json::from_slice(&bytes).map_err(|e| corrupt(e.to_string()))?;
+        if cp.format != FORMAT {
+            return Err(corrupt(format!("format {} is not {FORMAT}", cp.format)));
+        }
+        // What is asked for: the directory's case.toml (if the user kept or edited it), then
+        // the --set overrides.
+        let toml_path = dir.join("case.toml");
+        let asked = if toml_path.is_file() {
+            case::load(&toml_path).map_err(|e| RunDirError::Input(e.to_string()))?
+        } else {
+            cp.case.clone()
+        };
+        let asked =
+            case::apply_sets(asked, sets).map_err(|e| RunDirError::Input(e.to_string()))?;
+        let fixed: Vec<String> = case::differences(&cp.case, &asked)
+            .into_iter()
+            .filter(|k| !RESUMABLE_KEYS.contains(&k.as_str()))
+            .collect();
+        if !fixed.is_empty() {
+            return Err(RunDirError::Input(format!(
+                "{}: differs from the run in {d} (in its case.toml or --set), and the physics \
+                 cannot change mid-run; a resumed run may change only {}. Start a new run for \
+                 other changes",
+                fixed.join(", "),
+                RESUMABLE_KEYS.join(", ")
+            )));
+        }
+        case::validate(&asked).map_err(|e| RunDirError::Input(e.to_string()))?;
+        let t = cp.sim.t;
+        let t_end = asked.integrator.t_end_s;
+        let tol = 1e-9 * asked.integrator.dt_s;
+        if t_end < t - tol {
+            return Err(RunDirError::Input(format!(
+                "integrator.t_end_s: {t_end} s is before the time the run has reached ({t} s)"
+            )));
+        }
+        let summary: Option<serde_json::Value> = std::fs::read(dir.join("summary.json"))
+            .ok()
+            .and_then(|b| serde_json::from_slice(&b).ok());
+        let ended = summary.as_ref().and_then(|s| {
+            let status = s.get("status")?.as_str()?.to_string();
+            let t_final = s.get("t_final_s")?.as_f64()?;
+            Some((status, t_final))
+        });
+        let nothing = match &ended {
+            Some((status, t_final)) if status == "wrapped" => Some(format!(
+                "the run in {d} ended: a tether wrapped at t = {t_final} s; nothing to resume"
+            )),
+            Some((status, t_final)) if status == "completed" && *t_final >= t_end - tol => {
+                Some(format!(
+                    "the run in {d} already completed at t = {t_final} s; nothing to do (extend \
+                     it with --set integrator.t_end_s=...)"
+                ))
+            }
+            _ if t >= t_end - tol => Some(format!(
+                "the run in {d} already reached t_end = {t_end} s; nothing to do (extend it \
+                 with --set integrator.t_end_s=...)"
+            )),
+            _ => None,
+        };
+        if let Some(why) = nothing {
+            // The directory keeps saying what ran.
+            atomic_write(&toml_path, case::to_toml(&cp.case).as_bytes())
+                .map_err(io_err(&toml_path))?;
+            return Ok(Resumed::Nothing(why));
+        }
+        let mut sim = Simulation::restore(&asked, cp.sim).map_err(|e| corrupt(e.to_string()))?;
+        if asked.output.interval_s != cp.case.output.interval_s {
+            sim.run.next_row = Schedule::after(asked.output.interval_s, t).next;
+        }
+        let mut state = cp.outputs;
+        let o = &asked.output;
+        let csv_path = dir.join("timeseries.csv");
+        let csv = open_append(&csv_path, state.timeseries_bytes).map_err(io_err(&csv_path))?;
+        let geo_path = dir.join("geometry.csv");
+        let geo = match (&state.geometry, o.geometry_interval_s) {
+            (Some(_), Some(_)) => {
+                Some(open_append(&geo_path, state.geometry_bytes).map_err(io_err(&geo_path))?)
+            }
+            (None, Some(_)) => {
+                let start = || -> std::io::Result<Counted<BufWriter<File>>> {
+                    let mut g = Counted {
+                        inner: BufWriter::new(File::create(&geo_path)?),
+                        bytes: 0,
+                    };
+                    writeln!(g, "{}", geometry::CSV_HEADER)?;
+                    g.flush()?;
+                    Ok(g)
+                };
+                Some(start().map_err(io_err(&geo_path))?)
+            }
+            (Some(_), None) => {
+                // Cut back to the checkpoint, then no more rows.
+                open_append(&geo_path, state.geometry_bytes).map_err(io_err(&geo_path))?;
+                None
+            }
+            (None, None) => None,
+        };
+        state.geometry_bytes = geo.as_ref().map_or(state.geometry_bytes, |g| g.bytes);
+        state.geometry = Schedule::retime(state.geometry, o.geometry_interval_s, t);
+        state.vtk = Schedule::retime(state.vtk, o.vtk_interval_s, t);
+        state.checkpoint = Schedule::retime(state.checkpoint, o.checkpoint_interval_s, t);
+        atomic_write(&toml_path, case::to_toml(&asked).as_bytes()).map_err(io_err(&toml_path))?;
+        let summary_path = dir.join("summary.json");
+        match std::fs::remove_file(&summary_path) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(io_err(&summary_path)(e));
+            }
+            _ => {}
+        }
         let steps = sim.steps;
-        Ok((
-            Self {
+        Ok(Resumed::Continue(
+            Box::new(Self {
                 dir: dir.to_path_buf(),
-                bar: progress_bar(&cp.case, quiet),
-                case: cp.case,
+                bar: progress_bar(&asked, quiet),
+                case: asked,
                 csv,
                 geo,
-                state: cp.outputs,
+                state,
                 started: Instant::now(),
                 last_draw: Instant::now(),
                 steps_at_start: steps,
-            },
-            sim,
+                _lock: lock,
+            }),
+            Box::new(sim),
         ))
     }
 
@@ -299,10 +582,16 @@ impl Sink for RunDir {
 
     fn after_step(&mut self, sim: &Simulation) -> anyhow::Result<()> {
         self.snapshots(sim, sim.finished())?;
-        if let Some(s) = self.state.checkpoint.as_mut()
-            && s.due(sim.t)
-            && !sim.finished()
-        {
+        let due = self
+            .state
+            .checkpoint
+            .as_mut()
+            .is_some_and(|s| s.due(sim.t));
+        let finished = sim.finished();
+        // Also on a stop request (the run loop ends after this step) and at the end of a
+        // completed run, which `resume --set integrator.t_end_s=...` can then extend.
+        let completed = finished && sim.run.outcome.status == Status::Completed;
+        if (due || self.stop_requested()) && !finished || completed {
             self.checkpoint(sim)?;
         }
         if self.last_draw.elapsed().as_millis() >= 200 {
@@ -320,5 +609,9 @@ impl Sink for RunDir {
             ));
         }
         Ok(())
+    }
+
+    fn stop_requested(&self) -> bool {
+        crate::interrupt::requested()
     }
 }

@@ -1,0 +1,281 @@
+//! Run directories through the CLI: a directory holding a run is never silently mixed with
+//! another, a lock keeps two processes apart, Ctrl-C/SIGTERM leave a resumable run, and
+//! `resume` extends a run but refuses to change its physics.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("esail-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn esail(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_esail"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+/// Case A for `t_end` seconds, a row every 0.01 s.
+fn short_a(t_end: f64) -> Vec<String> {
+    [
+        "run",
+        "--case",
+        "A",
+        "-q",
+        "--set",
+        &format!("integrator.t_end_s={t_end:?}"),
+        "--set",
+        "output.interval_s=0.01",
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+fn run_a(t_end: f64, extra: &[&str], cwd: &Path) -> Output {
+    let mut args = short_a(t_end);
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    esail(&args, cwd)
+}
+
+fn last_time(csv: &Path) -> f64 {
+    let text = std::fs::read_to_string(csv).unwrap();
+    let last = text.lines().last().unwrap();
+    last.split(',').next().unwrap().parse().unwrap()
+}
+
+#[test]
+fn a_directory_holding_a_run_is_refused_and_force_removes_only_esails_files() {
+    let root = temp("force");
+    let o = run_a(
+        0.02,
+        &[
+            "--out",
+            "o",
+            "--set",
+            "output.vtk_interval_s=0.01",
+            "--set",
+            "output.geometry_interval_s=0.01",
+        ],
+        &root,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let dir = root.join("o");
+    assert!(dir.join("vtk/geometry_000002.vtp").is_file());
+    let before = std::fs::read(dir.join("timeseries.csv")).unwrap();
+
+    let o = run_a(0.01, &["--out", "o"], &root);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let msg = stderr(&o);
+    for needle in ["already holds a run", "esail resume o", "--force"] {
+        assert!(msg.contains(needle), "{msg}");
+    }
+    assert_eq!(std::fs::read(dir.join("timeseries.csv")).unwrap(), before);
+
+    std::fs::write(dir.join("notes.txt"), "mine").unwrap();
+    std::fs::write(dir.join("vtk/mine.vtp"), "mine").unwrap();
+    let o = run_a(0.01, &["--out", "o", "--force"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Nothing of the first run is left; the user's files are.
+    assert!(!dir.join("geometry.csv").exists());
+    assert!(!dir.join("geometry.pvd").exists());
+    assert!(!dir.join("vtk/geometry_000000.vtp").exists());
+    assert!(dir.join("notes.txt").is_file() && dir.join("vtk/mine.vtp").is_file());
+    assert!((last_time(&dir.join("timeseries.csv")) - 0.01).abs() < 1e-12);
+    assert!(!dir.join("esail.lock").exists(), "the lock is released");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn a_case_file_runs_into_out_slash_its_stem_and_stdin_is_read_with_a_dash() {
+    let root = temp("stem");
+    let text = esail(&["case", "A"], &root).stdout;
+    std::fs::write(root.join("my.toml"), &text).unwrap();
+    let o = esail(
+        &["run", "my.toml", "-q", "--set", "integrator.t_end_s=0.005"],
+        &root,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(root.join("out/my/timeseries.csv").is_file());
+    assert!(!root.join("out/A").exists());
+
+    let mut child = Command::new(env!("CARGO_BIN_EXE_esail"))
+        .args(["run", "-", "-q", "--out", "s", "--set", "integrator.t_end_s=0.005"])
+        .current_dir(&root)
+        .stdin(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::io::Write::write_all(&mut child.stdin.take().unwrap(), &text).unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(root.join("s/timeseries.csv").is_file());
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn a_live_lock_is_refused_naming_its_pid_and_a_stale_one_is_taken_over() {
+    let root = temp("lock");
+    let dir = root.join("o");
+    std::fs::create_dir_all(&dir).unwrap();
+    // A live process that is not esail's: its pid in the lock.
+    let mut other = Command::new("sleep").arg("30").spawn().unwrap();
+    std::fs::write(dir.join("esail.lock"), format!("{}\n", other.id())).unwrap();
+    let o = run_a(0.005, &["--out", "o"], &root);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains(&other.id().to_string()), "{}", stderr(&o));
+    assert!(!dir.join("timeseries.csv").exists(), "nothing written");
+    let o = esail(&["resume", "o"], &root);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains(&other.id().to_string()), "{}", stderr(&o));
+    other.kill().unwrap();
+    other.wait().unwrap();
+    // The process is gone: its lock is stale.
+    let o = run_a(0.005, &["--out", "o"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!dir.join("esail.lock").exists());
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// SIGINT or SIGTERM: the step finishes, a checkpoint and an `interrupted` summary are
+/// written, the exit code is 128 + the signal, and resume reproduces the uninterrupted run.
+fn interrupted_run_resumes_bit_identically(signal: i32, code: i32) {
+    let root = temp(&format!("signal{signal}"));
+    let t_end = 4.0;
+    let mut args = short_a(t_end);
+    args.extend(["--out", "cut"].map(String::from));
+    let child = Command::new(env!("CARGO_BIN_EXE_esail"))
+        .args(&args)
+        .current_dir(&root)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for a few rows, then signal.
+    let csv = root.join("cut/timeseries.csv");
+    let start = Instant::now();
+    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 5 {
+        assert!(start.elapsed() < Duration::from_secs(60), "no rows");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let pid = libc::pid_t::try_from(child.id()).unwrap();
+    // SAFETY: sends a signal to our own child.
+    assert_eq!(unsafe { libc::kill(pid, signal) }, 0);
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(code), "{}", stderr(&o));
+    let summary = std::fs::read_to_string(root.join("cut/summary.json")).unwrap();
+    assert!(summary.contains("\"interrupted\""), "{summary}");
+    assert!(root.join("cut/checkpoint").is_file());
+    let t_cut = last_time(&csv);
+    assert!(t_cut < t_end, "the run ended before the signal ({t_cut} s)");
+
+    let o = esail(&["resume", "cut", "-q"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run_a(t_end, &["--out", "whole"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        std::fs::read(&csv).unwrap() == std::fs::read(root.join("whole/timeseries.csv")).unwrap(),
+        "timeseries.csv differs after resuming from {t_cut} s"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn sigint_leaves_a_resumable_run_and_exits_130() {
+    interrupted_run_resumes_bit_identically(libc::SIGINT, 130);
+}
+
+#[test]
+fn sigterm_leaves_a_resumable_run_and_exits_143() {
+    interrupted_run_resumes_bit_identically(libc::SIGTERM, 143);
+}
+
+#[test]
+fn resume_extends_a_run_and_refuses_to_change_its_physics() {
+    let root = temp("extend");
+    let dir = root.join("o");
+    let o = run_a(0.02, &["--out", "o"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = dir.join("timeseries.csv");
+
+    // Completed, nothing new: says so, exits 0, changes nothing.
+    let before = std::fs::read(&csv).unwrap();
+    let summary = std::fs::read(dir.join("summary.json")).unwrap();
+    let o = esail(&["resume", "o", "-q"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("nothing to do"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&csv).unwrap(), before);
+    assert_eq!(std::fs::read(dir.join("summary.json")).unwrap(), summary);
+
+    // The physics cannot change, by --set or by editing case.toml.
+    let o = esail(&["resume", "o", "--set", "tether.count=3"], &root);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("tether.count"), "{}", stderr(&o));
+    let toml = std::fs::read_to_string(dir.join("case.toml")).unwrap();
+    let edited: Vec<String> = toml
+        .lines()
+        .map(|l| match l.starts_with("force_n = ") {
+            true => "force_n = 1.0".to_string(),
+            false => l.to_string(),
+        })
+        .collect();
+    assert_ne!(edited.join("\n") + "\n", toml);
+    std::fs::write(dir.join("case.toml"), edited.join("\n")).unwrap();
+    let o = esail(&["resume", "o"], &root);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("thrust.force_n"), "{}", stderr(&o));
+
+    // A deleted case.toml is rewritten; the end time and row interval may change.
+    std::fs::remove_file(dir.join("case.toml")).unwrap();
+    let o = esail(
+        &[
+            "resume",
+            "o",
+            "-q",
+            "--set",
+            "integrator.t_end_s=0.04",
+            "--set",
+            "output.interval_s=0.005",
+        ],
+        &root,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let toml = std::fs::read_to_string(dir.join("case.toml")).unwrap();
+    assert!(toml.contains("t_end_s = 0.04"), "{toml}");
+    assert!(toml.contains("interval_s = 0.005"), "{toml}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let times: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    // 0, 0.01, 0.02 from the first run, then every 0.005 s to 0.04.
+    assert_eq!(times.len(), 3 + 4);
+    assert!((times[3] - 0.025).abs() < 1e-12 && (times[6] - 0.04).abs() < 1e-12);
+    assert!(text.starts_with(std::str::from_utf8(&before).unwrap()));
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
+fn resume_of_a_file_or_a_corrupt_checkpoint_says_so() {
+    let root = temp("corrupt");
+    let o = run_a(0.005, &["--out", "o"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = esail(&["resume", "o/case.toml"], &root);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("is a file"), "{}", stderr(&o));
+    std::fs::write(root.join("o/checkpoint"), [0xff, 0xfe, 0x00]).unwrap();
+    let o = esail(&["resume", "o"], &root);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("checkpoint corrupt"), "{}", stderr(&o));
+    let _ = std::fs::remove_dir_all(&root);
+}
