@@ -470,7 +470,8 @@ impl Simulation {
             sink.after_step(self)?;
             if !self.finished() && sink.stop_requested() {
                 self.run.outcome.status = Status::Interrupted;
-                self.run.outcome.message = format!("interrupted after the step to t = {} s", self.t);
+                self.run.outcome.message =
+                    format!("interrupted after the step to t = {} s", self.t);
                 break;
             }
         }

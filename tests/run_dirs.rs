@@ -110,7 +110,15 @@ fn a_case_file_runs_into_out_slash_its_stem_and_stdin_is_read_with_a_dash() {
     assert!(!root.join("out/A").exists());
 
     let mut child = Command::new(env!("CARGO_BIN_EXE_esail"))
-        .args(["run", "-", "-q", "--out", "s", "--set", "integrator.t_end_s=0.005"])
+        .args([
+            "run",
+            "-",
+            "-q",
+            "--out",
+            "s",
+            "--set",
+            "integrator.t_end_s=0.005",
+        ])
         .current_dir(&root)
         .stdin(Stdio::piped())
         .stderr(Stdio::piped())
@@ -133,11 +141,19 @@ fn a_live_lock_is_refused_naming_its_pid_and_a_stale_one_is_taken_over() {
     std::fs::write(dir.join("esail.lock"), format!("{}\n", other.id())).unwrap();
     let o = run_a(0.005, &["--out", "o"], &root);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains(&other.id().to_string()), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(&other.id().to_string()),
+        "{}",
+        stderr(&o)
+    );
     assert!(!dir.join("timeseries.csv").exists(), "nothing written");
     let o = esail(&["resume", "o"], &root);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains(&other.id().to_string()), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(&other.id().to_string()),
+        "{}",
+        stderr(&o)
+    );
     other.kill().unwrap();
     other.wait().unwrap();
     // The process is gone: its lock is stale.

@@ -109,7 +109,10 @@ pub enum RunDirError {
 impl RunDirError {
     /// Whether the user can fix it by asking differently (exit code 2).
     pub fn is_input(&self) -> bool {
-        !matches!(self, RunDirError::Io(_) | RunDirError::Busy(LockError::Io { .. }))
+        !matches!(
+            self,
+            RunDirError::Io(_) | RunDirError::Busy(LockError::Io { .. })
+        )
     }
 }
 
@@ -377,8 +380,7 @@ impl RunDir {
         } else {
             cp.case.clone()
         };
-        let asked =
-            case::apply_sets(asked, sets).map_err(|e| RunDirError::Input(e.to_string()))?;
+        let asked = case::apply_sets(asked, sets).map_err(|e| RunDirError::Input(e.to_string()))?;
         let fixed: Vec<String> = case::differences(&cp.case, &asked)
             .into_iter()
             .filter(|k| !RESUMABLE_KEYS.contains(&k.as_str()))
@@ -582,11 +584,7 @@ impl Sink for RunDir {
 
     fn after_step(&mut self, sim: &Simulation) -> anyhow::Result<()> {
         self.snapshots(sim, sim.finished())?;
-        let due = self
-            .state
-            .checkpoint
-            .as_mut()
-            .is_some_and(|s| s.due(sim.t));
+        let due = self.state.checkpoint.as_mut().is_some_and(|s| s.due(sim.t));
         let finished = sim.finished();
         // Also on a stop request (the run loop ends after this step) and at the end of a
         // completed run, which `resume --set integrator.t_end_s=...` can then extend.
