@@ -115,7 +115,7 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
         for e in 0..ne {
             let (q, v) = element_dofs(z, model.node(j, e));
             let g = Geometry::new(&q);
-            tensions.push(element::tension(&tether.section, &g));
+            tensions.push(element::tension(&tether.section, &g, &v));
             energy += element::kinetic_energy(&tether.section, &q, &v)
                 + element::strain_energy(&tether.section, &g);
             let (lin, am) = element::momenta(&tether.section, &q, &v, &cm);

@@ -109,6 +109,7 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
     let section = Section {
         mu: tc.density_kgpm3 * area,
         ea: tc.youngs_modulus_pa * area,
+        damping: tc.axial_damping,
     };
     let n_el = tc.initial_elements.max(1);
     let ell = vec![tc.initial_length_m / n_el as f64; n_el];
@@ -180,6 +181,7 @@ mod tests {
         let sec = Section {
             mu: 6.16e-6,
             ea: 299.4,
+            damping: 0.0,
         };
         let (r_a, ell, m, w) = (2.0, 10.0, 1.5, 0.48f64.to_radians());
         let s = relative_equilibrium(&[ell], &sec, m, r_a, w);

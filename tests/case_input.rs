@@ -244,9 +244,9 @@ fn key_schema_matches_the_structs() {
     c.output.vtk_interval_s = Some(1.0);
     let text = to_toml(&c);
     let keys_written = text.lines().filter(|l| l.contains(" = ")).count();
-    // 2 top level + hub 3 + orbit 3 + spin 4 + tether 11 + deployment 4 + thrust 1
+    // 2 top level + hub 3 + orbit 3 + spin 4 + tether 12 + deployment 4 + thrust 1
     // + integrator 4 + output 3 + jam 2.
-    assert_eq!(keys_written, 37, "\n{text}");
+    assert_eq!(keys_written, 38, "\n{text}");
     // Serde and the key schema agree on what may be left out.
     let lines: Vec<&str> = text.lines().collect();
     for (i, line) in lines.iter().enumerate() {
@@ -267,6 +267,7 @@ fn key_schema_matches_the_structs() {
             "initial_beta_deg",
             "initial_elements",
             "prestretch",
+            "axial_damping",
             "checkpoint_interval_s",
             "vtk_interval_s",
         ];
@@ -690,6 +691,7 @@ fn each_rule_rejects_a_bad_value_naming_the_field() {
             &["tether.initial_elements=0"],
             "tether.initial_elements",
         ),
+        ("A", &["tether.axial_damping=nan"], "tether.axial_damping"),
         (
             "A",
             &["tether.initial_elements=10001"],
@@ -938,6 +940,7 @@ const NUMERIC_KEYS: &[&str] = &[
     "tether.initial_alpha_deg",
     "tether.initial_beta_deg",
     "tether.initial_elements",
+    "tether.axial_damping",
     "deployment.speed_mps",
     "deployment.element_length_m",
     "deployment.max_element_ratio",

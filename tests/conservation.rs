@@ -76,3 +76,68 @@ fn slack_fine_mesh_keeps_its_energy() {
     assert!(sim.run.outcome.substeps > 0, "no transition was resolved");
     assert!(worst <= 1e-6, "energy error {worst:e}");
 }
+
+/// Damping power `sum_e ell_e T_d,e deps_e/dt` (W) of the state `z`.
+fn damping_power(sim: &Simulation) -> f64 {
+    use esail::tether::element::{self, Dofs, Geometry};
+    let (m, z) = (&sim.model, &sim.z);
+    let mut p = 0.0;
+    for (j, t) in m.tethers.iter().enumerate() {
+        for e in 0..t.elements() {
+            let a = m.node(j, e);
+            let q = Dofs::from_fn(|i, _| if i < 4 { z[a + i] } else { z[a + 4 + i] });
+            let v = Dofs::from_fn(|i, _| if i < 4 { z[a + 4 + i] } else { z[a + 8 + i] });
+            let g = Geometry::new(&q);
+            p +=
+                g.ell * element::viscous_tension(&t.section, &g, &v) * element::strain_rate(&g, &v);
+        }
+    }
+    p
+}
+
+#[test]
+fn damped_energy_loss_is_the_dissipated_work() {
+    // A closed, spinning, pre-stretched sail whose remote units are kicked radially: the
+    // axial vibration (omega ~ 4.5 rad/s on the tip mass) is damped at about 10 % of its
+    // critical damping. E(t) + int sum ell c (deps/dt)^2 dt = E(0), the integral by the
+    // trapezoidal rule on step ends (error ~ (omega dt)^2 / 12 ~ 2e-6). One element per
+    // tether: an inner node's overdamped mode (time constant ~ 3 us) would need the stage
+    // values, not step ends, for the quadrature. Measured: agreement to 2.5e-7.
+    let mut c = closed(case("A"));
+    c.tether.initial_elements = 1;
+    c.tether.axial_damping = 13.0;
+    c.integrator.dt_s = 1e-3;
+    c.integrator.tolerance = 1e-14;
+    let mut sim = Simulation::new(&c);
+    for j in 0..sim.model.tethers.len() {
+        let tip = sim.model.node(j, sim.model.tethers[j].elements());
+        let drum = sim.model.node(j, 0);
+        let x = |b: usize| nalgebra::Vector3::new(sim.z[b], sim.z[b + 1], sim.z[b + 2]);
+        let r = (x(tip) - x(drum)).normalize();
+        for i in 0..3 {
+            sim.z[tip + 4 + i] += 5e-5 * r[i];
+        }
+    }
+    let e0 = sim.observe().energy;
+    let (mut dissipated, mut p0) = (0.0, damping_power(&sim));
+    let mut always_taut = true;
+    for _ in 0..3000 {
+        let h = sim.t;
+        sim.step().expect("step converges");
+        let p1 = damping_power(&sim);
+        dissipated += 0.5 * (p0 + p1) * (sim.t - h);
+        p0 = p1;
+        always_taut &= sim.observe().tethers.iter().all(|t| t.tension_hub > 0.0);
+    }
+    let loss = e0 - sim.observe().energy;
+    eprintln!("energy loss {loss:e} J, dissipated {dissipated:e} J");
+    assert!(
+        always_taut,
+        "the test assumes no slack (no clamping of T_d)"
+    );
+    assert!(dissipated > 1e-9, "nothing dissipated: {dissipated:e}");
+    assert!(
+        (loss - dissipated).abs() <= 2e-5 * dissipated,
+        "energy loss {loss:e} J vs dissipated work {dissipated:e} J"
+    );
+}

@@ -10,6 +10,7 @@ use nalgebra::{SMatrix, Vector3};
 const SEC: Section = Section {
     mu: 6.16e-6,
     ea: 299.4,
+    damping: 0.0,
 };
 
 /// Smooth node trajectories `(x_a, p_a, x_b, p_b)(t)` with both material coordinates moving.
@@ -177,7 +178,7 @@ fn elastic_force_is_minus_the_strain_energy_gradient() {
     }
     // Tension pulls node a towards b, and the drum-side p row carries -T (1 + eps / 2).
     let g = Geometry::new(&q);
-    let t = element::tension(&SEC, &g);
+    let t = element::tension(&SEC, &g, &Dofs::zeros());
     assert!(t > 0.0 && f[0] * (q[4] - q[0]) > 0.0);
     assert!((f[3] + t * (1.0 + 0.5 * g.strain())).abs() < 1e-15);
 }
@@ -190,7 +191,7 @@ fn slack_element_carries_no_force() {
     q[6] = q[2];
     let g = Geometry::new(&q);
     assert!(g.strain() < 0.0);
-    assert_eq!(element::tension(&SEC, &g), 0.0);
+    assert_eq!(element::tension(&SEC, &g, &Dofs::zeros()), 0.0);
     assert_eq!(element::elastic(&SEC, &g).norm(), 0.0);
 }
 
@@ -224,4 +225,77 @@ fn split_node_has_the_material_velocity_and_acceleration() {
         p,
     );
     assert!((acc - fd_a).norm() < 1e-6 * fd_a.norm());
+}
+
+/// A damped section: `c = 0.5 N s`.
+const DAMPED: Section = Section {
+    damping: 0.5,
+    ..SEC
+};
+
+#[test]
+fn strain_rate_is_the_time_derivative_of_the_strain() {
+    // Both material coordinates move: the rate at fixed material points still equals
+    // d/dt of eps(q(t)), since the strain is uniform in the element.
+    let (t, h) = (0.4, 1e-5);
+    let eps = |s: f64| Geometry::new(&q_at(s)).strain();
+    let fd = (eps(t + h) - eps(t - h)) / (2.0 * h);
+    let g = Geometry::new(&q_at(t));
+    let rate = element::strain_rate(&g, &deriv(q_at, t, 1e-4));
+    assert!((rate - fd).abs() < 1e-6 * fd.abs(), "{rate} vs {fd}");
+}
+
+#[test]
+fn damping_force_dissipates_ell_td_times_the_strain_rate() {
+    // F_d = -ell T_d d eps / d q, so its power on the nodal rates is -ell T_d deps/dt <= 0.
+    let (t, h) = (0.4, 1e-4);
+    let q = q_at(t);
+    let g = Geometry::new(&q);
+    assert!(g.strain() > 0.0);
+    for sign in [1.0, -1.0] {
+        let v = deriv(q_at, t, h) * sign;
+        let rate = element::strain_rate(&g, &v);
+        let td = element::viscous_tension(&DAMPED, &g, &v);
+        let viscous = element::internal(&DAMPED, &g, &v) - element::elastic(&DAMPED, &g);
+        let power = viscous.dot(&v);
+        assert!((power + g.ell * td * rate).abs() < 1e-9 * (g.ell * td * rate).abs());
+        assert!(power <= 0.0, "damping must not do positive work: {power}");
+        // Unclamped here: T_d = c deps/dt, and the total tension is EA eps + T_d.
+        assert!((td - 0.5 * rate).abs() < 1e-15);
+        let total = element::tension(&DAMPED, &g, &v);
+        assert!((total - (SEC.ea * g.strain() + td)).abs() < 1e-13);
+    }
+}
+
+#[test]
+fn damping_never_pushes() {
+    // A taut element shortening fast: the damping relaxes the tension to zero, not below.
+    let q = q_at(0.4);
+    let g = Geometry::new(&q);
+    let v = deriv(q_at, 0.4, 1e-4) * -1e6;
+    assert!(SEC.ea * g.strain() + 0.5 * element::strain_rate(&g, &v) < 0.0);
+    assert_eq!(element::tension(&DAMPED, &g, &v), 0.0);
+    let f = element::internal(&DAMPED, &g, &v);
+    assert!(f.fixed_rows::<3>(0).norm() == 0.0 && f.fixed_rows::<3>(4).norm() == 0.0);
+    // A slack element: no force whatever its rate.
+    let mut qs = q;
+    qs[4] = qs[0] + 9.0;
+    qs[5] = qs[1];
+    qs[6] = qs[2];
+    let gs = Geometry::new(&qs);
+    assert!(gs.strain() < 0.0);
+    let vs = deriv(q_at, 0.4, 1e-4) * 1e6;
+    assert_eq!(element::internal(&DAMPED, &gs, &vs).norm(), 0.0);
+    assert_eq!(element::tension(&DAMPED, &gs, &vs), 0.0);
+}
+
+#[test]
+fn critical_fraction_scales_with_the_element_length() {
+    // damping = -zeta: c = zeta ell sqrt(2 EA mu).
+    let s = Section {
+        damping: -0.8,
+        ..SEC
+    };
+    let c: f64 = s.damping_coefficient(2.5);
+    assert!((c - 0.8 * 2.5 * (2.0 * SEC.ea * SEC.mu).sqrt()).abs() < 1e-15);
 }

@@ -128,3 +128,15 @@ fn jacobian_matches_without_control_and_with_one_element() {
     c.tether.initial_elements = 1;
     check(&c, 3);
 }
+
+#[test]
+fn damped_tether_jacobian_matches_finite_differences() {
+    // Kelvin-Voigt damping as a fraction of critical (c grows with each element's length,
+    // the drum element's included), then a c large enough that some perturbed elements
+    // clamp at zero tension (the damping relaxing them, never pushing).
+    for (damping, seed) in [(-0.8, 4), (300.0, 5)] {
+        let mut c = generic_case();
+        c.tether.axial_damping = damping;
+        check(&c, seed);
+    }
+}

@@ -85,6 +85,7 @@ const TETHER: &[Key] = &[
     opt("initial_beta_deg", Kind::Floats(None)),
     opt("initial_elements", Kind::UInt),
     opt("prestretch", Kind::Bool),
+    opt("axial_damping", Kind::Float),
 ];
 
 const DEPLOYMENT: &[Key] = &[

@@ -72,6 +72,7 @@ fn case_a() -> Case {
             initial_beta_deg: Some(vec![0.0; 4]),
             initial_elements: 1,
             prestretch: true,
+            axial_damping: 0.0,
         },
         deployment: Deployment {
             speed_mps: 0.0,

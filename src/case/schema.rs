@@ -107,6 +107,11 @@ pub struct Tether {
     /// Start pre-stretched to the relative equilibrium of the spinning sail. Default true.
     #[serde(default = "yes")]
     pub prestretch: bool,
+    /// Kelvin-Voigt axial damping while taut, `T = max(0, EA eps + c deps/dt)`: `c` (N s) when
+    /// at least 0, minus a fraction of each element's critical axial damping when negative
+    /// (MoorDyn's BA convention). Default 0, the paper's undamped tether.
+    #[serde(default)]
+    pub axial_damping: f64,
 }
 
 /// Reeling out and element splitting.

@@ -217,6 +217,7 @@ fn check_tether(case: &Case) -> Result<(), CaseError> {
             }
         }
     }
+    finite("tether.axial_damping", t.axial_damping)?;
     if !(1..=MAX_INITIAL_ELEMENTS).contains(&t.initial_elements) {
         return invalid(
             "tether.initial_elements",

@@ -33,7 +33,8 @@ pub fn nodes(model: &Model, z: &[f64], hub_frame: bool) -> Vec<NodeOut> {
             .map(|e| {
                 let a = model.node(j, e);
                 let q = Dofs::from_fn(|i, _| if i < 4 { z[a + i] } else { z[a + 4 + i] });
-                element::tension(&tether.section, &Geometry::new(&q))
+                let v = Dofs::from_fn(|i, _| if i < 4 { z[a + 4 + i] } else { z[a + 8 + i] });
+                element::tension(&tether.section, &Geometry::new(&q), &v)
             })
             .collect();
         for i in 0..tether.nodes() {

@@ -10,13 +10,31 @@ use nalgebra::{SMatrix, SVector, Vector3};
 
 pub type Dofs<T> = SVector<T, 8>;
 
-/// Mass per unstretched length and axial stiffness of a tether.
+/// Mass per unstretched length, axial stiffness and axial (Kelvin-Voigt) damping of a tether.
 #[derive(Debug, Clone, Copy)]
 pub struct Section {
     /// `rho A` (kg/m).
     pub mu: f64,
     /// `E A` (N).
     pub ea: f64,
+    /// `tether.axial_damping`: `c` (N s) when >= 0; when < 0, minus the fraction `zeta` of the
+    /// critical damping of each element's axial mode (MoorDyn's BA convention).
+    pub damping: f64,
+}
+
+impl Section {
+    /// Kelvin-Voigt coefficient `c` (N s, tension per strain rate) of an element of unstretched
+    /// length `ell`. For `damping = -zeta`: `c = zeta ell sqrt(2 EA mu)`, the critical damping
+    /// of the element's axial mode as [`crate::system`] models it (a node of half the
+    /// element's mass on the element's stiffness `EA / ell`, `omega = sqrt(2 EA / mu) / ell`),
+    /// expressed per strain rate. So every element, however long, gets the same damping ratio.
+    pub fn damping_coefficient<T: Real>(&self, ell: T) -> T {
+        if self.damping >= 0.0 {
+            T::c(self.damping)
+        } else {
+            ell * T::c(-self.damping * (2.0 * self.ea * self.mu).sqrt())
+        }
+    }
 }
 
 /// Geometry of an element derived from its positions and material coordinates.
@@ -121,8 +139,8 @@ pub fn transport<T: Real>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> Dofs<T> 
     out
 }
 
-/// Axial tension, zero when slack (no compressive stiffness).
-pub fn tension<T: Real>(s: &Section, g: &Geometry<T>) -> T {
+/// Elastic part of the tension, `EA eps`, zero when slack (no compressive stiffness).
+pub fn elastic_tension<T: Real>(s: &Section, g: &Geometry<T>) -> T {
     let eps = g.strain();
     if eps.re() > 0.0 {
         eps * T::c(s.ea)
@@ -131,11 +149,56 @@ pub fn tension<T: Real>(s: &Section, g: &Geometry<T>) -> T {
     }
 }
 
+/// Material strain rate `deps/dt = (d . d_dot) / |d|` (uniform in the element; `v` are the
+/// nodal rates `(x_dot, p_dot)`, so it is the rate at fixed material points, not at nodes).
+pub fn strain_rate<T: Real>(g: &Geometry<T>, v: &Dofs<T>) -> T {
+    g.d.dot(&d_dot(g, v)) * g.ell / g.len
+}
+
+/// Damping part of the tension, `T - EA eps` with `T = max(0, EA eps + c deps/dt)` while taut
+/// (`eps > 0`) and `T = 0` while slack: a slack element carries no force, and the damping
+/// may relax a taut element's tension to zero but never make it compressive.
+pub fn viscous_tension<T: Real>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> T {
+    let eps = g.strain();
+    if s.damping == 0.0 || eps.re() <= 0.0 {
+        return T::zero();
+    }
+    let td = s.damping_coefficient(g.ell) * strain_rate(g, v);
+    let floor = -(eps * T::c(s.ea));
+    if td.re() < floor.re() { floor } else { td }
+}
+
+/// Axial tension `T` (elastic plus damping), never compressive.
+pub fn tension<T: Real>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> T {
+    elastic_tension(s, g) + viscous_tension(s, g, v)
+}
+
 /// Elastic force `F_e = -dU/dX_e`, `U = EA ell eps^2 / 2` while taut.
 pub fn elastic<T: Real>(s: &Section, g: &Geometry<T>) -> Dofs<T> {
-    let t = tension(s, g);
+    let t = elastic_tension(s, g);
     let e = (g.xb - g.xa) / g.len;
     let axial = t * (T::one() + g.strain() * T::c(0.5));
+    let mut out = Dofs::zeros();
+    put(&mut out, 0, [e[0] * t, e[1] * t, e[2] * t, -axial]);
+    put(&mut out, 1, [-e[0] * t, -e[1] * t, -e[2] * t, axial]);
+    out
+}
+
+/// Internal force of the element: the elastic force plus the Kelvin-Voigt damping force,
+/// the virtual work `-ell T_d delta eps` of the damping tension `T_d` ([`viscous_tension`];
+/// `d eps / d x_b = e / ell`, `d eps / d p_b = -(1 + eps) / ell`). The damping dissipates
+/// `ell T_d deps/dt >= 0` (`c ell (deps/dt)^2` while it does not clamp). Written with the
+/// total tension `T`, so that a clamped element (`T = 0`) carries exactly no axial force.
+pub fn internal<T: Real>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> Dofs<T> {
+    if s.damping == 0.0 {
+        return elastic(s, g);
+    }
+    let te = elastic_tension(s, g);
+    let t = te + viscous_tension(s, g, v);
+    let e = (g.xb - g.xa) / g.len;
+    let eps = g.strain();
+    // Elastic: T_e (1 + eps / 2); damping: T_d (1 + eps).
+    let axial = t * (T::one() + eps) - te * eps * T::c(0.5);
     let mut out = Dofs::zeros();
     put(&mut out, 0, [e[0] * t, e[1] * t, e[2] * t, -axial]);
     put(&mut out, 1, [-e[0] * t, -e[1] * t, -e[2] * t, axial]);
@@ -169,7 +232,7 @@ pub fn gravity<T: Real>(
     out
 }
 
-/// The element's share of its velocity rows of `A K - f`: `M_e a + F_p - F_e - F_g`.
+/// The element's share of its velocity rows of `A K - f`: `M_e a + F_p - F_e - F_d - F_g`.
 pub fn rows<T: Real>(
     s: &Section,
     q: &Dofs<T>,
@@ -179,7 +242,7 @@ pub fn rows<T: Real>(
     o_r: &Vector3<f64>,
 ) -> Dofs<T> {
     let g = Geometry::new(q);
-    inertia(s, &g, a) + transport(s, &g, v) - elastic(s, &g) - gravity(s, &g, orbit, o_r)
+    inertia(s, &g, a) + transport(s, &g, v) - internal(s, &g, v) - gravity(s, &g, orbit, o_r)
 }
 
 /// Kinetic energy of the element's material (velocities are linear in `xi`).
