@@ -10,7 +10,7 @@ use crate::hub::{self, Cylinder};
 use crate::system::Model;
 use crate::tether::element::Section;
 use crate::tether::{Drum, Tether};
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::Vector3;
 
 /// Stretched distances `s_i` of the nodes from the anchor (s_0 = 0) for a straight radial
 /// tether of element lengths `ell` spinning at `w` about the hub axis, anchor at radius `r_a`:
@@ -32,19 +32,20 @@ pub fn relative_equilibrium(
     let w2 = w * w;
     for _ in 0..50 {
         let tension = |k: usize, s: &[f64]| sec.ea * ((s[k + 1] - s[k]) / ell[k] - 1.0);
-        let mut f = DVector::zeros(n);
-        let mut jac = DMatrix::zeros(n, n);
+        let mut f = vec![0.0; n];
+        // The Jacobian is tridiagonal: sub-, main and super-diagonal.
+        let (mut sub, mut diag, mut sup) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         for i in 1..=n {
             let row = i - 1;
             let mut fi = -tension(i - 1, &s);
-            jac[(row, row)] -= sec.ea / ell[i - 1];
+            diag[row] -= sec.ea / ell[i - 1];
             if i >= 2 {
-                jac[(row, row - 1)] += sec.ea / ell[i - 1];
+                sub[row] += sec.ea / ell[i - 1];
             }
             if i < n {
                 fi += tension(i, &s);
-                jac[(row, row)] -= sec.ea / ell[i];
-                jac[(row, row + 1)] += sec.ea / ell[i];
+                diag[row] -= sec.ea / ell[i];
+                sup[row] += sec.ea / ell[i];
             }
             // Consistent-mass centrifugal load: rows of mu ell [[1/3, 1/6], [1/6, 1/3]].
             let mut load = 0.0;
@@ -63,26 +64,55 @@ pub fn relative_equilibrium(
                 dload[1] += tip_mass;
             }
             fi += w2 * load;
-            jac[(row, row)] += w2 * dload[1];
+            diag[row] += w2 * dload[1];
             if i >= 2 {
-                jac[(row, row - 1)] += w2 * dload[0];
+                sub[row] += w2 * dload[0];
             }
             if i < n {
-                jac[(row, row + 1)] += w2 * dload[2];
+                sup[row] += w2 * dload[2];
             }
             f[row] = fi;
         }
-        let Some(ds) = jac.lu().solve(&(-&f)) else {
+        let Some(ds) = solve_tridiagonal(&sub, &mut diag, &sup, &mut f) else {
             break;
         };
         for i in 0..n {
             s[i + 1] += ds[i];
         }
-        if ds.amax() <= 1e-15 * s[n] {
+        if ds.iter().fold(0.0f64, |m, d| m.max(d.abs())) <= 1e-15 * s[n] {
             break;
         }
     }
     s
+}
+
+/// `-f` solved against the tridiagonal `(sub, diag, sup)` by elimination without pivoting
+/// (the tension Jacobian is diagonally dominant: a chain of springs held at the anchor),
+/// O(n) where a dense LU was O(n^3). `None` on a zero pivot. Overwrites `diag` and `f`.
+fn solve_tridiagonal(
+    sub: &[f64],
+    diag: &mut [f64],
+    sup: &[f64],
+    f: &mut [f64],
+) -> Option<Vec<f64>> {
+    let n = f.len();
+    for i in 1..n {
+        if diag[i - 1] == 0.0 {
+            return None;
+        }
+        let m = sub[i] / diag[i - 1];
+        diag[i] -= m * sup[i - 1];
+        f[i] -= m * f[i - 1];
+    }
+    let mut x = vec![0.0; n];
+    for i in (0..n).rev() {
+        if diag[i] == 0.0 || !diag[i].is_finite() {
+            return None;
+        }
+        let next = if i + 1 < n { sup[i] * x[i + 1] } else { 0.0 };
+        x[i] = (-f[i] - next) / diag[i];
+    }
+    Some(x)
 }
 
 /// The model and its initial state `Z(0)`.
@@ -190,5 +220,33 @@ mod tests {
         let rhs = w * w * (m * rb + sec.mu * ell * (r_a / 6.0 + rb / 3.0));
         // eps = s / ell - 1 loses ~10 digits to cancellation at eps ~ 4e-6.
         assert!((sec.ea * eps - rhs).abs() <= 1e-9 * rhs);
+    }
+
+    #[test]
+    fn many_element_equilibrium_balances_every_node() {
+        // Each free node: tension out - tension in + consistent-mass centrifugal load = 0.
+        let sec = Section {
+            mu: 6.16e-6,
+            ea: 299.4,
+        };
+        let (r_a, m, w, n) = (2.0, 1.5, 20f64.to_radians(), 200);
+        let ell = vec![0.5; n];
+        let s = relative_equilibrium(&ell, &sec, m, r_a, w);
+        let t = |k: usize| sec.ea * ((s[k + 1] - s[k]) / ell[k] - 1.0);
+        for i in 1..=n {
+            let left = sec.mu * ell[i - 1] * ((r_a + s[i - 1]) / 6.0 + (r_a + s[i]) / 3.0);
+            let (out, right) = if i < n {
+                let r = sec.mu * ell[i] * ((r_a + s[i]) / 3.0 + (r_a + s[i + 1]) / 6.0);
+                (t(i), r)
+            } else {
+                (0.0, m * (r_a + s[i]))
+            };
+            let balance = out - t(i - 1) + w * w * (left + right);
+            // Against the tip's centripetal force; 1e-9 for the cancellation in the strains.
+            assert!(
+                balance.abs() <= 1e-9 * m * w * w * s[n],
+                "node {i}: {balance:e}"
+            );
+        }
     }
 }

@@ -4,6 +4,7 @@
 use crate::case::Case;
 use crate::integrate::gauss_legendre::GaussLegendre;
 use crate::integrate::gauss_legendre::IntegratorState;
+use crate::integrate::linear::SolverKind;
 use crate::integrate::newton::{self, Settings};
 use crate::observe::{Observation, libration, observe};
 use crate::setup;
@@ -139,12 +140,20 @@ impl Simulation {
             max_iterations: case.integrator.max_iterations,
             ..Settings::default()
         };
+        let mut integrator = GaussLegendre::new(settings);
+        integrator.set_linear_solver(
+            case.integrator
+                .linear_solver
+                .as_deref()
+                .and_then(SolverKind::parse)
+                .unwrap_or_default(),
+        );
         Self {
             model,
             z,
             t: 0.0,
             steps: 0,
-            integrator: GaussLegendre::new(settings),
+            integrator,
             dt: case.integrator.dt_s,
             t_end: case.integrator.t_end_s,
             interval: case.output.interval_s,

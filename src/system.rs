@@ -11,7 +11,7 @@ use crate::constraint;
 use crate::control::Controller;
 use crate::force::gravity::Orbit;
 use crate::hub::{self, Cylinder};
-use crate::integrate::{Dae, StageJacobian};
+use crate::integrate::{Coupling, Dae, Group, StageJacobian};
 use crate::scalar::{Dual, Real, seed, split};
 use crate::tether::split::{self, NodeKinematics};
 use crate::tether::{Tether, element};
@@ -305,6 +305,37 @@ impl Dae for Model {
 
     fn structure(&self) -> u64 {
         self.layout.id
+    }
+
+    /// Each tether a chain of its nodes (a node couples only to its elements' other nodes),
+    /// coupled to the others only through the hub. The drum node's group holds the anchor
+    /// and drum multipliers, every other node's its material-coordinate multiplier.
+    fn coupling(&self) -> Option<Coupling> {
+        let chains = (0..self.tethers.len())
+            .map(|j| {
+                let lo = self.layout.lam_off[j];
+                (0..self.tethers[j].nodes())
+                    .map(|i| {
+                        let b = self.node(j, i);
+                        Group {
+                            states: b..b + 8,
+                            multipliers: if i == 0 {
+                                lo..lo + 4
+                            } else {
+                                lo + 3 + i..lo + 4 + i
+                            },
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        Some(Coupling {
+            border: vec![Group {
+                states: 0..hub::N,
+                multipliers: 0..0,
+            }],
+            chains,
+        })
     }
 
     fn residual(&self, t: f64, z: &[f64], k: &[f64], lam: &[f64], r: &mut [f64]) {

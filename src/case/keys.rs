@@ -102,6 +102,7 @@ const INTEGRATOR: &[Key] = &[
     req("t_end_s", Kind::Float),
     req("tolerance", Kind::Float),
     req("max_iterations", Kind::UInt),
+    opt("linear_solver", Kind::Str),
 ];
 
 const OUTPUT: &[Key] = &[

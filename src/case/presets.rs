@@ -86,6 +86,7 @@ fn case_a() -> Case {
             t_end_s: 750.0,
             tolerance: 1.0e-10,
             max_iterations: 100,
+            linear_solver: None,
         },
         output: Output {
             interval_s: 0.5,

@@ -148,6 +148,10 @@ pub struct Integrator {
     pub tolerance: f64,
     /// Newton iterations allowed per step before the run fails.
     pub max_iterations: usize,
+    /// LU of the Newton matrix: `"structured"` (per-tether blocks and a Schur complement on
+    /// the hub, the default) or `"sparse"` (one general sparse LU).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub linear_solver: Option<String>,
 }
 
 /// What is written, and how often (simulated seconds).

@@ -4,6 +4,7 @@
 //! the first failure, in file order, is returned.
 
 use super::{Case, CaseError};
+use crate::integrate::linear::SolverKind;
 
 /// Anchors closer than this (m) to each other or to the spin axis are refused.
 const ANCHOR_TOL_M: f64 = 1e-9;
@@ -71,6 +72,14 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
         return invalid(
             "integrator.max_iterations",
             "must be at least 1, found 0".into(),
+        );
+    }
+    if let Some(solver) = int.linear_solver.as_deref()
+        && SolverKind::parse(solver).is_none()
+    {
+        return invalid(
+            "integrator.linear_solver",
+            format!("must be \"structured\" or \"sparse\", found {solver:?}"),
         );
     }
 

@@ -4,9 +4,10 @@
 //! Unknowns of one step: `B = (K_1, K_2, lambda^(1), lambda^(2))`. Stage `i` residual:
 //! `[A(Z_i) K_i - f(Z_i, lambda^(i), t_i); C_v(Z_i, t_i)]`, `Z_i = Z_n + dt sum_j a_ij K_j`.
 
-use super::linear::{LinearError, SparseLu};
+use super::linear::{LinearError, Lu, SolverKind};
 use super::newton::{self, Newton, NonlinearSystem, Report, Settings};
-use super::{Dae, StageJacobian, Triplets};
+use super::structured::Blocks;
+use super::{Coupling, Dae, StageJacobian, Triplets};
 
 pub const STAGES: usize = 2;
 const S3: f64 = 0.288_675_134_594_812_9; // sqrt(3) / 6
@@ -30,7 +31,8 @@ pub struct Workspace {
     r: Vec<f64>,
     jac: StageJacobian,
     newton_jac: Triplets,
-    lu: Option<SparseLu>,
+    lu: Option<Lu>,
+    kind: SolverKind,
     structure: u64,
     /// Factorisations done with solvers of earlier meshes.
     retired: u64,
@@ -163,8 +165,18 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
         }
         let structure = self.dae.structure();
         if self.ws.lu.is_none() || self.ws.structure != structure {
-            self.ws.retired += self.ws.lu.as_ref().map_or(0, |l| l.factorizations);
-            self.ws.lu = Some(SparseLu::analyze(self.dim(), &nj.rows, &nj.cols)?);
+            self.ws.retired += self.ws.lu.as_ref().map_or(0, |l| l.factorizations());
+            let dae = self.dae;
+            self.ws.lu = Some(Lu::analyze(
+                self.ws.kind,
+                self.dim(),
+                &nj.rows,
+                &nj.cols,
+                || {
+                    dae.coupling()
+                        .map(|c| stage_blocks(&c, dae.n_states(), dae.n_multipliers()))
+                },
+            )?);
             self.ws.structure = structure;
         }
         let res = self
@@ -186,6 +198,30 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
         if let Some(lu) = self.ws.lu.as_mut() {
             lu.solve(rhs);
         }
+    }
+}
+
+/// The Newton unknowns of the stage system grouped as the model's coupling says: a group's
+/// states for both stages, then its multipliers for both stages (a group couples the two
+/// stages of its own unknowns, so they stay together).
+fn stage_blocks(c: &Coupling, nz: usize, nl: usize) -> Blocks {
+    let expand = |g: &super::Group| {
+        let mut v = Vec::with_capacity(2 * (g.states.len() + g.multipliers.len()));
+        for s in 0..STAGES {
+            v.extend(g.states.clone().map(|m| s * nz + m));
+        }
+        for s in 0..STAGES {
+            v.extend(g.multipliers.clone().map(|m| 2 * nz + s * nl + m));
+        }
+        v
+    };
+    Blocks {
+        border: c.border.iter().flat_map(expand).collect(),
+        chains: c
+            .chains
+            .iter()
+            .map(|ch| ch.iter().map(expand).collect())
+            .collect(),
     }
 }
 
@@ -217,9 +253,18 @@ impl GaussLegendre {
         }
     }
 
+    /// Choose the linear solver (takes effect at the next mesh change or [`Self::invalidate`]).
+    pub fn set_linear_solver(&mut self, kind: SolverKind) {
+        if self.ws.kind != kind {
+            self.ws.retired += self.ws.lu.as_ref().map_or(0, |l| l.factorizations());
+            self.ws.lu = None;
+            self.ws.kind = kind;
+        }
+    }
+
     /// Numeric factorisations done so far.
     pub fn factorizations(&self) -> u64 {
-        self.ws.lu.as_ref().map_or(0, |l| l.factorizations) + self.ws.retired
+        self.ws.lu.as_ref().map_or(0, |l| l.factorizations()) + self.ws.retired
     }
 
     /// Drop the factors: the next step linearises anew.
@@ -261,7 +306,7 @@ impl GaussLegendre {
             sys.refresh(&jp.x)?;
         }
         // The rebuild is bookkeeping, not work of the run: keep the saved count.
-        let current = self.ws.lu.as_ref().map_or(0, |l| l.factorizations);
+        let current = self.ws.lu.as_ref().map_or(0, |l| l.factorizations());
         self.ws.retired = st.factorizations.saturating_sub(current);
         Ok(())
     }
@@ -432,6 +477,49 @@ mod tests {
                     dense[r][c]
                 );
             }
+        }
+    }
+
+    /// Both linear solvers on the Newton matrix of a sail with a few elements per tether:
+    /// each solve's backward error `|J x - b| / (|J| |x|)` at round-off level.
+    #[test]
+    fn structured_and_sparse_solves_of_the_sail_have_round_off_backward_error() {
+        let mut case = crate::case::builtin("E").unwrap();
+        case.tether.initial_elements = 5;
+        let (model, z0) = crate::setup::build(&case);
+        let n = 2 * (model.n_states() + model.n_multipliers());
+        let x: Vec<f64> = (0..n).map(|i| 1e-3 * (i as f64).sin()).collect();
+        let b: Vec<f64> = (0..n).map(|i| (0.37 * i as f64).cos()).collect();
+        for kind in [SolverKind::Structured, SolverKind::Sparse] {
+            let mut ws = Workspace {
+                kind,
+                ..Default::default()
+            };
+            let mut sys = StageSystem {
+                dae: &model,
+                t: 0.3,
+                dt: 5e-4,
+                z0: &z0,
+                ws: &mut ws,
+            };
+            sys.refresh(&x).unwrap();
+            assert_eq!(
+                matches!(sys.ws.lu, Some(Lu::Structured(_))),
+                kind == SolverKind::Structured
+            );
+            let mut sol = b.clone();
+            sys.solve(&mut sol);
+            let nj = &sys.ws.newton_jac;
+            let mut r = b.clone();
+            let mut jmax = 0.0f64;
+            for k in 0..nj.len() {
+                r[nj.rows[k]] -= nj.vals[k] * sol[nj.cols[k]];
+                jmax = jmax.max(nj.vals[k].abs());
+            }
+            let rmax = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let xmax = sol.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let backward = rmax / (jmax * xmax);
+            assert!(backward < 1e-13, "{kind:?}: backward error {backward:e}");
         }
     }
 

@@ -1,6 +1,7 @@
 //! Sparse LU of the Newton matrix, with faer's symbolic/numeric split: the pattern is analysed
 //! once per mesh ([`SparseLu::analyze`]), numeric refactorisations reuse that analysis and
 //! write values straight into the matrix through a precomputed triplet-to-slot map.
+//! [`Lu`] chooses between it and the structured solver of [`super::structured`].
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::sparse::linalg::lu::{
@@ -8,6 +9,89 @@ use faer::sparse::linalg::lu::{
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par};
+
+use super::structured::{Blocks, StructuredLu};
+
+/// Which LU factorises the Newton matrix (`integrator.linear_solver`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SolverKind {
+    /// Follow the model's [`super::Coupling`] (the general sparse LU where it has none).
+    #[default]
+    Structured,
+    /// faer's general sparse LU on the whole matrix.
+    Sparse,
+}
+
+impl SolverKind {
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "structured" => Some(Self::Structured),
+            "sparse" => Some(Self::Sparse),
+            _ => None,
+        }
+    }
+}
+
+/// The LU of the Newton matrix, whichever solver was chosen.
+pub enum Lu {
+    Sparse(SparseLu),
+    Structured(StructuredLu),
+}
+
+impl Lu {
+    /// Analyse the pattern; `blocks` gives the structure when the structured solver is asked for.
+    pub fn analyze(
+        kind: SolverKind,
+        n: usize,
+        rows: &[usize],
+        cols: &[usize],
+        blocks: impl FnOnce() -> Option<Blocks>,
+    ) -> Result<Self, LinearError> {
+        let blocks = match kind {
+            SolverKind::Structured => blocks(),
+            SolverKind::Sparse => None,
+        };
+        match blocks {
+            Some(b) => Ok(Self::Structured(StructuredLu::analyze(n, rows, cols, b)?)),
+            None => Ok(Self::Sparse(SparseLu::analyze(n, rows, cols)?)),
+        }
+    }
+
+    pub fn factorizations(&self) -> u64 {
+        match self {
+            Self::Sparse(l) => l.factorizations,
+            Self::Structured(l) => l.factorizations,
+        }
+    }
+
+    pub fn is_factored(&self) -> bool {
+        match self {
+            Self::Sparse(l) => l.is_factored(),
+            Self::Structured(l) => l.is_factored(),
+        }
+    }
+
+    pub fn invalidate(&mut self) {
+        match self {
+            Self::Sparse(l) => l.invalidate(),
+            Self::Structured(l) => l.invalidate(),
+        }
+    }
+
+    pub fn factor(&mut self, vals: &[f64]) -> Result<(), LinearError> {
+        match self {
+            Self::Sparse(l) => l.factor(vals),
+            Self::Structured(l) => l.factor(vals),
+        }
+    }
+
+    pub fn solve(&mut self, rhs: &mut [f64]) {
+        match self {
+            Self::Sparse(l) => l.solve(rhs),
+            Self::Structured(l) => l.solve(rhs),
+        }
+    }
+}
 
 #[derive(Debug, thiserror::Error)]
 pub enum LinearError {

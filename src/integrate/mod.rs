@@ -5,6 +5,9 @@
 pub mod gauss_legendre;
 pub mod linear;
 pub mod newton;
+pub mod structured;
+
+use std::ops::Range;
 
 /// A semi-explicit index-2 DAE `A(z) z' = f(z, lambda, t)`, `G(z) z' -> 0` written as the
 /// residual of one Runge-Kutta stage: rows `[A(z) k - f(z, lambda, t); g(z, t)]` with the
@@ -18,6 +21,28 @@ pub trait Dae {
     /// The three partial derivatives of the stage residual. For a fixed `structure()` the
     /// entries must be pushed in the same order every call (their values may be zero).
     fn jacobian(&self, t: f64, z: &[f64], k: &[f64], lam: &[f64], jac: &mut StageJacobian);
+    /// How the unknowns couple, for the structured linear solver (`None`: no structure to
+    /// follow, the general sparse LU is used). Read once per `structure()`.
+    fn coupling(&self) -> Option<Coupling> {
+        None
+    }
+}
+
+/// Some of a stage's unknowns: states and multipliers given as index ranges.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Group {
+    pub states: Range<usize>,
+    pub multipliers: Range<usize>,
+}
+
+/// The coupling of a stage's unknowns: chains of groups, each group coupled only to its
+/// neighbours in its chain and to the `border`; different chains couple only through the
+/// border. Every state and multiplier is in exactly one group. (The sail: each tether a
+/// chain of its nodes, the hub the border.)
+#[derive(Debug, Clone, Default)]
+pub struct Coupling {
+    pub border: Vec<Group>,
+    pub chains: Vec<Vec<Group>>,
 }
 
 /// Coordinate lists `(row, col, value)`; duplicates add.
