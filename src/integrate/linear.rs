@@ -34,7 +34,7 @@ impl SolverKind {
 
 /// The LU of the Newton matrix, whichever solver was chosen.
 pub enum Lu {
-    Sparse(SparseLu),
+    Sparse(Box<SparseLu>),
     Structured(StructuredLu),
 }
 
@@ -53,7 +53,7 @@ impl Lu {
         };
         match blocks {
             Some(b) => Ok(Self::Structured(StructuredLu::analyze(n, rows, cols, b)?)),
-            None => Ok(Self::Sparse(SparseLu::analyze(n, rows, cols)?)),
+            None => Ok(Self::Sparse(Box::new(SparseLu::analyze(n, rows, cols)?))),
         }
     }
 
