@@ -78,3 +78,20 @@ fn structured_and_sparse_solvers_take_the_same_steps() {
         "tether 2 should have jammed"
     );
 }
+
+#[test]
+fn an_unknown_linear_solver_is_rejected_naming_the_key() {
+    for bad in ["\"dense\"", "3"] {
+        let set = vec![format!("integrator.linear_solver={bad}")];
+        let err = esail::case::apply_sets(case("A"), &set)
+            .and_then(|c| esail::case::validate(&c).map(|_| c))
+            .expect_err(bad);
+        assert!(
+            err.to_string().contains("integrator.linear_solver"),
+            "{bad}: {err}"
+        );
+    }
+    let c = esail::case::apply_sets(case("A"), &["integrator.linear_solver=\"sparse\"".into()])
+        .unwrap();
+    esail::case::validate(&c).unwrap();
+}
