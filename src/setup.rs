@@ -228,6 +228,7 @@ mod tests {
         let sec = Section {
             mu: 6.16e-6,
             ea: 299.4,
+            damping: 0.0,
         };
         let (r_a, m, w, n) = (2.0, 1.5, 20f64.to_radians(), 200);
         let ell = vec![0.5; n];
