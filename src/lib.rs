@@ -8,6 +8,7 @@
 // Index loops over DOFs read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
+pub mod api;
 pub mod bench;
 pub mod case;
 pub mod constraint;

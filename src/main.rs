@@ -2,6 +2,7 @@
 //! (or an output that could not be written), 2 bad input.
 
 use clap::{Parser, Subcommand};
+use esail::api::{self, RunError};
 use esail::case::{self, CaseSource};
 use esail::output::run_dir::{Resumed, RunDir, RunDirError};
 use esail::output::summary::Summary;
@@ -114,6 +115,15 @@ enum Fail {
     Interrupted(String),
 }
 
+impl From<RunError> for Fail {
+    fn from(e: RunError) -> Self {
+        match e {
+            RunError::Dir(e) => e.into(),
+            RunError::Output(m) => Fail::Io(m),
+        }
+    }
+}
+
 impl From<RunDirError> for Fail {
     fn from(e: RunDirError) -> Self {
         if e.is_input() {
@@ -151,10 +161,8 @@ fn report(s: &Summary, dir: &Path) {
 }
 
 fn execute(sim: &mut Simulation, out: &mut RunDir) -> Result<(), Fail> {
-    let outcome = sim.run(out).map_err(|e| Fail::Io(format!("{e:#}")))?;
-    let summary = out
-        .finish(&outcome)
-        .map_err(|e| Fail::Io(format!("{e:#}")))?;
+    // Stops only on Ctrl-C / SIGTERM (`esail::interrupt`).
+    let summary = api::execute(sim, out, &mut || false)?;
     report(&summary, &out.dir);
     if summary.failed() {
         return Err(Fail::Numerical(summary.message));
@@ -201,9 +209,7 @@ fn run(
     let case = case::resolve(source, sets).map_err(|e| Fail::Input(e.to_string()))?;
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(stem.as_ref().unwrap_or(&case.name)));
     esail::interrupt::watch().map_err(|e| Fail::Io(format!("installing signal handlers: {e}")))?;
-    let mut sink = RunDir::create_checked(&dir, &case, quiet, force)?;
-    let mut sim = Simulation::new(&case);
-    sink.start(&sim).map_err(|e| Fail::Io(format!("{e:#}")))?;
+    let (mut sink, mut sim) = api::start_dir(&case, &dir, quiet, force)?;
     execute(&mut sim, &mut sink)
 }
 

@@ -77,6 +77,25 @@ pub enum CaseError {
     },
 }
 
+impl CaseError {
+    /// The dotted key the error is about (`tether.diameter_m`, `jam[0].time_s`), when it is
+    /// about one key: the same name its message starts with or quotes.
+    pub fn field(&self) -> Option<String> {
+        match self {
+            CaseError::Invalid { field, .. } => Some(field.clone()),
+            CaseError::UnknownKey { key, section, .. } if section.is_empty() => Some(key.clone()),
+            CaseError::UnknownKey { key, section, .. } => Some(format!("{section}.{key}")),
+            CaseError::BadSet { arg, .. } => Some(
+                arg.split_once('=')
+                    .map_or(arg.as_str(), |(k, _)| k)
+                    .trim()
+                    .to_string(),
+            ),
+            CaseError::Io { .. } | CaseError::Parse { .. } | CaseError::UnknownCase { .. } => None,
+        }
+    }
+}
+
 fn parse_message(origin: &str, line: usize, column: usize, message: &str) -> String {
     if line == 0 {
         format!("{origin}: malformed TOML: {message}")
@@ -181,6 +200,32 @@ pub fn apply_sets(case: Case, sets: &[String]) -> Result<Case, CaseError> {
         set::apply(&mut table, arg)?;
     }
     from_tree(table)
+}
+
+/// Applies overrides given as values rather than text (a scripting front end's `set=`):
+/// each `(dotted.key, value)` is checked and applied as `--set dotted.key=VALUE` is, and an
+/// error quotes it in that form. Does not validate.
+pub fn apply_values(case: Case, sets: &[(String, toml::Value)]) -> Result<Case, CaseError> {
+    if sets.is_empty() {
+        return Ok(case);
+    }
+    let mut table = tree(&case)?;
+    for (key, value) in sets {
+        set::apply_value(&mut table, key, value.clone())?;
+    }
+    from_tree(table)
+}
+
+/// A case from its TOML tree (as a case file parses to), with the key-schema checks of
+/// [`from_toml_str`]. Ranges are not checked here: see [`validate`].
+pub fn from_table(table: toml::Table) -> Result<Case, CaseError> {
+    keys::check_tree(&table)?;
+    from_tree(table)
+}
+
+/// The TOML tree of a case: every field, as [`to_toml`] writes it.
+pub fn to_table(case: &Case) -> Result<toml::Table, CaseError> {
+    tree(case)
 }
 
 /// The case to run: loaded from `source`, overridden by `sets`, validated.

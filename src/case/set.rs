@@ -8,16 +8,27 @@ use toml::{Table, Value};
 /// Applies one `key=VALUE` to the tree of a case, then re-checks the whole tree against the key
 /// schema (unknown keys inside a table value, wrong types, arrays of the wrong length).
 pub(crate) fn apply(root: &mut Table, arg: &str) -> Result<(), CaseError> {
+    let Some((path, raw)) = arg.split_once('=') else {
+        return Err(CaseError::BadSet {
+            arg: arg.to_string(),
+            message: "expected KEY=VALUE, e.g. tether.density_kgpm3=1440.0".into(),
+        });
+    };
+    set_at(root, arg, path.trim(), parse_value(raw))
+}
+
+/// Applies `path = value` to the tree as [`apply`] applies `path=VALUE`; errors quote it as
+/// `path=VALUE` in TOML syntax.
+pub(crate) fn apply_value(root: &mut Table, path: &str, value: Value) -> Result<(), CaseError> {
+    let arg = format!("{path}={}", super::write::inline(&value));
+    set_at(root, &arg, path.trim(), value)
+}
+
+fn set_at(root: &mut Table, arg: &str, path: &str, value: Value) -> Result<(), CaseError> {
     let bad = |message: String| CaseError::BadSet {
         arg: arg.to_string(),
         message,
     };
-    let Some((path, raw)) = arg.split_once('=') else {
-        return Err(bad(
-            "expected KEY=VALUE, e.g. tether.density_kgpm3=1440.0".into()
-        ));
-    };
-    let path = path.trim();
     let parts: Vec<&str> = path.split('.').map(str::trim).collect();
     if parts.iter().any(|p| p.is_empty()) {
         return Err(bad(format!(
@@ -36,7 +47,7 @@ pub(crate) fn apply(root: &mut Table, arg: &str) -> Result<(), CaseError> {
             _ => return Err(bad(format!("`{section}` is not a table in this case"))),
         };
     }
-    table.insert(parts[parts.len() - 1].to_string(), parse_value(raw));
+    table.insert(parts[parts.len() - 1].to_string(), value);
 
     keys::check_tree(root).map_err(|e| bad(e.to_string()))
 }

@@ -26,7 +26,7 @@ pub struct Schedule {
 }
 
 impl Schedule {
-    fn new(interval: Option<f64>) -> Option<Self> {
+    pub fn new(interval: Option<f64>) -> Option<Self> {
         interval.map(|interval| Self { interval, next: 0 })
     }
 
@@ -47,7 +47,7 @@ impl Schedule {
     }
 
     /// Due at `t`? Advances past `t` when it is.
-    fn due(&mut self, t: f64) -> bool {
+    pub fn due(&mut self, t: f64) -> bool {
         let tol = 1e-9 * self.interval;
         if t + tol < self.next as f64 * self.interval {
             return false;
@@ -214,6 +214,8 @@ pub struct RunDir {
     last_draw: Instant,
     steps_at_start: u64,
     _lock: RunLock,
+    /// A stop asked for by the program rather than by a signal (see [`Self::request_stop`]).
+    stop: bool,
 }
 
 fn open_append(path: &Path, keep: u64) -> std::io::Result<Counted<BufWriter<File>>> {
@@ -228,7 +230,7 @@ fn open_append(path: &Path, keep: u64) -> std::io::Result<Counted<BufWriter<File
     })
 }
 
-fn progress_bar(case: &Case, quiet: bool) -> ProgressBar {
+pub(crate) fn progress_bar(case: &Case, quiet: bool) -> ProgressBar {
     if quiet || !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }
@@ -325,6 +327,7 @@ impl RunDir {
             last_draw: Instant::now(),
             steps_at_start: 0,
             _lock: lock,
+            stop: false,
         })
     }
 
@@ -490,9 +493,16 @@ impl RunDir {
                 last_draw: Instant::now(),
                 steps_at_start: steps,
                 _lock: lock,
+                stop: false,
             }),
             Box::new(sim),
         ))
+    }
+
+    /// Stop after the current step as on Ctrl-C (checkpoint, status `interrupted`), for a
+    /// front end that watches for the request itself (the Python package).
+    pub fn request_stop(&mut self) {
+        self.stop = true;
     }
 
     pub fn case(&self) -> &Case {
@@ -594,22 +604,27 @@ impl Sink for RunDir {
         }
         if self.last_draw.elapsed().as_millis() >= 200 {
             self.last_draw = Instant::now();
-            let wall = self.started.elapsed().as_secs_f64().max(1e-9);
-            let rate = (sim.steps - self.steps_at_start) as f64 / wall;
-            let length = sim.model.tethers.first().map_or(0.0, |t| {
-                let b = sim.model.node(0, 0);
-                sim.z[sim.model.node(0, t.elements()) + 3] - sim.z[b + 3]
-            });
-            self.bar.set_position((sim.t * 100.0) as u64);
-            self.bar.set_message(format!(
-                "t {:.1} s, L1 {length:.2} m, {rate:.0} steps/s",
-                sim.t
-            ));
+            draw_progress(&self.bar, sim, self.started, self.steps_at_start);
         }
         Ok(())
     }
 
     fn stop_requested(&self) -> bool {
-        crate::interrupt::requested()
+        crate::interrupt::requested() || self.stop
     }
+}
+
+/// Simulated time, deployed length of tether 1 and the step rate on a progress bar.
+pub(crate) fn draw_progress(bar: &ProgressBar, sim: &Simulation, started: Instant, steps0: u64) {
+    let wall = started.elapsed().as_secs_f64().max(1e-9);
+    let rate = (sim.steps - steps0) as f64 / wall;
+    let length = sim.model.tethers.first().map_or(0.0, |t| {
+        let b = sim.model.node(0, 0);
+        sim.z[sim.model.node(0, t.elements()) + 3] - sim.z[b + 3]
+    });
+    bar.set_position((sim.t * 100.0) as u64);
+    bar.set_message(format!(
+        "t {:.1} s, L1 {length:.2} m, {rate:.0} steps/s",
+        sim.t
+    ));
 }

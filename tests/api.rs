@@ -1,0 +1,111 @@
+//! The library API: a run in memory gives the columns of the run directory's CSV files to the
+//! bit, and a run stopped on request resumes to the same files as one that was not.
+
+mod common;
+
+use common::case;
+use esail::api::{self, Columns};
+use esail::case::Case;
+use esail::output::run_dir::RunDir;
+use std::path::PathBuf;
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("esail-api-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A short deployment with splits, geometry output and checkpoints.
+fn splitting() -> Case {
+    let mut c = case("C");
+    c.deployment.element_length_m = 2.0;
+    c.integrator.dt_s = 1e-3;
+    c.integrator.t_end_s = 3.0;
+    c.output.interval_s = 0.1;
+    c.output.geometry_interval_s = Some(1.0);
+    c.output.checkpoint_interval_s = Some(1.0);
+    c
+}
+
+fn bits(c: &Columns) -> Vec<Vec<u64>> {
+    c.values
+        .iter()
+        .map(|v| v.iter().map(|x| x.to_bits()).collect())
+        .collect()
+}
+
+fn run_dir(c: &Case, dir: &std::path::Path) -> esail::output::summary::Summary {
+    let (mut sink, mut sim) = api::start_dir(c, dir, true, false).unwrap();
+    api::execute(&mut sim, &mut sink, &mut || false).unwrap()
+}
+
+#[test]
+fn a_run_in_memory_holds_the_run_directory_csv_to_the_bit() {
+    let c = splitting();
+    let mem = api::run_in_memory(&c, false, &mut || false).unwrap();
+    let dir = temp("mem");
+    let summary = run_dir(&c, &dir);
+    assert!(summary.splits > 0, "the case must split");
+    assert_eq!(mem.summary.splits, summary.splits);
+    assert_eq!(mem.summary.status, "completed");
+
+    let ts = Columns::read_csv(&dir.join("timeseries.csv")).unwrap();
+    assert_eq!(mem.timeseries.names, ts.names);
+    assert_eq!(ts.rows(), 31, "rows at t = 0, 0.1, ..., 3");
+    assert_eq!(bits(&mem.timeseries), bits(&ts));
+    let geo = Columns::read_csv(&dir.join("geometry.csv")).unwrap();
+    let mem_geo = mem.geometry.expect("geometry output is on");
+    assert_eq!(mem_geo.names, geo.names);
+    assert!(geo.rows() > 0);
+    assert_eq!(bits(&mem_geo), bits(&geo));
+}
+
+#[test]
+fn a_run_stopped_on_request_resumes_to_the_same_files() {
+    let c = splitting();
+    let whole = temp("whole");
+    run_dir(&c, &whole);
+
+    let part = temp("part");
+    let (mut sink, mut sim) = api::start_dir(&c, &part, true, false).unwrap();
+    let mut polls = 0;
+    let mut stop = || {
+        polls += 1;
+        polls == 1700
+    };
+    let partial = api::execute(&mut sim, &mut sink, &mut stop).unwrap();
+    assert_eq!(partial.status, "interrupted");
+    assert_eq!(partial.steps, 1700);
+    drop(sink); // the lock
+    let summary = std::fs::read_to_string(part.join("summary.json")).unwrap();
+    assert!(summary.contains("\"interrupted\""), "{summary}");
+
+    let (mut sink, mut sim) = RunDir::resume(&part, true).unwrap();
+    assert_eq!(
+        sim.steps, 1700,
+        "resumed from the interruption, not the last checkpoint"
+    );
+    let end = api::execute(&mut sim, &mut sink, &mut || false).unwrap();
+    assert_eq!(end.status, "completed");
+    for f in ["timeseries.csv", "geometry.csv"] {
+        let a = std::fs::read(whole.join(f)).unwrap();
+        let b = std::fs::read(part.join(f)).unwrap();
+        assert!(a == b, "{f} differs");
+    }
+}
+
+#[test]
+fn a_run_in_memory_stopped_on_request_keeps_its_rows() {
+    let mut c = splitting();
+    c.output.geometry_interval_s = None;
+    let mut polls = 0;
+    let mut stop = || {
+        polls += 1;
+        polls == 550
+    };
+    let partial = api::run_in_memory(&c, false, &mut stop).unwrap();
+    assert_eq!(partial.summary.status, "interrupted");
+    assert!(partial.geometry.is_none());
+    let t = partial.timeseries.column("t_s").unwrap();
+    assert_eq!(t.len(), 6, "rows at t = 0, 0.1, ..., 0.5");
+}
