@@ -103,8 +103,15 @@ enum Command {
     },
     /// List the built-in cases.
     Cases,
-    /// Print a built-in case as TOML.
-    Case { name: String },
+    /// Print a built-in case as TOML to edit: every key with a comment, the optional ones
+    /// commented out.
+    Case {
+        /// Built-in case name, A to J (see `esail cases`).
+        #[arg(value_name = "NAME")]
+        name: String,
+    },
+    /// List every case key: kind, default, unit, allowed range and meaning.
+    Keys,
 }
 
 enum Fail {
@@ -134,6 +141,12 @@ impl From<RunDirError> for Fail {
     }
 }
 
+/// A time for the run line: to the microsecond, without float noise (231.634, not
+/// 231.63400000000001).
+fn time(t: f64) -> f64 {
+    (t * 1e6).round() / 1e6
+}
+
 fn report(s: &Summary, dir: &Path) {
     let wrap = s
         .wrap
@@ -145,17 +158,26 @@ fn report(s: &Summary, dir: &Path) {
             )
         })
         .unwrap_or_default();
+    let residual = if s.steps > 0 {
+        format!("{:.2e}", s.residual_max)
+    } else {
+        "- (no step completed)".into()
+    };
+    // A rate only where the wall time measures something.
+    let rate = if s.wall_s >= 0.1 {
+        format!(" ({:.0} steps/s)", s.steps_per_s)
+    } else {
+        String::new()
+    };
     eprintln!(
-        "case {}: {} at t = {} s{wrap}; {} steps, Newton iterations max {} mean {:.3}, residual max {:.2e}, {:.1} s wall ({:.0} steps/s) -> {}",
+        "case {}: {} at t = {} s{wrap}; {} steps, Newton iterations max {} mean {:.3}, residual max {residual}, {:.1} s wall{rate} -> {}",
         s.case,
         s.status,
-        s.t_final_s,
+        time(s.t_final_s),
         s.steps,
         s.newton_iters_max,
         s.newton_iters_mean,
-        s.residual_max,
         s.wall_s,
-        s.steps_per_s,
         dir.display()
     );
 }
@@ -170,7 +192,7 @@ fn execute(sim: &mut Simulation, out: &mut RunDir) -> Result<(), Fail> {
     if summary.status == esail::sim::Status::Interrupted.as_str() {
         return Err(Fail::Interrupted(format!(
             "interrupted at t = {} s; checkpoint written, continue with `esail resume {}`",
-            summary.t_final_s,
+            time(summary.t_final_s),
             out.dir.display()
         )));
     }
@@ -224,7 +246,7 @@ fn resume(dir: &Path, sets: &[String], quiet: bool) -> Result<(), Fail> {
             eprintln!(
                 "resuming case {} at t = {} s (step {}) to t = {} s",
                 sink.case().name,
-                sim.t,
+                time(sim.t),
                 sim.steps,
                 sink.case().integrator.t_end_s
             );
@@ -350,13 +372,17 @@ fn main() -> ExitCode {
             }
             Ok(())
         }
-        Command::Case { name } => match case::builtin_toml(&name) {
-            Ok(text) => {
-                print!("{text}");
+        Command::Case { name } => match case::builtin(&name) {
+            Ok(c) => {
+                print!("{}", case::to_toml_commented(&c));
                 Ok(())
             }
             Err(e) => Err(Fail::Input(e.to_string())),
         },
+        Command::Keys => {
+            print!("{}", case::keys_table());
+            Ok(())
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -54,7 +54,9 @@ pub fn plan(opts: &Options) -> Vec<(String, Case)> {
         c.output.geometry_interval_s = Some(10.0);
         if let Some(t) = opts.t_end {
             c.integrator.t_end_s = t.min(c.integrator.t_end_s);
-            c.output.geometry_interval_s = Some((t / 5.0).max(c.integrator.dt_s));
+            // A whole number of steps (validation asks for that).
+            let dt = c.integrator.dt_s;
+            c.output.geometry_interval_s = Some((t / 5.0 / dt).round().max(1.0) * dt);
             c.jams.retain(|j| j.time_s < t);
             for j in c.jams.iter_mut() {
                 j.time_s = j.time_s.min(0.5 * t);
@@ -69,9 +71,10 @@ pub fn plan(opts: &Options) -> Vec<(String, Case)> {
     runs
 }
 
-fn run_one(dir: &Path, c: &Case, bar: ProgressBar) -> anyhow::Result<RunRecord> {
+fn run_one(dir: &Path, c: &Case, bar: ProgressBar, log: bool) -> anyhow::Result<RunRecord> {
     let mut sink = RunDir::create(dir, c, true)?;
     sink.set_bar(bar);
+    sink.set_log(log);
     let mut sim = Simulation::new(c);
     sink.start(&sim)?;
     let outcome = sim.run(&mut sink)?;
@@ -104,7 +107,8 @@ pub fn run(opts: &Options) -> anyhow::Result<PathBuf> {
                     let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
                     let Some((name, c)) = runs.get(i) else { break };
                     let bar = multi.add(RunDir::bar_for(c, opts.quiet));
-                    let r = run_one(&opts.out.join(name), c, bar);
+                    let log = !opts.quiet && !std::io::stderr().is_terminal();
+                    let r = run_one(&opts.out.join(name), c, bar, log);
                     let line = match &r {
                         Ok(rec) => format!(
                             "{name}: {} at {:.1} s, {:.0} s wall",

@@ -63,6 +63,9 @@ pub struct Outcome {
     pub substeps: u64,
     pub wrap: Option<Wrap>,
     pub message: String,
+    /// Newton's residuals in the step that failed (the message shows only the last few).
+    #[serde(default)]
+    pub residual_history: Vec<f64>,
 }
 
 /// Receives the outputs of a run; an error stops the run.
@@ -179,6 +182,7 @@ impl Simulation {
                     substeps: 0,
                     wrap: None,
                     message: String::new(),
+                    residual_history: Vec::new(),
                 },
                 window: Window::default(),
                 next_row: 1,
@@ -436,6 +440,7 @@ impl Simulation {
                 }
                 Err(e) => {
                     self.run.outcome.status = Status::Failed;
+                    self.run.outcome.residual_history = e.history().to_vec();
                     self.run.outcome.message = format!(
                         "step {} from t = {:.6} s (dt = {} s, halved {MAX_HALVINGS} times): {e}",
                         self.steps + 1,

@@ -1000,3 +1000,93 @@ fn toml_number(x: f64, key: &str) -> String {
         _ => scalar,
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Input that used to slip through, and what `esail case` / `esail keys` print
+
+#[test]
+fn long_names_tiny_tolerances_and_off_step_intervals_are_refused() {
+    assert_invalid(&with("A", &[&format!("name={}", "x".repeat(101))]), "name");
+    validate(&with("A", &[&format!("name={}", "x".repeat(100))])).unwrap();
+    assert_invalid(
+        &with("A", &["integrator.tolerance=1e-30"]),
+        "integrator.tolerance",
+    );
+    validate(&with("A", &["integrator.tolerance=1e-14"])).unwrap();
+    // With a fixed step, outputs fall on steps: 0.0007 s at dt 0.0005 s is refused.
+    for key in [
+        "output.interval_s",
+        "output.geometry_interval_s",
+        "output.vtk_interval_s",
+        "output.checkpoint_interval_s",
+    ] {
+        assert_invalid(&with("A", &[&format!("{key}=0.0007")]), key);
+        validate(&with("A", &[&format!("{key}=0.001")])).unwrap();
+    }
+}
+
+#[test]
+fn set_messages_say_what_is_wrong() {
+    let message = |arg: &str| {
+        apply_sets(case("A"), &sets(&[arg]))
+            .unwrap_err()
+            .to_string()
+    };
+    assert!(message("integrator.dt_s=1e400").contains("out of range"));
+    let m = message("tether.initial_elements=-1");
+    assert!(m.contains("1 to 10000"), "{m}");
+    // Unknown keys list what is allowed there, as in a case file.
+    let m = message("foo=3");
+    assert!(m.contains("integrator") && m.contains("esail keys"), "{m}");
+    let m = message("output.foo=1");
+    assert!(m.contains("interval_s") && m.contains("[output]"), "{m}");
+}
+
+#[test]
+fn commented_case_files_read_back_and_their_optional_keys_can_be_uncommented() {
+    for name in builtin_names() {
+        let c = case(name);
+        let text = to_toml_commented(&c);
+        assert_eq!(from_toml_str(&text, name).unwrap(), c, "{name}");
+        // Uncomment every commented-out `key = value` line of a section: still a valid case.
+        let lines: Vec<&str> = text.lines().collect();
+        let uncommented: String = lines
+            .iter()
+            .enumerate()
+            .map(|(i, l)| {
+                let optional = i > 0 && lines[i - 1].ends_with("(optional)");
+                match l.strip_prefix("# ") {
+                    Some(rest) if optional => format!("{rest}\n"),
+                    _ => format!("{l}\n"),
+                }
+            })
+            .collect();
+        let back = from_toml_str(&uncommented, name).unwrap();
+        assert!(back.output.checkpoint_interval_s.is_some(), "{name}");
+        validate(&back).unwrap();
+    }
+    assert!(to_toml_commented(&case("A")).contains("# checkpoint_interval_s = "));
+}
+
+#[test]
+fn the_key_table_lists_every_settable_key() {
+    let table = keys_table();
+    let c = case("J");
+    let text = to_toml(&c);
+    let mut section = String::new();
+    for line in text.lines() {
+        if let Some(s) = line.strip_prefix('[') {
+            section = s.trim_matches(|c| c == '[' || c == ']').to_string();
+        } else if let Some((key, _)) = line.split_once(" = ") {
+            let path = if section.is_empty() {
+                key.to_string()
+            } else {
+                format!("{section}.{key}")
+            };
+            assert!(
+                table.lines().any(|l| l.starts_with(&format!("{path} "))),
+                "{path} missing from esail keys"
+            );
+        }
+    }
+}

@@ -29,13 +29,99 @@ pub(crate) enum Kind {
     Tables(&'static [Key]),
 }
 
-/// One key of a section.
+/// The allowed values of a key (of each element, for arrays): what `esail keys` prints and
+/// what [`check_tree`] and [`super::validate`] enforce, so the two cannot drift apart.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Range {
+    /// No numeric rule (booleans, free strings, tables).
+    Any,
+    /// Any finite number.
+    Finite,
+    /// `> 0` and finite.
+    Positive,
+    /// `>= 0` and finite.
+    NonNegative,
+    /// `>= x` and finite.
+    AtLeast(f64),
+    /// `> x` and finite.
+    Above(f64),
+    /// Inclusive `[lo, hi]`.
+    Between(f64, f64),
+    /// Exclusive `(lo, hi)`.
+    Inside(f64, f64),
+    /// One of these strings.
+    OneOf(&'static [&'static str]),
+}
+
+impl Range {
+    /// Words for the range (`> 0`, `1 to 10000`).
+    pub(crate) fn describe(self) -> String {
+        match self {
+            Range::Any => String::new(),
+            Range::Finite => "finite".into(),
+            Range::Positive => "> 0".into(),
+            Range::NonNegative => ">= 0".into(),
+            Range::AtLeast(x) => format!(">= {x:e}").replace("e0", ""),
+            Range::Above(x) => format!("> {x}"),
+            Range::Between(lo, hi) => format!("{lo} to {hi}"),
+            Range::Inside(lo, hi) => format!("strictly between {lo} and {hi}"),
+            Range::OneOf(words) => words
+                .iter()
+                .map(|w| format!("\"{w}\""))
+                .collect::<Vec<_>>()
+                .join(" or "),
+        }
+    }
+
+    /// `Err(message)` when `x` is outside the range.
+    pub(crate) fn check(self, x: f64) -> Result<(), String> {
+        if matches!(self, Range::Any | Range::OneOf(_)) {
+            return Ok(());
+        }
+        if !x.is_finite() {
+            return Err(format!("must be a finite number, found {x}"));
+        }
+        let ok = match self {
+            Range::Any | Range::Finite | Range::OneOf(_) => true,
+            Range::Positive => x > 0.0,
+            Range::NonNegative => x >= 0.0,
+            Range::AtLeast(lo) => x >= lo,
+            Range::Above(lo) => x > lo,
+            Range::Between(lo, hi) => (lo..=hi).contains(&x),
+            Range::Inside(lo, hi) => x > lo && x < hi,
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(format!("must be {}, found {}", self.describe(), number(x)))
+        }
+    }
+
+    /// `Err(message)` when the string `s` is not allowed.
+    pub(crate) fn check_str(self, s: &str) -> Result<(), String> {
+        match self {
+            Range::OneOf(words) if !words.contains(&s) => {
+                Err(format!("must be {}, found {s:?}", self.describe()))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// One key of a section. Add a key with one line: `req(name, kind)` or `opt(name, kind)`,
+/// then `.unit(..)`, `.range(..)`, `.default(..)` (optional keys: what serde supplies when
+/// absent) and `.means(..)` (one line for `esail keys` and the comments of `esail case`).
 #[derive(Debug)]
 pub(crate) struct Key {
     pub name: &'static str,
     pub kind: Kind,
     /// Absent means an error (otherwise serde supplies the default).
     pub required: bool,
+    pub unit: &'static str,
+    pub range: Range,
+    /// The value used when an optional key is absent, as text ("off": no such output).
+    pub default: &'static str,
+    pub meaning: &'static str,
 }
 
 const fn req(name: &'static str, kind: Kind) -> Key {
@@ -43,91 +129,191 @@ const fn req(name: &'static str, kind: Kind) -> Key {
         name,
         kind,
         required: true,
+        unit: "",
+        range: Range::Any,
+        default: "",
+        meaning: "",
     }
 }
 
 const fn opt(name: &'static str, kind: Kind) -> Key {
     Key {
-        name,
-        kind,
         required: false,
+        ..req(name, kind)
     }
 }
 
+impl Key {
+    const fn unit(self, unit: &'static str) -> Self {
+        Key { unit, ..self }
+    }
+    const fn range(self, range: Range) -> Self {
+        Key { range, ..self }
+    }
+    const fn default(self, default: &'static str) -> Self {
+        Key { default, ..self }
+    }
+    const fn means(self, meaning: &'static str) -> Self {
+        Key { meaning, ..self }
+    }
+}
+
+use Range::{AtLeast, Finite, NonNegative, Positive};
+
+/// Newton cannot get the residual of these equations much below 1e-14 in double precision
+/// (measured: at 1e-15 cases A and E need up to 23 iterations a step, 100x slower).
+pub(crate) const MIN_TOLERANCE: f64 = 1e-14;
+
+/// Most elements a tether may start with.
+pub(crate) const MAX_INITIAL_ELEMENTS: f64 = 10_000.0;
+
 const HUB: &[Key] = &[
-    req("mass_kg", Kind::Float),
-    req("radius_m", Kind::Float),
-    req("height_m", Kind::Float),
+    req("mass_kg", Kind::Float)
+        .unit("kg")
+        .range(Positive)
+        .means("hub mass"),
+    req("radius_m", Kind::Float)
+        .unit("m")
+        .range(Positive)
+        .means("hub cylinder radius"),
+    req("height_m", Kind::Float)
+        .unit("m")
+        .range(Positive)
+        .means("hub cylinder height along body z"),
 ];
 
 const ORBIT: &[Key] = &[
-    req("radius_au", Kind::Float),
-    req("mu_sun_m3ps2", Kind::Float),
-    opt("gravity", Kind::Bool),
+    req("radius_au", Kind::Float)
+        .unit("AU")
+        .range(Positive)
+        .means("radius of the circular heliocentric orbit"),
+    req("mu_sun_m3ps2", Kind::Float)
+        .unit("m^3/s^2")
+        .range(Positive)
+        .means("the Sun's gravitational parameter"),
+    opt("gravity", Kind::Bool)
+        .default("true")
+        .means("false: no solar gravity at all (for checks)"),
 ];
 
 const SPIN: &[Key] = &[
-    req("rate_degps", Kind::Floats(Some(3))),
-    req("kp", Kind::Float),
-    req("kd", Kind::Float),
-    opt("control", Kind::Bool),
+    req("rate_degps", Kind::Floats(Some(3)))
+        .unit("deg/s")
+        .range(Finite)
+        .means("initial and desired hub body rate [x, y, z]"),
+    req("kp", Kind::Float)
+        .range(NonNegative)
+        .means("proportional gain of the PD spin controller (diagonal)"),
+    req("kd", Kind::Float)
+        .range(NonNegative)
+        .means("derivative gain of the PD spin controller (diagonal)"),
+    opt("control", Kind::Bool)
+        .default("true")
+        .means("false: no control torque at all (kp = kd = 0 does the same)"),
 ];
 
 const TETHER: &[Key] = &[
-    req("count", Kind::UInt),
-    req("anchors_m", Kind::Points),
-    req("density_kgpm3", Kind::Float),
-    req("diameter_m", Kind::Float),
-    req("youngs_modulus_pa", Kind::Float),
-    req("initial_length_m", Kind::Float),
-    req("remote_unit_mass_kg", Kind::Float),
-    opt("initial_alpha_deg", Kind::Floats(None)),
-    opt("initial_beta_deg", Kind::Floats(None)),
-    opt("initial_elements", Kind::UInt),
-    opt("prestretch", Kind::Bool),
-    opt("axial_damping", Kind::Float),
+    req("count", Kind::UInt).range(AtLeast(1.0)).means("number of tethers"),
+    req("anchors_m", Kind::Points).unit("m").range(Finite).means("anchor of each tether on the hub, body frame, one [x, y, z] per tether, off the spin axis"),
+    req("density_kgpm3", Kind::Float).unit("kg/m^3").range(Positive).means("tether material density"),
+    req("diameter_m", Kind::Float).unit("m").range(Positive).means("tether wire diameter"),
+    req("youngs_modulus_pa", Kind::Float).unit("Pa").range(Positive).means("Young's modulus of the tether"),
+    req("initial_length_m", Kind::Float).unit("m").range(Positive).means("unstretched length each tether starts with"),
+    req("remote_unit_mass_kg", Kind::Float).unit("kg").range(Positive).means("mass at each tether's tip"),
+    opt("initial_alpha_deg", Kind::Floats(None)).unit("deg").range(Range::Inside(-90.0, 90.0)).default("0 for every tether").means("initial in-plane angle of each tether from radial, one per tether"),
+    opt("initial_beta_deg", Kind::Floats(None)).unit("deg").range(Range::Inside(-90.0, 90.0)).default("0 for every tether").means("initial out-of-plane angle of each tether, one per tether"),
+    opt("initial_elements", Kind::UInt).range(Range::Between(1.0, MAX_INITIAL_ELEMENTS)).default("1").means("equal elements each tether starts with"),
+    opt("prestretch", Kind::Bool).default("true").means("start at the relative equilibrium of the spinning sail"),
+    opt("axial_damping", Kind::Float).unit("N s").range(Finite).default("0.0").means("Kelvin-Voigt axial damping while taut: c if >= 0, minus a fraction of critical damping if < 0"),
 ];
 
 const DEPLOYMENT: &[Key] = &[
-    req("speed_mps", Kind::Float),
-    req("split", Kind::Bool),
-    req("element_length_m", Kind::Float),
-    req("max_element_ratio", Kind::Float),
+    req("speed_mps", Kind::Float)
+        .unit("m/s")
+        .range(NonNegative)
+        .means("reel-out speed (0: constant length; retrieval is not supported)"),
+    req("split", Kind::Bool)
+        .means("true: split the drum element past L_max (multiple elements per tether)"),
+    req("element_length_m", Kind::Float)
+        .unit("m")
+        .range(Positive)
+        .means("L_s of tether 1; tether j uses [1 + 0.01 (j - 1)] L_s"),
+    req("max_element_ratio", Kind::Float)
+        .range(Range::Above(1.0))
+        .means("L_max = ratio * L_s"),
 ];
 
-const THRUST: &[Key] = &[req("force_n", Kind::Float)];
+const THRUST: &[Key] = &[req("force_n", Kind::Float)
+    .unit("N")
+    .range(Finite)
+    .means("tangential force on each remote unit along the spin direction")];
 
 const INTEGRATOR: &[Key] = &[
-    req("dt_s", Kind::Float),
-    req("t_end_s", Kind::Float),
-    req("tolerance", Kind::Float),
-    req("max_iterations", Kind::UInt),
-    opt("linear_solver", Kind::Str),
+    req("dt_s", Kind::Float).unit("s").range(Positive).means("time step, at most t_end_s"),
+    req("t_end_s", Kind::Float).unit("s").range(Positive).means("end time"),
+    req("tolerance", Kind::Float).range(AtLeast(MIN_TOLERANCE)).means("Newton converged when |g| / n <= tolerance (mixed SI units)"),
+    req("max_iterations", Kind::UInt).range(AtLeast(1.0)).means("Newton iterations allowed per step before it is halved"),
+    opt("linear_solver", Kind::Str).range(Range::OneOf(&["structured", "sparse"])).default("\"structured\"").means("LU of the Newton matrix: per-tether blocks and a hub Schur complement, or one general sparse LU"),
 ];
 
 const OUTPUT: &[Key] = &[
-    req("interval_s", Kind::Float),
-    opt("checkpoint_interval_s", Kind::Float),
-    opt("vtk_interval_s", Kind::Float),
-    opt("vtk_frame", Kind::Str),
-    opt("geometry_interval_s", Kind::Float),
+    req("interval_s", Kind::Float)
+        .unit("s")
+        .range(Positive)
+        .means("one timeseries.csv row per interval, a multiple of dt_s"),
+    opt("checkpoint_interval_s", Kind::Float)
+        .unit("s")
+        .range(Positive)
+        .default("off")
+        .means("a checkpoint for resume every interval, a multiple of dt_s"),
+    opt("vtk_interval_s", Kind::Float)
+        .unit("s")
+        .range(Positive)
+        .default("off")
+        .means("a VTK snapshot (vtk/*.vtp, geometry.pvd) every interval, a multiple of dt_s"),
+    opt("vtk_frame", Kind::Str)
+        .range(Range::OneOf(&["hub", "encke"]))
+        .default("\"hub\"")
+        .means("frame of the VTK snapshots: hub body axes, or the non-rotating Encke frame"),
+    opt("geometry_interval_s", Kind::Float)
+        .unit("s")
+        .range(Positive)
+        .default("off")
+        .means("every node in geometry.csv every interval, a multiple of dt_s"),
 ];
 
-const JAM: &[Key] = &[req("tether", Kind::UInt), req("time_s", Kind::Float)];
+const JAM: &[Key] = &[
+    req("tether", Kind::UInt)
+        .range(AtLeast(1.0))
+        .means("tether number (1 to tether.count) whose drum stops"),
+    req("time_s", Kind::Float)
+        .unit("s")
+        .range(Positive)
+        .means("when it jams, before t_end_s; its thrust switches off"),
+];
 
 /// The top level of a case file, in the order a case is written out.
 pub(crate) const ROOT: &[Key] = &[
-    req("name", Kind::Str),
-    opt("description", Kind::Str),
-    req("hub", Kind::Table(HUB)),
-    req("orbit", Kind::Table(ORBIT)),
-    req("spin", Kind::Table(SPIN)),
-    req("tether", Kind::Table(TETHER)),
-    req("deployment", Kind::Table(DEPLOYMENT)),
-    opt("thrust", Kind::Table(THRUST)),
-    req("integrator", Kind::Table(INTEGRATOR)),
-    req("output", Kind::Table(OUTPUT)),
-    opt("jam", Kind::Tables(JAM)),
+    req("name", Kind::Str)
+        .means("names the output directory: letters, digits, _ . - (at most 100)"),
+    opt("description", Kind::Str)
+        .default("\"\"")
+        .means("one line for humans"),
+    req("hub", Kind::Table(HUB)).means("the central spacecraft, a homogeneous cylinder"),
+    req("orbit", Kind::Table(ORBIT)).means("the heliocentric orbit of the hub's centre of mass"),
+    req("spin", Kind::Table(SPIN)).means("the hub's spin and its PD attitude controller"),
+    req("tether", Kind::Table(TETHER))
+        .means("the tethers, alike except for anchor and initial angles"),
+    req("deployment", Kind::Table(DEPLOYMENT)).means("reeling out and element splitting"),
+    opt("thrust", Kind::Table(THRUST))
+        .default("zero thrust")
+        .means("thrust at the remote units"),
+    req("integrator", Kind::Table(INTEGRATOR))
+        .means("2-stage Gauss-Legendre and its Newton iteration"),
+    req("output", Kind::Table(OUTPUT)).means("what is written, and how often (simulated seconds)"),
+    opt("jam", Kind::Tables(JAM))
+        .default("none")
+        .means("drums that stop: [[jam]] entries"),
 ];
 
 /// The keys of a section by its name (`""` for the top level, `"jam"` for a `[[jam]]` entry).
@@ -234,6 +420,14 @@ fn check_table(table: &Table, keys: &'static [Key], prefix: &str) -> Result<(), 
     for key in keys {
         let field = join(prefix, key.name);
         match table.get(key.name) {
+            // A negative count: say what range it has, not just "non-negative".
+            Some(Value::Integer(i)) if matches!(key.kind, Kind::UInt) && *i < 0 => {
+                let message = match key.range {
+                    Range::Any => format!("must be a non-negative integer, found {i}"),
+                    range => format!("must be an integer {}, found {i}", range.describe()),
+                };
+                return Err(CaseError::Invalid { field, message });
+            }
             Some(value) => check_value(value, key.kind, &field)?,
             None if key.required => {
                 let message = match key.kind {
@@ -309,6 +503,77 @@ fn check_value(value: &Value, kind: Kind, field: &str) -> Result<(), CaseError> 
     }
 }
 
+/// Checks every value of a case tree against its key's [`Range`] (called by
+/// [`super::validate`]).
+pub(crate) fn check_ranges(root: &Table) -> Result<(), CaseError> {
+    ranges_in(root, ROOT, "")
+}
+
+fn ranges_in(table: &Table, keys: &'static [Key], prefix: &str) -> Result<(), CaseError> {
+    for key in keys {
+        let Some(value) = table.get(key.name) else {
+            continue;
+        };
+        let field = join(prefix, key.name);
+        match (key.kind, value) {
+            (Kind::Table(sub), Value::Table(inner)) => ranges_in(inner, sub, &field)?,
+            (Kind::Tables(sub), Value::Array(items)) => {
+                for (i, item) in items.iter().enumerate() {
+                    if let Value::Table(inner) = item {
+                        ranges_in(inner, sub, &format!("{field}[{i}]"))?;
+                    }
+                }
+            }
+            _ => range_of(value, key.range, &field)?,
+        }
+    }
+    Ok(())
+}
+
+fn range_of(value: &Value, range: Range, field: &str) -> Result<(), CaseError> {
+    let bad = |message| CaseError::Invalid {
+        field: field.to_string(),
+        message,
+    };
+    match value {
+        Value::Float(x) => range.check(*x).map_err(bad),
+        Value::Integer(i) => range.check(*i as f64).map_err(bad),
+        Value::String(s) => range.check_str(s).map_err(bad),
+        Value::Array(items) => {
+            for (i, item) in items.iter().enumerate() {
+                range_of(item, range, &format!("{field}[{i}]"))?;
+            }
+            Ok(())
+        }
+        _ => Ok(()),
+    }
+}
+
+/// A number for a message: `1e-30`, not thirty zeros.
+pub(crate) fn number(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e15).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// Every key as `(dotted path, key)`, sections included, in schema order (for `esail keys`).
+pub(crate) fn all_keys() -> Vec<(String, &'static Key)> {
+    fn walk(prefix: &str, keys: &'static [Key], out: &mut Vec<(String, &'static Key)>) {
+        for key in keys {
+            let path = join(prefix, key.name);
+            out.push((path.clone(), key));
+            if let Kind::Table(sub) | Kind::Tables(sub) = key.kind {
+                walk(&path, sub, out);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk("", ROOT, &mut out);
+    out
+}
+
 /// A value for a message, cut to a readable length.
 fn short(value: &Value) -> String {
     let text = super::write::inline(value);
@@ -380,5 +645,65 @@ mod tests {
         assert_eq!(suggest("diameter", keys()).as_deref(), Some("diameter_m"));
         assert_eq!(suggest("COUNT", keys()).as_deref(), Some("count"));
         assert_eq!(suggest("zzzzzzzzzz", keys()), None);
+    }
+}
+
+#[cfg(test)]
+mod metadata {
+    use super::*;
+
+    #[test]
+    fn every_key_says_what_it_means_and_numbers_have_a_range() {
+        for (path, key) in all_keys() {
+            assert!(!key.meaning.is_empty(), "{path}: no meaning");
+            assert!(
+                key.required || !key.default.is_empty(),
+                "{path}: no default"
+            );
+            let numeric = matches!(
+                key.kind,
+                Kind::Float | Kind::UInt | Kind::Floats(_) | Kind::Points
+            );
+            assert!(
+                !numeric || !matches!(key.range, Range::Any),
+                "{path}: no range"
+            );
+        }
+    }
+
+    /// The defaults printed by `esail keys` are what serde supplies when the key is absent.
+    #[test]
+    fn printed_defaults_are_the_defaults_serde_supplies() {
+        let full = super::super::tree(&super::super::builtin("A").unwrap()).unwrap();
+        let mut checked = 0;
+        for (path, key) in all_keys() {
+            let Ok(expected) = format!("v = {}", key.default).parse::<Table>() else {
+                continue; // "off", "none", "0 for every tether": described, not literal
+            };
+            // These stay absent, which the code reads as the default printed.
+            if key.required
+                || ["output.vtk_frame", "integrator.linear_solver"].contains(&path.as_str())
+            {
+                continue;
+            }
+            let mut tree = full.clone();
+            let (section, name) = path.rsplit_once('.').unwrap_or(("", path.as_str()));
+            let table = if section.is_empty() {
+                &mut tree
+            } else {
+                tree.get_mut(section).and_then(Value::as_table_mut).unwrap()
+            };
+            table.remove(name);
+            let case = super::super::from_tree(tree).unwrap();
+            let back = super::super::tree(&case).unwrap();
+            let value = if section.is_empty() {
+                back.get(name)
+            } else {
+                back[section].get(name)
+            };
+            assert_eq!(value, expected.get("v"), "{path}");
+            checked += 1;
+        }
+        assert!(checked >= 5, "only {checked} defaults checked");
     }
 }

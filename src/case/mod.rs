@@ -152,7 +152,64 @@ pub fn builtin_toml(name: &str) -> Result<String, CaseError> {
 /// Only if a count in `case` exceeds `i64::MAX`, which TOML cannot hold (no case read from
 /// TOML can have one).
 pub fn to_toml(case: &Case) -> String {
-    write::document(&tree(case).expect("a case with TOML-sized integers serializes"))
+    write::document(
+        &tree(case).expect("a case with TOML-sized integers serializes"),
+        false,
+    )
+}
+
+/// [`to_toml`] with a comment on every key (meaning, unit, range, default) and the optional
+/// keys the case leaves out written commented out: a case file to edit (`esail case A`).
+/// Reads back to an equal [`Case`].
+pub fn to_toml_commented(case: &Case) -> String {
+    write::document(
+        &tree(case).expect("a case with TOML-sized integers serializes"),
+        true,
+    )
+}
+
+/// Every case key, one per line: dotted path, kind, default, unit, range, meaning, from the
+/// same table that validation uses (`esail keys`).
+pub fn keys_table() -> String {
+    let rows: Vec<[String; 6]> = keys::all_keys()
+        .into_iter()
+        .map(|(path, key)| {
+            let default = if key.required {
+                "required".to_string()
+            } else {
+                key.default.to_string()
+            };
+            [
+                path,
+                keys::describe(key.kind),
+                default,
+                key.unit.to_string(),
+                key.range.describe(),
+                key.meaning.to_string(),
+            ]
+        })
+        .collect();
+    let head = ["key", "kind", "default", "unit", "range", "meaning"].map(String::from);
+    let mut widths = [0; 5];
+    for row in std::iter::once(&head).chain(&rows) {
+        for (w, cell) in widths.iter_mut().zip(row) {
+            *w = (*w).max(cell.chars().count());
+        }
+    }
+    let mut out = String::new();
+    for row in std::iter::once(&head).chain(&rows) {
+        let mut line = String::new();
+        for (i, cell) in row.iter().enumerate() {
+            if i < 5 {
+                line.push_str(&format!("{cell:<w$}  ", w = widths[i]));
+            } else {
+                line.push_str(cell);
+            }
+        }
+        out.push_str(line.trim_end());
+        out.push('\n');
+    }
+    out
 }
 
 /// Reads a case from TOML text. `origin` (a file name, `"--case A"`, ...) labels parse errors.

@@ -14,7 +14,11 @@ pub(crate) fn apply(root: &mut Table, arg: &str) -> Result<(), CaseError> {
             message: "expected KEY=VALUE, e.g. tether.density_kgpm3=1440.0".into(),
         });
     };
-    set_at(root, arg, path.trim(), parse_value(raw))
+    let value = parse_value(raw).map_err(|message| CaseError::BadSet {
+        arg: arg.to_string(),
+        message,
+    })?;
+    set_at(root, arg, path.trim(), value)
 }
 
 /// Applies `path = value` to the tree as [`apply`] applies `path=VALUE`; errors quote it as
@@ -55,21 +59,30 @@ fn set_at(root: &mut Table, arg: &str, path: &str, value: Value) -> Result<(), C
 /// Checks that a dotted path names a key (or a whole section) of the schema.
 fn check_path(parts: &[&str]) -> Result<(), String> {
     let path = parts.join(".");
-    let unknown = || {
+    // The section the unknown part is in: its keys are listed, as for a case file.
+    let unknown = |section: &str| {
         let hint = keys::suggest(&path, keys::settable_paths().iter().map(String::as_str))
             .map(|s| format!("; did you mean `{s}`?"))
             .unwrap_or_default();
-        format!("unknown key `{path}`{hint}")
+        format!(
+            "unknown key `{path}`{hint} (allowed {}: {}; `esail keys` lists them all)",
+            keys::section_label(section),
+            keys::allowed_keys(section)
+        )
     };
     let mut section = keys::ROOT;
+    let mut section_name = "";
     for (i, part) in parts.iter().enumerate() {
         let key = section
             .iter()
             .find(|k| k.name == *part)
-            .ok_or_else(unknown)?;
+            .ok_or_else(|| unknown(section_name))?;
         let last = i + 1 == parts.len();
         match key.kind {
-            Kind::Table(sub) => section = sub,
+            Kind::Table(sub) => {
+                section = sub;
+                section_name = key.name;
+            }
             Kind::Tables(_) if !last => {
                 return Err(format!(
                     "`{}` is an array of tables; set it whole, e.g. \
@@ -90,14 +103,28 @@ fn check_path(parts: &[&str]) -> Result<(), String> {
     Ok(())
 }
 
-/// A TOML value, or the raw text as a string when it is not one (`name=run7`).
-fn parse_value(raw: &str) -> Value {
+/// A TOML value, or the raw text as a string when it is not one (`name=run7`); a number too
+/// large for a double (`1e400`) is an error, not a string.
+fn parse_value(raw: &str) -> Result<Value, String> {
     let raw = raw.trim();
     if let Ok(mut table) = format!("v = {raw}\n").parse::<Table>()
         && table.len() == 1
         && let Some(value) = table.remove("v")
     {
-        return value;
+        return Ok(value);
     }
-    Value::String(raw.to_string())
+    let numeric = raw
+        .trim_start_matches(['+', '-'])
+        .starts_with(|c: char| c.is_ascii_digit() || c == '.');
+    if numeric
+        && raw
+            .replace('_', "")
+            .parse::<f64>()
+            .is_ok_and(|x| x.is_infinite())
+    {
+        return Err(format!(
+            "{raw} is out of range: a double holds at most about 1.8e308"
+        ));
+    }
+    Ok(Value::String(raw.to_string()))
 }

@@ -9,55 +9,25 @@ use crate::integrate::linear::SolverKind;
 /// Anchors closer than this (m) to each other or to the spin axis are refused.
 const ANCHOR_TOL_M: f64 = 1e-9;
 
-/// Most elements a tether may start with.
-const MAX_INITIAL_ELEMENTS: usize = 10_000;
+/// Longest case name: it becomes a directory name, and file systems allow 255 bytes.
+const MAX_NAME: usize = 100;
 
-/// Checks every rule on `case`; the first failure is returned.
+/// Checks every rule on `case`; the first failure is returned. Per-key ranges come from the
+/// key table (`keys.rs`, also what `esail keys` prints); the rules here relate keys.
 pub fn validate(case: &Case) -> Result<(), CaseError> {
     check_name(&case.name)?;
-
-    let hub = &case.hub;
-    positive("hub.mass_kg", hub.mass_kg)?;
-    positive("hub.radius_m", hub.radius_m)?;
-    positive("hub.height_m", hub.height_m)?;
-
-    positive("orbit.radius_au", case.orbit.radius_au)?;
-    positive("orbit.mu_sun_m3ps2", case.orbit.mu_sun_m3ps2)?;
-
-    let spin = &case.spin;
-    for (i, w) in spin.rate_degps.iter().enumerate() {
-        finite(&format!("spin.rate_degps[{i}]"), *w)?;
-    }
-    non_negative("spin.kp", spin.kp)?;
-    non_negative("spin.kd", spin.kd)?;
-
-    check_tether(case)?;
-
     let dep = &case.deployment;
-    finite("deployment.speed_mps", dep.speed_mps)?;
     if dep.speed_mps < 0.0 {
         return invalid(
             "deployment.speed_mps",
             "retrieval (negative speed) is not supported".into(),
         );
     }
-    positive("deployment.element_length_m", dep.element_length_m)?;
-    finite("deployment.max_element_ratio", dep.max_element_ratio)?;
-    if dep.max_element_ratio <= 1.0 {
-        return invalid(
-            "deployment.max_element_ratio",
-            format!(
-                "must be > 1 (L_max = ratio * L_s must exceed L_s), found {}",
-                dep.max_element_ratio
-            ),
-        );
-    }
+    super::keys::check_ranges(&super::tree(case)?)?;
 
-    finite("thrust.force_n", case.thrust.force_n)?;
+    check_tether(case)?;
 
     let int = &case.integrator;
-    positive("integrator.dt_s", int.dt_s)?;
-    positive("integrator.t_end_s", int.t_end_s)?;
     if int.dt_s > int.t_end_s {
         return invalid(
             "integrator.dt_s",
@@ -65,13 +35,6 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
                 "must be <= integrator.t_end_s = {}, found {}",
                 int.t_end_s, int.dt_s
             ),
-        );
-    }
-    positive("integrator.tolerance", int.tolerance)?;
-    if int.max_iterations < 1 {
-        return invalid(
-            "integrator.max_iterations",
-            "must be at least 1, found 0".into(),
         );
     }
     if let Some(solver) = int.linear_solver.as_deref()
@@ -84,24 +47,15 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
     }
 
     let out = &case.output;
-    at_least_dt("output.interval_s", out.interval_s, int.dt_s)?;
-    if let Some(every) = out.checkpoint_interval_s {
-        at_least_dt("output.checkpoint_interval_s", every, int.dt_s)?;
-    }
-    if let Some(every) = out.geometry_interval_s {
-        at_least_dt("output.geometry_interval_s", every, int.dt_s)?;
-    }
-    if let Some(frame) = out.vtk_frame.as_deref()
-        && frame != "hub"
-        && frame != "encke"
-    {
-        return Err(CaseError::Invalid {
-            field: "output.vtk_frame".into(),
-            message: format!("must be \"hub\" or \"encke\", found {frame:?}"),
-        });
-    }
-    if let Some(every) = out.vtk_interval_s {
-        at_least_dt("output.vtk_interval_s", every, int.dt_s)?;
+    for (field, every) in [
+        ("output.interval_s", Some(out.interval_s)),
+        ("output.checkpoint_interval_s", out.checkpoint_interval_s),
+        ("output.geometry_interval_s", out.geometry_interval_s),
+        ("output.vtk_interval_s", out.vtk_interval_s),
+    ] {
+        if let Some(every) = every {
+            multiple_of_dt(field, every, int.dt_s)?;
+        }
     }
 
     for (i, jam) in case.jams.iter().enumerate() {
@@ -115,8 +69,7 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
             );
         }
         let field = format!("jam[{i}].time_s");
-        finite(&field, jam.time_s)?;
-        if jam.time_s <= 0.0 || jam.time_s >= int.t_end_s {
+        if jam.time_s >= int.t_end_s {
             return invalid(
                 &field,
                 format!(
@@ -134,6 +87,16 @@ fn check_name(name: &str) -> Result<(), CaseError> {
         return invalid(
             "name",
             "must not be empty (it names the output directory)".into(),
+        );
+    }
+    if name.len() > MAX_NAME {
+        return invalid(
+            "name",
+            format!(
+                "is {} characters long; at most {MAX_NAME} are allowed (it names the output \
+                 directory)",
+                name.len()
+            ),
         );
     }
     if let Some(c) = name
@@ -156,9 +119,6 @@ fn check_name(name: &str) -> Result<(), CaseError> {
 
 fn check_tether(case: &Case) -> Result<(), CaseError> {
     let t = &case.tether;
-    if t.count < 1 {
-        return invalid("tether.count", "must be at least 1, found 0".into());
-    }
     if t.anchors_m.len() != t.count {
         return invalid(
             "tether.anchors_m",
@@ -171,9 +131,6 @@ fn check_tether(case: &Case) -> Result<(), CaseError> {
     }
     for (i, a) in t.anchors_m.iter().enumerate() {
         let field = format!("tether.anchors_m[{i}]");
-        for (j, x) in a.iter().enumerate() {
-            finite(&format!("{field}[{j}]"), *x)?;
-        }
         if a[0].hypot(a[1]) <= ANCHOR_TOL_M {
             return invalid(
                 &field,
@@ -195,11 +152,6 @@ fn check_tether(case: &Case) -> Result<(), CaseError> {
             );
         }
     }
-    positive("tether.density_kgpm3", t.density_kgpm3)?;
-    positive("tether.diameter_m", t.diameter_m)?;
-    positive("tether.youngs_modulus_pa", t.youngs_modulus_pa)?;
-    positive("tether.initial_length_m", t.initial_length_m)?;
-    positive("tether.remote_unit_mass_kg", t.remote_unit_mass_kg)?;
     for (key, angles) in [
         ("tether.initial_alpha_deg", &t.initial_alpha_deg),
         ("tether.initial_beta_deg", &t.initial_beta_deg),
@@ -215,26 +167,6 @@ fn check_tether(case: &Case) -> Result<(), CaseError> {
                 ),
             );
         }
-        for (i, angle) in angles.iter().enumerate() {
-            let field = format!("{key}[{i}]");
-            finite(&field, *angle)?;
-            if angle.abs() >= 90.0 {
-                return invalid(
-                    &field,
-                    format!("must lie strictly between -90 and 90 deg, found {angle}"),
-                );
-            }
-        }
-    }
-    finite("tether.axial_damping", t.axial_damping)?;
-    if !(1..=MAX_INITIAL_ELEMENTS).contains(&t.initial_elements) {
-        return invalid(
-            "tether.initial_elements",
-            format!(
-                "must be from 1 to {MAX_INITIAL_ELEMENTS}, found {}",
-                t.initial_elements
-            ),
-        );
     }
     Ok(())
 }
@@ -254,40 +186,22 @@ fn invalid(field: &str, message: String) -> Result<(), CaseError> {
     })
 }
 
-fn finite(field: &str, x: f64) -> Result<(), CaseError> {
-    if x.is_finite() {
-        Ok(())
-    } else {
-        invalid(field, format!("must be a finite number, found {x}"))
-    }
-}
-
-fn positive(field: &str, x: f64) -> Result<(), CaseError> {
-    finite(field, x)?;
-    if x > 0.0 {
-        Ok(())
-    } else {
-        invalid(field, format!("must be > 0, found {x}"))
-    }
-}
-
-fn non_negative(field: &str, x: f64) -> Result<(), CaseError> {
-    finite(field, x)?;
-    if x >= 0.0 {
-        Ok(())
-    } else {
-        invalid(field, format!("must be >= 0, found {x}"))
-    }
-}
-
-fn at_least_dt(field: &str, x: f64, dt_s: f64) -> Result<(), CaseError> {
-    finite(field, x)?;
-    if x >= dt_s {
+/// A periodic output must fall on steps: with a fixed step, an interval that is not a whole
+/// number of steps would give unevenly spaced rows (0.0007 s at dt 0.0005 s: rows at 0, 0.001,
+/// 0.0015, 0.0025).
+fn multiple_of_dt(field: &str, x: f64, dt_s: f64) -> Result<(), CaseError> {
+    let steps = x / dt_s;
+    if steps >= 1.0 - 1e-9 && (steps - steps.round()).abs() <= 1e-6 * steps.max(1.0) {
         Ok(())
     } else {
         invalid(
             field,
-            format!("must be >= integrator.dt_s = {dt_s} s, found {x}"),
+            format!(
+                "must be a whole multiple of integrator.dt_s = {dt_s} s (outputs fall on \
+                 steps), found {x} = {steps:.4} steps; e.g. {} or {}",
+                steps.floor().max(1.0) * dt_s,
+                (steps.floor().max(1.0) + 1.0) * dt_s
+            ),
         )
     }
 }

@@ -5,21 +5,36 @@ use super::keys::{Key, Kind, ROOT};
 use toml::{Table, Value};
 
 /// The whole case file: top-level values, then one `[section]` per table, then `[[jam]]`s.
-pub(crate) fn document(root: &Table) -> String {
+/// `commented`: each key gets a comment line (meaning, unit, range, default) and the optional
+/// keys the case leaves out are written commented out, with their defaults.
+pub(crate) fn document(root: &Table, commented: bool) -> String {
     let mut out = String::new();
-    write_keys(&mut out, root, ROOT);
+    write_keys(&mut out, root, ROOT, commented);
     for key in ROOT {
         match (key.kind, root.get(key.name)) {
             (Kind::Table(sub), Some(Value::Table(table))) => {
-                out.push_str(&format!("\n[{}]\n", key.name));
-                write_keys(&mut out, table, sub);
+                out.push('\n');
+                if commented {
+                    out.push_str(&format!("# {}\n", key.meaning));
+                }
+                out.push_str(&format!("[{}]\n", key.name));
+                write_keys(&mut out, table, sub, commented);
             }
             (Kind::Tables(sub), Some(Value::Array(items))) => {
                 for item in items {
                     if let Value::Table(table) = item {
                         out.push_str(&format!("\n[[{}]]\n", key.name));
-                        write_keys(&mut out, table, sub);
+                        write_keys(&mut out, table, sub, commented);
                     }
+                }
+            }
+            (Kind::Tables(sub), None) if commented => {
+                out.push_str(&format!(
+                    "\n# {} (optional):\n# [[{}]]\n",
+                    key.meaning, key.name
+                ));
+                for k in sub {
+                    out.push_str(&format!("# {} = {}  # {}\n", k.name, example(k), note(k)));
                 }
             }
             _ => {}
@@ -28,14 +43,58 @@ pub(crate) fn document(root: &Table) -> String {
     out
 }
 
+/// The comment for a key: meaning, unit, range, default.
+pub(crate) fn note(key: &Key) -> String {
+    let mut parts = vec![key.meaning.to_string()];
+    if !key.unit.is_empty() {
+        parts.push(key.unit.to_string());
+    }
+    let range = key.range.describe();
+    if !range.is_empty() {
+        parts.push(range);
+    }
+    if !key.required {
+        parts.push(format!("default {}", key.default));
+    }
+    parts.join("; ")
+}
+
+/// A value to uncomment: the default where it is a TOML literal, else one of the right kind.
+fn example(key: &Key) -> String {
+    let literal = format!("v = {}", key.default).parse::<Table>().is_ok();
+    if literal && !key.default.is_empty() {
+        return key.default.to_string();
+    }
+    match key.kind {
+        Kind::UInt => "1".into(),
+        Kind::Bool => "true".into(),
+        Kind::Str => "\"\"".into(),
+        _ => "10.0".into(),
+    }
+}
+
 /// `name = value` lines for the keys of `keys` that are present and not sections.
-fn write_keys(out: &mut String, table: &Table, keys: &[Key]) {
+fn write_keys(out: &mut String, table: &Table, keys: &[Key], commented: bool) {
     for key in keys {
         if matches!(key.kind, Kind::Table(_) | Kind::Tables(_)) {
             continue;
         }
-        if let Some(value) = table.get(key.name) {
-            out.push_str(&format!("{} = {}\n", key.name, inline(value)));
+        match table.get(key.name) {
+            Some(value) => {
+                if commented {
+                    out.push_str(&format!("# {}\n", note(key)));
+                }
+                out.push_str(&format!("{} = {}\n", key.name, inline(value)));
+            }
+            None if commented => {
+                out.push_str(&format!(
+                    "# {} (optional)\n# {} = {}\n",
+                    note(key),
+                    key.name,
+                    example(key)
+                ));
+            }
+            None => {}
         }
     }
 }

@@ -59,18 +59,53 @@ pub struct Report {
 
 #[derive(Debug, thiserror::Error)]
 pub enum Failure {
-    #[error("Newton did not converge in {iterations} iterations (residual history {history:?})")]
+    #[error(
+        "Newton did not converge in {iterations} iterations (residual history {})",
+        tail(history)
+    )]
     NoConvergence {
         iterations: usize,
         history: Vec<f64>,
     },
-    #[error("the residual became non-finite after {iterations} iterations (history {history:?})")]
+    #[error(
+        "the residual became non-finite after {iterations} iterations (residual history {})",
+        tail(history)
+    )]
     NonFinite {
         iterations: usize,
         history: Vec<f64>,
     },
     #[error(transparent)]
     Linear(#[from] LinearError),
+}
+
+impl Failure {
+    /// The residuals of the failed solve (empty for a linear-solver failure).
+    pub fn history(&self) -> &[f64] {
+        match self {
+            Failure::NoConvergence { history, .. } | Failure::NonFinite { history, .. } => history,
+            Failure::Linear(_) => &[],
+        }
+    }
+}
+
+/// The last few residuals for a message; the whole history goes to `summary.json`.
+fn tail(history: &[f64]) -> String {
+    const SHOWN: usize = 4;
+    let last: Vec<String> = history
+        .iter()
+        .skip(history.len().saturating_sub(SHOWN))
+        .map(|r| format!("{r:.3e}"))
+        .collect();
+    if history.len() > SHOWN {
+        format!(
+            "..., {} (last {SHOWN} of {})",
+            last.join(", "),
+            history.len()
+        )
+    } else {
+        last.join(", ")
+    }
 }
 
 /// Workspace-owning Newton solver.
@@ -176,5 +211,21 @@ impl Newton {
             }
             res = new;
         }
+    }
+}
+
+#[cfg(test)]
+mod message {
+    #[test]
+    fn a_failure_shows_only_the_last_residuals() {
+        let history: Vec<f64> = (0..100).map(|i| 1.0 / (i + 1) as f64).collect();
+        let text = super::tail(&history);
+        assert_eq!(
+            text.matches('e').count(),
+            super::tail(&history[96..]).matches('e').count()
+        );
+        assert!(text.ends_with("(last 4 of 100)"), "{text}");
+        assert!(text.contains("1.000e-2"), "{text}");
+        assert_eq!(super::tail(&[1.0, 0.5]), "1.000e0, 5.000e-1");
     }
 }

@@ -10,6 +10,7 @@ use crate::case::{self, Case};
 use crate::observe::Observation;
 use crate::sim::{Outcome, SimState, Simulation, Sink, Status, Window};
 use crate::system::Model;
+use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use std::fs::{File, OpenOptions};
@@ -213,9 +214,30 @@ pub struct RunDir {
     started: Instant,
     last_draw: Instant,
     steps_at_start: u64,
+    /// Without a terminal: a progress line on stderr every [`LOG_EVERY`] (logs, Slurm, CI).
+    log: bool,
+    last_log: Instant,
+    t_at_start: f64,
     _lock: RunLock,
     /// A stop asked for by the program rather than by a signal (see [`Self::request_stop`]).
     stop: bool,
+}
+
+/// How often a run without a terminal reports progress.
+pub const LOG_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
+
+fn log_lines(quiet: bool) -> bool {
+    !quiet && !std::io::stderr().is_terminal()
+}
+
+/// `1h02m`, `5m30s`, `42s`.
+fn duration(s: f64) -> String {
+    let s = s.max(0.0).round() as u64;
+    match s {
+        0..60 => format!("{s}s"),
+        60..3600 => format!("{}m{:02}s", s / 60, s % 60),
+        _ => format!("{}h{:02}m", s / 3600, s % 3600 / 60),
+    }
 }
 
 fn open_append(path: &Path, keep: u64) -> std::io::Result<Counted<BufWriter<File>>> {
@@ -326,6 +348,9 @@ impl RunDir {
             started: Instant::now(),
             last_draw: Instant::now(),
             steps_at_start: 0,
+            log: log_lines(quiet),
+            last_log: Instant::now(),
+            t_at_start: 0.0,
             _lock: lock,
             stop: false,
         })
@@ -492,6 +517,9 @@ impl RunDir {
                 started: Instant::now(),
                 last_draw: Instant::now(),
                 steps_at_start: steps,
+                log: log_lines(quiet),
+                last_log: Instant::now(),
+                t_at_start: t,
                 _lock: lock,
                 stop: false,
             }),
@@ -519,6 +547,12 @@ impl RunDir {
         self.bar = bar;
     }
 
+    /// Print a progress line every [`LOG_EVERY`] (on by default when stderr is not a
+    /// terminal and the run is not quiet).
+    pub fn set_log(&mut self, on: bool) {
+        self.log = on;
+    }
+
     fn snapshots(&mut self, sim: &Simulation, force: bool) -> anyhow::Result<()> {
         let mut nodes: Option<Vec<NodeOut>> = None;
         let get = |sim: &Simulation| geometry::nodes(&sim.model, &sim.z, true);
@@ -526,8 +560,9 @@ impl RunDir {
             && (s.due(sim.t) || force)
         {
             let n = nodes.get_or_insert_with(|| get(sim));
-            g.write_all(geometry::csv_rows(sim.t, n).as_bytes())?;
-            g.flush()?;
+            g.write_all(geometry::csv_rows(sim.t, n).as_bytes())
+                .and_then(|_| g.flush())
+                .with_context(|| format!("writing {}", self.dir.join("geometry.csv").display()))?;
         }
         if let Some(s) = self.state.vtk.as_mut()
             && (s.due(sim.t) || force)
@@ -541,7 +576,8 @@ impl RunDir {
                 &other
             };
             let index = self.state.vtk_entries.len();
-            geometry::write_vtk(&self.dir, index, sim.t, n, &mut self.state.vtk_entries)?;
+            geometry::write_vtk(&self.dir, index, sim.t, n, &mut self.state.vtk_entries)
+                .with_context(|| format!("writing VTK snapshots in {}", self.dir.display()))?;
         }
         Ok(())
     }
@@ -561,11 +597,9 @@ impl RunDir {
             sim: sim.state(),
             outputs: self.state.clone(),
         };
-        atomic_write(
-            &self.dir.join(CHECKPOINT),
-            serde_json::to_string(&cp)?.as_bytes(),
-        )?;
-        Ok(())
+        let path = self.dir.join(CHECKPOINT);
+        atomic_write(&path, serde_json::to_string(&cp)?.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))
     }
 
     /// Write `summary.json` (atomically) and clear the progress bar.
@@ -577,19 +611,18 @@ impl RunDir {
         // Rates of this session only (a resumed run did part of its steps earlier).
         let steps = outcome.steps.saturating_sub(self.steps_at_start);
         summary.steps_per_s = if wall > 0.0 { steps as f64 / wall } else { 0.0 };
-        atomic_write(
-            &self.dir.join("summary.json"),
-            serde_json::to_string_pretty(&summary)?.as_bytes(),
-        )?;
+        let path = self.dir.join("summary.json");
+        atomic_write(&path, serde_json::to_string_pretty(&summary)?.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
         Ok(summary)
     }
 }
 
 impl Sink for RunDir {
     fn row(&mut self, _m: &Model, obs: &Observation, win: &Window) -> anyhow::Result<()> {
-        writeln!(self.csv, "{}", timeseries::line(obs, win))?;
-        self.csv.flush()?;
-        Ok(())
+        writeln!(self.csv, "{}", timeseries::line(obs, win))
+            .and_then(|_| self.csv.flush())
+            .with_context(|| format!("writing {}", self.dir.join("timeseries.csv").display()))
     }
 
     fn after_step(&mut self, sim: &Simulation) -> anyhow::Result<()> {
@@ -601,6 +634,24 @@ impl Sink for RunDir {
         let completed = finished && sim.run.outcome.status == Status::Completed;
         if (due || self.stop_requested()) && !finished || completed {
             self.checkpoint(sim)?;
+        }
+        if self.log && self.last_log.elapsed() >= LOG_EVERY {
+            self.last_log = Instant::now();
+            let wall = self.started.elapsed().as_secs_f64().max(1e-9);
+            let rate = (sim.steps - self.steps_at_start) as f64 / wall;
+            let t_end = self.case.integrator.t_end_s;
+            let sim_rate = (sim.t - self.t_at_start) / wall;
+            let eta = if sim_rate > 0.0 {
+                duration((t_end - sim.t) / sim_rate)
+            } else {
+                "?".into()
+            };
+            eprintln!(
+                "case {}: t = {:.1} of {t_end} s ({:.1}%), {rate:.0} steps/s, ETA {eta}",
+                self.case.name,
+                sim.t,
+                100.0 * sim.t / t_end
+            );
         }
         if self.last_draw.elapsed().as_millis() >= 200 {
             self.last_draw = Instant::now();

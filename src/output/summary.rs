@@ -28,6 +28,9 @@ pub struct Summary {
     pub steps_per_s: f64,
     pub wrap: Option<WrapJson>,
     pub message: String,
+    /// Newton's residuals in the step that failed, all of them.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub residual_history: Vec<f64>,
 }
 
 impl Summary {
@@ -61,6 +64,7 @@ impl Summary {
                 angle: w.angle.to_string(),
             }),
             message: o.message.clone(),
+            residual_history: o.residual_history.clone(),
         }
     }
 
