@@ -24,5 +24,6 @@ pub mod paper;
 pub mod scalar;
 pub mod setup;
 pub mod sim;
+pub mod sweep;
 pub mod system;
 pub mod tether;

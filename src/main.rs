@@ -101,6 +101,11 @@ enum Command {
         #[arg(long)]
         markdown: Option<PathBuf>,
     },
+    /// Parameter studies: plan a sweep, run it here or as a Slurm job array, collect one table.
+    Sweep {
+        #[command(subcommand)]
+        command: SweepCommand,
+    },
     /// List the built-in cases.
     Cases,
     /// Print a built-in case as TOML to edit: every key with a comment, the optional ones
@@ -114,7 +119,75 @@ enum Command {
     Keys,
 }
 
+#[derive(Subcommand)]
+enum SweepCommand {
+    /// Expand a sweep file, validate every run, write DIR/sweep.toml, runs.csv, runs/NNNN/case.toml.
+    Plan {
+        /// Sweep file (TOML: base, [set], [grid], [samples]).
+        file: PathBuf,
+        /// The sweep directory to create (must not exist or be empty).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run the sweep on this machine; finished runs are skipped, interrupted ones resumed.
+    Run {
+        /// Sweep directory.
+        dir: PathBuf,
+        /// Runs at a time (default: the number of cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
+    /// Write DIR/sweep.sbatch, a Slurm job array of the runs; --submit hands it to sbatch.
+    Slurm {
+        /// Sweep directory.
+        dir: PathBuf,
+        /// Submit with sbatch and print the job id.
+        #[arg(long)]
+        submit: bool,
+        /// With --submit: return when the array has ended (sbatch --wait).
+        #[arg(long, requires = "submit")]
+        wait: bool,
+        /// Slurm partition.
+        #[arg(long)]
+        partition: Option<String>,
+        /// Wall-time limit per run, HH:MM:SS.
+        #[arg(long)]
+        time: Option<String>,
+        /// CPUs per task (a run uses one).
+        #[arg(long)]
+        cpus_per_task: Option<usize>,
+        /// At most K runs at once (--array=0-(N-1)%K).
+        #[arg(long)]
+        max_parallel: Option<usize>,
+        /// A further #SBATCH option, e.g. --sbatch-arg=--mem=2G (repeatable).
+        #[arg(long = "sbatch-arg", value_name = "ARG", allow_hyphen_values = true)]
+        sbatch_args: Vec<String>,
+    },
+    /// Run one run of the sweep (what each Slurm array task calls).
+    Task {
+        /// Sweep directory.
+        dir: PathBuf,
+        /// The run's index (0 to N-1).
+        index: usize,
+        /// No progress bar.
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Write DIR/results.csv and DIR/map.png from the finished runs.
+    Collect {
+        /// Sweep directory.
+        dir: PathBuf,
+    },
+    /// Count the runs done, failed, running, interrupted and pending.
+    Status {
+        /// Sweep directory.
+        dir: PathBuf,
+    },
+}
+
 enum Fail {
+    /// Exit with this code; the command has said why.
+    Code(u8),
     Input(String),
     Numerical(String),
     Io(String),
@@ -338,6 +411,96 @@ fn bench(quick: bool, filter: Option<String>, markdown: Option<PathBuf>) -> Resu
     Ok(())
 }
 
+fn sweep(command: SweepCommand) -> Result<(), Fail> {
+    use esail::sweep::{self, SweepError};
+    let fail = |e: SweepError| match e {
+        SweepError::Input(m) => Fail::Input(m),
+        SweepError::Io(m) => Fail::Io(m),
+    };
+    let exe =
+        || std::env::current_exe().map_err(|e| Fail::Io(format!("the esail executable: {e}")));
+    match command {
+        SweepCommand::Plan { file, out } => {
+            let plan = sweep::plan::plan(&file, &out).map_err(fail)?;
+            eprintln!(
+                "planned {} runs over {} in {}",
+                plan.len(),
+                plan.keys.join(", "),
+                out.display()
+            );
+        }
+        SweepCommand::Run { dir, jobs } => {
+            let jobs =
+                jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let opts = sweep::run::RunOptions { exe: exe()?, jobs };
+            let counts = sweep::run::run(&dir, &opts).map_err(fail)?;
+            eprintln!("{counts}");
+        }
+        SweepCommand::Slurm {
+            dir,
+            submit,
+            wait,
+            partition,
+            time,
+            cpus_per_task,
+            max_parallel,
+            sbatch_args,
+        } => {
+            let plan = sweep::plan::Plan::load(&dir).map_err(fail)?;
+            let opts = sweep::slurm::SlurmOptions {
+                exe: exe()?,
+                partition,
+                time,
+                cpus_per_task,
+                max_parallel,
+                sbatch_args,
+            };
+            let script = sweep::slurm::write_script(&plan, &opts).map_err(fail)?;
+            eprintln!("job array of {} runs: {}", plan.len(), script.display());
+            if submit {
+                let job = sweep::slurm::submit(&script, wait).map_err(fail)?;
+                println!("{}", job.job_id);
+                if !job.all_succeeded {
+                    eprintln!(
+                        "job {}: some array tasks exited non-zero; see `esail sweep status {}`",
+                        job.job_id,
+                        dir.display()
+                    );
+                }
+            }
+        }
+        SweepCommand::Task { dir, index, quiet } => {
+            let code = sweep::task::run_task(&dir, index, quiet).map_err(fail)?;
+            if code != 0 {
+                return Err(Fail::Code(u8::try_from(code).unwrap_or(1)));
+            }
+        }
+        SweepCommand::Collect { dir } => {
+            let c = sweep::collect::collect(&dir).map_err(fail)?;
+            eprintln!("{} rows -> {}", c.rows, c.results.display());
+            match &c.map {
+                Ok(path) => eprintln!("map -> {}", path.display()),
+                Err(why) => eprintln!("no map: {why}"),
+            }
+            if c.missing() > 0 {
+                eprintln!(
+                    "{} of {} runs missing ({} running, {} interrupted, {} pending)",
+                    c.missing(),
+                    c.counts.total(),
+                    c.counts.running,
+                    c.counts.interrupted,
+                    c.counts.pending
+                );
+            }
+        }
+        SweepCommand::Status { dir } => {
+            let plan = sweep::plan::Plan::load(&dir).map_err(fail)?;
+            println!("{}", sweep::run::Counts::of(&plan));
+        }
+    }
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -363,6 +526,7 @@ fn main() -> ExitCode {
             filter,
             markdown,
         } => bench(quick, filter, markdown),
+        Command::Sweep { command } => sweep(command),
         Command::Cases => {
             for name in case::builtin_names() {
                 let c = case::builtin(name)
@@ -386,6 +550,7 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(Fail::Code(code)) => ExitCode::from(code),
         Err(Fail::Input(m)) => {
             eprintln!("error: {m}");
             ExitCode::from(2)
