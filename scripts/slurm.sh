@@ -51,14 +51,16 @@ up() {
 
     # munge: slurm authenticates through the default socket, so use the system's daemon if
     # one answers, otherwise start one as the munge user.
+    # Its own files go in /run/munge, which the munge user owns (STATE_DIR may be private).
     if ! munge -n 2>/dev/null | unmunge >/dev/null 2>&1; then
-        mkdir -p /run/munge "$state/munge"
-        chown munge: /run/munge "$state/munge"
+        mkdir -p /run/munge
+        chown munge: /run/munge
         chmod 0755 /run/munge
-        runuser -u munge -- munged --pid-file="$state/munge/munged.pid" \
-            --log-file="$state/munge/munged.log"
-        wait_pid "$state/munge/munged.pid" munged "$state/munge/munged.log"
-        cp "$state/munge/munged.pid" "$state/munged.pid"
+        rm -f /run/munge/esail-munged.pid
+        runuser -u munge -- munged --pid-file=/run/munge/esail-munged.pid \
+            --log-file=/run/munge/esail-munged.log
+        wait_pid /run/munge/esail-munged.pid munged /run/munge/esail-munged.log
+        cp /run/munge/esail-munged.pid "$state/munged.pid"
     fi
 
     local host cpus
