@@ -435,6 +435,9 @@ fn sweep(command: SweepCommand) -> Result<(), Fail> {
             let opts = sweep::run::RunOptions { exe: exe()?, jobs };
             let counts = sweep::run::run(&dir, &opts).map_err(fail)?;
             eprintln!("{counts}");
+            if esail::interrupt::requested() {
+                return Err(Fail::Code(esail::interrupt::exit_code()));
+            }
         }
         SweepCommand::Slurm {
             dir,

@@ -226,8 +226,8 @@ fn submit_without_sbatch_exits_2_and_keeps_the_script() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
 
-/// Marks a finished run as cut off mid-way by a task that died: no summary, a record naming
-/// a process that no longer exists. The run's checkpoint stays.
+/// Makes a finished run look like one whose task died without a word (kill -9): no summary,
+/// a record naming a process that no longer exists.
 fn interrupt(run: &Path) {
     let mut child = Command::new("true").spawn().unwrap();
     let dead = child.id();
@@ -285,7 +285,7 @@ fn results_are_the_same_however_the_runs_were_executed() {
         let expected = if i == 0 { 0 } else { 1 };
         assert_eq!(o.status.code(), Some(expected), "task {i}: {}", stderr(&o));
     }
-    // Run 0 was cut off after its checkpoint at 0.05 s: `run` resumes it and only it.
+    // Run 0's task died: `run` does it again, and only it.
     interrupt(&seq.join("runs/0000"));
     let o = esail(&["sweep", "status", s(&seq)]);
     assert!(
@@ -295,8 +295,6 @@ fn results_are_the_same_however_the_runs_were_executed() {
     );
     let o = esail(&["sweep", "run", s(&seq), "--jobs", "1"]);
     assert!(stderr(&o).contains("1 of 4 runs to do"), "{}", stderr(&o));
-    let log = std::fs::read_to_string(seq.join("runs/0000/task.log")).unwrap();
-    assert!(!log.contains("restarting"), "{log}");
     let o = esail(&["sweep", "collect", s(&seq)]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(results_without_wall(&seq), results_without_wall(&par));
@@ -333,4 +331,51 @@ fn collect_on_a_partial_sweep_writes_what_exists() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let o = esail(&["sweep", "status", s(&dir)]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
+#[test]
+fn a_run_stopped_by_sigterm_is_resumed_to_the_same_result() {
+    let dir = temp("sigterm");
+    // 3 s of case A: 6000 steps, long enough to be stopped part-way.
+    let text = "base = \"A\"\n[set]\n\"integrator.t_end_s\" = 3.0\n\"output.interval_s\" = 0.01\n\
+                [grid]\n\"thrust.force_n\" = [0.01]\n";
+    let whole = plan(&dir, "whole", text);
+    let cut = plan(&dir, "cut", text);
+    let o = esail(&["sweep", "run", s(&whole)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let mut task = Command::new(env!("CARGO_BIN_EXE_esail"))
+        .args(["sweep", "task", s(&cut), "0", "-q"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let series = cut.join("runs/0000/timeseries.csv");
+    // Stop it once it has written 20 rows (0.2 s of 3 s).
+    while std::fs::read_to_string(&series).map_or(0, |t| t.lines().count()) < 21 {
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    let kill = Command::new("kill")
+        .args(["-TERM", &task.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let status = task.wait().unwrap();
+    assert_eq!(
+        status.code(),
+        Some(143),
+        "the task ended before SIGTERM reached it"
+    );
+    let o = esail(&["sweep", "status", s(&cut)]);
+    let counts = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(counts.contains("1 interrupted"), "{counts}");
+    let o = esail(&["sweep", "run", s(&cut)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let log = std::fs::read_to_string(cut.join("runs/0000/task.log")).unwrap();
+    assert!(log.contains("resuming at t = "), "{log}");
+    for d in [&whole, &cut] {
+        let o = esail(&["sweep", "collect", s(d)]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert_eq!(results_without_wall(&cut), results_without_wall(&whole));
+    assert!(results_without_wall(&cut).contains(",completed,0,"));
 }

@@ -129,6 +129,11 @@ fn run_child(exe: &Path, dir: &Path, index: usize) -> String {
     };
     match task::state(&run) {
         RunState::Finished(f) => format!("{label}: {} (exit {})", f.status, f.exit_code),
+        RunState::Interrupted
+            if task::read_record(&run).is_some_and(|r| r.state == "interrupted") =>
+        {
+            format!("{label}: interrupted (exit {status}); the next `esail sweep run` resumes it")
+        }
         // Someone else's task holds it: not ours to record.
         RunState::Running { pid: other, .. } if other != pid => {
             format!("{label}: being run by pid {other}; left alone")
@@ -158,7 +163,8 @@ fn run_child(exe: &Path, dir: &Path, index: usize) -> String {
     }
 }
 
-/// Runs every run of the sweep that has not finished and is not being run elsewhere.
+/// Runs every run of the sweep that has not finished and is not being run elsewhere. After
+/// Ctrl-C or SIGTERM no further run is started ([`crate::interrupt::requested`] says so).
 pub fn run(dir: &Path, opts: &RunOptions) -> Result<Counts, SweepError> {
     if opts.jobs == 0 {
         return Err(SweepError::Input("--jobs: must be at least 1".into()));
@@ -179,12 +185,17 @@ pub fn run(dir: &Path, opts: &RunOptions) -> Result<Counts, SweepError> {
         plan.len(),
         opts.jobs
     );
+    // Ctrl-C reaches the tasks too (they checkpoint and stop); here it stops new ones.
+    crate::interrupt::watch().map_err(|e| SweepError::Io(format!("signal handlers: {e}")))?;
     let next = AtomicUsize::new(0);
     let done = Mutex::new(0usize);
     std::thread::scope(|scope| {
         for _ in 0..opts.jobs.min(todo.len()) {
             scope.spawn(|| {
                 while let Some(&i) = todo.get(next.fetch_add(1, Ordering::SeqCst)) {
+                    if crate::interrupt::requested() {
+                        break;
+                    }
                     let line = run_child(&opts.exe, dir, i);
                     if let Ok(mut n) = done.lock() {
                         *n += 1;

@@ -6,9 +6,10 @@ use super::plan::Plan;
 use super::{SweepError, run_dir};
 use crate::case;
 use crate::output::atomic_write;
-use crate::output::run_dir::{CHECKPOINT, RunDir};
+use crate::output::run_dir::Resumed;
+use crate::output::run_dir::{CHECKPOINT, RunDir, RunDirError};
 use crate::output::summary::Summary;
-use crate::sim::Simulation;
+use crate::sim::{Simulation, Status};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -17,7 +18,8 @@ pub const TASK_FILE: &str = "task.json";
 /// `task.json`: who runs or ran a run, and how the task ended.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TaskRecord {
-    /// `running`, `done` (summary.json holds the result) or `crashed` (no result: see
+    /// `running`, `done` (summary.json holds the result), `interrupted` (stopped by a signal
+    /// after writing a checkpoint: the next task resumes it) or `crashed` (no result: see
     /// `message`).
     pub state: String,
     pub pid: u32,
@@ -123,13 +125,21 @@ pub fn state(run: &Path) -> RunState {
     }
 }
 
-/// Runs (or resumes) the run in `run` to its end.
+/// Runs the run in `run` to its end, continuing from its checkpoint where it has one.
 fn execute(run: &Path, quiet: bool) -> anyhow::Result<Summary> {
     let resumed = if run.join(CHECKPOINT).is_file() {
-        match RunDir::resume(run, quiet) {
-            Ok(pair) => Some(pair),
+        match RunDir::reopen(run, &[], quiet) {
+            Ok(Resumed::Continue(sink, sim)) => {
+                eprintln!("{}: resuming at t = {} s", run.display(), sim.t);
+                Some((*sink, *sim))
+            }
+            Ok(Resumed::Nothing(why)) => {
+                eprintln!("{}: {why}; restarting", run.display());
+                None
+            }
+            Err(e) if matches!(e, RunDirError::Busy(_)) => return Err(e.into()),
             Err(e) => {
-                eprintln!("{}: cannot resume ({e:#}); restarting", run.display());
+                eprintln!("{}: cannot resume ({e}); restarting", run.display());
                 None
             }
         }
@@ -141,7 +151,8 @@ fn execute(run: &Path, quiet: bool) -> anyhow::Result<Summary> {
         None => {
             let c = case::load(&run.join("case.toml"))?;
             case::validate(&c)?;
-            let mut sink = RunDir::create(run, &c, quiet)?;
+            // Replaces whatever an earlier attempt left (esail's files only).
+            let mut sink = RunDir::create_checked(run, &c, quiet, true)?;
             let sim = Simulation::new(&c);
             sink.start(&sim)?;
             (sink, sim)
@@ -182,7 +193,8 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
 }
 
 /// Runs run `index` of the sweep in `dir`; returns the exit code the task should end with:
-/// 0 completed, wrapped or already finished, 1 failed numerically or crashed.
+/// 0 completed, wrapped or already finished, 1 failed numerically or crashed, 128 + the
+/// signal when interrupted.
 pub fn run_task(dir: &Path, index: usize, quiet: bool) -> Result<i32, SweepError> {
     let plan = Plan::load(dir)?;
     if index >= plan.len() {
@@ -221,8 +233,20 @@ pub fn run_task(dir: &Path, index: usize, quiet: bool) -> Result<i32, SweepError
         message: String::new(),
     };
     write_record(&run, &record)?;
+    // Ctrl-C, or SIGTERM from Slurm at the time limit or from scancel: finish the step,
+    // checkpoint, and leave the run to be resumed.
+    crate::interrupt::watch().map_err(|e| SweepError::Io(format!("signal handlers: {e}")))?;
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(&run, quiet)));
     let code = match result {
+        Ok(Ok(summary)) if summary.status == Status::Interrupted.as_str() => {
+            eprintln!(
+                "{label}: interrupted at t = {} s; checkpoint written",
+                summary.t_final_s
+            );
+            record.state = "interrupted".into();
+            record.message = summary.message;
+            i32::from(crate::interrupt::exit_code())
+        }
         Ok(Ok(summary)) => {
             let code = i32::from(summary.failed());
             let wrap = summary
