@@ -8,7 +8,7 @@
 # `esail sweep run` of the same sweep: every column but wall_s must match byte for byte.
 # Stops the daemons it started, by pid, however it ends. Run by .ci/run after `cargo test`.
 #
-#   tests/slurm_sweep.sh          uses target/debug/esail (built by cargo test; ESAIL=... overrides)
+#   tests/slurm_sweep.sh     uses target/debug/esail as `cargo test` builds it; ESAIL=... overrides
 set -euo pipefail
 cd "$(dirname "$0")/.."
 started=$(date +%s)
@@ -21,7 +21,9 @@ if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
 fi
 
 if [ -z "${ESAIL:-}" ]; then
-    cargo build --locked --quiet
+    # The binary `cargo test` builds (a no-op after it: `cargo build` would unify the
+    # dependencies' features differently and rebuild them).
+    cargo test --locked --no-run --quiet
     ESAIL=$PWD/target/debug/esail
 fi
 export ESAIL
