@@ -4,12 +4,13 @@
 
 use super::plan::Plan;
 use super::{SweepError, run_dir};
+use crate::api;
 use crate::case;
 use crate::output::atomic_write;
 use crate::output::run_dir::Resumed;
 use crate::output::run_dir::{CHECKPOINT, RunDir, RunDirError};
 use crate::output::summary::Summary;
-use crate::sim::{Simulation, Status};
+use crate::sim::Status;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -152,14 +153,10 @@ fn execute(run: &Path, quiet: bool) -> anyhow::Result<Summary> {
             let c = case::load(&run.join("case.toml"))?;
             case::validate(&c)?;
             // Replaces whatever an earlier attempt left (esail's files only).
-            let mut sink = RunDir::create_checked(run, &c, quiet, true)?;
-            let sim = Simulation::new(&c);
-            sink.start(&sim)?;
-            (sink, sim)
+            api::start_dir(&c, run, quiet, true)?
         }
     };
-    let outcome = sim.run(&mut sink)?;
-    sink.finish(&outcome)
+    Ok(api::execute(&mut sim, &mut sink, &mut || false)?)
 }
 
 /// A message with the sweep directory's paths made relative to it, so that the same failure
