@@ -80,13 +80,27 @@ enum Command {
         quiet: bool,
     },
     /// Redraw one of the paper's figures (4-14) from the CSV files of an `esail paper` run.
+    #[command(after_help = FIGURES)]
     Figure {
+        /// The paper's figure number, 4 to 14 (listed below).
+        #[arg(value_name = "NUMBER")]
         number: u32,
         /// Directory holding one run directory per case (`A/`, `B/`, ...).
-        #[arg(long, default_value = "out/paper")]
+        #[arg(long, default_value = "out/paper", value_name = "DIR")]
         runs: PathBuf,
-        /// Where to write the PNG (default: `RUNS/figures`).
-        #[arg(long)]
+        /// Where to write: a `.png` file, or a directory (default: `RUNS/figures`).
+        #[arg(long, value_name = "FILE.png|DIR")]
+        out: Option<PathBuf>,
+    },
+    /// Draw the standard panels of one run from its timeseries.csv: alpha and beta of every
+    /// tether against time and deployed length, tensions, remote-unit spin, hub rates, Newton
+    /// iterations.
+    Plot {
+        /// The run directory (what `esail run` wrote, e.g. `out/A`).
+        #[arg(value_name = "RUNDIR")]
+        dir: PathBuf,
+        /// The PNG to write (default `RUNDIR/plot.png`).
+        #[arg(long, value_name = "FILE.png")]
         out: Option<PathBuf>,
     },
     /// Benchmarks: steps per second, Newton iterations and factorisations per step.
@@ -184,6 +198,19 @@ enum SweepCommand {
         dir: PathBuf,
     },
 }
+
+const FIGURES: &str = "Figures (the cases each needs, from `esail paper`):
+   4  case A: Newton residual and iterations
+   5  case A: hub angular velocity
+   6  case A: tether 1 (length, tension, remote-unit spin, alpha, beta)
+   7  cases B, C: geometry snapshots (needs geometry.csv)
+   8  cases B, C: libration against deployed length
+   9  cases D, E: geometry snapshots (needs geometry.csv)
+  10  cases D, E: tether 1 against deployed length
+  11  cases E-I: parametric study of alpha
+  12  cases E-I: hub-side tension
+  13  cases E, J: a jammed tether
+  14  cases E, J: geometry snapshots (needs geometry.csv)";
 
 enum Fail {
     /// Exit with this code; the command has said why.
@@ -377,15 +404,50 @@ fn figure(number: u32, runs: &Path, out: Option<PathBuf>) -> Result<(), Fail> {
         .map(|e| (e.file_name().to_string_lossy().to_string(), e.path()))
         .collect();
     let out = out.unwrap_or_else(|| runs.join("figures"));
-    std::fs::create_dir_all(&out).map_err(|e| Fail::Io(format!("{}: {e}", out.display())))?;
-    let fig = esail::output::figures::draw(number, &dirs, &out)
+    // `--out x.png` names the file; anything else is a directory.
+    let is_png = out
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    let (out_dir, file) = if is_png {
+        let parent = out.parent().filter(|p| !p.as_os_str().is_empty());
+        (
+            parent.unwrap_or(Path::new(".")).to_path_buf(),
+            Some(out.clone()),
+        )
+    } else {
+        (out.clone(), None)
+    };
+    std::fs::create_dir_all(&out_dir)
+        .map_err(|e| Fail::Io(format!("{}: {e}", out_dir.display())))?;
+    let mut fig = esail::output::figures::draw(number, &dirs, &out_dir)
         .map_err(|e| Fail::Input(format!("figure {number}: {e:#}")))?;
+    if let Some(file) = file
+        && file != fig.file
+    {
+        std::fs::rename(&fig.file, &file)
+            .map_err(|e| Fail::Io(format!("{}: {e}", file.display())))?;
+        fig.file = file;
+    }
     eprintln!(
         "Fig. {}: {} -> {}",
         fig.number,
         fig.title,
         fig.file.display()
     );
+    Ok(())
+}
+
+fn plot(dir: &Path, out: Option<PathBuf>) -> Result<(), Fail> {
+    if !dir.join("timeseries.csv").is_file() {
+        return Err(Fail::Input(format!(
+            "{}: not a run directory (no timeseries.csv)",
+            dir.display()
+        )));
+    }
+    let file = out.unwrap_or_else(|| dir.join("plot.png"));
+    let file = esail::output::figures::plot_run(dir, &file)
+        .map_err(|e| Fail::Io(format!("plot: {e:#}")))?;
+    eprintln!("{} -> {}", dir.display(), file.display());
     Ok(())
 }
 
@@ -524,6 +586,7 @@ fn main() -> ExitCode {
             quiet,
         } => paper(out, jobs, t_end, !no_convergence, quiet),
         Command::Figure { number, runs, out } => figure(number, &runs, out),
+        Command::Plot { dir, out } => plot(&dir, out),
         Command::Bench {
             quick,
             filter,

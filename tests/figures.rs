@@ -298,3 +298,44 @@ fn empty_and_torn_timeseries_still_draw() {
     assert_png(&figures::draw(5, &runs, &out).unwrap().file);
     std::fs::remove_dir_all(&root).ok();
 }
+
+#[test]
+fn plot_draws_one_run_and_names_a_missing_column() {
+    let root = scratch("plot");
+    let run = root.join("run");
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::write(run.join("timeseries.csv"), timeseries(0, 20, None)).unwrap();
+    let file = root.join("sub/one.png");
+    assert_eq!(figures::plot_run(&run, &file).unwrap(), file);
+    assert_png(&file);
+    std::fs::write(
+        run.join("timeseries.csv"),
+        timeseries(0, 20, Some("newton_iters_max")),
+    )
+    .unwrap();
+    let err = figures::plot_run(&run, &file).unwrap_err();
+    assert!(format!("{err:#}").contains("`newton_iters_max`"), "{err:#}");
+    std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn figure_out_png_writes_that_file() {
+    let root = scratch("figure-out");
+    std::fs::create_dir_all(root.join("A")).unwrap();
+    std::fs::write(root.join("A/timeseries.csv"), timeseries(0, 40, None)).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_esail"))
+        .args(["figure", "5", "--runs"])
+        .arg(&root)
+        .arg("--out")
+        .arg(root.join("x.png"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_png(&root.join("x.png"));
+    assert!(!root.join("fig05_hub_rates_caseA.png").exists());
+    std::fs::remove_dir_all(&root).ok();
+}

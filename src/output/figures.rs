@@ -1197,3 +1197,88 @@ fn fmt_time(t: f64) -> String {
         format!("t = {t:.1} s")
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// One run
+
+/// The standard panels of one run from its `timeseries.csv`: alpha and beta of every
+/// tether against time and against deployed length, hub-side tension, remote-unit spin, hub
+/// rates and Newton iterations, into the PNG `file`.
+pub fn plot_run(run_dir: &Path, file: &Path) -> Result<PathBuf> {
+    let ts = Table::read(&run_dir.join(TIMESERIES))?;
+    let tethers = (1..)
+        .take_while(|j| ts.headers.iter().any(|h| h == &format!("alpha_deg_{j}")))
+        .count();
+    anyhow::ensure!(
+        tethers > 0,
+        "{} has no tether columns (alpha_deg_1, ...)",
+        ts.path.display()
+    );
+    let t = ts.col("t_s")?;
+    let per_tether = |caption: &str, col: &str, x_col: Option<&str>, y: &str| -> Result<Panel> {
+        let x_desc = if x_col.is_some() {
+            "deployed length p_N − p_1 (m)"
+        } else {
+            T_AXIS
+        };
+        let mut p = Panel::new(caption.to_string(), x_desc, y);
+        for j in 1..=tethers {
+            let x = match x_col {
+                Some(c) => ts.col(&format!("{c}_{j}"))?,
+                None => t.clone(),
+            };
+            let v = ts.col(&format!("{col}_{j}"))?;
+            p = p.with(Curve::new(&x, &v, format!("tether {j}"), j - 1));
+        }
+        Ok(p)
+    };
+    let mut hub = Panel::new("(g) hub body rates".into(), T_AXIS, "ω (deg/s)");
+    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+        let w = ts.col(&format!("omega_{axis}_degps"))?;
+        hub = hub.with(Curve::new(&t, &w, format!("ω_{axis}"), k));
+    }
+    let iters = ts.col("newton_iters_max")?;
+    let newton = Panel::new(
+        "(h) Newton iterations per step (max per output interval)".into(),
+        T_AXIS,
+        "iterations (–)",
+    )
+    .with(Curve::new(&t, &iters, "Newton".into(), 0));
+    let panels = vec![
+        per_tether("(a) in-plane libration α", "alpha_deg", None, "α (deg)")?,
+        per_tether("(b) out-of-plane libration β", "beta_deg", None, "β (deg)")?,
+        per_tether(
+            "(c) α against deployed length",
+            "alpha_deg",
+            Some("length_m"),
+            "α (deg)",
+        )?,
+        per_tether(
+            "(d) β against deployed length",
+            "beta_deg",
+            Some("length_m"),
+            "β (deg)",
+        )?,
+        per_tether(
+            "(e) tension of the hub-side element",
+            "tension_hub_n",
+            None,
+            "tension (N)",
+        )?,
+        per_tether(
+            "(f) remote-unit spin rate",
+            "ru_spin_degps",
+            None,
+            "spin (deg/s)",
+        )?,
+        hub,
+        newton,
+    ];
+    if let Some(parent) = file.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)
+            .with_context(|| format!("creating {}", parent.display()))?;
+    }
+    let title = format!("esail run {}", run_dir.display());
+    render_panels(file, (1400, 1600), &title, (4, 2), &panels)?;
+    Ok(file.to_path_buf())
+}
