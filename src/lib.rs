@@ -1,5 +1,5 @@
 //! esail: radial deployment of electric solar wind sail tethers from a spinning spacecraft
-//! (Li, Zhu, Du, Nonlinear Dynamics 2021; equations in MODEL.md).
+//! (Li, Zhu, Du, Nonlinear Dynamics 2021; equations in docs/model.md).
 //!
 //! What is integrated (`tether`, `hub`, `constraint`, `force`, `control`, assembled in
 //! `system`) is kept apart from how (`integrate`), and both from the edges (`case`,

@@ -65,17 +65,18 @@ enum Command {
     /// `report.md` and the figures.
     Paper {
         /// Output directory.
-        #[arg(long, default_value = "out/paper")]
+        #[arg(long, default_value = "out/paper", value_name = "DIR")]
         out: PathBuf,
         /// Parallel runs (default: the number of cores).
-        #[arg(long)]
+        #[arg(long, value_name = "N")]
         jobs: Option<usize>,
         /// Shorten every run to this end time (s), for a quick look.
-        #[arg(long)]
+        #[arg(long, value_name = "SECONDS")]
         t_end: Option<f64>,
         /// Skip the time-step and element-length convergence runs.
         #[arg(long)]
         no_convergence: bool,
+        /// No progress output.
         #[arg(long, short)]
         quiet: bool,
     },
@@ -380,7 +381,16 @@ fn paper(
         convergence,
         quiet,
     };
-    let report = esail::paper::run(&opts).map_err(|e| Fail::Io(format!("{e:#}")))?;
+    esail::interrupt::watch().map_err(|e| Fail::Io(format!("installing signal handlers: {e}")))?;
+    let result = esail::paper::run(&opts);
+    if esail::interrupt::requested() {
+        // Every run stopped after its step with a checkpoint.
+        return Err(Fail::Interrupted(format!(
+            "interrupted; each unfinished run in {} left a checkpoint (esail resume DIR)",
+            opts.out.display()
+        )));
+    }
+    let report = result.map_err(|e| Fail::Io(format!("{e:#}")))?;
     eprintln!("report: {}", report.display());
     Ok(())
 }
