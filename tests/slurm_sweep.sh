@@ -49,6 +49,11 @@ TOML
 "$ESAIL" sweep plan "$work/sweep.toml" --out "$work/slurm-sweep"
 "$ESAIL" sweep plan "$work/sweep.toml" --out "$work/local-sweep"
 
+# Run 0 looks taken by an array task on another node that died (Slurm has no job 424242):
+# the new array task must take it over.
+cat > "$work/slurm-sweep/runs/0000/task.json" <<'JSON'
+{"state": "running", "pid": 1, "host": "gone-node", "slurm": "424242_0", "exit_code": null, "message": ""}
+JSON
 job=$("$ESAIL" sweep slurm "$work/slurm-sweep" --submit --wait --time 00:05:00)
 echo "slurm_sweep: job $job ended"
 "$ESAIL" sweep status "$work/slurm-sweep"

@@ -65,12 +65,34 @@ pub fn host_name() -> String {
         .unwrap_or_else(|_| "unknown".into())
 }
 
+/// Whether `pid` is a live `esail sweep task` on this host (not a process that reused a dead
+/// task's pid).
 fn alive(pid: u32) -> bool {
-    if cfg!(target_os = "linux") {
-        Path::new(&format!("/proc/{pid}")).exists()
-    } else {
-        true
+    if !cfg!(target_os = "linux") {
+        return true;
     }
+    match std::fs::read(format!("/proc/{pid}/cmdline")) {
+        Ok(cmdline) => {
+            let args: Vec<&[u8]> = cmdline.split(|&b| b == 0).collect();
+            args.windows(2)
+                .any(|w| w == [b"sweep".as_slice(), b"task".as_slice()])
+        }
+        Err(_) => false,
+    }
+}
+
+/// Whether Slurm no longer knows array task `id` (`123_4`) as pending or running: the task
+/// that recorded it died with its node, or was killed past its time limit.
+fn slurm_task_gone(id: &str) -> bool {
+    let Ok(out) = std::process::Command::new("squeue")
+        .args(["-h", "-o", "%T", "-j", id])
+        .output()
+    else {
+        return false;
+    };
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    (out.status.success() && String::from_utf8_lossy(&out.stdout).trim().is_empty())
+        || stderr.contains("Invalid job id")
 }
 
 pub fn read_record(run: &Path) -> Option<TaskRecord> {
@@ -203,24 +225,35 @@ pub fn run_task(dir: &Path, index: usize, quiet: bool) -> Result<i32, SweepError
     }
     let run = run_dir(dir, index);
     let label = format!("run {index:04} ({})", plan.describe(index));
-    match state(&run) {
-        RunState::Finished(f) => {
-            eprintln!("{label}: already finished ({}), nothing to do", f.status);
-            return Ok(0);
-        }
-        RunState::Running { pid, host } if pid != std::process::id() => {
-            return Err(SweepError::Input(format!(
-                "{label}: already being run by pid {pid} on {host}"
-            )));
-        }
-        _ => {}
-    }
     let slurm = std::env::var("SLURM_ARRAY_JOB_ID").ok().map(|job| {
         match std::env::var("SLURM_ARRAY_TASK_ID") {
             Ok(task) => format!("{job}_{task}"),
             Err(_) => job,
         }
     });
+    match state(&run) {
+        RunState::Finished(f) => {
+            eprintln!("{label}: already finished ({}), nothing to do", f.status);
+            return Ok(0);
+        }
+        RunState::Running { pid, host } if pid != std::process::id() => {
+            // On another host only Slurm can say whether the recorded task still lives.
+            let earlier = read_record(&run).and_then(|r| r.slurm);
+            let gone = earlier
+                .as_deref()
+                .is_some_and(|id| Some(id) == slurm.as_deref() || slurm_task_gone(id));
+            if !gone {
+                return Err(SweepError::Input(format!(
+                    "{label}: already being run by pid {pid} on {host}"
+                )));
+            }
+            eprintln!(
+                "{label}: Slurm task {} that ran it on {host} is gone; taking over",
+                earlier.unwrap_or_default()
+            );
+        }
+        _ => {}
+    }
     let mut record = TaskRecord {
         state: "running".into(),
         pid: std::process::id(),
