@@ -7,6 +7,7 @@ use super::{SweepError, run_dir};
 use crate::api;
 use crate::case;
 use crate::output::atomic_write;
+use crate::output::lock::{LockError, RunLock};
 use crate::output::run_dir::Resumed;
 use crate::output::run_dir::{CHECKPOINT, RunDir, RunDirError};
 use crate::output::summary::Summary;
@@ -254,6 +255,12 @@ pub fn run_task(dir: &Path, index: usize, quiet: bool) -> Result<i32, SweepError
         }
         _ => {}
     }
+    // Held through the record's writes, so that two tasks on one run cannot both start it
+    // (the run directory takes the same lock again for this process).
+    let _lock = RunLock::acquire(&run).map_err(|e| match e {
+        LockError::Busy { .. } => SweepError::Input(format!("{label}: {e}")),
+        e => SweepError::Io(e.to_string()),
+    })?;
     let mut record = TaskRecord {
         state: "running".into(),
         pid: std::process::id(),
