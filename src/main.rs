@@ -17,6 +17,10 @@ use std::process::ExitCode;
     about = "Radial deployment of E-sail tethers (Li, Zhu, Du 2021)"
 )]
 struct Cli {
+    /// Worker threads for the per-tether work of run, resume, paper and bench (default: the
+    /// machine's cores). Results are bit-identical for every count.
+    #[arg(long, global = true, value_name = "N")]
+    threads: Option<std::num::NonZeroUsize>,
     #[command(subcommand)]
     command: Command,
 }
@@ -578,6 +582,14 @@ fn sweep(command: SweepCommand) -> Result<(), Fail> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Some(n) = cli.threads
+        && let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n.get())
+            .build_global()
+    {
+        eprintln!("error: --threads {n}: {e}");
+        return ExitCode::from(2);
+    }
     let result = match cli.command {
         Command::Run {
             file,

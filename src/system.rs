@@ -16,6 +16,10 @@ use crate::scalar::{Dual, Real, seed, split};
 use crate::tether::split::{self, NodeKinematics};
 use crate::tether::{Tether, element};
 use nalgebra::{SMatrix, SVector, Vector3};
+use rayon::prelude::*;
+
+/// Models with at least this many states evaluate their tethers' residuals in parallel.
+const PARALLEL_STATES: usize = 8 * 512;
 
 /// Where each tether's states and multipliers sit.
 #[derive(Debug, Clone, Default)]
@@ -289,6 +293,76 @@ impl Model {
     fn element_pos_idx(a: usize) -> [usize; 8] {
         std::array::from_fn(|i| if i < 4 { a + i } else { a + 4 + i })
     }
+    /// Residual rows of tether `j`: its states' rows `rs` and multipliers' rows `rl` (local
+    /// numbering); returns its anchor reaction on the hub (force on the velocity rows, torque
+    /// on the rate rows).
+    #[allow(clippy::too_many_arguments)]
+    fn tether_residual(
+        &self,
+        j: usize,
+        t: f64,
+        o_r: &Vector3<f64>,
+        z: &[f64],
+        k: &[f64],
+        lam: &[f64],
+        rs: &mut [f64],
+        rl: &mut [f64],
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let tether = &self.tethers[j];
+        let att = v3(&z[hub::ATT..]);
+        let rate = v3(&z[hub::RATE..]);
+        let vs = v3(&z[hub::VEL..]);
+        let base = self.node(j, 0);
+        let nn = tether.nodes();
+        for i in 0..nn {
+            let b = base + 8 * i;
+            for c in 0..4 {
+                rs[b - base + c] = k[b + c] - z[b + 4 + c];
+            }
+        }
+        for e in 0..nn - 1 {
+            let a = base + 8 * e;
+            let (q, v, acc) = self.element_input(z, k, a);
+            let rows = element::rows::<f64>(
+                &tether.section,
+                &dofs(&q),
+                &dofs(&v),
+                &dofs(&acc),
+                &self.orbit,
+                o_r,
+            );
+            for (i, &row) in Self::element_rows_idx(a).iter().enumerate() {
+                rs[row - base] += rows[i];
+            }
+        }
+        let tip = base + 8 * (nn - 1);
+        let tx = SVector::<f64, 6>::from_fn(|i, _| {
+            if i < 3 {
+                z[tip + i]
+            } else {
+                z[hub::ATT + i - 3]
+            }
+        });
+        add(rs, tip + 4 - base, &self.tip_rows(j, t, &tx, &k[tip + 4..]));
+        // Constraint reactions and velocity-level constraint rows.
+        let lo = self.layout.lam_off[j];
+        let l1 = v3(&lam[lo..]);
+        let v1 = v3(&z[base + 4..]);
+        for i in 0..3 {
+            rs[4 + i] -= l1[i];
+        }
+        let torque = constraint::anchor_torque(&tether.anchor, &att, &l1);
+        let c1 = vs + constraint::anchor_velocity(&tether.anchor, &att, &rate) - v1;
+        rl[..3].copy_from_slice(c1.as_slice());
+        rs[7] += lam[lo + 3];
+        rl[3] = z[base + 7] + tether.drum.speed;
+        for i in 1..nn {
+            let b = base + 8 * i;
+            rs[b - base + 7] += lam[lo + 3 + i];
+            rl[3 + i] = z[b + 7];
+        }
+        (l1, torque)
+    }
 }
 
 const HUB_IN: [usize; 9] = [0, 1, 2, 6, 7, 8, 9, 10, 11];
@@ -349,65 +423,32 @@ impl Dae for Model {
         let hx = SVector::<f64, 9>::from_fn(|i, _| z[HUB_IN[i]]);
         let hr = self.hub_rows(t, &hx, k);
         add(r, hub::VEL, &hr);
-        let att = v3(&z[hub::ATT..]);
-        let rate = v3(&z[hub::RATE..]);
-        let vs = v3(&z[hub::VEL..]);
-        for (j, tether) in self.tethers.iter().enumerate() {
-            let base = self.node(j, 0);
-            let nn = tether.nodes();
-            for i in 0..nn {
-                let b = base + 8 * i;
-                for c in 0..4 {
-                    r[b + c] = k[b + c] - z[b + 4 + c];
-                }
-            }
-            for e in 0..nn - 1 {
-                let a = base + 8 * e;
-                let (q, v, acc) = self.element_input(z, k, a);
-                let rows = element::rows::<f64>(
-                    &tether.section,
-                    &dofs(&q),
-                    &dofs(&v),
-                    &dofs(&acc),
-                    &self.orbit,
-                    &o_r,
-                );
-                for (i, &row) in Self::element_rows_idx(a).iter().enumerate() {
-                    r[row] += rows[i];
-                }
-            }
-            let tip = base + 8 * (nn - 1);
-            let tx = SVector::<f64, 6>::from_fn(|i, _| {
-                if i < 3 {
-                    z[tip + i]
-                } else {
-                    z[hub::ATT + i - 3]
-                }
-            });
-            add(r, tip + 4, &self.tip_rows(j, t, &tx, &k[tip + 4..]));
-            // Constraint reactions and velocity-level constraint rows.
-            let lo = self.layout.lam_off[j];
-            let l1 = v3(&lam[lo..]);
-            let v1 = v3(&z[base + 4..]);
+        // The tethers write disjoint rows (their states' and multipliers'); their reactions
+        // on the hub are added in tether order, whichever thread computed them.
+        let (head, lam_rows) = r.split_at_mut(nz);
+        let mut parts = Vec::with_capacity(self.tethers.len());
+        let (mut rs, mut rl) = (&mut head[hub::N..], lam_rows);
+        for t in &self.tethers {
+            let (a, b) = std::mem::take(&mut rs).split_at_mut(8 * t.nodes());
+            let (c, d) = std::mem::take(&mut rl).split_at_mut(4 + t.elements());
+            parts.push((a, c));
+            rs = b;
+            rl = d;
+        }
+        let one = |(j, (rs, rl)): (usize, (&mut [f64], &mut [f64]))| {
+            self.tether_residual(j, t, &o_r, z, k, lam, rs, rl)
+        };
+        let reactions: Vec<(Vector3<f64>, Vector3<f64>)> = if nz >= PARALLEL_STATES {
+            parts.into_par_iter().enumerate().map(one).collect()
+        } else {
+            parts.into_iter().enumerate().map(one).collect()
+        };
+        for (force, torque) in reactions {
             for i in 0..3 {
-                r[hub::VEL + i] += l1[i];
-                r[base + 4 + i] -= l1[i];
+                r[hub::VEL + i] += force[i];
             }
-            add(
-                r,
-                hub::RATE,
-                &constraint::anchor_torque(&tether.anchor, &att, &l1),
-            );
-            let c1 = vs + constraint::anchor_velocity(&tether.anchor, &att, &rate) - v1;
             for i in 0..3 {
-                r[nz + lo + i] = c1[i];
-            }
-            r[base + 7] += lam[lo + 3];
-            r[nz + lo + 3] = z[base + 7] + tether.drum.speed;
-            for i in 1..nn {
-                let b = base + 8 * i;
-                r[b + 7] += lam[lo + 3 + i];
-                r[nz + lo + 3 + i] = z[b + 7];
+                r[hub::RATE + i] += torque[i];
             }
         }
     }

@@ -1,0 +1,41 @@
+//! Threads change nothing: the per-tether residuals and the per-tether block factorisations
+//! and solves run in parallel, and their contributions to the hub are summed in tether order,
+//! so a run is bit-identical for every thread count.
+
+mod common;
+
+use common::case;
+use esail::sim::Simulation;
+
+/// Case E on a mesh fine enough for the parallel paths (4 x 130 elements), with short split
+/// lengths so that every drum element splits within the window.
+fn run(threads: usize) -> (Vec<f64>, f64, u64) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut c = case("E");
+        c.tether.initial_elements = 130;
+        c.deployment.element_length_m = 0.05;
+        let mut sim = Simulation::new(&c);
+        let mut splits = 0;
+        for _ in 0..70 {
+            sim.step().unwrap();
+            splits += sim.apply_splits();
+        }
+        (sim.z, sim.t, splits)
+    })
+}
+
+#[test]
+fn one_and_two_threads_give_the_same_bits() {
+    let (z1, t1, s1) = run(1);
+    let (z2, t2, s2) = run(2);
+    assert!(s1 >= 4, "every tether should split ({s1} splits)");
+    assert_eq!((s1, t1.to_bits()), (s2, t2.to_bits()));
+    assert_eq!(z1.len(), z2.len());
+    for (i, (a, b)) in z1.iter().zip(&z2).enumerate() {
+        assert_eq!(a.to_bits(), b.to_bits(), "state {i}: {a} vs {b}");
+    }
+}
