@@ -112,6 +112,9 @@ enum Mode {
     /// `Simulation::run` to `t_end_s` with a sink that writes nothing: splits, wrap checks and
     /// observations included, as in `esail run` less its output.
     Run { budget_s: f64 },
+    /// The set-up and the first step, timed together: model build, pre-stretched equilibrium,
+    /// symbolic analysis, first factorisation, cold-predictor Newton.
+    First,
 }
 
 struct Spec {
@@ -120,6 +123,8 @@ struct Spec {
     case: Case,
     reference: Option<f64>,
     mode: Mode,
+    /// Run in a pool of this many threads (`None`: the global pool, `--threads`).
+    threads: Option<usize>,
 }
 
 impl Spec {
@@ -191,6 +196,7 @@ fn plan(quick: bool) -> anyhow::Result<Vec<Spec>> {
             mode: Mode::Window {
                 budget_s: BUDGET_CASE_A_S,
             },
+            threads: None,
         });
     }
     let e_windows: &[f64] = if quick { &[5.0] } else { &[160.0, 750.0] };
@@ -203,6 +209,7 @@ fn plan(quick: bool) -> anyhow::Result<Vec<Spec>> {
             mode: Mode::Run {
                 budget_s: BUDGET_CASE_E_S,
             },
+            threads: None,
         });
     }
     let grid: Vec<(usize, usize)> = if quick {
@@ -238,7 +245,38 @@ fn plan(quick: bool) -> anyhow::Result<Vec<Spec>> {
             case: scaling_case(count, n)?,
             reference: None,
             mode,
+            threads: None,
         });
+    }
+    // The linear solvers and thread counts on the 100-tether sail.
+    let big = if quick { (16, 4) } else { (100, 32) };
+    for (solver, threads) in [("structured", 1), ("sparse", 1), ("structured", 2)] {
+        let mut case = scaling_case(big.0, big.1)?;
+        case.integrator.linear_solver = Some(solver.into());
+        specs.push(Spec {
+            group: "solver",
+            label: format!("{}x{} {solver} threads={threads}", big.0, big.1),
+            case,
+            reference: None,
+            mode,
+            threads: Some(threads),
+        });
+    }
+    // Set-up and first step of long tethers.
+    let long: &[usize] = if quick { &[100] } else { &[1000, 10_000] };
+    for &n in long {
+        for solver in ["structured", "sparse"] {
+            let mut case = scaling_case(4, n)?;
+            case.integrator.linear_solver = Some(solver.into());
+            specs.push(Spec {
+                group: "setup",
+                label: format!("4x{n} {solver}"),
+                case,
+                reference: None,
+                mode: Mode::First,
+                threads: Some(1),
+            });
+        }
     }
     for s in &specs {
         case::validate(&s.case)?;
@@ -257,7 +295,7 @@ pub fn run(
         .collect();
     if specs.is_empty() {
         anyhow::bail!(
-            "no benchmark point matches filter {:?} (groups: caseA, caseE, scaling)",
+            "no benchmark point matches filter {:?} (groups: caseA, caseE, scaling, solver, setup)",
             opts.filter.as_deref().unwrap_or("")
         );
     }
@@ -331,11 +369,37 @@ fn trim_heap() {
 fn trim_heap() {}
 
 fn measure(spec: &Spec) -> BenchPoint {
+    match spec.threads {
+        Some(n) => match rayon::ThreadPoolBuilder::new().num_threads(n).build() {
+            Ok(pool) => pool.install(|| measure_here(spec)),
+            Err(_) => measure_here(spec),
+        },
+        None => measure_here(spec),
+    }
+}
+
+fn measure_here(spec: &Spec) -> BenchPoint {
     trim_heap();
     let hwm_reset = std::fs::write("/proc/self/clear_refs", "5").is_ok();
     let rss_before = proc_status_kib("VmRSS");
+    let start = Instant::now();
     let mut sim = Simulation::new(&spec.case);
     let timed = match spec.mode {
+        Mode::First => {
+            let f0 = sim.integrator.factorizations();
+            let (newton, note) = match sim.step() {
+                Ok(it) => (it as f64, String::new()),
+                Err(e) => (0.0, short(format_args!("Newton failed: {e}"))),
+            };
+            Timed {
+                steps: 1,
+                simulated_s: sim.t,
+                wall_s: start.elapsed().as_secs_f64(),
+                newton,
+                factorizations: sim.integrator.factorizations() - f0,
+                note,
+            }
+        }
         Mode::Window { budget_s } => step_window(&mut sim, budget_s),
         Mode::Sample {
             warmup,
@@ -624,6 +688,44 @@ pub fn markdown(points: &[BenchPoint]) -> String {
                 num(p.steps_per_s, 0),
                 num(p.newton_iters_per_step, 2),
                 num(p.factorizations_per_step, 4),
+                p.note
+            );
+        }
+        s.push('\n');
+    }
+
+    for (g, title) in [
+        (
+            "solver",
+            "### solver: the 100-tether sail (100 x 32) by linear solver and thread count\n\n\
+             Sampled as the scaling points (a warm-up step, then >= 200 steps and >= 1 s).",
+        ),
+        (
+            "setup",
+            "### setup: build and first step of long tethers (4 tethers, pre-stretched)\n\n\
+             wall s = model build, initial equilibrium, symbolic analysis, first \
+             factorisation and the first step (cold predictor), on one thread.",
+        ),
+    ] {
+        if group(g).next().is_none() {
+            continue;
+        }
+        let _ = writeln!(
+            s,
+            "{title}\n\n| point | steps | wall s | steps/s | Newton it/step | \
+             factorisations/step | mem MiB | note |\n|---|---|---|---|---|---|---|---|"
+        );
+        for p in group(g) {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} |",
+                p.label,
+                p.steps,
+                num(p.wall_s, 3),
+                num(p.steps_per_s, 0),
+                num(p.newton_iters_per_step, 2),
+                num(p.factorizations_per_step, 4),
+                mem(p),
                 p.note
             );
         }
