@@ -137,6 +137,26 @@ fn vtk_snapshots_read_back_to_the_hub_frame_geometry() {
     assert_eq!(time, vec![2.0]);
     let p = numbers(&last, "material_coordinate_m");
     assert_eq!(p.len(), n_nodes);
+    // The remote units are vertices: the last node of each tether.
+    let tethers = sim.model.tethers.len();
+    assert!(last.contains(&format!("NumberOfVerts=\"{tethers}\"")));
+    let verts = &last[last.find("<Verts>").unwrap()..];
+    let tips: Vec<f64> = numbers(verts, "connectivity");
+    let mut end = 0;
+    for (j, t) in sim.model.tethers.iter().enumerate() {
+        end += t.nodes();
+        assert_eq!(tips[j], (end - 1) as f64);
+    }
+    // The hub is a second piece: two rim circles at the hub radius and three axes.
+    let hub = &last[last.rfind("<Piece").unwrap()..];
+    assert!(hub.contains("NumberOfLines=\"5\""), "{hub}");
+    let xyz = points(hub);
+    let (r, h) = (c.hub.radius_m, c.hub.height_m);
+    let rim = 3 * 2 * 33;
+    for q in xyz[..rim].chunks(3) {
+        assert!((q[0].hypot(q[1]) - r).abs() < 1e-12 && (q[2].abs() - 0.5 * h).abs() < 1e-12);
+    }
+    assert_eq!(xyz.len(), rim + 3 * 6);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -59,6 +59,34 @@ pub fn nodes(model: &Model, z: &[f64], hub_frame: bool) -> Vec<NodeOut> {
     out
 }
 
+/// Points per hub rim circle in the VTK snapshots.
+const RIM_POINTS: usize = 32;
+
+/// The hub drawn as polylines: its two rim circles (radius, at +-height/2) and its body axes
+/// from the centre (x and y to the rim, z to the top), in the hub frame (`hub_frame`) or the
+/// Encke frame.
+pub fn hub_outline(model: &Model, z: &[f64], hub_frame: bool) -> Vec<Vec<Vector3<f64>>> {
+    let (r, h) = (model.hub.radius, model.hub.height);
+    let tb2g = attitude(&v3(&z[hub::ATT..]));
+    let xs = v3(&z[hub::POS..]);
+    let place = |p: Vector3<f64>| if hub_frame { p } else { xs + tb2g * p };
+    let mut lines: Vec<Vec<Vector3<f64>>> = [-0.5 * h, 0.5 * h]
+        .iter()
+        .map(|&zc| {
+            (0..=RIM_POINTS)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * k as f64 / RIM_POINTS as f64;
+                    place(Vector3::new(r * a.cos(), r * a.sin(), zc))
+                })
+                .collect()
+        })
+        .collect();
+    for axis in [Vector3::x() * r, Vector3::y() * r, Vector3::z() * (0.5 * h)] {
+        lines.push(vec![place(Vector3::zeros()), place(axis)]);
+    }
+    lines
+}
+
 pub const CSV_HEADER: &str = "t_s,tether,node,x_m,y_m,z_m,p_m,tension_n";
 
 /// `geometry.csv` rows of one snapshot (hub frame), newline-terminated.
@@ -74,9 +102,11 @@ pub fn csv_rows(t: f64, nodes: &[NodeOut]) -> String {
     s
 }
 
-/// A VTK XML PolyData file: each tether a polyline; point data tension and material
-/// coordinate; field data TIME.
-pub fn vtp(t: f64, nodes: &[NodeOut]) -> String {
+/// A VTK XML PolyData file. Piece 1: each tether a polyline, each remote unit (the last node
+/// of its tether) also a vertex; point data tension, material coordinate and tether number.
+/// Piece 2: the hub outline ([`hub_outline`]), with the same arrays (zero, tether 0). Field
+/// data TIME.
+pub fn vtp(t: f64, nodes: &[NodeOut], hub: &[Vec<Vector3<f64>>]) -> String {
     let mut s = String::new();
     let tethers = nodes.iter().map(|n| n.tether).max().unwrap_or(0);
     let _ = writeln!(s, r#"<?xml version="1.0"?>"#);
@@ -89,10 +119,15 @@ pub fn vtp(t: f64, nodes: &[NodeOut]) -> String {
         s,
         r#"<FieldData><DataArray type="Float64" Name="TIME" NumberOfTuples="1" format="ascii">{t}</DataArray></FieldData>"#
     );
+    // The remote units: the last node of each tether.
+    let tips: Vec<usize> = (0..nodes.len())
+        .filter(|&i| nodes.get(i + 1).is_none_or(|m| m.tether != nodes[i].tether))
+        .collect();
     let _ = writeln!(
         s,
-        r#"<Piece NumberOfPoints="{}" NumberOfLines="{tethers}">"#,
-        nodes.len()
+        r#"<Piece NumberOfPoints="{}" NumberOfVerts="{}" NumberOfLines="{tethers}">"#,
+        nodes.len(),
+        tips.len()
     );
     let _ = writeln!(s, r#"<PointData Scalars="tension_n">"#);
     let _ = write!(
@@ -129,6 +164,21 @@ pub fn vtp(t: f64, nodes: &[NodeOut]) -> String {
     let _ = writeln!(s, "</DataArray></Points>");
     let _ = write!(
         s,
+        r#"<Verts><DataArray type="Int32" Name="connectivity" format="ascii">"#
+    );
+    for i in &tips {
+        let _ = write!(s, " {i}");
+    }
+    let _ = write!(
+        s,
+        r#"</DataArray><DataArray type="Int32" Name="offsets" format="ascii">"#
+    );
+    for k in 1..=tips.len() {
+        let _ = write!(s, " {k}");
+    }
+    let _ = writeln!(s, "</DataArray></Verts>");
+    let _ = write!(
+        s,
         r#"<Lines><DataArray type="Int32" Name="connectivity" format="ascii">"#
     );
     for i in 0..nodes.len() {
@@ -144,8 +194,58 @@ pub fn vtp(t: f64, nodes: &[NodeOut]) -> String {
             let _ = write!(s, " {}", i + 1);
         }
     }
-    let _ = writeln!(s, "</DataArray></Lines>\n</Piece>\n</PolyData>\n</VTKFile>");
+    let _ = writeln!(s, "</DataArray></Lines>\n</Piece>");
+    hub_piece(&mut s, hub);
+    let _ = writeln!(s, "</PolyData>\n</VTKFile>");
     s
+}
+
+/// The hub outline as a second piece of polylines.
+fn hub_piece(s: &mut String, lines: &[Vec<Vector3<f64>>]) {
+    let n: usize = lines.iter().map(Vec::len).sum();
+    let _ = writeln!(
+        s,
+        r#"<Piece NumberOfPoints="{n}" NumberOfLines="{}">"#,
+        lines.len()
+    );
+    let _ = writeln!(s, r#"<PointData Scalars="tension_n">"#);
+    for (ty, name, zero) in [
+        ("Float64", "tension_n", "0e0"),
+        ("Float64", "material_coordinate_m", "0"),
+        ("Int32", "tether", "0"),
+    ] {
+        let _ = write!(s, r#"<DataArray type="{ty}" Name="{name}" format="ascii">"#);
+        for _ in 0..n {
+            let _ = write!(s, " {zero}");
+        }
+        let _ = writeln!(s, "</DataArray>");
+    }
+    let _ = writeln!(s, "</PointData>");
+    let _ = write!(
+        s,
+        r#"<Points><DataArray type="Float64" NumberOfComponents="3" format="ascii">"#
+    );
+    for p in lines.iter().flatten() {
+        let _ = write!(s, " {:e} {:e} {:e}", p.x, p.y, p.z);
+    }
+    let _ = writeln!(s, "</DataArray></Points>");
+    let _ = write!(
+        s,
+        r#"<Lines><DataArray type="Int32" Name="connectivity" format="ascii">"#
+    );
+    for i in 0..n {
+        let _ = write!(s, " {i}");
+    }
+    let _ = write!(
+        s,
+        r#"</DataArray><DataArray type="Int32" Name="offsets" format="ascii">"#
+    );
+    let mut end = 0;
+    for l in lines {
+        end += l.len();
+        let _ = write!(s, " {end}");
+    }
+    let _ = writeln!(s, "</DataArray></Lines>\n</Piece>");
 }
 
 /// The `.pvd` collection of snapshots `(time, file name relative to the collection)`.
@@ -166,11 +266,12 @@ pub fn write_vtk(
     index: usize,
     t: f64,
     nodes: &[NodeOut],
+    hub: &[Vec<Vector3<f64>>],
     entries: &mut Vec<(f64, String)>,
 ) -> std::io::Result<()> {
     std::fs::create_dir_all(dir.join("vtk"))?;
     let name = format!("vtk/geometry_{index:06}.vtp");
-    super::atomic_write(&dir.join(&name), vtp(t, nodes).as_bytes())?;
+    super::atomic_write(&dir.join(&name), vtp(t, nodes, hub).as_bytes())?;
     entries.push((t, name));
     super::atomic_write(&dir.join("geometry.pvd"), pvd(entries).as_bytes())
 }

@@ -576,8 +576,16 @@ impl RunDir {
                 &other
             };
             let index = self.state.vtk_entries.len();
-            geometry::write_vtk(&self.dir, index, sim.t, n, &mut self.state.vtk_entries)
-                .with_context(|| format!("writing VTK snapshots in {}", self.dir.display()))?;
+            let hub = geometry::hub_outline(&sim.model, &sim.z, hub_frame);
+            geometry::write_vtk(
+                &self.dir,
+                index,
+                sim.t,
+                n,
+                &hub,
+                &mut self.state.vtk_entries,
+            )
+            .with_context(|| format!("writing VTK snapshots in {}", self.dir.display()))?;
         }
         Ok(())
     }
