@@ -167,7 +167,8 @@ fn a_live_lock_is_refused_naming_its_pid_and_a_stale_one_is_taken_over() {
 /// written, the exit code is 128 + the signal, and resume reproduces the uninterrupted run.
 fn interrupted_run_resumes_bit_identically(signal: i32, code: i32) {
     let root = temp(&format!("signal{signal}"));
-    let t_end = 4.0;
+    // Long enough that the signal lands mid-run even on a loaded machine.
+    let t_end = 8.0;
     let mut args = short_a(t_end);
     args.extend(["--out", "cut"].map(String::from));
     let child = Command::new(env!("CARGO_BIN_EXE_esail"))
