@@ -2,6 +2,7 @@
 //! between steps (jams, splits, wraps) and hands observations to the output sinks.
 
 use crate::case::Case;
+use crate::integrate::adaptive::{self, Controller};
 use crate::integrate::gauss_legendre::GaussLegendre;
 use crate::integrate::gauss_legendre::IntegratorState;
 use crate::integrate::linear::SolverKind;
@@ -17,6 +18,9 @@ use serde::{Deserialize, Serialize};
 pub struct Window {
     pub newton_iters_max: usize,
     pub residual_max: f64,
+    /// Size of the last step (s).
+    #[serde(default)]
+    pub dt: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -61,6 +65,14 @@ pub struct Outcome {
     pub splits: u64,
     /// Half steps taken where a full step's Newton failed.
     pub substeps: u64,
+    /// Adaptive steps rejected and redone (error too large, Newton failure, slack change).
+    #[serde(default)]
+    pub rejected: u64,
+    /// Smallest and largest accepted step (s); 0 before the first step.
+    #[serde(default)]
+    pub dt_min: f64,
+    #[serde(default)]
+    pub dt_max: f64,
     pub wrap: Option<Wrap>,
     pub message: String,
     /// Newton's residuals in the step that failed (the message shows only the last few).
@@ -112,6 +124,53 @@ pub struct SimState {
     pub tethers: Vec<TetherState>,
     pub integrator: IntegratorState,
     pub run: RunState,
+    /// The adaptive step controller (absent for fixed steps).
+    #[serde(default)]
+    pub control: Option<Controller>,
+}
+
+/// Why a step could not be taken; the run ends `failed` with this as its message.
+#[derive(Debug, thiserror::Error)]
+pub enum StepError {
+    #[error("step {step} from t = {t:.6} s (dt = {dt} s, halved {MAX_HALVINGS} times): {source}")]
+    Halved {
+        step: u64,
+        t: f64,
+        dt: f64,
+        source: newton::Failure,
+    },
+    #[error(
+        "adaptive step {step} from t = {t:.6} s: the step needed ({h:e} s) is below \
+         integrator.dt_min_s = {dt_min} s ({rejected} rejections in a row; last: {why})"
+    )]
+    BelowMinimum {
+        step: u64,
+        t: f64,
+        h: f64,
+        dt_min: f64,
+        rejected: u64,
+        why: String,
+    },
+}
+
+impl StepError {
+    /// The failing Newton solve's residual history (empty when no solve failed last).
+    pub fn history(&self) -> &[f64] {
+        match self {
+            StepError::Halved { source, .. } => source.history(),
+            StepError::BelowMinimum { .. } => &[],
+        }
+    }
+}
+
+/// Settings and controller of adaptive stepping.
+#[derive(Debug, Clone, Copy)]
+struct Adaptive {
+    rtol: f64,
+    atol: f64,
+    dt_min: f64,
+    dt_max: f64,
+    control: Controller,
 }
 
 /// How many times a failing step may be halved before the run fails.
@@ -133,6 +192,11 @@ pub struct Simulation {
     pub run: RunState,
     /// State and predictor memory saved before a watched step, per halving level.
     saved: Vec<(Vec<f64>, crate::integrate::gauss_legendre::History)>,
+    adaptive: Option<Adaptive>,
+    /// The full step's result while an adaptive step checks it against two half steps.
+    coarse: Vec<f64>,
+    /// Error weights' reference magnitudes ([`Model::error_scales`]).
+    scales: Vec<f64>,
 }
 
 impl Simulation {
@@ -168,6 +232,18 @@ impl Simulation {
             seg_steps: 0,
             seg_start: 0.0,
             saved: Vec::new(),
+            adaptive: case.integrator.adaptive().then(|| {
+                let i = &case.integrator;
+                Adaptive {
+                    rtol: i.rtol,
+                    atol: i.atol,
+                    dt_min: i.dt_min_s,
+                    dt_max: i.dt_max_s,
+                    control: Controller::new(i.dt_s.clamp(i.dt_min_s, i.dt_max_s)),
+                }
+            }),
+            coarse: Vec::new(),
+            scales: Vec::new(),
             run: RunState {
                 outcome: Outcome {
                     status: Status::Completed,
@@ -180,6 +256,9 @@ impl Simulation {
                     factorizations: 0,
                     splits: 0,
                     substeps: 0,
+                    rejected: 0,
+                    dt_min: 0.0,
+                    dt_max: 0.0,
                     wrap: None,
                     message: String::new(),
                     residual_history: Vec::new(),
@@ -212,6 +291,7 @@ impl Simulation {
                 .collect(),
             integrator: self.integrator.state(),
             run: self.run.clone(),
+            control: self.adaptive.map(|a| a.control),
         }
     }
 
@@ -241,6 +321,9 @@ impl Simulation {
         sim.seg_steps = st.seg_steps;
         sim.seg_start = st.seg_start;
         sim.run = st.run;
+        if let (Some(a), Some(c)) = (sim.adaptive.as_mut(), st.control) {
+            a.control = c;
+        }
         sim.integrator.restore(&sim.model, st.integrator)?;
         Ok(sim)
     }
@@ -276,8 +359,169 @@ impl Simulation {
             .min_by(f64::total_cmp)
     }
 
-    /// One step, shortened to end exactly on an event or on the end time.
-    pub fn step(&mut self) -> Result<usize, newton::Failure> {
+    /// One step: fixed (shortened to end exactly on an event or on the end time) or adaptive.
+    /// Returns the Newton iterations it took.
+    pub fn step(&mut self) -> Result<usize, StepError> {
+        if self.adaptive.is_some() {
+            return self.adaptive_step();
+        }
+        let h = self.fixed_step_size();
+        let t = self.t;
+        let iterations = self.fixed_step().map_err(|source| StepError::Halved {
+            step: self.steps + 1,
+            t,
+            dt: self.dt,
+            source,
+        })?;
+        self.record_step(h);
+        Ok(iterations)
+    }
+
+    fn fixed_step_size(&self) -> f64 {
+        let mut t_next = self.seg_start + (self.seg_steps + 1) as f64 * self.dt;
+        for limit in self
+            .next_event()
+            .into_iter()
+            .chain(std::iter::once(self.t_end))
+        {
+            if t_next >= limit - 1e-9 * self.dt {
+                t_next = limit;
+            }
+        }
+        t_next - self.t
+    }
+
+    fn record_step(&mut self, h: f64) {
+        let out = &mut self.run.outcome;
+        out.dt_min = if out.dt_min == 0.0 {
+            h
+        } else {
+            out.dt_min.min(h)
+        };
+        out.dt_max = out.dt_max.max(h);
+        self.run.window.dt = h;
+    }
+
+    /// The next time a step must end on: a jam, an output row, the end time.
+    fn next_landing(&self) -> f64 {
+        let row = self.run.next_row as f64 * self.interval;
+        self.next_event()
+            .into_iter()
+            .chain([self.t_end, row])
+            .filter(|&x| x > self.t)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// One adaptive step: a full step and two half steps from the same state; the half steps
+    /// are kept if the error estimate from their difference is within the tolerances, else
+    /// the step is redone smaller (also after a Newton failure, or when an element whose axial
+    /// vibration the half step does not resolve changed between slack and taut: then the step
+    /// goes straight to one that resolves it). Ends exactly on output times, jams and the end.
+    fn adaptive_step(&mut self) -> Result<usize, StepError> {
+        let mut ad = self.adaptive.expect("adaptive stepping");
+        let target = self.next_landing();
+        let t0 = self.t;
+        let mut iterations = 0;
+        let mut rejected_here = 0u64;
+        let mut why = String::new();
+        if self.saved.is_empty() {
+            self.saved.resize_with(1, Default::default);
+        }
+        loop {
+            let wanted = ad.control.h.min(ad.dt_max);
+            if wanted < ad.dt_min {
+                self.adaptive = Some(ad);
+                return Err(StepError::BelowMinimum {
+                    step: self.steps + 1,
+                    t: t0,
+                    h: wanted,
+                    dt_min: ad.dt_min,
+                    rejected: rejected_here,
+                    why,
+                });
+            }
+            let remaining = target - t0;
+            let (h, lands) = if wanted >= remaining * (1.0 - 1e-12) {
+                (remaining, true)
+            } else if wanted > 0.5 * remaining {
+                // Two even steps rather than one and a sliver.
+                (0.5 * remaining, false)
+            } else {
+                (wanted, false)
+            };
+            self.saved[0].0.clone_from(&self.z);
+            self.integrator.save_history(&mut self.saved[0].1);
+            let half = 0.5 * h;
+            let mut result = self.integrator.step(&self.model, t0, h, &mut self.z);
+            if let Ok(rep) = &result {
+                iterations += rep.newton.iterations;
+                self.coarse.clone_from(&self.z);
+                self.z.clone_from(&self.saved[0].0);
+                self.integrator.restore_history(&self.saved[0].1);
+                result = self.integrator.step(&self.model, t0, half, &mut self.z);
+                if let Ok(rep) = &result {
+                    iterations += rep.newton.iterations;
+                    result = self
+                        .integrator
+                        .step(&self.model, t0 + half, half, &mut self.z);
+                    if let Ok(rep) = &result {
+                        iterations += rep.newton.iterations;
+                    }
+                }
+            }
+            let verdict = match result {
+                Err(e) => Err((0.25 * h, format!("Newton failed: {e}"))),
+                Ok(_) => {
+                    self.model.error_scales(&self.saved[0].0, &mut self.scales);
+                    let (z0, zc) = (&self.saved[0].0, &self.coarse);
+                    let err = adaptive::error_norm(z0, zc, &self.z, &self.scales, ad.rtol, ad.atol);
+                    if self
+                        .model
+                        .unresolved_slack_change(&self.saved[0].0, &self.z, half)
+                    {
+                        let w = self.model.fastest_axial_frequency(&self.z);
+                        Err((
+                            (0.5 * h).min(1.8 / w),
+                            "an unresolved slack/taut change".into(),
+                        ))
+                    } else if err.is_nan() || err > 1.0 {
+                        let mut c = ad.control;
+                        c.reject(h, err);
+                        Err((c.h, format!("error estimate {err:.3e} > 1")))
+                    } else {
+                        Ok(err)
+                    }
+                }
+            };
+            match verdict {
+                Ok(err) => {
+                    let proposal = ad.control.h;
+                    ad.control.accept(h, err);
+                    if h < proposal {
+                        // Shortened to land on a time: that says nothing against the proposal.
+                        ad.control.h = ad.control.h.max(proposal);
+                    }
+                    self.adaptive = Some(ad);
+                    self.steps += 1;
+                    self.t = if lands { target } else { t0 + h };
+                    self.record_step(h);
+                    self.apply_events();
+                    return Ok(iterations);
+                }
+                Err((next, reason)) => {
+                    self.z.clone_from(&self.saved[0].0);
+                    self.integrator.restore_history(&self.saved[0].1);
+                    ad.control.h = next;
+                    self.run.outcome.rejected += 1;
+                    rejected_here += 1;
+                    why = reason;
+                }
+            }
+        }
+    }
+
+    /// One fixed step, shortened to end exactly on an event or on the end time.
+    fn fixed_step(&mut self) -> Result<usize, newton::Failure> {
         let mut t_next = self.seg_start + (self.seg_steps + 1) as f64 * self.dt;
         let mut cut = false;
         for limit in self
@@ -441,17 +685,14 @@ impl Simulation {
                 Err(e) => {
                     self.run.outcome.status = Status::Failed;
                     self.run.outcome.residual_history = e.history().to_vec();
-                    self.run.outcome.message = format!(
-                        "step {} from t = {:.6} s (dt = {} s, halved {MAX_HALVINGS} times): {e}",
-                        self.steps + 1,
-                        self.t,
-                        self.dt
-                    );
+                    self.run.outcome.message = e.to_string();
                     break;
                 }
             }
             if let Some(mut obs) = first.take() {
-                let lam = self.multipliers_at_fraction(0.0);
+                // An adaptive step ends with its second half step: t = 0 is one half back.
+                let start = if self.adaptive.is_some() { -1.0 } else { 0.0 };
+                let lam = self.multipliers_at_fraction(start);
                 for (j, t) in obs.tethers.iter_mut().enumerate() {
                     let lo = self.model.layout.lam_off[j];
                     t.drum_force = lam.get(lo + 3).copied().unwrap_or(f64::NAN);

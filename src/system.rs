@@ -212,6 +212,32 @@ impl Model {
         })
     }
 
+    /// Reference magnitude of every state for the adaptive step's error weights: the largest
+    /// magnitude among the states of its kind (hub position, velocity, angles, rates; per
+    /// tether the node positions, material coordinates, velocities, material rates). So a
+    /// node's velocity is weighed against the tether's fastest node, not against its own
+    /// (possibly tiny) value: `rtol` is relative to the size of each kind of state.
+    pub fn error_scales(&self, z: &[f64], out: &mut Vec<f64>) {
+        out.clear();
+        out.resize(z.len(), 0.0);
+        let amax = |it: &mut dyn Iterator<Item = usize>| it.map(|i| z[i].abs()).fold(0.0, f64::max);
+        for g in 0..4 {
+            let idx = || 3 * g..3 * g + 3;
+            let m = amax(&mut idx());
+            idx().for_each(|i| out[i] = m);
+        }
+        for (j, t) in self.tethers.iter().enumerate() {
+            let base = self.node(j, 0);
+            let nn = t.nodes();
+            for (off, width) in [(0, 3), (3, 1), (4, 3), (7, 1)] {
+                let idx =
+                    || (0..nn).flat_map(move |i| (0..width).map(move |c| base + 8 * i + off + c));
+                let m = amax(&mut idx());
+                idx().for_each(|i| out[i] = m);
+            }
+        }
+    }
+
     /// Hub mass after the tether paid out so far (paper Eq. 18).
     pub fn hub_mass(&self, t: f64) -> f64 {
         self.hub.mass

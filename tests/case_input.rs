@@ -245,8 +245,8 @@ fn key_schema_matches_the_structs() {
     let text = to_toml(&c);
     let keys_written = text.lines().filter(|l| l.contains(" = ")).count();
     // 2 top level + hub 3 + orbit 3 + spin 4 + tether 12 + deployment 4 + thrust 1
-    // + integrator 4 + output 3 + jam 2.
-    assert_eq!(keys_written, 38, "\n{text}");
+    // + integrator 9 + output 3 + jam 2.
+    assert_eq!(keys_written, 43, "\n{text}");
     // Serde and the key schema agree on what may be left out.
     let lines: Vec<&str> = text.lines().collect();
     for (i, line) in lines.iter().enumerate() {
@@ -268,6 +268,11 @@ fn key_schema_matches_the_structs() {
             "initial_elements",
             "prestretch",
             "axial_damping",
+            "step",
+            "rtol",
+            "atol",
+            "dt_min_s",
+            "dt_max_s",
             "checkpoint_interval_s",
             "vtk_interval_s",
         ];
@@ -692,6 +697,17 @@ fn each_rule_rejects_a_bad_value_naming_the_field() {
             "tether.initial_elements",
         ),
         ("A", &["tether.axial_damping=nan"], "tether.axial_damping"),
+        ("A", &["integrator.step=\"rk4\""], "integrator.step"),
+        ("A", &["integrator.rtol=0"], "integrator.rtol"),
+        ("A", &["integrator.rtol=inf"], "integrator.rtol"),
+        ("A", &["integrator.atol=-1e-9"], "integrator.atol"),
+        ("A", &["integrator.atol=nan"], "integrator.atol"),
+        ("A", &["integrator.dt_min_s=0"], "integrator.dt_min_s"),
+        (
+            "A",
+            &["integrator.dt_min_s=2", "integrator.dt_max_s=1"],
+            "integrator.dt_min_s",
+        ),
         (
             "A",
             &["tether.initial_elements=10001"],
@@ -949,6 +965,10 @@ const NUMERIC_KEYS: &[&str] = &[
     "integrator.t_end_s",
     "integrator.tolerance",
     "integrator.max_iterations",
+    "integrator.rtol",
+    "integrator.atol",
+    "integrator.dt_min_s",
+    "integrator.dt_max_s",
     "output.interval_s",
     "output.checkpoint_interval_s",
     "output.vtk_interval_s",

@@ -35,8 +35,20 @@ impl Sink for Dies {
 
 #[test]
 fn a_resumed_run_is_bit_identical_to_an_uninterrupted_one() {
+    resumed_run_is_bit_identical(false);
+}
+
+#[test]
+fn a_resumed_adaptive_run_is_bit_identical_to_an_uninterrupted_one() {
+    resumed_run_is_bit_identical(true);
+}
+
+fn resumed_run_is_bit_identical(adaptive: bool) {
     // Deploying with splits (the mesh changes between checkpoint and end) and a jam.
     let mut c = case("J");
+    if adaptive {
+        c.integrator.step = "adaptive".into();
+    }
     c.deployment.element_length_m = 5.0;
     c.jams[0].time_s = 3.3;
     c.integrator.dt_s = 1e-3;
@@ -46,14 +58,15 @@ fn a_resumed_run_is_bit_identical_to_an_uninterrupted_one() {
     c.output.geometry_interval_s = Some(1.0);
     c.output.vtk_interval_s = Some(2.0);
 
-    let whole = temp("whole");
+    let tag = if adaptive { "-adaptive" } else { "" };
+    let whole = temp(&format!("whole{tag}"));
     let mut sink = RunDir::create(&whole, &c, true).unwrap();
     let mut sim = Simulation::new(&c);
     sink.start(&sim).unwrap();
     let o1 = sim.run(&mut sink).unwrap();
     sink.finish(&o1).unwrap();
 
-    let part = temp("part");
+    let part = temp(&format!("part{tag}"));
     let mut sink = Dies {
         inner: RunDir::create(&part, &c, true).unwrap(),
         kill_at: 5.5,
@@ -68,6 +81,11 @@ fn a_resumed_run_is_bit_identical_to_an_uninterrupted_one() {
     sink.finish(&o3).unwrap();
 
     assert!(o1.splits > 0);
+    if adaptive {
+        // The steps really were adaptive: longer than dt_s somewhere.
+        assert!(o1.dt_max > c.integrator.dt_s, "dt_max {}", o1.dt_max);
+        assert_eq!(o1.rejected, o3.rejected);
+    }
     assert_eq!(sim.z, sim3.z, "final states differ");
     assert_eq!(o1.steps, o3.steps);
     assert_eq!(o1.newton_iters_total, o3.newton_iters_total);
@@ -184,6 +202,36 @@ fn a_numerical_failure_is_reported_and_leaves_valid_outputs() {
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(json["status"], "failed");
+    let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 2, "header and the t = 0 row");
+    assert_eq!(lines[0].split(',').count(), lines[1].split(',').count());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn an_adaptive_step_below_dt_min_fails_and_leaves_valid_outputs() {
+    // Newton cannot converge: each rejection shrinks the step by 4, below dt_min_s at once.
+    let mut c = case("A");
+    c.integrator.step = "adaptive".into();
+    c.integrator.tolerance = 1e-300;
+    c.integrator.max_iterations = 2;
+    c.integrator.dt_min_s = 1e-4;
+    c.integrator.t_end_s = 1.0;
+    let dir = temp("fail-adaptive");
+    let mut sink = RunDir::create(&dir, &c, true).unwrap();
+    let mut sim = Simulation::new(&c);
+    let out = sim.run(&mut sink).unwrap();
+    let summary = sink.finish(&out).unwrap();
+    assert!(summary.failed());
+    for needle in ["t = 0", "dt_min_s", "Newton failed"] {
+        assert!(
+            summary.message.contains(needle),
+            "message lacks {needle:?}: {}",
+            summary.message
+        );
+    }
+    assert!(summary.rejected_steps >= 1);
     let csv = std::fs::read_to_string(dir.join("timeseries.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 2, "header and the t = 0 row");

@@ -254,6 +254,11 @@ const INTEGRATOR: &[Key] = &[
     req("tolerance", Kind::Float).range(AtLeast(MIN_TOLERANCE)).means("Newton converged when |g| / n <= tolerance (mixed SI units)"),
     req("max_iterations", Kind::UInt).range(AtLeast(1.0)).means("Newton iterations allowed per step before it is halved"),
     opt("linear_solver", Kind::Str).range(Range::OneOf(&["structured", "sparse"])).default("\"structured\"").means("LU of the Newton matrix: per-tether blocks and a hub Schur complement, or one general sparse LU"),
+    opt("step", Kind::Str).range(Range::OneOf(&["fixed", "adaptive"])).default("\"fixed\"").means("fixed: constant dt_s (the paper's method); adaptive: step doubling error control from dt_s"),
+    opt("rtol", Kind::Float).range(Positive).default("1e-6").means("adaptive: relative tolerance of the local error (of each kind of state's largest magnitude)"),
+    opt("atol", Kind::Float).range(Positive).default("1e-8").means("adaptive: absolute tolerance of the local error (SI units of each state)"),
+    opt("dt_min_s", Kind::Float).unit("s").range(Positive).default("1e-9").means("adaptive: smallest step, at most dt_max_s; needing less fails the run"),
+    opt("dt_max_s", Kind::Float).unit("s").range(Positive).default("10.0").means("adaptive: largest step"),
 ];
 
 const OUTPUT: &[Key] = &[

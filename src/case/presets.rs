@@ -3,7 +3,7 @@
 //! Case A is the base; B-J change only the deployment speed, the thrust, whether elements
 //! split, and (J) a jam of tether 1 at 100 s.
 
-use super::{Case, Deployment, Hub, Integrator, Jam, Orbit, Output, Spin, Tether, Thrust};
+use super::{Case, Deployment, Hub, Integrator, Jam, Orbit, Output, Spin, Tether, Thrust, schema};
 
 /// The names of the built-in cases, in order.
 pub(crate) const NAMES: &[&str] = &["A", "B", "C", "D", "E", "F", "G", "H", "I", "J"];
@@ -87,6 +87,11 @@ fn case_a() -> Case {
             tolerance: 1.0e-10,
             max_iterations: 100,
             linear_solver: None,
+            step: schema::fixed(),
+            rtol: schema::default_rtol(),
+            atol: schema::default_atol(),
+            dt_min_s: schema::default_dt_min(),
+            dt_max_s: schema::default_dt_max(),
         },
         output: Output {
             interval_s: 0.5,

@@ -152,6 +152,48 @@ pub struct Integrator {
     /// the hub, the default) or `"sparse"` (one general sparse LU).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub linear_solver: Option<String>,
+    /// `"fixed"`: constant `dt_s` (the paper's method, the default); `"adaptive"`: steps set
+    /// by a local error estimate (step doubling), starting from `dt_s`.
+    #[serde(default = "fixed")]
+    pub step: String,
+    /// Adaptive: relative tolerance of the local error per step.
+    #[serde(default = "default_rtol")]
+    pub rtol: f64,
+    /// Adaptive: absolute tolerance of the local error per step (SI units of each state).
+    #[serde(default = "default_atol")]
+    pub atol: f64,
+    /// Adaptive: smallest step (s); a step that would need less ends the run `failed`.
+    #[serde(default = "default_dt_min")]
+    pub dt_min_s: f64,
+    /// Adaptive: largest step (s).
+    #[serde(default = "default_dt_max")]
+    pub dt_max_s: f64,
+}
+
+impl Integrator {
+    pub fn adaptive(&self) -> bool {
+        self.step == "adaptive"
+    }
+}
+
+pub(crate) fn fixed() -> String {
+    "fixed".into()
+}
+
+pub(crate) fn default_rtol() -> f64 {
+    1e-6
+}
+
+pub(crate) fn default_atol() -> f64 {
+    1e-8
+}
+
+pub(crate) fn default_dt_min() -> f64 {
+    1e-9
+}
+
+pub(crate) fn default_dt_max() -> f64 {
+    10.0
 }
 
 /// What is written, and how often (simulated seconds).

@@ -46,6 +46,16 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
         );
     }
 
+    if int.dt_min_s > int.dt_max_s {
+        return invalid(
+            "integrator.dt_min_s",
+            format!(
+                "must be <= integrator.dt_max_s = {} s, found {}",
+                int.dt_max_s, int.dt_min_s
+            ),
+        );
+    }
+
     let out = &case.output;
     for (field, every) in [
         ("output.interval_s", Some(out.interval_s)),

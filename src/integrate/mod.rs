@@ -2,6 +2,7 @@
 //! its stage equations, and the sparse linear solver. Nothing here knows tether physics: the
 //! model is seen only through [`Dae`].
 
+pub mod adaptive;
 pub mod gauss_legendre;
 pub mod linear;
 pub mod newton;

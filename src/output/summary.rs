@@ -24,6 +24,11 @@ pub struct Summary {
     pub factorizations: u64,
     pub splits: u64,
     pub substeps: u64,
+    /// Adaptive steps rejected and redone.
+    pub rejected_steps: u64,
+    /// Smallest and largest accepted step (s).
+    pub dt_min_s: f64,
+    pub dt_max_s: f64,
     pub wall_s: f64,
     pub steps_per_s: f64,
     pub wrap: Option<WrapJson>,
@@ -51,6 +56,9 @@ impl Summary {
             factorizations: o.factorizations,
             splits: o.splits,
             substeps: o.substeps,
+            rejected_steps: o.rejected,
+            dt_min_s: o.dt_min,
+            dt_max_s: o.dt_max,
             wall_s,
             steps_per_s: if wall_s > 0.0 {
                 o.steps as f64 / wall_s

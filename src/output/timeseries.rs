@@ -45,6 +45,7 @@ pub fn header(tethers: usize) -> String {
         "angular_momentum_x_kgm2ps",
         "angular_momentum_y_kgm2ps",
         "angular_momentum_z_kgm2ps",
+        "dt_s",
     ] {
         cols.push(name.to_string());
     }
@@ -76,7 +77,7 @@ pub fn line(obs: &Observation, win: &Window) -> String {
     let l = obs.angular_momentum;
     let _ = write!(
         s,
-        ",{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+        ",{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
         win.newton_iters_max,
         win.residual_max,
         obs.constraint_residual(),
@@ -85,7 +86,8 @@ pub fn line(obs: &Observation, win: &Window) -> String {
         obs.energy,
         l.x,
         l.y,
-        l.z
+        l.z,
+        win.dt
     );
     s
 }
