@@ -334,6 +334,9 @@ fn run(
     };
     // Everything about the input is checked before anything is written.
     let case = case::resolve(source, sets).map_err(|e| Fail::Input(e.to_string()))?;
+    for w in case::warnings(&case) {
+        eprintln!("warning: {w}");
+    }
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(stem.as_ref().unwrap_or(&case.name)));
     esail::interrupt::watch().map_err(|e| Fail::Io(format!("installing signal handlers: {e}")))?;
     let (mut sink, mut sim) = api::start_dir(&case, &dir, quiet, force)?;

@@ -22,6 +22,8 @@ pub struct TetherObs {
     pub ru_spin: f64,
     /// `lambda_2`, the force the drum holds (paper's sign).
     pub drum_force: f64,
+    /// Thrust applied to the remote unit over the last step (N, along `+y'`).
+    pub thrust: f64,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -32,8 +34,13 @@ pub struct Observation {
     /// Euler angles roll, pitch, yaw (rad, yaw unwrapped).
     pub euler: Vector3<f64>,
     pub tethers: Vec<TetherObs>,
-    /// Kinetic + elastic strain energy (J).
+    /// Kinetic + elastic strain energy, plus the differential-gravity potential with gravity
+    /// on (J).
     pub energy: f64,
+    /// The Jacobi integral `E - n L_n` (J): `n` the reference orbit's rate (0 without
+    /// gravity), `L_n` the angular momentum about the Encke origin along the orbit normal.
+    /// What a closed system conserves with gravity on.
+    pub jacobi: f64,
     /// Total linear momentum (G axes) and angular momentum about the system's centre of mass.
     pub momentum: Vector3<f64>,
     pub angular_momentum: Vector3<f64>,
@@ -74,6 +81,23 @@ pub fn libration(model: &Model, z: &[f64], j: usize) -> (f64, f64) {
     (ry.atan2(rx), rz.atan2(rx.hypot(ry)))
 }
 
+/// `(alpha, d alpha / dt)` of tether `j`: the rate from `r_b = T_g2b (x_N - x_1)`,
+/// `d r_b / dt = T_g2b (v_N - v_1) - omega x r_b` (`omega` the body rate).
+pub fn in_plane_angle_and_rate(model: &Model, z: &[f64], j: usize) -> (f64, f64) {
+    let tether = &model.tethers[j];
+    let g2b = attitude(&v3(&z[hub::ATT..])).transpose();
+    let omega = v3(&z[hub::RATE..]);
+    let (b1, bn) = (model.node(j, 0), model.node(j, tether.elements()));
+    let rb = g2b * (v3(&z[bn..]) - v3(&z[b1..]));
+    let rb_dot = g2b * (v3(&z[bn + 4..]) - v3(&z[b1 + 4..])) - omega.cross(&rb);
+    let (x, y) = (rb.dot(&tether.radial), rb.dot(&tether.spin_direction()));
+    let (xd, yd) = (
+        rb_dot.dot(&tether.radial),
+        rb_dot.dot(&tether.spin_direction()),
+    );
+    (y.atan2(x), (x * yd - y * xd) / (x * x + y * y))
+}
+
 /// Observe state `z` at time `t`; `lam` are multipliers for the drum force (e.g. the mean of a
 /// step's stage multipliers), or empty.
 pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
@@ -102,8 +126,16 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
     }
     let cm = first / mass;
 
-    let mut energy =
-        0.5 * m_hub * vs.norm_squared() + 0.5 * rate.dot(&rate.component_mul(&inertia));
+    let o_r = model.orbit.reference(t);
+    let mut energy = 0.5 * m_hub * vs.norm_squared()
+        + 0.5 * rate.dot(&rate.component_mul(&inertia))
+        + m_hub * model.orbit.potential(&o_r, &xs);
+    if !model.control.enabled {
+        // The gravity-gradient torque acts only then (system.rs); this is its potential.
+        energy += model
+            .orbit
+            .gradient_potential(&o_r, &xs, &tb2g.transpose(), &inertia);
+    }
     let mut momentum = vs * m_hub;
     let mut ang = (xs - cm).cross(&vs) * m_hub + tb2g * rate.component_mul(&inertia);
     let mut anchor_sq = 0.0;
@@ -117,7 +149,8 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
             let g = Geometry::new(&q);
             tensions.push(element::tension(&tether.section, &g, &v));
             energy += element::kinetic_energy(&tether.section, &q, &v)
-                + element::strain_energy(&tether.section, &g);
+                + element::strain_energy(&tether.section, &g)
+                + element::gravity_potential(&tether.section, &g, &model.orbit, &o_r);
             let (lin, am) = element::momenta(&tether.section, &q, &v, &cm);
             momentum += lin;
             ang += am;
@@ -125,7 +158,8 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
         let b1 = model.node(j, 0);
         let bn = model.node(j, ne);
         let (x1, xn, vn) = (v3(&z[b1..]), v3(&z[bn..]), v3(&z[bn + 4..]));
-        energy += 0.5 * tether.tip_mass * vn.norm_squared();
+        energy += 0.5 * tether.tip_mass * vn.norm_squared()
+            + tether.tip_mass * model.orbit.potential(&o_r, &xn);
         momentum += vn * tether.tip_mass;
         ang += (xn - cm).cross(&vn) * tether.tip_mass;
 
@@ -151,9 +185,18 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
             tension_tip: tensions[ne - 1],
             ru_spin,
             drum_force: lam.get(lo + 3).copied().unwrap_or(f64::NAN),
+            thrust: tether.thrust,
         });
     }
+    let n = if model.orbit.gravity {
+        model.orbit.rate()
+    } else {
+        0.0
+    };
+    // About the Encke origin: L_cm + x_cm x P.
+    let l_normal = ang.z + cm.cross(&momentum).z;
     Observation {
+        jacobi: energy - n * l_normal,
         t,
         omega: rate,
         euler: att,

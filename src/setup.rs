@@ -9,7 +9,8 @@ use crate::frame::r0;
 use crate::hub::{self, Cylinder};
 use crate::system::Model;
 use crate::tether::element::Section;
-use crate::tether::{Drum, Tether};
+use crate::tether::thrust::{self, Law};
+use crate::tether::{Drum, Tether, split};
 use nalgebra::Vector3;
 
 /// Stretched distances `s_i` of the nodes from the anchor (s_0 = 0) for a straight radial
@@ -146,6 +147,31 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
     let p_ref: Vec<f64> = (0..=n_el)
         .map(|i| i as f64 * tc.initial_length_m / n_el as f64)
         .collect();
+    let dep = &case.deployment;
+    let thrust_law = Law {
+        kind: case
+            .thrust
+            .law
+            .as_deref()
+            .and_then(thrust::Kind::parse)
+            .unwrap_or(thrust::Kind::Constant),
+        force: case.thrust.force_n,
+        k_alpha: case.thrust.k_alpha_n_per_rad.unwrap_or(0.0),
+        k_rate: case.thrust.k_rate_ns_per_rad.unwrap_or(0.0),
+        max_force: case.thrust.max_force_n.unwrap_or(f64::INFINITY),
+        spin: rate.z,
+        on: true,
+    };
+    let split_velocity = dep
+        .split_velocity
+        .as_deref()
+        .and_then(split::Velocity::parse)
+        .unwrap_or(split::Velocity::Material);
+    let drum = Drum::profiled(
+        dep.speed_mps,
+        dep.ramp_s.unwrap_or(0.0),
+        dep.target_length_m.map(|l| l - tc.initial_length_m),
+    );
     let mut tethers = Vec::with_capacity(tc.count);
     for j in 0..tc.count {
         let anchor = Vector3::from(tc.anchors_m[j]);
@@ -157,10 +183,12 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
             section,
             tip_mass: tc.remote_unit_mass_kg,
             thrust: case.thrust.force_n,
+            thrust_law,
+            split_velocity,
             split_length: ls,
             max_length: case.deployment.max_element_ratio * ls,
             split: case.deployment.split,
-            drum: Drum::new(case.deployment.speed_mps),
+            drum,
             p_ref: p_ref.clone(),
         });
     }
@@ -181,7 +209,7 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         } else {
             p_ref.clone()
         };
-        let speed = tether.drum.speed;
+        let speed = tether.drum.speed_at(0.0);
         for (i, &si) in s.iter().enumerate() {
             let body = tether.anchor + dir * si;
             let stream = if i == 0 {

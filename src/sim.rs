@@ -110,6 +110,13 @@ pub struct TetherState {
     pub p_ref: Vec<f64>,
     pub drum: Drum,
     pub thrust: f64,
+    /// The thrust law still on (a jam may switch it off).
+    #[serde(default = "on")]
+    pub thrust_on: bool,
+}
+
+fn on() -> bool {
+    true
 }
 
 /// Everything needed to continue a run bit for bit.
@@ -186,6 +193,8 @@ pub struct Simulation {
     t_end: f64,
     interval: f64,
     jams: Vec<(usize, f64, bool)>,
+    /// Per jam: whether it switches the tether's thrust off.
+    jam_thrust_off: Vec<bool>,
     /// Step count inside the current constant-dt segment, and the segment's start time.
     seg_steps: u64,
     seg_start: f64,
@@ -215,7 +224,7 @@ impl Simulation {
                 .and_then(SolverKind::parse)
                 .unwrap_or_default(),
         );
-        Self {
+        let mut sim = Self {
             model,
             z,
             t: 0.0,
@@ -228,6 +237,11 @@ impl Simulation {
                 .jams
                 .iter()
                 .map(|j| (j.tether - 1, j.time_s, false))
+                .collect(),
+            jam_thrust_off: case
+                .jams
+                .iter()
+                .map(|j| j.thrust_off.unwrap_or(false))
                 .collect(),
             seg_steps: 0,
             seg_start: 0.0,
@@ -267,7 +281,10 @@ impl Simulation {
                 next_row: 1,
                 first_row_written: false,
             },
-        }
+        };
+        // The first row shows the thrust the first step will apply.
+        sim.command_thrust();
+        sim
     }
 
     /// The state to write into a checkpoint.
@@ -287,6 +304,7 @@ impl Simulation {
                     p_ref: t.p_ref.clone(),
                     drum: t.drum,
                     thrust: t.thrust,
+                    thrust_on: t.thrust_law.on,
                 })
                 .collect(),
             integrator: self.integrator.state(),
@@ -306,6 +324,7 @@ impl Simulation {
             t.p_ref = s.p_ref;
             t.drum = s.drum;
             t.thrust = s.thrust;
+            t.thrust_law.on = s.thrust_on;
         }
         sim.model.relayout();
         anyhow::ensure!(
@@ -351,11 +370,20 @@ impl Simulation {
             .collect()
     }
 
+    /// The next jam, or corner of a drum's speed profile (ramp ends, stop), after `t`.
     fn next_event(&self) -> Option<f64> {
+        let after = self.t + 1e-9 * self.dt;
         self.jams
             .iter()
             .filter(|j| !j.2)
             .map(|j| j.1)
+            .chain(
+                self.model
+                    .tethers
+                    .iter()
+                    .flat_map(|t| t.drum.corners())
+                    .filter(|&c| c > after && c.is_finite()),
+            )
             .min_by(f64::total_cmp)
     }
 
@@ -421,6 +449,8 @@ impl Simulation {
         let mut ad = self.adaptive.expect("adaptive stepping");
         let target = self.next_landing();
         let t0 = self.t;
+        // Sampled once at the step's start: a rejected try restarts from the same state.
+        self.command_thrust();
         let mut iterations = 0;
         let mut rejected_here = 0u64;
         let mut why = String::new();
@@ -520,6 +550,42 @@ impl Simulation {
         }
     }
 
+    /// Set every tether's thrust for the coming step from its law and the current state.
+    fn command_thrust(&mut self) {
+        let t = self.t;
+        for j in 0..self.model.tethers.len() {
+            let tether = &self.model.tethers[j];
+            let reading = if tether.thrust_law.kind == crate::tether::thrust::Kind::Constant {
+                // The constant law reads nothing.
+                None
+            } else {
+                let (alpha, alpha_rate) =
+                    crate::observe::in_plane_angle_and_rate(&self.model, &self.z, j);
+                let (b1, bn) = (self.model.node(j, 0), self.model.node(j, tether.elements()));
+                let v3 =
+                    |at: usize| nalgebra::Vector3::new(self.z[at], self.z[at + 1], self.z[at + 2]);
+                let chord = v3(bn) - v3(b1);
+                Some(crate::tether::thrust::Reading {
+                    speed: tether.drum.speed_at(t),
+                    length: self.z[bn + 3] - tether.p_drum(t),
+                    chord_rate: chord.dot(&(v3(bn + 4) - v3(b1 + 4))) / chord.norm(),
+                    tip_mass: tether.tip_mass,
+                    mu: tether.section.mu,
+                    alpha,
+                    alpha_rate,
+                })
+            };
+            let law = tether.thrust_law;
+            let force = match reading {
+                Some(r) => law.force(&r),
+                None if !law.on => 0.0,
+                None if law.max_force.is_finite() => law.force.clamp(-law.max_force, law.max_force),
+                None => law.force,
+            };
+            self.model.tethers[j].thrust = force;
+        }
+    }
+
     /// One fixed step, shortened to end exactly on an event or on the end time.
     fn fixed_step(&mut self) -> Result<usize, newton::Failure> {
         let mut t_next = self.seg_start + (self.seg_steps + 1) as f64 * self.dt;
@@ -535,6 +601,7 @@ impl Simulation {
             }
         }
         let h = t_next - self.t;
+        self.command_thrust();
         let iterations = self.advance(self.t, h, 0)?;
         self.steps += 1;
         self.t = t_next;
@@ -614,7 +681,7 @@ impl Simulation {
                     let tether = &self.model.tethers[j];
                     let zb = |i: usize| self.z[self.model.node(j, i) + 3];
                     let len_now = zb(tether.elements()) - zb(0);
-                    let length_m = len_now - tether.drum.speed * (self.t - time_s);
+                    let length_m = len_now - tether.drum.speed_at(self.t) * (self.t - time_s);
                     return Some(Wrap {
                         tether: j + 1,
                         time_s,
@@ -638,14 +705,30 @@ impl Simulation {
     fn apply_events(&mut self) {
         let t = self.t;
         let mut changed = false;
-        for jam in self.jams.iter_mut().filter(|j| !j.2 && j.1 <= t + 1e-12) {
+        for (jam, &thrust_off) in self.jams.iter_mut().zip(&self.jam_thrust_off) {
+            if jam.2 || jam.1 > t + 1e-12 {
+                continue;
+            }
             jam.2 = true;
             let tether = &mut self.model.tethers[jam.0];
             tether.drum.stop(t);
-            tether.thrust = 0.0;
+            if thrust_off {
+                tether.thrust_law.on = false;
+                tether.thrust = 0.0;
+            }
             let b = self.model.node(jam.0, 0);
             self.z[b + 7] = 0.0;
             changed = true;
+        }
+        // A drum without a ramp stops at its target length as a jam does.
+        for j in 0..self.model.tethers.len() {
+            let tether = &mut self.model.tethers[j];
+            if tether.drum.stops_abruptly_at(t) {
+                tether.drum.stop(t);
+                let b = self.model.node(j, 0);
+                self.z[b + 7] = 0.0;
+                changed = true;
+            }
         }
         if changed {
             // The constraint and the thrust changed: restart the predictor and linearise anew.

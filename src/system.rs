@@ -127,7 +127,8 @@ impl Model {
         let (a, b) = (kin(z, b0), kin(z, b0 + 8));
         let p_new = b.p - self.tethers[j].split_length;
         debug_assert!(p_new > a.p, "split point outside the drum element");
-        let node = split::material_node(&a, &b, p_new);
+        let kind = self.tethers[j].split_velocity;
+        let node = split::new_node(kind, &a, &b, p_new);
         let mut zn = Vec::with_capacity(nz + 8);
         zn.extend_from_slice(&z[..b0 + 8]);
         zn.extend_from_slice(node.x.as_slice());
@@ -147,8 +148,9 @@ impl Model {
                     ..kin(z, at)
                 };
                 let (ra, rb) = (rate(b0), rate(b0 + 8));
-                let vel = split::material_node(&ra, &rb, p_new).v;
-                let acc = split::material_acceleration(
+                let vel = split::new_node(kind, &ra, &rb, p_new).v;
+                let acc = split::new_acceleration(
+                    kind,
                     &a,
                     &b,
                     (v3(&k[b0 + 4..]), k[b0 + 7]),
@@ -381,7 +383,7 @@ impl Model {
         let c1 = vs + constraint::anchor_velocity(&tether.anchor, &att, &rate) - v1;
         rl[..3].copy_from_slice(c1.as_slice());
         rs[7] += lam[lo + 3];
-        rl[3] = z[base + 7] + tether.drum.speed;
+        rl[3] = z[base + 7] + tether.drum.speed_at(t);
         for i in 1..nn {
             let b = base + 8 * i;
             rs[b - base + 7] += lam[lo + 3 + i];

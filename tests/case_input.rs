@@ -123,7 +123,8 @@ fn cases_b_to_j_follow_table_3() {
                 c.jams,
                 [Jam {
                     tether: 1,
-                    time_s: 100.0
+                    time_s: 100.0,
+                    thrust_off: Some(true),
                 }]
             );
         } else {
@@ -213,10 +214,12 @@ fn optional_fields_round_trip() {
         Jam {
             tether: 2,
             time_s: 1.0,
+            thrust_off: None,
         },
         Jam {
             tether: 4,
             time_s: 700.0,
+            thrust_off: Some(false),
         },
     ];
     let back = from_toml_str(&to_toml(&c), "t").unwrap();
@@ -245,8 +248,8 @@ fn key_schema_matches_the_structs() {
     let text = to_toml(&c);
     let keys_written = text.lines().filter(|l| l.contains(" = ")).count();
     // 2 top level + hub 3 + orbit 3 + spin 4 + tether 12 + deployment 4 + thrust 1
-    // + integrator 9 + output 3 + jam 2.
-    assert_eq!(keys_written, 43, "\n{text}");
+    // + integrator 9 + output 3 + jam 3.
+    assert_eq!(keys_written, 44, "\n{text}");
     // Serde and the key schema agree on what may be left out.
     let lines: Vec<&str> = text.lines().collect();
     for (i, line) in lines.iter().enumerate() {
@@ -275,6 +278,7 @@ fn key_schema_matches_the_structs() {
             "dt_max_s",
             "checkpoint_interval_s",
             "vtk_interval_s",
+            "thrust_off",
         ];
         match from_toml_str(&without, "t") {
             Ok(_) => assert!(optional.contains(&key), "{key} is required by serde"),
@@ -537,7 +541,8 @@ fn set_good_values() {
         c.jams,
         [Jam {
             tether: 1,
-            time_s: 100.0
+            time_s: 100.0,
+            thrust_off: None,
         }]
     );
     validate(&c).unwrap();
@@ -758,6 +763,29 @@ fn each_rule_rejects_a_bad_value_naming_the_field() {
         ),
         ("J", &["jam=[{tether=1,time_s=750.0}]"], "jam[0].time_s"),
         ("J", &["jam=[{tether=1,time_s=nan}]"], "jam[0].time_s"),
+        ("E", &["thrust.law=\"pid\""], "thrust.law"),
+        (
+            "E",
+            &["deployment.split_velocity=\"fast\""],
+            "deployment.split_velocity",
+        ),
+        ("E", &["thrust.max_force_n=-0.01"], "thrust.max_force_n"),
+        (
+            "E",
+            &["thrust.k_alpha_n_per_rad=inf"],
+            "thrust.k_alpha_n_per_rad",
+        ),
+        (
+            "E",
+            &["deployment.target_length_m=10"],
+            "deployment.target_length_m",
+        ),
+        (
+            "E",
+            &["deployment.target_length_m=5"],
+            "deployment.target_length_m",
+        ),
+        ("E", &["deployment.ramp_s=-1"], "deployment.ramp_s"),
         ("A", &["name=\"\""], "name"),
         ("A", &["name=\"a/b\""], "name"),
         ("A", &["name=\"a b\""], "name"),

@@ -178,3 +178,36 @@ fn adaptive_steps_keep_the_closed_sail_s_invariants_in_far_fewer_steps() {
     assert!(dl <= 1e-10, "angular momentum drift {dl:e}");
     assert!(de <= 1e-8, "energy error {de:e}");
 }
+
+#[test]
+fn close_to_the_sun_a_closed_sail_conserves_the_jacobi_integral_not_its_energy() {
+    // At 0.003 AU (n = 1.2e-3 rad/s) the tidal energy of the spinning tethers is about 1 % of
+    // the total. Two tethers make the sail's inertia anisotropic in the spin plane, so the
+    // tides torque it, and the potential, turning with the reference orbit, does work:
+    // dE/dt = n dL_n/dt. Closed otherwise: no deployment, no thrust, M_c = 0 (the
+    // gravity-gradient torque on the hub acts).
+    let mut c = closed(case("A"));
+    c.orbit.gravity = true;
+    c.orbit.radius_au = 0.003;
+    c.tether.count = 2;
+    c.tether.anchors_m = vec![[2.0, 0.0, 0.0], [-2.0, 0.0, 0.0]];
+    c.tether.initial_alpha_deg = Some(vec![3.0, -2.0]);
+    c.tether.initial_beta_deg = Some(vec![1.0, 0.0]);
+    c.integrator.dt_s = 1e-2;
+    c.integrator.tolerance = 1e-14;
+    let mut sim = Simulation::new(&c);
+    let o0 = sim.observe();
+    let (e0, j0) = (o0.energy, o0.jacobi);
+    let (mut de, mut dj) = (0.0f64, 0.0f64);
+    for _ in 0..8_000 {
+        sim.step().expect("step converges");
+        let o = sim.observe();
+        de = de.max((o.energy - e0).abs() / e0.abs());
+        dj = dj.max((o.jacobi - j0).abs() / e0.abs());
+    }
+    eprintln!("E {e0:e} J {j0:e}: max |dE|/E {de:e}, max |dJ|/E {dj:e}");
+    // The energy moves (the tides do work) by far more than the Jacobi integral's error.
+    assert!(de >= 1e-5, "the test sees no tidal work: {de:e}");
+    // Measured: dE/E 1.5e-4, Jacobi 6e-14 (round-off).
+    assert!(dj <= 1e-10, "Jacobi integral drift {dj:e}");
+}

@@ -82,6 +82,7 @@ fn timeseries(k: usize, rows: usize, skip: Option<&str>) -> String {
                     format!("{:e}", 0.48 - 0.002 * kf * len / 10.0),
                 ),
                 ("drum_force_n", format!("{:e}", 0.02 * jf)),
+                ("thrust_n", format!("{:e}", 0.005 * kf)),
             ] {
                 vals.push((format!("{c}_{j}"), v));
             }
@@ -99,6 +100,8 @@ fn timeseries(k: usize, rows: usize, skip: Option<&str>) -> String {
             ("angular_momentum_x_kgm2ps", "0e0".to_string()),
             ("angular_momentum_y_kgm2ps", "0e0".to_string()),
             ("angular_momentum_z_kgm2ps", "3.2e3".to_string()),
+            ("dt_s", "5e-4".to_string()),
+            ("jacobi_j", format!("{:e}", 100.0 - 0.01 * t)),
         ] {
             vals.push((c.to_string(), v));
         }

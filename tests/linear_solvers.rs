@@ -17,6 +17,7 @@ fn sim(solver: &str) -> Simulation {
     c.jams = vec![Jam {
         tether: 2,
         time_s: 1.0,
+        thrust_off: Some(true),
     }];
     Simulation::new(&c)
 }

@@ -241,12 +241,45 @@ const DEPLOYMENT: &[Key] = &[
     req("max_element_ratio", Kind::Float)
         .range(Range::Above(1.0))
         .means("L_max = ratio * L_s"),
+    opt("split_velocity", Kind::Str)
+        .range(Range::OneOf(&["material", "nodal"]))
+        .default("\"material\"")
+        .means("velocity of a node a split inserts: the material velocity, or the plain interpolation of the two node velocities"),
+    opt("target_length_m", Kind::Float)
+        .unit("m")
+        .range(Positive)
+        .means("deployed length at which the drums stop, above initial_length_m (absent: no stop)"),
+    opt("ramp_s", Kind::Float)
+        .unit("s")
+        .range(NonNegative)
+        .default("0.0")
+        .means("linear ramp of the reel speed up at the start and down before the target (0: instant)"),
 ];
 
-const THRUST: &[Key] = &[req("force_n", Kind::Float)
-    .unit("N")
-    .range(Finite)
-    .means("tangential force on each remote unit along the spin direction")];
+const THRUST: &[Key] = &[
+    req("force_n", Kind::Float)
+        .unit("N")
+        .range(Finite)
+        .means("tangential force on each remote unit along the spin direction (the constant law)"),
+    opt("law", Kind::Str)
+        .range(Range::OneOf(&["constant", "coriolis", "libration"]))
+        .default("\"constant\"")
+        .means("thrust law: force_n; cancel the Coriolis moment of deployment; or Coriolis plus feedback on alpha"),
+    opt("k_alpha_n_per_rad", Kind::Float)
+        .unit("N/rad")
+        .range(Finite)
+        .default("0.0")
+        .means("libration law: feedback gain on the in-plane angle"),
+    opt("k_rate_ns_per_rad", Kind::Float)
+        .unit("N s/rad")
+        .range(Finite)
+        .default("0.0")
+        .means("libration law: feedback gain on the in-plane angle's rate"),
+    opt("max_force_n", Kind::Float)
+        .unit("N")
+        .range(NonNegative)
+        .means("saturation of every law (absent: none)"),
+];
 
 const INTEGRATOR: &[Key] = &[
     req("dt_s", Kind::Float).unit("s").range(Positive).means("time step, at most t_end_s"),
@@ -294,7 +327,10 @@ const JAM: &[Key] = &[
     req("time_s", Kind::Float)
         .unit("s")
         .range(Positive)
-        .means("when it jams, before t_end_s; its thrust switches off"),
+        .means("when it jams, before t_end_s"),
+    opt("thrust_off", Kind::Bool)
+        .default("false")
+        .means("true: the jam also switches the tether's thrust off (the paper's case J)"),
 ];
 
 /// The top level of a case file, in the order a case is written out.

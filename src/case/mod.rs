@@ -14,7 +14,7 @@ mod set;
 mod validate;
 mod write;
 
-pub use validate::validate;
+pub use validate::{validate, warnings};
 
 use std::path::{Path, PathBuf};
 

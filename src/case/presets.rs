@@ -22,10 +22,11 @@ pub(crate) fn preset(name: &str) -> Option<Case> {
         "I" => deploying("I", 0.2, 0.002, true),
         "J" => {
             let mut case = deploying("J", 0.2, 0.005, true);
-            case.description = "as E, with tether 1 jammed at 100 s".into();
+            case.description = "as E, with tether 1 jammed (and its thrust off) at 100 s".into();
             case.jams = vec![Jam {
                 tether: 1,
                 time_s: 100.0,
+                thrust_off: Some(true),
             }];
             case
         }
@@ -79,8 +80,14 @@ fn case_a() -> Case {
             split: false,
             element_length_m: 20.0,
             max_element_ratio: 1.65,
+            split_velocity: None,
+            target_length_m: None,
+            ramp_s: None,
         },
-        thrust: Thrust { force_n: 0.0 },
+        thrust: Thrust {
+            force_n: 0.0,
+            ..Thrust::default()
+        },
         integrator: Integrator {
             dt_s: 5.0e-4,
             t_end_s: 750.0,

@@ -126,14 +126,41 @@ pub struct Deployment {
     pub element_length_m: f64,
     /// `L_max = ratio * L_s`.
     pub max_element_ratio: f64,
+    /// Velocity of a node a split inserts: `"material"` (the material velocity, the default)
+    /// or `"nodal"` (the plain interpolation of the two node velocities).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub split_velocity: Option<String>,
+    /// Deployed length at which every drum stops (m), above the initial length; none: reel
+    /// out to the end.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_length_m: Option<f64>,
+    /// Duration of the linear ramps of the reel speed, up from the start and down before the
+    /// target (s), >= 0; 0 or absent: an instant start.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ramp_s: Option<f64>,
 }
 
 /// Thrust at the remote units.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Thrust {
-    /// Tangential force on each remote unit along the spin direction at its anchor.
+    /// Tangential force on each remote unit along the spin direction at its anchor (the
+    /// `"constant"` law's force).
     pub force_n: f64,
+    /// `"constant"` (the default), `"coriolis"` (cancels the Coriolis moment of deployment
+    /// on the remote unit and the tether) or `"libration"` (Coriolis plus feedback on the
+    /// in-plane angle and its rate).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub law: Option<String>,
+    /// Feedback gain on the in-plane angle (N/rad), `"libration"` only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k_alpha_n_per_rad: Option<f64>,
+    /// Feedback gain on the in-plane angle's rate (N s/rad), `"libration"` only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k_rate_ns_per_rad: Option<f64>,
+    /// Saturation of every law (N), >= 0; none: unlimited.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_force_n: Option<f64>,
 }
 
 /// The 2-stage Gauss-Legendre integrator and its Newton iteration.
@@ -218,7 +245,8 @@ pub struct Output {
     pub geometry_interval_s: Option<f64>,
 }
 
-/// A tether whose drum stops at `time_s`: it deploys no more, and its thrust is switched off.
+/// A tether whose drum stops at `time_s`: it deploys no more; its thrust law keeps working
+/// unless `thrust_off`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Jam {
@@ -226,6 +254,10 @@ pub struct Jam {
     pub tether: usize,
     /// When it jams (s), inside (0, integrator.t_end_s).
     pub time_s: f64,
+    /// `true`: the jam also switches this tether's thrust off (the paper's case J). Default
+    /// false: the thrust law keeps working.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub thrust_off: Option<bool>,
 }
 
 fn yes() -> bool {

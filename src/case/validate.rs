@@ -26,6 +26,17 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
     super::keys::check_ranges(&super::tree(case)?)?;
 
     check_tether(case)?;
+    if let Some(target) = dep.target_length_m
+        && target <= case.tether.initial_length_m
+    {
+        return invalid(
+            "deployment.target_length_m",
+            format!(
+                "must exceed tether.initial_length_m = {} m, found {target}",
+                case.tether.initial_length_m
+            ),
+        );
+    }
 
     let int = &case.integrator;
     if int.dt_s > int.t_end_s {
@@ -90,6 +101,33 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
         }
     }
     Ok(())
+}
+
+/// Keys a case gives that its choices leave unused (feedback gains with a law that has no
+/// feedback, a force the law ignores): one line each, for stderr. Not an error.
+pub fn warnings(case: &Case) -> Vec<String> {
+    let thrust = &case.thrust;
+    let law = thrust.law.as_deref().unwrap_or("constant");
+    let mut out = Vec::new();
+    if law != "libration" {
+        for (key, given) in [
+            ("thrust.k_alpha_n_per_rad", thrust.k_alpha_n_per_rad),
+            ("thrust.k_rate_ns_per_rad", thrust.k_rate_ns_per_rad),
+        ] {
+            if given.is_some() {
+                out.push(format!(
+                    "{key} is not used by thrust.law = \"{law}\" (only \"libration\" has feedback)"
+                ));
+            }
+        }
+    }
+    if law != "constant" && thrust.force_n != 0.0 {
+        out.push(format!(
+            "thrust.force_n = {} is not used by thrust.law = \"{law}\" (only \"constant\" uses it)",
+            thrust.force_n
+        ));
+    }
+    out
 }
 
 fn check_name(name: &str) -> Result<(), CaseError> {

@@ -43,6 +43,44 @@ impl Orbit {
         -(x - o * f) * (T::c(self.mu) / r3)
     }
 
+    /// Potential per unit mass of the differential gravity,
+    /// `U(x) = -mu/|O_r + x| + mu/|O_r| - mu x.O_r/|O_r|^3` (`dg = -grad U`, `U(0) = 0`),
+    /// without cancellation: with
+    /// `q = x.(x + 2 O_r)/R^2` and `s = sqrt(1 + q)`,
+    /// `U = mu/R^3 [|x|^2/(s (1 + s)) - (x.O_r) q (s + 2)/(s (1 + s)^2)]`,
+    /// which tends to the tidal `mu/(2 R^3) (|x|^2 - 3 (x.u)^2)` for small `x`. 0 without
+    /// gravity.
+    pub fn potential(&self, o_r: &Vector3<f64>, x: &Vector3<f64>) -> f64 {
+        if !self.gravity {
+            return 0.0;
+        }
+        let r2 = o_r.norm_squared();
+        let xo = x.dot(o_r);
+        let q = (x.norm_squared() + 2.0 * xo) / r2;
+        let s = (1.0 + q).sqrt();
+        let k = self.mu / (r2 * r2.sqrt());
+        k * (x.norm_squared() / (s * (1.0 + s)) - xo * q * (s + 2.0) / (s * (1.0 + s) * (1.0 + s)))
+    }
+
+    /// Potential of a rigid body's orientation in the gravity gradient, whose torque is
+    /// [`Self::gradient_torque`]: `3 mu/(2 r^3) r_b^T H r_b` (`r_b` the unit vector to the body in
+    /// body axes).
+    pub fn gradient_potential(
+        &self,
+        o_r: &Vector3<f64>,
+        x: &Vector3<f64>,
+        g2b: &nalgebra::Matrix3<f64>,
+        inertia: &Vector3<f64>,
+    ) -> f64 {
+        if !self.gravity {
+            return 0.0;
+        }
+        let big = x + o_r;
+        let r = big.norm();
+        let rb = g2b * big / r;
+        1.5 * self.mu / (r * r * r) * rb.dot(&rb.component_mul(inertia))
+    }
+
     /// Gravity-gradient torque on a rigid body (body axes), paper's `M_g`.
     pub fn gradient_torque<T: Real>(
         &self,
@@ -80,6 +118,37 @@ mod tests {
         let direct = g(o + x) - g(o);
         let enc = orbit.differential(&o, &x);
         assert!((enc - direct).norm() <= 1e-6 * direct.norm());
+    }
+
+    #[test]
+    fn the_potential_is_minus_the_antiderivative_of_the_differential_gravity() {
+        // Close to the Sun (tidal terms large) and at 1 AU (no cancellation noise allowed).
+        for radius in [0.003 * AU_M, AU_M] {
+            let orbit = Orbit {
+                radius_m: radius,
+                mu: 1.3271244e20,
+                gravity: true,
+            };
+            let o = orbit.reference(321.0);
+            let x = Vector3::new(150.0, -80.0, 30.0);
+            let h = 1e-3;
+            let g = orbit.differential(&o, &x);
+            for i in 0..3 {
+                let mut e = Vector3::zeros();
+                e[i] = h;
+                let du =
+                    (orbit.potential(&o, &(x + e)) - orbit.potential(&o, &(x - e))) / (2.0 * h);
+                assert!(
+                    (du + g[i]).abs() <= 1e-6 * g.norm(),
+                    "{i}: {du} vs {}",
+                    g[i]
+                );
+            }
+            let u = o / o.norm();
+            let tidal =
+                orbit.mu / (2.0 * radius.powi(3)) * (x.norm_squared() - 3.0 * x.dot(&u).powi(2));
+            assert!((orbit.potential(&o, &x) - tidal).abs() <= 1e-5 * tidal.abs());
+        }
     }
 
     #[test]

@@ -6,7 +6,7 @@ use crate::sim::Window;
 use std::fmt::Write as _;
 use std::io::Write;
 
-pub const PER_TETHER: [&str; 8] = [
+pub const PER_TETHER: [&str; 9] = [
     "length_m",
     "elements",
     "alpha_deg",
@@ -15,6 +15,7 @@ pub const PER_TETHER: [&str; 8] = [
     "tension_tip_n",
     "ru_spin_degps",
     "drum_force_n",
+    "thrust_n",
 ];
 
 pub fn header(tethers: usize) -> String {
@@ -46,6 +47,7 @@ pub fn header(tethers: usize) -> String {
         "angular_momentum_y_kgm2ps",
         "angular_momentum_z_kgm2ps",
         "dt_s",
+        "jacobi_j",
     ] {
         cols.push(name.to_string());
     }
@@ -63,7 +65,7 @@ pub fn line(obs: &Observation, win: &Window) -> String {
     for t in &obs.tethers {
         let _ = write!(
             s,
-            ",{},{},{:e},{:e},{:e},{:e},{:e},{:e}",
+            ",{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
             t.length,
             t.elements,
             deg(t.alpha),
@@ -71,13 +73,14 @@ pub fn line(obs: &Observation, win: &Window) -> String {
             t.tension_hub,
             t.tension_tip,
             deg(t.ru_spin),
-            t.drum_force
+            t.drum_force,
+            t.thrust
         );
     }
     let l = obs.angular_momentum;
     let _ = write!(
         s,
-        ",{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+        ",{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
         win.newton_iters_max,
         win.residual_max,
         obs.constraint_residual(),
@@ -87,7 +90,8 @@ pub fn line(obs: &Observation, win: &Window) -> String {
         l.x,
         l.y,
         l.z,
-        win.dt
+        win.dt,
+        obs.jacobi
     );
     s
 }

@@ -232,6 +232,20 @@ pub fn gravity<T: Real>(
     out
 }
 
+/// Differential-gravity potential energy of the element, by the same 2-point Gauss rule as
+/// [`gravity`] (whose load is minus its gradient in the node positions).
+pub fn gravity_potential(s: &Section, g: &Geometry<f64>, orbit: &Orbit, o_r: &Vector3<f64>) -> f64 {
+    if !orbit.gravity {
+        return 0.0;
+    }
+    let h = 3f64.sqrt() / 6.0;
+    [0.5 - h, 0.5 + h]
+        .iter()
+        .map(|xi| orbit.potential(o_r, &(g.xa * (1.0 - xi) + g.xb * *xi)))
+        .sum::<f64>()
+        * (0.5 * s.mu * g.ell)
+}
+
 /// The element's share of its velocity rows of `A K - f`: `M_e a + F_p - F_e - F_d - F_g`.
 pub fn rows<T: Real>(
     s: &Section,

@@ -1,19 +1,39 @@
-//! Tethers: the NPFEM-ALE element, and each tether's mesh, drum and remote unit.
+//! Tethers: the NPFEM-ALE element, and each tether's mesh, drum, remote unit and thrust law.
 
 pub mod element;
 pub mod split;
+pub mod thrust;
 
 use element::Section;
 use nalgebra::Vector3;
 
 /// The drum of one tether: its pay-out history, in closed form so that every stage time gets
 /// the exact prescribed material coordinate `p_pre(t) = p_1(0) - (paid-out length)(t)`.
+///
+/// The reel speed is a trapezoid in time: it ramps linearly from 0 to `speed` over `ramp`
+/// seconds (0: an instant start), holds, and, if a target length is set, ramps down to stop at
+/// `t_stop` with exactly the target paid out. A jam stops it for good.
 #[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct Drum {
-    /// Reel-out speed now (m/s); 0 once jammed.
+    /// Cruise reel-out speed (m/s); 0 once jammed.
     pub speed: f64,
     paid_ref: f64,
     t_ref: f64,
+    /// Duration of each linear ramp (s); 0: instant start and stop.
+    #[serde(default)]
+    ramp: f64,
+    /// When the drum stops at its target length (s); infinite without a target.
+    #[serde(default = "infinite", skip_serializing_if = "is_infinite")]
+    t_stop: f64,
+}
+
+fn infinite() -> f64 {
+    f64::INFINITY
+}
+
+// JSON (the checkpoint) has no infinity: no stop is written as no key.
+fn is_infinite(x: &f64) -> bool {
+    x.is_infinite()
 }
 
 impl Drum {
@@ -22,12 +42,89 @@ impl Drum {
             speed,
             paid_ref: 0.0,
             t_ref: 0.0,
+            ramp: 0.0,
+            t_stop: f64::INFINITY,
+        }
+    }
+
+    /// A drum that ramps over `ramp` seconds and, given `target` (length to pay out), stops
+    /// once it is paid out. A target too short for two full ramps gets a triangle of the same
+    /// slopes (a lower peak speed).
+    pub fn profiled(speed: f64, ramp: f64, target: Option<f64>) -> Self {
+        let mut d = Self::new(speed);
+        let Some(target) = target.filter(|_| speed > 0.0) else {
+            d.ramp = ramp;
+            return d;
+        };
+        if ramp > 0.0 && target < speed * ramp {
+            // Triangle: peak v_p with ramps of v_p ramp / speed seconds, area v_p * that.
+            let peak = (target * speed / ramp).sqrt();
+            d.speed = peak;
+            d.ramp = peak * ramp / speed;
+            d.t_stop = 2.0 * d.ramp;
+        } else {
+            // Trapezoid: area speed (t_stop - ramp).
+            d.ramp = ramp;
+            d.t_stop = target / speed + ramp;
+        }
+        d
+    }
+
+    /// Reel-out speed at time `t`.
+    pub fn speed_at(&self, t: f64) -> f64 {
+        if t >= self.t_stop {
+            0.0
+        } else if self.ramp > 0.0 {
+            self.speed
+                * (t / self.ramp)
+                    .min((self.t_stop - t) / self.ramp)
+                    .clamp(0.0, 1.0)
+        } else {
+            self.speed
         }
     }
 
     /// Length paid out since t = 0.
     pub fn paid(&self, t: f64) -> f64 {
-        self.paid_ref + self.speed * (t - self.t_ref)
+        self.paid_ref + self.profile(t) - self.profile(self.t_ref)
+    }
+
+    /// Integral of the speed profile from 0 to `t` (0 once jammed: `speed` is then 0).
+    fn profile(&self, t: f64) -> f64 {
+        let t = t.min(self.t_stop);
+        let (v, r) = (self.speed, self.ramp);
+        if r <= 0.0 {
+            return v * t;
+        }
+        let ramp_area = |s: f64| v * s * s / (2.0 * r);
+        if t <= r {
+            ramp_area(t.max(0.0))
+        } else if t <= self.t_stop - r {
+            v * (t - 0.5 * r)
+        } else {
+            v * (self.t_stop - r) - ramp_area(self.t_stop - t)
+        }
+    }
+
+    /// Times where the speed profile has a corner (ramp ends, stop), for steps to end on.
+    pub fn corners(&self) -> [f64; 3] {
+        if self.speed == 0.0 {
+            return [f64::INFINITY; 3];
+        }
+        let r = if self.ramp > 0.0 {
+            self.ramp
+        } else {
+            f64::INFINITY
+        };
+        [r, self.t_stop - self.ramp, self.t_stop]
+    }
+
+    /// Whether the speed jumps at `t` (an instant stop at the target length).
+    pub fn stops_abruptly_at(&self, t: f64) -> bool {
+        self.speed > 0.0
+            && self.ramp <= 0.0
+            && self.t_stop.is_finite()
+            && (t - self.t_stop).abs() <= 1e-9 * self.t_stop
     }
 
     /// Stop the drum at time `t` (a jam).
@@ -48,8 +145,12 @@ pub struct Tether {
     pub section: Section,
     /// Remote-unit (tip) mass.
     pub tip_mass: f64,
-    /// Tangential thrust on the remote unit along `y'_j` (N); 0 once jammed.
+    /// Tangential thrust on the remote unit along `y'_j` (N) over the current step, as the
+    /// thrust law commanded it at the step's start.
     pub thrust: f64,
+    pub thrust_law: thrust::Law,
+    /// How a split gives the new node its velocity.
+    pub split_velocity: split::Velocity,
     /// `L_s,j`: length of an element split off the drum element.
     pub split_length: f64,
     /// `L_max,j`: the drum element splits once it is at least this long.
@@ -77,5 +178,55 @@ impl Tether {
     /// Prescribed material coordinate of the drum node at time `t`.
     pub fn p_drum(&self, t: f64) -> f64 {
         self.p_ref[0] - self.drum.paid(t)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `paid` is the integral of `speed_at` (trapezoid rule on a fine grid, exact on the
+    /// piecewise-linear profile up to the corners' round-off).
+    fn check_profile(d: &Drum, t_end: f64) {
+        let n = 200_000;
+        let h = t_end / n as f64;
+        let mut area = 0.0;
+        for i in 0..n {
+            let (a, b) = (i as f64 * h, (i + 1) as f64 * h);
+            area += 0.5 * h * (d.speed_at(a) + d.speed_at(b));
+            assert!((d.paid(b) - area).abs() <= 1e-6 * (1.0 + area), "at {b}");
+        }
+    }
+
+    #[test]
+    fn a_ramped_drum_pays_out_exactly_its_target_and_stops() {
+        // Trapezoid: 20 s ramps, 0.2 m/s, 50 m to pay out: stops at 50/0.2 + 20 = 270 s.
+        let d = Drum::profiled(0.2, 20.0, Some(50.0));
+        assert_eq!(d.corners(), [20.0, 250.0, 270.0]);
+        check_profile(&d, 300.0);
+        assert!((d.paid(270.0) - 50.0).abs() < 1e-12);
+        assert_eq!(d.paid(400.0), d.paid(270.0));
+        assert_eq!(d.speed_at(10.0), 0.1);
+        assert_eq!(d.speed_at(300.0), 0.0);
+        // Triangle: 1 m with 20 s ramps at 0.01 m/s^2 peaks at 0.1 m/s after 10 s.
+        let d = Drum::profiled(0.2, 20.0, Some(1.0));
+        assert!((d.speed_at(10.0) - 0.1).abs() < 1e-15);
+        check_profile(&d, 30.0);
+        assert!((d.paid(20.0) - 1.0).abs() < 1e-12);
+        // No ramp: v t up to the target, then still.
+        let d = Drum::profiled(0.2, 0.0, Some(4.0));
+        assert_eq!(d.paid(10.0), 0.2 * 10.0);
+        assert_eq!(d.paid(30.0), 4.0);
+        assert!(d.stops_abruptly_at(20.0) && !d.stops_abruptly_at(19.0));
+        assert!(!Drum::new(0.2).stops_abruptly_at(20.0));
+    }
+
+    #[test]
+    fn a_jam_freezes_a_ramped_drum() {
+        let mut d = Drum::profiled(0.2, 20.0, None);
+        let at = d.paid(15.0);
+        d.stop(15.0);
+        assert_eq!(d.paid(100.0), at);
+        assert_eq!(d.speed_at(100.0), 0.0);
     }
 }

@@ -1,0 +1,107 @@
+//! Deployment control: drums that stop at a target length, the thrust laws and their output
+//! column, and the warnings for keys a law does not use.
+
+mod common;
+
+use common::case;
+use esail::sim::Simulation;
+
+fn short(mut c: esail::case::Case, t_end: f64) -> esail::case::Case {
+    c.integrator.dt_s = 5e-3;
+    c.integrator.t_end_s = t_end;
+    c
+}
+
+#[test]
+fn drums_stop_at_the_target_length() {
+    // Case D (one element): 0.2 m/s from 10 m to 12 m: the drum stops at 10 s.
+    let mut c = short(case("D"), 14.0);
+    c.deployment.target_length_m = Some(12.0);
+    let mut sim = Simulation::new(&c);
+    while !sim.done() {
+        sim.step().expect("step converges");
+    }
+    let o = sim.observe();
+    for t in &o.tethers {
+        assert!((t.length - 12.0).abs() <= 1e-9, "length {}", t.length);
+    }
+    assert!(o.material_residual <= 1e-9, "{}", o.material_residual);
+    // The drum node is at rest in the material after the stop.
+    let b = sim.model.node(0, 0);
+    assert_eq!(sim.z[b + 7], 0.0);
+}
+
+#[test]
+fn the_coriolis_law_holds_the_tether_where_no_thrust_lets_it_lag() {
+    // Case B deploys without thrust: the Coriolis force of deployment makes the tethers lag.
+    // The Coriolis law cancels its moment about the anchor, so alpha stays near zero.
+    let t_end = 40.0;
+    let run = |c: esail::case::Case| {
+        let mut sim = Simulation::new(&c);
+        while !sim.done() {
+            sim.step().expect("step converges");
+        }
+        let o = sim.observe();
+        (o.tethers[1].alpha.to_degrees(), o.tethers[1].thrust)
+    };
+    let (free, _) = run(short(case("B"), t_end));
+    let mut c = short(case("B"), t_end);
+    c.thrust.law = Some("coriolis".into());
+    let (held, thrust) = run(c);
+    eprintln!("alpha at {t_end} s: no thrust {free} deg, Coriolis law {held} deg, {thrust} N");
+    assert!(free < -1.0, "no lag without thrust: {free}");
+    assert!(held.abs() < 0.05 * free.abs(), "{held} vs {free}");
+    // 2 Omega v (m + mu L / 2) with L = 18 m.
+    let omega = 0.48f64.to_radians();
+    let mu = 1440.0 * std::f64::consts::PI * 7.38e-5f64.powi(2) / 4.0;
+    let expect = 2.0 * omega * 0.2 * (1.5 + 0.5 * mu * 18.0);
+    assert!(
+        (thrust - expect).abs() <= 0.02 * expect,
+        "{thrust} vs {expect}"
+    );
+}
+
+#[test]
+fn saturation_caps_the_applied_thrust_and_the_column_shows_it() {
+    let mut c = short(case("E"), 0.5);
+    c.thrust.max_force_n = Some(0.002);
+    let mut sim = Simulation::new(&c);
+    sim.step().expect("step converges");
+    for t in sim.observe().tethers {
+        assert_eq!(t.thrust, 0.002);
+    }
+    let header = esail::output::timeseries::header(4);
+    assert!(header.contains("thrust_n_1") && header.contains("thrust_n_4"));
+    assert!(header.ends_with(",dt_s,jacobi_j"));
+}
+
+#[test]
+fn a_jam_keeps_the_thrust_law_unless_the_case_switches_it_off() {
+    for (off, expect) in [(None, 0.005), (Some(true), 0.0)] {
+        let mut c = short(case("J"), 2.0);
+        c.jams[0].time_s = 1.0;
+        c.jams[0].thrust_off = off;
+        let mut sim = Simulation::new(&c);
+        while !sim.done() {
+            sim.step().expect("step converges");
+        }
+        assert_eq!(sim.observe().tethers[0].thrust, expect, "{off:?}");
+        assert_eq!(sim.observe().tethers[1].thrust, 0.005);
+    }
+}
+
+#[test]
+fn gains_a_law_does_not_use_are_warned_about_by_name() {
+    let mut c = case("E");
+    c.thrust.k_alpha_n_per_rad = Some(0.1);
+    c.thrust.k_rate_ns_per_rad = Some(1.0);
+    let w = esail::case::warnings(&c);
+    assert_eq!(w.len(), 2, "{w:?}");
+    assert!(w[0].contains("thrust.k_alpha_n_per_rad") && w[1].contains("thrust.k_rate_ns_per_rad"));
+    c.thrust.law = Some("libration".into());
+    c.thrust.force_n = 0.0;
+    assert!(esail::case::warnings(&c).is_empty());
+    c.thrust.force_n = 0.005;
+    let w = esail::case::warnings(&c);
+    assert!(w.len() == 1 && w[0].contains("thrust.force_n"), "{w:?}");
+}
