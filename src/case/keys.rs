@@ -243,16 +243,17 @@ const DEPLOYMENT: &[Key] = &[
         .means("L_max = ratio * L_s"),
     opt("split_velocity", Kind::Str)
         .range(Range::OneOf(&["material", "nodal"]))
-        .default("\"material\"")
+        .default("material")
         .means("velocity of a node a split inserts: the material velocity, or the plain interpolation of the two node velocities"),
     opt("target_length_m", Kind::Float)
         .unit("m")
         .range(Positive)
-        .means("deployed length at which the drums stop, above initial_length_m (absent: no stop)"),
+        .default("none (no stop)")
+        .means("deployed length at which the drums stop, above initial_length_m"),
     opt("ramp_s", Kind::Float)
         .unit("s")
         .range(NonNegative)
-        .default("0.0")
+        .default("0 (instant)")
         .means("linear ramp of the reel speed up at the start and down before the target (0: instant)"),
 ];
 
@@ -263,22 +264,23 @@ const THRUST: &[Key] = &[
         .means("tangential force on each remote unit along the spin direction (the constant law)"),
     opt("law", Kind::Str)
         .range(Range::OneOf(&["constant", "coriolis", "libration"]))
-        .default("\"constant\"")
+        .default("constant")
         .means("thrust law: force_n; cancel the Coriolis moment of deployment; or Coriolis plus feedback on alpha"),
     opt("k_alpha_n_per_rad", Kind::Float)
         .unit("N/rad")
         .range(Finite)
-        .default("0.0")
+        .default("0 (no feedback)")
         .means("libration law: feedback gain on the in-plane angle"),
     opt("k_rate_ns_per_rad", Kind::Float)
         .unit("N s/rad")
         .range(Finite)
-        .default("0.0")
+        .default("0 (no feedback)")
         .means("libration law: feedback gain on the in-plane angle's rate"),
     opt("max_force_n", Kind::Float)
         .unit("N")
         .range(NonNegative)
-        .means("saturation of every law (absent: none)"),
+        .default("none (unlimited)")
+        .means("saturation of every law"),
 ];
 
 const INTEGRATOR: &[Key] = &[
@@ -329,7 +331,7 @@ const JAM: &[Key] = &[
         .range(Positive)
         .means("when it jams, before t_end_s"),
     opt("thrust_off", Kind::Bool)
-        .default("false")
+        .default("false (the thrust law keeps working)")
         .means("true: the jam also switches the tether's thrust off (the paper's case J)"),
 ];
 
