@@ -68,8 +68,12 @@ fn example(key: &Key) -> String {
     match key.kind {
         Kind::UInt => "1".into(),
         Kind::Bool => "true".into(),
-        Kind::Str => "\"\"".into(),
-        _ => "10.0".into(),
+        Kind::Str => match key.range {
+            super::keys::Range::OneOf(words) => format!("{:?}", words[0]),
+            _ => "\"\"".into(),
+        },
+        // Above every case's initial length (deployment.target_length_m must exceed it).
+        _ => "100.0".into(),
     }
 }
 
