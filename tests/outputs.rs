@@ -266,3 +266,64 @@ fn vtk_snapshots_can_be_written_in_the_encke_frame() {
     let err = esail::case::validate(&c).unwrap_err().to_string();
     assert!(err.contains("output.vtk_frame"), "{err}");
 }
+
+#[test]
+fn binary_vtk_holds_the_same_arrays_as_ascii() {
+    let mut c = case("C");
+    c.integrator.dt_s = 5e-3;
+    c.integrator.t_end_s = 0.01;
+    c.output.vtk_interval_s = Some(0.005);
+    c.output.vtk_binary = true;
+    esail::case::validate(&c).unwrap();
+    let dir = temp("vtkbin");
+    let mut sink = RunDir::create(&dir, &c, true).unwrap();
+    let mut sim = Simulation::new(&c);
+    sink.start(&sim).unwrap();
+    let out = sim.run(&mut sink).unwrap();
+    sink.finish(&out).unwrap();
+    let written = std::fs::read(dir.join("vtk/geometry_000002.vtp")).unwrap();
+    use esail::output::geometry;
+    let nodes = geometry::nodes(&sim.model, &sim.z, true);
+    let hub = geometry::hub_outline(&sim.model, &sim.z, true);
+    let xml = geometry::vtp(sim.t, &nodes, &hub);
+    assert_eq!(written, geometry::appended(&xml));
+    // Decode every appended array and compare it with the ASCII values, in order.
+    let marker = b"<AppendedData encoding=\"raw\">_";
+    let start = written
+        .windows(marker.len())
+        .position(|w| w == marker)
+        .unwrap();
+    let head = std::str::from_utf8(&written[..start]).unwrap();
+    let blob = &written[start + marker.len()..];
+    let ascii: Vec<&str> = xml.split("<DataArray ").skip(1).collect();
+    let binary: Vec<&str> = head.split("<DataArray ").skip(1).collect();
+    assert_eq!(ascii.len(), binary.len());
+    for (a, b) in ascii.iter().zip(&binary) {
+        let values: Vec<f64> = a[a.find('>').unwrap() + 1..a.find('<').unwrap()]
+            .split_whitespace()
+            .map(|v| v.parse().unwrap())
+            .collect();
+        let off: usize = b
+            .split("offset=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        let len = u32::from_le_bytes(blob[off..off + 4].try_into().unwrap()) as usize;
+        let data = &blob[off + 4..off + 4 + len];
+        let decoded: Vec<f64> = if b.contains("Int32") {
+            data.chunks(4)
+                .map(|c| i32::from_le_bytes(c.try_into().unwrap()) as f64)
+                .collect()
+        } else {
+            data.chunks(8)
+                .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+                .collect()
+        };
+        assert_eq!(decoded, values, "{}", &b[..b.find('>').unwrap()]);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -315,6 +315,9 @@ const OUTPUT: &[Key] = &[
         .range(Range::OneOf(&["hub", "encke"]))
         .default("\"hub\"")
         .means("frame of the VTK snapshots: hub body axes, or the non-rotating Encke frame"),
+    opt("vtk_binary", Kind::Bool)
+        .default("false")
+        .means("VTK arrays as raw binary appended data (large meshes) instead of ASCII"),
     opt("geometry_interval_s", Kind::Float)
         .unit("s")
         .range(Positive)
@@ -723,9 +726,15 @@ mod metadata {
             let Ok(expected) = format!("v = {}", key.default).parse::<Table>() else {
                 continue; // "off", "none", "0 for every tether": described, not literal
             };
-            // These stay absent, which the code reads as the default printed.
+            // These stay absent (vtk_binary: written only when true), which the code reads as the
+            // default printed.
             if key.required
-                || ["output.vtk_frame", "integrator.linear_solver"].contains(&path.as_str())
+                || [
+                    "output.vtk_frame",
+                    "output.vtk_binary",
+                    "integrator.linear_solver",
+                ]
+                .contains(&path.as_str())
             {
                 continue;
             }

@@ -105,6 +105,7 @@ fn case_a() -> Case {
             checkpoint_interval_s: None,
             vtk_interval_s: None,
             vtk_frame: None,
+            vtk_binary: false,
             geometry_interval_s: None,
         },
         jams: Vec::new(),

@@ -239,6 +239,10 @@ pub struct Output {
     /// `"encke"` (non-rotating axes translating with the reference orbit).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vtk_frame: Option<String>,
+    /// VTK snapshots with their arrays as raw binary appended data (smaller and faster for
+    /// large meshes) instead of ASCII. Default false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub vtk_binary: bool,
     /// Node positions in the hub frame (`geometry.csv`) every this many simulated seconds
     /// (off if absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -248,6 +248,54 @@ fn hub_piece(s: &mut String, lines: &[Vec<Vector3<f64>>]) {
     let _ = writeln!(s, "</DataArray></Lines>\n</Piece>");
 }
 
+/// The same file with every `format="ascii"` data array moved into a raw binary
+/// `<AppendedData>` block (little-endian, each array preceded by its byte count as UInt32),
+/// which ParaView reads without parsing text.
+pub fn appended(xml: &str) -> Vec<u8> {
+    const OPEN: &str = "<DataArray ";
+    let mut head = String::with_capacity(xml.len() / 2);
+    let mut blob: Vec<u8> = Vec::new();
+    let mut rest = xml;
+    while let Some(at) = rest.find(OPEN) {
+        head.push_str(&rest[..at]);
+        let tag_end = at + rest[at..].find('>').unwrap_or(rest.len() - at - 1);
+        let tag = &rest[at..tag_end];
+        let body_end = tag_end + rest[tag_end..].find("</DataArray>").unwrap_or(0);
+        let body = &rest[tag_end + 1..body_end];
+        if !tag.contains(r#"format="ascii""#) || body_end <= tag_end {
+            head.push_str(&rest[at..tag_end + 1]);
+            rest = &rest[tag_end + 1..];
+            continue;
+        }
+        let mut bytes = Vec::new();
+        let int = tag.contains(r#"type="Int32""#);
+        for v in body.split_whitespace() {
+            if int {
+                bytes.extend_from_slice(&v.parse::<i32>().unwrap_or(0).to_le_bytes());
+            } else {
+                bytes.extend_from_slice(&v.parse::<f64>().unwrap_or(f64::NAN).to_le_bytes());
+            }
+        }
+        let tag = tag.replace(
+            r#"format="ascii""#,
+            &format!(r#"format="appended" offset="{}""#, blob.len()),
+        );
+        head.push_str(&tag);
+        head.push_str("/>");
+        blob.extend_from_slice(&(bytes.len() as u32).to_le_bytes());
+        blob.extend_from_slice(&bytes);
+        rest = &rest[body_end + "</DataArray>".len()..];
+    }
+    let close = rest.rfind("</VTKFile>").unwrap_or(rest.len());
+    head.push_str(&rest[..close]);
+    let mut out = head.into_bytes();
+    out.extend_from_slice(b"<AppendedData encoding=\"raw\">_");
+    out.extend_from_slice(&blob);
+    out.extend_from_slice(b"</AppendedData>\n");
+    out.extend_from_slice(&rest.as_bytes()[close..]);
+    out
+}
+
 /// The `.pvd` collection of snapshots `(time, file name relative to the collection)`.
 pub fn pvd(entries: &[(f64, String)]) -> String {
     let mut s = String::from(
@@ -267,11 +315,19 @@ pub fn write_vtk(
     t: f64,
     nodes: &[NodeOut],
     hub: &[Vec<Vector3<f64>>],
+    binary: bool,
     entries: &mut Vec<(f64, String)>,
 ) -> std::io::Result<()> {
     std::fs::create_dir_all(dir.join("vtk"))?;
     let name = format!("vtk/geometry_{index:06}.vtp");
-    super::atomic_write(&dir.join(&name), vtp(t, nodes, hub).as_bytes())?;
+    super::atomic_write(&dir.join(&name), &{
+        let xml = vtp(t, nodes, hub);
+        if binary {
+            appended(&xml)
+        } else {
+            xml.into_bytes()
+        }
+    })?;
     entries.push((t, name));
     super::atomic_write(&dir.join("geometry.pvd"), pvd(entries).as_bytes())
 }

@@ -583,6 +583,7 @@ impl RunDir {
                 sim.t,
                 n,
                 &hub,
+                self.case.output.vtk_binary,
                 &mut self.state.vtk_entries,
             )
             .with_context(|| format!("writing VTK snapshots in {}", self.dir.display()))?;
