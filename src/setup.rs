@@ -188,6 +188,7 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
             split_length: ls,
             max_length: case.deployment.max_element_ratio * ls,
             split: case.deployment.split,
+            max_elements: case.deployment.max_elements,
             drum,
             p_ref: p_ref.clone(),
         });

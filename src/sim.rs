@@ -63,6 +63,11 @@ pub struct Outcome {
     pub constraint_residual_max: f64,
     pub factorizations: u64,
     pub splits: u64,
+    /// Element merges (`deployment.max_elements`) and the energy they changed in all (J).
+    #[serde(default)]
+    pub merges: u64,
+    #[serde(default)]
+    pub merge_energy: f64,
     /// Half steps taken where a full step's Newton failed.
     pub substeps: u64,
     /// Adaptive steps rejected and redone (error too large, Newton failure, slack change).
@@ -269,6 +274,8 @@ impl Simulation {
                     constraint_residual_max: 0.0,
                     factorizations: 0,
                     splits: 0,
+                    merges: 0,
+                    merge_energy: 0.0,
                     substeps: 0,
                     rejected: 0,
                     dt_min: 0.0,
@@ -655,17 +662,46 @@ impl Simulation {
         Ok(a + b)
     }
 
-    /// Split every drum element that has reached `L_max`; returns how many were split. The
-    /// run loop calls it after every step; a caller stepping with [`Self::step`] does too.
+    /// Split every drum element that has reached `L_max`; returns how many were split. A
+    /// tether at `deployment.max_elements` first merges two elements away from the drum
+    /// ([`Model::merge_candidate`]); one with no pair to merge keeps its drum element growing.
+    /// The run loop calls it after every step; a caller stepping with [`Self::step`] does too.
     pub fn apply_splits(&mut self) -> u64 {
         let due = self.model.due_splits(&self.z);
+        let mut splits = 0;
         for &j in &due {
+            let tether = &self.model.tethers[j];
+            if tether
+                .max_elements
+                .is_some_and(|max| tether.elements() >= max)
+            {
+                let Some(k) = self.model.merge_candidate(j) else {
+                    continue;
+                };
+                self.apply_merge(j, k);
+            }
             let stages = self.integrator.last_stages().to_vec();
             let (z, stages) = self.model.split_drum_element(j, &self.z, &stages);
             self.z = z;
             self.integrator.set_history(&self.model, stages);
+            splits += 1;
         }
-        due.len() as u64
+        splits
+    }
+
+    /// Merge the two elements of tether `j` sharing node `k` ([`Model::merge_node`]); counts
+    /// it and returns the change of the system's energy (kinetic + strain, J), which is also
+    /// summed in the outcome.
+    pub fn apply_merge(&mut self, j: usize, k: usize) -> f64 {
+        let e0 = observe(&self.model, self.t, &self.z, &[]).energy;
+        let stages = self.integrator.last_stages().to_vec();
+        let (z, stages) = self.model.merge_node(j, k, self.t, &self.z, &stages);
+        self.z = z;
+        self.integrator.set_history(&self.model, stages);
+        let de = observe(&self.model, self.t, &self.z, &[]).energy - e0;
+        self.run.outcome.merges += 1;
+        self.run.outcome.merge_energy += de;
+        de
     }
 
     /// The first tether (and angle) whose libration passed 90 deg, with the crossing time

@@ -13,6 +13,7 @@ use crate::force::gravity::Orbit;
 use crate::hub::{self, Cylinder};
 use crate::integrate::{Coupling, Dae, Group, StageJacobian};
 use crate::scalar::{Dual, Real, seed, split};
+use crate::tether::merge;
 use crate::tether::split::{self, NodeKinematics};
 use crate::tether::{Tether, element};
 use nalgebra::{SMatrix, SVector, Vector3};
@@ -174,6 +175,112 @@ impl Model {
         self.tethers[j].p_ref.insert(1, p_new);
         self.relayout();
         (zn, sn)
+    }
+
+    /// The node of tether `j` whose removal merges the shortest pair of adjacent elements,
+    /// never the drum element (node 1 stays) nor the tip; ties go to the pair farthest from
+    /// the drum (the oldest material). `None` with fewer than three elements.
+    pub fn merge_candidate(&self, j: usize) -> Option<usize> {
+        let p = &self.tethers[j].p_ref;
+        let n = p.len();
+        (2..n.saturating_sub(1))
+            .rev()
+            .min_by(|&a, &b| (p[a + 1] - p[a - 1]).total_cmp(&(p[b + 1] - p[b - 1])))
+    }
+
+    /// Merge the two elements of tether `j` that share node `k` (an interior normal node, not
+    /// node 1) by removing the node, at time `t` (see [`merge`]). The remaining normal nodes'
+    /// velocities are corrected so that the linear momentum and the angular momentum about
+    /// the (new) centre of mass are those before the merge. Returns the new state and
+    /// `stages` remapped to the new layout (node `k`'s stage values dropped).
+    pub fn merge_node(
+        &mut self,
+        j: usize,
+        k: usize,
+        t: f64,
+        z: &[f64],
+        stages: &[f64],
+    ) -> (Vec<f64>, Vec<f64>) {
+        let (nz, nl) = (self.layout.n_z, self.layout.n_lam);
+        assert!(
+            k >= 2 && k + 1 < self.tethers[j].nodes(),
+            "merge of node {k} of tether {j}: not an interior node beyond the drum element"
+        );
+        let before = crate::observe::observe(self, t, z, &[]);
+        let at = self.node(j, k);
+        let lo = self.layout.lam_off[j];
+        let mut zn = Vec::with_capacity(nz - 8);
+        zn.extend_from_slice(&z[..at]);
+        zn.extend_from_slice(&z[at + 8..]);
+        let mut sn = Vec::new();
+        if stages.len() == 2 * (nz + nl) {
+            for i in 0..2 {
+                let s = &stages[i * nz..(i + 1) * nz];
+                sn.extend_from_slice(&s[..at]);
+                sn.extend_from_slice(&s[at + 8..]);
+            }
+            for i in 0..2 {
+                let l = &stages[2 * nz + i * nl..2 * nz + (i + 1) * nl];
+                sn.extend_from_slice(&l[..lo + 3 + k]);
+                sn.extend_from_slice(&l[lo + 4 + k..]);
+            }
+        }
+        self.tethers[j].p_ref.remove(k);
+        self.relayout();
+
+        let cm = self.centre_of_mass(t, &zn);
+        let tether = &self.tethers[j];
+        let nn = tether.nodes();
+        let x = |i: usize| v3(&zn[self.node(j, i)..]);
+        let zero = merge::NodeMoments {
+            mass: 0.0,
+            lever: Vector3::zeros(),
+        };
+        let mut nodes = vec![zero; nn];
+        for e in 0..nn - 1 {
+            let m = tether.section.mu * (zn[self.node(j, e + 1) + 3] - zn[self.node(j, e) + 3]);
+            let (a, b) = nodes.split_at_mut(e + 1);
+            merge::add_element(&mut a[e], &mut b[0], m, x(e) - cm, x(e + 1) - cm);
+        }
+        nodes[nn - 1].mass += tether.tip_mass;
+        nodes[nn - 1].lever += (x(nn - 1) - cm) * tether.tip_mass;
+        let length = (x(nn - 1) - x(0)).norm().max(f64::MIN_POSITIVE);
+        // Node 0 is held by the anchor constraint: only the normal nodes are corrected. A
+        // second pass removes what round-off left of the first (iterative refinement).
+        for _ in 0..2 {
+            let after = crate::observe::observe(self, t, &zn, &[]);
+            let delta = merge::momentum_correction(
+                &nodes[1..],
+                before.momentum - after.momentum,
+                before.angular_momentum - after.angular_momentum,
+                length,
+            );
+            for (i, d) in delta.iter().enumerate() {
+                let b = self.node(j, i + 1) + 4;
+                for c in 0..3 {
+                    zn[b + c] += d[c];
+                }
+            }
+        }
+        (zn, sn)
+    }
+
+    /// Centre of mass of the whole system (hub, tether material, remote units).
+    pub fn centre_of_mass(&self, t: f64, z: &[f64]) -> Vector3<f64> {
+        let m_hub = self.hub_mass(t);
+        let mut mass = m_hub;
+        let mut first = v3(&z[hub::POS..]) * m_hub;
+        for (j, tether) in self.tethers.iter().enumerate() {
+            for e in 0..tether.elements() {
+                let (a, b) = (self.node(j, e), self.node(j, e + 1));
+                let m = tether.section.mu * (z[b + 3] - z[a + 3]);
+                mass += m;
+                first += (v3(&z[a..]) + v3(&z[b..])) * (0.5 * m);
+            }
+            mass += tether.tip_mass;
+            first += v3(&z[self.node(j, tether.elements())..]) * tether.tip_mass;
+        }
+        first / mass
     }
 
     /// Strain of element `e` of tether `j`.

@@ -255,6 +255,10 @@ const DEPLOYMENT: &[Key] = &[
         .range(NonNegative)
         .default("0 (instant)")
         .means("linear ramp of the reel speed up at the start and down before the target (0: instant)"),
+    opt("max_elements", Kind::UInt)
+        .range(AtLeast(1.0))
+        .default("unbounded")
+        .means("elements per tether at most, >= tether.initial_elements: a split beyond it first merges the shortest adjacent pair away from the drum"),
 ];
 
 const THRUST: &[Key] = &[

@@ -83,6 +83,7 @@ fn case_a() -> Case {
             split_velocity: None,
             target_length_m: None,
             ramp_s: None,
+            max_elements: None,
         },
         thrust: Thrust {
             force_n: 0.0,

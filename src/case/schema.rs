@@ -138,6 +138,10 @@ pub struct Deployment {
     /// target (s), >= 0; 0 or absent: an instant start.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ramp_s: Option<f64>,
+    /// At most this many elements per tether (>= 1): a split beyond it merges two elements
+    /// away from the drum first. Unbounded if absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_elements: Option<usize>,
 }
 
 /// Thrust at the remote units.

@@ -37,6 +37,17 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
             ),
         );
     }
+    if let Some(max) = dep.max_elements
+        && max < case.tether.initial_elements
+    {
+        return invalid(
+            "deployment.max_elements",
+            format!(
+                "must be >= tether.initial_elements = {}, found {max}",
+                case.tether.initial_elements
+            ),
+        );
+    }
 
     let int = &case.integrator;
     if int.dt_s > int.t_end_s {

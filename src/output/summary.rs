@@ -23,6 +23,9 @@ pub struct Summary {
     pub constraint_residual_max: f64,
     pub factorizations: u64,
     pub splits: u64,
+    /// Element merges (`deployment.max_elements`) and the total energy change they made (J).
+    pub merges: u64,
+    pub merge_energy_change_j: f64,
     pub substeps: u64,
     /// Adaptive steps rejected and redone.
     pub rejected_steps: u64,
@@ -55,6 +58,8 @@ impl Summary {
             constraint_residual_max: o.constraint_residual_max,
             factorizations: o.factorizations,
             splits: o.splits,
+            merges: o.merges,
+            merge_energy_change_j: o.merge_energy,
             substeps: o.substeps,
             rejected_steps: o.rejected,
             dt_min_s: o.dt_min,

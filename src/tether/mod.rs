@@ -1,6 +1,7 @@
 //! Tethers: the NPFEM-ALE element, and each tether's mesh, drum, remote unit and thrust law.
 
 pub mod element;
+pub mod merge;
 pub mod split;
 pub mod thrust;
 
@@ -156,6 +157,8 @@ pub struct Tether {
     /// `L_max,j`: the drum element splits once it is at least this long.
     pub max_length: f64,
     pub split: bool,
+    /// `deployment.max_elements`: a split beyond it merges two elements first (`None`: no bound).
+    pub max_elements: Option<usize>,
     pub drum: Drum,
     /// Material coordinate of every node: node 0 at t = 0, the normal nodes for all time.
     pub p_ref: Vec<f64>,
