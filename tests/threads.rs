@@ -18,6 +18,7 @@ fn run(threads: usize) -> (Vec<f64>, f64, u64) {
         let mut c = case("E");
         c.tether.initial_elements = 130;
         c.deployment.element_length_m = 0.05;
+        c.integrator.linear_solver = Some("structured".into());
         let mut sim = Simulation::new(&c);
         let mut splits = 0;
         for _ in 0..70 {

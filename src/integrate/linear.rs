@@ -16,9 +16,12 @@ use super::structured::{Blocks, StructuredLu};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SolverKind {
     /// Follow the model's [`super::Coupling`] (the general sparse LU where it has none).
-    #[default]
     Structured,
-    /// faer's general sparse LU on the whole matrix.
+    /// faer's general sparse LU on the whole matrix. The default while it is the faster of the
+    /// two on the meshes measured (BENCHMARKS.md) and the one that reproduces
+    /// docs/paper-report.md to its printed digits (the structured solve's different rounding
+    /// moves case G's mean Newton iterations from 1.575 to 1.585).
+    #[default]
     Sparse,
 }
 
