@@ -413,7 +413,14 @@ impl Simulation {
     }
 
     fn fixed_step_size(&self) -> f64 {
+        self.fixed_step_end().0 - self.t
+    }
+
+    /// The end of the next fixed step on the segment's grid, cut to an event or the end time
+    /// when it would reach past (or within round-off of) one; `true` when cut.
+    fn fixed_step_end(&self) -> (f64, bool) {
         let mut t_next = self.seg_start + (self.seg_steps + 1) as f64 * self.dt;
+        let mut cut = false;
         for limit in self
             .next_event()
             .into_iter()
@@ -421,9 +428,10 @@ impl Simulation {
         {
             if t_next >= limit - 1e-9 * self.dt {
                 t_next = limit;
+                cut = true;
             }
         }
-        t_next - self.t
+        (t_next, cut)
     }
 
     fn record_step(&mut self, h: f64) {
@@ -595,18 +603,7 @@ impl Simulation {
 
     /// One fixed step, shortened to end exactly on an event or on the end time.
     fn fixed_step(&mut self) -> Result<usize, newton::Failure> {
-        let mut t_next = self.seg_start + (self.seg_steps + 1) as f64 * self.dt;
-        let mut cut = false;
-        for limit in self
-            .next_event()
-            .into_iter()
-            .chain(std::iter::once(self.t_end))
-        {
-            if t_next >= limit - 1e-9 * self.dt {
-                t_next = limit;
-                cut = true;
-            }
-        }
+        let (t_next, cut) = self.fixed_step_end();
         let h = t_next - self.t;
         self.command_thrust();
         let iterations = self.advance(self.t, h, 0)?;
