@@ -27,7 +27,7 @@ type Variant = (&'static str, &'static str, fn(&mut Case));
 /// One run of the study: a name (its directory) and its case.
 pub fn plan(opts: &Options) -> Vec<(String, Case)> {
     let mut runs = Vec::new();
-    for name in case::builtin_names() {
+    for name in case::paper_names() {
         if let Ok(c) = case::builtin(name) {
             runs.push((name.to_string(), c));
         }

@@ -79,11 +79,42 @@ fn assert_invalid(case: &Case, field: &str) {
 // Built-in cases
 
 #[test]
-fn builtin_names_are_a_to_j() {
-    assert_eq!(
-        builtin_names(),
-        ["A", "B", "C", "D", "E", "F", "G", "H", "I", "J"]
-    );
+fn builtin_names_are_the_papers_a_to_j_then_the_two_deployments() {
+    let paper = ["A", "B", "C", "D", "E", "F", "G", "H", "I", "J"];
+    assert_eq!(esail::case::paper_names(), paper);
+    assert_eq!(builtin_names()[..10], paper);
+    assert_eq!(builtin_names()[10..], ["deploy-2km", "deploy-20km"]);
+}
+
+#[test]
+fn the_deployment_cases_are_case_e_under_control_to_2_and_20_km() {
+    for (name, target, max_elements) in [("deploy-2km", 2000.0, 8), ("deploy-20km", 20_000.0, 16)] {
+        let c = case(name);
+        assert_eq!(c.name, name);
+        assert_eq!(case(&name.to_uppercase()), c);
+        assert_eq!(c.deployment.target_length_m, Some(target));
+        assert_eq!(c.deployment.max_elements, Some(max_elements));
+        assert_eq!(c.thrust.law.as_deref(), Some("libration"));
+        assert_eq!(c.integrator.step, "adaptive");
+        // The drums stop (after both ramps) before the run ends.
+        let ramp = c.deployment.ramp_s.unwrap();
+        let stop = ramp + (target - c.tether.initial_length_m) / c.deployment.speed_mps;
+        assert!(stop < c.integrator.t_end_s, "{name}: stops at {stop} s");
+        // Every key the case gives is used by its law.
+        assert!(esail::case::warnings(&c).is_empty(), "{name}");
+        // Everything else is case E.
+        let mut same = c.clone();
+        let e = case("E");
+        same.name = e.name.clone();
+        same.description = e.description.clone();
+        same.thrust = e.thrust.clone();
+        same.deployment = e.deployment.clone();
+        same.tether.axial_damping = e.tether.axial_damping;
+        same.integrator.step = e.integrator.step.clone();
+        same.integrator.t_end_s = e.integrator.t_end_s;
+        same.output.interval_s = e.output.interval_s;
+        assert_eq!(same, e, "{name} differs from E beyond its control");
+    }
 }
 
 #[test]
@@ -145,7 +176,11 @@ fn cases_b_to_j_follow_table_3() {
         .iter()
         .map(|n| case(n).description)
         .collect();
-    assert_eq!(descriptions.len(), 10, "descriptions must differ");
+    assert_eq!(
+        descriptions.len(),
+        builtin_names().len(),
+        "descriptions must differ"
+    );
 }
 
 #[test]

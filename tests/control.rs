@@ -1,5 +1,5 @@
 //! Deployment control: drums that stop at a target length, the thrust laws and their output
-//! column, and the warnings for keys a law does not use.
+//! column, the warnings for keys a law does not use, and the CLI refusing bad control keys.
 
 mod common;
 
@@ -104,4 +104,67 @@ fn gains_a_law_does_not_use_are_warned_about_by_name() {
     c.thrust.force_n = 0.005;
     let w = esail::case::warnings(&c);
     assert!(w.len() == 1 && w[0].contains("thrust.force_n"), "{w:?}");
+}
+
+fn esail(args: &[&str], cwd: &std::path::Path) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_esail"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn the_cli_refuses_bad_control_keys_with_exit_2_and_warns_about_unused_gains() {
+    let root = std::env::temp_dir().join(format!("esail-control-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    std::fs::create_dir_all(&root).unwrap();
+    for (set, field) in [
+        (
+            "deployment.target_length_m=10.0",
+            "deployment.target_length_m",
+        ),
+        (
+            "deployment.target_length_m=3.0",
+            "deployment.target_length_m",
+        ),
+        ("deployment.ramp_s=-1.0", "deployment.ramp_s"),
+    ] {
+        let o = esail(&["run", "--case", "E", "-q", "--set", set], &root);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{set}: {err}");
+        assert!(err.contains(field), "{set}: {err}");
+    }
+    // Nothing was written for the refused runs.
+    assert!(!root.join("out").exists());
+
+    let o = esail(
+        &[
+            "run",
+            "--case",
+            "D",
+            "-q",
+            "--out",
+            "gains",
+            "--set",
+            "thrust.k_alpha_n_per_rad=0.01",
+            "--set",
+            "thrust.k_rate_ns_per_rad=2.0",
+            "--set",
+            "integrator.t_end_s=0.001",
+            "--set",
+            "output.interval_s=0.0005",
+        ],
+        &root,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    for key in ["thrust.k_alpha_n_per_rad", "thrust.k_rate_ns_per_rad"] {
+        assert!(
+            err.lines()
+                .any(|l| l.starts_with("warning: ") && l.contains(key)),
+            "{key}: {err}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&root);
 }

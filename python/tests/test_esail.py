@@ -150,7 +150,7 @@ def test_bad_arguments_raise_type_and_file_not_found_errors(tmp_path):
 
 def test_cases_case_load_and_dumps_agree(tmp_path):
     names = esail.cases()
-    assert list(names) == list("ABCDEFGHIJ")
+    assert list(names) == list("ABCDEFGHIJ") + ["deploy-2km", "deploy-20km"]
     assert "thrust" in names["E"]
     e = esail.case("E")
     assert e["thrust"]["force_n"] == 0.005

@@ -126,17 +126,28 @@ pub enum CaseSource {
     Text(String, String),
 }
 
-/// The names of the built-in cases: `["A", "B", ..., "J"]`.
+/// The names of the built-in cases: the paper's `"A"`..`"J"`, then `"deploy-2km"` and
+/// `"deploy-20km"`.
 pub fn builtin_names() -> &'static [&'static str] {
     presets::NAMES
 }
 
+/// The names of the paper's cases (its Table 3): `["A", "B", ..., "J"]`.
+pub fn paper_names() -> &'static [&'static str] {
+    presets::PAPER
+}
+
 /// A built-in case by name, ignoring letter case (`"e"` is case E).
 pub fn builtin(name: &str) -> Result<Case, CaseError> {
-    presets::preset(&name.trim().to_ascii_uppercase()).ok_or_else(|| CaseError::UnknownCase {
-        name: name.to_string(),
-        available: builtin_names().iter().map(|s| s.to_string()).collect(),
-    })
+    let name = name.trim();
+    presets::NAMES
+        .iter()
+        .find(|n| n.eq_ignore_ascii_case(name))
+        .and_then(|n| presets::preset(n))
+        .ok_or_else(|| CaseError::UnknownCase {
+            name: name.to_string(),
+            available: builtin_names().iter().map(|s| s.to_string()).collect(),
+        })
 }
 
 /// A built-in case as complete TOML text (every key written, defaults included), which

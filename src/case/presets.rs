@@ -1,16 +1,36 @@
-//! The built-in cases A-J of the paper's Table 3 (MODEL.md section 11).
+//! The built-in cases: A-J of the paper's Table 3 (MODEL.md section 11), and two controlled
+//! deployments beyond it, to 2 km and to 20 km (the length of a real E-sail's tethers).
 //!
 //! Case A is the base; B-J change only the deployment speed, the thrust, whether elements
-//! split, and (J) a jam of tether 1 at 100 s.
+//! split, and (J) a jam of tether 1 at 100 s. The deployments are case E's sail and reel speed
+//! under the libration law, with a ramped start and stop, a bounded mesh and the adaptive step.
 
 use super::{Case, Deployment, Hub, Integrator, Jam, Orbit, Output, Spin, Tether, Thrust, schema};
 
-/// The names of the built-in cases, in order.
-pub(crate) const NAMES: &[&str] = &["A", "B", "C", "D", "E", "F", "G", "H", "I", "J"];
+/// The names of the paper's cases (its Table 3), in order.
+pub(crate) const PAPER: &[&str] = &["A", "B", "C", "D", "E", "F", "G", "H", "I", "J"];
 
-/// The built-in case of this name (exact, upper-case), if there is one.
+/// The names of every built-in case, in order: the paper's, then the deployments beyond it.
+pub(crate) const NAMES: &[&str] = &[
+    "A",
+    "B",
+    "C",
+    "D",
+    "E",
+    "F",
+    "G",
+    "H",
+    "I",
+    "J",
+    "deploy-2km",
+    "deploy-20km",
+];
+
+/// The built-in case of this name (exactly as in [`NAMES`]), if there is one.
 pub(crate) fn preset(name: &str) -> Option<Case> {
     let case = match name {
+        "deploy-2km" => controlled_deployment(name, 2000.0, 8, 11_000.0, 10.0),
+        "deploy-20km" => controlled_deployment(name, 20_000.0, 16, 101_000.0, 20.0),
         "A" => case_a(),
         "B" => deploying("B", 0.2, 0.0, false),
         "C" => deploying("C", 0.2, 0.0, true),
@@ -132,5 +152,52 @@ fn deploying(name: &str, speed_mps: f64, force_n: f64, split: bool) -> Case {
     case.deployment.speed_mps = speed_mps;
     case.deployment.split = split;
     case.thrust.force_n = force_n;
+    case
+}
+
+/// Four tethers deployed from 10 m to `target_m` at case E's 0.2 m/s under the libration law,
+/// on a mesh of at most `max_elements` per tether, with the adaptive step; rows every
+/// `row_s` (a row caps the adaptive step, so this is also its largest step).
+///
+/// - Thrust: the Coriolis feed-forward cancels the lag that deployment causes (5.03e-3 N at
+///   0.2 m/s for the 1.5 kg remote unit); the feedback corrects what it misses. The
+///   centrifugal restoring stiffness of the remote unit about its anchor, `m Omega^2 R`, is
+///   only 2.1e-4 N/rad; `k_alpha` = 0.01 N/rad is 50 times that, and `k_rate` = 2 N s/rad
+///   damps the libration (damping ratio `k_rate / (2 sqrt(k_alpha m L))`: 2.6 at 10 m, 0.18
+///   at 2 km). Saturation at 0.02 N, four times the feed-forward.
+/// - Ramp: 600 s. The drum must not accelerate faster than the centrifugal acceleration of the
+///   remote unit at 10 m (`Omega^2 r` = 7.0e-4 m/s^2), or the tether goes slack and the unit
+///   bounces on it: 0.2 m/s over 600 s is 3.3e-4 m/s^2. A 100 s ramp leaves it slack.
+/// - Mesh: 100 m elements split at 165 m; past `max_elements` the shortest pair away from the
+///   drum merges, so the outer elements grow with the tether.
+/// - Damping: 50 % of each element's critical axial damping (Kelvin-Voigt). The axial modes of
+///   the inner nodes (tens to hundreds of rad/s) lie far above the libration (1e-3 to 1e-2
+///   rad/s) and are what splits and merges excite; undamped, their ringing holds the adaptive
+///   step near 0.05 s (2 km: 105,728 steps against 11,149 damped). Real tethers dissipate.
+fn controlled_deployment(
+    name: &str,
+    target_m: f64,
+    max_elements: usize,
+    t_end_s: f64,
+    row_s: f64,
+) -> Case {
+    let mut case = deploying(name, 0.2, 0.0, true);
+    case.description = format!(
+        "controlled deployment 10 m -> {} km at 0.2 m/s, libration law, <= {max_elements} \
+         elements, adaptive step",
+        target_m / 1000.0
+    );
+    case.thrust.law = Some("libration".into());
+    case.thrust.k_alpha_n_per_rad = Some(0.01);
+    case.thrust.k_rate_ns_per_rad = Some(2.0);
+    case.thrust.max_force_n = Some(0.02);
+    case.deployment.element_length_m = 100.0;
+    case.deployment.target_length_m = Some(target_m);
+    case.deployment.ramp_s = Some(600.0);
+    case.deployment.max_elements = Some(max_elements);
+    case.tether.axial_damping = -0.5;
+    case.integrator.step = "adaptive".into();
+    case.integrator.t_end_s = t_end_s;
+    case.output.interval_s = row_s;
     case
 }
