@@ -80,6 +80,17 @@ enum Command {
         /// Skip the time-step and element-length convergence runs.
         #[arg(long)]
         no_convergence: bool,
+        /// Also run the report's long sections past the paper (cases D and E to the wrap,
+        /// ...); docs/paper-report.md is written with it.
+        #[arg(long)]
+        beyond: bool,
+        /// Keep the runs already finished in DIR with the same case.toml (redraw the report
+        /// without running them again).
+        #[arg(long)]
+        reuse: bool,
+        /// Only these runs (names as in the report, comma-separated), e.g. `--only E,J`.
+        #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+        only: Vec<String>,
         /// No progress output.
         #[arg(long, short)]
         quiet: bool,
@@ -363,31 +374,14 @@ fn resume(dir: &Path, sets: &[String], quiet: bool) -> Result<(), Fail> {
     }
 }
 
-fn paper(
-    out: PathBuf,
-    jobs: Option<usize>,
-    t_end: Option<f64>,
-    convergence: bool,
-    quiet: bool,
-) -> Result<(), Fail> {
-    if let Some(t) = t_end
+fn paper(opts: esail::paper::Options) -> Result<(), Fail> {
+    if let Some(t) = opts.t_end
         && !(t.is_finite() && t > 0.0)
     {
         return Err(Fail::Input(format!(
             "--t-end: must be a positive number of seconds, found {t}"
         )));
     }
-    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if jobs == 0 {
-        return Err(Fail::Input("--jobs: must be at least 1".into()));
-    }
-    let opts = esail::paper::Options {
-        out,
-        jobs,
-        t_end,
-        convergence,
-        quiet,
-    };
     esail::interrupt::watch().map_err(|e| Fail::Io(format!("installing signal handlers: {e}")))?;
     let result = esail::paper::run(&opts);
     if esail::interrupt::requested() {
@@ -603,13 +597,29 @@ fn main() -> ExitCode {
             quiet,
         } => run(file, case, out, force, &sets, quiet),
         Command::Resume { dir, sets, quiet } => resume(&dir, &sets, quiet),
+        Command::Paper { jobs: Some(0), .. } => {
+            Err(Fail::Input("--jobs: must be at least 1".into()))
+        }
         Command::Paper {
             out,
             jobs,
             t_end,
             no_convergence,
+            beyond,
+            reuse,
+            only,
             quiet,
-        } => paper(out, jobs, t_end, !no_convergence, quiet),
+        } => paper(esail::paper::Options {
+            out,
+            jobs: jobs
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+            t_end,
+            convergence: !no_convergence,
+            beyond,
+            reuse,
+            only,
+            quiet,
+        }),
         Command::Figure { number, runs, out } => figure(number, &runs, out),
         Command::Plot { dir, out } => plot(&dir, out),
         Command::Bench {

@@ -24,6 +24,8 @@ pub struct TetherObs {
     pub drum_force: f64,
     /// Thrust applied to the remote unit over the last step (N, along `+y'`).
     pub thrust: f64,
+    /// Velocity of the remote unit in the Encke frame (G axes, m/s).
+    pub ru_velocity: Vector3<f64>,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -33,6 +35,10 @@ pub struct Observation {
     pub omega: Vector3<f64>,
     /// Euler angles roll, pitch, yaw (rad, yaw unwrapped).
     pub euler: Vector3<f64>,
+    /// Hub centre position and velocity in the Encke frame: G axes, relative to the
+    /// reference orbit point (m, m/s).
+    pub hub_position: Vector3<f64>,
+    pub hub_velocity: Vector3<f64>,
     pub tethers: Vec<TetherObs>,
     /// Kinetic + elastic strain energy, plus the differential-gravity potential with gravity
     /// on (J).
@@ -186,6 +192,7 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
             ru_spin,
             drum_force: lam.get(lo + 3).copied().unwrap_or(f64::NAN),
             thrust: tether.thrust,
+            ru_velocity: vn,
         });
     }
     let n = if model.orbit.gravity {
@@ -200,6 +207,8 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
         t,
         omega: rate,
         euler: att,
+        hub_position: xs,
+        hub_velocity: vs,
         tethers,
         energy,
         momentum,

@@ -1,5 +1,13 @@
 //! `esail paper`: the paper's study (its Table 3 cases A-J, plus the convergence runs the
 //! report needs) run in parallel, then the report and the figures.
+//!
+//! Past the paper's own tables the report has sections, one module each under `paper/`
+//! (`SECTIONS`): each adds its runs to the study and writes its Markdown and figures from
+//! them. A section whose runs are too long for the default study is `beyond`: it runs only
+//! with `esail paper --beyond`.
+
+pub mod jam;
+pub mod run;
 
 use crate::case::{self, Case};
 use crate::output::report::{self, RunRecord};
@@ -18,7 +26,32 @@ pub struct Options {
     pub t_end: Option<f64>,
     /// Also run the time-step and element-length convergence study of the report.
     pub convergence: bool,
+    /// Also run the sections marked `beyond` (long runs: to the wrap, full-length deployment).
+    pub beyond: bool,
+    /// Keep a run whose directory already holds a finished run of the same case (same
+    /// `case.toml`) instead of running it again: to redraw the report after changing it.
+    pub reuse: bool,
+    /// Only the runs of these names (all when empty): to work on one section.
+    pub only: Vec<String>,
     pub quiet: bool,
+}
+
+/// A section of the report past the paper's tables.
+pub struct Section {
+    /// Its runs are long: only with `--beyond`.
+    pub beyond: bool,
+    /// The runs it adds to the study: (name, case); names are unique across the study.
+    pub runs: fn() -> Vec<(String, Case)>,
+    /// Its Markdown (from `## Title` on), drawn from the finished runs; figures go to
+    /// `out/figures`. A run it needs that is missing or failed is said in the text.
+    pub write: fn(&BTreeMap<String, RunRecord>, &Path) -> anyhow::Result<String>,
+}
+
+/// The sections, in report order.
+pub const SECTIONS: [&Section; 1] = [&jam::SECTION];
+
+fn active(opts: &Options) -> impl Iterator<Item = &'static Section> + '_ {
+    SECTIONS.into_iter().filter(|s| opts.beyond || !s.beyond)
 }
 
 /// A convergence run: its name, the case it varies, and the variation.
@@ -49,6 +82,19 @@ pub fn plan(opts: &Options) -> Vec<(String, Case)> {
             }
         }
     }
+    // Runs of the sections: the longest of the study, so they start first.
+    let mut long: Vec<String> = ["J", "E", "G", "E_Ls10", "E_dt2.5e-4"]
+        .map(String::from)
+        .to_vec();
+    for section in active(opts) {
+        for (name, c) in (section.runs)() {
+            long.push(name.clone());
+            runs.push((name, c));
+        }
+    }
+    if !opts.only.is_empty() {
+        runs.retain(|(n, _)| opts.only.contains(n));
+    }
     for (_, c) in runs.iter_mut() {
         // Snapshots for the geometry figures.
         c.output.geometry_interval_s = Some(10.0);
@@ -64,11 +110,23 @@ pub fn plan(opts: &Options) -> Vec<(String, Case)> {
         }
     }
     // The longest runs first, so that the pool stays busy.
-    runs.sort_by_key(|(n, _)| match n.as_str() {
-        "J" | "E" | "G" | "E_Ls10" | "E_dt2.5e-4" => 0,
-        _ => 1,
-    });
+    runs.sort_by_key(|(n, _)| usize::from(!long.contains(n)));
     runs
+}
+
+/// The finished run of exactly `c` in `dir`, if there is one (for `--reuse`).
+fn finished(dir: &Path, c: &Case) -> Option<RunRecord> {
+    let toml = std::fs::read_to_string(dir.join("case.toml")).ok()?;
+    if toml != case::to_toml(c) || !dir.join("timeseries.csv").is_file() {
+        return None;
+    }
+    let json = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let summary: crate::output::summary::Summary = serde_json::from_str(&json).ok()?;
+    matches!(summary.status.as_str(), "completed" | "wrapped").then(|| RunRecord {
+        name: c.name.clone(),
+        dir: dir.to_path_buf(),
+        summary,
+    })
 }
 
 fn run_one(dir: &Path, c: &Case, bar: ProgressBar, log: bool) -> anyhow::Result<RunRecord> {
@@ -108,7 +166,11 @@ pub fn run(opts: &Options) -> anyhow::Result<PathBuf> {
                     let Some((name, c)) = runs.get(i) else { break };
                     let bar = multi.add(RunDir::bar_for(c, opts.quiet));
                     let log = !opts.quiet && !std::io::stderr().is_terminal();
-                    let r = run_one(&opts.out.join(name), c, bar, log);
+                    let dir = opts.out.join(name);
+                    let r = match opts.reuse.then(|| finished(&dir, c)).flatten() {
+                        Some(rec) => Ok(rec),
+                        None => run_one(&dir, c, bar, log),
+                    };
                     let line = match &r {
                         Ok(rec) => format!(
                             "{name}: {} at {:.1} s, {:.0} s wall",
@@ -134,5 +196,11 @@ pub fn run(opts: &Options) -> anyhow::Result<PathBuf> {
         let r = r?;
         ok.insert(r.name.clone(), r);
     }
-    report::write(&ok, &opts.out, wall, opts.jobs)
+    let sections: Vec<String> = active(opts)
+        .map(|s| {
+            (s.write)(&ok, &opts.out)
+                .unwrap_or_else(|e| format!("A section could not be written: {e:#}\n"))
+        })
+        .collect();
+    report::write(&ok, &opts.out, wall, opts.jobs, &sections)
 }

@@ -211,3 +211,60 @@ fn close_to_the_sun_a_closed_sail_conserves_the_jacobi_integral_not_its_energy()
     // Measured: dE/E 1.5e-4, Jacobi 6e-14 (round-off).
     assert!(dj <= 1e-10, "Jacobi integral drift {dj:e}");
 }
+
+#[test]
+fn hub_and_remote_unit_columns_carry_the_momentum_and_integrate_to_the_position() {
+    // A libration of tether 1 alone pushes the free hub about. The new timeseries columns
+    // (hub and remote-unit velocities, hub position) must be the state: hub plus remote
+    // units hold the system's momentum up to the tethers' own (6e-5 kg each against 1.5 kg),
+    // and the hub's position is the time integral of its velocity.
+    let mut c = closed(case("A"));
+    c.tether.initial_alpha_deg = Some(vec![20.0, 0.0, 0.0, 0.0]);
+    c.integrator.dt_s = 2e-3;
+    let names: Vec<String> = esail::output::timeseries::header(4)
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let column = |line: &str, name: &str| -> f64 {
+        let i = names.iter().position(|n| n == name).expect(name);
+        line.split(',').nth(i).unwrap().parse().unwrap()
+    };
+    let win = esail::sim::Window::default();
+    let mut sim = Simulation::new(&c);
+    let (m_hub, m_ru) = (c.hub.mass_kg, c.tether.remote_unit_mass_kg);
+    let (mut x_integrated, mut v_prev) = (nalgebra::Vector3::zeros(), nalgebra::Vector3::zeros());
+    let mut x0 = None;
+    let (mut worst_p, mut worst_x, mut p_scale) = (0.0f64, 0.0f64, 0.0f64);
+    for step in 0..=500 {
+        if step > 0 {
+            sim.step().expect("step converges");
+        }
+        let o = sim.observe();
+        let line = esail::output::timeseries::line(&o, &win);
+        assert_eq!(line.split(',').count(), names.len());
+        let vec3 = |f: &dyn Fn(&str) -> String| {
+            nalgebra::Vector3::new(
+                column(&line, &f("x")),
+                column(&line, &f("y")),
+                column(&line, &f("z")),
+            )
+        };
+        let v_hub = vec3(&|a| format!("hub_v{a}_mps"));
+        let x = vec3(&|a| format!("hub_{a}_m"));
+        let ru = |j: usize| vec3(&|a| format!("ru_v{a}_mps_{j}")) * m_ru;
+        let p_parts = v_hub * m_hub + (1..=4).map(ru).sum::<nalgebra::Vector3<f64>>();
+        p_scale = p_scale.max(ru(1).norm());
+        worst_p = worst_p.max((p_parts - o.momentum).norm());
+        if step > 0 {
+            x_integrated += (v_prev + v_hub) * (0.5 * c.integrator.dt_s);
+        }
+        v_prev = v_hub;
+        let x0 = *x0.get_or_insert(x);
+        worst_x = worst_x.max((x - x0 - x_integrated).norm());
+    }
+    eprintln!("momentum gap {worst_p:e} of {p_scale:e}; position gap {worst_x:e} m");
+    assert!(p_scale > 1e-3, "tether 1's remote unit did not move");
+    assert!(worst_p <= 1e-4 * p_scale, "momentum gap {worst_p:e}");
+    // Trapezoid over 1 s of a ~1e-4 m hub motion at dt 2e-3.
+    assert!(worst_x <= 1e-9, "position gap {worst_x:e} m");
+}

@@ -55,6 +55,12 @@ fn timeseries(k: usize, rows: usize, skip: Option<&str>) -> String {
             ("roll_deg".into(), format!("{:e}", 1e-3 * t)),
             ("pitch_deg".into(), "0e0".into()),
             ("yaw_deg".into(), format!("{:e}", 0.48 * t)),
+            ("hub_x_m".into(), format!("{:e}", 1e-3 * kf * t)),
+            ("hub_y_m".into(), "0e0".into()),
+            ("hub_z_m".into(), "0e0".into()),
+            ("hub_vx_mps".into(), format!("{:e}", 1e-3 * kf)),
+            ("hub_vy_mps".into(), "0e0".into()),
+            ("hub_vz_mps".into(), "0e0".into()),
         ];
         for j in 1..=TETHERS {
             let jf = j as f64;
@@ -83,6 +89,9 @@ fn timeseries(k: usize, rows: usize, skip: Option<&str>) -> String {
                 ),
                 ("drum_force_n", format!("{:e}", 0.02 * jf)),
                 ("thrust_n", format!("{:e}", 0.005 * kf)),
+                ("ru_vx_mps", format!("{:e}", -0.1 * jf)),
+                ("ru_vy_mps", format!("{:e}", 0.1 * jf)),
+                ("ru_vz_mps", "0e0".to_string()),
             ] {
                 vals.push((format!("{c}_{j}"), v));
             }

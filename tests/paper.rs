@@ -11,6 +11,9 @@ fn shortened_study_writes_the_report_and_all_figures() {
         jobs: 2,
         t_end: Some(1.0),
         convergence: false,
+        beyond: false,
+        reuse: false,
+        only: Vec::new(),
         quiet: true,
     };
     let report = run(&opts).unwrap();

@@ -204,7 +204,7 @@ fn draw_figure(ctx: &Ctx, number: u32, cases: &[&str]) -> Result<Figure> {
 // ---------------------------------------------------------------------------------------
 // The figures
 
-const T_AXIS: &str = "time t (s)";
+pub(crate) const T_AXIS: &str = "time t (s)";
 const L_AXIS: &str = "deployed length p_N − p_1, tether 1 (m)";
 
 fn fig4(ctx: &Ctx, file: &Path) -> Result<(String, Vec<PathBuf>)> {
@@ -793,14 +793,14 @@ pub(crate) fn with_png(
     }
 }
 
-struct Curve {
-    label: String,
-    colour: RGBColor,
-    points: Vec<(f64, f64)>,
+pub(crate) struct Curve {
+    pub(crate) label: String,
+    pub(crate) colour: RGBColor,
+    pub(crate) points: Vec<(f64, f64)>,
 }
 
 impl Curve {
-    fn new(x: &[f64], y: &[f64], label: String, k: usize) -> Self {
+    pub(crate) fn new(x: &[f64], y: &[f64], label: String, k: usize) -> Self {
         Self {
             label,
             colour: colour(k),
@@ -809,16 +809,16 @@ impl Curve {
     }
 }
 
-struct Panel {
+pub(crate) struct Panel {
     caption: String,
     x_desc: String,
     y_desc: String,
     log_y: bool,
-    curves: Vec<Curve>,
+    pub(crate) curves: Vec<Curve>,
 }
 
 impl Panel {
-    fn new(caption: String, x_desc: &str, y_desc: &str) -> Self {
+    pub(crate) fn new(caption: String, x_desc: &str, y_desc: &str) -> Self {
         Self {
             caption,
             x_desc: x_desc.to_string(),
@@ -828,12 +828,12 @@ impl Panel {
         }
     }
 
-    fn log_y(mut self) -> Self {
+    pub(crate) fn log_y(mut self) -> Self {
         self.log_y = true;
         self
     }
 
-    fn with(mut self, c: Curve) -> Self {
+    pub(crate) fn with(mut self, c: Curve) -> Self {
         self.curves.push(c);
         self
     }
@@ -844,7 +844,7 @@ impl Panel {
     }
 }
 
-fn render_panels(
+pub(crate) fn render_panels(
     path: &Path,
     size: (u32, u32),
     title: &str,

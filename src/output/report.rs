@@ -98,12 +98,26 @@ fn rel(a: f64, b: f64) -> f64 {
     (a - b) / b.abs()
 }
 
+/// The Markdown that lists a figure drawn into `out/figures` (as the figure list does).
+pub fn figure_item(out: &Path, file: &Path, title: &str, sources: &[PathBuf]) -> String {
+    let rel_file = file.strip_prefix(out).unwrap_or(file).display().to_string();
+    let sources: Vec<String> = sources
+        .iter()
+        .map(|p| p.strip_prefix(out).unwrap_or(p).display().to_string())
+        .collect();
+    format!(
+        "- {title} - `{rel_file}` (from {})\n\n  ![]({rel_file})\n",
+        sources.join(", ")
+    )
+}
+
 /// Write `report.md` (and the figures) into `out`; returns the report's path.
 pub fn write(
     runs: &BTreeMap<String, RunRecord>,
     out: &Path,
     wall_s: f64,
     jobs: usize,
+    sections: &[String],
 ) -> anyhow::Result<PathBuf> {
     let mut r = String::new();
     let _ = writeln!(
@@ -324,6 +338,11 @@ pub fn write(
                  therefore hold esail's E values to be the converged solution of the stated model."
             );
         }
+    }
+
+    for text in sections {
+        let _ = write!(r, "\n{}", text.trim_end());
+        let _ = writeln!(r);
     }
 
     let _ = writeln!(r, "\n## Figures\n");

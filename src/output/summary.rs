@@ -1,9 +1,9 @@
 //! `summary.json`: how the run ended and what it cost.
 
 use crate::sim::{Outcome, Status};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct WrapJson {
     pub tether: usize,
     pub time_s: f64,
@@ -11,7 +11,7 @@ pub struct WrapJson {
     pub angle: String,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Summary {
     pub case: String,
     pub status: String,
@@ -37,7 +37,7 @@ pub struct Summary {
     pub wrap: Option<WrapJson>,
     pub message: String,
     /// Newton's residuals in the step that failed, all of them.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub residual_history: Vec<f64>,
 }
 

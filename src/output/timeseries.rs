@@ -6,7 +6,7 @@ use crate::sim::Window;
 use std::fmt::Write as _;
 use std::io::Write;
 
-pub const PER_TETHER: [&str; 9] = [
+pub const PER_TETHER: [&str; 12] = [
     "length_m",
     "elements",
     "alpha_deg",
@@ -16,6 +16,9 @@ pub const PER_TETHER: [&str; 9] = [
     "ru_spin_degps",
     "drum_force_n",
     "thrust_n",
+    "ru_vx_mps",
+    "ru_vy_mps",
+    "ru_vz_mps",
 ];
 
 pub fn header(tethers: usize) -> String {
@@ -27,6 +30,12 @@ pub fn header(tethers: usize) -> String {
         "roll_deg",
         "pitch_deg",
         "yaw_deg",
+        "hub_x_m",
+        "hub_y_m",
+        "hub_z_m",
+        "hub_vx_mps",
+        "hub_vy_mps",
+        "hub_vz_mps",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -62,10 +71,13 @@ pub fn line(obs: &Observation, win: &Window) -> String {
     for v in obs.omega.iter().chain(obs.euler.iter()) {
         let _ = write!(s, ",{:e}", deg(*v));
     }
+    for v in obs.hub_position.iter().chain(obs.hub_velocity.iter()) {
+        let _ = write!(s, ",{v:e}");
+    }
     for t in &obs.tethers {
         let _ = write!(
             s,
-            ",{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
+            ",{},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
             t.length,
             t.elements,
             deg(t.alpha),
@@ -74,7 +86,10 @@ pub fn line(obs: &Observation, win: &Window) -> String {
             t.tension_tip,
             deg(t.ru_spin),
             t.drum_force,
-            t.thrust
+            t.thrust,
+            t.ru_velocity.x,
+            t.ru_velocity.y,
+            t.ru_velocity.z
         );
     }
     let l = obs.angular_momentum;
