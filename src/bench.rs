@@ -43,6 +43,9 @@ pub struct BenchPoint {
     pub steps: u64,
     /// Wall time of the timed stepping loop (s).
     pub wall_s: f64,
+    /// CPU time (user + system, all threads of the process) over the timed loop (s): on a
+    /// shared machine the wall time includes waiting for a core, this does not.
+    pub cpu_s: f64,
     pub steps_per_s: f64,
     /// Newton iterations per timed step (NaN where not known: a `caseE` point stopped by its
     /// wall budget).
@@ -248,14 +251,35 @@ fn plan(quick: bool) -> anyhow::Result<Vec<Spec>> {
             threads: None,
         });
     }
-    // The linear solvers and thread counts on the 100-tether sail.
-    let big = if quick { (16, 4) } else { (100, 32) };
-    for (solver, threads) in [("structured", 1), ("sparse", 1), ("structured", 2)] {
-        let mut case = scaling_case(big.0, big.1)?;
+    // The linear solvers side by side from the paper's size up to the 100-tether sail (where
+    // `"auto"` should switch), and the thread counts on the largest.
+    let sizes: &[(usize, usize)] = if quick {
+        &[(4, 4), (16, 4)]
+    } else {
+        &[
+            (4, 2),
+            (4, 8),
+            (4, 16),
+            (4, 32),
+            (16, 16),
+            (4, 64),
+            (64, 16),
+            (100, 32),
+        ]
+    };
+    let mut runs: Vec<((usize, usize), &str, usize)> = Vec::new();
+    for &size in sizes {
+        runs.push((size, "sparse", 1));
+        runs.push((size, "structured", 1));
+    }
+    let big = *sizes.last().expect("sizes");
+    runs.push((big, "structured", 2));
+    for ((count, n), solver, threads) in runs {
+        let mut case = scaling_case(count, n)?;
         case.integrator.linear_solver = Some(solver.into());
         specs.push(Spec {
             group: "solver",
-            label: format!("{}x{} {solver} threads={threads}", big.0, big.1),
+            label: format!("{count}x{n} {solver} threads={threads}"),
             case,
             reference: None,
             mode,
@@ -334,11 +358,28 @@ impl Sink for NullSink {
     }
 }
 
+/// CPU time used by this process so far (s), all threads.
+fn cpu_now() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the call only writes to it.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    if rc == 0 {
+        ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64
+    } else {
+        f64::NAN
+    }
+}
+
 /// What the timed part of a point did.
 struct Timed {
     steps: u64,
     simulated_s: f64,
     wall_s: f64,
+    /// CPU time of the process over the same span (all threads).
+    cpu_s: f64,
     newton: f64,
     factorizations: u64,
     note: String,
@@ -383,6 +424,7 @@ fn measure_here(spec: &Spec) -> BenchPoint {
     let hwm_reset = std::fs::write("/proc/self/clear_refs", "5").is_ok();
     let rss_before = proc_status_kib("VmRSS");
     let start = Instant::now();
+    let cpu0 = cpu_now();
     let mut sim = Simulation::new(&spec.case);
     let timed = match spec.mode {
         Mode::First => {
@@ -395,6 +437,7 @@ fn measure_here(spec: &Spec) -> BenchPoint {
                 steps: 1,
                 simulated_s: sim.t,
                 wall_s: start.elapsed().as_secs_f64(),
+                cpu_s: cpu_now() - cpu0,
                 newton,
                 factorizations: sim.integrator.factorizations() - f0,
                 note,
@@ -426,6 +469,7 @@ fn measure_here(spec: &Spec) -> BenchPoint {
         simulated_s: timed.simulated_s,
         steps: timed.steps,
         wall_s: timed.wall_s,
+        cpu_s: timed.cpu_s,
         steps_per_s: if timed.wall_s > 0.0 {
             timed.steps as f64 / timed.wall_s
         } else {
@@ -446,6 +490,7 @@ fn step_window(sim: &mut Simulation, budget_s: f64) -> Timed {
     let mut newton = 0u64;
     let mut note = String::new();
     let start = Instant::now();
+    let cpu0 = cpu_now();
     while !sim.done() {
         match sim.step() {
             Ok(iters) => newton += iters as u64,
@@ -461,10 +506,12 @@ fn step_window(sim: &mut Simulation, budget_s: f64) -> Timed {
         }
     }
     let wall_s = start.elapsed().as_secs_f64();
+    let cpu_s = cpu_now() - cpu0;
     Timed {
         steps: sim.steps,
         simulated_s: sim.t - t0,
         wall_s,
+        cpu_s,
         newton: newton as f64,
         factorizations: sim.integrator.factorizations() - f0,
         note,
@@ -484,6 +531,7 @@ fn step_sample(
                 steps: 0,
                 simulated_s: 0.0,
                 wall_s: 0.0,
+                cpu_s: 0.0,
                 newton: 0.0,
                 factorizations: 0,
                 note: short(format_args!("Newton failed in the warm-up: {e}")),
@@ -494,6 +542,7 @@ fn step_sample(
     let mut newton = 0u64;
     let mut note = String::new();
     let start = Instant::now();
+    let cpu0 = cpu_now();
     loop {
         if sim.done() {
             break;
@@ -518,10 +567,12 @@ fn step_sample(
         }
     }
     let wall_s = start.elapsed().as_secs_f64();
+    let cpu_s = cpu_now() - cpu0;
     Timed {
         steps: sim.steps - s0,
         simulated_s: sim.t - t0,
         wall_s,
+        cpu_s,
         newton: newton as f64,
         factorizations: sim.integrator.factorizations() - f0,
         note,
@@ -535,9 +586,11 @@ fn run_full(sim: &mut Simulation, t_end_s: f64, budget_s: f64) -> Timed {
         budget_s,
     };
     let start = Instant::now();
+    let cpu0 = cpu_now();
     sink.start = start;
     let result = sim.run(&mut sink);
     let wall_s = start.elapsed().as_secs_f64();
+    let cpu_s = cpu_now() - cpu0;
     let (newton, note) = match result {
         Ok(Outcome {
             status,
@@ -566,6 +619,7 @@ fn run_full(sim: &mut Simulation, t_end_s: f64, budget_s: f64) -> Timed {
         steps: sim.steps,
         simulated_s: sim.t,
         wall_s,
+        cpu_s,
         newton,
         factorizations: sim.integrator.factorizations() - f0,
         note,
@@ -660,10 +714,10 @@ pub fn markdown(points: &[BenchPoint]) -> String {
             s,
             "### caseA: case A, constant length, 1 kg tips, no pre-stretch, dt = 5e-4 s\n\n\
              Target: >= {TARGET_EXUDYN_RATIO}x Exudyn's steps/s (one thread) at every n.\n\n\
-             | n el/tether | simulated s | steps | wall s | steps/s | Newton it/step | \
+             | n el/tether | simulated s | steps | wall s | cpu s | steps/s | Newton it/step | \
              factorisations/step | Exudyn steps/s | ratio to Exudyn | ratio to 5x target | \
              target | note |\n\
-             |---|---|---|---|---|---|---|---|---|---|---|---|"
+             |---|---|---|---|---|---|---|---|---|---|---|---|---|"
         );
         for p in group("caseA") {
             let (ex, ratio, to_target, pass) = match p.reference_steps_per_s {
@@ -680,11 +734,12 @@ pub fn markdown(points: &[BenchPoint]) -> String {
             };
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {ex} | {ratio} | {to_target} | {pass} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {ex} | {ratio} | {to_target} | {pass} | {} |",
                 p.elements_per_tether,
                 num(p.simulated_s, 3),
                 p.steps,
                 num(p.wall_s, 3),
+                num(p.cpu_s, 3),
                 num(p.steps_per_s, 0),
                 num(p.newton_iters_per_step, 2),
                 num(p.factorizations_per_step, 4),
@@ -712,16 +767,17 @@ pub fn markdown(points: &[BenchPoint]) -> String {
         }
         let _ = writeln!(
             s,
-            "{title}\n\n| point | steps | wall s | steps/s | Newton it/step | \
-             factorisations/step | mem MiB | note |\n|---|---|---|---|---|---|---|---|"
+            "{title}\n\n| point | steps | wall s | cpu s | steps/s | Newton it/step | \
+             factorisations/step | mem MiB | note |\n|---|---|---|---|---|---|---|---|---|"
         );
         for p in group(g) {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 p.label,
                 p.steps,
                 num(p.wall_s, 3),
+                num(p.cpu_s, 3),
                 num(p.steps_per_s, 0),
                 num(p.newton_iters_per_step, 2),
                 num(p.factorizations_per_step, 4),
@@ -737,9 +793,9 @@ pub fn markdown(points: &[BenchPoint]) -> String {
             s,
             "### caseE: case E (deployment 0.2 m/s, thrust, splitting), `Simulation::run` without output\n\n\
              Target: the full 750 s in <= {TARGET_CASE_E_WALL_S} s wall.\n\n\
-             | window | simulated s | steps | wall s | steps/s | Newton it/step | \
+             | window | simulated s | steps | wall s | cpu s | steps/s | Newton it/step | \
              factorisations/step | target | note |\n\
-             |---|---|---|---|---|---|---|---|---|"
+             |---|---|---|---|---|---|---|---|---|---|"
         );
         for p in group("caseE") {
             let full = p.simulated_s >= 750.0 - 1e-6;
@@ -752,11 +808,12 @@ pub fn markdown(points: &[BenchPoint]) -> String {
             };
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {target} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {target} | {} |",
                 p.label,
                 num(p.simulated_s, 2),
                 p.steps,
                 num(p.wall_s, 2),
+                num(p.cpu_s, 2),
                 num(p.steps_per_s, 0),
                 num(p.newton_iters_per_step, 2),
                 num(p.factorizations_per_step, 4),
@@ -783,24 +840,29 @@ pub fn markdown(points: &[BenchPoint]) -> String {
              budget. mem: peak RSS during the point (VmHWM after a reset) minus the RSS \
              before its model was built, freed heap trimmed first (MiB; allocator slack and \
              page granularity make small points noise).\n\n\
-             | tethers | el/tether | total el | timed steps | simulated s | wall s | steps/s | \
-             us/step | us/step/element | Newton it/step | factorisations/step | mem MiB | note |\n\
-             |---|---|---|---|---|---|---|---|---|---|---|---|---|"
+             | tethers | el/tether | total el | timed steps | simulated s | wall s | cpu s | steps/s | \
+             us/step | us/step/element | cpu us/step/element | Newton it/step | factorisations/step | mem MiB | note |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
         );
         for p in group("scaling") {
             let per_step = p.wall_s / p.steps.max(1) as f64;
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 p.tethers,
                 p.elements_per_tether,
                 total_elements(p),
                 p.steps,
                 num(p.simulated_s, 4),
                 num(p.wall_s, 3),
+                num(p.cpu_s, 3),
                 num(p.steps_per_s, 0),
                 num(per_step * 1e6, 1),
                 num(per_step * 1e6 / total_elements(p) as f64, 2),
+                num(
+                    p.cpu_s / p.steps.max(1) as f64 * 1e6 / total_elements(p) as f64,
+                    2
+                ),
                 num(p.newton_iters_per_step, 2),
                 num(p.factorizations_per_step, 4),
                 mem(p),
@@ -901,6 +963,7 @@ mod tests {
             simulated_s: 0.05,
             steps: 100,
             wall_s: 100.0 * s_per_step,
+            cpu_s: 100.0 * s_per_step,
             steps_per_s: 1.0 / s_per_step,
             newton_iters_per_step: 2.0,
             factorizations_per_step: 1.0,

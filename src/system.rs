@@ -518,7 +518,8 @@ impl Dae for Model {
 
     /// Each tether a chain of its nodes (a node couples only to its elements' other nodes),
     /// coupled to the others only through the hub. The drum node's group holds the anchor
-    /// and drum multipliers, every other node's its material-coordinate multiplier.
+    /// and drum multipliers, every other node's its material-coordinate multiplier. A node's
+    /// position rows (`k - v`) are local to its group.
     fn coupling(&self) -> Option<Coupling> {
         let chains = (0..self.tethers.len())
             .map(|j| {
@@ -528,6 +529,7 @@ impl Dae for Model {
                         let b = self.node(j, i);
                         Group {
                             states: b..b + 8,
+                            local: b..b + 4,
                             multipliers: if i == 0 {
                                 lo..lo + 4
                             } else {
@@ -542,6 +544,7 @@ impl Dae for Model {
             border: vec![Group {
                 states: 0..hub::N,
                 multipliers: 0..0,
+                local: 0..0,
             }],
             chains,
         })

@@ -179,8 +179,9 @@ pub struct Integrator {
     pub tolerance: f64,
     /// Newton iterations allowed per step before the run fails.
     pub max_iterations: usize,
-    /// LU of the Newton matrix: `"structured"` (per-tether blocks and a Schur complement on
-    /// the hub, the default) or `"sparse"` (one general sparse LU).
+    /// LU of the Newton matrix: `"auto"` (the default: sparse below 2,048 Newton unknowns,
+    /// structured from there), `"structured"` (per-tether blocks and a Schur complement on
+    /// the hub) or `"sparse"` (one general sparse LU).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub linear_solver: Option<String>,
     /// `"fixed"`: constant `dt_s` (the paper's method, the default); `"adaptive"`: steps set

@@ -64,7 +64,7 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
     {
         return invalid(
             "integrator.linear_solver",
-            format!("must be \"structured\" or \"sparse\", found {solver:?}"),
+            format!("must be \"auto\", \"structured\" or \"sparse\", found {solver:?}"),
         );
     }
 

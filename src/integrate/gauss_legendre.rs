@@ -6,7 +6,7 @@
 
 use super::linear::{LinearError, Lu, SolverKind};
 use super::newton::{self, Newton, NonlinearSystem, Report, Settings};
-use super::structured::Blocks;
+use super::structured::{BlockGroup, Blocks};
 use super::{Coupling, Dae, StageJacobian, Triplets};
 
 pub const STAGES: usize = 2;
@@ -203,20 +203,36 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
 
 /// The Newton unknowns of the stage system grouped as the model's coupling says: a group's
 /// states for both stages, then its multipliers for both stages (a group couples the two
-/// stages of its own unknowns, so they stay together).
+/// stages of its own unknowns, so they stay together). A local state's stage row involves,
+/// besides itself, only the group's stage derivatives (through `Z_i = Z_n + dt sum a_ij K_j`),
+/// so its unknowns of both stages are the group's eliminated ones.
 fn stage_blocks(c: &Coupling, nz: usize, nl: usize) -> Blocks {
     let expand = |g: &super::Group| {
-        let mut v = Vec::with_capacity(2 * (g.states.len() + g.multipliers.len()));
+        let mut kept = Vec::with_capacity(2 * (g.states.len() + g.multipliers.len()));
+        let mut eliminated = Vec::with_capacity(2 * g.local.len());
         for s in 0..STAGES {
-            v.extend(g.states.clone().map(|m| s * nz + m));
+            for m in g.states.clone() {
+                if g.local.contains(&m) {
+                    eliminated.push(s * nz + m);
+                } else {
+                    kept.push(s * nz + m);
+                }
+            }
         }
         for s in 0..STAGES {
-            v.extend(g.multipliers.clone().map(|m| 2 * nz + s * nl + m));
+            kept.extend(g.multipliers.clone().map(|m| 2 * nz + s * nl + m));
         }
-        v
+        BlockGroup { kept, eliminated }
     };
     Blocks {
-        border: c.border.iter().flat_map(expand).collect(),
+        border: c
+            .border
+            .iter()
+            .flat_map(|g| {
+                let b = expand(g);
+                b.kept.into_iter().chain(b.eliminated)
+            })
+            .collect(),
         chains: c
             .chains
             .iter()

@@ -15,19 +15,28 @@ use super::structured::{Blocks, StructuredLu};
 /// Which LU factorises the Newton matrix (`integrator.linear_solver`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SolverKind {
+    /// [`SolverKind::Sparse`] for Newton systems of fewer than [`AUTO_STRUCTURED_UNKNOWNS`]
+    /// unknowns, [`SolverKind::Structured`] from there up. Every case of the paper (4 tethers
+    /// of at most 16 elements: <= 1,300 unknowns) stays on the general sparse LU, whose
+    /// rounding docs/paper-report.md was produced with (the structured solve's different
+    /// rounding moves case G's mean Newton iterations from 1.575 to 1.585); the larger
+    /// sails get the structured solve, 1.3-2.2x faster there (BENCHMARKS.md).
+    #[default]
+    Auto,
     /// Follow the model's [`super::Coupling`] (the general sparse LU where it has none).
     Structured,
-    /// faer's general sparse LU on the whole matrix. The default while it is the faster of the
-    /// two on the meshes measured (BENCHMARKS.md) and the one that reproduces
-    /// docs/paper-report.md to its printed digits (the structured solve's different rounding
-    /// moves case G's mean Newton iterations from 1.575 to 1.585).
-    #[default]
+    /// faer's general sparse LU on the whole matrix.
     Sparse,
 }
+
+/// Where `"auto"` switches to the structured solver: Newton unknowns (both stages' states
+/// and multipliers), about 18 per element.
+pub const AUTO_STRUCTURED_UNKNOWNS: usize = 2048;
 
 impl SolverKind {
     pub fn parse(s: &str) -> Option<Self> {
         match s {
+            "auto" => Some(Self::Auto),
             "structured" => Some(Self::Structured),
             "sparse" => Some(Self::Sparse),
             _ => None,
@@ -52,7 +61,8 @@ impl Lu {
     ) -> Result<Self, LinearError> {
         let blocks = match kind {
             SolverKind::Structured => blocks(),
-            SolverKind::Sparse => None,
+            SolverKind::Auto if n >= AUTO_STRUCTURED_UNKNOWNS => blocks(),
+            SolverKind::Auto | SolverKind::Sparse => None,
         };
         match blocks {
             Some(b) => Ok(Self::Structured(StructuredLu::analyze(n, rows, cols, b)?)),

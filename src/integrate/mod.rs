@@ -34,6 +34,10 @@ pub trait Dae {
 pub struct Group {
     pub states: Range<usize>,
     pub multipliers: Range<usize>,
+    /// Those of `states` whose stage rows involve only the group's other unknowns and
+    /// themselves, on a non-zero diagonal (a node's positions: `k_x - v`). The structured
+    /// solver eliminates them inside their group, which shrinks every block it factorises.
+    pub local: Range<usize>,
 }
 
 /// The coupling of a stage's unknowns: chains of groups, each group coupled only to its

@@ -1,64 +1,109 @@
 //! LU of a Newton matrix that follows its structure ([`super::Coupling`]): chains of groups of
 //! unknowns, each group coupled only to its neighbours in the chain and to a small shared
-//! border. Each chain is factorised as a block-tridiagonal matrix (dense LU with partial
-//! pivoting inside a group, none across groups), its unknowns are eliminated into a dense
-//! Schur complement on the border, and a solve back-substitutes chain by chain. Work and
-//! memory are linear in the chain lengths; the chains are independent, so they are factorised
-//! and solved in parallel (rayon), summing their border contributions in chain order so that
-//! the result is the same for any thread count.
+//! border. Each chain is factorised as a block-tridiagonal matrix (partial pivoting inside a
+//! group, none across groups), its unknowns are eliminated into a dense Schur complement on
+//! the border, and a solve back-substitutes chain by chain. Work and memory are linear in the
+//! chain lengths; the chains are independent, so they are factorised and solved in parallel
+//! (rayon), summing their border contributions in chain order so that the result is the same
+//! for any thread count.
 //!
-//! The group blocks are 10-30 unknowns wide: a plain in-place LU on them needs no workspace
-//! and no dispatch per block, which faer's dense LU (built for large matrices) does.
+//! Before that, each group's *eliminated* unknowns (rows with a non-zero diagonal and
+//! otherwise entries only on the group's kept unknowns: a node's position rows `k_x - v` of
+//! both stages) are condensed out exactly, so the blocks that are factorised and streamed
+//! through by every solve hold only the kept unknowns (a sail node: 10 of 18). (Explicit
+//! inverses of the diagonal blocks instead of their LU were tried: 100x larger backward
+//! error on a test matrix with zero diagonals, so the LU stays.)
+//!
+//! The group blocks are 10-30 unknowns wide: plain loops on them need no workspace and no
+//! dispatch per block, which faer's dense LU (built for large matrices) does.
 
 use super::linear::LinearError;
 use rayon::prelude::*;
+use std::collections::HashMap;
 
 /// Chains at least this many unknowns long in total are processed in parallel; below it the
 /// thread hand-off costs more than the work (the paper's four short tethers).
 const PARALLEL_UNKNOWNS: usize = 4096;
 
+const NONE: usize = usize::MAX;
+
+/// One group of a chain, as indices into the Newton vector.
+#[derive(Debug, Clone, Default)]
+pub struct BlockGroup {
+    pub kept: Vec<usize>,
+    /// Unknowns whose rows have a non-zero diagonal and otherwise entries only on `kept`.
+    pub eliminated: Vec<usize>,
+}
+
 /// The unknowns of the Newton matrix, as the solver sees them: `border` and, per chain, its
-/// groups in chain order (indices into the Newton vector).
+/// groups in chain order.
 #[derive(Debug, Clone, Default)]
 pub struct Blocks {
     pub border: Vec<usize>,
-    pub chains: Vec<Vec<Vec<usize>>>,
+    pub chains: Vec<Vec<BlockGroup>>,
 }
 
-/// Where one triplet of the matrix goes.
+/// Where one triplet of the matrix goes (chain, index into one of its value arrays).
 #[derive(Debug, Clone, Copy)]
 enum Slot {
-    /// Chain `c`, entry `off` of its block storage.
+    /// Kept row, kept column: entry of the block storage `a`.
     Block(u32, usize),
-    /// Chain `c`, its `i`-th chain-row/border-column entry.
+    /// Kept row, eliminated column: entry of the fold blocks `f`.
+    Fold(u32, usize),
+    /// Diagonal of an eliminated row.
+    Diag(u32, u32),
+    /// Eliminated row, kept column: `c_val`.
+    Elim(u32, u32),
+    /// Kept chain row, border column: `col_val`.
     Col(u32, u32),
-    /// Chain `c`, its `i`-th border-row/chain-column entry.
+    /// Border row, kept chain column: `row_val`.
     Row(u32, u32),
+    /// Border row, eliminated chain column: `rowe_val`.
+    RowElim(u32, u32),
     /// Border-border entry (column-major in the Schur matrix).
     Border(usize),
 }
 
+#[derive(Default)]
 struct Chain {
-    /// Newton indices in chain order.
-    unknowns: Vec<usize>,
-    /// Group `g` is `unknowns[start[g]..start[g + 1]]`.
-    start: Vec<usize>,
+    /// Kept unknowns (Newton indices) in chain order; group `g`'s are `kept[ks[g]..ks[g + 1]]`.
+    kept: Vec<usize>,
+    ks: Vec<usize>,
+    /// Eliminated unknowns; group `g`'s are `elim[es[g]..es[g + 1]]`.
+    elim: Vec<usize>,
+    es: Vec<usize>,
     /// Offsets in `a` of group `g`'s diagonal block, its block to the left (group `g - 1`'s
-    /// columns) and to the right (group `g + 1`'s columns); all column-major.
+    /// columns) and to the right (group `g + 1`'s columns); all column-major over kept
+    /// unknowns. Assembled values, then the factors: `D` by the LU of its Schur update
+    /// `D'`, the right blocks by `D'^-1 Up`; the left blocks stay.
     d_off: Vec<usize>,
     lo_off: Vec<usize>,
     up_off: Vec<usize>,
-    /// Block storage: assembled values, overwritten by the factors (`D` by its LU, the right
-    /// blocks by `D^-1 Up`; the left blocks stay).
     a: Vec<f64>,
-    piv: Vec<u32>,
-    /// Chain rows x border columns: `(column of W, border column)` and values.
+    /// Fold blocks: kept rows of group `g` x eliminated columns of group `g - 1 + p` at
+    /// `f_off[3 g + p]` (`NONE`: no entries), column-major; scaled by the eliminated rows'
+    /// diagonals once factorised.
+    f_off: Vec<usize>,
+    f: Vec<f64>,
+    /// Eliminated rows: diagonal, and their kept entries sorted by row
+    /// (`c_start[e]..c_start[e + 1]`, chain-local kept column).
+    e_diag: Vec<f64>,
+    c_start: Vec<usize>,
+    c_col: Vec<u32>,
+    c_val: Vec<f64>,
+    /// Kept chain rows x border columns: `(column of W, border column)` and values.
     col_idx: Vec<(u32, u32)>,
     col_val: Vec<f64>,
-    /// Border rows x chain columns: `(border row, local column)` and values.
+    /// Border rows x kept chain columns: `(border row, local column)` and values (after the
+    /// fold of the eliminated columns below).
     row_idx: Vec<(u32, u32)>,
     row_val: Vec<f64>,
-    /// Chain rows that couple to border columns, and `W = A_cc^-1 E` with `E` their unit
+    /// Border rows x eliminated chain columns: `(border row, eliminated index)`, values, and
+    /// how they fold into `row_val`: `(rowe entry, c entry, row entry)`.
+    rowe_idx: Vec<(u32, u32)>,
+    rowe_val: Vec<f64>,
+    rowe_fold: Vec<(u32, u32, u32)>,
+    /// Kept chain rows that couple to border columns, and `W = A_cc^-1 E` with `E` their unit
     /// columns (column-major, one chain-length column each; `A_cb = E R`).
     w_rows: Vec<usize>,
     w: Vec<f64>,
@@ -67,7 +112,11 @@ struct Chain {
     /// when factorising, `A_bc y` when solving.
     schur: Vec<f64>,
     y: Vec<f64>,
+    be: Vec<f64>,
     contrib: Vec<f64>,
+    tmp: Vec<f64>,
+    /// Row pivots of the diagonal blocks' LUs, per kept unknown.
+    piv: Vec<u32>,
 }
 
 pub struct StructuredLu {
@@ -127,8 +176,39 @@ fn lu_factor(a: &mut [f64], n: usize, piv: &mut [u32]) -> Result<(), usize> {
     Ok(())
 }
 
-/// `x <- A^-1 x` with the factors of [`lu_factor`].
+/// `x <- A^-1 x` with the factors of [`lu_factor`]. The sizes of a sail's groups get loops
+/// of fixed length (unrolled, in registers); measured 1.5x faster than the general loop.
 fn lu_solve(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
+    match n {
+        10 => lu_solve_n::<10>(a, piv, x),
+        16 => lu_solve_n::<16>(a, piv, x),
+        _ => lu_solve_any(a, n, piv, x),
+    }
+}
+
+fn lu_solve_n<const N: usize>(a: &[f64], piv: &[u32], x: &mut [f64]) {
+    let a = &a[..N * N];
+    let mut v: [f64; N] = x[..N].try_into().expect("block size");
+    for k in 0..N {
+        v.swap(k, piv[k] as usize);
+    }
+    for k in 0..N {
+        let f = v[k];
+        for i in k + 1..N {
+            v[i] -= a[k * N + i] * f;
+        }
+    }
+    for k in (0..N).rev() {
+        v[k] /= a[k * N + k];
+        let f = v[k];
+        for i in 0..k {
+            v[i] -= a[k * N + i] * f;
+        }
+    }
+    x[..N].copy_from_slice(&v);
+}
+
+fn lu_solve_any(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
     for k in 0..n {
         x.swap(k, piv[k] as usize);
     }
@@ -151,8 +231,28 @@ fn lu_solve(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
     }
 }
 
-/// `y <- y - A x`, `A` column-major `rows x x.len()`.
+/// `y <- y - A x`, `A` column-major `y.len() x x.len()` (fixed-length loops for the sizes of
+/// a sail's groups, as in [`lu_solve`]).
 fn sub_matvec(y: &mut [f64], a: &[f64], x: &[f64]) {
+    match y.len() {
+        8 => sub_matvec_n::<8>(y, a, x),
+        10 => sub_matvec_n::<10>(y, a, x),
+        16 => sub_matvec_n::<16>(y, a, x),
+        _ => sub_matvec_any(y, a, x),
+    }
+}
+
+fn sub_matvec_n<const R: usize>(y: &mut [f64], a: &[f64], x: &[f64]) {
+    let mut acc: [f64; R] = y[..R].try_into().expect("block size");
+    for (col, &f) in a[..R * x.len()].chunks_exact(R).zip(x) {
+        for i in 0..R {
+            acc[i] -= col[i] * f;
+        }
+    }
+    y[..R].copy_from_slice(&acc);
+}
+
+fn sub_matvec_any(y: &mut [f64], a: &[f64], x: &[f64]) {
     let r = y.len();
     for (j, &f) in x.iter().enumerate() {
         if f != 0.0 {
@@ -165,47 +265,110 @@ fn sub_matvec(y: &mut [f64], a: &[f64], x: &[f64]) {
 
 impl Chain {
     fn groups(&self) -> usize {
-        self.start.len() - 1
+        self.ks.len() - 1
     }
 
+    /// Kept unknowns of group `g`.
     fn size(&self, g: usize) -> usize {
-        self.start[g + 1] - self.start[g]
+        self.ks[g + 1] - self.ks[g]
     }
 
-    /// Block-tridiagonal LU, then `W` and this chain's Schur contribution.
+    /// Block of kept rows of group `gr` on the kept columns of group `gr - 1 + p`.
+    fn block_off(&self, gr: usize, p: usize) -> usize {
+        match p {
+            0 => self.lo_off[gr],
+            1 => self.d_off[gr],
+            _ => self.up_off[gr],
+        }
+    }
+
+    /// Condense the eliminated unknowns, block-tridiagonal factorisation, then `W` and this
+    /// chain's Schur contribution.
     fn factor(&mut self, nb: usize) -> Result<(), String> {
         let ng = self.groups();
-        let mut tmp = Vec::new();
-        for g in 0..ng {
-            let s = self.size(g);
-            if g > 0 {
-                // D_g -= Lo_g X_{g-1}, X_{g-1} = D'_{g-1}^-1 Up_{g-1} (s_{g-1} x s).
-                let sp = self.size(g - 1);
-                let (lo, x, d) = (self.lo_off[g], self.up_off[g - 1], self.d_off[g]);
-                tmp.clear();
-                tmp.extend_from_slice(&self.a[d..d + s * s]);
-                for j in 0..s {
-                    let xj = &self.a[x + j * sp..x + (j + 1) * sp];
-                    sub_matvec(&mut tmp[j * s..(j + 1) * s], &self.a[lo..lo + s * sp], xj);
-                }
-                self.a[d..d + s * s].copy_from_slice(&tmp);
+        for (e, &d) in self.e_diag.iter().enumerate() {
+            if d.partial_cmp(&0.0)
+                .is_none_or(|o| o == std::cmp::Ordering::Equal)
+            {
+                return Err(format!(
+                    "zero diagonal of eliminated unknown {}",
+                    self.elim[e]
+                ));
             }
-            let (d, p) = (self.d_off[g], self.start[g]);
-            lu_factor(&mut self.a[d..d + s * s], s, &mut self.piv[p..p + s]).map_err(|k| {
-                format!("zero pivot in group {g}, row {k} of the block (a chain of {ng} groups)")
-            })?;
-            if g + 1 < ng {
-                let sn = self.size(g + 1);
-                let (dd, rest) = self.a.split_at_mut(self.up_off[g]);
-                let dm = &dd[d..d + s * s];
-                for j in 0..sn {
-                    lu_solve(dm, s, &self.piv[p..p + s], &mut rest[j * s..(j + 1) * s]);
+        }
+        // Kept rows: J_KK -= (J_KE / d) C, one fold block at a time.
+        for gr in 0..ng {
+            let kr = self.size(gr);
+            for p in 0..3 {
+                let off = self.f_off[3 * gr + p];
+                if off == NONE {
+                    continue;
+                }
+                let g = gr + p - 1;
+                let base = self.block_off(gr, p);
+                let k0 = self.ks[g];
+                for (el, e) in (self.es[g]..self.es[g + 1]).enumerate() {
+                    let col = &mut self.f[off + el * kr..off + (el + 1) * kr];
+                    let inv = 1.0 / self.e_diag[e];
+                    col.iter_mut().for_each(|v| *v *= inv);
+                    for ci in self.c_start[e]..self.c_start[e + 1] {
+                        let k = self.c_col[ci] as usize - k0;
+                        let cv = self.c_val[ci];
+                        let dst = &mut self.a[base + k * kr..base + (k + 1) * kr];
+                        for (x, f) in dst.iter_mut().zip(col.iter()) {
+                            *x -= f * cv;
+                        }
+                    }
                 }
             }
         }
+        // Border rows the same way.
+        for &(ri, ci, rw) in &self.rowe_fold {
+            let (ri, ci, rw) = (ri as usize, ci as usize, rw as usize);
+            let u = self.rowe_idx[ri].1 as usize;
+            self.row_val[rw] -= self.rowe_val[ri] / self.e_diag[u] * self.c_val[ci];
+        }
+        let mut col = std::mem::take(&mut self.tmp);
+        for g in 0..ng {
+            let s = self.size(g);
+            let d = self.d_off[g];
+            if g > 0 {
+                // D_g -= Lo_g U_{g-1}, U_{g-1} = D'_{g-1}^-1 Up_{g-1} (s_{g-1} x s).
+                let sp = self.size(g - 1);
+                let (lo, x) = (self.lo_off[g], self.up_off[g - 1]);
+                col.clear();
+                col.extend_from_slice(&self.a[d..d + s * s]);
+                for j in 0..s {
+                    let xj = &self.a[x + j * sp..x + (j + 1) * sp];
+                    sub_matvec(&mut col[j * s..(j + 1) * s], &self.a[lo..lo + s * sp], xj);
+                }
+                self.a[d..d + s * s].copy_from_slice(&col);
+            }
+            let p0 = self.ks[g];
+            if let Err(k) = lu_factor(&mut self.a[d..d + s * s], s, &mut self.piv[p0..p0 + s]) {
+                self.tmp = col;
+                return Err(format!(
+                    "zero pivot in group {g}, row {k} of the block (a chain of {ng} groups)"
+                ));
+            }
+            if g + 1 < ng {
+                let sn = self.size(g + 1);
+                let (dd, rest) = self.a.split_at_mut(self.up_off[g]);
+                let dinv = &dd[d..d + s * s];
+                for j in 0..sn {
+                    lu_solve(
+                        dinv,
+                        s,
+                        &self.piv[p0..p0 + s],
+                        &mut rest[j * s..(j + 1) * s],
+                    );
+                }
+            }
+        }
+        self.tmp = col;
         // W = A_cc^-1 E: one column per chain row that couples to the border (A_cb = E R,
         // E the unit columns of those rows), so fewer columns than coupled border columns.
-        let n = self.unknowns.len();
+        let n = self.kept.len();
         let mut w = std::mem::take(&mut self.w);
         w.clear();
         w.resize(n * self.w_rows.len(), 0.0);
@@ -213,7 +376,7 @@ impl Chain {
             let col = &mut w[k * n..(k + 1) * n];
             col[r] = 1.0;
             // Zero above the row's group: the forward sweep starts there.
-            let g0 = self.start.partition_point(|&p| p <= r) - 1;
+            let g0 = self.ks.partition_point(|&p| p <= r) - 1;
             self.solve_from(col, g0);
         }
         // Schur contribution A_bc W R, via P = A_bc W (border x w_rows).
@@ -240,16 +403,12 @@ impl Chain {
         Ok(())
     }
 
-    /// `y <- A_cc^-1 y` in chain order.
-    fn solve_in_place(&self, y: &mut [f64]) {
-        self.solve_from(y, 0);
-    }
-
-    /// The same for a `y` that is zero before group `g0`.
+    /// `y <- A_cc^-1 y` (condensed, kept unknowns in chain order) for a `y` that is zero
+    /// before group `g0`.
     fn solve_from(&self, y: &mut [f64], g0: usize) {
         let ng = self.groups();
         for g in g0..ng {
-            let (p, s) = (self.start[g], self.size(g));
+            let (p, s) = (self.ks[g], self.size(g));
             let (done, cur) = y.split_at_mut(p);
             let yg = &mut cur[..s];
             if g > g0 {
@@ -261,30 +420,49 @@ impl Chain {
             lu_solve(&self.a[d..d + s * s], s, &self.piv[p..p + s], yg);
         }
         for g in (0..ng.saturating_sub(1)).rev() {
-            let (p, s, sn) = (self.start[g], self.size(g), self.size(g + 1));
+            let (p, s, sn) = (self.ks[g], self.size(g), self.size(g + 1));
             let (head, tail) = y.split_at_mut(p + s);
             let x = self.up_off[g];
             sub_matvec(&mut head[p..], &self.a[x..x + s * sn], &tail[..sn]);
         }
     }
 
-    /// First half of a solve: `y = A_cc^-1 r_c` and `contrib = A_bc y`.
+    /// First half of a solve: fold the eliminated rows' right-hand sides into the kept rows,
+    /// `y = A_cc^-1 r_c` and `contrib = A_bc y` (with the border rows' fold).
     fn forward(&mut self, rhs: &[f64], nb: usize) {
         let mut y = std::mem::take(&mut self.y);
         y.clear();
-        y.extend(self.unknowns.iter().map(|&i| rhs[i]));
-        self.solve_in_place(&mut y);
+        y.extend(self.kept.iter().map(|&i| rhs[i]));
+        self.be.clear();
+        self.be.extend(self.elim.iter().map(|&i| rhs[i]));
+        for gr in 0..self.groups() {
+            let (k0, kr) = (self.ks[gr], self.size(gr));
+            for p in 0..3 {
+                let off = self.f_off[3 * gr + p];
+                if off == NONE {
+                    continue;
+                }
+                let g = gr + p - 1;
+                let be = &self.be[self.es[g]..self.es[g + 1]];
+                sub_matvec(&mut y[k0..k0 + kr], &self.f[off..off + kr * be.len()], be);
+            }
+        }
         self.contrib.clear();
         self.contrib.resize(nb, 0.0);
+        for (&(br, u), &v) in self.rowe_idx.iter().zip(&self.rowe_val) {
+            let u = u as usize;
+            self.contrib[br as usize] += v * (self.be[u] / self.e_diag[u]);
+        }
+        self.solve_from(&mut y, 0);
         for (&(br, lc), &v) in self.row_idx.iter().zip(&self.row_val) {
             self.contrib[br as usize] += v * y[lc as usize];
         }
         self.y = y;
     }
 
-    /// Second half: `y -= W R x_b`.
+    /// Second half: `y -= W R x_b`, then the eliminated unknowns from their rows.
     fn backward(&mut self, xb: &[f64]) {
-        let n = self.unknowns.len();
+        let n = self.kept.len();
         self.t.clear();
         self.t.resize(self.w_rows.len(), 0.0);
         for (&(k, bc), &v) in self.col_idx.iter().zip(&self.col_val) {
@@ -297,6 +475,13 @@ impl Chain {
                 }
             }
         }
+        for (e, x) in self.be.iter_mut().enumerate() {
+            let mut v = *x;
+            for ci in self.c_start[e]..self.c_start[e + 1] {
+                v -= self.c_val[ci] * self.y[self.c_col[ci] as usize];
+            }
+            *x = v / self.e_diag[e];
+        }
     }
 }
 
@@ -308,11 +493,13 @@ impl StructuredLu {
         cols: &[usize],
         blocks: Blocks,
     ) -> Result<Self, LinearError> {
-        const NONE: u32 = u32::MAX;
-        // Owner of each unknown: chain (NONE: border), group and position in the chain.
-        let mut chain_of = vec![NONE; n];
+        const BORDER: u32 = u32::MAX;
+        // Owner of each unknown: chain (BORDER), group, whether eliminated, and its position
+        // in the chain's kept or eliminated list (in the border for border unknowns).
+        let mut chain_of = vec![BORDER; n];
         let mut group_of = vec![0u32; n];
         let mut pos_of = vec![0u32; n];
+        let mut elim_of = vec![false; n];
         let mut seen = vec![false; n];
         let mut claim = |i: usize| -> Result<(), LinearError> {
             if i >= n || std::mem::replace(&mut seen[i], true) {
@@ -329,105 +516,193 @@ impl StructuredLu {
         let nb = blocks.border.len();
         let mut chains = Vec::with_capacity(blocks.chains.len());
         for (c, groups) in blocks.chains.into_iter().enumerate() {
-            let mut unknowns = Vec::new();
-            let mut start = vec![0];
+            let mut ch = Chain {
+                ks: vec![0],
+                es: vec![0],
+                ..Default::default()
+            };
             for (g, grp) in groups.iter().enumerate() {
-                for &i in grp {
-                    claim(i)?;
-                    chain_of[i] = c as u32;
-                    group_of[i] = g as u32;
-                    pos_of[i] = unknowns.len() as u32;
-                    unknowns.push(i);
+                for (list, eliminated) in [(&grp.kept, false), (&grp.eliminated, true)] {
+                    for &i in list {
+                        claim(i)?;
+                        chain_of[i] = c as u32;
+                        group_of[i] = g as u32;
+                        elim_of[i] = eliminated;
+                        let to = if eliminated {
+                            &mut ch.elim
+                        } else {
+                            &mut ch.kept
+                        };
+                        pos_of[i] = to.len() as u32;
+                        to.push(i);
+                    }
                 }
-                start.push(unknowns.len());
+                ch.ks.push(ch.kept.len());
+                ch.es.push(ch.elim.len());
             }
             let ng = groups.len();
-            let size = |g: usize| start[g + 1] - start[g];
             let (mut d_off, mut lo_off, mut up_off) = (vec![0; ng], vec![0; ng], vec![0; ng]);
             let mut len = 0;
             for g in 0..ng {
-                let s = size(g);
+                let s = ch.size(g);
                 d_off[g] = len;
                 len += s * s;
                 if g > 0 {
                     lo_off[g] = len;
-                    len += s * size(g - 1);
+                    len += s * ch.size(g - 1);
                 }
                 if g + 1 < ng {
                     up_off[g] = len;
-                    len += s * size(g + 1);
+                    len += s * ch.size(g + 1);
                 }
             }
-            chains.push(Chain {
-                piv: vec![0; unknowns.len()],
-                unknowns,
-                start,
-                d_off,
-                lo_off,
-                up_off,
-                a: vec![0.0; len],
-                col_idx: Vec::new(),
-                col_val: Vec::new(),
-                row_idx: Vec::new(),
-                row_val: Vec::new(),
-                w_rows: Vec::new(),
-                w: Vec::new(),
-                t: Vec::new(),
-                schur: Vec::new(),
-                y: Vec::new(),
-                contrib: Vec::new(),
-            });
+            ch.d_off = d_off;
+            ch.lo_off = lo_off;
+            ch.up_off = up_off;
+            ch.a = vec![0.0; len];
+            ch.f_off = vec![NONE; 3 * ng];
+            ch.e_diag = vec![0.0; ch.elim.len()];
+            ch.piv = vec![0; ch.kept.len()];
+            chains.push(ch);
         }
         if let Some(i) = seen.iter().position(|s| !s) {
             return Err(LinearError::Symbolic(format!(
                 "unknown {i} belongs to no block and not to the border"
             )));
         }
+        let outside = |r: usize, c: usize, why: &str| {
+            LinearError::Symbolic(format!(
+                "entry ({r}, {c}) lies outside the declared structure: {why}"
+            ))
+        };
+        // Per chain: index of each distinct (row, column) pair of the sparse lists.
+        let mut col_map: Vec<HashMap<(u32, u32), u32>> = vec![HashMap::new(); chains.len()];
+        let mut row_map = col_map.clone();
+        let mut rowe_map = col_map.clone();
+        let mut elim_map = col_map.clone();
+        let intern = |map: &mut HashMap<(u32, u32), u32>, list: &mut Vec<(u32, u32)>, key| {
+            *map.entry(key).or_insert_with(|| {
+                list.push(key);
+                (list.len() - 1) as u32
+            })
+        };
+        let mut elim_entries: Vec<Vec<(u32, u32)>> = vec![Vec::new(); chains.len()];
         let mut slots = Vec::with_capacity(rows.len());
         for (&r, &c) in rows.iter().zip(cols) {
             let (cr, cc) = (chain_of[r], chain_of[c]);
-            let slot = match (cr == NONE, cc == NONE) {
+            let slot = match (cr == BORDER, cc == BORDER) {
                 (true, true) => Slot::Border(pos_of[c] as usize * nb + pos_of[r] as usize),
                 (false, true) => {
+                    if elim_of[r] {
+                        return Err(outside(r, c, "an eliminated row on a border column"));
+                    }
                     let ch = &mut chains[cr as usize];
-                    ch.col_idx.push((pos_of[r], pos_of[c]));
-                    Slot::Col(cr, (ch.col_idx.len() - 1) as u32)
+                    let i = intern(
+                        &mut col_map[cr as usize],
+                        &mut ch.col_idx,
+                        (pos_of[r], pos_of[c]),
+                    );
+                    Slot::Col(cr, i)
                 }
                 (true, false) => {
                     let ch = &mut chains[cc as usize];
-                    ch.row_idx.push((pos_of[r], pos_of[c]));
-                    Slot::Row(cc, (ch.row_idx.len() - 1) as u32)
+                    let key = (pos_of[r], pos_of[c]);
+                    if elim_of[c] {
+                        Slot::RowElim(
+                            cc,
+                            intern(&mut rowe_map[cc as usize], &mut ch.rowe_idx, key),
+                        )
+                    } else {
+                        Slot::Row(cc, intern(&mut row_map[cc as usize], &mut ch.row_idx, key))
+                    }
                 }
                 (false, false) => {
                     let (gr, gc) = (group_of[r] as usize, group_of[c] as usize);
                     if cr != cc || gr.abs_diff(gc) > 1 {
-                        return Err(LinearError::Symbolic(format!(
-                            "entry ({r}, {c}) couples chain {cr} group {gr} to chain {cc} \
-                             group {gc}: outside the declared structure"
-                        )));
+                        return Err(outside(
+                            r,
+                            c,
+                            &format!("it couples chain {cr} group {gr} to chain {cc} group {gc}"),
+                        ));
                     }
-                    let ch = &chains[cr as usize];
-                    let s = ch.size(gr);
-                    let (i, j) = (
-                        pos_of[r] as usize - ch.start[gr],
-                        pos_of[c] as usize - ch.start[gc],
-                    );
-                    let base = if gc == gr {
-                        ch.d_off[gr]
-                    } else if gc + 1 == gr {
-                        ch.lo_off[gr]
-                    } else {
-                        ch.up_off[gr]
-                    };
-                    Slot::Block(cr, base + j * s + i)
+                    let ch = &mut chains[cr as usize];
+                    let (pr, pc) = (pos_of[r] as usize, pos_of[c] as usize);
+                    match (elim_of[r], elim_of[c]) {
+                        (true, true) if r == c => Slot::Diag(cr, pr as u32),
+                        (true, true) => {
+                            return Err(outside(
+                                r,
+                                c,
+                                "an eliminated row on another eliminated column",
+                            ));
+                        }
+                        (true, false) if gr != gc => {
+                            return Err(outside(r, c, "an eliminated row outside its group"));
+                        }
+                        (true, false) => Slot::Elim(
+                            cr,
+                            intern(
+                                &mut elim_map[cr as usize],
+                                &mut elim_entries[cr as usize],
+                                (pr as u32, pc as u32),
+                            ),
+                        ),
+                        (false, true) => {
+                            let kr = ch.size(gr);
+                            let p = gc + 1 - gr;
+                            if ch.f_off[3 * gr + p] == NONE {
+                                ch.f_off[3 * gr + p] = ch.f.len();
+                                let ec = ch.es[gc + 1] - ch.es[gc];
+                                ch.f.resize(ch.f.len() + kr * ec, 0.0);
+                            }
+                            let (i, j) = (pr - ch.ks[gr], pc - ch.es[gc]);
+                            Slot::Fold(cr, ch.f_off[3 * gr + p] + j * kr + i)
+                        }
+                        (false, false) => {
+                            let s = ch.size(gr);
+                            let (i, j) = (pr - ch.ks[gr], pc - ch.ks[gc]);
+                            Slot::Block(cr, ch.block_off(gr, gc + 1 - gr) + j * s + i)
+                        }
+                    }
                 }
             };
             slots.push(slot);
         }
         let mut total = 0;
-        for ch in &mut chains {
+        let mut ranks = Vec::with_capacity(chains.len());
+        for (c, ch) in chains.iter_mut().enumerate() {
+            // Eliminated rows' entries sorted by row; slots renamed accordingly.
+            let entries = &elim_entries[c];
+            let mut order: Vec<u32> = (0..entries.len() as u32).collect();
+            order.sort_unstable_by_key(|&k| entries[k as usize]);
+            let mut rank = vec![0u32; entries.len()];
+            for (new, &old) in order.iter().enumerate() {
+                rank[old as usize] = new as u32;
+            }
+            ch.c_start = vec![0; ch.elim.len() + 1];
+            ch.c_col = Vec::with_capacity(entries.len());
+            for &k in &order {
+                let (e, kc) = entries[k as usize];
+                ch.c_start[e as usize + 1] += 1;
+                ch.c_col.push(kc);
+            }
+            for e in 0..ch.elim.len() {
+                ch.c_start[e + 1] += ch.c_start[e];
+            }
+            ch.c_val = vec![0.0; entries.len()];
+            ranks.push(rank);
+            // Border rows on eliminated columns fold into their rows on the kept columns.
+            for (ri, &(br, u)) in ch.rowe_idx.clone().iter().enumerate() {
+                let u = u as usize;
+                for ci in ch.c_start[u]..ch.c_start[u + 1] {
+                    let key = (br, ch.c_col[ci]);
+                    let rw = intern(&mut row_map[c], &mut ch.row_idx, key);
+                    ch.rowe_fold.push((ri as u32, ci as u32, rw));
+                }
+            }
             ch.col_val = vec![0.0; ch.col_idx.len()];
             ch.row_val = vec![0.0; ch.row_idx.len()];
+            ch.rowe_val = vec![0.0; ch.rowe_idx.len()];
             let mut wr: Vec<usize> = ch.col_idx.iter().map(|&(r, _)| r as usize).collect();
             wr.sort_unstable();
             wr.dedup();
@@ -436,7 +711,12 @@ impl StructuredLu {
                 e.0 = wr.binary_search(&(e.0 as usize)).unwrap_or(0) as u32;
             }
             ch.w_rows = wr;
-            total += ch.unknowns.len();
+            total += ch.kept.len() + ch.elim.len();
+        }
+        for s in &mut slots {
+            if let Slot::Elim(c, i) = s {
+                *i = ranks[*c as usize][*i as usize];
+            }
         }
         Ok(Self {
             n,
@@ -476,13 +756,27 @@ impl StructuredLu {
         }
         self.s0.fill(0.0);
         for ch in &mut self.chains {
-            ch.a.fill(0.0);
+            for v in [
+                &mut ch.a,
+                &mut ch.f,
+                &mut ch.e_diag,
+                &mut ch.c_val,
+                &mut ch.col_val,
+                &mut ch.row_val,
+                &mut ch.rowe_val,
+            ] {
+                v.fill(0.0);
+            }
         }
         for (slot, &v) in self.slots.iter().zip(vals) {
             match *slot {
                 Slot::Block(c, off) => self.chains[c as usize].a[off] += v,
-                Slot::Col(c, i) => self.chains[c as usize].col_val[i as usize] = v,
-                Slot::Row(c, i) => self.chains[c as usize].row_val[i as usize] = v,
+                Slot::Fold(c, off) => self.chains[c as usize].f[off] += v,
+                Slot::Diag(c, i) => self.chains[c as usize].e_diag[i as usize] += v,
+                Slot::Elim(c, i) => self.chains[c as usize].c_val[i as usize] += v,
+                Slot::Col(c, i) => self.chains[c as usize].col_val[i as usize] += v,
+                Slot::Row(c, i) => self.chains[c as usize].row_val[i as usize] += v,
+                Slot::RowElim(c, i) => self.chains[c as usize].rowe_val[i as usize] += v,
                 Slot::Border(off) => self.s0[off] += v,
             }
         }
@@ -539,8 +833,11 @@ impl StructuredLu {
             self.chains.iter_mut().for_each(|ch| ch.backward(xb));
         }
         for ch in &self.chains {
-            for (&i, &y) in ch.unknowns.iter().zip(&ch.y) {
+            for (&i, &y) in ch.kept.iter().zip(&ch.y) {
                 rhs[i] = y;
+            }
+            for (&i, &x) in ch.elim.iter().zip(&ch.be) {
+                rhs[i] = x;
             }
         }
         for (&i, &x) in self.border.iter().zip(&self.xb) {
@@ -553,16 +850,21 @@ impl StructuredLu {
 mod tests {
     use super::*;
 
-    /// A pseudo-random matrix with the structure of `blocks` (diagonally weighted so that it
-    /// is well conditioned, but with zero diagonal entries to need pivoting), as triplets.
-    fn structured_matrix(blocks: &Blocks, n: usize) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+    fn rng() -> impl FnMut() -> f64 {
         let mut seed = 12345u64;
-        let mut rnd = move || {
+        move || {
             seed = seed
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        }
+    }
+
+    /// A pseudo-random matrix with the structure of `blocks` (diagonally weighted so that it
+    /// is well conditioned, but with zero diagonal entries to need pivoting), as triplets.
+    /// Eliminated rows: a diagonal and two entries on their group's kept unknowns.
+    fn structured_matrix(blocks: &Blocks) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+        let mut rnd = rng();
         let (mut r, mut c, mut v) = (Vec::new(), Vec::new(), Vec::new());
         let mut push = |i: usize, j: usize, x: f64| {
             r.push(i);
@@ -576,16 +878,26 @@ mod tests {
         }
         for chain in &blocks.chains {
             for (g, grp) in chain.iter().enumerate() {
-                for (a, &i) in grp.iter().enumerate() {
-                    for (b, &j) in grp.iter().enumerate() {
+                let all = |gr: &BlockGroup| {
+                    gr.kept
+                        .iter()
+                        .chain(&gr.eliminated)
+                        .copied()
+                        .collect::<Vec<_>>()
+                };
+                for (a, &i) in grp.kept.iter().enumerate() {
+                    for (b, &j) in grp.kept.iter().enumerate() {
                         // The first unknown of a group has a zero diagonal: pivoting needed.
                         let d = if a == b && a > 0 { 6.0 } else { 0.0 };
                         let x = if a == 0 && b == 0 { 0.0 } else { rnd() + d };
                         push(i, j, x);
                     }
+                    for &j in &grp.eliminated {
+                        push(i, j, rnd());
+                    }
                     for nbr in [g.wrapping_sub(1), g + 1] {
                         if let Some(o) = chain.get(nbr) {
-                            for &j in o {
+                            for j in all(o) {
                                 push(i, j, 0.5 * rnd());
                             }
                         }
@@ -597,31 +909,25 @@ mod tests {
                         }
                     }
                 }
+                for (a, &i) in grp.eliminated.iter().enumerate() {
+                    push(i, i, 1.0 + 0.5 * rnd());
+                    let n = grp.kept.len();
+                    push(i, grp.kept[a % n], rnd());
+                    push(i, grp.kept[(a + 1) % n], rnd());
+                    if g == 0 {
+                        // A border row on an eliminated column.
+                        push(blocks.border[a % blocks.border.len()], i, rnd());
+                    }
+                }
             }
         }
         // A duplicate: entries add.
         push(blocks.border[0], blocks.border[0], 1.0);
-        let _ = n;
         (r, c, v)
     }
 
-    #[test]
-    fn solves_an_arrowhead_of_chains_like_a_dense_lu() {
-        // Border of 3 unknowns, chains of 4 and 2 groups of sizes 3 and 2, numbered out of order.
-        let blocks = Blocks {
-            border: vec![20, 0, 7],
-            chains: vec![
-                vec![
-                    vec![1, 2, 3],
-                    vec![4, 5, 6],
-                    vec![8, 9, 10],
-                    vec![11, 12, 13],
-                ],
-                vec![vec![14, 15], vec![16, 17], vec![18, 19], vec![21, 22]],
-            ],
-        };
-        let n = 23;
-        let (rows, cols, vals) = structured_matrix(&blocks, n);
+    fn check_against_dense(blocks: Blocks, n: usize) {
+        let (rows, cols, vals) = structured_matrix(&blocks);
         let mut dense = vec![vec![0.0; n]; n];
         for k in 0..vals.len() {
             dense[rows[k]][cols[k]] += vals[k];
@@ -632,20 +938,92 @@ mod tests {
         let mut b: Vec<f64> = (0..n)
             .map(|i| (0..n).map(|j| dense[i][j] * x[j]).sum())
             .collect();
+        let b0 = b.clone();
         lu.solve(&mut b);
+        let res: f64 = (0..n)
+            .map(|i| ((0..n).map(|j| dense[i][j] * b[j]).sum::<f64>() - b0[i]).abs())
+            .fold(0.0, f64::max);
+        assert!(res < 1e-12, "residual {res:e}");
         for i in 0..n {
             assert!((b[i] - x[i]).abs() < 1e-12, "x[{i}] = {} vs {}", b[i], x[i]);
         }
+    }
+
+    fn kept(v: Vec<Vec<usize>>) -> Vec<BlockGroup> {
+        v.into_iter()
+            .map(|kept| BlockGroup {
+                kept,
+                eliminated: Vec::new(),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn solves_an_arrowhead_of_chains_like_a_dense_lu() {
+        // Border of 3 unknowns, chains of 4 and 2 groups of sizes 3 and 2, numbered out of order.
+        let blocks = Blocks {
+            border: vec![20, 0, 7],
+            chains: vec![
+                kept(vec![
+                    vec![1, 2, 3],
+                    vec![4, 5, 6],
+                    vec![8, 9, 10],
+                    vec![11, 12, 13],
+                ]),
+                kept(vec![vec![14, 15], vec![16, 17], vec![18, 19], vec![21, 22]]),
+            ],
+        };
+        check_against_dense(blocks, 23);
+    }
+
+    #[test]
+    fn eliminated_unknowns_are_condensed_exactly() {
+        // As above, with one or two eliminated unknowns in every group.
+        let g = |kept: Vec<usize>, eliminated: Vec<usize>| BlockGroup { kept, eliminated };
+        let blocks = Blocks {
+            border: vec![20, 0, 7],
+            chains: vec![
+                vec![
+                    g(vec![1, 2, 3], vec![23, 24]),
+                    g(vec![4, 5, 6], vec![25]),
+                    g(vec![8, 9, 10], vec![26, 27]),
+                    g(vec![11, 12, 13], vec![28]),
+                ],
+                vec![
+                    g(vec![14, 15], vec![29]),
+                    g(vec![16, 17], vec![30, 31]),
+                    g(vec![18, 19], vec![32]),
+                    g(vec![21, 22], vec![33]),
+                ],
+            ],
+        };
+        check_against_dense(blocks, 34);
     }
 
     #[test]
     fn rejects_entries_outside_the_declared_structure() {
         let blocks = Blocks {
             border: vec![0],
-            chains: vec![vec![vec![1], vec![2], vec![3]]],
+            chains: vec![kept(vec![vec![1], vec![2], vec![3]])],
         };
         // Group 0 coupled to group 2.
         let err = StructuredLu::analyze(4, &[1, 0, 2, 3], &[3, 0, 2, 3], blocks).err();
+        assert!(matches!(err, Some(LinearError::Symbolic(_))), "{err:?}");
+        // An eliminated row with an entry in the next group.
+        let blocks = Blocks {
+            border: vec![0],
+            chains: vec![vec![
+                BlockGroup {
+                    kept: vec![1],
+                    eliminated: vec![2],
+                },
+                BlockGroup {
+                    kept: vec![3],
+                    eliminated: Vec::new(),
+                },
+            ]],
+        };
+        let err = StructuredLu::analyze(4, &[2, 2], &[2, 3], blocks).err();
         assert!(matches!(err, Some(LinearError::Symbolic(_))), "{err:?}");
     }
 }
