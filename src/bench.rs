@@ -75,7 +75,18 @@ pub struct BenchOptions {
     /// Run only the points whose group name contains this, or whose `group/label` equals it
     /// (`scaling/100x32`).
     pub filter: Option<String>,
+    /// A Python with exudyn: the `exudyn` group then runs the peer model beside each point,
+    /// so that the ratios come from one run on one machine.
+    pub exudyn_python: Option<std::path::PathBuf>,
+    /// The peer script (`spin_tethers.py` of `../shared/peers/exudyn/`).
+    pub exudyn_script: std::path::PathBuf,
+    /// Also the `large` group: 100 x 640 and 4 x 16,000 elements, one and two threads
+    /// (minutes, gigabytes).
+    pub large: bool,
 }
+
+/// Where the peer script is looked for by default (relative to the repository).
+pub const EXUDYN_SCRIPT: &str = "../shared/peers/exudyn/spin_tethers.py";
 
 /// The peer Exudyn model, one thread: steps per second at 1, 2, 4, 8, 16 elements per tether.
 pub const EXUDYN_STEPS_PER_S: [(usize, f64); 5] = [
@@ -128,6 +139,8 @@ struct Spec {
     mode: Mode,
     /// Run in a pool of this many threads (`None`: the global pool, `--threads`).
     threads: Option<usize>,
+    /// Arguments of the peer script for the same model (the `exudyn` group).
+    peer: Option<Vec<String>>,
 }
 
 impl Spec {
@@ -176,6 +189,25 @@ pub fn scaling_case(count: usize, n: usize) -> anyhow::Result<Case> {
     Ok(c)
 }
 
+/// The model of the Exudyn peer (`../shared/peers/exudyn/README.md`): case A with `n`
+/// equal elements, 1 kg tips, a free hub (no spin control), no gravity, 10 s at 5e-4 s,
+/// pre-stretched or not.
+fn matched_case(n: usize, prestretch: bool, t_end_s: f64) -> anyhow::Result<Case> {
+    let mut c = case::builtin("A")?;
+    c.name = format!("bench-matched-n{n}");
+    c.tether.initial_elements = n;
+    c.tether.remote_unit_mass_kg = 1.0;
+    c.tether.prestretch = prestretch;
+    c.spin.control = false;
+    c.orbit.gravity = false;
+    c.integrator.t_end_s = t_end_s;
+    Ok(c)
+}
+
+/// `exudyn` group targets: esail's steps/s at least this many times the peer's.
+pub const TARGET_PEER_RATIO_PRESTRETCHED: f64 = 8.0;
+pub const TARGET_PEER_RATIO_UNSTRETCHED: f64 = 5.0;
+
 fn exudyn(n: usize) -> Option<f64> {
     EXUDYN_STEPS_PER_S
         .iter()
@@ -183,8 +215,51 @@ fn exudyn(n: usize) -> Option<f64> {
         .map(|&(_, s)| s)
 }
 
-fn plan(quick: bool) -> anyhow::Result<Vec<Spec>> {
+fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
+    let quick = opts.quick;
     let mut specs = Vec::new();
+    // The matched model beside the Exudyn peer: both starts, n = 1..16, the default solver
+    // and the structured one.
+    let (m_ns, m_t): (&[usize], f64) = if quick {
+        (&[1, 4], 0.5)
+    } else {
+        (&[1, 2, 4, 8, 16], 10.0)
+    };
+    for prestretch in [true, false] {
+        for &n in m_ns {
+            for solver in ["auto", "structured"] {
+                let mut case = matched_case(n, prestretch, m_t)?;
+                case.integrator.linear_solver = Some(solver.into());
+                let mut peer = vec![
+                    "-n".to_string(),
+                    n.to_string(),
+                    "-T".into(),
+                    format!("{m_t}"),
+                    "--linear-solver".into(),
+                    "sparse".into(),
+                ];
+                if prestretch {
+                    peer.push("--prestretch".into());
+                }
+                let start = if prestretch {
+                    "pre-stretched"
+                } else {
+                    "unstretched"
+                };
+                specs.push(Spec {
+                    group: "exudyn",
+                    label: format!("{start} n={n} {solver}"),
+                    case,
+                    reference: None,
+                    mode: Mode::Window {
+                        budget_s: BUDGET_CASE_A_S,
+                    },
+                    threads: Some(1),
+                    peer: Some(peer),
+                });
+            }
+        }
+    }
     let (a_ns, a_t): (&[usize], f64) = if quick {
         (&[1, 4, 16], 1.0)
     } else {
@@ -200,6 +275,7 @@ fn plan(quick: bool) -> anyhow::Result<Vec<Spec>> {
                 budget_s: BUDGET_CASE_A_S,
             },
             threads: None,
+            peer: None,
         });
     }
     let e_windows: &[f64] = if quick { &[5.0] } else { &[160.0, 750.0] };
@@ -213,6 +289,7 @@ fn plan(quick: bool) -> anyhow::Result<Vec<Spec>> {
                 budget_s: BUDGET_CASE_E_S,
             },
             threads: None,
+            peer: None,
         });
     }
     let grid: Vec<(usize, usize)> = if quick {
@@ -249,6 +326,7 @@ fn plan(quick: bool) -> anyhow::Result<Vec<Spec>> {
             reference: None,
             mode,
             threads: None,
+            peer: None,
         });
     }
     // The linear solvers side by side from the paper's size up to the 100-tether sail (where
@@ -284,6 +362,7 @@ fn plan(quick: bool) -> anyhow::Result<Vec<Spec>> {
             reference: None,
             mode,
             threads: Some(threads),
+            peer: None,
         });
     }
     // Set-up and first step of long tethers.
@@ -299,7 +378,29 @@ fn plan(quick: bool) -> anyhow::Result<Vec<Spec>> {
                 reference: None,
                 mode: Mode::First,
                 threads: Some(1),
+                peer: None,
             });
+        }
+    }
+    // The largest sails, behind `--large`: a few steps each, one and two threads.
+    if opts.large {
+        for (count, n) in [(100, 640), (4, 16_000)] {
+            for threads in [1, 2] {
+                specs.push(Spec {
+                    group: "large",
+                    label: format!("{count}x{n} threads={threads}"),
+                    case: scaling_case(count, n)?,
+                    reference: None,
+                    mode: Mode::Sample {
+                        warmup: 1,
+                        min_steps: 10,
+                        min_wall_s: 1.0,
+                        budget_s: 60.0,
+                    },
+                    threads: Some(threads),
+                    peer: None,
+                });
+            }
         }
     }
     for s in &specs {
@@ -313,23 +414,74 @@ pub fn run(
     opts: &BenchOptions,
     progress: &mut dyn FnMut(&BenchPoint),
 ) -> anyhow::Result<Vec<BenchPoint>> {
-    let specs: Vec<Spec> = plan(opts.quick)?
+    let specs: Vec<Spec> = plan(opts)?
         .into_iter()
         .filter(|s| s.selected(opts.filter.as_deref()))
         .collect();
     if specs.is_empty() {
         anyhow::bail!(
-            "no benchmark point matches filter {:?} (groups: caseA, caseE, scaling, solver, setup)",
+            "no benchmark point matches filter {:?} (groups: exudyn, caseA, caseE, scaling, solver, setup, large with --large)",
             opts.filter.as_deref().unwrap_or("")
         );
     }
     let mut points = Vec::with_capacity(specs.len());
+    // One peer run per model, shared by the points of different solvers.
+    let mut peer_runs: Vec<(Vec<String>, Result<f64, String>)> = Vec::new();
     for spec in &specs {
-        let point = measure(spec);
+        let mut point = measure(spec);
+        if let (Some(args), Some(python)) = (&spec.peer, &opts.exudyn_python) {
+            let known = peer_runs
+                .iter()
+                .find(|(a, _)| a == args)
+                .map(|(_, r)| r.clone());
+            let result = known.unwrap_or_else(|| {
+                let r = run_peer(python, &opts.exudyn_script, args);
+                peer_runs.push((args.clone(), r.clone()));
+                r
+            });
+            match result {
+                Ok(steps_per_s) => point.reference_steps_per_s = Some(steps_per_s),
+                Err(e) => point.note = short(format_args!("peer failed: {e}")),
+            }
+        }
         progress(&point);
         points.push(point);
     }
     Ok(points)
+}
+
+/// Runs the peer script and reads its `steps per wall second: X` (its solve loop's steps per
+/// wall second, Python start-up and model build excluded, as esail's figures).
+fn run_peer(
+    python: &std::path::Path,
+    script: &std::path::Path,
+    args: &[String],
+) -> Result<f64, String> {
+    let out = std::process::Command::new(python)
+        .arg(script)
+        .args(args)
+        .output()
+        .map_err(|e| format!("{}: {e}", python.display()))?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        return Err(format!(
+            "{} exited with {}: {}",
+            script.display(),
+            out.status,
+            err.lines().last().unwrap_or("")
+        ));
+    }
+    text.lines()
+        .find_map(|l| l.strip_prefix("steps per wall second:"))
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|v| v.parse::<f64>().ok())
+        .ok_or_else(|| {
+            format!(
+                "no 'steps per wall second' in the output of {}",
+                script.display()
+            )
+        })
 }
 
 /// A `Sink` that keeps nothing and stops the run (with [`BudgetStop`]) past the budget.
@@ -709,6 +861,61 @@ pub fn markdown(points: &[BenchPoint]) -> String {
     let mut s = String::new();
     let group = |g: &'static str| points.iter().filter(move |p| p.group == g);
 
+    if group("exudyn").next().is_some() {
+        let _ = writeln!(
+            s,
+            "### exudyn: the matched model beside the Exudyn peer, one thread, same run\n\n\
+             Case A with n elements a tether, 1 kg tips, free hub (spin.control = false), no \
+             gravity, dt = 5e-4 s; the peer `spin_tethers.py -n N -T T --linear-solver sparse \
+             [--prestretch]`, its printed steps per wall second of the solve (set-up and Python \
+             start-up excluded on both sides). esail's solver: `auto` (the default) or \
+             `structured`. Targets: >= {TARGET_PEER_RATIO_PRESTRETCHED}x pre-stretched, >= \
+             {TARGET_PEER_RATIO_UNSTRETCHED}x unstretched.\n\n\
+             | point | simulated s | steps | wall s | cpu s | steps/s | Newton it/step | \
+             factorisations/step | Exudyn steps/s | ratio | target | note |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|---|"
+        );
+        for p in group("exudyn") {
+            let goal = if p.label.starts_with("pre") {
+                TARGET_PEER_RATIO_PRESTRETCHED
+            } else {
+                TARGET_PEER_RATIO_UNSTRETCHED
+            };
+            let (ex, ratio, pass) = match p.reference_steps_per_s {
+                Some(r) => {
+                    let ratio = p.steps_per_s / r;
+                    (
+                        format!("{r:.0}"),
+                        num(ratio, 2),
+                        format!("{} ({goal}x)", verdict(ratio >= goal)),
+                    )
+                }
+                None => ("not run".into(), "-".into(), "-".into()),
+            };
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {ex} | {ratio} | {pass} | {} |",
+                p.label,
+                num(p.simulated_s, 3),
+                p.steps,
+                num(p.wall_s, 3),
+                num(p.cpu_s, 3),
+                num(p.steps_per_s, 0),
+                num(p.newton_iters_per_step, 2),
+                num(p.factorizations_per_step, 4),
+                p.note
+            );
+        }
+        if group("exudyn").all(|p| p.reference_steps_per_s.is_none()) {
+            let _ = writeln!(
+                s,
+                "\nThe peer was not run: give `--exudyn-python PATH` (or ESAIL_EXUDYN_PYTHON) \
+                 for a Python with exudyn 1.13.6."
+            );
+        }
+        s.push('\n');
+    }
+
     if group("caseA").next().is_some() {
         let _ = writeln!(
             s,
@@ -760,6 +967,11 @@ pub fn markdown(points: &[BenchPoint]) -> String {
             "### setup: build and first step of long tethers (4 tethers, pre-stretched)\n\n\
              wall s = model build, initial equilibrium, symbolic analysis, first \
              factorisation and the first step (cold predictor), on one thread.",
+        ),
+        (
+            "large",
+            "### large: the largest sails (`--large`), default solver\n\n\
+             As the scaling points, with at least 10 timed steps and 1 s.",
         ),
     ] {
         if group(g).next().is_none() {
@@ -1010,22 +1222,26 @@ mod tests {
 
     #[test]
     fn filter_selects_one_point() {
-        let specs = plan(true).unwrap();
+        let quick = BenchOptions {
+            quick: true,
+            ..Default::default()
+        };
+        let specs = plan(&quick).unwrap();
         let hits: Vec<_> = specs
             .iter()
             .filter(|s| s.selected(Some("scaling/4x1")))
             .collect();
         assert_eq!(hits.len(), 1);
         assert!(specs.iter().filter(|s| s.selected(Some("case"))).count() >= 2);
-        // The full plan builds and validates too (not run here).
-        assert_eq!(
-            plan(false)
-                .unwrap()
-                .iter()
-                .filter(|s| s.group == "scaling")
-                .count(),
-            28
-        );
+        // The full plan builds and validates too (not run here), the large sails with it.
+        let full = plan(&BenchOptions {
+            large: true,
+            ..Default::default()
+        })
+        .unwrap();
+        assert_eq!(full.iter().filter(|s| s.group == "scaling").count(), 28);
+        assert_eq!(full.iter().filter(|s| s.group == "large").count(), 4);
+        assert_eq!(full.iter().filter(|s| s.group == "exudyn").count(), 20);
     }
 
     #[test]
@@ -1033,6 +1249,7 @@ mod tests {
         let opts = BenchOptions {
             quick: true,
             filter: Some("scaling/4x1".into()),
+            ..Default::default()
         };
         let mut seen = 0;
         let pts = run(&opts, &mut |_| seen += 1).unwrap();
@@ -1055,6 +1272,7 @@ mod tests {
         let none = BenchOptions {
             quick: true,
             filter: Some("nothing".into()),
+            ..Default::default()
         };
         assert!(run(&none, &mut |_| {}).is_err());
     }

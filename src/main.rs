@@ -124,12 +124,22 @@ enum Command {
         /// Shorter windows and fewer points (a smoke test).
         #[arg(long)]
         quick: bool,
-        /// Only the groups containing this (caseA, caseE, scaling, solver, setup) or one point `group/label`.
+        /// Only the groups containing this (exudyn, caseA, caseE, scaling, solver, setup, large) or one point `group/label`.
         #[arg(long)]
         filter: Option<String>,
         /// Also write the tables as Markdown to this file.
         #[arg(long)]
         markdown: Option<PathBuf>,
+        /// A Python with exudyn 1.13.6 (else $ESAIL_EXUDYN_PYTHON): the exudyn group runs the
+        /// peer model beside esail.
+        #[arg(long, value_name = "PATH")]
+        exudyn_python: Option<PathBuf>,
+        /// The peer script (else $ESAIL_EXUDYN_SCRIPT, else ../shared/peers/exudyn/spin_tethers.py).
+        #[arg(long, value_name = "PATH")]
+        exudyn_script: Option<PathBuf>,
+        /// Also the large group: 100 x 640 and 4 x 16,000 elements (minutes, gigabytes).
+        #[arg(long)]
+        large: bool,
     },
     /// Parameter studies: plan a sweep, run it here or as a Slurm job array, collect one table.
     Sweep {
@@ -462,8 +472,7 @@ fn plot(dir: &Path, out: Option<PathBuf>) -> Result<(), Fail> {
     Ok(())
 }
 
-fn bench(quick: bool, filter: Option<String>, markdown: Option<PathBuf>) -> Result<(), Fail> {
-    let opts = esail::bench::BenchOptions { quick, filter };
+fn bench(opts: esail::bench::BenchOptions, markdown: Option<PathBuf>) -> Result<(), Fail> {
     let mut show = |p: &esail::bench::BenchPoint| {
         eprintln!(
             "{:>8} {:>12}: {:>9.0} steps/s  {:.3} Newton it/step  {:.4} factorisations/step  {:.2} s wall",
@@ -626,7 +635,22 @@ fn main() -> ExitCode {
             quick,
             filter,
             markdown,
-        } => bench(quick, filter, markdown),
+            exudyn_python,
+            exudyn_script,
+            large,
+        } => bench(
+            esail::bench::BenchOptions {
+                quick,
+                filter,
+                exudyn_python: exudyn_python
+                    .or_else(|| std::env::var_os("ESAIL_EXUDYN_PYTHON").map(PathBuf::from)),
+                exudyn_script: exudyn_script
+                    .or_else(|| std::env::var_os("ESAIL_EXUDYN_SCRIPT").map(PathBuf::from))
+                    .unwrap_or_else(|| PathBuf::from(esail::bench::EXUDYN_SCRIPT)),
+                large,
+            },
+            markdown,
+        ),
         Command::Sweep { command } => sweep(command),
         Command::Cases => {
             for name in case::builtin_names() {

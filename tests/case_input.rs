@@ -864,7 +864,7 @@ fn boundary_values_that_are_allowed() {
             "integrator.dt_s=750",
             "output.interval_s=750",
             "integrator.max_iterations=1",
-            "tether.initial_elements=10000",
+            "tether.initial_elements=100000",
             "tether.initial_alpha_deg=[89.9,-89.9,0,0]",
             "tether.anchors_m=[[2,0,5],[0,2,-1],[-2,0,0],[0,1e-6,0]]",
             "jam=[{tether=4,time_s=749.9}]",
@@ -1128,7 +1128,7 @@ fn set_messages_say_what_is_wrong() {
     };
     assert!(message("integrator.dt_s=1e400").contains("out of range"));
     let m = message("tether.initial_elements=-1");
-    assert!(m.contains("1 to 10000"), "{m}");
+    assert!(m.contains("1 to 100000"), "{m}");
     // Unknown keys list what is allowed there, as in a case file.
     let m = message("foo=3");
     assert!(m.contains("integrator") && m.contains("esail keys"), "{m}");

@@ -164,8 +164,8 @@ use Range::{AtLeast, Finite, NonNegative, Positive};
 /// (measured: at 1e-15 cases A and E need up to 23 iterations a step, 100x slower).
 pub(crate) const MIN_TOLERANCE: f64 = 1e-14;
 
-/// Most elements a tether may start with.
-pub(crate) const MAX_INITIAL_ELEMENTS: f64 = 10_000.0;
+/// Most elements a tether may start with (20 km at 0.2 m; the set-up is linear in it).
+pub(crate) const MAX_INITIAL_ELEMENTS: f64 = 100_000.0;
 
 const HUB: &[Key] = &[
     req("mass_kg", Kind::Float)
