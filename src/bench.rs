@@ -1,14 +1,19 @@
-//! Benchmark suite (issue 6): steps per second, Newton iterations and factorisations per step,
-//! wall time, for
+//! Benchmark suite (issues 6 and 9): steps per second, Newton iterations and factorisations
+//! per step, wall and CPU time, for
 //!
+//! * `exudyn`: the matched model of the Exudyn peer (`../shared/peers/exudyn/`), pre-stretched
+//!   and unstretched, n = 1, 2, 4, 8, 16 elements a tether, with the peer run beside each
+//!   model when a Python with exudyn is given; targets 8x (pre-stretched) and 5x the peer;
 //! * `caseA`: case A over 10 s, constant length, pre-meshed into n = 1, 2, 4, 8, 16 equal
-//!   elements per tether, with 1 kg tip masses and no pre-stretch, against the peer Exudyn
-//!   model of the same sail (one thread); target at least 5x Exudyn's steps per second;
-//! * `caseE`: case E (deployment with splitting) over its first 160 s and its full 750 s;
-//!   target: the full run in at most 60 s wall;
+//!   elements per tether, with 1 kg tip masses and no pre-stretch (issue 6's comparison);
+//! * `caseE`: case E (deployment with splitting) over its first 160 s and its full 750 s,
+//!   default and structured solver; target: the full run in at most 15 s wall;
 //! * `scaling`: constant-length spinning sails of 4, 16, 64, 100 tethers x 1..64 elements;
-//!   targets: 100 x 32 at >= 500 steps/s, and seconds per step growing at most like
-//!   (total elements)^1.1 (least-squares slope of log(s/step) vs log(elements)).
+//!   targets: 100 x 32 at >= 1,500 steps/s, and seconds per step growing at most like
+//!   (total elements)^1.1 (least-squares slope of log(s/step) vs log(elements));
+//! * `solver`: both linear solvers from 4 x 2 to 100 x 32, and two threads on the largest;
+//! * `setup`: model build and first step of 4 x 1,000 and 4 x 10,000 elements;
+//! * `large` (with `--large`): 100 x 640 and 4 x 16,000 elements, one and two threads.
 //!
 //! Only the stepping loop is timed (`Instant` around it; building the model, validation and
 //! the initial state are not). The model steps on one thread, as the Exudyn comparison
@@ -99,9 +104,9 @@ pub const EXUDYN_STEPS_PER_S: [(usize, f64); 5] = [
 /// `caseA` target: at least this many times Exudyn's steps per second.
 pub const TARGET_EXUDYN_RATIO: f64 = 5.0;
 /// `caseE` target: the full 750 s in at most this wall time (s).
-pub const TARGET_CASE_E_WALL_S: f64 = 60.0;
+pub const TARGET_CASE_E_WALL_S: f64 = 15.0;
 /// `scaling` target: 100 tethers x 32 elements at least this many steps per second.
-pub const TARGET_100X32_STEPS_PER_S: f64 = 500.0;
+pub const TARGET_100X32_STEPS_PER_S: f64 = 1500.0;
 /// `scaling` target: fitted exponent of seconds per step vs total elements at most this.
 pub const TARGET_EXPONENT: f64 = 1.1;
 
@@ -279,11 +284,22 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
         });
     }
     let e_windows: &[f64] = if quick { &[5.0] } else { &[160.0, 750.0] };
-    for &t in e_windows {
+    // The default solver (sparse at this size) and the structured one, whose rounding
+    // differs from the paper's report.
+    let e_runs = e_windows
+        .iter()
+        .map(|&t| (t, None))
+        .chain(e_windows.last().map(|&t| (t, Some("structured"))));
+    for (t, solver) in e_runs {
+        let mut case = case_e(t)?;
+        case.integrator.linear_solver = solver.map(String::from);
         specs.push(Spec {
             group: "caseE",
-            label: format!("{t}s"),
-            case: case_e(t)?,
+            label: match solver {
+                None => format!("{t}s"),
+                Some(s) => format!("{t}s {s}"),
+            },
+            case,
             reference: None,
             mode: Mode::Run {
                 budget_s: BUDGET_CASE_E_S,
@@ -1013,7 +1029,7 @@ pub fn markdown(points: &[BenchPoint]) -> String {
             let full = p.simulated_s >= 750.0 - 1e-6;
             let target = if full {
                 verdict(p.wall_s <= TARGET_CASE_E_WALL_S && p.note.is_empty()).to_string()
-            } else if p.label == "750s" {
+            } else if p.label.starts_with("750s") {
                 "FAIL (did not finish)".to_string()
             } else {
                 "n/a (not the full run)".to_string()
@@ -1032,7 +1048,7 @@ pub fn markdown(points: &[BenchPoint]) -> String {
                 p.note
             );
         }
-        if !group("caseE").any(|p| p.label == "750s") {
+        if !group("caseE").any(|p| p.label.starts_with("750s")) {
             let _ = writeln!(
                 s,
                 "\nThe full 750 s was not run here. Case E's tethers gain elements as they \
@@ -1217,7 +1233,10 @@ mod tests {
         let md = markdown(&pts);
         assert!(md.contains("### scaling"));
         assert!(md.contains("target <= 1.1: **PASS**"), "{md}");
-        assert!(md.contains(">= 500 steps/s: 156 steps/s, **FAIL**"), "{md}");
+        assert!(
+            md.contains(">= 1500 steps/s: 156 steps/s, **FAIL**"),
+            "{md}"
+        );
     }
 
     #[test]

@@ -751,7 +751,7 @@ fn each_rule_rejects_a_bad_value_naming_the_field() {
         ),
         (
             "A",
-            &["tether.initial_elements=10001"],
+            &["tether.initial_elements=100001"],
             "tether.initial_elements",
         ),
         ("A", &["deployment.speed_mps=nan"], "deployment.speed_mps"),
