@@ -6,6 +6,7 @@
 //! them. A section whose runs are too long for the default study is `beyond`: it runs only
 //! with `esail paper --beyond`.
 
+pub mod deploy;
 pub mod jam;
 pub mod run;
 
@@ -48,7 +49,7 @@ pub struct Section {
 }
 
 /// The sections, in report order.
-pub const SECTIONS: [&Section; 1] = [&jam::SECTION];
+pub const SECTIONS: [&Section; 3] = [&jam::SECTION, &deploy::SECTION_2KM, &deploy::SECTION_20KM];
 
 fn active(opts: &Options) -> impl Iterator<Item = &'static Section> + '_ {
     SECTIONS.into_iter().filter(|s| opts.beyond || !s.beyond)
@@ -96,8 +97,8 @@ pub fn plan(opts: &Options) -> Vec<(String, Case)> {
         runs.retain(|(n, _)| opts.only.contains(n));
     }
     for (_, c) in runs.iter_mut() {
-        // Snapshots for the geometry figures.
-        c.output.geometry_interval_s = Some(10.0);
+        // Snapshots for the geometry figures (a section's long run may space them wider).
+        c.output.geometry_interval_s.get_or_insert(10.0);
         if let Some(t) = opts.t_end {
             c.integrator.t_end_s = t.min(c.integrator.t_end_s);
             // A whole number of steps (validation asks for that).

@@ -23,6 +23,7 @@ fn shortened_study_writes_the_report_and_all_figures() {
         "## Table 4",
         "## Wrap of cases B and C",
         "## Newton iterations",
+        "## Controlled deployment to 2 km",
         "## Figures",
     ] {
         assert!(text.contains(heading), "report lacks {heading}");
@@ -54,5 +55,10 @@ fn shortened_study_writes_the_report_and_all_figures() {
             "report does not list figure {n}"
         );
     }
+    // The 2 km deployment runs in every study, the 20 km one only with --beyond.
+    assert!(out.join("figures/deploy_deploy-2km.png").is_file());
+    assert!(text.contains("max \\|alpha\\| (deg)"), "deployment table");
+    assert!(!text.contains("## Full-length deployment to 20 km"));
+    assert!(!out.join("deploy-20km").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
