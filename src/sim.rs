@@ -209,6 +209,11 @@ pub struct Simulation {
     adaptive: Option<Adaptive>,
     /// The full step's result while an adaptive step checks it against two half steps.
     coarse: Vec<f64>,
+    /// The two half steps' result, the first one's stage unknowns and the predictor memory
+    /// after the second, while the full step is taken.
+    fine: Vec<f64>,
+    first_half: Vec<f64>,
+    fine_history: crate::integrate::gauss_legendre::History,
     /// Error weights' reference magnitudes ([`Model::error_scales`]).
     scales: Vec<f64>,
 }
@@ -216,12 +221,17 @@ pub struct Simulation {
 impl Simulation {
     pub fn new(case: &Case) -> Self {
         let (model, z) = setup::build(case);
-        let settings = Settings {
+        let mut settings = Settings {
             tolerance: case.integrator.tolerance,
             max_iterations: case.integrator.max_iterations,
             ..Settings::default()
         };
+        if case.integrator.adaptive() {
+            settings.contraction = adaptive::NEWTON_CONTRACTION;
+            settings.max_predicted = adaptive::NEWTON_PREDICTED;
+        }
         let mut integrator = GaussLegendre::new(settings);
+        integrator.set_factor_cache(case.integrator.adaptive());
         integrator.set_linear_solver(
             case.integrator
                 .linear_solver
@@ -262,6 +272,9 @@ impl Simulation {
                 }
             }),
             coarse: Vec::new(),
+            fine: Vec::new(),
+            first_half: Vec::new(),
+            fine_history: Default::default(),
             scales: Vec::new(),
             run: RunState {
                 outcome: Outcome {
@@ -488,36 +501,47 @@ impl Simulation {
             let remaining = target - t0;
             let (h, lands) = if wanted >= remaining * (1.0 - 1e-12) {
                 (remaining, true)
-            } else if wanted > 0.5 * remaining {
-                // Two even steps rather than one and a sliver.
-                (0.5 * remaining, false)
             } else {
-                (wanted, false)
+                // Even steps to the landing rather than full ones and a sliver: a steady
+                // proposal then gives the same step again (and its Newton factors are reused).
+                let n = (remaining / wanted).ceil();
+                (remaining / n, false)
             };
             self.saved[0].0.clone_from(&self.z);
             self.integrator.save_history(&mut self.saved[0].1);
             let half = 0.5 * h;
-            let mut result = self.integrator.step(&self.model, t0, h, &mut self.z);
+            // The two half steps (the solution kept), then the full step from the same state
+            // with their stage polynomials as its predictor (the error estimate).
+            let mut result = self.integrator.step(&self.model, t0, half, &mut self.z);
             if let Ok(rep) = &result {
                 iterations += rep.newton.iterations;
-                self.coarse.clone_from(&self.z);
-                self.z.clone_from(&self.saved[0].0);
-                self.integrator.restore_history(&self.saved[0].1);
-                result = self.integrator.step(&self.model, t0, half, &mut self.z);
+                self.first_half.clear();
+                self.first_half
+                    .extend_from_slice(self.integrator.last_stages());
+                result = self
+                    .integrator
+                    .step(&self.model, t0 + half, half, &mut self.z);
                 if let Ok(rep) = &result {
                     iterations += rep.newton.iterations;
-                    result = self
-                        .integrator
-                        .step(&self.model, t0 + half, half, &mut self.z);
+                    self.fine.clone_from(&self.z);
+                    self.integrator.save_history(&mut self.fine_history);
+                    self.z.clone_from(&self.saved[0].0);
+                    self.integrator
+                        .predict_over(&self.model, &self.first_half, half);
+                    result = self.integrator.step(&self.model, t0, h, &mut self.z);
                     if let Ok(rep) = &result {
                         iterations += rep.newton.iterations;
                     }
+                    std::mem::swap(&mut self.coarse, &mut self.z);
+                    self.z.clone_from(&self.fine);
+                    self.integrator.restore_history(&self.fine_history);
                 }
             }
             let verdict = match result {
                 Err(e) => Err((0.25 * h, format!("Newton failed: {e}"))),
                 Ok(_) => {
                     self.model.error_scales(&self.saved[0].0, &mut self.scales);
+                    self.model.drop_axial_difference(&self.z, &mut self.coarse);
                     let (z0, zc) = (&self.saved[0].0, &self.coarse);
                     let err = adaptive::error_norm(z0, zc, &self.z, &self.scales, ad.rtol, ad.atol);
                     if self

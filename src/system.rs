@@ -321,6 +321,37 @@ impl Model {
         })
     }
 
+    /// Take out of `other - z` (states of the same mesh) its components along the tether at
+    /// each node but the anchor, for node positions and velocities: `other` is moved so that
+    /// the difference is transverse to the tether's local direction (the mean of the
+    /// directions of the elements meeting at the node, at `z`). The adaptive step's error
+    /// norm leaves the axial vibration out this way (see [`crate::integrate::adaptive`]).
+    pub fn drop_axial_difference(&self, z: &[f64], other: &mut [f64]) {
+        for (j, t) in self.tethers.iter().enumerate() {
+            let nn = t.nodes();
+            let x = |i: usize| v3(&z[self.node(j, i)..]);
+            let unit = |a: usize, b: usize| (x(b) - x(a)).try_normalize(0.0);
+            for i in 1..nn {
+                let dir = match (
+                    unit(i - 1, i),
+                    (i + 1 < nn).then(|| unit(i, i + 1)).flatten(),
+                ) {
+                    (Some(a), Some(b)) => (a + b).try_normalize(0.0),
+                    (a, b) => a.or(b),
+                };
+                let Some(d) = dir else { continue };
+                for off in [0, 4] {
+                    let at = self.node(j, i) + off;
+                    let diff = v3(&other[at..]) - v3(&z[at..]);
+                    let along = d * diff.dot(&d);
+                    for c in 0..3 {
+                        other[at + c] -= along[c];
+                    }
+                }
+            }
+        }
+    }
+
     /// Reference magnitude of every state for the adaptive step's error weights: the largest
     /// magnitude among the states of its kind (hub position, velocity, angles, rates; per
     /// tether the node positions, material coordinates, velocities, material rates). So a

@@ -35,22 +35,34 @@ impl Sink for Dies {
 
 #[test]
 fn a_resumed_run_is_bit_identical_to_an_uninterrupted_one() {
-    resumed_run_is_bit_identical(false);
+    resumed_run_is_bit_identical(false, false);
 }
 
 #[test]
 fn a_resumed_adaptive_run_is_bit_identical_to_an_uninterrupted_one() {
-    resumed_run_is_bit_identical(true);
+    resumed_run_is_bit_identical(true, false);
 }
 
-fn resumed_run_is_bit_identical(adaptive: bool) {
-    // Deploying with splits (the mesh changes between checkpoint and end) and a jam.
-    let mut c = case("J");
+#[test]
+fn a_run_resumed_after_merges_is_bit_identical_to_an_uninterrupted_one() {
+    resumed_run_is_bit_identical(true, true);
+}
+
+fn resumed_run_is_bit_identical(adaptive: bool, merge: bool) {
+    // Deploying with splits (the mesh changes between checkpoint and end) and a jam; or
+    // (`merge`) without the jam, the initial 10 m split into 2.5 m elements beyond the bound
+    // of 3, so that merges come first and the checkpoint holds a merged mesh.
+    let mut c = case(if merge { "E" } else { "J" });
     if adaptive {
         c.integrator.step = "adaptive".into();
     }
     c.deployment.element_length_m = 5.0;
-    c.jams[0].time_s = 3.3;
+    if merge {
+        c.deployment.element_length_m = 2.5;
+        c.deployment.max_elements = Some(3);
+    } else {
+        c.jams[0].time_s = 3.3;
+    }
     c.integrator.dt_s = 1e-3;
     c.integrator.t_end_s = 8.0;
     c.output.interval_s = 0.1;
@@ -58,7 +70,11 @@ fn resumed_run_is_bit_identical(adaptive: bool) {
     c.output.geometry_interval_s = Some(1.0);
     c.output.vtk_interval_s = Some(2.0);
 
-    let tag = if adaptive { "-adaptive" } else { "" };
+    let tag = match (adaptive, merge) {
+        (_, true) => "-merge",
+        (true, _) => "-adaptive",
+        _ => "",
+    };
     let whole = temp(&format!("whole{tag}"));
     let mut sink = RunDir::create(&whole, &c, true).unwrap();
     let mut sim = Simulation::new(&c);
@@ -81,6 +97,11 @@ fn resumed_run_is_bit_identical(adaptive: bool) {
     sink.finish(&o3).unwrap();
 
     assert!(o1.splits > 0);
+    if merge {
+        assert!(o1.merges > 0);
+        assert_eq!(o1.merges, o3.merges);
+        assert_eq!(o1.merge_energy, o3.merge_energy);
+    }
     if adaptive {
         // The steps really were adaptive: longer than dt_s somewhere.
         assert!(o1.dt_max > c.integrator.dt_s, "dt_max {}", o1.dt_max);
@@ -236,6 +257,42 @@ fn an_adaptive_step_below_dt_min_fails_and_leaves_valid_outputs() {
     let lines: Vec<&str> = csv.lines().collect();
     assert_eq!(lines.len(), 2, "header and the t = 0 row");
     assert_eq!(lines[0].split(',').count(), lines[1].split(',').count());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_adaptive_keys_exit_2_naming_the_field() {
+    let dir = temp("bad-adaptive-keys");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (sets, field) in [
+        (&["integrator.rtol=0"][..], "integrator.rtol"),
+        (&["integrator.rtol=nan"], "integrator.rtol"),
+        (&["integrator.atol=-1e-9"], "integrator.atol"),
+        (&["integrator.atol=inf"], "integrator.atol"),
+        (
+            &["integrator.dt_min_s=0.1", "integrator.dt_max_s=0.01"],
+            "integrator.dt_min_s",
+        ),
+        (&["integrator.step=\"rk4\""], "integrator.step"),
+        (&["deployment.max_elements=0"], "deployment.max_elements"),
+    ] {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_esail"));
+        cmd.args([
+            "run",
+            "--case",
+            "A",
+            "--set",
+            "integrator.step=\"adaptive\"",
+        ]);
+        for s in sets {
+            cmd.args(["--set", s]);
+        }
+        let o = cmd.args(["--out", "o"]).current_dir(&dir).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{sets:?}: {err}");
+        assert!(err.contains(field), "{sets:?}: {err}");
+        assert!(!dir.join("o").exists(), "{sets:?} started a run");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

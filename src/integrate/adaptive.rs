@@ -10,8 +10,43 @@
 //! asymptotically correct size `|y_h/2 - y_h| / (2^4 - 1)`; the two halves are kept (the
 //! solution stays the symplectic method's, no extrapolation). The cost is three solves per
 //! step instead of one, paid back many times over where the paper's dt over-resolves.
+//!
+//! What the error norm weighs. The node positions and velocities enter without their
+//! components along the tether ([`crate::system::Model::drop_axial_difference`]): what is
+//! followed in time is the motion transverse to the tether (libration, string modes, the
+//! hub), not the axial vibration of the elements. That vibration (`omega = sqrt(2 EA / mu) /
+//! ell`, about 350 rad/s for the paper's 20 m elements) is excited by every split, is
+//! undamped at `tether.axial_damping = 0`, and no result depends on its phase: the Table 4
+//! angles and the wrap times are the libration's. Gauss-Legendre is A-stable and symplectic,
+//! so an axial mode it does not resolve keeps its amplitude (`|R(i omega h)| = 1`) instead of
+//! growing, and its mean, the static stretch, is right. With it in the norm case E held dt at
+//! ~0.01 s for 42,659 steps; without it the step reaches the output interval (2,557 steps)
+//! and Table 4 is unchanged to 1e-5 deg (BENCHMARKS.md). The one place the axial mode is
+//! dangerous, an element switching between slack and taut at `omega h > 1`, is checked
+//! separately ([`crate::system::Model::unresolved_slack_change`]). The axial positions still
+//! enter through the constraints and the transverse error they cause.
+//!
+//! Cost per step. Every step ends on the next output row, so `output.interval_s` caps dt
+//! (0.5 s for the paper's cases: 1,500 steps for case E at least). The Newton matrix depends
+//! on `h` (its stiff axial part by `h^2 omega^2`), so the integrator keeps two sets of
+//! factors, for `h` and for `h / 2`, each reused only for its own step size; the controller
+//! holds `h` when it would grow by less than 20 % (as RADAU5), and the steps to a landing are
+//! made even, so that a steady proposal repeats the same `h` and needs no new factors. At
+//! large `h` those factors go stale quickly (the tethers turn, and `h^2 omega^2` amplifies
+//! it), and a refresh costs about as much as 15 iterations with the old ones: Newton refreshes
+//! only when an iteration shrinks the residual by less than [`NEWTON_CONTRACTION`] or when, at
+//! the rate of the last iteration, more than [`NEWTON_PREDICTED`] would still be needed. The half
+//! steps are taken first; the full step starts from their stage polynomials.
 
 use serde::{Deserialize, Serialize};
+
+/// Newton refreshes its factors when an iteration shrinks the residual by less than this
+/// factor (the fixed step's 0.01 refreshed nearly every solve at large `h`: the module doc).
+pub const NEWTON_CONTRACTION: f64 = 0.9;
+
+/// ... or when, at the contraction of its last iteration, Newton would need more than this
+/// many further iterations (a refresh costs about 15 on case E's meshes).
+pub const NEWTON_PREDICTED: f64 = 8.0;
 
 /// Order of the method (the local error is `O(h^5)`).
 pub const ORDER: i32 = 4;
@@ -49,6 +84,7 @@ pub struct Controller {
 const SAFETY: f64 = 0.9;
 const MAX_GROWTH: f64 = 5.0;
 const MAX_SHRINK: f64 = 0.2;
+const HOLD: f64 = 1.2;
 
 impl Controller {
     pub fn new(h: f64) -> Self {
@@ -63,7 +99,12 @@ impl Controller {
         let a = 1.0 / (ORDER + 1) as f64 - 0.75 * b;
         let err = err.max(1e-10);
         let fac = SAFETY * err.powf(-a) * self.err_prev.powf(b);
-        self.h = h * fac.clamp(MAX_SHRINK, MAX_GROWTH);
+        // A small growth is not worth new Newton factors (RADAU5 holds h for 1 <= fac <= 1.2).
+        self.h = if (1.0..=HOLD).contains(&fac) {
+            h
+        } else {
+            h * fac.clamp(MAX_SHRINK, MAX_GROWTH)
+        };
         self.err_prev = err.max(1e-4);
     }
 

@@ -22,6 +22,9 @@ struct StageSystem<'a, D: Dae> {
     dt: f64,
     z0: &'a [f64],
     ws: &'a mut Workspace,
+    /// Reuse factors only if they were made for this `dt` (adaptive steps; see
+    /// [`GaussLegendre::set_factor_cache`]).
+    match_dt: bool,
 }
 
 /// Everything a step allocates, kept between steps.
@@ -66,6 +69,9 @@ pub struct IntegratorState {
     pub last_residual: f64,
     pub factorizations: u64,
     pub jac_point: Option<JacPoint>,
+    /// The spare factors' linearisation point (adaptive mode).
+    #[serde(default)]
+    pub spare_jac_point: Option<JacPoint>,
 }
 
 impl<D: Dae> StageSystem<'_, D> {
@@ -192,6 +198,12 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
     fn has_factors(&self) -> bool {
         self.ws.structure == self.dae.structure()
             && self.ws.lu.as_ref().is_some_and(|lu| lu.is_factored())
+            && (!self.match_dt
+                || self
+                    .ws
+                    .jac_point
+                    .as_ref()
+                    .is_some_and(|p| same_dt(p.dt, self.dt)))
     }
 
     fn solve(&mut self, rhs: &mut [f64]) {
@@ -254,6 +266,25 @@ pub struct GaussLegendre {
     /// Final `|g| / n` of the last step.
     pub last_residual: f64,
     last_dt: f64,
+    /// A predictor for the next step only, if `pending` ([`Self::predict_over`]).
+    predicted: Vec<f64>,
+    pending: bool,
+    /// The second set of factors of the adaptive mode ([`Self::set_factor_cache`]).
+    spare: Option<Factors>,
+}
+
+/// Whether factors made for step `a` serve a step `b`: equal but for the round-off of
+/// dividing an interval into even steps.
+fn same_dt(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * b.abs()
+}
+
+/// Factors of the Newton matrix with where they were linearised.
+#[derive(Default)]
+struct Factors {
+    lu: Option<Lu>,
+    structure: u64,
+    jac_point: Option<JacPoint>,
 }
 
 #[derive(Debug, Clone)]
@@ -269,18 +300,63 @@ impl GaussLegendre {
         }
     }
 
+    /// Keep two sets of factors, each reused only for the step size it was made for (the
+    /// adaptive mode alternates between a full step `h` and its halves `h / 2`, whose Newton
+    /// matrices differ by `h` times the stiff axial terms: a stale `h` contracts by only about
+    /// `|1 - h'/h|`). Off (the default, the fixed step): one set, reused across any change of
+    /// `dt` while Newton contracts.
+    pub fn set_factor_cache(&mut self, on: bool) {
+        if on && self.spare.is_none() {
+            self.spare = Some(Factors::default());
+        } else if !on && let Some(f) = self.spare.take() {
+            self.ws.retired += f.lu.as_ref().map_or(0, |l| l.factorizations());
+        }
+    }
+
+    /// With the cache on: make the factors for `dt` current if the spare set has them, else
+    /// the spare (least recently used) set becomes current, to be refreshed for `dt`.
+    fn select_factors(&mut self, dt: f64) {
+        let Some(spare) = self.spare.as_mut() else {
+            return;
+        };
+        if self
+            .ws
+            .jac_point
+            .as_ref()
+            .is_some_and(|p| same_dt(p.dt, dt))
+        {
+            return;
+        }
+        std::mem::swap(&mut self.ws.lu, &mut spare.lu);
+        std::mem::swap(&mut self.ws.structure, &mut spare.structure);
+        std::mem::swap(&mut self.ws.jac_point, &mut spare.jac_point);
+    }
+
     /// Choose the linear solver (takes effect at the next mesh change or [`Self::invalidate`]).
     pub fn set_linear_solver(&mut self, kind: SolverKind) {
         if self.ws.kind != kind {
             self.ws.retired += self.ws.lu.as_ref().map_or(0, |l| l.factorizations());
             self.ws.lu = None;
+            if let Some(f) = self.spare.as_mut() {
+                self.ws.retired += f.lu.as_ref().map_or(0, |l| l.factorizations());
+                *f = Factors::default();
+            }
             self.ws.kind = kind;
         }
     }
 
     /// Numeric factorisations done so far.
     pub fn factorizations(&self) -> u64 {
-        self.ws.lu.as_ref().map_or(0, |l| l.factorizations()) + self.ws.retired
+        self.ws.lu.as_ref().map_or(0, |l| l.factorizations())
+            + self.spare_factorizations()
+            + self.ws.retired
+    }
+
+    fn spare_factorizations(&self) -> u64 {
+        self.spare
+            .as_ref()
+            .and_then(|f| f.lu.as_ref())
+            .map_or(0, |l| l.factorizations())
     }
 
     /// Drop the factors: the next step linearises anew.
@@ -289,6 +365,12 @@ impl GaussLegendre {
             lu.invalidate();
         }
         self.ws.jac_point = None;
+        if let Some(f) = self.spare.as_mut() {
+            if let Some(lu) = f.lu.as_mut() {
+                lu.invalidate();
+            }
+            f.jac_point = None;
+        }
     }
 
     pub fn state(&self) -> IntegratorState {
@@ -303,6 +385,12 @@ impl GaussLegendre {
             } else {
                 None
             },
+            spare_jac_point: self.spare.as_ref().and_then(|f| {
+                f.lu.as_ref()
+                    .is_some_and(|l| l.is_factored())
+                    .then(|| f.jac_point.clone())
+                    .flatten()
+            }),
         }
     }
 
@@ -311,20 +399,34 @@ impl GaussLegendre {
         self.set_history(dae, st.last.unwrap_or_default());
         self.last_dt = st.last_dt;
         self.last_residual = st.last_residual;
+        if let (Some(jp), Some(_)) = (st.spare_jac_point, self.spare.as_ref()) {
+            // Built in the workspace, then moved to the spare set.
+            self.rebuild(dae, &jp)?;
+            let spare = self.spare.as_mut().expect("spare set");
+            std::mem::swap(&mut self.ws.lu, &mut spare.lu);
+            std::mem::swap(&mut self.ws.structure, &mut spare.structure);
+            std::mem::swap(&mut self.ws.jac_point, &mut spare.jac_point);
+        }
         if let Some(jp) = st.jac_point {
-            let mut sys = StageSystem {
-                dae,
-                t: jp.t,
-                dt: jp.dt,
-                z0: &jp.z0,
-                ws: &mut self.ws,
-            };
-            sys.refresh(&jp.x)?;
+            self.rebuild(dae, &jp)?;
         }
         // The rebuild is bookkeeping, not work of the run: keep the saved count.
-        let current = self.ws.lu.as_ref().map_or(0, |l| l.factorizations());
+        let current =
+            self.ws.lu.as_ref().map_or(0, |l| l.factorizations()) + self.spare_factorizations();
         self.ws.retired = st.factorizations.saturating_sub(current);
         Ok(())
+    }
+
+    fn rebuild<D: Dae>(&mut self, dae: &D, jp: &JacPoint) -> Result<(), LinearError> {
+        let mut sys = StageSystem {
+            dae,
+            t: jp.t,
+            dt: jp.dt,
+            z0: &jp.z0,
+            ws: &mut self.ws,
+            match_dt: false,
+        };
+        sys.refresh(&jp.x)
     }
 
     /// Forget the predictor history (after an event that changes the solution's smoothness).
@@ -358,6 +460,38 @@ impl GaussLegendre {
         self.last_structure = from.structure;
         self.last_dt = from.dt;
         self.last_residual = from.residual;
+        self.pending = false;
+    }
+
+    /// Predict the next step, of size `2 dt`, from the two steps of size `dt` it covers:
+    /// `first`'s stage unknowns and the last step's, each stage from the stage polynomial of
+    /// the half it falls in (the adaptive mode's full step checked against its halves).
+    pub fn predict_over<D: Dae>(&mut self, dae: &D, first: &[f64], dt: f64) {
+        let (nz, nl) = (dae.n_states(), dae.n_multipliers());
+        let n = 2 * (nz + nl);
+        if first.len() != n || self.last.len() != n || !same_dt(self.last_dt, dt) {
+            return;
+        }
+        let mut trial = std::mem::take(&mut self.predicted);
+        trial.resize(n, 0.0);
+        for i in 0..STAGES {
+            // Stage time of the full step, in units of `dt` from the start of its half.
+            let (half, local) = if 2.0 * C[i] < 1.0 {
+                (first, 2.0 * C[i])
+            } else {
+                (&self.last[..], 2.0 * C[i] - 1.0)
+            };
+            let w = (local - C[0]) / (C[1] - C[0]);
+            for m in 0..nz {
+                trial[i * nz + m] = half[m] + w * (half[nz + m] - half[m]);
+            }
+            for m in 0..nl {
+                let (a, b) = (half[2 * nz + m], half[2 * nz + nl + m]);
+                trial[2 * nz + i * nl + m] = a + w * (b - a);
+            }
+        }
+        self.predicted = trial;
+        self.pending = true;
     }
 
     /// Stage derivatives `K_i` and multipliers `lambda^(i)` of the last accepted step.
@@ -376,7 +510,9 @@ impl GaussLegendre {
         let (nz, nl) = (dae.n_states(), dae.n_multipliers());
         let n = 2 * (nz + nl);
         self.trial.resize(n, 0.0);
-        if self.last_structure == Some(dae.structure()) && self.last.len() == n {
+        if std::mem::take(&mut self.pending) && self.predicted.len() == n {
+            self.trial.copy_from_slice(&self.predicted);
+        } else if self.last_structure == Some(dae.structure()) && self.last.len() == n {
             // Extrapolate the linear stage-derivative polynomial through (c_1, K_1), (c_2, K_2)
             // to the next step's stage times (same for the multipliers).
             let ratio = dt / self.last_dt;
@@ -393,12 +529,14 @@ impl GaussLegendre {
         } else {
             self.trial.fill(0.0);
         }
+        self.select_factors(dt);
         let mut sys = StageSystem {
             dae,
             t,
             dt,
             z0: &*z,
             ws: &mut self.ws,
+            match_dt: self.spare.is_some(),
         };
         let rep = self
             .newton
@@ -470,6 +608,7 @@ mod tests {
             dt: 0.05,
             z0: &z0,
             ws: &mut ws,
+            match_dt: false,
         };
         sys.refresh(&x).unwrap();
         let nj = sys.ws.newton_jac.clone();
@@ -517,6 +656,7 @@ mod tests {
                 dt: 5e-4,
                 z0: &z0,
                 ws: &mut ws,
+                match_dt: false,
             };
             sys.refresh(&x).unwrap();
             assert_eq!(

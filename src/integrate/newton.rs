@@ -34,6 +34,9 @@ pub struct Settings {
     /// Refresh the Jacobian when `res_new / res_old` exceeds this (and the iterate has not
     /// converged). Small: a refresh is cheap next to a second iteration on every later step.
     pub contraction: f64,
+    /// Also refresh when, at the last iteration's contraction, more than this many further
+    /// iterations would be needed to converge (infinite: never on this ground).
+    pub max_predicted: f64,
 }
 
 impl Default for Settings {
@@ -44,6 +47,7 @@ impl Default for Settings {
             min_iterations: 1,
             policy: JacobianPolicy::Reuse,
             contraction: 0.01,
+            max_predicted: f64::INFINITY,
         }
     }
 }
@@ -202,8 +206,12 @@ impl Newton {
             }
             rep.history.push(new);
             fresh = false;
-            let slow = new.is_nan() || new > set.contraction * res;
             let converged = new <= set.tolerance && rep.iterations >= set.min_iterations;
+            let slow = new.is_nan()
+                || new > set.contraction * res
+                || (set.max_predicted.is_finite()
+                    && new > set.tolerance
+                    && (set.tolerance / new).ln() / (new / res).ln() > set.max_predicted);
             if set.policy == JacobianPolicy::Full || (slow && !converged) {
                 sys.refresh(x)?;
                 rep.refreshes += 1;
