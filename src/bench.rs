@@ -93,7 +93,9 @@ pub struct BenchOptions {
 /// Where the peer script is looked for by default (relative to the repository).
 pub const EXUDYN_SCRIPT: &str = "../shared/peers/exudyn/spin_tethers.py";
 
-/// The peer Exudyn model, one thread: steps per second at 1, 2, 4, 8, 16 elements per tether.
+/// The peer Exudyn model, one thread: steps per second at 1, 2, 4, 8, 16 elements per tether,
+/// as issue 6 recorded them on another CPU (the `caseA` table's ratios; the `exudyn` group
+/// measures the peer in the same run instead).
 pub const EXUDYN_STEPS_PER_S: [(usize, f64); 5] = [
     (1, 15_650.0),
     (2, 9_390.0),
@@ -936,7 +938,9 @@ pub fn markdown(points: &[BenchPoint]) -> String {
         let _ = writeln!(
             s,
             "### caseA: case A, constant length, 1 kg tips, no pre-stretch, dt = 5e-4 s\n\n\
-             Target: >= {TARGET_EXUDYN_RATIO}x Exudyn's steps/s (one thread) at every n.\n\n\
+             Target (issue 6): >= {TARGET_EXUDYN_RATIO}x Exudyn's steps/s (one thread) at every n. \
+             The Exudyn figures here are issue 6's, taken on another CPU and not in this run; \
+             the `exudyn` group runs the peer beside the matched model.\n\n\
              | n el/tether | simulated s | steps | wall s | cpu s | steps/s | Newton it/step | \
              factorisations/step | Exudyn steps/s | ratio to Exudyn | ratio to 5x target | \
              target | note |\n\
@@ -975,7 +979,7 @@ pub fn markdown(points: &[BenchPoint]) -> String {
     for (g, title) in [
         (
             "solver",
-            "### solver: the 100-tether sail (100 x 32) by linear solver and thread count\n\n\
+            "### solver: the linear solvers side by side, and two threads on the largest sail\n\n\
              Sampled as the scaling points (a warm-up step, then >= 200 steps and >= 1 s).",
         ),
         (
