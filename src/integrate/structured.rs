@@ -64,6 +64,53 @@ enum Slot {
     Border(usize),
 }
 
+/// A [`Slot`] in 8 bytes (there is one per triplet, ~700 an element): 3 bits of kind, 21 of
+/// chain, 40 of index.
+#[derive(Debug, Clone, Copy)]
+struct Packed(u64);
+
+const CHAIN_BITS: u32 = 21;
+const INDEX_BITS: u32 = 40;
+
+impl Packed {
+    fn new(slot: Slot) -> Result<Self, LinearError> {
+        let (kind, c, i) = match slot {
+            Slot::Block(c, i) => (0u64, c, i),
+            Slot::Fold(c, i) => (1, c, i),
+            Slot::Diag(c, i) => (2, c, i as usize),
+            Slot::Elim(c, i) => (3, c, i as usize),
+            Slot::Col(c, i) => (4, c, i as usize),
+            Slot::Row(c, i) => (5, c, i as usize),
+            Slot::RowElim(c, i) => (6, c, i as usize),
+            Slot::Border(i) => (7, 0, i),
+        };
+        if u64::from(c) >> CHAIN_BITS != 0 || (i as u64) >> INDEX_BITS != 0 {
+            return Err(LinearError::Symbolic(format!(
+                "the structured solver's storage is limited to 2^{CHAIN_BITS} chains and \
+                 2^{INDEX_BITS} entries a chain (chain {c}, entry {i})"
+            )));
+        }
+        Ok(Self(
+            kind << (CHAIN_BITS + INDEX_BITS) | u64::from(c) << INDEX_BITS | i as u64,
+        ))
+    }
+
+    fn get(self) -> Slot {
+        let i = (self.0 & ((1 << INDEX_BITS) - 1)) as usize;
+        let c = ((self.0 >> INDEX_BITS) & ((1 << CHAIN_BITS) - 1)) as u32;
+        match self.0 >> (CHAIN_BITS + INDEX_BITS) {
+            0 => Slot::Block(c, i),
+            1 => Slot::Fold(c, i),
+            2 => Slot::Diag(c, i as u32),
+            3 => Slot::Elim(c, i as u32),
+            4 => Slot::Col(c, i as u32),
+            5 => Slot::Row(c, i as u32),
+            6 => Slot::RowElim(c, i as u32),
+            _ => Slot::Border(i),
+        }
+    }
+}
+
 #[derive(Default)]
 struct Chain {
     /// Kept unknowns (Newton indices) in chain order; group `g`'s are `kept[ks[g]..ks[g + 1]]`.
@@ -124,7 +171,7 @@ pub struct StructuredLu {
     nb: usize,
     border: Vec<usize>,
     chains: Vec<Chain>,
-    slots: Vec<Slot>,
+    slots: Vec<Packed>,
     /// Border-border values, then the Schur complement's LU.
     s0: Vec<f64>,
     s: Vec<f64>,
@@ -666,7 +713,7 @@ impl StructuredLu {
                     }
                 }
             };
-            slots.push(slot);
+            slots.push(Packed::new(slot)?);
         }
         let mut total = 0;
         let mut ranks = Vec::with_capacity(chains.len());
@@ -714,8 +761,8 @@ impl StructuredLu {
             total += ch.kept.len() + ch.elim.len();
         }
         for s in &mut slots {
-            if let Slot::Elim(c, i) = s {
-                *i = ranks[*c as usize][*i as usize];
+            if let Slot::Elim(c, i) = s.get() {
+                *s = Packed::new(Slot::Elim(c, ranks[c as usize][i as usize]))?;
             }
         }
         Ok(Self {
@@ -769,7 +816,7 @@ impl StructuredLu {
             }
         }
         for (slot, &v) in self.slots.iter().zip(vals) {
-            match *slot {
+            match slot.get() {
                 Slot::Block(c, off) => self.chains[c as usize].a[off] += v,
                 Slot::Fold(c, off) => self.chains[c as usize].f[off] += v,
                 Slot::Diag(c, i) => self.chains[c as usize].e_diag[i as usize] += v,
