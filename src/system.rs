@@ -19,6 +19,10 @@ use crate::tether::{Tether, element};
 use nalgebra::{SMatrix, SVector, Vector3};
 use rayon::prelude::*;
 
+/// Damping ratio from which a slack/taut change needs no resolving in time
+/// ([`Model::unresolved_slack_change`]).
+pub const DAMPED_ENOUGH: f64 = 0.5;
+
 /// Models with at least this many states evaluate their tethers' residuals in parallel.
 const PARALLEL_STATES: usize = 8 * 512;
 
@@ -311,11 +315,17 @@ impl Model {
     }
 
     /// Whether an element whose axial frequency the step `h` does not resolve went from slack
-    /// to taut or back between states `z0` and `z1` (same mesh).
+    /// to taut or back between states `z0` and `z1` (same mesh). Elements damped to at least
+    /// [`DAMPED_ENOUGH`] of critical are not watched: the danger is an undamped mode pumped
+    /// at the kink of the tension law, and a damped one dissipates what a step puts in (4 x
+    /// 100 unstretched at 0.8 of critical: the same energy to 1e-7 with and without the watch,
+    /// BENCHMARKS.md).
     pub fn unresolved_slack_change(&self, z0: &[f64], z1: &[f64], h: f64) -> bool {
         self.tethers.iter().enumerate().any(|(j, t)| {
             (0..t.elements()).any(|e| {
-                self.axial_frequency(z1, j, e) * h > 1.0
+                let ell = z1[self.node(j, e) + 11] - z1[self.node(j, e) + 3];
+                t.section.damping_ratio(ell) < DAMPED_ENOUGH
+                    && self.axial_frequency(z1, j, e) * h > 1.0
                     && (self.strain(z0, j, e) > 0.0) != (self.strain(z1, j, e) > 0.0)
             })
         })

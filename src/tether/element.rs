@@ -35,6 +35,16 @@ impl Section {
             ell * T::c(-self.damping * (2.0 * self.ea * self.mu).sqrt())
         }
     }
+
+    /// The fraction of critical damping of the axial mode of an element of unstretched
+    /// length `ell` (`ell > 0`).
+    pub fn damping_ratio(&self, ell: f64) -> f64 {
+        if self.damping >= 0.0 {
+            self.damping / (ell * (2.0 * self.ea * self.mu).sqrt())
+        } else {
+            -self.damping
+        }
+    }
 }
 
 /// Geometry of an element derived from its positions and material coordinates.
