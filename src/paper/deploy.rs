@@ -3,9 +3,11 @@
 //! of a real E-sail's tethers (`deploy-20km`, long: only with `--beyond`).
 //!
 //! Each is checked against the relative equilibrium it should hold: a radial tether
-//! (`alpha = 0`), the Coriolis thrust `2 Omega v (m + mu L / 2)` while it deploys (thrust.rs)
-//! and, at the end, the centrifugal tension at the anchor
-//! `m Omega^2 (R + L) + mu Omega^2 ((R + L)^2 - R^2) / 2`.
+//! (`alpha = 0`), the Coriolis thrust `2 Omega [m r_dot + mu L (v/6 + r_dot/3)]` while it
+//! deploys (thrust.rs) and, at the end, the centrifugal tension at the anchor
+//! `m Omega^2 (R + L (1 + eps)) + mu Omega^2 ((R + L)^2 - R^2) / 2`. The strain `eps = T / EA`
+//! matters at 20 km (0.7 %): it lengthens the radius, and because it grows in proportion to
+//! `L` the chord grows at `r_dot = v (1 + 2 eps)`.
 
 use super::Section;
 use super::run::Run;
@@ -82,6 +84,7 @@ struct Sail {
     speed: f64,
     tip_mass: f64,
     mu: f64,
+    ea: f64,
     anchor_r: f64,
 }
 
@@ -93,19 +96,29 @@ impl Sail {
             speed: c.deployment.speed_mps,
             tip_mass: t.remote_unit_mass_kg,
             mu: t.density_kgpm3 * std::f64::consts::PI * t.diameter_m.powi(2) / 4.0,
+            ea: t.youngs_modulus_pa * std::f64::consts::PI * t.diameter_m.powi(2) / 4.0,
             anchor_r: t.anchors_m[0][0].hypot(t.anchors_m[0][1]),
         }
     }
 
-    /// The Coriolis law in steady deployment at reel speed `v` and length `l`.
+    /// The Coriolis law in steady deployment at reel speed `v` and deployed length `l`: the
+    /// chord grows at `v (1 + 2 eps)`.
     fn coriolis(&self, v: f64, l: f64) -> f64 {
-        2.0 * self.omega * v * (self.tip_mass + 0.5 * self.mu * l)
+        let chord_rate = v * (1.0 + 2.0 * self.tension(l) / self.ea);
+        2.0 * self.omega * (self.tip_mass * chord_rate + self.mu * l * (v / 6.0 + chord_rate / 3.0))
     }
 
-    /// The tension at the anchor of a radial tether of length `l` spinning at `omega`.
+    /// The tension at the anchor of a radial tether of deployed length `l` spinning at
+    /// `omega`, the remote unit's radius stretched by `eps = T / EA` (a fixed point: `eps` is
+    /// below 1 %, three passes are plenty).
     fn tension(&self, l: f64) -> f64 {
         let (r, w2) = (self.anchor_r, self.omega * self.omega);
-        self.tip_mass * w2 * (r + l) + self.mu * w2 * ((r + l).powi(2) - r * r) / 2.0
+        let tether = self.mu * w2 * ((r + l).powi(2) - r * r) / 2.0;
+        let mut t = 0.0;
+        for _ in 0..3 {
+            t = self.tip_mass * w2 * (r + l * (1.0 + t / self.ea)) + tether;
+        }
+        t
     }
 }
 
@@ -194,7 +207,7 @@ fn section(
     let stop = t
         .iter()
         .zip(len)
-        .find(|(_, l)| (**l - target).abs() <= 1e-6 * target)
+        .find(|(_, l)| (**l - target).abs() <= 1e-9 * target)
         .map(|(t, _)| *t);
     let alpha_max = (1..=tethers)
         .filter_map(|j| run.max_in(&format!("alpha_deg_{j}"), 0.0, f64::INFINITY))
@@ -250,7 +263,7 @@ fn section(
         let v = sail.speed;
         let _ = writeln!(
             r,
-            "| thrust at {mid:.0} m (N), tether 1 | {:.4e} | {:.4e} (2 Omega v (m + mu L/2)) |",
+            "| thrust at {mid:.0} m (N), tether 1 | {:.4e} | {:.4e} (2 Omega [m r_dot + mu L (v/6 + r_dot/3)], r_dot = v (1 + 2 T/EA)) |",
             run.at("thrust_n_1", tm).unwrap_or(f64::NAN),
             sail.coriolis(v, at_len(tm))
         );
@@ -265,7 +278,7 @@ fn section(
     let l_end = at_len(end);
     let _ = writeln!(
         r,
-        "| hub-side tension at {end:.0} s (N), tether 1 | {:.4e} | {:.4e} (centrifugal, L = {l_end:.1} m) |",
+        "| hub-side tension at {end:.0} s (N), tether 1 | {:.4e} | {:.4e} (centrifugal, L = {l_end:.1} m stretched by T/EA) |",
         run.at("tension_hub_n_1", end).unwrap_or(f64::NAN),
         sail.tension(l_end)
     );
@@ -337,7 +350,7 @@ fn section(
     let thrust = per_tether("(c) thrust applied", "thrust_n", "thrust (N)").with(Curve::new(
         t,
         &ff,
-        "2 Ω v (m + μL/2)".into(),
+        "Coriolis law, steady".into(),
         tethers,
     ));
     let eq: Vec<f64> = len.iter().map(|l| sail.tension(*l)).collect();
@@ -411,7 +424,7 @@ mod tests {
         let reading = crate::tether::thrust::Reading {
             speed: 0.2,
             length: 1000.0,
-            chord_rate: 0.2,
+            chord_rate: 0.2 * (1.0 + 2.0 * sail.tension(1000.0) / sail.ea),
             tip_mass: sail.tip_mass,
             mu: sail.mu,
             alpha: 0.0,
