@@ -111,6 +111,7 @@ fn the_deployment_cases_are_case_e_under_control_to_2_and_20_km() {
         same.deployment = e.deployment.clone();
         same.tether.axial_damping = e.tether.axial_damping;
         same.integrator.step = e.integrator.step.clone();
+        same.integrator.dt_max_s = e.integrator.dt_max_s;
         same.integrator.t_end_s = e.integrator.t_end_s;
         same.output.interval_s = e.output.interval_s;
         assert_eq!(same, e, "{name} differs from E beyond its control");

@@ -174,6 +174,11 @@ fn deploying(name: &str, speed_mps: f64, force_n: f64, split: bool) -> Case {
 ///   the inner nodes (tens to hundreds of rad/s) lie far above the libration (1e-3 to 1e-2
 ///   rad/s) and are what splits and merges excite; undamped, their ringing holds the adaptive
 ///   step near 0.05 s (2 km: 105,728 steps against 11,149 damped). Real tethers dissipate.
+/// - Largest step 1 s: the thrust is sampled at each step's start and held over it, so the
+///   step is the controller's sample period. Left to the error estimate (which no longer
+///   follows the axial bounce of the remote unit) the step reaches the 10 s rows while the
+///   tether is one element, and the controller, reading an aliased chord rate, lets alpha
+///   reach 0.18 deg instead of 0.04. A 1 Hz controller is what a remote unit would fly.
 fn controlled_deployment(
     name: &str,
     target_m: f64,
@@ -197,6 +202,7 @@ fn controlled_deployment(
     case.deployment.max_elements = Some(max_elements);
     case.tether.axial_damping = -0.5;
     case.integrator.step = "adaptive".into();
+    case.integrator.dt_max_s = 1.0;
     case.integrator.t_end_s = t_end_s;
     case.output.interval_s = row_s;
     case
