@@ -570,6 +570,11 @@ impl Simulation {
                         // Shortened to land on a time: that says nothing against the proposal.
                         ad.control.h = ad.control.h.max(proposal);
                     }
+                    if rejected_here > 0 {
+                        // No growth right after a rejection (as Hairer's codes): the step that
+                        // just failed lies in that direction.
+                        ad.control.h = ad.control.h.min(proposal);
+                    }
                     self.adaptive = Some(ad);
                     self.steps += 1;
                     self.t = if lands { target } else { t0 + h };
