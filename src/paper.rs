@@ -6,6 +6,7 @@
 //! them. A section whose runs are too long for the default study is `beyond`: it runs only
 //! with `esail paper --beyond`.
 
+pub mod beyond;
 pub mod deploy;
 pub mod jam;
 pub mod run;
@@ -49,7 +50,12 @@ pub struct Section {
 }
 
 /// The sections, in report order.
-pub const SECTIONS: [&Section; 3] = [&jam::SECTION, &deploy::SECTION_2KM, &deploy::SECTION_20KM];
+pub const SECTIONS: [&Section; 4] = [
+    &jam::SECTION,
+    &beyond::SECTION,
+    &deploy::SECTION_2KM,
+    &deploy::SECTION_20KM,
+];
 
 fn active(opts: &Options) -> impl Iterator<Item = &'static Section> + '_ {
     SECTIONS.into_iter().filter(|s| opts.beyond || !s.beyond)

@@ -1,4 +1,5 @@
-//! The report generator of `esail paper` on shortened runs: every figure file and every table.
+//! The report generator of `esail paper` on shortened runs: every figure file and every table,
+//! and the sections past the paper's tables (those of `--beyond` on their own runs only).
 
 use esail::paper::{Options, run};
 
@@ -23,6 +24,7 @@ fn shortened_study_writes_the_report_and_all_figures() {
         "## Table 4",
         "## Wrap of cases B and C",
         "## Newton iterations",
+        "## Case J: the jammed tether",
         "## Controlled deployment to 2 km",
         "## Figures",
     ] {
@@ -60,5 +62,60 @@ fn shortened_study_writes_the_report_and_all_figures() {
     assert!(text.contains("max \\|alpha\\| (deg)"), "deployment table");
     assert!(!text.contains("## Full-length deployment to 20 km"));
     assert!(!out.join("deploy-20km").exists());
+    // The sections' figures, listed in the report.
+    for name in ["jam_alpha_hub_EJ.png", "jam_damping_J.png"] {
+        let bytes = std::fs::read(out.join("figures").join(name)).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG"), "{name} is not a PNG");
+        assert!(
+            text.contains(&format!("figures/{name}")),
+            "report lacks {name}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn beyond_sections_write_their_tables_and_figures_from_their_runs_alone() {
+    let out = std::env::temp_dir().join(format!("esail-paper-beyond-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let only = [
+        "D",
+        "E",
+        "D_wrap",
+        "D_wrap_rtol1e-7",
+        "D_wrap_dt2e-3",
+        "E_wrap_max8",
+        "E_wrap_max16",
+        "E_wrap_max8_rtol1e-7",
+        "E_wrap_max8_Ls10",
+        "E_nodal",
+    ];
+    let opts = Options {
+        out: out.clone(),
+        jobs: 2,
+        t_end: Some(0.5),
+        convergence: false,
+        beyond: true,
+        reuse: false,
+        only: only.map(String::from).to_vec(),
+        quiet: true,
+    };
+    let text = std::fs::read_to_string(run(&opts).unwrap()).unwrap();
+    for heading in [
+        "## Beyond the paper: cases D and E to the wrap",
+        "## Beyond the paper: the paper's case E with a nodal split",
+    ] {
+        assert!(text.contains(heading), "report lacks {heading}");
+    }
+    // Shortened, nothing wraps, and the table says so.
+    assert!(text.contains("| D_wrap | adaptive, rtol 1e-6, rows every 10 s | no wrap"));
+    for name in ["beyond_wrap_DE.png", "beyond_nodal_E.png"] {
+        let bytes = std::fs::read(out.join("figures").join(name)).unwrap();
+        assert!(bytes.starts_with(b"\x89PNG"), "{name} is not a PNG");
+        assert!(
+            text.contains(&format!("figures/{name}")),
+            "report lacks {name}"
+        );
+    }
     let _ = std::fs::remove_dir_all(&out);
 }
