@@ -427,11 +427,12 @@ fn write_nodal(
     );
     let _ = writeln!(r, "|---|---|---|---|---|---|---|---|");
     // Tensions after the first split (one element before it, in E and in D alike).
-    let first_split = (|| {
-        let (t, el) = (e.t(), e.col("elements_1"));
-        t.iter().zip(el).find(|(_, n)| **n > 1.0).map(|(t, _)| *t)
-    })()
-    .unwrap_or(0.0);
+    let first_split = e
+        .t()
+        .iter()
+        .zip(e.col("elements_1"))
+        .find(|(_, n)| **n > 1.0)
+        .map_or(0.0, |(t, _)| *t);
     let mut nodal_row = [None; 3];
     let mut nodal_t = (0.0, 0.0, 0.0);
     for (name, run) in [("E (material)", &e), ("E_nodal", &n)] {
