@@ -173,7 +173,8 @@ fn deploying(name: &str, speed_mps: f64, force_n: f64, split: bool) -> Case {
 /// - Damping: 50 % of each element's critical axial damping (Kelvin-Voigt). The axial modes of
 ///   the inner nodes (tens to hundreds of rad/s) lie far above the libration (1e-3 to 1e-2
 ///   rad/s) and are what splits and merges excite; undamped, their ringing holds the adaptive
-///   step near 0.05 s (2 km: 105,728 steps against 11,149 damped). Real tethers dissipate.
+///   step near 0.05 s (2 km, measured before the error norm left out the axial node motion:
+///   105,728 steps against 11,149 damped). Real tethers dissipate.
 /// - Largest step 1 s: the thrust is sampled at each step's start and held over it, so the
 ///   step is the controller's sample period. Left to the error estimate (which no longer
 ///   follows the axial bounce of the remote unit) the step reaches the 10 s rows while the
