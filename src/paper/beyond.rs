@@ -89,10 +89,9 @@ const WRAP_RUNS: [Variant; 7] = [
 /// The split comparison: case E (the default, material split) against a nodal split.
 const NODAL: &str = "E_nodal";
 
-/// Axial damping of the E runs to the wrap (fraction of critical). Undamped, the adaptive
-/// step resolves the elements' axial ringing (about 0.02 s steps, over 15 min to the wrap);
-/// damped, it takes 0.1-0.5 s steps. The damping's effect on E's angles is measured by the
-/// case J section's `E_damp0.8` against `E`.
+/// Axial damping of the E runs to the wrap (fraction of critical): it damps the elements'
+/// axial ringing, which the adaptive step would otherwise have to resolve. Its effect on E's
+/// angles is measured by the case J section's `E_damp0.8` against `E`.
 const E_WRAP_DAMPING: f64 = -0.8;
 
 fn adaptive(c: &mut Case, rtol: f64) {
@@ -165,8 +164,8 @@ fn write(runs: &BTreeMap<String, RunRecord>, out: &Path) -> anyhow::Result<Strin
          (`integrator.step = \"adaptive\"`) and, for E, a bounded mesh \
          (`deployment.max_elements`: beyond it a split first merges the two shortest adjacent \
          elements away from the drum). The E runs also carry axial damping of {} of critical \
-         (`tether.axial_damping = {}`): undamped, the adaptive step resolves the elements' axial \
-         ringing and E takes over 15 min to the wrap. Each run is `esail run --case D` (or \
+         (`tether.axial_damping = {}`), so that the adaptive step need not resolve the elements' \
+         axial ringing; the table below shows what it does to E's angles. Each run is `esail run --case D` (or \
          `E`) with `--set integrator.t_end_s=30000` and the settings in its row, e.g. \
          `--set integrator.step='\"adaptive\"' --set deployment.max_elements=8 --set \
          tether.axial_damping=-0.8`. `esail paper --beyond` runs them.\n",
