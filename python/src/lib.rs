@@ -314,10 +314,15 @@ fn read_dir<'py>(
     Ok((summary, ts, geo))
 }
 
-/// A run that stopped on Ctrl-C: the Python exception its handler raised.
+/// A run that stopped on Ctrl-C: the Python exception its handler raised. A Ctrl-C that came
+/// too late to stop the run (after its last step) is raised all the same, as Python raises a
+/// signal that arrives during any call: dropping it would lose the user's interrupt.
 fn interrupted(status: &str, pending: Option<PyErr>) -> PyResult<()> {
+    if let Some(e) = pending {
+        return Err(e);
+    }
     if status == Status::Interrupted.as_str() {
-        return Err(pending.unwrap_or_else(|| PyKeyboardInterrupt::new_err("run interrupted")));
+        return Err(PyKeyboardInterrupt::new_err("run interrupted"));
     }
     Ok(())
 }
