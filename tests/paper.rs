@@ -88,6 +88,7 @@ fn beyond_sections_write_their_tables_and_figures_from_their_runs_alone() {
         "E_wrap_max16",
         "E_wrap_max8_rtol1e-7",
         "E_wrap_max8_Ls10",
+        "E_wrap_max8_damp0.8",
         "E_nodal",
     ];
     let opts = Options {

@@ -32,7 +32,7 @@ const LONG_LENGTHS: [f64; 4] = [160.0, 500.0, 1000.0, 1600.0];
 /// A wrap run: its name, the case it starts from, what it changes, and that change in words.
 type Variant = (&'static str, &'static str, fn(&mut Case), &'static str);
 
-const WRAP_RUNS: [Variant; 7] = [
+const WRAP_RUNS: [Variant; 8] = [
     (
         "D_wrap",
         "D",
@@ -84,14 +84,22 @@ const WRAP_RUNS: [Variant; 7] = [
         },
         "adaptive, rtol 1e-6, at most 8 elements, L_s 10 m",
     ),
+    (
+        "E_wrap_max8_damp0.8",
+        "E",
+        |c| {
+            e_wrap(c, 1e-6, 8);
+            c.tether.axial_damping = E_WRAP_DAMPING;
+        },
+        "adaptive, rtol 1e-6, at most 8 elements, axial damping 0.8 of critical",
+    ),
 ];
 
 /// The split comparison: case E (the default, material split) against a nodal split.
 const NODAL: &str = "E_nodal";
 
-/// Axial damping of the E runs to the wrap (fraction of critical): it damps the elements'
-/// axial ringing, which the adaptive step would otherwise have to resolve. Its effect on E's
-/// angles is measured by the case J section's `E_damp0.8` against `E`.
+/// Axial damping of the one damped E run to the wrap (fraction of critical): what physical
+/// dissipation of the elements' axial ringing changes against the paper's undamped tether.
 const E_WRAP_DAMPING: f64 = -0.8;
 
 fn adaptive(c: &mut Case, rtol: f64) {
@@ -109,7 +117,6 @@ fn d_wrap(c: &mut Case, rtol: f64) {
 fn e_wrap(c: &mut Case, rtol: f64, max_elements: usize) {
     adaptive(c, rtol);
     c.deployment.max_elements = Some(max_elements);
-    c.tether.axial_damping = E_WRAP_DAMPING;
 }
 
 fn runs() -> Vec<(String, Case)> {
@@ -163,12 +170,13 @@ fn write(runs: &BTreeMap<String, RunRecord>, out: &Path) -> anyhow::Result<Strin
          runs D and E on until tether 1's in-plane angle passes 90 deg, with the adaptive step \
          (`integrator.step = \"adaptive\"`) and, for E, a bounded mesh \
          (`deployment.max_elements`: beyond it a split first merges the two shortest adjacent \
-         elements away from the drum). The E runs also carry axial damping of {} of critical \
-         (`tether.axial_damping = {}`), so that the adaptive step need not resolve the elements' \
-         axial ringing; the table below shows what it does to E's angles. Each run is `esail run --case D` (or \
+         elements away from the drum). The tethers are undamped, the paper's model; one E run adds \
+         axial damping of {} of critical (`tether.axial_damping = {}`) to show what physical \
+         dissipation of the elements' axial ringing changes, and the table below shows what that \
+         damping does to E's angles over the paper's 750 s. Each run is `esail run --case D` (or \
          `E`) with `--set integrator.t_end_s=30000` and the settings in its row, e.g. \
-         `--set integrator.step='\"adaptive\"' --set deployment.max_elements=8 --set \
-         tether.axial_damping=-0.8`. `esail paper --beyond` runs them.\n",
+         `--set integrator.step='\"adaptive\"' --set deployment.max_elements=8`. \
+         `esail paper --beyond` runs them.\n",
         -E_WRAP_DAMPING, E_WRAP_DAMPING
     );
     // What the damping does to E where the paper has numbers.
@@ -238,6 +246,11 @@ fn write(runs: &BTreeMap<String, RunRecord>, out: &Path) -> anyhow::Result<Strin
         ("E_wrap_max16", "E_wrap_max8", "at most 8 -> 16 elements"),
         ("E_wrap_max8_rtol1e-7", "E_wrap_max8", "rtol 1e-6 -> 1e-7"),
         ("E_wrap_max8_Ls10", "E_wrap_max8", "L_s 20 -> 10 m"),
+        (
+            "E_wrap_max8_damp0.8",
+            "E_wrap_max8",
+            "axial damping 0 -> 0.8 of critical",
+        ),
         ("E_wrap_max8", "D_wrap", "case D -> case E"),
     ];
     let _ = writeln!(
