@@ -7,6 +7,7 @@ import _thread
 import csv
 import math
 import os
+import signal
 import struct
 import subprocess
 import threading
@@ -189,6 +190,16 @@ def test_a_run_in_a_thread_does_not_block_another_thread():
 
 
 def test_ctrl_c_raises_keyboard_interrupt_and_leaves_a_resumable_run_directory(tmp_path):
+    # A shell starts a background job with SIGINT ignored; Python then installs no handler and
+    # interrupt_main does nothing. Install Python's own, as an interactive session has it.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        _ctrl_c_check(tmp_path)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _ctrl_c_check(tmp_path):
     out = tmp_path / "run"
     sets = {"integrator.t_end_s": 12.0, "deployment.element_length_m": 2.0}
     timer = threading.Timer(0.5, _thread.interrupt_main)
