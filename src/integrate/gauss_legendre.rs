@@ -316,20 +316,25 @@ impl GaussLegendre {
     /// With the cache on: make the factors for `dt` current if the spare set has them, else
     /// the spare (least recently used) set becomes current, to be refreshed for `dt`.
     fn select_factors(&mut self, dt: f64) {
-        let Some(spare) = self.spare.as_mut() else {
-            return;
-        };
-        if self
-            .ws
-            .jac_point
-            .as_ref()
-            .is_some_and(|p| same_dt(p.dt, dt))
+        if self.spare.is_none()
+            || self
+                .ws
+                .jac_point
+                .as_ref()
+                .is_some_and(|p| same_dt(p.dt, dt))
         {
             return;
         }
-        std::mem::swap(&mut self.ws.lu, &mut spare.lu);
-        std::mem::swap(&mut self.ws.structure, &mut spare.structure);
-        std::mem::swap(&mut self.ws.jac_point, &mut spare.jac_point);
+        self.swap_spare();
+    }
+
+    /// Exchange the current factors with the spare set (none without the cache).
+    fn swap_spare(&mut self) {
+        if let Some(spare) = self.spare.as_mut() {
+            std::mem::swap(&mut self.ws.lu, &mut spare.lu);
+            std::mem::swap(&mut self.ws.structure, &mut spare.structure);
+            std::mem::swap(&mut self.ws.jac_point, &mut spare.jac_point);
+        }
     }
 
     /// Choose the linear solver (takes effect at the next mesh change or [`Self::invalidate`]).
@@ -402,10 +407,7 @@ impl GaussLegendre {
         if let (Some(jp), Some(_)) = (st.spare_jac_point, self.spare.as_ref()) {
             // Built in the workspace, then moved to the spare set.
             self.rebuild(dae, &jp)?;
-            let spare = self.spare.as_mut().expect("spare set");
-            std::mem::swap(&mut self.ws.lu, &mut spare.lu);
-            std::mem::swap(&mut self.ws.structure, &mut spare.structure);
-            std::mem::swap(&mut self.ws.jac_point, &mut spare.jac_point);
+            self.swap_spare();
         }
         if let Some(jp) = st.jac_point {
             self.rebuild(dae, &jp)?;
