@@ -4,9 +4,9 @@
 //! Unknowns of one step: `B = (K_1, K_2, lambda^(1), lambda^(2))`. Stage `i` residual:
 //! `[A(Z_i) K_i - f(Z_i, lambda^(i), t_i); C_v(Z_i, t_i)]`, `Z_i = Z_n + dt sum_j a_ij K_j`.
 
-use super::linear::{LinearError, Lu, SolverKind};
+use super::linear::{LinearError, Lu, SolverKind, SparseLu};
 use super::newton::{self, Newton, NonlinearSystem, Report, Settings};
-use super::structured::{BlockGroup, Blocks};
+use super::structured::{BlockGroup, Blocks, StructuredLu};
 use super::{Coupling, Dae, StageJacobian, Triplets};
 
 pub const STAGES: usize = 2;
@@ -35,6 +35,9 @@ pub struct Workspace {
     jac: StageJacobian,
     newton_jac: Triplets,
     lu: Option<Lu>,
+    /// The structured solver's layout of the Newton unknowns for `structure`, until its
+    /// analysis (`None` with no `lu`: the sparse LU).
+    blocks: Option<Blocks>,
     kind: SolverKind,
     structure: u64,
     /// Factorisations done with solvers of earlier meshes.
@@ -95,15 +98,122 @@ impl<D: Dae> StageSystem<'_, D> {
         }
     }
 
-    /// Global row of stage `i`'s local row `r`.
-    fn row(&self, i: usize, r: usize) -> usize {
+    /// Stage `i`'s partial derivatives at the stage states, into the workspace's `jac`.
+    fn stage_jacobian(&mut self, i: usize, x: &[f64]) {
         let (nz, nl) = (self.nz(), self.nl());
+        let k = &x[i * nz..(i + 1) * nz];
+        let lam = &x[2 * nz + i * nl..2 * nz + (i + 1) * nl];
+        self.dae.jacobian(
+            self.t + C[i] * self.dt,
+            &self.ws.zs[i],
+            k,
+            lam,
+            &mut self.ws.jac,
+        );
+    }
+
+    /// The Newton matrix by the general sparse LU: its triplets assembled from both stages'
+    /// Jacobians, analysed on a new mesh, factorised.
+    fn refresh_sparse(&mut self, x: &[f64]) -> Result<(), LinearError> {
+        let mut nj = std::mem::take(&mut self.ws.newton_jac);
+        nj.clear();
+        for i in 0..STAGES {
+            self.stage_jacobian(i, x);
+            let push = |r, c, v| {
+                nj.push(r, c, v);
+                Ok::<(), std::convert::Infallible>(())
+            };
+            let Ok(()) = newton_entries(i, self.nz(), self.nl(), self.dt, &self.ws.jac, push);
+        }
+        if self.ws.lu.is_none() {
+            self.ws.lu = Some(Lu::Sparse(Box::new(SparseLu::analyze(
+                self.dim(),
+                &nj.rows,
+                &nj.cols,
+            )?)));
+        }
+        let res = match self.ws.lu.as_mut() {
+            Some(Lu::Sparse(lu)) => lu.factor(&nj.vals),
+            _ => Ok(()),
+        };
+        self.ws.newton_jac = nj;
+        res
+    }
+
+    /// The Newton matrix by the structured LU: each stage's Jacobian entries added straight
+    /// into its block storage (no triplet list of the whole matrix). On a new mesh the first
+    /// matrix lays out the storage as its entries come (one pass, no separate analysis).
+    fn refresh_structured(&mut self, x: &[f64]) -> Result<(), LinearError> {
+        let (nz, nl, dt) = (self.nz(), self.nl(), self.dt);
+        let mut analysis = match self.ws.lu.as_mut() {
+            Some(lu) => {
+                if let Lu::Structured(lu) = lu {
+                    lu.clear_values();
+                }
+                None
+            }
+            None => {
+                let blocks = self.ws.blocks.take().unwrap_or_default();
+                Some(StructuredLu::begin(self.dim(), blocks)?)
+            }
+        };
+        for i in 0..STAGES {
+            self.stage_jacobian(i, x);
+            let jac = &self.ws.jac;
+            match (analysis.as_mut(), self.ws.lu.as_mut()) {
+                (Some(a), _) => newton_entries(i, nz, nl, dt, jac, |r, c, v| a.add(r, c, v))?,
+                (None, Some(Lu::Structured(lu))) => {
+                    newton_entries(i, nz, nl, dt, jac, |r, c, v| lu.add(r, c, v))?;
+                }
+                (None, _) => {}
+            }
+        }
+        if let Some(a) = analysis {
+            self.ws.lu = Some(Lu::Structured(a.finish()));
+        }
+        match self.ws.lu.as_mut() {
+            Some(Lu::Structured(lu)) => lu.factor_values(),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// Stage `i`'s entries of the Newton matrix `(row, column, value)` from its Jacobian `jac`,
+/// in a fixed order: `d/dk`, then `d/dz` (through `Z_i = Z_n + dt sum_j a_ij K_j`: one entry
+/// per stage `j`), then `d/dlambda`.
+fn newton_entries<E>(
+    i: usize,
+    nz: usize,
+    nl: usize,
+    dt: f64,
+    jac: &StageJacobian,
+    mut f: impl FnMut(usize, usize, f64) -> Result<(), E>,
+) -> Result<(), E> {
+    // Global row of stage `i`'s local row `r`.
+    let row = |r: usize| {
         if r < nz {
             i * nz + r
         } else {
             2 * nz + i * nl + (r - nz)
         }
+    };
+    for n in 0..jac.dk.len() {
+        f(row(jac.dk.rows[n]), i * nz + jac.dk.cols[n], jac.dk.vals[n])?;
     }
+    for n in 0..jac.dz.len() {
+        let r = row(jac.dz.rows[n]);
+        for (j, a) in A[i].iter().enumerate() {
+            f(r, j * nz + jac.dz.cols[n], dt * a * jac.dz.vals[n])?;
+        }
+    }
+    for n in 0..jac.dl.len() {
+        f(
+            row(jac.dl.rows[n]),
+            2 * nz + i * nl + jac.dl.cols[n],
+            jac.dl.vals[n],
+        )?;
+    }
+    Ok(())
 }
 
 impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
@@ -131,7 +241,6 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
     }
 
     fn refresh(&mut self, x: &[f64]) -> Result<(), LinearError> {
-        let (nz, nl) = (self.nz(), self.nl());
         self.ws.jac_point = Some(JacPoint {
             t: self.t,
             dt: self.dt,
@@ -139,60 +248,27 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
             x: x.to_vec(),
         });
         self.stage_states(x);
-        let mut nj = std::mem::take(&mut self.ws.newton_jac);
-        nj.clear();
-        for i in 0..STAGES {
-            let k = &x[i * nz..(i + 1) * nz];
-            let lam = &x[2 * nz + i * nl..2 * nz + (i + 1) * nl];
-            let mut jac = std::mem::take(&mut self.ws.jac);
-            self.dae
-                .jacobian(self.t + C[i] * self.dt, &self.ws.zs[i], k, lam, &mut jac);
-            for n in 0..jac.dk.len() {
-                nj.push(
-                    self.row(i, jac.dk.rows[n]),
-                    i * nz + jac.dk.cols[n],
-                    jac.dk.vals[n],
-                );
-            }
-            for n in 0..jac.dz.len() {
-                let r = self.row(i, jac.dz.rows[n]);
-                for (j, a) in A[i].iter().enumerate() {
-                    nj.push(r, j * nz + jac.dz.cols[n], self.dt * a * jac.dz.vals[n]);
-                }
-            }
-            for n in 0..jac.dl.len() {
-                nj.push(
-                    self.row(i, jac.dl.rows[n]),
-                    2 * nz + i * nl + jac.dl.cols[n],
-                    jac.dl.vals[n],
-                );
-            }
-            self.ws.jac = jac;
-        }
         let structure = self.dae.structure();
         if self.ws.lu.is_none() || self.ws.structure != structure {
-            self.ws.retired += self.ws.lu.as_ref().map_or(0, |l| l.factorizations());
-            let dae = self.dae;
-            self.ws.lu = Some(Lu::analyze(
-                self.ws.kind,
-                self.dim(),
-                &nj.rows,
-                &nj.cols,
-                || {
-                    dae.coupling()
-                        .map(|c| stage_blocks(&c, dae.n_states(), dae.n_multipliers()))
-                },
-            )?);
+            self.ws.retired += self.ws.lu.take().map_or(0, |l| l.factorizations());
             self.ws.structure = structure;
+            self.ws.blocks = if Lu::wants_structured(self.ws.kind, self.dim()) {
+                self.dae
+                    .coupling()
+                    .map(|c| stage_blocks(&c, self.nz(), self.nl()))
+            } else {
+                None
+            };
         }
-        let res = self
-            .ws
-            .lu
-            .as_mut()
-            .map(|lu| lu.factor(&nj.vals))
-            .unwrap_or(Ok(()));
-        self.ws.newton_jac = nj;
-        res
+        let structured = match &self.ws.lu {
+            Some(lu) => matches!(lu, Lu::Structured(_)),
+            None => self.ws.blocks.is_some(),
+        };
+        if structured {
+            self.refresh_structured(x)
+        } else {
+            self.refresh_sparse(x)
+        }
     }
 
     fn has_factors(&self) -> bool {
@@ -667,7 +743,7 @@ mod tests {
             );
             let mut sol = b.clone();
             sys.solve(&mut sol);
-            let nj = &sys.ws.newton_jac;
+            let nj = &newton_triplets(&mut sys, &x);
             let mut r = b.clone();
             let mut jmax = 0.0f64;
             for k in 0..nj.len() {
@@ -679,6 +755,21 @@ mod tests {
             let backward = rmax / (jmax * xmax);
             assert!(backward < 1e-13, "{kind:?}: backward error {backward:e}");
         }
+    }
+
+    /// The Newton matrix at `x` as triplets (the structured solver keeps none).
+    fn newton_triplets<D: Dae>(sys: &mut StageSystem<'_, D>, x: &[f64]) -> Triplets {
+        sys.stage_states(x);
+        let mut nj = Triplets::default();
+        for i in 0..STAGES {
+            sys.stage_jacobian(i, x);
+            let push = |r, c, v| {
+                nj.push(r, c, v);
+                Ok::<(), std::convert::Infallible>(())
+            };
+            let Ok(()) = newton_entries(i, sys.nz(), sys.nl(), sys.dt, &sys.ws.jac, push);
+        }
+        nj
     }
 
     fn pendulum(dt: f64, t_end: f64, policy: JacobianPolicy) -> [f64; 4] {

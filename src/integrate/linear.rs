@@ -10,7 +10,7 @@ use faer::sparse::linalg::lu::{
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par};
 
-use super::structured::{Blocks, StructuredLu};
+use super::structured::StructuredLu;
 
 /// Which LU factorises the Newton matrix (`integrator.linear_solver`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -51,22 +51,13 @@ pub enum Lu {
 }
 
 impl Lu {
-    /// Analyse the pattern; `blocks` gives the structure when the structured solver is asked for.
-    pub fn analyze(
-        kind: SolverKind,
-        n: usize,
-        rows: &[usize],
-        cols: &[usize],
-        blocks: impl FnOnce() -> Option<Blocks>,
-    ) -> Result<Self, LinearError> {
-        let blocks = match kind {
-            SolverKind::Structured => blocks(),
-            SolverKind::Auto if n >= AUTO_STRUCTURED_UNKNOWNS => blocks(),
-            SolverKind::Auto | SolverKind::Sparse => None,
-        };
-        match blocks {
-            Some(b) => Ok(Self::Structured(StructuredLu::analyze(n, rows, cols, b)?)),
-            None => Ok(Self::Sparse(Box::new(SparseLu::analyze(n, rows, cols)?))),
+    /// Whether `kind` asks for the structured solver on `n` unknowns (it is used where the
+    /// model describes its coupling).
+    pub fn wants_structured(kind: SolverKind, n: usize) -> bool {
+        match kind {
+            SolverKind::Structured => true,
+            SolverKind::Auto => n >= AUTO_STRUCTURED_UNKNOWNS,
+            SolverKind::Sparse => false,
         }
     }
 
@@ -88,13 +79,6 @@ impl Lu {
         match self {
             Self::Sparse(l) => l.invalidate(),
             Self::Structured(l) => l.invalidate(),
-        }
-    }
-
-    pub fn factor(&mut self, vals: &[f64]) -> Result<(), LinearError> {
-        match self {
-            Self::Sparse(l) => l.factor(vals),
-            Self::Structured(l) => l.factor(vals),
         }
     }
 

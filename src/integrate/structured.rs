@@ -43,72 +43,102 @@ pub struct Blocks {
     pub chains: Vec<Vec<BlockGroup>>,
 }
 
-/// Where one triplet of the matrix goes (chain, index into one of its value arrays).
+/// Who owns one unknown of the Newton vector.
 #[derive(Debug, Clone, Copy)]
-enum Slot {
-    /// Kept row, kept column: entry of the block storage `a`.
-    Block(u32, usize),
-    /// Kept row, eliminated column: entry of the fold blocks `f`.
-    Fold(u32, usize),
-    /// Diagonal of an eliminated row.
-    Diag(u32, u32),
-    /// Eliminated row, kept column: `c_val`.
-    Elim(u32, u32),
-    /// Kept chain row, border column: `col_val`.
-    Col(u32, u32),
-    /// Border row, kept chain column: `row_val`.
-    Row(u32, u32),
-    /// Border row, eliminated chain column: `rowe_val`.
-    RowElim(u32, u32),
-    /// Border-border entry (column-major in the Schur matrix).
-    Border(usize),
+struct Owner {
+    /// Its chain, `BORDER` for the border.
+    chain: u32,
+    group: u32,
+    /// Its position in the chain's kept or eliminated list (in the border for the border's).
+    pos: u32,
+    elim: bool,
 }
 
-/// A [`Slot`] in 8 bytes (there is one per triplet, ~700 an element): 3 bits of kind, 21 of
-/// chain, 40 of index.
+const BORDER: u32 = u32::MAX;
+
+/// Where one entry of the matrix goes, found from its row's and column's owners (no table
+/// per entry: the storage is addressed by arithmetic, the few sparse lists by lookup).
 #[derive(Debug, Clone, Copy)]
-struct Packed(u64);
+enum Place {
+    /// Border-border entry (column-major offset in the Schur matrix).
+    Border(usize),
+    /// Kept row, kept column: chain, offset in its block storage `a`.
+    Block(usize, usize),
+    /// Kept row, eliminated column: chain, fold block `3 g + p`, offset inside the block.
+    Fold(usize, usize, usize),
+    /// Diagonal of an eliminated row: chain, eliminated index.
+    Diag(usize, usize),
+    /// Eliminated row, kept column: chain, (eliminated index, chain-local kept column).
+    Elim(usize, (u32, u32)),
+    /// Kept chain row, border column: chain, (kept index, border index).
+    Col(usize, (u32, u32)),
+    /// Border row, kept chain column: chain, (border index, kept index).
+    Row(usize, (u32, u32)),
+    /// Border row, eliminated chain column: chain, (border index, eliminated index).
+    RowElim(usize, (u32, u32)),
+}
 
-const CHAIN_BITS: u32 = 21;
-const INDEX_BITS: u32 = 40;
-
-impl Packed {
-    fn new(slot: Slot) -> Result<Self, LinearError> {
-        let (kind, c, i) = match slot {
-            Slot::Block(c, i) => (0u64, c, i),
-            Slot::Fold(c, i) => (1, c, i),
-            Slot::Diag(c, i) => (2, c, i as usize),
-            Slot::Elim(c, i) => (3, c, i as usize),
-            Slot::Col(c, i) => (4, c, i as usize),
-            Slot::Row(c, i) => (5, c, i as usize),
-            Slot::RowElim(c, i) => (6, c, i as usize),
-            Slot::Border(i) => (7, 0, i),
-        };
-        if u64::from(c) >> CHAIN_BITS != 0 || (i as u64) >> INDEX_BITS != 0 {
-            return Err(LinearError::Symbolic(format!(
-                "the structured solver's storage is limited to 2^{CHAIN_BITS} chains and \
-                 2^{INDEX_BITS} entries a chain (chain {c}, entry {i})"
-            )));
-        }
-        Ok(Self(
-            kind << (CHAIN_BITS + INDEX_BITS) | u64::from(c) << INDEX_BITS | i as u64,
+/// Where entry `(r, c)` goes, or why it cannot be in a matrix of this structure.
+#[inline]
+fn locate(
+    owner: &[Owner],
+    chains: &[Chain],
+    nb: usize,
+    r: usize,
+    c: usize,
+) -> Result<Place, LinearError> {
+    let (Some(&or), Some(&oc)) = (owner.get(r), owner.get(c)) else {
+        return Err(LinearError::Symbolic(format!(
+            "entry ({r}, {c}) lies outside the matrix ({})",
+            owner.len()
+        )));
+    };
+    let outside = |why: &str| {
+        LinearError::Symbolic(format!(
+            "entry ({r}, {c}) lies outside the declared structure: {why}"
         ))
-    }
-
-    fn get(self) -> Slot {
-        let i = (self.0 & ((1 << INDEX_BITS) - 1)) as usize;
-        let c = ((self.0 >> INDEX_BITS) & ((1 << CHAIN_BITS) - 1)) as u32;
-        match self.0 >> (CHAIN_BITS + INDEX_BITS) {
-            0 => Slot::Block(c, i),
-            1 => Slot::Fold(c, i),
-            2 => Slot::Diag(c, i as u32),
-            3 => Slot::Elim(c, i as u32),
-            4 => Slot::Col(c, i as u32),
-            5 => Slot::Row(c, i as u32),
-            6 => Slot::RowElim(c, i as u32),
-            _ => Slot::Border(i),
+    };
+    Ok(match (or.chain == BORDER, oc.chain == BORDER) {
+        (true, true) => Place::Border(oc.pos as usize * nb + or.pos as usize),
+        (false, true) => {
+            if or.elim {
+                return Err(outside("an eliminated row on a border column"));
+            }
+            Place::Col(or.chain as usize, (or.pos, oc.pos))
         }
-    }
+        (true, false) if oc.elim => Place::RowElim(oc.chain as usize, (or.pos, oc.pos)),
+        (true, false) => Place::Row(oc.chain as usize, (or.pos, oc.pos)),
+        (false, false) => {
+            let (gr, gc) = (or.group as usize, oc.group as usize);
+            if or.chain != oc.chain || gr.abs_diff(gc) > 1 {
+                return Err(outside(&format!(
+                    "it couples chain {} group {gr} to chain {} group {gc}",
+                    or.chain, oc.chain
+                )));
+            }
+            let ci = or.chain as usize;
+            let ch = &chains[ci];
+            let (pr, pc) = (or.pos as usize, oc.pos as usize);
+            match (or.elim, oc.elim) {
+                (true, true) if r == c => Place::Diag(ci, pr),
+                (true, true) => {
+                    return Err(outside("an eliminated row on another eliminated column"));
+                }
+                (true, false) if gr != gc => {
+                    return Err(outside("an eliminated row outside its group"));
+                }
+                (true, false) => Place::Elim(ci, (or.pos, oc.pos)),
+                (false, true) => {
+                    let (i, j) = (pr - ch.ks[gr], pc - ch.es[gc]);
+                    Place::Fold(ci, 3 * gr + gc + 1 - gr, j * ch.size(gr) + i)
+                }
+                (false, false) => {
+                    let (i, j) = (pr - ch.ks[gr], pc - ch.ks[gc]);
+                    Place::Block(ci, ch.block_off(gr, gc + 1 - gr) + j * ch.size(gr) + i)
+                }
+            }
+        }
+    })
 }
 
 #[derive(Default)]
@@ -150,6 +180,11 @@ struct Chain {
     rowe_idx: Vec<(u32, u32)>,
     rowe_val: Vec<f64>,
     rowe_fold: Vec<(u32, u32, u32)>,
+    /// The indices of `col_idx`, `row_idx` and `rowe_idx` by their keys (their keys as
+    /// first declared: `col_idx` then names W's columns).
+    col_map: HashMap<(u32, u32), u32>,
+    row_map: HashMap<(u32, u32), u32>,
+    rowe_map: HashMap<(u32, u32), u32>,
     /// Kept chain rows that couple to border columns, and `W = A_cc^-1 E` with `E` their unit
     /// columns (column-major, one chain-length column each; `A_cb = E R`).
     w_rows: Vec<usize>,
@@ -171,7 +206,7 @@ pub struct StructuredLu {
     nb: usize,
     border: Vec<usize>,
     chains: Vec<Chain>,
-    slots: Vec<Packed>,
+    owner: Vec<Owner>,
     /// Border-border values, then the Schur complement's LU.
     s0: Vec<f64>,
     s: Vec<f64>,
@@ -532,21 +567,155 @@ impl Chain {
     }
 }
 
+/// A [`StructuredLu`] being analysed on the first matrix of its pattern: the entries are
+/// added one by one ([`Analysis::add`]), which lays out the storage as they come, then
+/// [`Analysis::finish`] completes the sparse lists. The pattern is that of the entries
+/// added; later matrices must stay within it ([`StructuredLu::add`]).
+pub struct Analysis {
+    lu: StructuredLu,
+    /// Per chain: the eliminated rows' entries on kept columns, `(eliminated, kept)`, and
+    /// their values, repeats included, in the order added.
+    elim_entries: Vec<Vec<((u32, u32), f64)>>,
+}
+
+/// Index of `key` in `list` (its value in `vals`), appended if new.
+fn intern(
+    map: &mut HashMap<(u32, u32), u32>,
+    list: &mut Vec<(u32, u32)>,
+    vals: &mut Vec<f64>,
+    key: (u32, u32),
+) -> usize {
+    *map.entry(key).or_insert_with(|| {
+        list.push(key);
+        vals.push(0.0);
+        (list.len() - 1) as u32
+    }) as usize
+}
+
+impl Analysis {
+    /// Add `v` to entry `(r, c)` of the matrix (repeats add), placing the entry in the
+    /// structure on its first occurrence.
+    pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        if !v.is_finite() {
+            return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
+        }
+        let lu = &mut self.lu;
+        match locate(&lu.owner, &lu.chains, lu.nb, r, c)? {
+            Place::Border(off) => lu.s0[off] += v,
+            Place::Block(ci, off) => lu.chains[ci].a[off] += v,
+            Place::Diag(ci, e) => lu.chains[ci].e_diag[e] += v,
+            Place::Fold(ci, b, off) => {
+                let ch = &mut lu.chains[ci];
+                if ch.f_off[b] == NONE {
+                    let (gr, g) = (b / 3, b / 3 + b % 3 - 1);
+                    ch.f_off[b] = ch.f.len();
+                    let len = ch.size(gr) * (ch.es[g + 1] - ch.es[g]);
+                    ch.f.resize(ch.f.len() + len, 0.0);
+                }
+                ch.f[ch.f_off[b] + off] += v;
+            }
+            Place::Col(ci, key) => {
+                let ch = &mut lu.chains[ci];
+                let i = intern(&mut ch.col_map, &mut ch.col_idx, &mut ch.col_val, key);
+                ch.col_val[i] += v;
+            }
+            Place::Row(ci, key) => {
+                let ch = &mut lu.chains[ci];
+                let i = intern(&mut ch.row_map, &mut ch.row_idx, &mut ch.row_val, key);
+                ch.row_val[i] += v;
+            }
+            Place::RowElim(ci, key) => {
+                let ch = &mut lu.chains[ci];
+                let i = intern(&mut ch.rowe_map, &mut ch.rowe_idx, &mut ch.rowe_val, key);
+                ch.rowe_val[i] += v;
+            }
+            Place::Elim(ci, key) => self.elim_entries[ci].push((key, v)),
+        }
+        Ok(())
+    }
+
+    /// The solver for the pattern added, holding the values added (to factorise with
+    /// [`StructuredLu::factor_values`]).
+    pub fn finish(self) -> StructuredLu {
+        let Self {
+            mut lu,
+            elim_entries,
+        } = self;
+        let mut total = 0;
+        for (ch, mut entries) in lu.chains.iter_mut().zip(elim_entries) {
+            // Eliminated rows' entries sorted by row, then column; repeats summed in the
+            // order they were added (a stable sort).
+            entries.sort_by_key(|&(key, _)| key);
+            ch.c_start = vec![0; ch.elim.len() + 1];
+            ch.c_col = Vec::with_capacity(entries.len());
+            ch.c_val = Vec::with_capacity(entries.len());
+            let mut last = None;
+            for &((e, kc), v) in &entries {
+                if last != Some((e, kc)) {
+                    last = Some((e, kc));
+                    ch.c_start[e as usize + 1] += 1;
+                    ch.c_col.push(kc);
+                    ch.c_val.push(0.0);
+                }
+                *ch.c_val.last_mut().expect("pushed above") += v;
+            }
+            for e in 0..ch.elim.len() {
+                ch.c_start[e + 1] += ch.c_start[e];
+            }
+            // Border rows on eliminated columns fold into their rows on the kept columns.
+            for ri in 0..ch.rowe_idx.len() {
+                let (br, u) = ch.rowe_idx[ri];
+                let u = u as usize;
+                for ci in ch.c_start[u]..ch.c_start[u + 1] {
+                    let key = (br, ch.c_col[ci]);
+                    let rw = intern(&mut ch.row_map, &mut ch.row_idx, &mut ch.row_val, key);
+                    ch.rowe_fold.push((ri as u32, ci as u32, rw as u32));
+                }
+            }
+            let mut wr: Vec<usize> = ch.col_idx.iter().map(|&(r, _)| r as usize).collect();
+            wr.sort_unstable();
+            wr.dedup();
+            // From here on an entry names its column of W instead of its row (`col_map`
+            // still finds it by its row).
+            for e in &mut ch.col_idx {
+                e.0 = wr.binary_search(&(e.0 as usize)).unwrap_or(0) as u32;
+            }
+            ch.w_rows = wr;
+            total += ch.kept.len() + ch.elim.len();
+        }
+        lu.parallel = total >= PARALLEL_UNKNOWNS;
+        lu
+    }
+}
+
 impl StructuredLu {
-    /// Check that the pattern (triplet coordinates) follows `blocks` and lay out the storage.
+    /// Analyse the pattern given by triplet coordinates (duplicates allowed): check that it
+    /// follows `blocks` and lay out the storage.
     pub fn analyze(
         n: usize,
         rows: &[usize],
         cols: &[usize],
         blocks: Blocks,
     ) -> Result<Self, LinearError> {
-        const BORDER: u32 = u32::MAX;
-        // Owner of each unknown: chain (BORDER), group, whether eliminated, and its position
-        // in the chain's kept or eliminated list (in the border for border unknowns).
-        let mut chain_of = vec![BORDER; n];
-        let mut group_of = vec![0u32; n];
-        let mut pos_of = vec![0u32; n];
-        let mut elim_of = vec![false; n];
+        let mut a = Self::begin(n, blocks)?;
+        for (&r, &c) in rows.iter().zip(cols) {
+            a.add(r, c, 0.0)?;
+        }
+        Ok(a.finish())
+    }
+
+    /// Start the analysis of a matrix of `n` unknowns laid out as `blocks`: the block
+    /// storage is fixed here, the entries are added next ([`Analysis::add`]).
+    pub fn begin(n: usize, blocks: Blocks) -> Result<Analysis, LinearError> {
+        let mut owner = vec![
+            Owner {
+                chain: BORDER,
+                group: 0,
+                pos: 0,
+                elim: false,
+            };
+            n
+        ];
         let mut seen = vec![false; n];
         let mut claim = |i: usize| -> Result<(), LinearError> {
             if i >= n || std::mem::replace(&mut seen[i], true) {
@@ -558,7 +727,7 @@ impl StructuredLu {
         };
         for (k, &i) in blocks.border.iter().enumerate() {
             claim(i)?;
-            pos_of[i] = k as u32;
+            owner[i].pos = k as u32;
         }
         let nb = blocks.border.len();
         let mut chains = Vec::with_capacity(blocks.chains.len());
@@ -572,15 +741,17 @@ impl StructuredLu {
                 for (list, eliminated) in [(&grp.kept, false), (&grp.eliminated, true)] {
                     for &i in list {
                         claim(i)?;
-                        chain_of[i] = c as u32;
-                        group_of[i] = g as u32;
-                        elim_of[i] = eliminated;
                         let to = if eliminated {
                             &mut ch.elim
                         } else {
                             &mut ch.kept
                         };
-                        pos_of[i] = to.len() as u32;
+                        owner[i] = Owner {
+                            chain: c as u32,
+                            group: g as u32,
+                            pos: to.len() as u32,
+                            elim: eliminated,
+                        };
                         to.push(i);
                     }
                 }
@@ -617,167 +788,23 @@ impl StructuredLu {
                 "unknown {i} belongs to no block and not to the border"
             )));
         }
-        let outside = |r: usize, c: usize, why: &str| {
-            LinearError::Symbolic(format!(
-                "entry ({r}, {c}) lies outside the declared structure: {why}"
-            ))
-        };
-        // Per chain: index of each distinct (row, column) pair of the sparse lists.
-        let mut col_map: Vec<HashMap<(u32, u32), u32>> = vec![HashMap::new(); chains.len()];
-        let mut row_map = col_map.clone();
-        let mut rowe_map = col_map.clone();
-        let mut elim_map = col_map.clone();
-        let intern = |map: &mut HashMap<(u32, u32), u32>, list: &mut Vec<(u32, u32)>, key| {
-            *map.entry(key).or_insert_with(|| {
-                list.push(key);
-                (list.len() - 1) as u32
-            })
-        };
-        let mut elim_entries: Vec<Vec<(u32, u32)>> = vec![Vec::new(); chains.len()];
-        let mut slots = Vec::with_capacity(rows.len());
-        for (&r, &c) in rows.iter().zip(cols) {
-            let (cr, cc) = (chain_of[r], chain_of[c]);
-            let slot = match (cr == BORDER, cc == BORDER) {
-                (true, true) => Slot::Border(pos_of[c] as usize * nb + pos_of[r] as usize),
-                (false, true) => {
-                    if elim_of[r] {
-                        return Err(outside(r, c, "an eliminated row on a border column"));
-                    }
-                    let ch = &mut chains[cr as usize];
-                    let i = intern(
-                        &mut col_map[cr as usize],
-                        &mut ch.col_idx,
-                        (pos_of[r], pos_of[c]),
-                    );
-                    Slot::Col(cr, i)
-                }
-                (true, false) => {
-                    let ch = &mut chains[cc as usize];
-                    let key = (pos_of[r], pos_of[c]);
-                    if elim_of[c] {
-                        Slot::RowElim(
-                            cc,
-                            intern(&mut rowe_map[cc as usize], &mut ch.rowe_idx, key),
-                        )
-                    } else {
-                        Slot::Row(cc, intern(&mut row_map[cc as usize], &mut ch.row_idx, key))
-                    }
-                }
-                (false, false) => {
-                    let (gr, gc) = (group_of[r] as usize, group_of[c] as usize);
-                    if cr != cc || gr.abs_diff(gc) > 1 {
-                        return Err(outside(
-                            r,
-                            c,
-                            &format!("it couples chain {cr} group {gr} to chain {cc} group {gc}"),
-                        ));
-                    }
-                    let ch = &mut chains[cr as usize];
-                    let (pr, pc) = (pos_of[r] as usize, pos_of[c] as usize);
-                    match (elim_of[r], elim_of[c]) {
-                        (true, true) if r == c => Slot::Diag(cr, pr as u32),
-                        (true, true) => {
-                            return Err(outside(
-                                r,
-                                c,
-                                "an eliminated row on another eliminated column",
-                            ));
-                        }
-                        (true, false) if gr != gc => {
-                            return Err(outside(r, c, "an eliminated row outside its group"));
-                        }
-                        (true, false) => Slot::Elim(
-                            cr,
-                            intern(
-                                &mut elim_map[cr as usize],
-                                &mut elim_entries[cr as usize],
-                                (pr as u32, pc as u32),
-                            ),
-                        ),
-                        (false, true) => {
-                            let kr = ch.size(gr);
-                            let p = gc + 1 - gr;
-                            if ch.f_off[3 * gr + p] == NONE {
-                                ch.f_off[3 * gr + p] = ch.f.len();
-                                let ec = ch.es[gc + 1] - ch.es[gc];
-                                ch.f.resize(ch.f.len() + kr * ec, 0.0);
-                            }
-                            let (i, j) = (pr - ch.ks[gr], pc - ch.es[gc]);
-                            Slot::Fold(cr, ch.f_off[3 * gr + p] + j * kr + i)
-                        }
-                        (false, false) => {
-                            let s = ch.size(gr);
-                            let (i, j) = (pr - ch.ks[gr], pc - ch.ks[gc]);
-                            Slot::Block(cr, ch.block_off(gr, gc + 1 - gr) + j * s + i)
-                        }
-                    }
-                }
-            };
-            slots.push(Packed::new(slot)?);
-        }
-        let mut total = 0;
-        let mut ranks = Vec::with_capacity(chains.len());
-        for (c, ch) in chains.iter_mut().enumerate() {
-            // Eliminated rows' entries sorted by row; slots renamed accordingly.
-            let entries = &elim_entries[c];
-            let mut order: Vec<u32> = (0..entries.len() as u32).collect();
-            order.sort_unstable_by_key(|&k| entries[k as usize]);
-            let mut rank = vec![0u32; entries.len()];
-            for (new, &old) in order.iter().enumerate() {
-                rank[old as usize] = new as u32;
-            }
-            ch.c_start = vec![0; ch.elim.len() + 1];
-            ch.c_col = Vec::with_capacity(entries.len());
-            for &k in &order {
-                let (e, kc) = entries[k as usize];
-                ch.c_start[e as usize + 1] += 1;
-                ch.c_col.push(kc);
-            }
-            for e in 0..ch.elim.len() {
-                ch.c_start[e + 1] += ch.c_start[e];
-            }
-            ch.c_val = vec![0.0; entries.len()];
-            ranks.push(rank);
-            // Border rows on eliminated columns fold into their rows on the kept columns.
-            for (ri, &(br, u)) in ch.rowe_idx.clone().iter().enumerate() {
-                let u = u as usize;
-                for ci in ch.c_start[u]..ch.c_start[u + 1] {
-                    let key = (br, ch.c_col[ci]);
-                    let rw = intern(&mut row_map[c], &mut ch.row_idx, key);
-                    ch.rowe_fold.push((ri as u32, ci as u32, rw));
-                }
-            }
-            ch.col_val = vec![0.0; ch.col_idx.len()];
-            ch.row_val = vec![0.0; ch.row_idx.len()];
-            ch.rowe_val = vec![0.0; ch.rowe_idx.len()];
-            let mut wr: Vec<usize> = ch.col_idx.iter().map(|&(r, _)| r as usize).collect();
-            wr.sort_unstable();
-            wr.dedup();
-            // From here on an entry names its column of W instead of its row.
-            for e in &mut ch.col_idx {
-                e.0 = wr.binary_search(&(e.0 as usize)).unwrap_or(0) as u32;
-            }
-            ch.w_rows = wr;
-            total += ch.kept.len() + ch.elim.len();
-        }
-        for s in &mut slots {
-            if let Slot::Elim(c, i) = s.get() {
-                *s = Packed::new(Slot::Elim(c, ranks[c as usize][i as usize]))?;
-            }
-        }
-        Ok(Self {
-            n,
-            nb,
-            border: blocks.border,
-            chains,
-            slots,
-            s0: vec![0.0; nb * nb],
-            s: vec![0.0; nb * nb],
-            s_piv: vec![0; nb],
-            xb: vec![0.0; nb],
-            parallel: total >= PARALLEL_UNKNOWNS,
-            factored: false,
-            factorizations: 0,
+        let elim_entries = vec![Vec::new(); chains.len()];
+        Ok(Analysis {
+            lu: Self {
+                n,
+                nb,
+                border: blocks.border,
+                chains,
+                owner,
+                s0: vec![0.0; nb * nb],
+                s: vec![0.0; nb * nb],
+                s_piv: vec![0; nb],
+                xb: vec![0.0; nb],
+                parallel: false,
+                factored: false,
+                factorizations: 0,
+            },
+            elim_entries,
         })
     }
 
@@ -793,14 +820,24 @@ impl StructuredLu {
         self.factored = false;
     }
 
-    /// Numeric factorisation of the matrix whose triplet values (in the analysed order) are `vals`.
-    pub fn factor(&mut self, vals: &[f64]) -> Result<(), LinearError> {
-        self.factored = false;
-        if let Some(bad) = vals.iter().position(|v| !v.is_finite()) {
-            return Err(LinearError::Numeric(format!(
-                "non-finite entry at triplet {bad}"
-            )));
+    /// Numeric factorisation of the matrix given as triplets (of the analysed pattern;
+    /// duplicates add).
+    pub fn factor(
+        &mut self,
+        rows: &[usize],
+        cols: &[usize],
+        vals: &[f64],
+    ) -> Result<(), LinearError> {
+        self.clear_values();
+        for ((&r, &c), &v) in rows.iter().zip(cols).zip(vals) {
+            self.add(r, c, v)?;
         }
+        self.factor_values()
+    }
+
+    /// Start a new matrix: every value zero (the factors are gone).
+    pub fn clear_values(&mut self) {
+        self.factored = false;
         self.s0.fill(0.0);
         for ch in &mut self.chains {
             for v in [
@@ -815,18 +852,56 @@ impl StructuredLu {
                 v.fill(0.0);
             }
         }
-        for (slot, &v) in self.slots.iter().zip(vals) {
-            match slot.get() {
-                Slot::Block(c, off) => self.chains[c as usize].a[off] += v,
-                Slot::Fold(c, off) => self.chains[c as usize].f[off] += v,
-                Slot::Diag(c, i) => self.chains[c as usize].e_diag[i as usize] += v,
-                Slot::Elim(c, i) => self.chains[c as usize].c_val[i as usize] += v,
-                Slot::Col(c, i) => self.chains[c as usize].col_val[i as usize] += v,
-                Slot::Row(c, i) => self.chains[c as usize].row_val[i as usize] += v,
-                Slot::RowElim(c, i) => self.chains[c as usize].rowe_val[i as usize] += v,
-                Slot::Border(off) => self.s0[off] += v,
+    }
+
+    /// Add `v` to entry `(r, c)` of the matrix, straight into the block storage. The entry
+    /// must be in the analysed pattern.
+    #[inline]
+    pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        if !v.is_finite() {
+            return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
+        }
+        let missing =
+            || LinearError::Symbolic(format!("entry ({r}, {c}) is not in the analysed pattern"));
+        match locate(&self.owner, &self.chains, self.nb, r, c)? {
+            Place::Border(off) => self.s0[off] += v,
+            Place::Block(ci, off) => self.chains[ci].a[off] += v,
+            Place::Fold(ci, b, off) => {
+                let ch = &mut self.chains[ci];
+                if ch.f_off[b] == NONE {
+                    return Err(missing());
+                }
+                ch.f[ch.f_off[b] + off] += v;
+            }
+            Place::Diag(ci, e) => self.chains[ci].e_diag[e] += v,
+            Place::Elim(ci, (e, kc)) => {
+                let ch = &mut self.chains[ci];
+                let (a, b) = (ch.c_start[e as usize], ch.c_start[e as usize + 1]);
+                let k = ch.c_col[a..b].binary_search(&kc).map_err(|_| missing())?;
+                ch.c_val[a + k] += v;
+            }
+            Place::Col(ci, key) => {
+                let ch = &mut self.chains[ci];
+                let i = *ch.col_map.get(&key).ok_or_else(missing)?;
+                ch.col_val[i as usize] += v;
+            }
+            Place::Row(ci, key) => {
+                let ch = &mut self.chains[ci];
+                let i = *ch.row_map.get(&key).ok_or_else(missing)?;
+                ch.row_val[i as usize] += v;
+            }
+            Place::RowElim(ci, key) => {
+                let ch = &mut self.chains[ci];
+                let i = *ch.rowe_map.get(&key).ok_or_else(missing)?;
+                ch.rowe_val[i as usize] += v;
             }
         }
+        Ok(())
+    }
+
+    /// Numeric factorisation of the values added since [`Self::clear_values`].
+    pub fn factor_values(&mut self) -> Result<(), LinearError> {
+        self.factored = false;
         let nb = self.nb;
         let results: Vec<Result<(), String>> = if self.parallel {
             self.chains.par_iter_mut().map(|ch| ch.factor(nb)).collect()
@@ -980,7 +1055,7 @@ mod tests {
             dense[rows[k]][cols[k]] += vals[k];
         }
         let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks).unwrap();
-        lu.factor(&vals).unwrap();
+        lu.factor(&rows, &cols, &vals).unwrap();
         let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
         let mut b: Vec<f64> = (0..n)
             .map(|i| (0..n).map(|j| dense[i][j] * x[j]).sum())
