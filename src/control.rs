@@ -2,7 +2,7 @@
 //! `M_c = J^T [ -K_D (theta_dot - theta_dot_d) - K_P (theta - theta_d) + Mt theta_dd_d
 //! + Nt theta_dot_d ] - M_g`, about a desired constant body rate.
 
-use crate::frame::{body_rates, body_rates_dot, euler_rates, exp_rotation, skew, zyx_angles};
+use crate::frame::{Euler, exp_rotation, skew, zyx_angles};
 use crate::scalar::Real;
 use nalgebra::{Matrix3, Vector3};
 
@@ -27,10 +27,11 @@ impl Controller {
     /// Closed form: `Rz Ry Rx (theta_d) = exp(S(omega_d) t)` from `theta_d(0) = 0`, yaw unwrapped.
     pub fn desired(&self, t: f64) -> Desired {
         let angles = zyx_angles(&exp_rotation(&self.omega_d, t), self.omega_d[2] * t);
-        let j = euler_rates(&angles);
+        let e = Euler::new(&angles);
+        let j = e.euler_rates();
         let rates = j * self.omega_d;
         // d/dt J = -J (d/dt J1) J
-        let jdot = -j * body_rates_dot(&angles, &rates) * j;
+        let jdot = -j * e.body_rates_dot(&rates) * j;
         Desired {
             angles,
             rates,
@@ -43,18 +44,18 @@ impl Controller {
         &self,
         des: &Desired,
         inertia: &Vector3<f64>,
-        att: &Vector3<T>,
+        att: &Euler<T>,
         rate: &Vector3<T>,
     ) -> Vector3<T> {
-        let j = euler_rates(att);
-        let j1 = body_rates(att);
+        let j = att.euler_rates();
+        let j1 = att.body_rates();
         let ed = j * rate;
         let h = Matrix3::from_diagonal(&inertia.map(T::c));
         let mt = j1.transpose() * h * j1;
-        let nt = j1.transpose() * h * body_rates_dot(att, &ed)
+        let nt = j1.transpose() * h * att.body_rates_dot(&ed)
             + j1.transpose() * skew(&(j1 * ed)) * h * j1;
         let q = -(ed - des.rates.map(T::c)) * T::c(self.kd)
-            - (att - des.angles.map(T::c)) * T::c(self.kp)
+            - (att.angles - des.angles.map(T::c)) * T::c(self.kp)
             + mt * des.accels.map(T::c)
             + nt * des.rates.map(T::c);
         j.transpose() * q
@@ -93,7 +94,7 @@ mod tests {
         };
         let inertia = Vector3::new(533.3, 533.3, 800.0);
         let d = c.desired(37.0);
-        let m = c.total_torque(&d, &inertia, &d.angles, &c.omega_d);
+        let m = c.total_torque(&d, &inertia, &Euler::new(&d.angles), &c.omega_d);
         let expect = c.omega_d.cross(&c.omega_d.component_mul(&inertia));
         assert_relative_eq!(m, expect, epsilon = 1e-9);
     }

@@ -19,63 +19,120 @@ fn lift<T: Real>(m: &Matrix3<f64>) -> Matrix3<T> {
     m.map(T::c)
 }
 
+/// Z-Y-X angles with their sines and cosines: every matrix of one attitude from one
+/// evaluation of the trigonometric functions (a stage residual needs the attitude matrix, `J`,
+/// `J1` and `d J1 / dt` of the same angles, and the attitude once per tether).
+#[derive(Debug, Clone, Copy)]
+pub struct Euler<T> {
+    /// `(phi, theta, psi)`.
+    pub angles: Vector3<T>,
+    sf: T,
+    cf: T,
+    st: T,
+    ct: T,
+    sp: T,
+    cp: T,
+}
+
+impl<T: Real> Euler<T> {
+    pub fn new(e: &Vector3<T>) -> Self {
+        Self {
+            angles: *e,
+            sf: e[0].sin(),
+            cf: e[0].cos(),
+            st: e[1].sin(),
+            ct: e[1].cos(),
+            sp: e[2].sin(),
+            cp: e[2].cos(),
+        }
+    }
+
+    /// `Rz(psi) Ry(theta) Rx(phi)`.
+    pub fn rot_zyx(&self) -> Matrix3<T> {
+        let Self {
+            sf,
+            cf,
+            st,
+            ct,
+            sp,
+            cp,
+            ..
+        } = *self;
+        Matrix3::new(
+            cp * ct,
+            cp * st * sf - sp * cf,
+            cp * st * cf + sp * sf,
+            sp * ct,
+            sp * st * sf + cp * cf,
+            sp * st * cf - cp * sf,
+            -st,
+            ct * sf,
+            ct * cf,
+        )
+    }
+
+    /// `T_b2g = R0 Rz(psi) Ry(theta) Rx(phi)`: body components to G components.
+    pub fn body_to_global(&self) -> Matrix3<T> {
+        lift::<T>(&r0()) * self.rot_zyx()
+    }
+
+    /// `J(theta)`: Euler-angle rates from body rates, `theta_dot = J omega`.
+    pub fn euler_rates(&self) -> Matrix3<T> {
+        let Self { sf, cf, st, ct, .. } = *self;
+        let (z, o) = (T::zero(), T::one());
+        Matrix3::new(
+            o,
+            sf * st / ct,
+            cf * st / ct,
+            z,
+            cf,
+            -sf,
+            z,
+            sf / ct,
+            cf / ct,
+        )
+    }
+
+    /// `J1 = J^-1`: body rates from Euler-angle rates, `omega = J1 theta_dot`.
+    pub fn body_rates(&self) -> Matrix3<T> {
+        let Self { sf, cf, st, ct, .. } = *self;
+        let (z, o) = (T::zero(), T::one());
+        Matrix3::new(o, z, -st, z, cf, sf * ct, z, -sf, cf * ct)
+    }
+
+    /// `d J1 / dt` along the Euler-angle rate `ed`.
+    pub fn body_rates_dot(&self, ed: &Vector3<T>) -> Matrix3<T> {
+        let Self { sf, cf, st, ct, .. } = *self;
+        let z = T::zero();
+        let d_phi = Matrix3::new(z, z, z, z, -sf, cf * ct, z, -cf, -sf * ct);
+        let d_theta = Matrix3::new(z, z, -ct, z, z, -sf * st, z, z, -cf * st);
+        d_phi * ed[0] + d_theta * ed[1]
+    }
+}
+
 /// `Rz(psi) Ry(theta) Rx(phi)`.
 pub fn rot_zyx<T: Real>(e: &Vector3<T>) -> Matrix3<T> {
-    let (sf, cf) = (e[0].sin(), e[0].cos());
-    let (st, ct) = (e[1].sin(), e[1].cos());
-    let (sp, cp) = (e[2].sin(), e[2].cos());
-    Matrix3::new(
-        cp * ct,
-        cp * st * sf - sp * cf,
-        cp * st * cf + sp * sf,
-        sp * ct,
-        sp * st * sf + cp * cf,
-        sp * st * cf - cp * sf,
-        -st,
-        ct * sf,
-        ct * cf,
-    )
+    Euler::new(e).rot_zyx()
 }
 
 /// `T_b2g = R0 Rz(psi) Ry(theta) Rx(phi)`: body components to G components.
 pub fn body_to_global<T: Real>(e: &Vector3<T>) -> Matrix3<T> {
-    lift::<T>(&r0()) * rot_zyx(e)
+    Euler::new(e).body_to_global()
 }
 
 /// `J(theta)`: Euler-angle rates from body rates, `theta_dot = J omega`.
 pub fn euler_rates<T: Real>(e: &Vector3<T>) -> Matrix3<T> {
-    let (sf, cf) = (e[0].sin(), e[0].cos());
-    let (st, ct) = (e[1].sin(), e[1].cos());
-    let (z, o) = (T::zero(), T::one());
-    Matrix3::new(
-        o,
-        sf * st / ct,
-        cf * st / ct,
-        z,
-        cf,
-        -sf,
-        z,
-        sf / ct,
-        cf / ct,
-    )
+    Euler::new(e).euler_rates()
 }
 
 /// `J1 = J^-1`: body rates from Euler-angle rates, `omega = J1 theta_dot`.
 pub fn body_rates<T: Real>(e: &Vector3<T>) -> Matrix3<T> {
-    let (sf, cf) = (e[0].sin(), e[0].cos());
-    let (st, ct) = (e[1].sin(), e[1].cos());
-    let (z, o) = (T::zero(), T::one());
-    Matrix3::new(o, z, -st, z, cf, sf * ct, z, -sf, cf * ct)
+    Euler::new(e).body_rates()
 }
 
 /// `d J1 / dt` along the Euler-angle rate `ed`.
 pub fn body_rates_dot<T: Real>(e: &Vector3<T>, ed: &Vector3<T>) -> Matrix3<T> {
-    let (sf, cf) = (e[0].sin(), e[0].cos());
-    let (st, ct) = (e[1].sin(), e[1].cos());
-    let z = T::zero();
-    let d_phi = Matrix3::new(z, z, z, z, -sf, cf * ct, z, -cf, -sf * ct);
-    let d_theta = Matrix3::new(z, z, -ct, z, z, -sf * st, z, z, -cf * st);
-    d_phi * ed[0] + d_theta * ed[1]
+    Euler::new(e).body_rates_dot(ed)
 }
 
 /// Z-Y-X angles of a rotation `R = Rz Ry Rx`, with the yaw unwrapped to lie near `yaw_hint`.

@@ -1,6 +1,6 @@
 //! The hub: a 6-DOF rigid cylinder with Z-Y-X Euler-angle attitude (MODEL.md section 5).
 
-use crate::frame::{body_to_global, euler_rates};
+use crate::frame::{Euler, body_to_global};
 use crate::scalar::Real;
 use nalgebra::{Matrix3, Vector3};
 
@@ -32,12 +32,12 @@ impl Cylinder {
 /// `(K_theta - J omega, H K_omega + omega x (H omega))`.
 pub fn rotation_rows<T: Real>(
     inertia: &Vector3<f64>,
-    att: &Vector3<T>,
+    att: &Euler<T>,
     rate: &Vector3<T>,
     k_att: &Vector3<f64>,
     k_rate: &Vector3<f64>,
 ) -> (Vector3<T>, Vector3<T>) {
-    let kin = k_att.map(T::c) - euler_rates(att) * rate;
+    let kin = k_att.map(T::c) - att.euler_rates() * rate;
     let h = inertia.map(T::c);
     let hw = rate.component_mul(&h);
     let dyn_ = k_rate.component_mul(inertia).map(T::c) + rate.cross(&hw);

@@ -4,7 +4,7 @@
 use crate::hub::{self, attitude};
 use crate::system::Model;
 use crate::tether::element::{self, Dofs, Geometry};
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 #[derive(Debug, Clone, Default)]
 pub struct TetherObs {
@@ -74,8 +74,19 @@ fn element_dofs(z: &[f64], a: usize) -> (Dofs<f64>, Dofs<f64>) {
 /// Libration angles `(alpha, beta)` of tether `j`: the virtual straight tether from the drum
 /// node to the remote unit, in the tether's anchor frame (MODEL.md section 10).
 pub fn libration(model: &Model, z: &[f64], j: usize) -> (f64, f64) {
-    let tether = &model.tethers[j];
+    libration_in(model, z, j, &attitude(&v3(&z[hub::ATT..])))
+}
+
+/// [`libration`] of every tether (the hub attitude computed once).
+pub fn librations(model: &Model, z: &[f64]) -> Vec<(f64, f64)> {
     let tb2g = attitude(&v3(&z[hub::ATT..]));
+    (0..model.tethers.len())
+        .map(|j| libration_in(model, z, j, &tb2g))
+        .collect()
+}
+
+fn libration_in(model: &Model, z: &[f64], j: usize, tb2g: &Matrix3<f64>) -> (f64, f64) {
+    let tether = &model.tethers[j];
     let x1 = v3(&z[model.node(j, 0)..]);
     let xn = v3(&z[model.node(j, tether.elements())..]);
     let rb = tb2g.transpose() * (xn - x1);

@@ -7,7 +7,7 @@ use crate::integrate::gauss_legendre::GaussLegendre;
 use crate::integrate::gauss_legendre::IntegratorState;
 use crate::integrate::linear::SolverKind;
 use crate::integrate::newton::{self, Settings};
-use crate::observe::{Observation, libration, observe};
+use crate::observe::{Observation, librations, observe};
 use crate::setup;
 use crate::system::Model;
 use crate::tether::Drum;
@@ -731,11 +731,11 @@ impl Simulation {
     }
 
     /// The first tether (and angle) whose libration passed 90 deg, with the crossing time
-    /// interpolated inside the last step.
-    fn wrapped(&self, before: &[(f64, f64)], t_before: f64) -> Option<Wrap> {
+    /// interpolated inside the last step (`now`: the librations at its end).
+    fn wrapped(&self, before: &[(f64, f64)], now: &[(f64, f64)], t_before: f64) -> Option<Wrap> {
         let limit = std::f64::consts::FRAC_PI_2;
         for j in 0..self.model.tethers.len() {
-            let (a, b) = libration(&self.model, &self.z, j);
+            let (a, b) = now[j];
             for (name, now, then) in [("alpha", a, before[j].0), ("beta", b, before[j].1)] {
                 if now.abs() > limit {
                     let f = ((limit - then.abs()) / (now.abs() - then.abs())).clamp(0.0, 1.0);
@@ -757,9 +757,7 @@ impl Simulation {
     }
 
     fn librations(&self) -> Vec<(f64, f64)> {
-        (0..self.model.tethers.len())
-            .map(|j| libration(&self.model, &self.z, j))
-            .collect()
+        librations(&self.model, &self.z)
     }
 
     /// Jams due at the current time: the drum stops and the thrust switches off; the state is
@@ -846,13 +844,15 @@ impl Simulation {
                 sink.row(&self.model, &obs, &Window::default())?;
                 self.run.first_row_written = true;
             }
-            let wrap = self.wrapped(&angles, t_before);
+            let now = self.librations();
+            let wrap = self.wrapped(&angles, &now, t_before);
             if wrap.is_some() {
                 self.run.outcome.status = Status::Wrapped;
                 self.run.outcome.wrap = wrap;
             } else {
-                self.run.outcome.splits += self.apply_splits();
-                angles = self.librations();
+                let splits = self.apply_splits();
+                self.run.outcome.splits += splits;
+                angles = if splits > 0 { self.librations() } else { now };
             }
             let row_due = self.t >= self.run.next_row as f64 * self.interval - 1e-9 * self.dt;
             if row_due || self.finished() {

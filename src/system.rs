@@ -10,13 +10,14 @@
 use crate::constraint;
 use crate::control::Controller;
 use crate::force::gravity::Orbit;
+use crate::frame::Euler;
 use crate::hub::{self, Cylinder};
 use crate::integrate::{Coupling, Dae, Group, StageJacobian};
 use crate::scalar::{Dual, Real, seed, split};
 use crate::tether::merge;
 use crate::tether::split::{self, NodeKinematics};
 use crate::tether::{Tether, element};
-use nalgebra::{SMatrix, SVector, Vector3};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use rayon::prelude::*;
 
 /// Damping ratio from which a slack/taut change needs no resolving in time
@@ -403,31 +404,34 @@ impl Model {
     }
 
     /// Hub rows `(V_s, theta, omega)` without tether reactions, as functions of
-    /// `(X_s, theta, omega)`; `k` is the hub part of the stage derivative.
-    fn hub_rows<T: Real>(&self, t: f64, x: &SVector<T, 9>, k: &[f64]) -> SVector<T, 9> {
+    /// `(X_s, theta, omega)`; `k` is the hub part of the stage derivative, `o_r` the reference
+    /// orbit's position at `t`.
+    fn hub_rows<T: Real>(
+        &self,
+        t: f64,
+        o_r: &Vector3<f64>,
+        (xs, att, rate): (&Vector3<T>, &Euler<T>, &Vector3<T>),
+        k: &[f64],
+    ) -> SVector<T, 9> {
         let m = self.hub_mass(t);
         let inertia = self.hub.inertia(m);
-        let o_r = self.orbit.reference(t);
-        let xs = Vector3::new(x[0], x[1], x[2]);
-        let att = Vector3::new(x[3], x[4], x[5]);
-        let rate = Vector3::new(x[6], x[7], x[8]);
         let trans =
-            v3(&k[hub::VEL..]).map(T::c) * T::c(m) - self.orbit.differential(&o_r, &xs) * T::c(m);
+            v3(&k[hub::VEL..]).map(T::c) * T::c(m) - self.orbit.differential(o_r, xs) * T::c(m);
         let (kin, mut rot) = hub::rotation_rows(
             &inertia,
-            &att,
-            &rate,
+            att,
+            rate,
             &v3(&k[hub::ATT..]),
             &v3(&k[hub::RATE..]),
         );
         if self.control.enabled {
             let des = self.control.desired(t);
-            rot -= self.control.total_torque(&des, &inertia, &att, &rate);
+            rot -= self.control.total_torque(&des, &inertia, att, rate);
         } else {
-            let g2b = hub::attitude(&att).transpose();
+            let g2b = att.body_to_global().transpose();
             rot -= self
                 .orbit
-                .gradient_torque(&o_r, &xs, &g2b, &inertia.map(T::c));
+                .gradient_torque(o_r, xs, &g2b, &inertia.map(T::c));
         }
         SVector::<T, 9>::from_fn(|i, _| match i {
             0..3 => trans[i],
@@ -437,15 +441,19 @@ impl Model {
     }
 
     /// Remote-unit rows of the tip node: point mass, differential gravity and thrust, as
-    /// functions of `(x_N, theta)`.
-    fn tip_rows<T: Real>(&self, j: usize, t: f64, x: &SVector<T, 6>, k: &[f64]) -> SVector<T, 3> {
+    /// functions of `x_N` and the hub attitude matrix `tb2g` (of `theta`).
+    fn tip_rows<T: Real>(
+        &self,
+        j: usize,
+        o_r: &Vector3<f64>,
+        xn: &Vector3<T>,
+        tb2g: &Matrix3<T>,
+        k: &[f64],
+    ) -> SVector<T, 3> {
         let tether = &self.tethers[j];
-        let o_r = self.orbit.reference(t);
-        let xn = Vector3::new(x[0], x[1], x[2]);
-        let att = Vector3::new(x[3], x[4], x[5]);
         let m = T::c(tether.tip_mass);
-        let thrust = hub::attitude(&att) * tether.spin_direction().map(T::c) * T::c(tether.thrust);
-        v3(k).map(T::c) * m - self.orbit.differential(&o_r, &xn) * m - thrust
+        let thrust = tb2g * tether.spin_direction().map(T::c) * T::c(tether.thrust);
+        v3(k).map(T::c) * m - self.orbit.differential(o_r, xn) * m - thrust
     }
 
     fn element_input(&self, z: &[f64], k: &[f64], a: usize) -> ([f64; 8], [f64; 8], [f64; 8]) {
@@ -471,13 +479,13 @@ impl Model {
     }
     /// Residual rows of tether `j`: its states' rows `rs` and multipliers' rows `rl` (local
     /// numbering); returns its anchor reaction on the hub (force on the velocity rows, torque
-    /// on the rate rows).
+    /// on the rate rows). `tb2g` is the hub attitude matrix of `z`.
     #[allow(clippy::too_many_arguments)]
     fn tether_residual(
         &self,
         j: usize,
         t: f64,
-        o_r: &Vector3<f64>,
+        (o_r, tb2g): (&Vector3<f64>, &Matrix3<f64>),
         z: &[f64],
         k: &[f64],
         lam: &[f64],
@@ -485,7 +493,6 @@ impl Model {
         rl: &mut [f64],
     ) -> (Vector3<f64>, Vector3<f64>) {
         let tether = &self.tethers[j];
-        let att = v3(&z[hub::ATT..]);
         let rate = v3(&z[hub::RATE..]);
         let vs = v3(&z[hub::VEL..]);
         let base = self.node(j, 0);
@@ -512,14 +519,11 @@ impl Model {
             }
         }
         let tip = base + 8 * (nn - 1);
-        let tx = SVector::<f64, 6>::from_fn(|i, _| {
-            if i < 3 {
-                z[tip + i]
-            } else {
-                z[hub::ATT + i - 3]
-            }
-        });
-        add(rs, tip + 4 - base, &self.tip_rows(j, t, &tx, &k[tip + 4..]));
+        add(
+            rs,
+            tip + 4 - base,
+            &self.tip_rows(j, o_r, &v3(&z[tip..]), tb2g, &k[tip + 4..]),
+        );
         // Constraint reactions and velocity-level constraint rows.
         let lo = self.layout.lam_off[j];
         let l1 = v3(&lam[lo..]);
@@ -527,8 +531,8 @@ impl Model {
         for i in 0..3 {
             rs[4 + i] -= l1[i];
         }
-        let torque = constraint::anchor_torque(&tether.anchor, &att, &l1);
-        let c1 = vs + constraint::anchor_velocity(&tether.anchor, &att, &rate) - v1;
+        let torque = constraint::anchor_torque(&tether.anchor, tb2g, &l1);
+        let c1 = vs + constraint::anchor_velocity(&tether.anchor, tb2g, &rate) - v1;
         rl[..3].copy_from_slice(c1.as_slice());
         rs[7] += lam[lo + 3];
         rl[3] = z[base + 7] + tether.drum.speed_at(t);
@@ -599,35 +603,47 @@ impl Dae for Model {
         for i in 0..3 {
             r[hub::POS + i] = k[hub::POS + i] - z[hub::VEL + i];
         }
-        let hx = SVector::<f64, 9>::from_fn(|i, _| z[HUB_IN[i]]);
-        let hr = self.hub_rows(t, &hx, k);
-        add(r, hub::VEL, &hr);
+        // The hub attitude's trigonometric functions once for all the rows that need them.
+        let att = Euler::new(&v3(&z[hub::ATT..]));
+        let tb2g = att.body_to_global();
+        let hub_in = (&v3(&z[hub::POS..]), &att, &v3(&z[hub::RATE..]));
+        add(r, hub::VEL, &self.hub_rows(t, &o_r, hub_in, k));
         // The tethers write disjoint rows (their states' and multipliers'); their reactions
         // on the hub are added in tether order, whichever thread computed them.
         let (head, lam_rows) = r.split_at_mut(nz);
-        let mut parts = Vec::with_capacity(self.tethers.len());
-        let (mut rs, mut rl) = (&mut head[hub::N..], lam_rows);
-        for t in &self.tethers {
-            let (a, b) = std::mem::take(&mut rs).split_at_mut(8 * t.nodes());
-            let (c, d) = std::mem::take(&mut rl).split_at_mut(4 + t.elements());
-            parts.push((a, c));
-            rs = b;
-            rl = d;
-        }
-        let one = |(j, (rs, rl)): (usize, (&mut [f64], &mut [f64]))| {
-            self.tether_residual(j, t, &o_r, z, k, lam, rs, rl)
-        };
-        let reactions: Vec<(Vector3<f64>, Vector3<f64>)> = if nz >= PARALLEL_STATES {
-            parts.into_par_iter().enumerate().map(one).collect()
-        } else {
-            parts.into_iter().enumerate().map(one).collect()
-        };
-        for (force, torque) in reactions {
+        let (hub_part, mut rs) = head.split_at_mut(hub::N);
+        let mut rl = lam_rows;
+        let mut react = |(force, torque): (Vector3<f64>, Vector3<f64>)| {
             for i in 0..3 {
-                r[hub::VEL + i] += force[i];
+                hub_part[hub::VEL + i] += force[i];
             }
             for i in 0..3 {
-                r[hub::RATE + i] += torque[i];
+                hub_part[hub::RATE + i] += torque[i];
+            }
+        };
+        let mut next = |j: usize| {
+            let t = &self.tethers[j];
+            let (a, b) = std::mem::take(&mut rs).split_at_mut(8 * t.nodes());
+            let (c, d) = std::mem::take(&mut rl).split_at_mut(4 + t.elements());
+            rs = b;
+            rl = d;
+            (a, c)
+        };
+        let one = |j: usize, (rs, rl): (&mut [f64], &mut [f64])| {
+            self.tether_residual(j, t, (&o_r, &tb2g), z, k, lam, rs, rl)
+        };
+        if nz >= PARALLEL_STATES {
+            let parts: Vec<_> = (0..self.tethers.len()).map(&mut next).collect();
+            let reactions: Vec<_> = parts
+                .into_par_iter()
+                .enumerate()
+                .map(|(j, p)| one(j, p))
+                .collect();
+            reactions.into_iter().for_each(react);
+        } else {
+            // Small sails: no allocation per evaluation.
+            for j in 0..self.tethers.len() {
+                react(one(j, next(j)));
             }
         }
     }
@@ -647,10 +663,19 @@ impl Dae for Model {
             jac.dk.push(hub::RATE + i, hub::RATE + i, inertia[i]);
         }
         let hx = SVector::<f64, 9>::from_fn(|i, _| z[HUB_IN[i]]);
-        let (_, dh) = split(&self.hub_rows(t, &seed(&hx), k));
+        let s = seed(&hx);
+        let v = |i: usize| Vector3::new(s[i], s[i + 1], s[i + 2]);
+        let hub_in = (&v(0), &Euler::new(&v(3)), &v(6));
+        let (_, dh) = split(&self.hub_rows(t, &o_r, hub_in, k));
         jac.dz.block(&HUB_ROWS, &HUB_IN, &dh);
         let att = v3(&z[hub::ATT..]);
         let rate = v3(&z[hub::RATE..]);
+        // The attitude matrix as a function of the angles, for the tip rows (inputs
+        // `(x_N, theta)`) and the anchor rows (`(theta, lambda_1)` and `(theta, omega)`).
+        let angles_at =
+            |at: usize| Vector3::from_fn(|i, _| Dual::<6>::from_re(att[i]).derivative(at + i));
+        let tb2g_tip = hub::attitude(&angles_at(3));
+        let tb2g_anchor = hub::attitude(&angles_at(0));
         for (j, tether) in self.tethers.iter().enumerate() {
             let base = self.node(j, 0);
             let nn = tether.nodes();
@@ -690,14 +715,8 @@ impl Dae for Model {
             for i in 0..3 {
                 jac.dk.push(tip + 4 + i, tip + 4 + i, tether.tip_mass);
             }
-            let tx = SVector::<f64, 6>::from_fn(|i, _| {
-                if i < 3 {
-                    z[tip + i]
-                } else {
-                    z[hub::ATT + i - 3]
-                }
-            });
-            let (_, dt) = split(&self.tip_rows(j, t, &seed(&tx), &k[tip + 4..]));
+            let xn = Vector3::from_fn(|i, _| Dual::<6>::from_re(z[tip + i]).derivative(i));
+            let (_, dt) = split(&self.tip_rows(j, &o_r, &xn, &tb2g_tip, &k[tip + 4..]));
             let trows = [tip + 4, tip + 5, tip + 6];
             jac.dz.block(
                 &trows,
@@ -713,13 +732,8 @@ impl Dae for Model {
                 jac.dz.push(nz + lo + i, base + 4 + i, -1.0);
             }
             let l1 = v3(&lam[lo..]);
-            let tl = SVector::<f64, 6>::from_fn(|i, _| if i < 3 { att[i] } else { l1[i - 3] });
-            let s = seed(&tl);
-            let torque = constraint::anchor_torque(
-                &tether.anchor,
-                &Vector3::new(s[0], s[1], s[2]),
-                &Vector3::new(s[3], s[4], s[5]),
-            );
+            let l1 = Vector3::from_fn(|i, _| Dual::<6>::from_re(l1[i]).derivative(3 + i));
+            let torque = constraint::anchor_torque(&tether.anchor, &tb2g_anchor, &l1);
             let (_, dtq) = split(&torque);
             let rate_rows = [hub::RATE, hub::RATE + 1, hub::RATE + 2];
             jac.dz.block(
@@ -732,13 +746,8 @@ impl Dae for Model {
                 &[lo, lo + 1, lo + 2],
                 &dtq.fixed_view::<3, 3>(0, 3).into_owned(),
             );
-            let aw = SVector::<f64, 6>::from_fn(|i, _| if i < 3 { att[i] } else { rate[i - 3] });
-            let s = seed(&aw);
-            let va = constraint::anchor_velocity(
-                &tether.anchor,
-                &Vector3::new(s[0], s[1], s[2]),
-                &Vector3::new(s[3], s[4], s[5]),
-            );
+            let w = Vector3::from_fn(|i, _| Dual::<6>::from_re(rate[i]).derivative(3 + i));
+            let va = constraint::anchor_velocity(&tether.anchor, &tb2g_anchor, &w);
             let (_, dva): (_, SMatrix<f64, 3, 6>) = split(&va);
             jac.dz.block(
                 &[nz + lo, nz + lo + 1, nz + lo + 2],

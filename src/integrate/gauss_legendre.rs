@@ -89,11 +89,13 @@ impl<D: Dae> StageSystem<'_, D> {
     /// Stage states `Z_i` from the stage derivatives in `x`.
     fn stage_states(&mut self, x: &[f64]) {
         let nz = self.nz();
+        let (k1, k2) = (&x[..nz], &x[nz..2 * nz]);
         for i in 0..STAGES {
             let zi = &mut self.ws.zs[i];
             zi.resize(nz, 0.0);
-            for m in 0..nz {
-                zi[m] = self.z0[m] + self.dt * (A[i][0] * x[m] + A[i][1] * x[nz + m]);
+            let (a1, a2) = (A[i][0], A[i][1]);
+            for (((zi, z0), k1), k2) in zi.iter_mut().zip(self.z0).zip(k1).zip(k2) {
+                *zi = z0 + self.dt * (a1 * k1 + a2 * k2);
             }
         }
     }
@@ -594,15 +596,19 @@ impl GaussLegendre {
             // Extrapolate the linear stage-derivative polynomial through (c_1, K_1), (c_2, K_2)
             // to the next step's stage times (same for the multipliers).
             let ratio = dt / self.last_dt;
+            let (k, lam) = self.last.split_at(2 * nz);
+            let (k1, k2) = k.split_at(nz);
+            let (l1, l2) = lam.split_at(nl);
+            let (tk, tl) = self.trial.split_at_mut(2 * nz);
             for i in 0..STAGES {
                 let w = (1.0 + C[i] * ratio - C[0]) / (C[1] - C[0]);
-                for m in 0..nz {
-                    self.trial[i * nz + m] = self.last[m] + w * (self.last[nz + m] - self.last[m]);
-                }
-                for m in 0..nl {
-                    let (a, b) = (self.last[2 * nz + m], self.last[2 * nz + nl + m]);
-                    self.trial[2 * nz + i * nl + m] = a + w * (b - a);
-                }
+                let line = |out: &mut [f64], a: &[f64], b: &[f64]| {
+                    for ((o, a), b) in out.iter_mut().zip(a).zip(b) {
+                        *o = a + w * (b - a);
+                    }
+                };
+                line(&mut tk[i * nz..(i + 1) * nz], k1, k2);
+                line(&mut tl[i * nl..(i + 1) * nl], l1, l2);
             }
         } else {
             self.trial.fill(0.0);
@@ -619,8 +625,9 @@ impl GaussLegendre {
         let rep = self
             .newton
             .solve(&mut sys, &mut self.trial, &self.settings)?;
-        for m in 0..nz {
-            z[m] += dt * (B[0] * self.trial[m] + B[1] * self.trial[nz + m]);
+        let (k1, k2) = (&self.trial[..nz], &self.trial[nz..2 * nz]);
+        for ((z, k1), k2) in z.iter_mut().zip(k1).zip(k2) {
+            *z += dt * (B[0] * k1 + B[1] * k2);
         }
         std::mem::swap(&mut self.last, &mut self.trial);
         self.last_residual = rep.residual;

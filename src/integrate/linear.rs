@@ -3,12 +3,14 @@
 //! write values straight into the matrix through a precomputed triplet-to-slot map.
 //! [`Lu`] chooses between it and the structured solver of [`super::structured`].
 
-use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-use faer::sparse::linalg::lu::{
-    LuRef, LuSymbolicParams, NumericLu, SymbolicLu, factorize_symbolic_lu,
+use std::ops::Range;
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::lu::simplicial::{
+    SimplicialLu, factorize_simplicial_numeric_lu, factorize_simplicial_numeric_lu_scratch,
 };
+use faer::sparse::linalg::lu::{LuSymbolicParams, SymbolicLu, factorize_symbolic_lu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
-use faer::{Conj, MatMut, Par};
 
 use super::structured::StructuredLu;
 
@@ -98,17 +100,47 @@ pub enum LinearError {
     Numeric(String),
 }
 
+/// faer's simplicial LU (column ordering by COLAMD, partial pivoting by rows), with its own
+/// triangular solves on a copy of the factors made for them (see [`Factors`]).
 pub struct SparseLu {
     n: usize,
     pattern: SymbolicSparseColMat<usize>,
     slots: Vec<usize>,
     values: Vec<f64>,
     symbolic: SymbolicLu<usize>,
-    numeric: NumericLu<usize, f64>,
+    numeric: SimplicialLu<usize, f64>,
+    row_perm: Vec<usize>,
+    row_perm_inv: Vec<usize>,
+    factors: Factors,
+    work: Vec<f64>,
     factored: bool,
     buf: MemBuffer,
     /// Numeric factorisations done.
     pub factorizations: u64,
+}
+
+/// `P A Q = L U` laid out for the solve: `-L` without its unit diagonal and `-U` without its
+/// diagonal, column by column, the diagonal of `U` as reciprocals, both permutations as
+/// gathers. The solve does faer's operations in faer's order (each entry of the right-hand
+/// side takes its updates in the same order, `x_j` of `U` is `x_j * (1 / u_jj)`, and
+/// `y + (-l) x` is `y - l x` in IEEE arithmetic, signed zeros included), so its results are
+/// faer's to the bit; it only leaves out faer's per-solve overhead (two permutation passes
+/// through a scratch copy, a reciprocal per column, bounds checks) and a load per entry.
+#[derive(Default)]
+struct Factors {
+    /// `y_i = b[row_gather[i]]` (faer's row permutation).
+    row_gather: Vec<u32>,
+    /// `x_i = y[col_gather[i]]` (the inverse of the column permutation).
+    col_gather: Vec<u32>,
+    l_ptr: Vec<u32>,
+    l_row: Vec<u32>,
+    /// `-l_ij`.
+    l_val: Vec<f64>,
+    u_ptr: Vec<u32>,
+    u_row: Vec<u32>,
+    /// `-u_ij`.
+    u_val: Vec<f64>,
+    u_diag_inv: Vec<f64>,
 }
 
 impl SparseLu {
@@ -152,17 +184,18 @@ impl SparseLu {
         };
         let symbolic = factorize_symbolic_lu(pattern.as_ref(), params)
             .map_err(|e| LinearError::Symbolic(format!("{e:?}")))?;
-        let req = StackReq::any_of(&[
-            symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
-            symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
-        ]);
+        let req = factorize_simplicial_numeric_lu_scratch::<usize, f64>(n, n);
         Ok(Self {
             n,
             pattern,
             slots,
             values: vec![0.0; nnz],
             symbolic,
-            numeric: NumericLu::new(),
+            numeric: SimplicialLu::new(),
+            row_perm: vec![0; n],
+            row_perm_inv: vec![0; n],
+            factors: Factors::default(),
+            work: vec![0.0; n],
             factored: false,
             buf: MemBuffer::new(req),
             factorizations: 0,
@@ -200,15 +233,22 @@ impl SparseLu {
         }
         let a = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
         self.factored = false;
-        self.symbolic
-            .factorize_numeric_lu(
-                &mut self.numeric,
-                a,
-                Par::Seq,
-                MemStack::new(&mut self.buf),
-                Default::default(),
-            )
-            .map_err(|e| LinearError::Numeric(format!("{e:?}")))?;
+        // What faer's `SymbolicLu::factorize_numeric_lu` does for a simplicial analysis (the
+        // only kind `analyze` asks for), into factors this solver can read.
+        factorize_simplicial_numeric_lu(
+            &mut self.row_perm,
+            &mut self.row_perm_inv,
+            &mut self.numeric,
+            a,
+            self.symbolic.col_perm(),
+            MemStack::new(&mut self.buf),
+        )
+        .map_err(|e| LinearError::Numeric(format!("{e:?}")))?;
+        self.factors.load(
+            &self.numeric,
+            &self.row_perm,
+            self.symbolic.col_perm().arrays().1,
+        );
         self.factored = true;
         self.factorizations += 1;
         Ok(())
@@ -217,9 +257,118 @@ impl SparseLu {
     /// Solve `A x = rhs` in place with the current factors.
     pub fn solve(&mut self, rhs: &mut [f64]) {
         debug_assert!(self.factored);
-        let lu = LuRef::new_unchecked(&self.symbolic, &self.numeric);
-        let m = MatMut::from_column_major_slice_mut(rhs, self.n, 1);
-        lu.solve_in_place_with_conj(Conj::No, m, Par::Seq, MemStack::new(&mut self.buf));
+        self.factors.solve(rhs, &mut self.work);
+    }
+}
+
+impl Factors {
+    fn load(&mut self, lu: &SimplicialLu<usize, f64>, row_perm: &[usize], col_perm_inv: &[usize]) {
+        let n = row_perm.len();
+        assert!(
+            n < u32::MAX as usize,
+            "Newton system too large for 32-bit indices"
+        );
+        let idx = |i: usize| i as u32;
+        self.row_gather.clear();
+        self.row_gather.extend(row_perm.iter().map(|&i| idx(i)));
+        self.col_gather.clear();
+        self.col_gather.extend(col_perm_inv.iter().map(|&i| idx(i)));
+        let (l, u) = (lu.l_factor_unsorted(), lu.u_factor_unsorted());
+        self.l_ptr.clear();
+        self.l_row.clear();
+        self.l_val.clear();
+        self.u_ptr.clear();
+        self.u_row.clear();
+        self.u_val.clear();
+        self.u_diag_inv.clear();
+        self.l_ptr.push(0);
+        self.u_ptr.push(0);
+        for j in 0..n {
+            // faer stores L's unit diagonal first in its column and U's diagonal last.
+            let (rows, vals) = (l.row_idx_of_col_raw(j), l.val_of_col(j));
+            assert_eq!(rows[0], j, "L's diagonal is not first in column {j}");
+            self.l_row.extend(rows[1..].iter().map(|&i| idx(i)));
+            self.l_val.extend(vals[1..].iter().map(|v| -v));
+            self.l_ptr.push(idx(self.l_row.len()));
+            let (rows, vals) = (u.row_idx_of_col_raw(j), u.val_of_col(j));
+            let last = rows.len() - 1;
+            assert_eq!(rows[last], j, "U's diagonal is not last in column {j}");
+            self.u_row.extend(rows[..last].iter().map(|&i| idx(i)));
+            self.u_val.extend(vals[..last].iter().map(|v| -v));
+            self.u_ptr.push(idx(self.u_row.len()));
+            self.u_diag_inv.push(1.0 / vals[last]);
+        }
+        // The solve indexes without bounds checks on this.
+        assert!(
+            self.l_row
+                .iter()
+                .chain(&self.u_row)
+                .all(|&i| (i as usize) < n),
+            "LU factor row index out of range"
+        );
+    }
+
+    /// `x = Q U^-1 L^-1 P b` in place of `b`; `y` is scratch of the system's size.
+    fn solve(&self, b: &mut [f64], y: &mut [f64]) {
+        let n = self.u_diag_inv.len();
+        assert!(b.len() == n && y.len() == n);
+        for (yi, &g) in y.iter_mut().zip(&self.row_gather) {
+            *yi = b[g as usize];
+        }
+        let yp = y.as_mut_ptr();
+        // SAFETY: `load` made `l_ptr`, `u_ptr` (n + 1 entries each) delimit `l_row`/`l_val`
+        // and `u_row`/`u_val`, and every row index in them is below `n`, the length of `y`.
+        unsafe {
+            for j in 0..n {
+                let (a, e) = (
+                    *self.l_ptr.get_unchecked(j),
+                    *self.l_ptr.get_unchecked(j + 1),
+                );
+                let xj = *yp.add(j);
+                axpy_scatter(yp, &self.l_row, &self.l_val, a as usize..e as usize, xj);
+            }
+            for j in (0..n).rev() {
+                let (a, e) = (
+                    *self.u_ptr.get_unchecked(j),
+                    *self.u_ptr.get_unchecked(j + 1),
+                );
+                let xj = *yp.add(j) * *self.u_diag_inv.get_unchecked(j);
+                *yp.add(j) = xj;
+                axpy_scatter(yp, &self.u_row, &self.u_val, a as usize..e as usize, xj);
+            }
+        }
+        for (bi, &g) in b.iter_mut().zip(&self.col_gather) {
+            *bi = y[g as usize];
+        }
+    }
+}
+
+/// `y[rows[k]] += vals[k] * x` for `k` in `range` (distinct rows, so the order does not
+/// matter).
+///
+/// # Safety
+/// `range` must lie inside `rows` and `vals`, and `y` must point to more elements than
+/// any `rows[k]`.
+#[inline(always)]
+unsafe fn axpy_scatter(y: *mut f64, rows: &[u32], vals: &[f64], range: Range<usize>, x: f64) {
+    debug_assert!(range.end <= rows.len() && range.end <= vals.len());
+    // SAFETY: the caller's promise.
+    unsafe {
+        let (r, v) = (rows.as_ptr(), vals.as_ptr());
+        let mut k = range.start;
+        while k + 4 <= range.end {
+            let (i0, i1, i2, i3) = (*r.add(k), *r.add(k + 1), *r.add(k + 2), *r.add(k + 3));
+            let (v0, v1, v2, v3) = (*v.add(k), *v.add(k + 1), *v.add(k + 2), *v.add(k + 3));
+            *y.add(i0 as usize) += v0 * x;
+            *y.add(i1 as usize) += v1 * x;
+            *y.add(i2 as usize) += v2 * x;
+            *y.add(i3 as usize) += v3 * x;
+            k += 4;
+        }
+        while k < range.end {
+            *y.add(*r.add(k) as usize) += *v.add(k) * x;
+            k += 1;
+        }
     }
 }
 
@@ -241,5 +390,89 @@ mod tests {
         for i in 0..3 {
             assert!((b[i] - x[i]).abs() < 1e-14);
         }
+    }
+
+    /// The solve's own triangular sweeps do faer's floating-point operations in faer's order:
+    /// on a nonsymmetric matrix with fill, pivoting and zero entries, the solution is faer's
+    /// to the bit (the paper's numbers were produced with faer's solve).
+    #[test]
+    fn the_solve_is_faers_to_the_bit() {
+        use faer::dyn_stack::StackReq;
+        use faer::sparse::linalg::lu::NumericLu;
+        use faer::{Conj, MatMut, Par};
+        let n = 60;
+        let (mut rows, mut cols, mut vals) = (Vec::new(), Vec::new(), Vec::new());
+        let mut push = |r: usize, c: usize, v: f64| {
+            rows.push(r);
+            cols.push(c);
+            vals.push(v);
+        };
+        for i in 0..n {
+            // A weak diagonal (pivoting happens), a band, an arrowhead border and some zeros.
+            push(i, i, 0.1 + (i as f64 * 0.7).sin().abs() * 0.2);
+            push(i, (i + 1) % n, (i as f64 * 1.3).cos());
+            push((i + 3) % n, i, (i as f64 * 0.37).sin());
+            push(
+                i,
+                n - 1,
+                if i % 7 == 0 {
+                    0.0
+                } else {
+                    1.0 / (i + 1) as f64
+                },
+            );
+            push(n - 2, i, (i as f64).sqrt() - 3.0);
+        }
+        let mut ours = SparseLu::analyze(n, &rows, &cols).unwrap();
+        ours.factor(&vals).unwrap();
+
+        // faer end to end on the same matrix.
+        let mut numeric = NumericLu::<usize, f64>::new();
+        let mut values = vec![0.0; ours.nnz()];
+        for (k, &v) in vals.iter().enumerate() {
+            values[ours.slots[k]] += v;
+        }
+        let a = SparseColMatRef::new(ours.pattern.as_ref(), &values);
+        let req = StackReq::any_of(&[
+            ours.symbolic
+                .factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
+            ours.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]);
+        let mut buf = MemBuffer::new(req);
+        let lu = ours
+            .symbolic
+            .factorize_numeric_lu(
+                &mut numeric,
+                a,
+                Par::Seq,
+                MemStack::new(&mut buf),
+                Default::default(),
+            )
+            .unwrap();
+        let b: Vec<f64> = (0..n).map(|i| (0.9 * i as f64).cos() - 0.2).collect();
+        let mut theirs = b.clone();
+        lu.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(&mut theirs, n, 1),
+            Par::Seq,
+            MemStack::new(&mut buf),
+        );
+        let mut x = b.clone();
+        ours.solve(&mut x);
+        for i in 0..n {
+            assert_eq!(
+                x[i].to_bits(),
+                theirs[i].to_bits(),
+                "entry {i}: {} vs {}",
+                x[i],
+                theirs[i]
+            );
+        }
+        // And it solves the system.
+        let mut r = b;
+        for k in 0..vals.len() {
+            r[rows[k]] -= vals[k] * x[cols[k]];
+        }
+        assert!(r.iter().all(|v| v.abs() < 1e-10), "{r:?}");
     }
 }
