@@ -14,9 +14,10 @@ use crate::frame::Euler;
 use crate::hub::{self, Cylinder};
 use crate::integrate::{Coupling, Dae, Group, StageJacobian};
 use crate::scalar::{Dual, Real, seed, split};
+use crate::tether::Tether;
+use crate::tether::element::{self, Dofs};
 use crate::tether::merge;
 use crate::tether::split::{self, NodeKinematics};
-use crate::tether::{Tether, element};
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 use rayon::prelude::*;
 
@@ -49,10 +50,6 @@ pub struct Model {
 
 fn v3(s: &[f64]) -> Vector3<f64> {
     Vector3::new(s[0], s[1], s[2])
-}
-
-fn dofs<T: Real>(s: &[f64]) -> element::Dofs<T> {
-    element::Dofs::from_fn(|i, _| T::c(s[i]))
 }
 
 fn add<const M: usize, T: Real>(r: &mut [f64], at: usize, v: &SVector<T, M>) {
@@ -497,25 +494,28 @@ impl Model {
         let vs = v3(&z[hub::VEL..]);
         let base = self.node(j, 0);
         let nn = tether.nodes();
-        for i in 0..nn {
-            let b = base + 8 * i;
+        let (zt, kt) = (&z[base..base + 8 * nn], &k[base..base + 8 * nn]);
+        let nodes = rs[..8 * nn].chunks_exact_mut(8);
+        for ((r, k), z) in nodes.zip(kt.chunks_exact(8)).zip(zt.chunks_exact(8)) {
             for c in 0..4 {
-                rs[b - base + c] = k[b + c] - z[b + 4 + c];
+                r[c] = k[c] - z[4 + c];
             }
         }
         for e in 0..nn - 1 {
-            let a = base + 8 * e;
-            let (q, v, acc) = self.element_input(z, k, a);
+            // The element's two nodes: (q, v) from `z`, accelerations from `k`, and its rows.
+            let (ze, ke) = (&zt[8 * e..8 * e + 16], &kt[8 * e..8 * e + 16]);
+            let pick = |s: &[f64], off: usize| Dofs::from_fn(|i, _| s[off + i + 4 * (i / 4)]);
             let rows = element::rows::<f64>(
                 &tether.section,
-                &dofs(&q),
-                &dofs(&v),
-                &dofs(&acc),
+                &pick(ze, 0),
+                &pick(ze, 4),
+                &pick(ke, 4),
                 &self.orbit,
                 o_r,
             );
-            for (i, &row) in Self::element_rows_idx(a).iter().enumerate() {
-                rs[row - base] += rows[i];
+            let re = &mut rs[8 * e..8 * e + 16];
+            for i in 0..8 {
+                re[4 + i + 4 * (i / 4)] += rows[i];
             }
         }
         let tip = base + 8 * (nn - 1);
