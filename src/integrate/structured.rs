@@ -454,13 +454,13 @@ impl Chain {
         let mut w = std::mem::take(&mut self.w);
         w.clear();
         w.resize(n * self.w_rows.len(), 0.0);
+        // Each column is zero above its row's group: its forward sweep starts there.
+        let mut g0 = Vec::with_capacity(self.w_rows.len());
         for (k, &r) in self.w_rows.iter().enumerate() {
-            let col = &mut w[k * n..(k + 1) * n];
-            col[r] = 1.0;
-            // Zero above the row's group: the forward sweep starts there.
-            let g0 = self.ks.partition_point(|&p| p <= r) - 1;
-            self.solve_from(col, g0);
+            w[k * n + r] = 1.0;
+            g0.push(self.ks.partition_point(|&p| p <= r) - 1);
         }
+        self.solve_columns(&mut w, &g0);
         // Schur contribution A_bc W R, via P = A_bc W (border x w_rows).
         let nw = self.w_rows.len();
         let mut p = vec![0.0; nb * nw];
@@ -506,6 +506,41 @@ impl Chain {
             let (head, tail) = y.split_at_mut(p + s);
             let x = self.up_off[g];
             sub_matvec(&mut head[p..], &self.a[x..x + s * sn], &tail[..sn]);
+        }
+    }
+
+    /// [`Self::solve_from`] for every column of `w` (each `kept.len()` long; column `k` zero
+    /// before group `g0[k]`), group by group: each block is read once for all the columns
+    /// instead of once a column (the columns of W are a dozen full-length solves), and each
+    /// column gets the same operations as alone.
+    fn solve_columns(&self, w: &mut [f64], g0: &[usize]) {
+        let (n, ng) = (self.kept.len(), self.groups());
+        if n == 0 {
+            return;
+        }
+        for g in g0.iter().copied().min().unwrap_or(ng)..ng {
+            let (p, s, d) = (self.ks[g], self.size(g), self.d_off[g]);
+            for (col, &g0) in w.chunks_exact_mut(n).zip(g0) {
+                if g < g0 {
+                    continue;
+                }
+                let (done, cur) = col.split_at_mut(p);
+                let yg = &mut cur[..s];
+                if g > g0 {
+                    let sp = self.size(g - 1);
+                    let lo = self.lo_off[g];
+                    sub_matvec(yg, &self.a[lo..lo + s * sp], &done[p - sp..]);
+                }
+                lu_solve(&self.a[d..d + s * s], s, &self.piv[p..p + s], yg);
+            }
+        }
+        for g in (0..ng.saturating_sub(1)).rev() {
+            let (p, s, sn) = (self.ks[g], self.size(g), self.size(g + 1));
+            let x = self.up_off[g];
+            for col in w.chunks_exact_mut(n) {
+                let (head, tail) = col.split_at_mut(p + s);
+                sub_matvec(&mut head[p..], &self.a[x..x + s * sn], &tail[..sn]);
+            }
         }
     }
 
