@@ -119,29 +119,63 @@ pub struct SparseLu {
     pub factorizations: u64,
 }
 
-/// `P A Q = L U` laid out for the solve: `-L` without its unit diagonal and `-U` without its
-/// diagonal, column by column, the diagonal of `U` as reciprocals, both permutations as
-/// gathers. The solve does faer's operations in faer's order (each entry of the right-hand
-/// side takes its updates in the same order, `x_j` of `U` is `x_j * (1 / u_jj)`, and
-/// `y + (-l) x` is `y - l x` in IEEE arithmetic, signed zeros included), so its results are
-/// faer's to the bit; it only leaves out faer's per-solve overhead (two permutation passes
-/// through a scratch copy, a reciprocal per column, bounds checks) and a load per entry.
+/// `P A Q = L U` laid out for the solve: both permutations as gathers, and each triangle as
+/// a [`Sweep`].
 #[derive(Default)]
 struct Factors {
     /// `y_i = b[row_gather[i]]` (faer's row permutation).
     row_gather: Vec<u32>,
     /// `x_i = y[col_gather[i]]` (the inverse of the column permutation).
     col_gather: Vec<u32>,
-    l_ptr: Vec<u32>,
-    l_row: Vec<u32>,
-    /// `-l_ij`.
-    l_val: Vec<f64>,
-    u_ptr: Vec<u32>,
-    u_row: Vec<u32>,
-    /// `-u_ij`.
-    u_val: Vec<f64>,
-    u_diag_inv: Vec<f64>,
+    /// `L` forward (unit diagonal), `U` backward.
+    lower: Sweep,
+    upper: Sweep,
 }
+
+/// One triangular solve `y := T^-1 y` by columns, as faer does it: in the solve's column
+/// order, `x_j = y_j / t_jj` (as `y_j * (1 / t_jj)`, 1 for `L`), then `y_i -= t_ij x_j` for the
+/// column's other rows. Only the order in which each `y_i` takes its updates matters to the
+/// result, so two consecutive columns `j`, `k` may be swept together: `j`'s entry in row `k`
+/// first (it is `k`'s last update before `x_k` is read), then each row they share takes both
+/// updates in one visit, `(y_i - t_ij x_j) - t_ik x_k`, and the rest one each. The results
+/// are faer's to the bit (`y + (-t) x` is `y - t x` in IEEE arithmetic, signed zeros
+/// included, so entries are stored negated); a shared row is loaded and stored once instead
+/// of twice, which is what the solve of these small, filled factors spends its time on
+/// (measured: groups of four columns were slower than pairs, BENCHMARKS.md).
+#[derive(Default)]
+struct Sweep {
+    blocks: Vec<Block>,
+    /// Rows and negated entries of one column of a block.
+    row: Vec<u32>,
+    val: Vec<f64>,
+    /// Rows shared by a pair's two columns, and their two negated entries.
+    pair_row: Vec<u32>,
+    pair_val: Vec<[f64; 2]>,
+}
+
+/// One column (`second == NONE`) or two consecutive ones of a [`Sweep`].
+#[derive(Clone, Copy)]
+struct Block {
+    first: u32,
+    second: u32,
+    /// `1 / t_jj` of both columns.
+    diag_inv: [f64; 2],
+    /// `-t_kj` (`first`'s entry in `second`'s row), if `link`.
+    link_val: f64,
+    link: bool,
+    /// `row`/`val`: `first`'s entries from `start`, `second`'s from `mid`, up to `end`.
+    start: u32,
+    mid: u32,
+    end: u32,
+    /// `pair_row`/`pair_val` from `pair_start` to `pair_end`.
+    pair_start: u32,
+    pair_end: u32,
+}
+
+const NONE: u32 = u32::MAX;
+
+/// Two consecutive columns are swept together when they share at least this many rows.
+const PAIR_MIN_SHARED: usize = 2;
 
 impl SparseLu {
     /// Symbolic analysis of the pattern given by triplet coordinates (duplicates allowed).
@@ -265,80 +299,189 @@ impl Factors {
     fn load(&mut self, lu: &SimplicialLu<usize, f64>, row_perm: &[usize], col_perm_inv: &[usize]) {
         let n = row_perm.len();
         assert!(
-            n < u32::MAX as usize,
+            n < NONE as usize,
             "Newton system too large for 32-bit indices"
         );
-        let idx = |i: usize| i as u32;
         self.row_gather.clear();
-        self.row_gather.extend(row_perm.iter().map(|&i| idx(i)));
+        self.row_gather.extend(row_perm.iter().map(|&i| i as u32));
         self.col_gather.clear();
-        self.col_gather.extend(col_perm_inv.iter().map(|&i| idx(i)));
+        self.col_gather
+            .extend(col_perm_inv.iter().map(|&i| i as u32));
         let (l, u) = (lu.l_factor_unsorted(), lu.u_factor_unsorted());
-        self.l_ptr.clear();
-        self.l_row.clear();
-        self.l_val.clear();
-        self.u_ptr.clear();
-        self.u_row.clear();
-        self.u_val.clear();
-        self.u_diag_inv.clear();
-        self.l_ptr.push(0);
-        self.u_ptr.push(0);
-        for j in 0..n {
-            // faer stores L's unit diagonal first in its column and U's diagonal last.
-            let (rows, vals) = (l.row_idx_of_col_raw(j), l.val_of_col(j));
-            assert_eq!(rows[0], j, "L's diagonal is not first in column {j}");
-            self.l_row.extend(rows[1..].iter().map(|&i| idx(i)));
-            self.l_val.extend(vals[1..].iter().map(|v| -v));
-            self.l_ptr.push(idx(self.l_row.len()));
-            let (rows, vals) = (u.row_idx_of_col_raw(j), u.val_of_col(j));
-            let last = rows.len() - 1;
-            assert_eq!(rows[last], j, "U's diagonal is not last in column {j}");
-            self.u_row.extend(rows[..last].iter().map(|&i| idx(i)));
-            self.u_val.extend(vals[..last].iter().map(|v| -v));
-            self.u_ptr.push(idx(self.u_row.len()));
-            self.u_diag_inv.push(1.0 / vals[last]);
-        }
-        // The solve indexes without bounds checks on this.
-        assert!(
-            self.l_row
-                .iter()
-                .chain(&self.u_row)
-                .all(|&i| (i as usize) < n),
-            "LU factor row index out of range"
+        // faer stores L's unit diagonal first in its column and U's diagonal last.
+        self.lower.load(
+            n,
+            (0..n).map(|j| {
+                let (rows, vals) = (l.row_idx_of_col_raw(j), l.val_of_col(j));
+                assert_eq!(rows[0], j, "L's diagonal is not first in column {j}");
+                (j, 1.0, &rows[1..], &vals[1..])
+            }),
+        );
+        self.upper.load(
+            n,
+            (0..n).rev().map(|j| {
+                let (rows, vals) = (u.row_idx_of_col_raw(j), u.val_of_col(j));
+                let last = rows.len() - 1;
+                assert_eq!(rows[last], j, "U's diagonal is not last in column {j}");
+                (j, 1.0 / vals[last], &rows[..last], &vals[..last])
+            }),
         );
     }
 
     /// `x = Q U^-1 L^-1 P b` in place of `b`; `y` is scratch of the system's size.
     fn solve(&self, b: &mut [f64], y: &mut [f64]) {
-        let n = self.u_diag_inv.len();
+        let n = self.row_gather.len();
         assert!(b.len() == n && y.len() == n);
         for (yi, &g) in y.iter_mut().zip(&self.row_gather) {
             *yi = b[g as usize];
         }
-        let yp = y.as_mut_ptr();
-        // SAFETY: `load` made `l_ptr`, `u_ptr` (n + 1 entries each) delimit `l_row`/`l_val`
-        // and `u_row`/`u_val`, and every row index in them is below `n`, the length of `y`.
-        unsafe {
-            for j in 0..n {
-                let (a, e) = (
-                    *self.l_ptr.get_unchecked(j),
-                    *self.l_ptr.get_unchecked(j + 1),
-                );
-                let xj = *yp.add(j);
-                axpy_scatter(yp, &self.l_row, &self.l_val, a as usize..e as usize, xj);
-            }
-            for j in (0..n).rev() {
-                let (a, e) = (
-                    *self.u_ptr.get_unchecked(j),
-                    *self.u_ptr.get_unchecked(j + 1),
-                );
-                let xj = *yp.add(j) * *self.u_diag_inv.get_unchecked(j);
-                *yp.add(j) = xj;
-                axpy_scatter(yp, &self.u_row, &self.u_val, a as usize..e as usize, xj);
-            }
-        }
+        self.lower.run(y);
+        self.upper.run(y);
         for (bi, &g) in b.iter_mut().zip(&self.col_gather) {
             *bi = y[g as usize];
+        }
+    }
+}
+
+impl Sweep {
+    /// From the columns in solve order: `(j, 1 / t_jj, rows, entries)` without the diagonal.
+    fn load<'a>(
+        &mut self,
+        n: usize,
+        columns: impl Iterator<Item = (usize, f64, &'a [usize], &'a [f64])>,
+    ) {
+        self.blocks.clear();
+        self.row.clear();
+        self.val.clear();
+        self.pair_row.clear();
+        self.pair_val.clear();
+        let columns: Vec<_> = columns.collect();
+        let idx = |v: usize| v as u32;
+        // Where each row sits in the next column (scratch, `NONE` where absent).
+        let mut in_second = vec![NONE; n];
+        let mut c = 0;
+        while c < columns.len() {
+            let (j, dj, rows_j, vals_j) = columns[c];
+            let mut block = Block {
+                first: idx(j),
+                second: NONE,
+                diag_inv: [dj, 1.0],
+                link_val: 0.0,
+                link: false,
+                start: idx(self.row.len()),
+                mid: 0,
+                end: 0,
+                pair_start: idx(self.pair_row.len()),
+                pair_end: 0,
+            };
+            let next = columns.get(c + 1).copied();
+            let shared = next.map_or(0, |(k, _, rows_k, _)| {
+                for (p, &i) in rows_k.iter().enumerate() {
+                    in_second[i] = idx(p);
+                }
+                assert!(!rows_k.contains(&j), "column {k} has an entry in row {j}");
+                rows_j
+                    .iter()
+                    .filter(|&&i| i != k && in_second[i] != NONE)
+                    .count()
+            });
+            match next {
+                Some((k, dk, rows_k, vals_k)) if shared >= PAIR_MIN_SHARED => {
+                    block.second = idx(k);
+                    block.diag_inv[1] = dk;
+                    let mut taken = vec![false; rows_k.len()];
+                    for (&i, &v) in rows_j.iter().zip(vals_j) {
+                        if i == k {
+                            block.link = true;
+                            block.link_val = -v;
+                        } else if in_second[i] != NONE {
+                            let p = in_second[i] as usize;
+                            taken[p] = true;
+                            self.pair_row.push(idx(i));
+                            self.pair_val.push([-v, -vals_k[p]]);
+                        } else {
+                            self.row.push(idx(i));
+                            self.val.push(-v);
+                        }
+                    }
+                    block.mid = idx(self.row.len());
+                    for ((&i, &v), &t) in rows_k.iter().zip(vals_k).zip(&taken) {
+                        if !t {
+                            self.row.push(idx(i));
+                            self.val.push(-v);
+                        }
+                    }
+                    c += 2;
+                }
+                _ => {
+                    self.row.extend(rows_j.iter().map(|&i| idx(i)));
+                    self.val.extend(vals_j.iter().map(|v| -v));
+                    block.mid = idx(self.row.len());
+                    c += 1;
+                }
+            }
+            if let Some((_, _, rows_k, _)) = next {
+                for &i in rows_k {
+                    in_second[i] = NONE;
+                }
+            }
+            block.end = idx(self.row.len());
+            block.pair_end = idx(self.pair_row.len());
+            self.blocks.push(block);
+        }
+        // The sweep indexes without bounds checks on this.
+        let inside = |j: u32| (j as usize) < n;
+        assert!(
+            self.row.iter().chain(&self.pair_row).all(|&i| inside(i))
+                && self
+                    .blocks
+                    .iter()
+                    .all(|b| inside(b.first) && (b.second == NONE || inside(b.second))),
+            "LU factor index out of range"
+        );
+    }
+
+    fn run(&self, y: &mut [f64]) {
+        let y = y.as_mut_ptr();
+        let (r, v) = (self.pair_row.as_ptr(), self.pair_val.as_ptr());
+        // SAFETY: `load` checked every row and column index against `n`, the length of `y`
+        // (asserted by `Factors::solve`), and made every block's ranges lie in `row`/`val`
+        // and `pair_row`/`pair_val`.
+        unsafe {
+            for b in &self.blocks {
+                let j = b.first as usize;
+                let xj = *y.add(j) * b.diag_inv[0];
+                *y.add(j) = xj;
+                if b.second == NONE {
+                    axpy_scatter(
+                        y,
+                        &self.row,
+                        &self.val,
+                        b.start as usize..b.mid as usize,
+                        xj,
+                    );
+                    continue;
+                }
+                let k = b.second as usize;
+                if b.link {
+                    *y.add(k) += b.link_val * xj;
+                }
+                let xk = *y.add(k) * b.diag_inv[1];
+                *y.add(k) = xk;
+                for p in b.pair_start as usize..b.pair_end as usize {
+                    let i = *r.add(p) as usize;
+                    let [a, c] = *v.add(p);
+                    *y.add(i) = (*y.add(i) + a * xj) + c * xk;
+                }
+                axpy_scatter(
+                    y,
+                    &self.row,
+                    &self.val,
+                    b.start as usize..b.mid as usize,
+                    xj,
+                );
+                axpy_scatter(y, &self.row, &self.val, b.mid as usize..b.end as usize, xk);
+            }
         }
     }
 }
@@ -365,9 +508,20 @@ unsafe fn axpy_scatter(y: *mut f64, rows: &[u32], vals: &[f64], range: Range<usi
             *y.add(i3 as usize) += v3 * x;
             k += 4;
         }
-        while k < range.end {
-            *y.add(*r.add(k) as usize) += *v.add(k) * x;
-            k += 1;
+        // The last one to three entries without a loop.
+        let one = |k: usize| *y.add(*r.add(k) as usize) += *v.add(k) * x;
+        match range.end - k {
+            0 => {}
+            1 => one(k),
+            2 => {
+                one(k);
+                one(k + 1);
+            }
+            _ => {
+                one(k);
+                one(k + 1);
+                one(k + 2);
+            }
         }
     }
 }
@@ -393,8 +547,9 @@ mod tests {
     }
 
     /// The solve's own triangular sweeps do faer's floating-point operations in faer's order:
-    /// on a nonsymmetric matrix with fill, pivoting and zero entries, the solution is faer's
-    /// to the bit (the paper's numbers were produced with faer's solve).
+    /// on a nonsymmetric matrix with fill, pivoting and zero entries, with single and paired
+    /// columns, the solution is faer's to the bit (the paper's numbers were produced with
+    /// faer's solve).
     #[test]
     fn the_solve_is_faers_to_the_bit() {
         use faer::dyn_stack::StackReq;
@@ -425,6 +580,12 @@ mod tests {
         }
         let mut ours = SparseLu::analyze(n, &rows, &cols).unwrap();
         ours.factor(&vals).unwrap();
+        // Both kinds of sweep block occur (the arrowhead's rows are shared by many columns).
+        for sweep in [&ours.factors.lower, &ours.factors.upper] {
+            assert!(sweep.blocks.iter().any(|b| b.second == NONE));
+            assert!(sweep.blocks.iter().any(|b| b.second != NONE && b.link));
+            assert!(sweep.blocks.iter().any(|b| b.pair_end > b.pair_start));
+        }
 
         // faer end to end on the same matrix.
         let mut numeric = NumericLu::<usize, f64>::new();
