@@ -79,7 +79,7 @@ enum Place {
 }
 
 /// Where entry `(r, c)` goes, or why it cannot be in a matrix of this structure.
-#[inline]
+#[inline(always)]
 fn locate(
     owner: &[Owner],
     chains: &[Chain],
