@@ -14,10 +14,11 @@ use esail::integrate::{Dae, StageJacobian, Triplets};
 use esail::setup;
 use nalgebra::DMatrix;
 
-fn dense(t: &Triplets, rows: usize, cols: usize) -> DMatrix<f64> {
+fn dense(t: &Triplets<u32>, rows: usize, cols: usize) -> DMatrix<f64> {
     let mut m = DMatrix::zeros(rows, cols);
     for n in 0..t.len() {
-        m[(t.rows[n], t.cols[n])] += t.vals[n];
+        let (r, c, v) = t.get(n);
+        m[(r, c)] += v;
     }
     m
 }

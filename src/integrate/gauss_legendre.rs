@@ -200,20 +200,19 @@ fn newton_entries<E>(
         }
     };
     for n in 0..jac.dk.len() {
-        f(row(jac.dk.rows[n]), i * nz + jac.dk.cols[n], jac.dk.vals[n])?;
+        let (r, c, v) = jac.dk.get(n);
+        f(row(r), i * nz + c, v)?;
     }
     for n in 0..jac.dz.len() {
-        let r = row(jac.dz.rows[n]);
+        let (r, c, v) = jac.dz.get(n);
+        let r = row(r);
         for (j, a) in A[i].iter().enumerate() {
-            f(r, j * nz + jac.dz.cols[n], dt * a * jac.dz.vals[n])?;
+            f(r, j * nz + c, dt * a * v)?;
         }
     }
     for n in 0..jac.dl.len() {
-        f(
-            row(jac.dl.rows[n]),
-            2 * nz + i * nl + jac.dl.cols[n],
-            jac.dl.vals[n],
-        )?;
+        let (r, c, v) = jac.dl.get(n);
+        f(row(r), 2 * nz + i * nl + c, v)?;
     }
     Ok(())
 }

@@ -50,24 +50,65 @@ pub struct Coupling {
     pub chains: Vec<Vec<Group>>,
 }
 
-/// Coordinate lists `(row, col, value)`; duplicates add.
-#[derive(Debug, Default, Clone)]
-pub struct Triplets {
-    pub rows: Vec<usize>,
-    pub cols: Vec<usize>,
+/// Coordinate lists `(row, col, value)`; duplicates add. The indices are `usize` or, where
+/// the lists are long and stored (a stage Jacobian: ~200 entries an element), `u32`.
+#[derive(Debug, Clone)]
+pub struct Triplets<I = usize> {
+    pub rows: Vec<I>,
+    pub cols: Vec<I>,
     pub vals: Vec<f64>,
 }
 
-impl Triplets {
+impl<I> Default for Triplets<I> {
+    fn default() -> Self {
+        Self {
+            rows: Vec::new(),
+            cols: Vec::new(),
+            vals: Vec::new(),
+        }
+    }
+}
+
+/// A matrix index as stored in [`Triplets`].
+pub trait Index: Copy {
+    fn from_usize(i: usize) -> Self;
+    fn get(self) -> usize;
+}
+
+impl Index for usize {
+    #[inline]
+    fn from_usize(i: usize) -> Self {
+        i
+    }
+    #[inline]
+    fn get(self) -> usize {
+        self
+    }
+}
+
+impl Index for u32 {
+    /// Panics on an index of 2^32 or more (a stage Jacobian of over 4 billion unknowns).
+    #[inline]
+    fn from_usize(i: usize) -> Self {
+        u32::try_from(i).expect("matrix index beyond u32")
+    }
+    #[inline]
+    fn get(self) -> usize {
+        self as usize
+    }
+}
+
+impl<I: Index> Triplets<I> {
     pub fn clear(&mut self) {
         self.rows.clear();
         self.cols.clear();
         self.vals.clear();
     }
 
+    #[inline]
     pub fn push(&mut self, r: usize, c: usize, v: f64) {
-        self.rows.push(r);
-        self.cols.push(c);
+        self.rows.push(I::from_usize(r));
+        self.cols.push(I::from_usize(c));
         self.vals.push(v);
     }
 
@@ -85,6 +126,12 @@ impl Triplets {
         }
     }
 
+    /// Entry `n`: `(row, col, value)`.
+    #[inline]
+    pub fn get(&self, n: usize) -> (usize, usize, f64) {
+        (self.rows[n].get(), self.cols[n].get(), self.vals[n])
+    }
+
     pub fn len(&self) -> usize {
         self.vals.len()
     }
@@ -97,9 +144,9 @@ impl Triplets {
 /// `d r / d k`, `d r / d z` and `d r / d lambda` of one stage residual.
 #[derive(Debug, Default, Clone)]
 pub struct StageJacobian {
-    pub dk: Triplets,
-    pub dz: Triplets,
-    pub dl: Triplets,
+    pub dk: Triplets<u32>,
+    pub dz: Triplets<u32>,
+    pub dl: Triplets<u32>,
 }
 
 impl StageJacobian {
