@@ -307,6 +307,13 @@ impl Factors {
         self.col_gather.clear();
         self.col_gather
             .extend(col_perm_inv.iter().map(|&i| i as u32));
+        assert!(
+            self.row_gather
+                .iter()
+                .chain(&self.col_gather)
+                .all(|&i| (i as usize) < n),
+            "LU permutation index out of range"
+        );
         let (l, u) = (lu.l_factor_unsorted(), lu.u_factor_unsorted());
         // faer stores L's unit diagonal first in its column and U's diagonal last.
         self.lower.load(
@@ -331,14 +338,17 @@ impl Factors {
     /// `x = Q U^-1 L^-1 P b` in place of `b`; `y` is scratch of the system's size.
     fn solve(&self, b: &mut [f64], y: &mut [f64]) {
         let n = self.row_gather.len();
-        assert!(b.len() == n && y.len() == n);
-        for (yi, &g) in y.iter_mut().zip(&self.row_gather) {
-            *yi = b[g as usize];
-        }
-        self.lower.run(y);
-        self.upper.run(y);
-        for (bi, &g) in b.iter_mut().zip(&self.col_gather) {
-            *bi = y[g as usize];
+        assert!(b.len() == n && y.len() == n && self.col_gather.len() == n);
+        // SAFETY: `load` checked both permutations' entries against `n`.
+        unsafe {
+            for (yi, &g) in y.iter_mut().zip(&self.row_gather) {
+                *yi = *b.get_unchecked(g as usize);
+            }
+            self.lower.run(y);
+            self.upper.run(y);
+            for (bi, &g) in b.iter_mut().zip(&self.col_gather) {
+                *bi = *y.get_unchecked(g as usize);
+            }
         }
     }
 }
