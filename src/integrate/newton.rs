@@ -121,8 +121,19 @@ pub struct Newton {
     g_old: Vec<f64>,
 }
 
+/// Euclidean norm in four interleaved partial sums: one running sum waits on each addition
+/// (5 % of a small sail's step). Only Newton's tests read it, never the iterates.
 fn norm(v: &[f64]) -> f64 {
-    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+    let mut acc = [0.0f64; 4];
+    let chunks = v.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for i in 0..4 {
+            acc[i] += c[i] * c[i];
+        }
+    }
+    let tail: f64 = rest.iter().map(|x| x * x).sum();
+    ((acc[0] + acc[1]) + (acc[2] + acc[3]) + tail).sqrt()
 }
 
 impl Newton {
