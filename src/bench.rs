@@ -211,6 +211,9 @@ fn matched_case(n: usize, prestretch: bool, t_end_s: f64) -> anyhow::Result<Case
     Ok(c)
 }
 
+/// The `refresh_contraction` of the matched model's third variant.
+const MATCHED_REFRESH: f64 = 1e-4;
+
 /// `exudyn` group targets: esail's steps/s at least this many times the peer's.
 pub const TARGET_PEER_RATIO_PRESTRETCHED: f64 = 8.0;
 pub const TARGET_PEER_RATIO_UNSTRETCHED: f64 = 5.0;
@@ -225,8 +228,11 @@ fn exudyn(n: usize) -> Option<f64> {
 fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
     let quick = opts.quick;
     let mut specs = Vec::new();
-    // The matched model beside the Exudyn peer: both starts, n = 1..16, the default solver
-    // and the structured one.
+    // The matched model beside the Exudyn peer: both starts, n = 1..16, the default solver,
+    // the structured one, and the default solver refactorising once an iteration leaves
+    // more than 1e-4 of the residual (`integrator.refresh_contraction`: the Jacobian,
+    // reused over thousands of steps, goes stale as the sail turns; refreshed sooner, one
+    // iteration a step suffices at 4-16 elements a tether).
     let (m_ns, m_t): (&[usize], f64) = if quick {
         (&[1, 4], 0.5)
     } else {
@@ -234,9 +240,13 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
     };
     for prestretch in [true, false] {
         for &n in m_ns {
-            for solver in ["auto", "structured"] {
+            for variant in ["auto", "structured", "auto refresh=1e-4"] {
                 let mut case = matched_case(n, prestretch, m_t)?;
+                let solver = variant.split(' ').next().unwrap_or(variant);
                 case.integrator.linear_solver = Some(solver.into());
+                if variant.contains("refresh") {
+                    case.integrator.refresh_contraction = Some(MATCHED_REFRESH);
+                }
                 let mut peer = vec![
                     "-n".to_string(),
                     n.to_string(),
@@ -255,7 +265,7 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
                 };
                 specs.push(Spec {
                     group: "exudyn",
-                    label: format!("{start} n={n} {solver}"),
+                    label: format!("{start} n={n} {variant}"),
                     case,
                     reference: None,
                     mode: Mode::Window {
@@ -1264,7 +1274,7 @@ mod tests {
         .unwrap();
         assert_eq!(full.iter().filter(|s| s.group == "scaling").count(), 28);
         assert_eq!(full.iter().filter(|s| s.group == "large").count(), 4);
-        assert_eq!(full.iter().filter(|s| s.group == "exudyn").count(), 20);
+        assert_eq!(full.iter().filter(|s| s.group == "exudyn").count(), 30);
     }
 
     #[test]

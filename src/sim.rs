@@ -230,6 +230,9 @@ impl Simulation {
             settings.contraction = adaptive::NEWTON_CONTRACTION;
             settings.max_predicted = adaptive::NEWTON_PREDICTED;
         }
+        if let Some(c) = case.integrator.refresh_contraction {
+            settings.contraction = c;
+        }
         let mut integrator = GaussLegendre::new(settings);
         integrator.set_factor_cache(case.integrator.adaptive());
         integrator.set_linear_solver(

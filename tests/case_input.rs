@@ -312,6 +312,7 @@ fn key_schema_matches_the_structs() {
             "atol",
             "dt_min_s",
             "dt_max_s",
+            "refresh_contraction",
             "max_elements",
             "checkpoint_interval_s",
             "vtk_interval_s",
@@ -751,6 +752,21 @@ fn each_rule_rejects_a_bad_value_naming_the_field() {
         ("A", &["integrator.dt_min_s=0"], "integrator.dt_min_s"),
         (
             "A",
+            &["integrator.refresh_contraction=0"],
+            "integrator.refresh_contraction",
+        ),
+        (
+            "A",
+            &["integrator.refresh_contraction=1"],
+            "integrator.refresh_contraction",
+        ),
+        (
+            "A",
+            &["integrator.refresh_contraction=nan"],
+            "integrator.refresh_contraction",
+        ),
+        (
+            "A",
             &["integrator.dt_min_s=2", "integrator.dt_max_s=1"],
             "integrator.dt_min_s",
         ),
@@ -1048,6 +1064,7 @@ const NUMERIC_KEYS: &[&str] = &[
     "integrator.atol",
     "integrator.dt_min_s",
     "integrator.dt_max_s",
+    "integrator.refresh_contraction",
     "output.interval_s",
     "output.checkpoint_interval_s",
     "output.vtk_interval_s",

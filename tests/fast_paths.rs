@@ -56,3 +56,53 @@ fn reused_factorisation_follows_full_newton() {
         assert!((ta.tension_hub - tb.tension_hub).abs() <= 1e-4 * ta.tension_hub.max(1e-6));
     }
 }
+
+/// The Exudyn peer's pre-stretched sail (4 x 4 elements, 1 kg tips, free hub, no gravity)
+/// for `t` s, with Newton refactorising once an iteration leaves more than `contraction`.
+fn peer_model(contraction: Option<f64>, t: f64) -> (Simulation, usize) {
+    let mut c = case("A");
+    c.tether.initial_elements = 4;
+    c.tether.remote_unit_mass_kg = 1.0;
+    c.spin.control = false;
+    c.orbit.gravity = false;
+    c.integrator.refresh_contraction = contraction;
+    let mut sim = Simulation::new(&c);
+    let mut iterations = 0;
+    while sim.t < t - 1e-9 {
+        iterations += sim.step().unwrap();
+    }
+    (sim, iterations)
+}
+
+#[test]
+fn a_tighter_refresh_contraction_trades_factorisations_for_iterations_on_the_same_path() {
+    // By ~2.3 s the factors of t = 0, reused since, need a second iteration on some steps
+    // (the sail has turned); refreshed once an iteration leaves 1e-4, one suffices.
+    let (default, it_default) = peer_model(None, 3.0);
+    let (tight, it_tight) = peer_model(Some(1e-4), 3.0);
+    let steps = 6000;
+    assert!(it_default > steps + steps / 50, "{it_default} iterations");
+    assert!(it_tight < steps + steps / 500, "{it_tight} iterations");
+    let (f_default, f_tight) = (
+        default.integrator.factorizations(),
+        tight.integrator.factorizations(),
+    );
+    assert!(
+        f_tight > f_default,
+        "{f_tight} vs {f_default} factorisations"
+    );
+    // The same stage equations solved to |g|/n <= 1e-10 both ways: the two paths part by
+    // up to ~1e-10 m a step, which 6000 steps of the turning sail add up to a few 1e-7 m
+    // (seen: 6.6e-7 m on 10 m tethers).
+    let m = &default.model;
+    let mut dx = 0.0f64;
+    for (j, t) in m.tethers.iter().enumerate() {
+        for i in 0..t.nodes() {
+            let b = m.node(j, i);
+            for k in 0..4 {
+                dx = dx.max((default.z[b + k] - tight.z[b + k]).abs());
+            }
+        }
+    }
+    assert!(dx <= 2e-6, "positions differ by {dx:e} m");
+}

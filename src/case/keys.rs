@@ -298,6 +298,7 @@ const INTEGRATOR: &[Key] = &[
     opt("atol", Kind::Float).range(Positive).default("1e-8").means("adaptive: absolute tolerance of the local error (SI units of each state)"),
     opt("dt_min_s", Kind::Float).unit("s").range(Positive).default("1e-9").means("adaptive: smallest step, at most dt_max_s; needing less fails the run"),
     opt("dt_max_s", Kind::Float).unit("s").range(Positive).default("10.0").means("adaptive: largest step"),
+    opt("refresh_contraction", Kind::Float).range(Range::Inside(0.0, 1.0)).default("0.01").means("Newton refactorises its reused Jacobian when an iteration leaves more than this fraction of the residual (unset: 0.01 fixed, 0.9 adaptive); smaller refactorises more often: a Jacobian reused over thousands of steps goes stale as the sail turns, and 1e-4 saves the second iteration of the matched model at 4-16 elements a tether but makes fast deployments (case G) refactorise every few steps (BENCHMARKS.md)"),
 ];
 
 const OUTPUT: &[Key] = &[
@@ -737,6 +738,7 @@ mod metadata {
                     "output.vtk_frame",
                     "output.vtk_binary",
                     "integrator.linear_solver",
+                    "integrator.refresh_contraction",
                 ]
                 .contains(&path.as_str())
             {

@@ -120,6 +120,7 @@ fn case_a() -> Case {
             atol: schema::default_atol(),
             dt_min_s: schema::default_dt_min(),
             dt_max_s: schema::default_dt_max(),
+            refresh_contraction: None,
         },
         output: Output {
             interval_s: 0.5,

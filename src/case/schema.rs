@@ -200,6 +200,10 @@ pub struct Integrator {
     /// Adaptive: largest step (s).
     #[serde(default = "default_dt_max")]
     pub dt_max_s: f64,
+    /// Newton refactorises its reused Jacobian when an iteration leaves more than this
+    /// fraction of the residual (default 0.01 for the fixed step, 0.9 adaptive).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refresh_contraction: Option<f64>,
 }
 
 impl Integrator {
