@@ -214,6 +214,14 @@ fn matched_case(n: usize, prestretch: bool, t_end_s: f64) -> anyhow::Result<Case
 /// The `refresh_contraction` of the matched model's third variant.
 const MATCHED_REFRESH: f64 = 1e-4;
 
+/// The axial damping of the unstretched matched model's fourth variant: 0.1 % of critical,
+/// about what the peer's own integrator takes from the same modes. Its generalized-alpha
+/// (spectral radius 0.9 at infinity) has, on an undamped oscillator at `omega dt` = 3.9,
+/// 7.9 and 50 (one element's axial mode at n = 8 and 16, the chain's highest), spectral
+/// radii 0.9968, 0.9884 and 0.9423 a step: the decay of 0.08 %, 0.15 % and 0.12 % of
+/// critical. Undamped, esail instead resolves every slack/taut switch in time.
+const MATCHED_DAMPING: f64 = -0.001;
+
 /// `exudyn` group targets: esail's steps/s at least this many times the peer's.
 pub const TARGET_PEER_RATIO_PRESTRETCHED: f64 = 8.0;
 pub const TARGET_PEER_RATIO_UNSTRETCHED: f64 = 5.0;
@@ -240,12 +248,21 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
     };
     for prestretch in [true, false] {
         for &n in m_ns {
-            for variant in ["auto", "structured", "auto refresh=1e-4"] {
+            let damped: &[&str] = if prestretch {
+                &[]
+            } else {
+                &["auto damping=-0.001"]
+            };
+            let variants = ["auto", "structured", "auto refresh=1e-4"];
+            for &variant in variants.iter().chain(damped) {
                 let mut case = matched_case(n, prestretch, m_t)?;
                 let solver = variant.split(' ').next().unwrap_or(variant);
                 case.integrator.linear_solver = Some(solver.into());
                 if variant.contains("refresh") {
                     case.integrator.refresh_contraction = Some(MATCHED_REFRESH);
+                }
+                if variant.contains("damping") {
+                    case.tether.axial_damping = MATCHED_DAMPING;
                 }
                 let mut peer = vec![
                     "-n".to_string(),
@@ -1274,7 +1291,7 @@ mod tests {
         .unwrap();
         assert_eq!(full.iter().filter(|s| s.group == "scaling").count(), 28);
         assert_eq!(full.iter().filter(|s| s.group == "large").count(), 4);
-        assert_eq!(full.iter().filter(|s| s.group == "exudyn").count(), 30);
+        assert_eq!(full.iter().filter(|s| s.group == "exudyn").count(), 35);
     }
 
     #[test]
