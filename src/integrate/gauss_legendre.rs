@@ -121,11 +121,7 @@ impl<D: Dae> StageSystem<'_, D> {
         nj.clear();
         for i in 0..STAGES {
             self.stage_jacobian(i, x);
-            let push = |r, c, v| {
-                nj.push(r, c, v);
-                Ok::<(), std::convert::Infallible>(())
-            };
-            let Ok(()) = newton_entries(i, self.nz(), self.nl(), self.dt, &self.ws.jac, push);
+            let Ok(()) = newton_entries(i, self.nz(), self.nl(), self.dt, &self.ws.jac, &mut nj);
         }
         if self.ws.lu.is_none() {
             self.ws.lu = Some(Lu::Sparse(Box::new(SparseLu::analyze(
@@ -163,10 +159,8 @@ impl<D: Dae> StageSystem<'_, D> {
             self.stage_jacobian(i, x);
             let jac = &self.ws.jac;
             match (analysis.as_mut(), self.ws.lu.as_mut()) {
-                (Some(a), _) => newton_entries(i, nz, nl, dt, jac, |r, c, v| a.add(r, c, v))?,
-                (None, Some(Lu::Structured(lu))) => {
-                    newton_entries(i, nz, nl, dt, jac, |r, c, v| lu.add(r, c, v))?;
-                }
+                (Some(a), _) => newton_entries(i, nz, nl, dt, jac, a)?,
+                (None, Some(Lu::Structured(lu))) => newton_entries(i, nz, nl, dt, jac, lu)?,
                 (None, _) => {}
             }
         }
@@ -183,14 +177,14 @@ impl<D: Dae> StageSystem<'_, D> {
 /// Stage `i`'s entries of the Newton matrix `(row, column, value)` from its Jacobian `jac`,
 /// in a fixed order: `d/dk`, then `d/dz` (through `Z_i = Z_n + dt sum_j a_ij K_j`: one entry
 /// per stage `j`), then `d/dlambda`.
-fn newton_entries<E>(
+fn newton_entries<S: Sink>(
     i: usize,
     nz: usize,
     nl: usize,
     dt: f64,
     jac: &StageJacobian,
-    mut f: impl FnMut(usize, usize, f64) -> Result<(), E>,
-) -> Result<(), E> {
+    f: &mut S,
+) -> Result<(), S::Error> {
     // Global row of stage `i`'s local row `r`.
     let row = |r: usize| {
         if r < nz {
@@ -201,20 +195,77 @@ fn newton_entries<E>(
     };
     for n in 0..jac.dk.len() {
         let (r, c, v) = jac.dk.get(n);
-        f(row(r), i * nz + c, v)?;
+        f.add(row(r), i * nz + c, v)?;
     }
+    const { assert!(STAGES == 2) };
     for n in 0..jac.dz.len() {
         let (r, c, v) = jac.dz.get(n);
-        let r = row(r);
-        for (j, a) in A[i].iter().enumerate() {
-            f(r, j * nz + c, dt * a * v)?;
-        }
+        f.add_pair(row(r), (c, dt * A[i][0] * v), (nz + c, dt * A[i][1] * v))?;
     }
     for n in 0..jac.dl.len() {
         let (r, c, v) = jac.dl.get(n);
-        f(row(r), 2 * nz + i * nl + c, v)?;
+        f.add(row(r), 2 * nz + i * nl + c, v)?;
     }
     Ok(())
+}
+
+/// Where [`newton_entries`] puts the Newton matrix's entries.
+trait Sink {
+    type Error;
+    fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), Self::Error>;
+    /// Two entries of row `r`, added in this order (a `d/dz` entry on both stages' columns).
+    fn add_pair(
+        &mut self,
+        r: usize,
+        (c0, v0): (usize, f64),
+        (c1, v1): (usize, f64),
+    ) -> Result<(), Self::Error> {
+        self.add(r, c0, v0)?;
+        self.add(r, c1, v1)
+    }
+}
+
+impl Sink for Triplets {
+    type Error = std::convert::Infallible;
+    #[inline]
+    fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), Self::Error> {
+        self.push(r, c, v);
+        Ok(())
+    }
+}
+
+impl Sink for super::structured::Analysis {
+    type Error = LinearError;
+    #[inline]
+    fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        super::structured::Analysis::add(self, r, c, v)
+    }
+    #[inline]
+    fn add_pair(
+        &mut self,
+        r: usize,
+        e0: (usize, f64),
+        e1: (usize, f64),
+    ) -> Result<(), LinearError> {
+        super::structured::Analysis::add_pair(self, r, e0, e1)
+    }
+}
+
+impl Sink for StructuredLu {
+    type Error = LinearError;
+    #[inline]
+    fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        StructuredLu::add(self, r, c, v)
+    }
+    #[inline]
+    fn add_pair(
+        &mut self,
+        r: usize,
+        e0: (usize, f64),
+        e1: (usize, f64),
+    ) -> Result<(), LinearError> {
+        StructuredLu::add_pair(self, r, e0, e1)
+    }
 }
 
 impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
@@ -769,11 +820,7 @@ mod tests {
         let mut nj = Triplets::default();
         for i in 0..STAGES {
             sys.stage_jacobian(i, x);
-            let push = |r, c, v| {
-                nj.push(r, c, v);
-                Ok::<(), std::convert::Infallible>(())
-            };
-            let Ok(()) = newton_entries(i, sys.nz(), sys.nl(), sys.dt, &sys.ws.jac, push);
+            let Ok(()) = newton_entries(i, sys.nz(), sys.nl(), sys.dt, &sys.ws.jac, &mut nj);
         }
         nj
     }

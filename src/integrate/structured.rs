@@ -141,6 +141,46 @@ fn locate(
     })
 }
 
+/// Where entries `(r, c0)` and `(r, c1)` go: two columns of one row, as a stage's `d/dz`
+/// entry gives on both stages' columns. When both columns belong to the same group and kind
+/// (kept or eliminated), the second entry's place is the first's shifted by whole columns of
+/// its block, without a second search.
+#[inline(always)]
+fn locate_pair(
+    owner: &[Owner],
+    chains: &[Chain],
+    nb: usize,
+    r: usize,
+    c0: usize,
+    c1: usize,
+) -> Result<(Place, Place), LinearError> {
+    let p0 = locate(owner, chains, nb, r, c0)?;
+    if let (Some(o0), Some(o1)) = (owner.get(c0), owner.get(c1))
+        && o0.chain == o1.chain
+        && o0.group == o1.group
+        && o0.elim == o1.elim
+    {
+        // Column `j` of a block starts at `j * rows`: the two entries lie `pos1 - pos0`
+        // columns apart. (Border columns and eliminated rows are placed otherwise.)
+        let shift = |ci: usize| {
+            let rows = chains[ci].size(owner[r].group as usize);
+            (o1.pos as usize)
+                .wrapping_sub(o0.pos as usize)
+                .wrapping_mul(rows)
+        };
+        match p0 {
+            Place::Block(ci, off) => {
+                return Ok((p0, Place::Block(ci, off.wrapping_add(shift(ci)))));
+            }
+            Place::Fold(ci, b, off) => {
+                return Ok((p0, Place::Fold(ci, b, off.wrapping_add(shift(ci)))));
+            }
+            _ => {}
+        }
+    }
+    Ok((p0, locate(owner, chains, nb, r, c1)?))
+}
+
 #[derive(Default)]
 struct Chain {
     /// Kept unknowns (Newton indices) in chain order; group `g`'s are `kept[ks[g]..ks[g + 1]]`.
@@ -634,8 +674,37 @@ impl Analysis {
         if !v.is_finite() {
             return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
         }
+        let place = locate(&self.lu.owner, &self.lu.chains, self.lu.nb, r, c)?;
+        self.put(place, v);
+        Ok(())
+    }
+
+    /// [`Self::add`] of `v0` to `(r, c0)`, then of `v1` to `(r, c1)` (see
+    /// [`StructuredLu::add_pair`]).
+    #[inline]
+    pub fn add_pair(
+        &mut self,
+        r: usize,
+        (c0, v0): (usize, f64),
+        (c1, v1): (usize, f64),
+    ) -> Result<(), LinearError> {
+        for (c, v) in [(c0, v0), (c1, v1)] {
+            if !v.is_finite() {
+                return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
+            }
+        }
+        let lu = &self.lu;
+        let (p0, p1) = locate_pair(&lu.owner, &lu.chains, lu.nb, r, c0, c1)?;
+        self.put(p0, v0);
+        self.put(p1, v1);
+        Ok(())
+    }
+
+    /// Add `v` at `place`, laying out the storage it needs on first use.
+    #[inline(always)]
+    fn put(&mut self, place: Place, v: f64) {
         let lu = &mut self.lu;
-        match locate(&lu.owner, &lu.chains, lu.nb, r, c)? {
+        match place {
             Place::Border(off) => lu.s0[off] += v,
             Place::Block(ci, off) => lu.chains[ci].a[off] += v,
             Place::Diag(ci, e) => lu.chains[ci].e_diag[e] += v,
@@ -666,7 +735,6 @@ impl Analysis {
             }
             Place::Elim(ci, key) => self.elim_entries[ci].push((key, v)),
         }
-        Ok(())
     }
 
     /// The solver for the pattern added, holding the values added (to factorise with
@@ -896,9 +964,35 @@ impl StructuredLu {
         if !v.is_finite() {
             return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
         }
+        let place = locate(&self.owner, &self.chains, self.nb, r, c)?;
+        self.put(place, r, c, v)
+    }
+
+    /// [`Self::add`] of `v0` to `(r, c0)`, then of `v1` to `(r, c1)`, the second placed from
+    /// the first where they share a block ([`locate_pair`]).
+    #[inline]
+    pub fn add_pair(
+        &mut self,
+        r: usize,
+        (c0, v0): (usize, f64),
+        (c1, v1): (usize, f64),
+    ) -> Result<(), LinearError> {
+        for (c, v) in [(c0, v0), (c1, v1)] {
+            if !v.is_finite() {
+                return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
+            }
+        }
+        let (p0, p1) = locate_pair(&self.owner, &self.chains, self.nb, r, c0, c1)?;
+        self.put(p0, r, c0, v0)?;
+        self.put(p1, r, c1, v1)
+    }
+
+    /// Add `v` at `place`, the place of entry `(r, c)`.
+    #[inline(always)]
+    fn put(&mut self, place: Place, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
         let missing =
             || LinearError::Symbolic(format!("entry ({r}, {c}) is not in the analysed pattern"));
-        match locate(&self.owner, &self.chains, self.nb, r, c)? {
+        match place {
             Place::Border(off) => self.s0[off] += v,
             Place::Block(ci, off) => self.chains[ci].a[off] += v,
             Place::Fold(ci, b, off) => {
@@ -1155,6 +1249,83 @@ mod tests {
             ],
         };
         check_against_dense(blocks, 34);
+    }
+
+    /// Entries added in pairs (consecutive entries of one row) land where single adds put
+    /// them: the same factors and solutions to the bit, first matrix (analysis) and later.
+    #[test]
+    fn pairs_add_like_single_entries() {
+        let g = |kept: Vec<usize>, eliminated: Vec<usize>| BlockGroup { kept, eliminated };
+        let blocks = Blocks {
+            border: vec![20, 0, 7],
+            chains: vec![
+                vec![
+                    g(vec![1, 2, 3], vec![23, 24]),
+                    g(vec![4, 5, 6], vec![25]),
+                    g(vec![8, 9, 10], vec![26, 27]),
+                    g(vec![11, 12, 13], vec![28]),
+                ],
+                vec![
+                    g(vec![14, 15], vec![29]),
+                    g(vec![16, 17], vec![30, 31]),
+                    g(vec![18, 19], vec![32]),
+                    g(vec![21, 22], vec![33]),
+                ],
+            ],
+        };
+        let n = 34;
+        let (rows, cols, vals) = structured_matrix(&blocks);
+        let mut single = StructuredLu::begin(n, blocks.clone()).unwrap();
+        let mut paired = StructuredLu::begin(n, blocks).unwrap();
+        let mut pairs = 0;
+        let mut k = 0;
+        while k < vals.len() {
+            single.add(rows[k], cols[k], vals[k]).unwrap();
+            if k + 1 < vals.len() && rows[k + 1] == rows[k] {
+                single.add(rows[k + 1], cols[k + 1], vals[k + 1]).unwrap();
+                let (e0, e1) = ((cols[k], vals[k]), (cols[k + 1], vals[k + 1]));
+                paired.add_pair(rows[k], e0, e1).unwrap();
+                pairs += 1;
+                k += 2;
+            } else {
+                paired.add(rows[k], cols[k], vals[k]).unwrap();
+                k += 1;
+            }
+        }
+        assert!(pairs > 50, "{pairs} pairs");
+        let (mut single, mut paired) = (single.finish(), paired.finish());
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+        for round in 0..2 {
+            if round == 1 {
+                // A later matrix of the same pattern, values scaled.
+                single.clear_values();
+                paired.clear_values();
+                let mut k = 0;
+                while k < vals.len() {
+                    single.add(rows[k], cols[k], 2.0 * vals[k]).unwrap();
+                    if k + 1 < vals.len() && rows[k + 1] == rows[k] {
+                        single
+                            .add(rows[k + 1], cols[k + 1], 2.0 * vals[k + 1])
+                            .unwrap();
+                        let e0 = (cols[k], 2.0 * vals[k]);
+                        let e1 = (cols[k + 1], 2.0 * vals[k + 1]);
+                        paired.add_pair(rows[k], e0, e1).unwrap();
+                        k += 2;
+                    } else {
+                        paired.add(rows[k], cols[k], 2.0 * vals[k]).unwrap();
+                        k += 1;
+                    }
+                }
+            }
+            single.factor_values().unwrap();
+            paired.factor_values().unwrap();
+            let (mut xs, mut xp) = (b.clone(), b.clone());
+            single.solve(&mut xs);
+            paired.solve(&mut xp);
+            for i in 0..n {
+                assert_eq!(xs[i].to_bits(), xp[i].to_bits(), "round {round}, x[{i}]");
+            }
+        }
     }
 
     #[test]
