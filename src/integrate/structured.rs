@@ -51,7 +51,17 @@ struct Owner {
     group: u32,
     /// Its position in the chain's kept or eliminated list (in the border for the border's).
     pos: u32,
+    /// Its position in its group's kept or eliminated list (its row or column in a block).
+    local: u16,
     elim: bool,
+}
+
+/// A group's blocks, in one record for placing entries: the offsets in `a` of its blocks on
+/// the kept columns of groups `g - 1`, `g`, `g + 1`, and its kept count.
+#[derive(Debug, Clone, Copy, Default)]
+struct GroupInfo {
+    off: [usize; 3],
+    rows: usize,
 }
 
 const BORDER: u32 = u32::MAX;
@@ -118,9 +128,9 @@ fn locate(
             }
             let ci = or.chain as usize;
             let ch = &chains[ci];
-            let (pr, pc) = (or.pos as usize, oc.pos as usize);
+            let (i, j) = (or.local as usize, oc.local as usize);
             match (or.elim, oc.elim) {
-                (true, true) if r == c => Place::Diag(ci, pr),
+                (true, true) if r == c => Place::Diag(ci, or.pos as usize),
                 (true, true) => {
                     return Err(outside("an eliminated row on another eliminated column"));
                 }
@@ -128,13 +138,10 @@ fn locate(
                     return Err(outside("an eliminated row outside its group"));
                 }
                 (true, false) => Place::Elim(ci, (or.pos, oc.pos)),
-                (false, true) => {
-                    let (i, j) = (pr - ch.ks[gr], pc - ch.es[gc]);
-                    Place::Fold(ci, 3 * gr + gc + 1 - gr, j * ch.size(gr) + i)
-                }
+                (false, true) => Place::Fold(ci, 3 * gr + gc + 1 - gr, j * ch.gi[gr].rows + i),
                 (false, false) => {
-                    let (i, j) = (pr - ch.ks[gr], pc - ch.ks[gc]);
-                    Place::Block(ci, ch.block_off(gr, gc + 1 - gr) + j * ch.size(gr) + i)
+                    let gi = &ch.gi[gr];
+                    Place::Block(ci, gi.off[gc + 1 - gr] + j * gi.rows + i)
                 }
             }
         }
@@ -163,7 +170,7 @@ fn locate_pair(
         // Column `j` of a block starts at `j * rows`: the two entries lie `pos1 - pos0`
         // columns apart. (Border columns and eliminated rows are placed otherwise.)
         let shift = |ci: usize| {
-            let rows = chains[ci].size(owner[r].group as usize);
+            let rows = chains[ci].gi[owner[r].group as usize].rows;
             (o1.pos as usize)
                 .wrapping_sub(o0.pos as usize)
                 .wrapping_mul(rows)
@@ -189,13 +196,11 @@ struct Chain {
     /// Eliminated unknowns; group `g`'s are `elim[es[g]..es[g + 1]]`.
     elim: Vec<usize>,
     es: Vec<usize>,
-    /// Offsets in `a` of group `g`'s diagonal block, its block to the left (group `g - 1`'s
-    /// columns) and to the right (group `g + 1`'s columns); all column-major over kept
-    /// unknowns. Assembled values, then the factors: `D` by the LU of its Schur update
-    /// `D'`, the right blocks by `D'^-1 Up`; the left blocks stay.
-    d_off: Vec<usize>,
-    lo_off: Vec<usize>,
-    up_off: Vec<usize>,
+    /// Per group `g`: offsets in `a` of its block to the left (group `g - 1`'s columns), its
+    /// diagonal block and its block to the right (group `g + 1`'s columns), and its size; the
+    /// blocks column-major over kept unknowns. Assembled values, then the factors: `D` by
+    /// the LU of its Schur update `D'`, the right blocks by `D'^-1 Up`; the left blocks stay.
+    gi: Vec<GroupInfo>,
     a: Vec<f64>,
     /// Fold blocks: kept rows of group `g` x eliminated columns of group `g - 1 + p` at
     /// `f_off[3 g + p]` (`NONE`: no entries), column-major; scaled by the eliminated rows'
@@ -397,11 +402,7 @@ impl Chain {
 
     /// Block of kept rows of group `gr` on the kept columns of group `gr - 1 + p`.
     fn block_off(&self, gr: usize, p: usize) -> usize {
-        match p {
-            0 => self.lo_off[gr],
-            1 => self.d_off[gr],
-            _ => self.up_off[gr],
-        }
+        self.gi[gr].off[p]
     }
 
     /// Condense the eliminated unknowns, block-tridiagonal factorisation, then `W` and this
@@ -453,11 +454,11 @@ impl Chain {
         let mut col = std::mem::take(&mut self.tmp);
         for g in 0..ng {
             let s = self.size(g);
-            let d = self.d_off[g];
+            let d = self.gi[g].off[1];
             if g > 0 {
                 // D_g -= Lo_g U_{g-1}, U_{g-1} = D'_{g-1}^-1 Up_{g-1} (s_{g-1} x s).
                 let sp = self.size(g - 1);
-                let (lo, x) = (self.lo_off[g], self.up_off[g - 1]);
+                let (lo, x) = (self.gi[g].off[0], self.gi[g - 1].off[2]);
                 col.clear();
                 col.extend_from_slice(&self.a[d..d + s * s]);
                 for j in 0..s {
@@ -475,7 +476,7 @@ impl Chain {
             }
             if g + 1 < ng {
                 let sn = self.size(g + 1);
-                let (dd, rest) = self.a.split_at_mut(self.up_off[g]);
+                let (dd, rest) = self.a.split_at_mut(self.gi[g].off[2]);
                 let dinv = &dd[d..d + s * s];
                 for j in 0..sn {
                     lu_solve(
@@ -535,16 +536,16 @@ impl Chain {
             let yg = &mut cur[..s];
             if g > g0 {
                 let sp = self.size(g - 1);
-                let lo = self.lo_off[g];
+                let lo = self.gi[g].off[0];
                 sub_matvec(yg, &self.a[lo..lo + s * sp], &done[p - sp..]);
             }
-            let d = self.d_off[g];
+            let d = self.gi[g].off[1];
             lu_solve(&self.a[d..d + s * s], s, &self.piv[p..p + s], yg);
         }
         for g in (0..ng.saturating_sub(1)).rev() {
             let (p, s, sn) = (self.ks[g], self.size(g), self.size(g + 1));
             let (head, tail) = y.split_at_mut(p + s);
-            let x = self.up_off[g];
+            let x = self.gi[g].off[2];
             sub_matvec(&mut head[p..], &self.a[x..x + s * sn], &tail[..sn]);
         }
     }
@@ -559,7 +560,7 @@ impl Chain {
             return;
         }
         for g in g0.iter().copied().min().unwrap_or(ng)..ng {
-            let (p, s, d) = (self.ks[g], self.size(g), self.d_off[g]);
+            let (p, s, d) = (self.ks[g], self.size(g), self.gi[g].off[1]);
             for (col, &g0) in w.chunks_exact_mut(n).zip(g0) {
                 if g < g0 {
                     continue;
@@ -568,7 +569,7 @@ impl Chain {
                 let yg = &mut cur[..s];
                 if g > g0 {
                     let sp = self.size(g - 1);
-                    let lo = self.lo_off[g];
+                    let lo = self.gi[g].off[0];
                     sub_matvec(yg, &self.a[lo..lo + s * sp], &done[p - sp..]);
                 }
                 lu_solve(&self.a[d..d + s * s], s, &self.piv[p..p + s], yg);
@@ -576,7 +577,7 @@ impl Chain {
         }
         for g in (0..ng.saturating_sub(1)).rev() {
             let (p, s, sn) = (self.ks[g], self.size(g), self.size(g + 1));
-            let x = self.up_off[g];
+            let x = self.gi[g].off[2];
             for col in w.chunks_exact_mut(n) {
                 let (head, tail) = col.split_at_mut(p + s);
                 sub_matvec(&mut head[p..], &self.a[x..x + s * sn], &tail[..sn]);
@@ -815,6 +816,7 @@ impl StructuredLu {
                 chain: BORDER,
                 group: 0,
                 pos: 0,
+                local: 0,
                 elim: false,
             };
             n
@@ -842,7 +844,14 @@ impl StructuredLu {
             };
             for (g, grp) in groups.iter().enumerate() {
                 for (list, eliminated) in [(&grp.kept, false), (&grp.eliminated, true)] {
-                    for &i in list {
+                    if list.len() > usize::from(u16::MAX) {
+                        return Err(LinearError::Symbolic(format!(
+                            "group {g} of chain {c} has {} unknowns of one kind (at most {})",
+                            list.len(),
+                            u16::MAX
+                        )));
+                    }
+                    for (local, &i) in list.iter().enumerate() {
                         claim(i)?;
                         let to = if eliminated {
                             &mut ch.elim
@@ -853,6 +862,7 @@ impl StructuredLu {
                             chain: c as u32,
                             group: g as u32,
                             pos: to.len() as u32,
+                            local: local as u16,
                             elim: eliminated,
                         };
                         to.push(i);
@@ -877,9 +887,12 @@ impl StructuredLu {
                     len += s * ch.size(g + 1);
                 }
             }
-            ch.d_off = d_off;
-            ch.lo_off = lo_off;
-            ch.up_off = up_off;
+            ch.gi = (0..ng)
+                .map(|g| GroupInfo {
+                    off: [lo_off[g], d_off[g], up_off[g]],
+                    rows: ch.size(g),
+                })
+                .collect();
             ch.a = vec![0.0; len];
             ch.f_off = vec![NONE; 3 * ng];
             ch.e_diag = vec![0.0; ch.elim.len()];
