@@ -650,6 +650,13 @@ impl Dae for Model {
 
     fn jacobian(&self, t: f64, z: &[f64], k: &[f64], lam: &[f64], jac: &mut StageJacobian) {
         jac.clear();
+        // The entries pushed below, about (room only: untouched capacity is not memory).
+        let nodes: usize = self.tethers.iter().map(|t| t.nodes()).sum();
+        let (elements, count) = (nodes - self.tethers.len(), self.tethers.len());
+        jac.dk.reserve(64 * elements + 4 * nodes + 3 * count + 16);
+        jac.dz
+            .reserve(128 * elements + 5 * nodes + 64 * count + 128);
+        jac.dl.reserve(nodes + 16 * count);
         let nz = self.layout.n_z;
         let o_r = self.orbit.reference(t);
         let inertia = self.hub_inertia(t);

@@ -105,6 +105,14 @@ impl<I: Index> Triplets<I> {
         self.vals.clear();
     }
 
+    /// Room for `n` more entries (a first Jacobian of a long mesh then grows no list by
+    /// copies).
+    pub fn reserve(&mut self, n: usize) {
+        self.rows.reserve(n);
+        self.cols.reserve(n);
+        self.vals.reserve(n);
+    }
+
     #[inline]
     pub fn push(&mut self, r: usize, c: usize, v: f64) {
         self.rows.push(I::from_usize(r));
@@ -119,10 +127,16 @@ impl<I: Index> Triplets<I> {
         cols: &[usize; C],
         m: &nalgebra::SMatrix<f64, R, C>,
     ) {
-        for (j, &c) in cols.iter().enumerate() {
-            for (i, &r) in rows.iter().enumerate() {
-                self.push(r, c, m[(i, j)]);
-            }
+        // Column by column, as whole slices: one capacity check per list and column instead
+        // of three per entry (a stage Jacobian is ~200 entries an element, mostly blocks).
+        if R == 0 {
+            return;
+        }
+        let rs: [I; R] = rows.map(I::from_usize);
+        for (&c, col) in cols.iter().zip(m.as_slice().chunks_exact(R)) {
+            self.rows.extend_from_slice(&rs);
+            self.cols.extend(std::iter::repeat_n(I::from_usize(c), R));
+            self.vals.extend_from_slice(col);
         }
     }
 
