@@ -262,6 +262,15 @@ pub struct StructuredLu {
     pub factorizations: u64,
 }
 
+/// `len` zeros written into fresh memory. (`vec![0.0; len]` takes pages the kernel has
+/// not yet given: the first `+=` on one reads it, which maps the shared zero page, and its
+/// write then faults again to copy it. Written first, each page faults once.)
+fn written_zeros(len: usize) -> Vec<f64> {
+    let mut v = Vec::with_capacity(len);
+    v.resize(len, 0.0);
+    v
+}
+
 /// `LU = P A` in place (column-major `n x n`), partial pivoting. `Err(k)`: zero pivot at `k`.
 fn lu_factor(a: &mut [f64], n: usize, piv: &mut [u32]) -> Result<(), usize> {
     for k in 0..n {
@@ -893,9 +902,9 @@ impl StructuredLu {
                     rows: ch.size(g),
                 })
                 .collect();
-            ch.a = vec![0.0; len];
+            ch.a = written_zeros(len);
             ch.f_off = vec![NONE; 3 * ng];
-            ch.e_diag = vec![0.0; ch.elim.len()];
+            ch.e_diag = written_zeros(ch.elim.len());
             ch.piv = vec![0; ch.kept.len()];
             chains.push(ch);
         }
