@@ -344,6 +344,61 @@ fn lu_solve_n<const N: usize>(a: &[f64], piv: &[u32], x: &mut [f64]) {
     x[..N].copy_from_slice(&v);
 }
 
+/// [`lu_solve`] of each column of `x` (consecutive columns of length `n`). For the sizes of
+/// a sail's groups two columns at a time, each with exactly the operations it gets alone:
+/// the factors are read once for both, and the two columns' sums run side by side.
+fn lu_solve_columns(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
+    let mut it = x.chunks_exact_mut(2 * n);
+    for c in &mut it {
+        let (x, y) = c.split_at_mut(n);
+        lu_solve_2(a, n, piv, x, y);
+    }
+    for c in it.into_remainder().chunks_exact_mut(n) {
+        lu_solve(a, n, piv, c);
+    }
+}
+
+/// [`lu_solve`] of `x` and of `y`.
+fn lu_solve_2(a: &[f64], n: usize, piv: &[u32], x: &mut [f64], y: &mut [f64]) {
+    match n {
+        10 => lu_solve_n2::<10>(a, piv, x, y),
+        16 => lu_solve_n2::<16>(a, piv, x, y),
+        _ => {
+            lu_solve_any(a, n, piv, x);
+            lu_solve_any(a, n, piv, y);
+        }
+    }
+}
+
+/// [`lu_solve_n`] of two columns side by side.
+fn lu_solve_n2<const N: usize>(a: &[f64], piv: &[u32], x: &mut [f64], y: &mut [f64]) {
+    let a = &a[..N * N];
+    let mut v: [f64; N] = x[..N].try_into().expect("block size");
+    let mut w: [f64; N] = y[..N].try_into().expect("block size");
+    for k in 0..N {
+        v.swap(k, piv[k] as usize);
+        w.swap(k, piv[k] as usize);
+    }
+    for k in 0..N {
+        let (f, g) = (v[k], w[k]);
+        for i in k + 1..N {
+            v[i] -= a[k * N + i] * f;
+            w[i] -= a[k * N + i] * g;
+        }
+    }
+    for k in (0..N).rev() {
+        v[k] /= a[k * N + k];
+        w[k] /= a[k * N + k];
+        let (f, g) = (v[k], w[k]);
+        for i in 0..k {
+            v[i] -= a[k * N + i] * f;
+            w[i] -= a[k * N + i] * g;
+        }
+    }
+    x[..N].copy_from_slice(&v);
+    y[..N].copy_from_slice(&w);
+}
+
 fn lu_solve_any(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
     for k in 0..n {
         x.swap(k, piv[k] as usize);
@@ -487,14 +542,7 @@ impl Chain {
                 let sn = self.size(g + 1);
                 let (dd, rest) = self.a.split_at_mut(self.gi[g].off[2]);
                 let dinv = &dd[d..d + s * s];
-                for j in 0..sn {
-                    lu_solve(
-                        dinv,
-                        s,
-                        &self.piv[p0..p0 + s],
-                        &mut rest[j * s..(j + 1) * s],
-                    );
-                }
+                lu_solve_columns(dinv, s, &self.piv[p0..p0 + s], &mut rest[..sn * s]);
             }
         }
         self.tmp = col;
@@ -570,6 +618,9 @@ impl Chain {
         }
         for g in g0.iter().copied().min().unwrap_or(ng)..ng {
             let (p, s, d) = (self.ks[g], self.size(g), self.gi[g].off[1]);
+            let (dg, piv) = (&self.a[d..d + s * s], &self.piv[p..p + s]);
+            // The columns' solves two at a time (each as alone), after their updates.
+            let mut waiting: Option<&mut [f64]> = None;
             for (col, &g0) in w.chunks_exact_mut(n).zip(g0) {
                 if g < g0 {
                     continue;
@@ -581,7 +632,13 @@ impl Chain {
                     let lo = self.gi[g].off[0];
                     sub_matvec(yg, &self.a[lo..lo + s * sp], &done[p - sp..]);
                 }
-                lu_solve(&self.a[d..d + s * s], s, &self.piv[p..p + s], yg);
+                match waiting.take() {
+                    Some(prev) => lu_solve_2(dg, s, piv, prev, yg),
+                    None => waiting = Some(yg),
+                }
+            }
+            if let Some(prev) = waiting {
+                lu_solve(dg, s, piv, prev);
             }
         }
         for g in (0..ng.saturating_sub(1)).rev() {
@@ -1347,6 +1404,30 @@ mod tests {
             for i in 0..n {
                 assert_eq!(xs[i].to_bits(), xp[i].to_bits(), "round {round}, x[{i}]");
             }
+        }
+    }
+
+    /// Columns solved two at a time get the bits each gets alone, for the unrolled sizes
+    /// and the general one.
+    #[test]
+    fn paired_column_solves_match_single_ones() {
+        let mut rnd = rng();
+        for n in [3, 10, 16] {
+            let mut a: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
+            for i in 0..n {
+                a[i * n + i] += if i == 0 { 0.0 } else { 3.0 };
+            }
+            let mut piv = vec![0; n];
+            lu_factor(&mut a, n, &mut piv).unwrap();
+            let x: Vec<f64> = (0..5 * n).map(|_| rnd()).collect();
+            let mut single = x.clone();
+            for c in single.chunks_exact_mut(n) {
+                lu_solve(&a, n, &piv, c);
+            }
+            let mut paired = x.clone();
+            lu_solve_columns(&a, n, &piv, &mut paired);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&single), bits(&paired), "n = {n}");
         }
     }
 
