@@ -69,6 +69,33 @@ impl<I> Default for Triplets<I> {
     }
 }
 
+/// Ask the kernel to back the unused capacity of `v` with 2 MiB pages where it is large
+/// (Linux `madvise(MADV_HUGEPAGE)`; elsewhere nothing). Why: a long mesh's first matrix
+/// writes a few hundred MB of fresh storage once, and with 4 KiB pages each page costs a
+/// fault (4 x 10,000 elements: ~110,000 faults, a quarter of the first step). Only whole huge
+/// pages inside the capacity are advised, and only touched ones become memory, so memory
+/// stays what is written, to within 2 MiB a list. Where the kernel's setting is `always`
+/// or `never` it changes nothing; it never changes values.
+pub fn advise_huge_pages<T>(v: &Vec<T>) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let size = std::mem::size_of::<T>();
+        let base = v.as_ptr() as usize;
+        let start = (base + v.len() * size).next_multiple_of(HUGE);
+        let end = (base + v.capacity() * size) & !(HUGE - 1);
+        if size > 0 && end > start {
+            // SAFETY: the range lies inside `v`'s allocation; the advice changes only how
+            // the kernel backs those pages, never their contents, and a failure is harmless.
+            unsafe {
+                libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = v;
+}
+
 /// A matrix index as stored in [`Triplets`].
 pub trait Index: Copy {
     fn from_usize(i: usize) -> Self;
@@ -106,11 +133,21 @@ impl<I: Index> Triplets<I> {
     }
 
     /// Room for `n` more entries (a first Jacobian of a long mesh then grows no list by
-    /// copies).
+    /// copies), new room advised for huge pages ([`advise_huge_pages`]).
     pub fn reserve(&mut self, n: usize) {
+        let spare = |c: usize, l: usize| c - l >= n;
+        if spare(self.rows.capacity(), self.rows.len())
+            && spare(self.cols.capacity(), self.cols.len())
+            && spare(self.vals.capacity(), self.vals.len())
+        {
+            return;
+        }
         self.rows.reserve(n);
         self.cols.reserve(n);
         self.vals.reserve(n);
+        advise_huge_pages(&self.rows);
+        advise_huge_pages(&self.cols);
+        advise_huge_pages(&self.vals);
     }
 
     #[inline]

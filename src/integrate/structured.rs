@@ -267,6 +267,7 @@ pub struct StructuredLu {
 /// write then faults again to copy it. Written first, each page faults once.)
 fn written_zeros(len: usize) -> Vec<f64> {
     let mut v = Vec::with_capacity(len);
+    super::advise_huge_pages(&v);
     v.resize(len, 0.0);
     v
 }
@@ -551,6 +552,10 @@ impl Chain {
         let n = self.kept.len();
         let mut w = std::mem::take(&mut self.w);
         w.clear();
+        if w.capacity() < n * self.w_rows.len() {
+            w.reserve_exact(n * self.w_rows.len());
+            super::advise_huge_pages(&w);
+        }
         w.resize(n * self.w_rows.len(), 0.0);
         // Each column is zero above its row's group: its forward sweep starts there.
         let mut g0 = Vec::with_capacity(self.w_rows.len());
@@ -961,6 +966,16 @@ impl StructuredLu {
                 .collect();
             ch.a = written_zeros(len);
             ch.f_off = vec![NONE; 3 * ng];
+            // Room for every fold block the structure allows, so that the blocks laid out
+            // as entries come never move (room only: what no entry touches is not memory).
+            let most: usize = (0..ng)
+                .map(|g| {
+                    let near = g.saturating_sub(1)..(g + 2).min(ng);
+                    ch.size(g) * (ch.es[near.end] - ch.es[near.start])
+                })
+                .sum();
+            ch.f = Vec::with_capacity(most);
+            super::advise_huge_pages(&ch.f);
             ch.e_diag = written_zeros(ch.elim.len());
             ch.piv = vec![0; ch.kept.len()];
             chains.push(ch);
