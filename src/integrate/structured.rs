@@ -51,7 +51,17 @@ struct Owner {
     group: u32,
     /// Its position in the chain's kept or eliminated list (in the border for the border's).
     pos: u32,
+    /// Its position in its group's kept or eliminated list (its row or column in a block).
+    local: u16,
     elim: bool,
+}
+
+/// A group's blocks, in one record for placing entries: the offsets in `a` of its blocks on
+/// the kept columns of groups `g - 1`, `g`, `g + 1`, and its kept count.
+#[derive(Debug, Clone, Copy, Default)]
+struct GroupInfo {
+    off: [usize; 3],
+    rows: usize,
 }
 
 const BORDER: u32 = u32::MAX;
@@ -118,9 +128,9 @@ fn locate(
             }
             let ci = or.chain as usize;
             let ch = &chains[ci];
-            let (pr, pc) = (or.pos as usize, oc.pos as usize);
+            let (i, j) = (or.local as usize, oc.local as usize);
             match (or.elim, oc.elim) {
-                (true, true) if r == c => Place::Diag(ci, pr),
+                (true, true) if r == c => Place::Diag(ci, or.pos as usize),
                 (true, true) => {
                     return Err(outside("an eliminated row on another eliminated column"));
                 }
@@ -128,17 +138,54 @@ fn locate(
                     return Err(outside("an eliminated row outside its group"));
                 }
                 (true, false) => Place::Elim(ci, (or.pos, oc.pos)),
-                (false, true) => {
-                    let (i, j) = (pr - ch.ks[gr], pc - ch.es[gc]);
-                    Place::Fold(ci, 3 * gr + gc + 1 - gr, j * ch.size(gr) + i)
-                }
+                (false, true) => Place::Fold(ci, 3 * gr + gc + 1 - gr, j * ch.gi[gr].rows + i),
                 (false, false) => {
-                    let (i, j) = (pr - ch.ks[gr], pc - ch.ks[gc]);
-                    Place::Block(ci, ch.block_off(gr, gc + 1 - gr) + j * ch.size(gr) + i)
+                    let gi = &ch.gi[gr];
+                    Place::Block(ci, gi.off[gc + 1 - gr] + j * gi.rows + i)
                 }
             }
         }
     })
+}
+
+/// Where entries `(r, c0)` and `(r, c1)` go: two columns of one row, as a stage's `d/dz`
+/// entry gives on both stages' columns. When both columns belong to the same group and kind
+/// (kept or eliminated), the second entry's place is the first's shifted by whole columns of
+/// its block, without a second search.
+#[inline(always)]
+fn locate_pair(
+    owner: &[Owner],
+    chains: &[Chain],
+    nb: usize,
+    r: usize,
+    c0: usize,
+    c1: usize,
+) -> Result<(Place, Place), LinearError> {
+    let p0 = locate(owner, chains, nb, r, c0)?;
+    if let (Some(o0), Some(o1)) = (owner.get(c0), owner.get(c1))
+        && o0.chain == o1.chain
+        && o0.group == o1.group
+        && o0.elim == o1.elim
+    {
+        // Column `j` of a block starts at `j * rows`: the two entries lie `pos1 - pos0`
+        // columns apart. (Border columns and eliminated rows are placed otherwise.)
+        let shift = |ci: usize| {
+            let rows = chains[ci].gi[owner[r].group as usize].rows;
+            (o1.pos as usize)
+                .wrapping_sub(o0.pos as usize)
+                .wrapping_mul(rows)
+        };
+        match p0 {
+            Place::Block(ci, off) => {
+                return Ok((p0, Place::Block(ci, off.wrapping_add(shift(ci)))));
+            }
+            Place::Fold(ci, b, off) => {
+                return Ok((p0, Place::Fold(ci, b, off.wrapping_add(shift(ci)))));
+            }
+            _ => {}
+        }
+    }
+    Ok((p0, locate(owner, chains, nb, r, c1)?))
 }
 
 #[derive(Default)]
@@ -149,13 +196,11 @@ struct Chain {
     /// Eliminated unknowns; group `g`'s are `elim[es[g]..es[g + 1]]`.
     elim: Vec<usize>,
     es: Vec<usize>,
-    /// Offsets in `a` of group `g`'s diagonal block, its block to the left (group `g - 1`'s
-    /// columns) and to the right (group `g + 1`'s columns); all column-major over kept
-    /// unknowns. Assembled values, then the factors: `D` by the LU of its Schur update
-    /// `D'`, the right blocks by `D'^-1 Up`; the left blocks stay.
-    d_off: Vec<usize>,
-    lo_off: Vec<usize>,
-    up_off: Vec<usize>,
+    /// Per group `g`: offsets in `a` of its block to the left (group `g - 1`'s columns), its
+    /// diagonal block and its block to the right (group `g + 1`'s columns), and its size; the
+    /// blocks column-major over kept unknowns. Assembled values, then the factors: `D` by
+    /// the LU of its Schur update `D'`, the right blocks by `D'^-1 Up`; the left blocks stay.
+    gi: Vec<GroupInfo>,
     a: Vec<f64>,
     /// Fold blocks: kept rows of group `g` x eliminated columns of group `g - 1 + p` at
     /// `f_off[3 g + p]` (`NONE`: no entries), column-major; scaled by the eliminated rows'
@@ -215,6 +260,16 @@ pub struct StructuredLu {
     parallel: bool,
     factored: bool,
     pub factorizations: u64,
+}
+
+/// `len` zeros written into fresh memory. (`vec![0.0; len]` takes pages the kernel has
+/// not yet given: the first `+=` on one reads it, which maps the shared zero page, and its
+/// write then faults again to copy it. Written first, each page faults once.)
+fn written_zeros(len: usize) -> Vec<f64> {
+    let mut v = Vec::with_capacity(len);
+    super::advise_huge_pages(&v);
+    v.resize(len, 0.0);
+    v
 }
 
 /// `LU = P A` in place (column-major `n x n`), partial pivoting. `Err(k)`: zero pivot at `k`.
@@ -290,6 +345,61 @@ fn lu_solve_n<const N: usize>(a: &[f64], piv: &[u32], x: &mut [f64]) {
     x[..N].copy_from_slice(&v);
 }
 
+/// [`lu_solve`] of each column of `x` (consecutive columns of length `n`). For the sizes of
+/// a sail's groups two columns at a time, each with exactly the operations it gets alone:
+/// the factors are read once for both, and the two columns' sums run side by side.
+fn lu_solve_columns(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
+    let mut it = x.chunks_exact_mut(2 * n);
+    for c in &mut it {
+        let (x, y) = c.split_at_mut(n);
+        lu_solve_2(a, n, piv, x, y);
+    }
+    for c in it.into_remainder().chunks_exact_mut(n) {
+        lu_solve(a, n, piv, c);
+    }
+}
+
+/// [`lu_solve`] of `x` and of `y`.
+fn lu_solve_2(a: &[f64], n: usize, piv: &[u32], x: &mut [f64], y: &mut [f64]) {
+    match n {
+        10 => lu_solve_n2::<10>(a, piv, x, y),
+        16 => lu_solve_n2::<16>(a, piv, x, y),
+        _ => {
+            lu_solve_any(a, n, piv, x);
+            lu_solve_any(a, n, piv, y);
+        }
+    }
+}
+
+/// [`lu_solve_n`] of two columns side by side.
+fn lu_solve_n2<const N: usize>(a: &[f64], piv: &[u32], x: &mut [f64], y: &mut [f64]) {
+    let a = &a[..N * N];
+    let mut v: [f64; N] = x[..N].try_into().expect("block size");
+    let mut w: [f64; N] = y[..N].try_into().expect("block size");
+    for k in 0..N {
+        v.swap(k, piv[k] as usize);
+        w.swap(k, piv[k] as usize);
+    }
+    for k in 0..N {
+        let (f, g) = (v[k], w[k]);
+        for i in k + 1..N {
+            v[i] -= a[k * N + i] * f;
+            w[i] -= a[k * N + i] * g;
+        }
+    }
+    for k in (0..N).rev() {
+        v[k] /= a[k * N + k];
+        w[k] /= a[k * N + k];
+        let (f, g) = (v[k], w[k]);
+        for i in 0..k {
+            v[i] -= a[k * N + i] * f;
+            w[i] -= a[k * N + i] * g;
+        }
+    }
+    x[..N].copy_from_slice(&v);
+    y[..N].copy_from_slice(&w);
+}
+
 fn lu_solve_any(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
     for k in 0..n {
         x.swap(k, piv[k] as usize);
@@ -357,11 +467,7 @@ impl Chain {
 
     /// Block of kept rows of group `gr` on the kept columns of group `gr - 1 + p`.
     fn block_off(&self, gr: usize, p: usize) -> usize {
-        match p {
-            0 => self.lo_off[gr],
-            1 => self.d_off[gr],
-            _ => self.up_off[gr],
-        }
+        self.gi[gr].off[p]
     }
 
     /// Condense the eliminated unknowns, block-tridiagonal factorisation, then `W` and this
@@ -413,11 +519,11 @@ impl Chain {
         let mut col = std::mem::take(&mut self.tmp);
         for g in 0..ng {
             let s = self.size(g);
-            let d = self.d_off[g];
+            let d = self.gi[g].off[1];
             if g > 0 {
                 // D_g -= Lo_g U_{g-1}, U_{g-1} = D'_{g-1}^-1 Up_{g-1} (s_{g-1} x s).
                 let sp = self.size(g - 1);
-                let (lo, x) = (self.lo_off[g], self.up_off[g - 1]);
+                let (lo, x) = (self.gi[g].off[0], self.gi[g - 1].off[2]);
                 col.clear();
                 col.extend_from_slice(&self.a[d..d + s * s]);
                 for j in 0..s {
@@ -435,16 +541,9 @@ impl Chain {
             }
             if g + 1 < ng {
                 let sn = self.size(g + 1);
-                let (dd, rest) = self.a.split_at_mut(self.up_off[g]);
+                let (dd, rest) = self.a.split_at_mut(self.gi[g].off[2]);
                 let dinv = &dd[d..d + s * s];
-                for j in 0..sn {
-                    lu_solve(
-                        dinv,
-                        s,
-                        &self.piv[p0..p0 + s],
-                        &mut rest[j * s..(j + 1) * s],
-                    );
-                }
+                lu_solve_columns(dinv, s, &self.piv[p0..p0 + s], &mut rest[..sn * s]);
             }
         }
         self.tmp = col;
@@ -453,6 +552,10 @@ impl Chain {
         let n = self.kept.len();
         let mut w = std::mem::take(&mut self.w);
         w.clear();
+        if w.capacity() < n * self.w_rows.len() {
+            w.reserve_exact(n * self.w_rows.len());
+            super::advise_huge_pages(&w);
+        }
         w.resize(n * self.w_rows.len(), 0.0);
         // Each column is zero above its row's group: its forward sweep starts there.
         let mut g0 = Vec::with_capacity(self.w_rows.len());
@@ -495,16 +598,16 @@ impl Chain {
             let yg = &mut cur[..s];
             if g > g0 {
                 let sp = self.size(g - 1);
-                let lo = self.lo_off[g];
+                let lo = self.gi[g].off[0];
                 sub_matvec(yg, &self.a[lo..lo + s * sp], &done[p - sp..]);
             }
-            let d = self.d_off[g];
+            let d = self.gi[g].off[1];
             lu_solve(&self.a[d..d + s * s], s, &self.piv[p..p + s], yg);
         }
         for g in (0..ng.saturating_sub(1)).rev() {
             let (p, s, sn) = (self.ks[g], self.size(g), self.size(g + 1));
             let (head, tail) = y.split_at_mut(p + s);
-            let x = self.up_off[g];
+            let x = self.gi[g].off[2];
             sub_matvec(&mut head[p..], &self.a[x..x + s * sn], &tail[..sn]);
         }
     }
@@ -519,7 +622,10 @@ impl Chain {
             return;
         }
         for g in g0.iter().copied().min().unwrap_or(ng)..ng {
-            let (p, s, d) = (self.ks[g], self.size(g), self.d_off[g]);
+            let (p, s, d) = (self.ks[g], self.size(g), self.gi[g].off[1]);
+            let (dg, piv) = (&self.a[d..d + s * s], &self.piv[p..p + s]);
+            // The columns' solves two at a time (each as alone), after their updates.
+            let mut waiting: Option<&mut [f64]> = None;
             for (col, &g0) in w.chunks_exact_mut(n).zip(g0) {
                 if g < g0 {
                     continue;
@@ -528,15 +634,21 @@ impl Chain {
                 let yg = &mut cur[..s];
                 if g > g0 {
                     let sp = self.size(g - 1);
-                    let lo = self.lo_off[g];
+                    let lo = self.gi[g].off[0];
                     sub_matvec(yg, &self.a[lo..lo + s * sp], &done[p - sp..]);
                 }
-                lu_solve(&self.a[d..d + s * s], s, &self.piv[p..p + s], yg);
+                match waiting.take() {
+                    Some(prev) => lu_solve_2(dg, s, piv, prev, yg),
+                    None => waiting = Some(yg),
+                }
+            }
+            if let Some(prev) = waiting {
+                lu_solve(dg, s, piv, prev);
             }
         }
         for g in (0..ng.saturating_sub(1)).rev() {
             let (p, s, sn) = (self.ks[g], self.size(g), self.size(g + 1));
-            let x = self.up_off[g];
+            let x = self.gi[g].off[2];
             for col in w.chunks_exact_mut(n) {
                 let (head, tail) = col.split_at_mut(p + s);
                 sub_matvec(&mut head[p..], &self.a[x..x + s * sn], &tail[..sn]);
@@ -634,8 +746,37 @@ impl Analysis {
         if !v.is_finite() {
             return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
         }
+        let place = locate(&self.lu.owner, &self.lu.chains, self.lu.nb, r, c)?;
+        self.put(place, v);
+        Ok(())
+    }
+
+    /// [`Self::add`] of `v0` to `(r, c0)`, then of `v1` to `(r, c1)` (see
+    /// [`StructuredLu::add_pair`]).
+    #[inline]
+    pub fn add_pair(
+        &mut self,
+        r: usize,
+        (c0, v0): (usize, f64),
+        (c1, v1): (usize, f64),
+    ) -> Result<(), LinearError> {
+        for (c, v) in [(c0, v0), (c1, v1)] {
+            if !v.is_finite() {
+                return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
+            }
+        }
+        let lu = &self.lu;
+        let (p0, p1) = locate_pair(&lu.owner, &lu.chains, lu.nb, r, c0, c1)?;
+        self.put(p0, v0);
+        self.put(p1, v1);
+        Ok(())
+    }
+
+    /// Add `v` at `place`, laying out the storage it needs on first use.
+    #[inline(always)]
+    fn put(&mut self, place: Place, v: f64) {
         let lu = &mut self.lu;
-        match locate(&lu.owner, &lu.chains, lu.nb, r, c)? {
+        match place {
             Place::Border(off) => lu.s0[off] += v,
             Place::Block(ci, off) => lu.chains[ci].a[off] += v,
             Place::Diag(ci, e) => lu.chains[ci].e_diag[e] += v,
@@ -666,7 +807,6 @@ impl Analysis {
             }
             Place::Elim(ci, key) => self.elim_entries[ci].push((key, v)),
         }
-        Ok(())
     }
 
     /// The solver for the pattern added, holding the values added (to factorise with
@@ -747,6 +887,7 @@ impl StructuredLu {
                 chain: BORDER,
                 group: 0,
                 pos: 0,
+                local: 0,
                 elim: false,
             };
             n
@@ -774,7 +915,14 @@ impl StructuredLu {
             };
             for (g, grp) in groups.iter().enumerate() {
                 for (list, eliminated) in [(&grp.kept, false), (&grp.eliminated, true)] {
-                    for &i in list {
+                    if list.len() > usize::from(u16::MAX) {
+                        return Err(LinearError::Symbolic(format!(
+                            "group {g} of chain {c} has {} unknowns of one kind (at most {})",
+                            list.len(),
+                            u16::MAX
+                        )));
+                    }
+                    for (local, &i) in list.iter().enumerate() {
                         claim(i)?;
                         let to = if eliminated {
                             &mut ch.elim
@@ -785,6 +933,7 @@ impl StructuredLu {
                             chain: c as u32,
                             group: g as u32,
                             pos: to.len() as u32,
+                            local: local as u16,
                             elim: eliminated,
                         };
                         to.push(i);
@@ -809,12 +958,25 @@ impl StructuredLu {
                     len += s * ch.size(g + 1);
                 }
             }
-            ch.d_off = d_off;
-            ch.lo_off = lo_off;
-            ch.up_off = up_off;
-            ch.a = vec![0.0; len];
+            ch.gi = (0..ng)
+                .map(|g| GroupInfo {
+                    off: [lo_off[g], d_off[g], up_off[g]],
+                    rows: ch.size(g),
+                })
+                .collect();
+            ch.a = written_zeros(len);
             ch.f_off = vec![NONE; 3 * ng];
-            ch.e_diag = vec![0.0; ch.elim.len()];
+            // Room for every fold block the structure allows, so that the blocks laid out
+            // as entries come never move (room only: what no entry touches is not memory).
+            let most: usize = (0..ng)
+                .map(|g| {
+                    let near = g.saturating_sub(1)..(g + 2).min(ng);
+                    ch.size(g) * (ch.es[near.end] - ch.es[near.start])
+                })
+                .sum();
+            ch.f = Vec::with_capacity(most);
+            super::advise_huge_pages(&ch.f);
+            ch.e_diag = written_zeros(ch.elim.len());
             ch.piv = vec![0; ch.kept.len()];
             chains.push(ch);
         }
@@ -896,9 +1058,35 @@ impl StructuredLu {
         if !v.is_finite() {
             return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
         }
+        let place = locate(&self.owner, &self.chains, self.nb, r, c)?;
+        self.put(place, r, c, v)
+    }
+
+    /// [`Self::add`] of `v0` to `(r, c0)`, then of `v1` to `(r, c1)`, the second placed from
+    /// the first where they share a block ([`locate_pair`]).
+    #[inline]
+    pub fn add_pair(
+        &mut self,
+        r: usize,
+        (c0, v0): (usize, f64),
+        (c1, v1): (usize, f64),
+    ) -> Result<(), LinearError> {
+        for (c, v) in [(c0, v0), (c1, v1)] {
+            if !v.is_finite() {
+                return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
+            }
+        }
+        let (p0, p1) = locate_pair(&self.owner, &self.chains, self.nb, r, c0, c1)?;
+        self.put(p0, r, c0, v0)?;
+        self.put(p1, r, c1, v1)
+    }
+
+    /// Add `v` at `place`, the place of entry `(r, c)`.
+    #[inline(always)]
+    fn put(&mut self, place: Place, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
         let missing =
             || LinearError::Symbolic(format!("entry ({r}, {c}) is not in the analysed pattern"));
-        match locate(&self.owner, &self.chains, self.nb, r, c)? {
+        match place {
             Place::Border(off) => self.s0[off] += v,
             Place::Block(ci, off) => self.chains[ci].a[off] += v,
             Place::Fold(ci, b, off) => {
@@ -1155,6 +1343,107 @@ mod tests {
             ],
         };
         check_against_dense(blocks, 34);
+    }
+
+    /// Entries added in pairs (consecutive entries of one row) land where single adds put
+    /// them: the same factors and solutions to the bit, first matrix (analysis) and later.
+    #[test]
+    fn pairs_add_like_single_entries() {
+        let g = |kept: Vec<usize>, eliminated: Vec<usize>| BlockGroup { kept, eliminated };
+        let blocks = Blocks {
+            border: vec![20, 0, 7],
+            chains: vec![
+                vec![
+                    g(vec![1, 2, 3], vec![23, 24]),
+                    g(vec![4, 5, 6], vec![25]),
+                    g(vec![8, 9, 10], vec![26, 27]),
+                    g(vec![11, 12, 13], vec![28]),
+                ],
+                vec![
+                    g(vec![14, 15], vec![29]),
+                    g(vec![16, 17], vec![30, 31]),
+                    g(vec![18, 19], vec![32]),
+                    g(vec![21, 22], vec![33]),
+                ],
+            ],
+        };
+        let n = 34;
+        let (rows, cols, vals) = structured_matrix(&blocks);
+        let mut single = StructuredLu::begin(n, blocks.clone()).unwrap();
+        let mut paired = StructuredLu::begin(n, blocks).unwrap();
+        let mut pairs = 0;
+        let mut k = 0;
+        while k < vals.len() {
+            single.add(rows[k], cols[k], vals[k]).unwrap();
+            if k + 1 < vals.len() && rows[k + 1] == rows[k] {
+                single.add(rows[k + 1], cols[k + 1], vals[k + 1]).unwrap();
+                let (e0, e1) = ((cols[k], vals[k]), (cols[k + 1], vals[k + 1]));
+                paired.add_pair(rows[k], e0, e1).unwrap();
+                pairs += 1;
+                k += 2;
+            } else {
+                paired.add(rows[k], cols[k], vals[k]).unwrap();
+                k += 1;
+            }
+        }
+        assert!(pairs > 50, "{pairs} pairs");
+        let (mut single, mut paired) = (single.finish(), paired.finish());
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+        for round in 0..2 {
+            if round == 1 {
+                // A later matrix of the same pattern, values scaled.
+                single.clear_values();
+                paired.clear_values();
+                let mut k = 0;
+                while k < vals.len() {
+                    single.add(rows[k], cols[k], 2.0 * vals[k]).unwrap();
+                    if k + 1 < vals.len() && rows[k + 1] == rows[k] {
+                        single
+                            .add(rows[k + 1], cols[k + 1], 2.0 * vals[k + 1])
+                            .unwrap();
+                        let e0 = (cols[k], 2.0 * vals[k]);
+                        let e1 = (cols[k + 1], 2.0 * vals[k + 1]);
+                        paired.add_pair(rows[k], e0, e1).unwrap();
+                        k += 2;
+                    } else {
+                        paired.add(rows[k], cols[k], 2.0 * vals[k]).unwrap();
+                        k += 1;
+                    }
+                }
+            }
+            single.factor_values().unwrap();
+            paired.factor_values().unwrap();
+            let (mut xs, mut xp) = (b.clone(), b.clone());
+            single.solve(&mut xs);
+            paired.solve(&mut xp);
+            for i in 0..n {
+                assert_eq!(xs[i].to_bits(), xp[i].to_bits(), "round {round}, x[{i}]");
+            }
+        }
+    }
+
+    /// Columns solved two at a time get the bits each gets alone, for the unrolled sizes
+    /// and the general one.
+    #[test]
+    fn paired_column_solves_match_single_ones() {
+        let mut rnd = rng();
+        for n in [3, 10, 16] {
+            let mut a: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
+            for i in 0..n {
+                a[i * n + i] += if i == 0 { 0.0 } else { 3.0 };
+            }
+            let mut piv = vec![0; n];
+            lu_factor(&mut a, n, &mut piv).unwrap();
+            let x: Vec<f64> = (0..5 * n).map(|_| rnd()).collect();
+            let mut single = x.clone();
+            for c in single.chunks_exact_mut(n) {
+                lu_solve(&a, n, &piv, c);
+            }
+            let mut paired = x.clone();
+            lu_solve_columns(&a, n, &piv, &mut paired);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&single), bits(&paired), "n = {n}");
+        }
     }
 
     #[test]
