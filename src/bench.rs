@@ -914,7 +914,9 @@ pub fn markdown(points: &[BenchPoint]) -> String {
              gravity, dt = 5e-4 s; the peer `spin_tethers.py -n N -T T --linear-solver sparse \
              [--prestretch]`, its printed steps per wall second of the solve (set-up and Python \
              start-up excluded on both sides). esail's solver: `auto` (the default) or \
-             `structured`. Targets: >= {TARGET_PEER_RATIO_PRESTRETCHED}x pre-stretched, >= \
+             `structured`; `refresh=1e-4`: `integrator.refresh_contraction = 1e-4`; \
+             `damping=-0.001`: 0.1 % of critical axial damping, about the peer's own numerical \
+             dissipation of these axial modes (the peer's tethers never go slack). Targets: >= {TARGET_PEER_RATIO_PRESTRETCHED}x pre-stretched, >= \
              {TARGET_PEER_RATIO_UNSTRETCHED}x unstretched.\n\n\
              | point | simulated s | steps | wall s | cpu s | steps/s | Newton it/step | \
              factorisations/step | Exudyn steps/s | ratio | target | note |\n\
