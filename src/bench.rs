@@ -248,22 +248,20 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
     };
     for prestretch in [true, false] {
         for &n in m_ns {
-            let damped: &[&str] = if prestretch {
-                &[]
-            } else {
-                &["auto damping=-0.001"]
-            };
-            let variants = ["auto", "structured", "auto refresh=1e-4"];
-            for &variant in variants.iter().chain(damped) {
+            // (label, solver, refresh_contraction, axial damping); the damped variant only
+            // for the unstretched start, where the slack/taut switches are.
+            let variants = [
+                ("auto", "auto", None, 0.0),
+                ("structured", "structured", None, 0.0),
+                ("auto refresh=1e-4", "auto", Some(MATCHED_REFRESH), 0.0),
+                ("auto damping=-0.001", "auto", None, MATCHED_DAMPING),
+            ];
+            let kept = if prestretch { 3 } else { 4 };
+            for &(variant, solver, refresh, damping) in &variants[..kept] {
                 let mut case = matched_case(n, prestretch, m_t)?;
-                let solver = variant.split(' ').next().unwrap_or(variant);
                 case.integrator.linear_solver = Some(solver.into());
-                if variant.contains("refresh") {
-                    case.integrator.refresh_contraction = Some(MATCHED_REFRESH);
-                }
-                if variant.contains("damping") {
-                    case.tether.axial_damping = MATCHED_DAMPING;
-                }
+                case.integrator.refresh_contraction = refresh;
+                case.tether.axial_damping = damping;
                 let mut peer = vec![
                     "-n".to_string(),
                     n.to_string(),

@@ -100,11 +100,18 @@ impl<D: Dae> StageSystem<'_, D> {
         }
     }
 
+    /// Stage `i`'s derivatives `K_i` and multipliers in the Newton unknowns `x`.
+    fn stage_unknowns<'x>(&self, i: usize, x: &'x [f64]) -> (&'x [f64], &'x [f64]) {
+        let (nz, nl) = (self.nz(), self.nl());
+        (
+            &x[i * nz..(i + 1) * nz],
+            &x[2 * nz + i * nl..2 * nz + (i + 1) * nl],
+        )
+    }
+
     /// Stage `i`'s partial derivatives at the stage states, into the workspace's `jac`.
     fn stage_jacobian(&mut self, i: usize, x: &[f64]) {
-        let (nz, nl) = (self.nz(), self.nl());
-        let k = &x[i * nz..(i + 1) * nz];
-        let lam = &x[2 * nz + i * nl..2 * nz + (i + 1) * nl];
+        let (k, lam) = self.stage_unknowns(i, x);
         self.dae.jacobian(
             self.t + C[i] * self.dt,
             &self.ws.zs[i],
@@ -278,8 +285,7 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
         self.stage_states(x);
         self.ws.r.resize(nz + nl, 0.0);
         for i in 0..STAGES {
-            let k = &x[i * nz..(i + 1) * nz];
-            let lam = &x[2 * nz + i * nl..2 * nz + (i + 1) * nl];
+            let (k, lam) = self.stage_unknowns(i, x);
             self.dae.residual(
                 self.t + C[i] * self.dt,
                 &self.ws.zs[i],

@@ -1321,11 +1321,10 @@ mod tests {
         check_against_dense(blocks, 23);
     }
 
-    #[test]
-    fn eliminated_unknowns_are_condensed_exactly() {
-        // As above, with one or two eliminated unknowns in every group.
+    /// Two chains over 34 unknowns, one or two eliminated unknowns in every group.
+    fn with_eliminated() -> Blocks {
         let g = |kept: Vec<usize>, eliminated: Vec<usize>| BlockGroup { kept, eliminated };
-        let blocks = Blocks {
+        Blocks {
             border: vec![20, 0, 7],
             chains: vec![
                 vec![
@@ -1341,7 +1340,13 @@ mod tests {
                     g(vec![21, 22], vec![33]),
                 ],
             ],
-        };
+        }
+    }
+
+    #[test]
+    fn eliminated_unknowns_are_condensed_exactly() {
+        // As above, with one or two eliminated unknowns in every group.
+        let blocks = with_eliminated();
         check_against_dense(blocks, 34);
     }
 
@@ -1349,24 +1354,7 @@ mod tests {
     /// them: the same factors and solutions to the bit, first matrix (analysis) and later.
     #[test]
     fn pairs_add_like_single_entries() {
-        let g = |kept: Vec<usize>, eliminated: Vec<usize>| BlockGroup { kept, eliminated };
-        let blocks = Blocks {
-            border: vec![20, 0, 7],
-            chains: vec![
-                vec![
-                    g(vec![1, 2, 3], vec![23, 24]),
-                    g(vec![4, 5, 6], vec![25]),
-                    g(vec![8, 9, 10], vec![26, 27]),
-                    g(vec![11, 12, 13], vec![28]),
-                ],
-                vec![
-                    g(vec![14, 15], vec![29]),
-                    g(vec![16, 17], vec![30, 31]),
-                    g(vec![18, 19], vec![32]),
-                    g(vec![21, 22], vec![33]),
-                ],
-            ],
-        };
+        let blocks = with_eliminated();
         let n = 34;
         let (rows, cols, vals) = structured_matrix(&blocks);
         let mut single = StructuredLu::begin(n, blocks.clone()).unwrap();
