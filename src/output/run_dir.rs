@@ -635,6 +635,11 @@ impl Sink for RunDir {
     }
 
     fn after_step(&mut self, sim: &Simulation) -> anyhow::Result<()> {
+        // Latch a signal here, not in `stop_requested`: one that lands between this call and
+        // the run loop's poll would otherwise stop the run without its checkpoint.
+        if crate::interrupt::requested() {
+            self.stop = true;
+        }
         self.snapshots(sim, sim.finished())?;
         let due = self.state.checkpoint.as_mut().is_some_and(|s| s.due(sim.t));
         let finished = sim.finished();
@@ -670,7 +675,7 @@ impl Sink for RunDir {
     }
 
     fn stop_requested(&self) -> bool {
-        crate::interrupt::requested() || self.stop
+        self.stop
     }
 }
 
