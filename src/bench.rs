@@ -168,6 +168,8 @@ fn case_a(n: usize, t_end_s: f64) -> anyhow::Result<Case> {
     c.tether.remote_unit_mass_kg = 1.0;
     c.tether.prestretch = false;
     c.integrator.t_end_s = t_end_s;
+    // Not a paper case: the default refresh rule, not the presets' paper one.
+    c.integrator.refresh = None;
     Ok(c)
 }
 
@@ -193,6 +195,8 @@ pub fn scaling_case(count: usize, n: usize) -> anyhow::Result<Case> {
     c.tether.initial_alpha_deg = Some(vec![0.0; count]);
     c.tether.initial_beta_deg = Some(vec![0.0; count]);
     c.tether.initial_elements = n;
+    // Not a paper case: the default refresh rule, not the presets' paper one.
+    c.integrator.refresh = None;
     Ok(c)
 }
 
@@ -208,6 +212,7 @@ fn matched_case(n: usize, prestretch: bool, t_end_s: f64) -> anyhow::Result<Case
     c.spin.control = false;
     c.orbit.gravity = false;
     c.integrator.t_end_s = t_end_s;
+    c.integrator.refresh = None;
     Ok(c)
 }
 

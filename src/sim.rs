@@ -226,12 +226,17 @@ impl Simulation {
             max_iterations: case.integrator.max_iterations,
             ..Settings::default()
         };
-        if case.integrator.adaptive() {
-            settings.contraction = adaptive::NEWTON_CONTRACTION;
-            settings.max_predicted = adaptive::NEWTON_PREDICTED;
-        }
-        if let Some(c) = case.integrator.refresh_contraction {
-            settings.contraction = c;
+        let int = &case.integrator;
+        if int.refresh_by_cost() {
+            settings.refresh_cost = int.refresh_cost.unwrap_or(newton::DEFAULT_REFRESH_COST);
+        } else {
+            if int.adaptive() {
+                settings.contraction = adaptive::NEWTON_CONTRACTION;
+                settings.max_predicted = adaptive::NEWTON_PREDICTED;
+            }
+            if let Some(c) = int.refresh_contraction {
+                settings.contraction = c;
+            }
         }
         let mut integrator = GaussLegendre::new(settings);
         integrator.set_factor_cache(case.integrator.adaptive());

@@ -111,6 +111,7 @@ fn the_deployment_cases_are_case_e_under_control_to_2_and_20_km() {
         same.deployment = e.deployment.clone();
         same.tether.axial_damping = e.tether.axial_damping;
         same.integrator.step = e.integrator.step.clone();
+        same.integrator.refresh = e.integrator.refresh.clone();
         same.integrator.dt_max_s = e.integrator.dt_max_s;
         same.integrator.t_end_s = e.integrator.t_end_s;
         same.output.interval_s = e.output.interval_s;
@@ -121,7 +122,11 @@ fn the_deployment_cases_are_case_e_under_control_to_2_and_20_km() {
 #[test]
 fn case_a_is_the_issue_contract() {
     let parsed = from_toml_str(CASE_A, "CASE_A").unwrap();
-    assert_eq!(case("A"), parsed);
+    // The preset adds only the paper cases' Newton refresh rule (the default is another).
+    let mut preset = case("A");
+    assert_eq!(preset.integrator.refresh.as_deref(), Some("contraction"));
+    preset.integrator.refresh = None;
+    assert_eq!(preset, parsed);
     assert!(parsed.spin.control);
     assert_eq!(parsed.tether.initial_elements, 1);
     assert!(parsed.tether.prestretch);
@@ -284,8 +289,8 @@ fn key_schema_matches_the_structs() {
     let text = to_toml(&c);
     let keys_written = text.lines().filter(|l| l.contains(" = ")).count();
     // 2 top level + hub 3 + orbit 3 + spin 4 + tether 12 + deployment 4 + thrust 1
-    // + integrator 9 + output 3 + jam 3.
-    assert_eq!(keys_written, 44, "\n{text}");
+    // + integrator 10 + output 3 + jam 3.
+    assert_eq!(keys_written, 45, "\n{text}");
     // Serde and the key schema agree on what may be left out.
     let lines: Vec<&str> = text.lines().collect();
     for (i, line) in lines.iter().enumerate() {
@@ -312,7 +317,9 @@ fn key_schema_matches_the_structs() {
             "atol",
             "dt_min_s",
             "dt_max_s",
+            "refresh",
             "refresh_contraction",
+            "refresh_cost",
             "max_elements",
             "checkpoint_interval_s",
             "vtk_interval_s",
@@ -741,6 +748,12 @@ fn each_rule_rejects_a_bad_value_naming_the_field() {
         ),
         ("A", &["tether.axial_damping=nan"], "tether.axial_damping"),
         ("A", &["integrator.step=\"rk4\""], "integrator.step"),
+        ("A", &["integrator.refresh=\"often\""], "integrator.refresh"),
+        (
+            "A",
+            &["integrator.refresh=\"cost\"", "integrator.refresh_cost=0.5"],
+            "integrator.refresh_cost",
+        ),
         ("A", &["integrator.rtol=0"], "integrator.rtol"),
         ("A", &["integrator.rtol=inf"], "integrator.rtol"),
         ("A", &["integrator.rtol=nan"], "integrator.rtol"),
@@ -1065,6 +1078,7 @@ const NUMERIC_KEYS: &[&str] = &[
     "integrator.dt_min_s",
     "integrator.dt_max_s",
     "integrator.refresh_contraction",
+    "integrator.refresh_cost",
     "output.interval_s",
     "output.checkpoint_interval_s",
     "output.vtk_interval_s",
@@ -1205,4 +1219,41 @@ fn the_key_table_lists_every_settable_key() {
             );
         }
     }
+}
+
+#[test]
+fn the_paper_cases_refresh_by_contraction_and_other_fixed_step_cases_by_cost() {
+    for name in ["A", "B", "C", "D", "E", "F", "G", "H", "I", "J"] {
+        assert!(!case(name).integrator.refresh_by_cost(), "{name}");
+    }
+    let mut c = case("A");
+    c.integrator.refresh = None;
+    assert!(c.integrator.refresh_by_cost(), "the fixed step's default");
+    assert!(esail::case::warnings(&c).is_empty());
+    c.integrator.step = "adaptive".into();
+    assert!(
+        !c.integrator.refresh_by_cost(),
+        "the adaptive step's default"
+    );
+    // Unset, the rule whose parameter is given.
+    c.integrator.refresh_cost = Some(8.0);
+    assert!(c.integrator.refresh_by_cost());
+    c.integrator.step = "fixed".into();
+    c.integrator.refresh_cost = None;
+    c.integrator.refresh_contraction = Some(1e-4);
+    assert!(!c.integrator.refresh_by_cost());
+    // A parameter of the rule not in force is named in a warning.
+    c.integrator.refresh = Some("cost".into());
+    let w = esail::case::warnings(&c);
+    assert!(
+        w.len() == 1 && w[0].contains("integrator.refresh_contraction"),
+        "{w:?}"
+    );
+    c.integrator.refresh = Some("contraction".into());
+    c.integrator.refresh_cost = Some(8.0);
+    let w = esail::case::warnings(&c);
+    assert!(
+        w.len() == 1 && w[0].contains("integrator.refresh_cost"),
+        "{w:?}"
+    );
 }

@@ -77,6 +77,38 @@ fn slack_fine_mesh_keeps_its_energy() {
     assert!(worst <= 1e-6, "energy error {worst:e}");
 }
 
+#[test]
+fn the_cost_rule_rides_through_slack_switches_and_keeps_the_energy() {
+    // The same ringing mesh, Newton refreshing by cost (the default outside the paper cases)
+    // and by contraction (the paper cases' rule): the reused factors, made in one slack
+    // pattern, contract slowly in the next; the cost rule rides through most of these
+    // switches instead of refactorising at each, and the closed system's energy stays put.
+    let run = |by_cost: bool| {
+        let mut c = closed(case("A"));
+        c.tether.initial_elements = 8;
+        c.tether.prestretch = false;
+        c.tether.remote_unit_mass_kg = 1.0;
+        c.integrator.refresh = Some(if by_cost { "cost" } else { "contraction" }.into());
+        let mut sim = Simulation::new(&c);
+        let e0 = sim.observe().energy;
+        let mut worst = 0.0f64;
+        // 6 s: the switches come once the radial bounce has built up (by 2 s the two rules
+        // have refactorised 30 and 21 times, by 6 s 197 and 372).
+        for _ in 0..12_000 {
+            sim.step().expect("step converges");
+            worst = worst.max((sim.observe().energy - e0).abs() / e0);
+        }
+        (sim.integrator.factorizations(), worst)
+    };
+    let (f_cost, e_cost) = run(true);
+    let (f_contraction, _) = run(false);
+    assert!(
+        3 * f_cost < 2 * f_contraction,
+        "{f_cost} factorisations by cost, {f_contraction} by contraction"
+    );
+    assert!(e_cost <= 1e-6, "energy error {e_cost:e}");
+}
+
 /// Damping power `sum_e ell_e T_d,e deps_e/dt` (W) of the state `z`.
 fn damping_power(sim: &Simulation) -> f64 {
     use esail::tether::element::{self, Dofs, Geometry};

@@ -298,7 +298,9 @@ const INTEGRATOR: &[Key] = &[
     opt("atol", Kind::Float).range(Positive).default("1e-8").means("adaptive: absolute tolerance of the local error (SI units of each state)"),
     opt("dt_min_s", Kind::Float).unit("s").range(Positive).default("1e-9").means("adaptive: smallest step, at most dt_max_s; needing less fails the run"),
     opt("dt_max_s", Kind::Float).unit("s").range(Positive).default("10.0").means("adaptive: largest step"),
-    opt("refresh_contraction", Kind::Float).range(Range::Inside(0.0, 1.0)).default("0.01").means("Newton refactorises its reused Jacobian when an iteration leaves more than this fraction of the residual (unset: 0.01 fixed, 0.9 adaptive); smaller refactorises more often: a Jacobian reused over thousands of steps goes stale as the sail turns, and 1e-4 saves the second iteration of the matched model at 4-16 elements a tether but makes fast deployments (case G) refactorise every few steps (BENCHMARKS.md)"),
+    opt("refresh", Kind::Str).range(Range::OneOf(&super::schema::REFRESH_RULES)).default("\"cost\" (fixed step), \"contraction\" (adaptive)").means("when Newton refactorises its reused Jacobian: cost (once the extra iterations the reused factors have cost, plus those still predicted, would exceed refresh_cost) or contraction (when an iteration leaves more than refresh_contraction of the residual); the paper cases set contraction, with which their printed iteration counts were made; unset with only one of the two parameters set: that one's rule"),
+    opt("refresh_contraction", Kind::Float).range(Range::Inside(0.0, 1.0)).default("0.01").means("refresh = contraction: refactorise when an iteration leaves more than this fraction of the residual (unset: 0.01 fixed, 0.9 adaptive); smaller refactorises more often: a Jacobian reused over thousands of steps goes stale as the sail turns, and 1e-4 saves the second iteration of the matched model at 4-16 elements a tether but makes fast deployments (case G) refactorise every few steps (BENCHMARKS.md)"),
+    opt("refresh_cost", Kind::Float).range(AtLeast(1.0)).default("32").means("refresh = cost: the price of one refactorisation in Newton iterations; a Jacobian gone stale for good (a turning sail) is refreshed after about this many extra iterations, one disturbed for a few steps (an element switching between slack and taut) is ridden through (BENCHMARKS.md)"),
 ];
 
 const OUTPUT: &[Key] = &[
@@ -738,7 +740,9 @@ mod metadata {
                     "output.vtk_frame",
                     "output.vtk_binary",
                     "integrator.linear_solver",
+                    "integrator.refresh",
                     "integrator.refresh_contraction",
+                    "integrator.refresh_cost",
                 ]
                 .contains(&path.as_str())
             {

@@ -200,15 +200,38 @@ pub struct Integrator {
     /// Adaptive: largest step (s).
     #[serde(default = "default_dt_max")]
     pub dt_max_s: f64,
-    /// Newton refactorises its reused Jacobian when an iteration leaves more than this
-    /// fraction of the residual (default 0.01 for the fixed step, 0.9 adaptive).
+    /// When Newton refactorises its reused Jacobian: `"cost"` (rent or buy: once the extra
+    /// iterations the reused factors cost would exceed `refresh_cost`) or `"contraction"`
+    /// (when an iteration leaves more than `refresh_contraction` of the residual; the paper
+    /// cases' rule). Unset: `"cost"` for the fixed step, `"contraction"` adaptive, or the
+    /// rule whose parameter is set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refresh: Option<String>,
+    /// The `"contraction"` rule's fraction (default 0.01 for the fixed step, 0.9 adaptive).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refresh_contraction: Option<f64>,
+    /// The `"cost"` rule's price of a refactorisation, in Newton iterations (default 32).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refresh_cost: Option<f64>,
 }
+
+/// The two refresh rules of [`Integrator::refresh`].
+pub const REFRESH_RULES: [&str; 2] = ["cost", "contraction"];
 
 impl Integrator {
     pub fn adaptive(&self) -> bool {
         self.step == "adaptive"
+    }
+
+    /// Whether Newton refreshes by the `"cost"` rule (else by contraction), as
+    /// [`Self::refresh`] says.
+    pub fn refresh_by_cost(&self) -> bool {
+        match self.refresh.as_deref() {
+            Some(rule) => rule == "cost",
+            None if self.refresh_contraction.is_some() => false,
+            None if self.refresh_cost.is_some() => true,
+            None => !self.adaptive(),
+        }
     }
 }
 

@@ -68,6 +68,14 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
         );
     }
 
+    if let Some(rule) = int.refresh.as_deref()
+        && !super::schema::REFRESH_RULES.contains(&rule)
+    {
+        return invalid(
+            "integrator.refresh",
+            format!("must be \"cost\" or \"contraction\", found {rule:?}"),
+        );
+    }
     if int.dt_min_s > int.dt_max_s {
         return invalid(
             "integrator.dt_min_s",
@@ -136,6 +144,26 @@ pub fn warnings(case: &Case) -> Vec<String> {
         out.push(format!(
             "thrust.force_n = {} is not used by thrust.law = \"{law}\" (only \"constant\" uses it)",
             thrust.force_n
+        ));
+    }
+    // Each refresh rule's parameter only with its rule.
+    let int = &case.integrator;
+    let (rule, unused) = if int.refresh_by_cost() {
+        (
+            "cost",
+            int.refresh_contraction
+                .map(|_| "integrator.refresh_contraction"),
+        )
+    } else {
+        (
+            "contraction",
+            int.refresh_cost.map(|_| "integrator.refresh_cost"),
+        )
+    };
+    if let Some(key) = unused {
+        out.push(format!(
+            "{key} is not used by integrator.refresh = \"{rule}\" (set integrator.refresh to \
+             the rule it belongs to)"
         ));
     }
     out

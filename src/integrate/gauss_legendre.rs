@@ -75,6 +75,9 @@ pub struct IntegratorState {
     /// The spare factors' linearisation point (adaptive mode).
     #[serde(default)]
     pub spare_jac_point: Option<JacPoint>,
+    /// Newton's rent on the current factors (the cost rule's).
+    #[serde(default)]
+    pub refresh_rent: f64,
 }
 
 impl<D: Dae> StageSystem<'_, D> {
@@ -530,6 +533,7 @@ impl GaussLegendre {
                     .then(|| f.jac_point.clone())
                     .flatten()
             }),
+            refresh_rent: self.newton.rent,
         }
     }
 
@@ -538,6 +542,7 @@ impl GaussLegendre {
         self.set_history(dae, st.last.unwrap_or_default());
         self.last_dt = st.last_dt;
         self.last_residual = st.last_residual;
+        self.newton.rent = st.refresh_rent;
         if let (Some(jp), Some(_)) = (st.spare_jac_point, self.spare.as_ref()) {
             // Built in the workspace, then moved to the spare set.
             self.rebuild(dae, &jp)?;

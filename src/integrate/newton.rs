@@ -15,6 +15,12 @@ pub trait NonlinearSystem {
     fn solve(&mut self, rhs: &mut [f64]);
 }
 
+/// [`Settings::refresh_cost`] of a case that does not set it: about what a refresh costs next
+/// to an iteration on the structured solver's fine tethers (0.8 ms against 32 us at 4 x 16
+/// elements), and on the unstretched matched model it rode through more of the slack/taut
+/// switches than 16 did, for less time (BENCHMARKS.md).
+pub const DEFAULT_REFRESH_COST: f64 = 32.0;
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum JacobianPolicy {
     /// Fresh Jacobian and factorisation at every iteration (the reference).
@@ -37,6 +43,14 @@ pub struct Settings {
     /// Also refresh when, at the last iteration's contraction, more than this many further
     /// iterations would be needed to converge (infinite: never on this ground).
     pub max_predicted: f64,
+    /// The cost of a refresh in iterations, for the cost rule (infinite: the rule is off and
+    /// `contraction` decides). With it, the reused factors are a rent-or-buy choice: every
+    /// further iteration they need is rent, and they are refreshed once the rent paid since
+    /// their refresh plus the iterations still predicted at the last contraction would exceed
+    /// this. A Jacobian gone stale for good (a turning sail) is then refreshed after about this
+    /// many extra iterations, and one disturbed for a few steps (an element switching between
+    /// slack and taut) is ridden through, each at most about twice the cheaper choice's cost.
+    pub refresh_cost: f64,
 }
 
 impl Default for Settings {
@@ -48,6 +62,7 @@ impl Default for Settings {
             policy: JacobianPolicy::Reuse,
             contraction: 0.01,
             max_predicted: f64::INFINITY,
+            refresh_cost: f64::INFINITY,
         }
     }
 }
@@ -119,6 +134,9 @@ pub struct Newton {
     dx: Vec<f64>,
     x_old: Vec<f64>,
     g_old: Vec<f64>,
+    /// Iterations beyond the first of each solve since the factors were refreshed (the cost
+    /// rule's rent, [`Settings::refresh_cost`]; part of a checkpoint).
+    pub rent: f64,
 }
 
 /// Euclidean norm in four interleaved partial sums: one running sum waits on each addition
@@ -156,6 +174,7 @@ impl Newton {
             sys.refresh(x)?;
             rep.refreshes += 1;
             fresh = true;
+            self.rent = 0.0;
         }
         sys.residual(x, &mut self.g);
         let mut res = norm(&self.g) * scale;
@@ -198,6 +217,7 @@ impl Newton {
                     sys.refresh(x)?;
                     rep.refreshes += 1;
                     fresh = true;
+                    self.rent = 0.0;
                     continue;
                 }
                 // A fresh Newton step that does not decrease the residual (a slack/taut kink
@@ -218,15 +238,24 @@ impl Newton {
             rep.history.push(new);
             fresh = false;
             let converged = new <= set.tolerance && rep.iterations >= set.min_iterations;
-            let slow = new.is_nan()
-                || new > set.contraction * res
-                || (set.max_predicted.is_finite()
-                    && new > set.tolerance
-                    && (set.tolerance / new).ln() / (new / res).ln() > set.max_predicted);
+            // Further iterations to converge at this contraction (if `new < res`).
+            let predicted = || (set.tolerance / new).ln() / (new / res).ln();
+            let slow = if set.refresh_cost.is_finite() {
+                new.is_nan() || new >= res || self.rent + predicted().max(1.0) > set.refresh_cost
+            } else {
+                new.is_nan()
+                    || new > set.contraction * res
+                    || (set.max_predicted.is_finite()
+                        && new > set.tolerance
+                        && predicted() > set.max_predicted)
+            };
             if set.policy == JacobianPolicy::Full || (slow && !converged) {
                 sys.refresh(x)?;
                 rep.refreshes += 1;
                 fresh = true;
+                self.rent = 0.0;
+            } else if !converged {
+                self.rent += 1.0;
             }
             res = new;
         }
@@ -246,5 +275,119 @@ mod message {
         assert!(text.ends_with("(last 4 of 100)"), "{text}");
         assert!(text.contains("1.000e-2"), "{text}");
         assert_eq!(super::tail(&[1.0, 0.5]), "1.000e0, 5.000e-1");
+    }
+}
+
+#[cfg(test)]
+mod refresh_rules {
+    use super::*;
+
+    /// `g(x) = slope x - 1`, linearised at its slope when refreshed: a reused factor
+    /// contracts the error by exactly `|1 - slope / factor|` an iteration.
+    struct Line {
+        slope: f64,
+        factor: Option<f64>,
+    }
+
+    impl NonlinearSystem for Line {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn residual(&mut self, x: &[f64], g: &mut [f64]) {
+            g[0] = self.slope * x[0] - 1.0;
+        }
+        fn refresh(&mut self, _x: &[f64]) -> Result<(), LinearError> {
+            self.factor = Some(self.slope);
+            Ok(())
+        }
+        fn has_factors(&self) -> bool {
+            self.factor.is_some()
+        }
+        fn solve(&mut self, rhs: &mut [f64]) {
+            rhs[0] /= self.factor.expect("factored");
+        }
+    }
+
+    fn by_cost(cost: f64) -> Settings {
+        Settings {
+            refresh_cost: cost,
+            ..Settings::default()
+        }
+    }
+
+    /// Solves at the given slopes from `x = 0`: (refreshes, iterations) of each, and the
+    /// rent after each.
+    fn run(slopes: &[f64], set: &Settings) -> (Vec<(usize, usize)>, Vec<f64>) {
+        let mut sys = Line {
+            slope: 1.0,
+            factor: None,
+        };
+        let mut newton = Newton::default();
+        let mut counts = Vec::new();
+        let mut rents = Vec::new();
+        for &s in slopes {
+            sys.slope = s;
+            let mut x = [0.0];
+            let rep = newton.solve(&mut sys, &mut x, set).expect("converges");
+            assert!(
+                (x[0] - 1.0 / s).abs() <= 2.0 * set.tolerance,
+                "{x:?} at slope {s}"
+            );
+            counts.push((rep.refreshes, rep.iterations));
+            rents.push(newton.rent);
+        }
+        (counts, rents)
+    }
+
+    /// A Jacobian that drifts for good (each solve's slope 1e-3 further from the factors'):
+    /// the cost rule refreshes once the extra iterations reach its price, never later.
+    #[test]
+    fn a_stale_jacobian_is_refreshed_once_its_extra_iterations_reach_the_price() {
+        let slopes: Vec<f64> = (0..200).map(|i| 1.0 + 1e-3 * i as f64).collect();
+        for cost in [4.0, 8.0, 32.0] {
+            let (counts, rents) = run(&slopes, &by_cost(cost));
+            assert!(
+                rents.iter().all(|&r| r <= cost),
+                "rent above {cost}: {rents:?}"
+            );
+            let refreshes: usize = counts.iter().map(|c| c.0).sum();
+            let extra: usize = counts.iter().map(|c| c.1 - 1).sum();
+            // Every refresh but the first was bought with about `cost` iterations of rent.
+            assert!(refreshes >= 2, "cost {cost}: {counts:?}");
+            assert!(
+                extra as f64 <= (refreshes as f64 + 1.0) * (cost + 2.0),
+                "cost {cost}: {extra} extra iterations for {refreshes} refreshes"
+            );
+        }
+        // A higher price buys less often.
+        let total = |cost| {
+            run(&slopes, &by_cost(cost))
+                .0
+                .iter()
+                .map(|c| c.0)
+                .sum::<usize>()
+        };
+        assert!(total(4.0) > total(32.0));
+    }
+
+    /// One disturbed solve (slope 1.05 between solves at 1): the cost rule rides through it
+    /// on the factors it has, which fit again afterwards; the contraction rule refactorises
+    /// at the disturbance and again after it.
+    #[test]
+    fn a_passing_disturbance_is_ridden_through_by_the_cost_rule() {
+        let mut slopes = vec![1.0; 5];
+        slopes.push(1.05);
+        slopes.extend([1.0; 5]);
+        let (counts, _) = run(&slopes, &by_cost(32.0));
+        assert_eq!(counts.iter().map(|c| c.0).sum::<usize>(), 1, "{counts:?}");
+        assert!(counts[5].1 > 2, "the disturbed solve iterates: {counts:?}");
+        assert!(counts[6..].iter().all(|c| c.1 == 1), "{counts:?}");
+
+        let (counts, _) = run(&slopes, &Settings::default());
+        assert_eq!(counts.iter().map(|c| c.0).sum::<usize>(), 3, "{counts:?}");
+        // Too slow to ride through at the price: refreshed at once.
+        slopes[5] = 1.5;
+        let (counts, _) = run(&slopes, &by_cost(32.0));
+        assert_eq!(counts[5].0, 1, "{counts:?}");
     }
 }
