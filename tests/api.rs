@@ -109,3 +109,53 @@ fn a_run_in_memory_stopped_on_request_keeps_its_rows() {
     let t = partial.timeseries.column("t_s").unwrap();
     assert_eq!(t.len(), 6, "rows at t = 0, 0.1, ..., 0.5");
 }
+
+/// The cost rule's rent on the reused factors is part of a checkpoint: a run of the ringing
+/// unstretched mesh stopped mid-way and resumed refreshes where the whole run does.
+#[test]
+fn a_run_refreshing_by_cost_stopped_and_resumed_is_the_whole_run() {
+    let mut c = case("A");
+    c.tether.initial_elements = 8;
+    c.tether.prestretch = false;
+    c.tether.remote_unit_mass_kg = 1.0;
+    c.spin.control = false;
+    c.orbit.gravity = false;
+    c.integrator.refresh = Some("cost".into());
+    c.integrator.t_end_s = 6.0;
+    c.output.interval_s = 0.05;
+    let whole = temp("rent-whole");
+    run_dir(&c, &whole);
+
+    // Cut at the first step from 2.5 s on that leaves a rent of a third of the price.
+    let mut probe = esail::sim::Simulation::new(&c);
+    let mut cut = 0;
+    while cut < 5000 || probe.integrator.state().refresh_rent < 10.0 {
+        probe.step().unwrap();
+        cut += 1;
+    }
+    let part = temp("rent-part");
+    let (mut sink, mut sim) = api::start_dir(&c, &part, true, false).unwrap();
+    let mut polls = 0;
+    let mut stop = || {
+        polls += 1;
+        polls == cut
+    };
+    let partial = api::execute(&mut sim, &mut sink, &mut stop).unwrap();
+    assert_eq!(partial.status, "interrupted");
+    drop(sink);
+    let checkpoint = std::fs::read_to_string(part.join("checkpoint")).unwrap();
+    let rent: f64 = checkpoint
+        .split("\"refresh_rent\":")
+        .nth(1)
+        .and_then(|s| s.split([',', '}']).next())
+        .and_then(|s| s.parse().ok())
+        .expect("the checkpoint holds the rent");
+    assert!(rent > 0.0, "a test of the rent needs some at the cut");
+
+    let (mut sink, mut sim) = RunDir::resume(&part, true).unwrap();
+    let end = api::execute(&mut sim, &mut sink, &mut || false).unwrap();
+    assert_eq!(end.status, "completed");
+    let a = std::fs::read(whole.join("timeseries.csv")).unwrap();
+    let b = std::fs::read(part.join("timeseries.csv")).unwrap();
+    assert!(a == b, "timeseries.csv differs after resuming");
+}
