@@ -45,6 +45,17 @@ pub struct Workspace {
     /// Where the current factors were linearised: `(t, dt, z0, x)`. With it a restored run
     /// rebuilds exactly the factors it had, and so continues bit for bit.
     jac_point: Option<JacPoint>,
+    /// `"auto"`'s threshold for the structured solver ([`auto_from`]).
+    auto_from: usize,
+}
+
+/// `"auto"`'s threshold for the structured solver under these Newton settings.
+fn auto_from(settings: &Settings) -> usize {
+    if settings.refresh_cost.is_finite() {
+        super::linear::AUTO_STRUCTURED_UNKNOWNS_BY_COST
+    } else {
+        super::linear::AUTO_STRUCTURED_UNKNOWNS
+    }
 }
 
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
@@ -313,7 +324,7 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
         if self.ws.lu.is_none() || self.ws.structure != structure {
             self.ws.retired += self.ws.lu.take().map_or(0, |l| l.factorizations());
             self.ws.structure = structure;
-            self.ws.blocks = if Lu::wants_structured(self.ws.kind, self.dim()) {
+            self.ws.blocks = if Lu::wants_structured(self.ws.kind, self.dim(), self.ws.auto_from) {
                 self.dae
                     .coupling()
                     .map(|c| stage_blocks(&c, self.nz(), self.nl()))
@@ -559,6 +570,7 @@ impl GaussLegendre {
     }
 
     fn rebuild<D: Dae>(&mut self, dae: &D, jp: &JacPoint) -> Result<(), LinearError> {
+        self.ws.auto_from = auto_from(&self.settings);
         let mut sys = StageSystem {
             dae,
             t: jp.t,
@@ -675,6 +687,7 @@ impl GaussLegendre {
             self.trial.fill(0.0);
         }
         self.select_factors(dt);
+        self.ws.auto_from = auto_from(&self.settings);
         let mut sys = StageSystem {
             dae,
             t,

@@ -35,6 +35,13 @@ pub enum SolverKind {
 /// and multipliers), about 18 per element.
 pub const AUTO_STRUCTURED_UNKNOWNS: usize = 2048;
 
+/// ... where Newton refreshes by cost (the default outside the paper cases, which keep the
+/// threshold above: their numbers were made with the sparse LU's rounding). From here the
+/// structured solve is within 5-8 % of the sparse one a step (4 x 8 to 4 x 32, BENCHMARKS.md),
+/// and its refactorisation 2-3 times cheaper: the unstretched fine meshes refactorise at
+/// their slack/taut switches (matched model, n = 8 and 16: 1.3x and 1.4x faster).
+pub const AUTO_STRUCTURED_UNKNOWNS_BY_COST: usize = 512;
+
 impl SolverKind {
     pub fn parse(s: &str) -> Option<Self> {
         match s {
@@ -55,10 +62,12 @@ pub enum Lu {
 impl Lu {
     /// Whether `kind` asks for the structured solver on `n` unknowns (it is used where the
     /// model describes its coupling).
-    pub fn wants_structured(kind: SolverKind, n: usize) -> bool {
+    /// `auto_from`: `"auto"`'s threshold ([`AUTO_STRUCTURED_UNKNOWNS`] or
+    /// [`AUTO_STRUCTURED_UNKNOWNS_BY_COST`]).
+    pub fn wants_structured(kind: SolverKind, n: usize, auto_from: usize) -> bool {
         match kind {
             SolverKind::Structured => true,
-            SolverKind::Auto => n >= AUTO_STRUCTURED_UNKNOWNS,
+            SolverKind::Auto => n >= auto_from,
             SolverKind::Sparse => false,
         }
     }
