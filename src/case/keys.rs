@@ -292,7 +292,7 @@ const INTEGRATOR: &[Key] = &[
     req("t_end_s", Kind::Float).unit("s").range(Positive).means("end time"),
     req("tolerance", Kind::Float).range(AtLeast(MIN_TOLERANCE)).means("Newton converged when |g| / n <= tolerance (mixed SI units)"),
     req("max_iterations", Kind::UInt).range(AtLeast(1.0)).means("Newton iterations allowed per step before it is halved"),
-    opt("linear_solver", Kind::Str).range(Range::OneOf(&["auto", "structured", "sparse"])).default("\"auto\"").means("LU of the Newton matrix: one general sparse LU, or per-tether blocks and a hub Schur complement; auto: sparse below 2048 Newton unknowns (every paper case), structured from there"),
+    opt("linear_solver", Kind::Str).range(Range::OneOf(&["auto", "structured", "sparse"])).default("\"auto\"").means("LU of the Newton matrix: one general sparse LU, or per-tether blocks and a hub Schur complement; auto: structured from 512 Newton unknowns (from 2048 with refresh = contraction, which keeps every paper case on the sparse LU), sparse below"),
     opt("step", Kind::Str).range(Range::OneOf(&["fixed", "adaptive"])).default("\"fixed\"").means("fixed: constant dt_s (the paper's method); adaptive: step doubling error control from dt_s"),
     opt("rtol", Kind::Float).range(Positive).default("1e-6").means("adaptive: relative tolerance of the local error (of each kind of state's largest magnitude)"),
     opt("atol", Kind::Float).range(Positive).default("1e-8").means("adaptive: absolute tolerance of the local error (SI units of each state)"),

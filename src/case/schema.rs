@@ -179,7 +179,8 @@ pub struct Integrator {
     pub tolerance: f64,
     /// Newton iterations allowed per step before the run fails.
     pub max_iterations: usize,
-    /// LU of the Newton matrix: `"auto"` (the default: sparse below 2,048 Newton unknowns,
+    /// LU of the Newton matrix: `"auto"` (the default: sparse below 512 Newton unknowns, or
+    /// 2,048 with `refresh = "contraction"`,
     /// structured from there), `"structured"` (per-tether blocks and a Schur complement on
     /// the hub) or `"sparse"` (one general sparse LU).
     #[serde(default, skip_serializing_if = "Option::is_none")]

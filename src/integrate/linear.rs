@@ -18,7 +18,8 @@ use super::structured::StructuredLu;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SolverKind {
     /// [`SolverKind::Sparse`] for Newton systems of fewer than [`AUTO_STRUCTURED_UNKNOWNS`]
-    /// unknowns, [`SolverKind::Structured`] from there up. Every case of the paper (4 tethers
+    /// unknowns (with the cost rule of refreshing, [`AUTO_STRUCTURED_UNKNOWNS_BY_COST`]),
+    /// [`SolverKind::Structured`] from there up. Every case of the paper (4 tethers
     /// of at most 16 elements: <= 1,300 unknowns) stays on the general sparse LU, whose
     /// rounding docs/paper-report.md was produced with (the structured solve's different
     /// rounding moves case G's mean Newton iterations from 1.575 to 1.585); the larger
