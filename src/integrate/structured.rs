@@ -260,52 +260,7 @@ pub struct StructuredLu {
     parallel: bool,
     factored: bool,
     pub factorizations: u64,
-    replay: Box<Replay>,
 }
-
-/// The places of one assembly's entries, in the order they came, so that the next assembly
-/// of the same sequence adds each value without searching for its place. A Jacobian of a
-/// fixed mesh comes in a fixed order; where a refresh is frequent (the slack/taut switches of
-/// an unstretched mesh), finding places had cost more than the factorisation. Each entry's
-/// `(row, column)` is checked against the recorded one: a different sequence falls back to
-/// the search and is recorded anew at the next assembly. The values are added in the same
-/// order to the same places, so the matrix is the same to the bit.
-#[derive(Default)]
-struct Replay {
-    /// `(row, column)` and the resolved slot ([`Slot`]) of each entry.
-    rc: Vec<[u32; 2]>,
-    slot: Vec<Slot>,
-    /// Entries of the current assembly so far.
-    pos: usize,
-    /// `slot` holds a whole assembly that the current one follows so far.
-    replaying: bool,
-    /// The current assembly is being recorded (it follows no whole recording).
-    recording: bool,
-    /// A recording outgrew [`REPLAY_MAX_ENTRIES`]: this matrix is not recorded again.
-    too_large: bool,
-}
-
-/// Recorded entries are at most this many (16 bytes each): a mesh larger than that refreshes
-/// rarely next to its steps, and memory stays what the factors need.
-const REPLAY_MAX_ENTRIES: usize = 1 << 22;
-
-/// Where an entry's value is added: the array (`kind`, as [`Place`]'s variants), its chain
-/// and the offset in that array.
-#[derive(Clone, Copy)]
-struct Slot {
-    kind: u8,
-    chain: u32,
-    off: u32,
-}
-
-const SLOT_BORDER: u8 = 0;
-const SLOT_BLOCK: u8 = 1;
-const SLOT_FOLD: u8 = 2;
-const SLOT_DIAG: u8 = 3;
-const SLOT_ELIM: u8 = 4;
-const SLOT_COL: u8 = 5;
-const SLOT_ROW: u8 = 6;
-const SLOT_ROW_ELIM: u8 = 7;
 
 /// `len` zeros written into fresh memory. (`vec![0.0; len]` takes pages the kernel has
 /// not yet given: the first `+=` on one reads it, which maps the shared zero page, and its
@@ -1045,7 +1000,6 @@ impl StructuredLu {
                 parallel: false,
                 factored: false,
                 factorizations: 0,
-                replay: Box::default(),
             },
             elim_entries,
         })
@@ -1081,13 +1035,6 @@ impl StructuredLu {
     /// Start a new matrix: every value zero (the factors are gone).
     pub fn clear_values(&mut self) {
         self.factored = false;
-        // A new assembly: replay from its first entry; an unfinished recording starts over.
-        let rp = &mut self.replay;
-        rp.pos = 0;
-        if rp.recording {
-            rp.rc.clear();
-            rp.slot.clear();
-        }
         self.s0.fill(0.0);
         for ch in &mut self.chains {
             for v in [
@@ -1111,14 +1058,8 @@ impl StructuredLu {
         if !v.is_finite() {
             return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
         }
-        if let Some(slot) = self.replayed(r, c) {
-            self.put_slot(slot, v);
-            return Ok(());
-        }
         let place = locate(&self.owner, &self.chains, self.nb, r, c)?;
-        let slot = self.put(place, r, c, v)?;
-        self.record(r, c, slot);
-        Ok(())
+        self.put(place, r, c, v)
     }
 
     /// [`Self::add`] of `v0` to `(r, c0)`, then of `v1` to `(r, c1)`, the second placed from
@@ -1135,129 +1076,55 @@ impl StructuredLu {
                 return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
             }
         }
-        if self.replay.replaying {
-            return self.add(r, c0, v0).and_then(|()| self.add(r, c1, v1));
-        }
         let (p0, p1) = locate_pair(&self.owner, &self.chains, self.nb, r, c0, c1)?;
-        let s0 = self.put(p0, r, c0, v0)?;
-        self.record(r, c0, s0);
-        let s1 = self.put(p1, r, c1, v1)?;
-        self.record(r, c1, s1);
-        Ok(())
+        self.put(p0, r, c0, v0)?;
+        self.put(p1, r, c1, v1)
     }
 
-    /// The recorded slot of this assembly's next entry, if the entry is the recorded one.
+    /// Add `v` at `place`, the place of entry `(r, c)`.
     #[inline(always)]
-    fn replayed(&mut self, r: usize, c: usize) -> Option<Slot> {
-        let rp = &mut self.replay;
-        if !rp.replaying {
-            return None;
-        }
-        let at = rp.pos;
-        if rp.rc.get(at) == Some(&[r as u32, c as u32]) {
-            rp.pos += 1;
-            return Some(rp.slot[at]);
-        }
-        // Another sequence: search from here on, record the next assembly anew.
-        rp.replaying = false;
-        rp.rc.clear();
-        rp.slot.clear();
-        None
-    }
-
-    #[inline(always)]
-    fn record(&mut self, r: usize, c: usize, slot: Slot) {
-        let rp = &mut self.replay;
-        if rp.recording {
-            if rp.rc.len() < REPLAY_MAX_ENTRIES {
-                rp.rc.push([r as u32, c as u32]);
-                rp.slot.push(slot);
-            } else {
-                rp.recording = false;
-                rp.too_large = true;
-                rp.rc = Vec::new();
-                rp.slot = Vec::new();
-            }
-        }
-    }
-
-    /// An assembly ends ([`Self::factor_values`]): a complete recording or replay is replayed
-    /// by the next one.
-    fn end_assembly(&mut self) {
-        let rp = &mut self.replay;
-        let whole = (rp.recording && !rp.rc.is_empty()) || (rp.replaying && rp.pos == rp.rc.len());
-        rp.replaying = whole;
-        rp.recording = !whole && !rp.too_large;
-        rp.pos = 0;
-        if !whole {
-            rp.rc.clear();
-            rp.slot.clear();
-        }
-    }
-
-    #[inline(always)]
-    fn put_slot(&mut self, s: Slot, v: f64) {
-        let (ci, off) = (s.chain as usize, s.off as usize);
-        match s.kind {
-            SLOT_BORDER => self.s0[off] += v,
-            SLOT_BLOCK => self.chains[ci].a[off] += v,
-            SLOT_FOLD => self.chains[ci].f[off] += v,
-            SLOT_DIAG => self.chains[ci].e_diag[off] += v,
-            SLOT_ELIM => self.chains[ci].c_val[off] += v,
-            SLOT_COL => self.chains[ci].col_val[off] += v,
-            SLOT_ROW => self.chains[ci].row_val[off] += v,
-            _ => self.chains[ci].rowe_val[off] += v,
-        }
-    }
-
-    /// Add `v` at `place`, the place of entry `(r, c)`; the slot it went to.
-    #[inline(always)]
-    fn put(&mut self, place: Place, r: usize, c: usize, v: f64) -> Result<Slot, LinearError> {
+    fn put(&mut self, place: Place, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
         let missing =
             || LinearError::Symbolic(format!("entry ({r}, {c}) is not in the analysed pattern"));
-        let slot = |kind: u8, chain: usize, off: usize| Slot {
-            kind,
-            chain: chain as u32,
-            off: off as u32,
-        };
-        let s = match place {
-            Place::Border(off) => slot(SLOT_BORDER, 0, off),
-            Place::Block(ci, off) => slot(SLOT_BLOCK, ci, off),
+        match place {
+            Place::Border(off) => self.s0[off] += v,
+            Place::Block(ci, off) => self.chains[ci].a[off] += v,
             Place::Fold(ci, b, off) => {
-                let at = self.chains[ci].f_off[b];
-                if at == NONE {
+                let ch = &mut self.chains[ci];
+                if ch.f_off[b] == NONE {
                     return Err(missing());
                 }
-                slot(SLOT_FOLD, ci, at + off)
+                ch.f[ch.f_off[b] + off] += v;
             }
-            Place::Diag(ci, e) => slot(SLOT_DIAG, ci, e),
+            Place::Diag(ci, e) => self.chains[ci].e_diag[e] += v,
             Place::Elim(ci, (e, kc)) => {
-                let ch = &self.chains[ci];
+                let ch = &mut self.chains[ci];
                 let (a, b) = (ch.c_start[e as usize], ch.c_start[e as usize + 1]);
                 let k = ch.c_col[a..b].binary_search(&kc).map_err(|_| missing())?;
-                slot(SLOT_ELIM, ci, a + k)
+                ch.c_val[a + k] += v;
             }
             Place::Col(ci, key) => {
-                let i = *self.chains[ci].col_map.get(&key).ok_or_else(missing)?;
-                slot(SLOT_COL, ci, i as usize)
+                let ch = &mut self.chains[ci];
+                let i = *ch.col_map.get(&key).ok_or_else(missing)?;
+                ch.col_val[i as usize] += v;
             }
             Place::Row(ci, key) => {
-                let i = *self.chains[ci].row_map.get(&key).ok_or_else(missing)?;
-                slot(SLOT_ROW, ci, i as usize)
+                let ch = &mut self.chains[ci];
+                let i = *ch.row_map.get(&key).ok_or_else(missing)?;
+                ch.row_val[i as usize] += v;
             }
             Place::RowElim(ci, key) => {
-                let i = *self.chains[ci].rowe_map.get(&key).ok_or_else(missing)?;
-                slot(SLOT_ROW_ELIM, ci, i as usize)
+                let ch = &mut self.chains[ci];
+                let i = *ch.rowe_map.get(&key).ok_or_else(missing)?;
+                ch.rowe_val[i as usize] += v;
             }
-        };
-        self.put_slot(s, v);
-        Ok(s)
+        }
+        Ok(())
     }
 
     /// Numeric factorisation of the values added since [`Self::clear_values`].
     pub fn factor_values(&mut self) -> Result<(), LinearError> {
         self.factored = false;
-        self.end_assembly();
         let nb = self.nb;
         let results: Vec<Result<(), String>> = if self.parallel {
             self.chains.par_iter_mut().map(|ch| ch.factor(nb)).collect()
