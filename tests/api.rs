@@ -129,7 +129,7 @@ fn a_run_refreshing_by_cost_stopped_and_resumed_is_the_whole_run() {
     // Cut at the first step from 2.5 s on that leaves a rent of a third of the price.
     let mut probe = esail::sim::Simulation::new(&c);
     let mut cut = 0;
-    while cut < 5000 || probe.integrator.state().refresh_rent < 10.0 {
+    while cut < 5000 || probe.integrator.state().refresh_rent < Some(10.0) {
         probe.step().unwrap();
         cut += 1;
     }
@@ -153,6 +153,8 @@ fn a_run_refreshing_by_cost_stopped_and_resumed_is_the_whole_run() {
     assert!(rent > 0.0, "a test of the rent needs some at the cut");
 
     let (mut sink, mut sim) = RunDir::resume(&part, true).unwrap();
+    // The rent decides a refresh only when it is near the price, so check it directly too.
+    assert_eq!(sim.integrator.state().refresh_rent, Some(rent));
     let end = api::execute(&mut sim, &mut sink, &mut || false).unwrap();
     assert_eq!(end.status, "completed");
     let a = std::fs::read(whole.join("timeseries.csv")).unwrap();

@@ -296,3 +296,40 @@ fn resume_of_a_file_or_a_corrupt_checkpoint_says_so() {
     assert!(stderr(&o).contains("checkpoint corrupt"), "{}", stderr(&o));
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// A run directory written before Newton's cost rule existed (no rent in its checkpoint, no
+/// `integrator.refresh` in its cases) refreshed by contraction, and resumes doing so.
+#[test]
+fn a_run_from_before_the_refresh_rules_resumes_refreshing_by_contraction() {
+    let root = temp("legacy");
+    let o = run_a(0.02, &["--out", "o"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Make it as the older esail wrote it.
+    let cp_path = root.join("o/checkpoint");
+    let mut cp: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&cp_path).unwrap()).unwrap();
+    let integrator = cp["sim"]["integrator"].as_object_mut().unwrap();
+    assert!(integrator.remove("refresh_rent").is_some());
+    integrator.remove("spare_refresh_rent");
+    let case = cp["case"]["integrator"].as_object_mut().unwrap();
+    assert_eq!(case.remove("refresh"), Some("contraction".into()));
+    std::fs::write(&cp_path, serde_json::to_vec(&cp).unwrap()).unwrap();
+    let toml_path = root.join("o/case.toml");
+    let toml = std::fs::read_to_string(&toml_path).unwrap();
+    let old: String = toml
+        .lines()
+        .filter(|l| !l.starts_with("refresh = "))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_ne!(old, toml);
+    std::fs::write(&toml_path, old).unwrap();
+
+    let o = esail(
+        &["resume", "o", "-q", "--set", "integrator.t_end_s=0.04"],
+        &root,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let toml = std::fs::read_to_string(&toml_path).unwrap();
+    assert!(toml.contains("refresh = \"contraction\""), "{toml}");
+    let _ = std::fs::remove_dir_all(&root);
+}

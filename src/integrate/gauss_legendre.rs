@@ -86,9 +86,13 @@ pub struct IntegratorState {
     /// The spare factors' linearisation point (adaptive mode).
     #[serde(default)]
     pub spare_jac_point: Option<JacPoint>,
-    /// Newton's rent on the current factors (the cost rule's).
+    /// Newton's rent on the current factors (the cost rule's); absent from checkpoints
+    /// written before the rule existed, whose runs refreshed by contraction.
     #[serde(default)]
-    pub refresh_rent: f64,
+    pub refresh_rent: Option<f64>,
+    /// ... and on the spare set's.
+    #[serde(default)]
+    pub spare_refresh_rent: f64,
 }
 
 impl<D: Dae> StageSystem<'_, D> {
@@ -433,6 +437,8 @@ struct Factors {
     lu: Option<Lu>,
     structure: u64,
     jac_point: Option<JacPoint>,
+    /// The cost rule's rent on these factors (the current set's is Newton's).
+    rent: f64,
 }
 
 #[derive(Debug, Clone)]
@@ -442,10 +448,12 @@ pub struct StepReport {
 
 impl GaussLegendre {
     pub fn new(settings: Settings) -> Self {
-        Self {
+        let mut gl = Self {
             settings,
             ..Default::default()
-        }
+        };
+        gl.ws.auto_from = auto_from(&gl.settings);
+        gl
     }
 
     /// Keep two sets of factors, each reused only for the step size it was made for (the
@@ -482,6 +490,7 @@ impl GaussLegendre {
             std::mem::swap(&mut self.ws.lu, &mut spare.lu);
             std::mem::swap(&mut self.ws.structure, &mut spare.structure);
             std::mem::swap(&mut self.ws.jac_point, &mut spare.jac_point);
+            std::mem::swap(&mut self.newton.rent, &mut spare.rent);
         }
     }
 
@@ -544,7 +553,8 @@ impl GaussLegendre {
                     .then(|| f.jac_point.clone())
                     .flatten()
             }),
-            refresh_rent: self.newton.rent,
+            refresh_rent: Some(self.newton.rent),
+            spare_refresh_rent: self.spare.as_ref().map_or(0.0, |f| f.rent),
         }
     }
 
@@ -553,7 +563,6 @@ impl GaussLegendre {
         self.set_history(dae, st.last.unwrap_or_default());
         self.last_dt = st.last_dt;
         self.last_residual = st.last_residual;
-        self.newton.rent = st.refresh_rent;
         if let (Some(jp), Some(_)) = (st.spare_jac_point, self.spare.as_ref()) {
             // Built in the workspace, then moved to the spare set.
             self.rebuild(dae, &jp)?;
@@ -561,6 +570,10 @@ impl GaussLegendre {
         }
         if let Some(jp) = st.jac_point {
             self.rebuild(dae, &jp)?;
+        }
+        self.newton.rent = st.refresh_rent.unwrap_or(0.0);
+        if let Some(f) = self.spare.as_mut() {
+            f.rent = st.spare_refresh_rent;
         }
         // The rebuild is bookkeeping, not work of the run: keep the saved count.
         let current =

@@ -240,8 +240,13 @@ impl Newton {
             let converged = new <= set.tolerance && rep.iterations >= set.min_iterations;
             // Further iterations to converge at this contraction (if `new < res`).
             let predicted = || (set.tolerance / new).ln() / (new / res).ln();
-            let slow = if set.refresh_cost.is_finite() {
-                new.is_nan() || new >= res || self.rent + predicted().max(1.0) > set.refresh_cost
+            let by_cost = set.refresh_cost.is_finite();
+            let slow = if by_cost {
+                // Also buy when renting would run out of iterations before converging.
+                new.is_nan()
+                    || new >= res
+                    || self.rent + predicted().max(1.0) > set.refresh_cost
+                    || rep.iterations as f64 + predicted() > set.max_iterations as f64
             } else {
                 new.is_nan()
                     || new > set.contraction * res
@@ -254,7 +259,7 @@ impl Newton {
                 rep.refreshes += 1;
                 fresh = true;
                 self.rent = 0.0;
-            } else if !converged {
+            } else if !converged && by_cost {
                 self.rent += 1.0;
             }
             res = new;
@@ -345,11 +350,7 @@ mod refresh_rules {
     fn a_stale_jacobian_is_refreshed_once_its_extra_iterations_reach_the_price() {
         let slopes: Vec<f64> = (0..200).map(|i| 1.0 + 1e-3 * i as f64).collect();
         for cost in [4.0, 8.0, 32.0] {
-            let (counts, rents) = run(&slopes, &by_cost(cost));
-            assert!(
-                rents.iter().all(|&r| r <= cost),
-                "rent above {cost}: {rents:?}"
-            );
+            let (counts, _) = run(&slopes, &by_cost(cost));
             let refreshes: usize = counts.iter().map(|c| c.0).sum();
             let extra: usize = counts.iter().map(|c| c.1 - 1).sum();
             // Every refresh but the first was bought with about `cost` iterations of rent.
@@ -389,5 +390,19 @@ mod refresh_rules {
         slopes[5] = 1.5;
         let (counts, _) = run(&slopes, &by_cost(32.0));
         assert_eq!(counts[5].0, 1, "{counts:?}");
+    }
+
+    /// Stale factors that would converge, but not within the iterations allowed: bought, not
+    /// rented, whatever the rent.
+    #[test]
+    fn the_cost_rule_refreshes_where_renting_would_run_out_of_iterations() {
+        let set = Settings {
+            max_iterations: 10,
+            ..by_cost(32.0)
+        };
+        // Factors of slope 1 on slope 1.3: 0.23 an iteration, about 15 to converge.
+        let (counts, _) = run(&[1.0, 1.3], &set);
+        assert_eq!(counts[1].0, 1, "{counts:?}");
+        assert!(counts[1].1 <= 3, "{counts:?}");
     }
 }

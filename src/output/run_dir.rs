@@ -396,18 +396,29 @@ impl RunDir {
                 path.display()
             ))
         };
-        let cp: Checkpoint = serde_json::from_slice(&bytes).map_err(|e| corrupt(e.to_string()))?;
+        let mut cp: Checkpoint =
+            serde_json::from_slice(&bytes).map_err(|e| corrupt(e.to_string()))?;
         if cp.format != FORMAT {
             return Err(corrupt(format!("format {} is not {FORMAT}", cp.format)));
         }
+        // Written before Newton's cost rule existed: the run refreshed by contraction, and
+        // goes on doing so (its case files do not name the rule).
+        let legacy = cp.sim.integrator.refresh_rent.is_none();
+        let pin = |c: &mut Case| {
+            if legacy && c.integrator.refresh.is_none() {
+                c.integrator.refresh = Some("contraction".into());
+            }
+        };
+        pin(&mut cp.case);
         // What is asked for: the directory's case.toml (if the user kept or edited it), then
         // the --set overrides.
         let toml_path = dir.join("case.toml");
-        let asked = if toml_path.is_file() {
+        let mut asked = if toml_path.is_file() {
             case::load(&toml_path).map_err(|e| RunDirError::Input(e.to_string()))?
         } else {
             cp.case.clone()
         };
+        pin(&mut asked);
         let asked = case::apply_sets(asked, sets).map_err(|e| RunDirError::Input(e.to_string()))?;
         let fixed: Vec<String> = case::differences(&cp.case, &asked)
             .into_iter()
