@@ -25,6 +25,8 @@ struct StageSystem<'a, D: Dae> {
     /// Reuse factors only if they were made for this `dt` (adaptive steps; see
     /// [`GaussLegendre::set_factor_cache`]).
     match_dt: bool,
+    /// `"auto"`'s threshold for the structured solver ([`auto_from`]).
+    auto_from: usize,
 }
 
 /// Everything a step allocates, kept between steps.
@@ -45,8 +47,6 @@ pub struct Workspace {
     /// Where the current factors were linearised: `(t, dt, z0, x)`. With it a restored run
     /// rebuilds exactly the factors it had, and so continues bit for bit.
     jac_point: Option<JacPoint>,
-    /// `"auto"`'s threshold for the structured solver ([`auto_from`]).
-    auto_from: usize,
 }
 
 /// `"auto"`'s threshold for the structured solver under these Newton settings.
@@ -328,7 +328,7 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
         if self.ws.lu.is_none() || self.ws.structure != structure {
             self.ws.retired += self.ws.lu.take().map_or(0, |l| l.factorizations());
             self.ws.structure = structure;
-            self.ws.blocks = if Lu::wants_structured(self.ws.kind, self.dim(), self.ws.auto_from) {
+            self.ws.blocks = if Lu::wants_structured(self.ws.kind, self.dim(), self.auto_from) {
                 self.dae
                     .coupling()
                     .map(|c| stage_blocks(&c, self.nz(), self.nl()))
@@ -448,12 +448,10 @@ pub struct StepReport {
 
 impl GaussLegendre {
     pub fn new(settings: Settings) -> Self {
-        let mut gl = Self {
+        Self {
             settings,
             ..Default::default()
-        };
-        gl.ws.auto_from = auto_from(&gl.settings);
-        gl
+        }
     }
 
     /// Keep two sets of factors, each reused only for the step size it was made for (the
@@ -583,7 +581,6 @@ impl GaussLegendre {
     }
 
     fn rebuild<D: Dae>(&mut self, dae: &D, jp: &JacPoint) -> Result<(), LinearError> {
-        self.ws.auto_from = auto_from(&self.settings);
         let mut sys = StageSystem {
             dae,
             t: jp.t,
@@ -591,6 +588,7 @@ impl GaussLegendre {
             z0: &jp.z0,
             ws: &mut self.ws,
             match_dt: false,
+            auto_from: auto_from(&self.settings),
         };
         sys.refresh(&jp.x)
     }
@@ -700,7 +698,6 @@ impl GaussLegendre {
             self.trial.fill(0.0);
         }
         self.select_factors(dt);
-        self.ws.auto_from = auto_from(&self.settings);
         let mut sys = StageSystem {
             dae,
             t,
@@ -708,6 +705,7 @@ impl GaussLegendre {
             z0: &*z,
             ws: &mut self.ws,
             match_dt: self.spare.is_some(),
+            auto_from: auto_from(&self.settings),
         };
         let rep = self
             .newton
@@ -781,6 +779,7 @@ mod tests {
             z0: &z0,
             ws: &mut ws,
             match_dt: false,
+            auto_from: super::super::linear::AUTO_STRUCTURED_UNKNOWNS,
         };
         sys.refresh(&x).unwrap();
         let nj = sys.ws.newton_jac.clone();
@@ -829,6 +828,7 @@ mod tests {
                 z0: &z0,
                 ws: &mut ws,
                 match_dt: false,
+                auto_from: super::super::linear::AUTO_STRUCTURED_UNKNOWNS,
             };
             sys.refresh(&x).unwrap();
             assert_eq!(

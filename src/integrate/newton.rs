@@ -243,10 +243,11 @@ impl Newton {
             let by_cost = set.refresh_cost.is_finite();
             let slow = if by_cost {
                 // Also buy when renting would run out of iterations before converging.
-                new.is_nan()
-                    || new >= res
-                    || self.rent + predicted().max(1.0) > set.refresh_cost
-                    || rep.iterations as f64 + predicted() > set.max_iterations as f64
+                new.is_nan() || new >= res || {
+                    let more = predicted();
+                    self.rent + more.max(1.0) > set.refresh_cost
+                        || rep.iterations as f64 + more > set.max_iterations as f64
+                }
             } else {
                 new.is_nan()
                     || new > set.contraction * res
@@ -320,16 +321,14 @@ mod refresh_rules {
         }
     }
 
-    /// Solves at the given slopes from `x = 0`: (refreshes, iterations) of each, and the
-    /// rent after each.
-    fn run(slopes: &[f64], set: &Settings) -> (Vec<(usize, usize)>, Vec<f64>) {
+    /// Solves at the given slopes from `x = 0`: (refreshes, iterations) of each.
+    fn run(slopes: &[f64], set: &Settings) -> Vec<(usize, usize)> {
         let mut sys = Line {
             slope: 1.0,
             factor: None,
         };
         let mut newton = Newton::default();
         let mut counts = Vec::new();
-        let mut rents = Vec::new();
         for &s in slopes {
             sys.slope = s;
             let mut x = [0.0];
@@ -339,9 +338,8 @@ mod refresh_rules {
                 "{x:?} at slope {s}"
             );
             counts.push((rep.refreshes, rep.iterations));
-            rents.push(newton.rent);
         }
-        (counts, rents)
+        counts
     }
 
     /// A Jacobian that drifts for good (each solve's slope 1e-3 further from the factors'):
@@ -350,7 +348,7 @@ mod refresh_rules {
     fn a_stale_jacobian_is_refreshed_once_its_extra_iterations_reach_the_price() {
         let slopes: Vec<f64> = (0..200).map(|i| 1.0 + 1e-3 * i as f64).collect();
         for cost in [4.0, 8.0, 32.0] {
-            let (counts, _) = run(&slopes, &by_cost(cost));
+            let counts = run(&slopes, &by_cost(cost));
             let refreshes: usize = counts.iter().map(|c| c.0).sum();
             let extra: usize = counts.iter().map(|c| c.1 - 1).sum();
             // Every refresh but the first was bought with about `cost` iterations of rent.
@@ -363,7 +361,6 @@ mod refresh_rules {
         // A higher price buys less often.
         let total = |cost| {
             run(&slopes, &by_cost(cost))
-                .0
                 .iter()
                 .map(|c| c.0)
                 .sum::<usize>()
@@ -379,16 +376,16 @@ mod refresh_rules {
         let mut slopes = vec![1.0; 5];
         slopes.push(1.05);
         slopes.extend([1.0; 5]);
-        let (counts, _) = run(&slopes, &by_cost(32.0));
+        let counts = run(&slopes, &by_cost(32.0));
         assert_eq!(counts.iter().map(|c| c.0).sum::<usize>(), 1, "{counts:?}");
         assert!(counts[5].1 > 2, "the disturbed solve iterates: {counts:?}");
         assert!(counts[6..].iter().all(|c| c.1 == 1), "{counts:?}");
 
-        let (counts, _) = run(&slopes, &Settings::default());
+        let counts = run(&slopes, &Settings::default());
         assert_eq!(counts.iter().map(|c| c.0).sum::<usize>(), 3, "{counts:?}");
         // Too slow to ride through at the price: refreshed at once.
         slopes[5] = 1.5;
-        let (counts, _) = run(&slopes, &by_cost(32.0));
+        let counts = run(&slopes, &by_cost(32.0));
         assert_eq!(counts[5].0, 1, "{counts:?}");
     }
 
@@ -401,7 +398,7 @@ mod refresh_rules {
             ..by_cost(32.0)
         };
         // Factors of slope 1 on slope 1.3: 0.23 an iteration, about 15 to converge.
-        let (counts, _) = run(&[1.0, 1.3], &set);
+        let counts = run(&[1.0, 1.3], &set);
         assert_eq!(counts[1].0, 1, "{counts:?}");
         assert!(counts[1].1 <= 3, "{counts:?}");
     }

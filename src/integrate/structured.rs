@@ -714,6 +714,16 @@ impl Chain {
     }
 }
 
+/// An entry's value must be finite: a NaN or infinity would spread through the factors.
+#[inline(always)]
+fn finite(r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")))
+    }
+}
+
 /// A [`StructuredLu`] being analysed on the first matrix of its pattern: the entries are
 /// added one by one ([`Analysis::add`]), which lays out the storage as they come, then
 /// [`Analysis::finish`] completes the sparse lists. The pattern is that of the entries
@@ -743,9 +753,7 @@ impl Analysis {
     /// Add `v` to entry `(r, c)` of the matrix (repeats add), placing the entry in the
     /// structure on its first occurrence.
     pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        if !v.is_finite() {
-            return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
-        }
+        finite(r, c, v)?;
         let place = locate(&self.lu.owner, &self.lu.chains, self.lu.nb, r, c)?;
         self.put(place, v);
         Ok(())
@@ -760,11 +768,8 @@ impl Analysis {
         (c0, v0): (usize, f64),
         (c1, v1): (usize, f64),
     ) -> Result<(), LinearError> {
-        for (c, v) in [(c0, v0), (c1, v1)] {
-            if !v.is_finite() {
-                return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
-            }
-        }
+        finite(r, c0, v0)?;
+        finite(r, c1, v1)?;
         let lu = &self.lu;
         let (p0, p1) = locate_pair(&lu.owner, &lu.chains, lu.nb, r, c0, c1)?;
         self.put(p0, v0);
@@ -1055,9 +1060,7 @@ impl StructuredLu {
     /// must be in the analysed pattern.
     #[inline]
     pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        if !v.is_finite() {
-            return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
-        }
+        finite(r, c, v)?;
         let place = locate(&self.owner, &self.chains, self.nb, r, c)?;
         self.put(place, r, c, v)
     }
@@ -1071,11 +1074,8 @@ impl StructuredLu {
         (c0, v0): (usize, f64),
         (c1, v1): (usize, f64),
     ) -> Result<(), LinearError> {
-        for (c, v) in [(c0, v0), (c1, v1)] {
-            if !v.is_finite() {
-                return Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")));
-            }
-        }
+        finite(r, c0, v0)?;
+        finite(r, c1, v1)?;
         let (p0, p1) = locate_pair(&self.owner, &self.chains, self.nb, r, c0, c1)?;
         self.put(p0, r, c0, v0)?;
         self.put(p1, r, c1, v1)
