@@ -632,7 +632,8 @@ impl Dae for Model {
         let one = |j: usize, (rs, rl): (&mut [f64], &mut [f64])| {
             self.tether_residual(j, t, (&o_r, &tb2g), z, k, lam, rs, rl)
         };
-        if nz >= PARALLEL_STATES {
+        // On one thread the pool's hand-off is pure overhead.
+        if nz >= PARALLEL_STATES && rayon::current_num_threads() > 1 {
             let parts: Vec<_> = (0..self.tethers.len()).map(&mut next).collect();
             let reactions: Vec<_> = parts
                 .into_par_iter()

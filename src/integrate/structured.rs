@@ -1122,11 +1122,18 @@ impl StructuredLu {
         Ok(())
     }
 
+    /// Whether to hand the chains to rayon: a large matrix, and more than one thread to hand
+    /// them to (on one, each hand-off only wakes the pool's thread while this one waits:
+    /// measured 5-10 % of a `--threads 1` run).
+    fn in_parallel(&self) -> bool {
+        self.parallel && rayon::current_num_threads() > 1
+    }
+
     /// Numeric factorisation of the values added since [`Self::clear_values`].
     pub fn factor_values(&mut self) -> Result<(), LinearError> {
         self.factored = false;
         let nb = self.nb;
-        let results: Vec<Result<(), String>> = if self.parallel {
+        let results: Vec<Result<(), String>> = if self.in_parallel() {
             self.chains.par_iter_mut().map(|ch| ch.factor(nb)).collect()
         } else {
             self.chains.iter_mut().map(|ch| ch.factor(nb)).collect()
@@ -1156,7 +1163,7 @@ impl StructuredLu {
         let nb = self.nb;
         {
             let r: &[f64] = rhs;
-            if self.parallel {
+            if self.in_parallel() {
                 self.chains.par_iter_mut().for_each(|ch| ch.forward(r, nb));
             } else {
                 self.chains.iter_mut().for_each(|ch| ch.forward(r, nb));
@@ -1172,7 +1179,7 @@ impl StructuredLu {
         }
         lu_solve(&self.s, nb, &self.s_piv, &mut self.xb);
         let xb: &[f64] = &self.xb;
-        if self.parallel {
+        if self.in_parallel() {
             self.chains.par_iter_mut().for_each(|ch| ch.backward(xb));
         } else {
             self.chains.iter_mut().for_each(|ch| ch.backward(xb));
