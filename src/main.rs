@@ -306,6 +306,16 @@ fn report(s: &Summary, dir: &Path) {
         s.wall_s,
         dir.display()
     );
+    if s.unresolved_slack_steps > 0 {
+        eprintln!(
+            "note: {} steps at dt / 2^{} still carried an undamped element across the slack/taut \
+             kink faster than its axial vibration; they were accepted, not resolved in time \
+             (`unresolved_slack_steps` in summary.json). An undamped fine mesh chatters: set \
+             `tether.axial_damping` (e.g. -0.8, 0.8 of critical) or a smaller `integrator.dt_s`.",
+            s.unresolved_slack_steps,
+            esail::sim::MAX_HALVINGS
+        );
+    }
 }
 
 fn execute(sim: &mut Simulation, out: &mut RunDir) -> Result<(), Fail> {

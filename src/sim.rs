@@ -68,8 +68,14 @@ pub struct Outcome {
     pub merges: u64,
     #[serde(default)]
     pub merge_energy: f64,
-    /// Half steps taken where a full step's Newton failed.
+    /// Half steps taken where a full step's Newton failed or a slack/taut change was not
+    /// resolved in time.
     pub substeps: u64,
+    /// Steps at the deepest halving (`dt / 2^MAX_HALVINGS`) that still carried an undamped
+    /// element across the kink of its tension law with `omega h > 1`: accepted, since no
+    /// shorter step is tried, but not resolved in time (a fine undamped mesh chattering).
+    #[serde(default)]
+    pub unresolved_switches: u64,
     /// Adaptive steps rejected and redone (error too large, Newton failure, slack change).
     #[serde(default)]
     pub rejected: u64,
@@ -298,6 +304,7 @@ impl Simulation {
                     merges: 0,
                     merge_energy: 0.0,
                     substeps: 0,
+                    unresolved_switches: 0,
                     rejected: 0,
                     dt_min: 0.0,
                     dt_max: 0.0,
@@ -662,38 +669,69 @@ impl Simulation {
     /// no numerical damping: stepping such an element across the kink of its tension law with
     /// `omega dt > 1` pumps energy into it (seen: fine meshes of slack tethers at the paper's
     /// dt gaining 10^7 times their energy), so those transitions are resolved in time instead.
+    ///
+    /// Where more elements cross than the halvings that would resolve them have steps, the
+    /// halvings in between would each be redone too (4 x 200 unstretched: every level of
+    /// every step): the step goes straight to that level's equal parts. At the deepest level a
+    /// change still unresolved is accepted and counted ([`Outcome::unresolved_switches`]).
     fn advance(&mut self, t: f64, h: f64, depth: u32) -> Result<usize, newton::Failure> {
         let d = depth as usize;
-        let watch = depth < MAX_HALVINGS && self.model.fastest_axial_frequency(&self.z) * h > 1.0;
-        if watch {
+        let watched = self.model.fastest_axial_frequency(&self.z) * h > 1.0;
+        let redo = depth < MAX_HALVINGS;
+        if watched {
             // One buffer per halving level, reused from step to step.
             if self.saved.len() <= d {
                 self.saved.resize_with(d + 1, Default::default);
             }
             self.saved[d].0.clone_from(&self.z);
-            self.integrator.save_history(&mut self.saved[d].1);
+            if redo {
+                self.integrator.save_history(&mut self.saved[d].1);
+            }
         }
         let result = self.integrator.step(&self.model, t, h, &mut self.z);
-        let rejected = match &result {
-            Ok(_) => {
-                watch
-                    && self
-                        .model
-                        .unresolved_slack_change(&self.saved[d].0, &self.z, h)
-            }
-            Err(_) => depth < MAX_HALVINGS,
+        let crossings = match &result {
+            Ok(_) if watched => self
+                .model
+                .unresolved_slack_changes(&self.saved[d].0, &self.z, h),
+            _ => None,
         };
-        if !rejected {
+        // Levels to go down by, if the step is redone.
+        let levels = match (&result, crossings) {
+            (Err(_), _) if redo => Some(1),
+            (Ok(_), Some((count, w))) if redo => {
+                let need = ((w * h).log2().ceil() as u32).clamp(1, MAX_HALVINGS - depth);
+                // Only below a level that was redone itself (one dense burst does not make
+                // the rest of the step dense), and only across three levels or more (fewer
+                // save little, and the matched model's sparse switches, at `omega h` up to 8,
+                // keep their halvings).
+                Some(if depth > 0 && need >= 3 && count >= 1 << need {
+                    need
+                } else {
+                    1
+                })
+            }
+            (Ok(_), Some(_)) => {
+                self.run.outcome.unresolved_switches += 1;
+                None
+            }
+            _ => None,
+        };
+        let Some(levels) = levels else {
             return result.map(|rep| rep.newton.iterations);
-        }
-        if watch {
+        };
+        if watched {
             self.z.clone_from(&self.saved[d].0);
             self.integrator.restore_history(&self.saved[d].1);
         }
-        self.run.outcome.substeps += 2;
-        let a = self.advance(t, 0.5 * h, depth + 1)?;
-        let b = self.advance(t + 0.5 * h, 0.5 * h, depth + 1)?;
-        Ok(a + b)
+        // A power of two: the parts and their start times are exact (halves as before).
+        let parts = 1u32 << levels;
+        let hp = h / f64::from(parts);
+        self.run.outcome.substeps += u64::from(parts);
+        let mut iterations = 0;
+        for i in 0..parts {
+            iterations += self.advance(t + f64::from(i) * hp, hp, depth + levels)?;
+        }
+        Ok(iterations)
     }
 
     /// Split every drum element that has reached `L_max`; returns how many were split. A

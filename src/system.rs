@@ -319,14 +319,26 @@ impl Model {
     /// 100 unstretched at 0.8 of critical: the same energy to 1e-7 with and without the watch,
     /// BENCHMARKS.md).
     pub fn unresolved_slack_change(&self, z0: &[f64], z1: &[f64], h: f64) -> bool {
-        self.tethers.iter().enumerate().any(|(j, t)| {
-            (0..t.elements()).any(|e| {
+        self.unresolved_slack_changes(z0, z1, h).is_some()
+    }
+
+    /// The elements of [`Self::unresolved_slack_change`]: how many, and the highest axial
+    /// frequency among them (rad/s); `None` if none.
+    pub fn unresolved_slack_changes(&self, z0: &[f64], z1: &[f64], h: f64) -> Option<(usize, f64)> {
+        let mut found: Option<(usize, f64)> = None;
+        for (j, t) in self.tethers.iter().enumerate() {
+            for e in 0..t.elements() {
                 let ell = z1[self.node(j, e) + 11] - z1[self.node(j, e) + 3];
-                t.section.damping_ratio(ell) < DAMPED_ENOUGH
-                    && self.axial_frequency(z1, j, e) * h > 1.0
+                let w = self.axial_frequency(z1, j, e);
+                if t.section.damping_ratio(ell) < DAMPED_ENOUGH
+                    && w * h > 1.0
                     && (self.strain(z0, j, e) > 0.0) != (self.strain(z1, j, e) > 0.0)
-            })
-        })
+                {
+                    found = Some(found.map_or((1, w), |(n, m)| (n + 1, m.max(w))));
+                }
+            }
+        }
+        found
     }
 
     /// Take out of `other - z` (states of the same mesh) its components along the tether at

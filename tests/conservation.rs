@@ -300,3 +300,27 @@ fn hub_and_remote_unit_columns_carry_the_momentum_and_integrate_to_the_position(
     // Trapezoid over 1 s of a ~1e-4 m hub motion at dt 2e-3.
     assert!(worst_x <= 1e-9, "position gap {worst_x:e} m");
 }
+
+#[test]
+fn switches_the_halvings_cannot_resolve_are_counted() {
+    // The ringing mesh of `slack_fine_mesh_keeps_its_energy` at 40 times its step: `omega dt`
+    // of about 160, beyond the 2^6 that the deepest halving resolves. Those steps are taken,
+    // not refused, and counted, so that the summary says the run did not resolve them.
+    let run = |dt: f64, steps: usize| {
+        let mut c = closed(case("A"));
+        c.tether.initial_elements = 8;
+        c.tether.prestretch = false;
+        c.tether.remote_unit_mass_kg = 1.0;
+        c.integrator.dt_s = dt;
+        let mut sim = Simulation::new(&c);
+        for _ in 0..steps {
+            sim.step().expect("step converges");
+        }
+        sim.run.outcome
+    };
+    let resolved = run(5e-4, 4_000);
+    assert!(resolved.substeps > 0, "no switch was halved");
+    assert_eq!(resolved.unresolved_switches, 0);
+    let coarse = run(2e-2, 100);
+    assert!(coarse.unresolved_switches > 0, "{coarse:?}");
+}

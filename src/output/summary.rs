@@ -27,6 +27,9 @@ pub struct Summary {
     pub merges: u64,
     pub merge_energy_change_j: f64,
     pub substeps: u64,
+    /// Steps at the deepest halving that still crossed a slack/taut kink unresolved in time.
+    #[serde(default)]
+    pub unresolved_slack_steps: u64,
     /// Adaptive steps rejected and redone.
     pub rejected_steps: u64,
     /// Smallest and largest accepted step (s).
@@ -61,6 +64,7 @@ impl Summary {
             merges: o.merges,
             merge_energy_change_j: o.merge_energy,
             substeps: o.substeps,
+            unresolved_slack_steps: o.unresolved_switches,
             rejected_steps: o.rejected,
             dt_min_s: o.dt_min,
             dt_max_s: o.dt_max,
