@@ -1257,3 +1257,28 @@ fn the_paper_cases_refresh_by_contraction_and_other_fixed_step_cases_by_cost() {
         "{w:?}"
     );
 }
+
+#[test]
+fn a_paper_case_made_fine_and_unstretched_is_told_about_the_cost_rule() {
+    // Case A's 10 m tethers: one element resolves its axial vibration at the paper's dt,
+    // sixteen do not. Only the unstretched, undamped start switches between slack and taut.
+    let mut c = case("A");
+    c.tether.prestretch = false;
+    assert!(esail::case::warnings(&c).is_empty(), "one element a tether");
+    c.tether.initial_elements = 16;
+    let w = esail::case::warnings(&c);
+    assert!(
+        w.len() == 1 && w[0].contains("integrator.refresh = \"cost\""),
+        "{w:?}"
+    );
+    for quiet in [
+        |c: &mut esail::case::Case| c.integrator.refresh = Some("cost".into()),
+        |c: &mut esail::case::Case| c.tether.prestretch = true,
+        |c: &mut esail::case::Case| c.tether.axial_damping = -0.8,
+        |c: &mut esail::case::Case| c.integrator.step = "adaptive".into(),
+    ] {
+        let mut d = c.clone();
+        quiet(&mut d);
+        assert!(esail::case::warnings(&d).is_empty(), "{d:?}");
+    }
+}

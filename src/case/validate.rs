@@ -166,7 +166,32 @@ pub fn warnings(case: &Case) -> Vec<String> {
              the rule it belongs to)"
         ));
     }
+    if let Some(w_dt) = contraction_on_unresolved_slack(case) {
+        out.push(format!(
+            "integrator.refresh = \"contraction\" (the paper cases' rule) refactorises at the \
+             slack/taut switches of these unstretched, undamped elements, whose axial vibration \
+             the step does not resolve (omega dt = {w_dt:.1}); integrator.refresh = \"cost\" \
+             rides through them (4 x 100 such elements, 3 s: over 200 s by contraction, 4.4 s \
+             by cost, BENCHMARKS.md)"
+        ));
+    }
     out
+}
+
+/// `omega dt` of the initial elements' axial vibration (`sqrt(2 E / rho) / ell`, as the slack
+/// watch reckons it) when a fixed-step case refreshes by contraction, starts unstretched and
+/// undamped (below the watch's damping ratio), and the step does not resolve that vibration.
+fn contraction_on_unresolved_slack(case: &Case) -> Option<f64> {
+    let (int, t) = (&case.integrator, &case.tether);
+    // A positive damping is a coefficient in N s, not a ratio: not second-guessed here.
+    let undamped = t.axial_damping == 0.0
+        || (t.axial_damping < 0.0 && -t.axial_damping < crate::system::DAMPED_ENOUGH);
+    if int.adaptive() || int.refresh_by_cost() || t.prestretch || !undamped {
+        return None;
+    }
+    let ell = t.initial_length_m / t.initial_elements.max(1) as f64;
+    let w_dt = (2.0 * t.youngs_modulus_pa / t.density_kgpm3).sqrt() / ell * int.dt_s;
+    (w_dt.is_finite() && w_dt > 1.0).then_some(w_dt)
 }
 
 fn check_name(name: &str) -> Result<(), CaseError> {
