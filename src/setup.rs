@@ -117,6 +117,16 @@ fn solve_tridiagonal(
 }
 
 /// The model and its initial state `Z(0)`.
+/// The tether's cross-section as the elements see it (a solid round wire).
+pub fn section(tc: &crate::case::Tether) -> Section {
+    let area = std::f64::consts::PI * tc.diameter_m * tc.diameter_m / 4.0;
+    Section {
+        mu: tc.density_kgpm3 * area,
+        ea: tc.youngs_modulus_pa * area,
+        damping: tc.axial_damping,
+    }
+}
+
 pub fn build(case: &Case) -> (Model, Vec<f64>) {
     let orbit = Orbit {
         radius_m: case.orbit.radius_au * AU_M,
@@ -136,12 +146,7 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         enabled: case.spin.control && !(case.spin.kp == 0.0 && case.spin.kd == 0.0),
     };
     let tc = &case.tether;
-    let area = std::f64::consts::PI * tc.diameter_m * tc.diameter_m / 4.0;
-    let section = Section {
-        mu: tc.density_kgpm3 * area,
-        ea: tc.youngs_modulus_pa * area,
-        damping: tc.axial_damping,
-    };
+    let section = section(tc);
     let n_el = tc.initial_elements.max(1);
     let ell = vec![tc.initial_length_m / n_el as f64; n_el];
     let p_ref: Vec<f64> = (0..=n_el)

@@ -68,8 +68,8 @@ pub struct Outcome {
     pub merges: u64,
     #[serde(default)]
     pub merge_energy: f64,
-    /// Half steps taken where a full step's Newton failed or a slack/taut change was not
-    /// resolved in time.
+    /// Sub-steps (halves, or the parts of a burst) taken where a step's Newton failed or a
+    /// slack/taut change was not resolved in time.
     pub substeps: u64,
     /// Steps at the deepest halving (`dt / 2^MAX_HALVINGS`) that still carried an undamped
     /// element across the kink of its tension law with `omega h > 1`: accepted, since no
@@ -723,7 +723,7 @@ impl Simulation {
             self.z.clone_from(&self.saved[d].0);
             self.integrator.restore_history(&self.saved[d].1);
         }
-        // A power of two: the parts and their start times are exact (halves as before).
+        // A power of two: the parts' size is exact, and two parts are the halves as before.
         let parts = 1u32 << levels;
         let hp = h / f64::from(parts);
         self.run.outcome.substeps += u64::from(parts);

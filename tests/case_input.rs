@@ -1271,11 +1271,17 @@ fn a_paper_case_made_fine_and_unstretched_is_told_about_the_cost_rule() {
         w.len() == 1 && w[0].contains("integrator.refresh = \"cost\""),
         "{w:?}"
     );
+    // A coefficient far below critical damps as little as none.
+    c.tether.axial_damping = 1e-9;
+    assert_eq!(esail::case::warnings(&c).len(), 1);
+    c.tether.axial_damping = 0.0;
     for quiet in [
         |c: &mut esail::case::Case| c.integrator.refresh = Some("cost".into()),
         |c: &mut esail::case::Case| c.tether.prestretch = true,
         |c: &mut esail::case::Case| c.tether.axial_damping = -0.8,
         |c: &mut esail::case::Case| c.integrator.step = "adaptive".into(),
+        // A coefficient (N s) of at least half the elements' critical damping.
+        |c: &mut esail::case::Case| c.tether.axial_damping = 1.0,
     ] {
         let mut d = c.clone();
         quiet(&mut d);

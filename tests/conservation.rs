@@ -324,3 +324,45 @@ fn switches_the_halvings_cannot_resolve_are_counted() {
     let coarse = run(2e-2, 100);
     assert!(coarse.unresolved_switches > 0, "{coarse:?}");
 }
+
+#[test]
+fn a_dense_burst_takes_the_steps_of_the_level_that_resolves_it() {
+    // 4 x 64 unstretched elements at dt = 1e-3: `omega dt` about 63, and the first step
+    // tautens most of the elements at once. Both halves still carry more switching elements
+    // than the 32 parts of dt / 64 (the level with `omega h <= 1`), so each goes straight to
+    // those parts instead of redoing every level in between (2 + 2 x 32 sub-steps, not the
+    // complete tree's 126), and the result is that of 64 plain steps of dt / 64.
+    let model = |dt: f64| {
+        let mut c = case("A");
+        c.tether.initial_elements = 64;
+        c.tether.prestretch = false;
+        c.integrator.refresh = Some("cost".into());
+        c.integrator.dt_s = dt;
+        Simulation::new(&c)
+    };
+    let dt = 1e-3;
+    let mut burst = model(dt);
+    burst.step().expect("step converges");
+    assert_eq!(burst.run.outcome.substeps, 2 + 2 * 32);
+    assert_eq!(burst.run.outcome.unresolved_switches, 0);
+    let mut fine = model(dt / 64.0);
+    for _ in 0..64 {
+        fine.step().expect("step converges");
+    }
+    assert_eq!(fine.run.outcome.substeps, 0);
+    assert_eq!(burst.t.to_bits(), fine.t.to_bits());
+    // The same steps, by other Newton paths: equal to within what Newton's tolerance leaves
+    // (a mean residual of 1e-10 over 4,000 stage equations, on axial modes at `omega h` near 1
+    // that pass it on; measured 4e-7 of the largest state). A part of another size or at
+    // another time would move the nodes by their speed times the difference (10 m/s x 1e-5 s).
+    let scale = fine.z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let worst = burst
+        .z
+        .iter()
+        .zip(&fine.z)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(
+        worst <= 2e-6 * scale,
+        "states differ by {worst:e} (scale {scale})"
+    );
+}

@@ -178,19 +178,21 @@ pub fn warnings(case: &Case) -> Vec<String> {
     out
 }
 
-/// `omega dt` of the initial elements' axial vibration (`sqrt(2 E / rho) / ell`, as the slack
+/// `omega dt` of the initial elements' axial vibration (`sqrt(2 EA / mu) / ell`, as the slack
 /// watch reckons it) when a fixed-step case refreshes by contraction, starts unstretched and
-/// undamped (below the watch's damping ratio), and the step does not resolve that vibration.
+/// undamped as the watch counts damping (below [`crate::system::DAMPED_ENOUGH`] of
+/// critical), and the step does not resolve that vibration.
 fn contraction_on_unresolved_slack(case: &Case) -> Option<f64> {
     let (int, t) = (&case.integrator, &case.tether);
-    // A positive damping is a coefficient in N s, not a ratio: not second-guessed here.
-    let undamped = t.axial_damping == 0.0
-        || (t.axial_damping < 0.0 && -t.axial_damping < crate::system::DAMPED_ENOUGH);
-    if int.adaptive() || int.refresh_by_cost() || t.prestretch || !undamped {
+    if int.adaptive() || int.refresh_by_cost() || t.prestretch {
         return None;
     }
+    let s = crate::setup::section(t);
     let ell = t.initial_length_m / t.initial_elements.max(1) as f64;
-    let w_dt = (2.0 * t.youngs_modulus_pa / t.density_kgpm3).sqrt() / ell * int.dt_s;
+    if s.damping_ratio(ell) >= crate::system::DAMPED_ENOUGH {
+        return None;
+    }
+    let w_dt = (2.0 * s.ea / s.mu).sqrt() / ell * int.dt_s;
     (w_dt.is_finite() && w_dt > 1.0).then_some(w_dt)
 }
 
