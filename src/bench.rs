@@ -378,7 +378,8 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
         });
     }
     // The linear solvers side by side from the paper's size up to the 100-tether sail (where
-    // `"auto"` should switch), and the thread counts on the largest.
+    // `"auto"` should switch), many one-element tethers (chains of two groups), and the thread
+    // counts on the largest.
     let sizes: &[(usize, usize)] = if quick {
         &[(4, 4), (16, 4)]
     } else {
@@ -389,6 +390,8 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
             (4, 32),
             (16, 16),
             (4, 64),
+            (64, 1),
+            (100, 1),
             (64, 16),
             (100, 32),
         ]
