@@ -13,7 +13,7 @@ use crate::output::atomic_write;
 use std::path::{Path, PathBuf};
 
 /// The result columns after the swept keys.
-pub const COLUMNS: [&str; 16] = [
+pub const COLUMNS: [&str; 17] = [
     "status",
     "exit_code",
     "message",
@@ -29,6 +29,7 @@ pub const COLUMNS: [&str; 16] = [
     "newton_iters_max",
     "newton_iters_mean",
     "steps",
+    "unresolved_slack_steps",
     "wall_s",
 ];
 
@@ -174,6 +175,11 @@ pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
             num(float("newton_iters_mean")),
             summary
                 .get("steps")
+                .and_then(|v| v.as_u64())
+                .map(|n| n.to_string())
+                .unwrap_or_default(),
+            summary
+                .get("unresolved_slack_steps")
                 .and_then(|v| v.as_u64())
                 .map(|n| n.to_string())
                 .unwrap_or_default(),
