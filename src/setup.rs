@@ -116,7 +116,6 @@ fn solve_tridiagonal(
     Some(x)
 }
 
-/// The model and its initial state `Z(0)`.
 /// The tether's cross-section as the elements see it (a solid round wire).
 pub fn section(tc: &crate::case::Tether) -> Section {
     let area = std::f64::consts::PI * tc.diameter_m * tc.diameter_m / 4.0;
@@ -127,6 +126,7 @@ pub fn section(tc: &crate::case::Tether) -> Section {
     }
 }
 
+/// The model and its initial state `Z(0)`.
 pub fn build(case: &Case) -> (Model, Vec<f64>) {
     let orbit = Orbit {
         radius_m: case.orbit.radius_au * AU_M,

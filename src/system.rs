@@ -292,12 +292,12 @@ impl Model {
         element::Geometry::new(&q).strain()
     }
 
-    /// Axial frequency `sqrt(2 EA / mu) / ell` of element `e` (lumped: a node of half the
-    /// element's mass on its stiffness).
+    /// Axial frequency of element `e` ([`element::Section::axial_frequency`]).
     fn axial_frequency(&self, z: &[f64], j: usize, e: usize) -> f64 {
         let a = self.node(j, e);
-        let s = &self.tethers[j].section;
-        (2.0 * s.ea / s.mu).sqrt() / (z[a + 11] - z[a + 3])
+        self.tethers[j]
+            .section
+            .axial_frequency(z[a + 11] - z[a + 3])
     }
 
     /// The highest element axial frequency (rad/s): what a step must resolve at a slack/taut

@@ -178,10 +178,10 @@ pub fn warnings(case: &Case) -> Vec<String> {
     out
 }
 
-/// `omega dt` of the initial elements' axial vibration (`sqrt(2 EA / mu) / ell`, as the slack
-/// watch reckons it) when a fixed-step case refreshes by contraction, starts unstretched and
-/// undamped as the watch counts damping (below [`crate::system::DAMPED_ENOUGH`] of
-/// critical), and the step does not resolve that vibration.
+/// `omega dt` of the initial elements' axial vibration (as the slack watch reckons it) when
+/// a fixed-step case refreshes by contraction, starts unstretched and undamped as the watch
+/// counts damping (below [`crate::system::DAMPED_ENOUGH`] of critical), and the step does not
+/// resolve that vibration.
 fn contraction_on_unresolved_slack(case: &Case) -> Option<f64> {
     let (int, t) = (&case.integrator, &case.tether);
     if int.adaptive() || int.refresh_by_cost() || t.prestretch {
@@ -192,7 +192,7 @@ fn contraction_on_unresolved_slack(case: &Case) -> Option<f64> {
     if s.damping_ratio(ell) >= crate::system::DAMPED_ENOUGH {
         return None;
     }
-    let w_dt = (2.0 * s.ea / s.mu).sqrt() / ell * int.dt_s;
+    let w_dt = s.axial_frequency(ell) * int.dt_s;
     (w_dt.is_finite() && w_dt > 1.0).then_some(w_dt)
 }
 

@@ -36,6 +36,12 @@ impl Section {
         }
     }
 
+    /// Axial frequency `sqrt(2 EA / mu) / ell` (rad/s) of an element of unstretched length
+    /// `ell` (lumped: a node of half the element's mass on its stiffness).
+    pub fn axial_frequency(&self, ell: f64) -> f64 {
+        (2.0 * self.ea / self.mu).sqrt() / ell
+    }
+
     /// The fraction of critical damping of the axial mode of an element of unstretched
     /// length `ell` (`ell > 0`).
     pub fn damping_ratio(&self, ell: f64) -> f64 {
