@@ -403,9 +403,14 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
     }
     let big = *sizes.last().expect("sizes");
     runs.push((big, "structured", 2));
+    // The largest sail's factors also in double precision (`auto` applies them in single
+    // there): the gain of the rounded factors, in the same run.
+    runs.push((big, "structured double", 1));
     for ((count, n), solver, threads) in runs {
         let mut case = scaling_case(count, n)?;
-        case.integrator.linear_solver = Some(solver.into());
+        let (kind, precision) = solver.split_once(' ').unwrap_or((solver, "auto"));
+        case.integrator.linear_solver = Some(kind.into());
+        case.integrator.factor_precision = Some(precision.into());
         specs.push(Spec {
             group: "solver",
             label: format!("{count}x{n} {solver} threads={threads}"),

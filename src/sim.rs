@@ -5,7 +5,7 @@ use crate::case::Case;
 use crate::integrate::adaptive::{self, Controller};
 use crate::integrate::gauss_legendre::GaussLegendre;
 use crate::integrate::gauss_legendre::IntegratorState;
-use crate::integrate::linear::SolverKind;
+use crate::integrate::linear::{FactorPrecision, SolverKind};
 use crate::integrate::newton::{self, Settings};
 use crate::observe::{Observation, librations, observe};
 use crate::setup;
@@ -251,6 +251,13 @@ impl Simulation {
                 .linear_solver
                 .as_deref()
                 .and_then(SolverKind::parse)
+                .unwrap_or_default(),
+        );
+        integrator.set_factor_precision(
+            case.integrator
+                .factor_precision
+                .as_deref()
+                .and_then(FactorPrecision::parse)
                 .unwrap_or_default(),
         );
         let mut sim = Self {

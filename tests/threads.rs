@@ -8,8 +8,9 @@ use common::case;
 use esail::sim::Simulation;
 
 /// Case E on a mesh fine enough for the parallel paths (4 x 130 elements), with short split
-/// lengths so that drum elements split within the window (tethers 1 and 2 by step 70).
-fn run(threads: usize) -> (Vec<f64>, f64, u64) {
+/// lengths so that drum elements split within the window (tethers 1 and 2 by step 70), its
+/// factors applied in `precision`.
+fn run(threads: usize, precision: &str) -> (Vec<f64>, f64, u64) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -19,24 +20,36 @@ fn run(threads: usize) -> (Vec<f64>, f64, u64) {
         c.tether.initial_elements = 130;
         c.deployment.element_length_m = 0.05;
         c.integrator.linear_solver = Some("structured".into());
+        c.integrator.factor_precision = Some(precision.into());
         let mut sim = Simulation::new(&c);
         let mut splits = 0;
         for _ in 0..70 {
             sim.step().unwrap();
             splits += sim.apply_splits();
         }
+        assert_eq!(sim.integrator.factors_in_single(), precision == "single");
         (sim.z, sim.t, splits)
     })
 }
 
-#[test]
-fn one_and_two_threads_give_the_same_bits() {
-    let (z1, t1, s1) = run(1);
-    let (z2, t2, s2) = run(2);
+fn same_bits(precision: &str) {
+    let (z1, t1, s1) = run(1, precision);
+    let (z2, t2, s2) = run(2, precision);
     assert!(s1 >= 2, "drum elements should split ({s1} splits)");
     assert_eq!((s1, t1.to_bits()), (s2, t2.to_bits()));
     assert_eq!(z1.len(), z2.len());
     for (i, (a, b)) in z1.iter().zip(&z2).enumerate() {
         assert_eq!(a.to_bits(), b.to_bits(), "state {i}: {a} vs {b}");
     }
+}
+
+#[test]
+fn one_and_two_threads_give_the_same_bits() {
+    same_bits("double");
+}
+
+/// The same with the factors applied in single precision (the large sails' default).
+#[test]
+fn one_and_two_threads_give_the_same_bits_with_single_precision_factors() {
+    same_bits("single");
 }

@@ -115,6 +115,7 @@ fn case_a() -> Case {
             tolerance: 1.0e-10,
             max_iterations: 100,
             linear_solver: None,
+            factor_precision: None,
             step: schema::fixed(),
             rtol: schema::default_rtol(),
             atol: schema::default_atol(),

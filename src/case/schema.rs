@@ -185,6 +185,11 @@ pub struct Integrator {
     /// the hub) or `"sparse"` (one general sparse LU).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub linear_solver: Option<String>,
+    /// The precision in which the structured solver applies its factors: `"auto"` (the
+    /// default: single where they take more than 8 MiB), `"double"` or `"single"` (each
+    /// factorisation checked, double where the rounded one fails the check).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub factor_precision: Option<String>,
     /// `"fixed"`: constant `dt_s` (the paper's method, the default); `"adaptive"`: steps set
     /// by a local error estimate (step doubling), starting from `dt_s`.
     #[serde(default = "fixed")]

@@ -4,7 +4,7 @@
 //! the first failure, in file order, is returned.
 
 use super::{Case, CaseError};
-use crate::integrate::linear::SolverKind;
+use crate::integrate::linear::{FactorPrecision, SolverKind};
 
 /// Anchors closer than this (m) to each other or to the spin axis are refused.
 const ANCHOR_TOL_M: f64 = 1e-9;
@@ -65,6 +65,15 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
         return invalid(
             "integrator.linear_solver",
             format!("must be \"auto\", \"structured\" or \"sparse\", found {solver:?}"),
+        );
+    }
+
+    if let Some(p) = int.factor_precision.as_deref()
+        && FactorPrecision::parse(p).is_none()
+    {
+        return invalid(
+            "integrator.factor_precision",
+            format!("must be \"auto\", \"double\" or \"single\", found {p:?}"),
         );
     }
 

@@ -4,7 +4,7 @@
 //! Unknowns of one step: `B = (K_1, K_2, lambda^(1), lambda^(2))`. Stage `i` residual:
 //! `[A(Z_i) K_i - f(Z_i, lambda^(i), t_i); C_v(Z_i, t_i)]`, `Z_i = Z_n + dt sum_j a_ij K_j`.
 
-use super::linear::{LinearError, Lu, SolverKind, SparseLu};
+use super::linear::{FactorPrecision, LinearError, Lu, SolverKind, SparseLu};
 use super::newton::{self, Newton, NonlinearSystem, Report, Settings};
 use super::structured::{BlockGroup, Blocks, StructuredLu};
 use super::{Coupling, Dae, StageJacobian, Triplets};
@@ -41,6 +41,7 @@ pub struct Workspace {
     /// analysis (`None` with no `lu`: the sparse LU).
     blocks: Option<Blocks>,
     kind: SolverKind,
+    precision: FactorPrecision,
     structure: u64,
     /// Factorisations done with solvers of earlier meshes.
     retired: u64,
@@ -190,7 +191,9 @@ impl<D: Dae> StageSystem<'_, D> {
             }
         }
         if let Some(a) = analysis {
-            self.ws.lu = Some(Lu::Structured(a.finish()));
+            let mut lu = a.finish();
+            lu.set_precision(self.ws.precision);
+            self.ws.lu = Some(Lu::Structured(lu));
         }
         match self.ws.lu.as_mut() {
             Some(Lu::Structured(lu)) => lu.factor_values(),
@@ -505,11 +508,31 @@ impl GaussLegendre {
         }
     }
 
+    /// How the structured solver applies its factors (takes effect at the next mesh change
+    /// or [`Self::invalidate`], like [`Self::set_linear_solver`]).
+    pub fn set_factor_precision(&mut self, precision: FactorPrecision) {
+        if self.ws.precision != precision {
+            self.ws.retired += self.ws.lu.as_ref().map_or(0, |l| l.factorizations());
+            self.ws.lu = None;
+            if let Some(f) = self.spare.as_mut() {
+                self.ws.retired += f.lu.as_ref().map_or(0, |l| l.factorizations());
+                *f = Factors::default();
+            }
+            self.ws.precision = precision;
+        }
+    }
+
     /// Numeric factorisations done so far.
     pub fn factorizations(&self) -> u64 {
         self.ws.lu.as_ref().map_or(0, |l| l.factorizations())
             + self.spare_factorizations()
             + self.ws.retired
+    }
+
+    /// Whether the current factors are applied in single precision
+    /// ([`FactorPrecision`]); false for the sparse LU.
+    pub fn factors_in_single(&self) -> bool {
+        matches!(&self.ws.lu, Some(Lu::Structured(lu)) if lu.single())
     }
 
     fn spare_factorizations(&self) -> u64 {

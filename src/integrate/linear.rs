@@ -54,6 +54,49 @@ impl SolverKind {
     }
 }
 
+/// The precision in which the structured solver applies its factors
+/// (`integrator.factor_precision`). They are always computed in double precision; what a
+/// solve reads can be a copy rounded to single precision, half the bytes. A solve of a large
+/// sail is bound by the bytes it streams from memory (every block once a solve: 5.6 KB an
+/// element), so that is up to a third of a step at 100 x 32 (BENCHMARKS.md). The rounded
+/// factors solve a matrix within about 1e-7 of the Newton matrix, which is already an
+/// approximation (simplified Newton reuses it across iterations and steps): Newton's
+/// convergence test on the true residual is unchanged, so is the solution to its tolerance.
+/// Each factorisation is checked: a test solve rounded that far from the double one uses the
+/// double factors instead ([`SINGLE_PRECISION_CHECK`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FactorPrecision {
+    /// Single precision where the factors take more than [`AUTO_SINGLE_BYTES`] (where they
+    /// no longer fit in a core's caches), double below: a small sail's solves stay as they
+    /// were.
+    #[default]
+    Auto,
+    Double,
+    Single,
+}
+
+/// Factors (in double precision) beyond which `"auto"` applies them in single precision: 8 MiB.
+/// Measured on a 2-core AMD EPYC guest (BENCHMARKS.md): 2-5 % faster steps up to 6 MB of
+/// factors (64 x 16), 7-15 % at 9-12 MB (100 x 16, 64 x 32, 32 x 64), 39 % at 18 MB
+/// (100 x 32). Below it the small gain is not worth the different rounding.
+pub const AUTO_SINGLE_BYTES: usize = 8 << 20;
+
+/// A factorisation's test solve (the right-hand side of ones) in single precision must agree
+/// with the double one to this relative 2-norm, or the double factors are used: a rounded
+/// solve that far off would cost Newton contraction, not just a last digit.
+pub const SINGLE_PRECISION_CHECK: f64 = 1e-5;
+
+impl FactorPrecision {
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "auto" => Some(Self::Auto),
+            "double" => Some(Self::Double),
+            "single" => Some(Self::Single),
+            _ => None,
+        }
+    }
+}
+
 /// The LU of the Newton matrix, whichever solver was chosen.
 pub enum Lu {
     Sparse(Box<SparseLu>),

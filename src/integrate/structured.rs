@@ -16,8 +16,11 @@
 //!
 //! The group blocks are 10-30 unknowns wide: plain loops on them need no workspace and no
 //! dispatch per block, which faer's dense LU (built for large matrices) does.
+//!
+//! A solve can apply the factors rounded to single precision ([`FactorPrecision`]): the
+//! kernels below take blocks of either, and accumulate in double precision.
 
-use super::linear::LinearError;
+use super::linear::{AUTO_SINGLE_BYTES, FactorPrecision, LinearError, SINGLE_PRECISION_CHECK};
 use rayon::prelude::*;
 use std::collections::HashMap;
 
@@ -244,6 +247,11 @@ struct Chain {
     tmp: Vec<f64>,
     /// Row pivots of the diagonal blocks' LUs, per kept unknown.
     piv: Vec<u32>,
+    /// `a`, `f` and `w` rounded to single precision, when the solves apply those
+    /// ([`StructuredLu::single`]; `w` then lives only here).
+    a_s: Vec<f32>,
+    f_s: Vec<f32>,
+    w_s: Vec<f32>,
 }
 
 pub struct StructuredLu {
@@ -260,6 +268,12 @@ pub struct StructuredLu {
     parallel: bool,
     factored: bool,
     pub factorizations: u64,
+    precision: FactorPrecision,
+    /// The solves apply the factors rounded to single precision.
+    single: bool,
+    /// Factorisations whose rounded test solve failed [`SINGLE_PRECISION_CHECK`] (solved in
+    /// double precision instead).
+    pub single_rejected: u64,
 }
 
 /// `len` zeros written into fresh memory. (`vec![0.0; len]` takes pages the kernel has
@@ -271,6 +285,11 @@ fn written_zeros(len: usize) -> Vec<f64> {
     v.resize(len, 0.0);
     v
 }
+
+/// A stored factor entry: double, or rounded to single ([`FactorPrecision`]).
+trait Factor: Copy + Into<f64> + Send + Sync {}
+impl Factor for f64 {}
+impl Factor for f32 {}
 
 /// `LU = P A` in place (column-major `n x n`), partial pivoting. `Err(k)`: zero pivot at `k`.
 fn lu_factor(a: &mut [f64], n: usize, piv: &mut [u32]) -> Result<(), usize> {
@@ -315,15 +334,15 @@ fn lu_factor(a: &mut [f64], n: usize, piv: &mut [u32]) -> Result<(), usize> {
 
 /// `x <- A^-1 x` with the factors of [`lu_factor`]. The sizes of a sail's groups get loops
 /// of fixed length (unrolled, in registers); measured 1.5x faster than the general loop.
-fn lu_solve(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
+fn lu_solve<T: Factor>(a: &[T], n: usize, piv: &[u32], x: &mut [f64]) {
     match n {
-        10 => lu_solve_n::<10>(a, piv, x),
-        16 => lu_solve_n::<16>(a, piv, x),
+        10 => lu_solve_n::<10, T>(a, piv, x),
+        16 => lu_solve_n::<16, T>(a, piv, x),
         _ => lu_solve_any(a, n, piv, x),
     }
 }
 
-fn lu_solve_n<const N: usize>(a: &[f64], piv: &[u32], x: &mut [f64]) {
+fn lu_solve_n<const N: usize, T: Factor>(a: &[T], piv: &[u32], x: &mut [f64]) {
     let a = &a[..N * N];
     let mut v: [f64; N] = x[..N].try_into().expect("block size");
     for k in 0..N {
@@ -332,14 +351,14 @@ fn lu_solve_n<const N: usize>(a: &[f64], piv: &[u32], x: &mut [f64]) {
     for k in 0..N {
         let f = v[k];
         for i in k + 1..N {
-            v[i] -= a[k * N + i] * f;
+            v[i] -= a[k * N + i].into() * f;
         }
     }
     for k in (0..N).rev() {
-        v[k] /= a[k * N + k];
+        v[k] /= a[k * N + k].into();
         let f = v[k];
         for i in 0..k {
-            v[i] -= a[k * N + i] * f;
+            v[i] -= a[k * N + i].into() * f;
         }
     }
     x[..N].copy_from_slice(&v);
@@ -400,24 +419,24 @@ fn lu_solve_n2<const N: usize>(a: &[f64], piv: &[u32], x: &mut [f64], y: &mut [f
     y[..N].copy_from_slice(&w);
 }
 
-fn lu_solve_any(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
+fn lu_solve_any<T: Factor>(a: &[T], n: usize, piv: &[u32], x: &mut [f64]) {
     for k in 0..n {
         x.swap(k, piv[k] as usize);
     }
     for k in 0..n {
         let f = x[k];
         if f != 0.0 {
-            for (xi, l) in x[k + 1..n].iter_mut().zip(&a[k * n + k + 1..(k + 1) * n]) {
-                *xi -= l * f;
+            for (xi, &l) in x[k + 1..n].iter_mut().zip(&a[k * n + k + 1..(k + 1) * n]) {
+                *xi -= l.into() * f;
             }
         }
     }
     for k in (0..n).rev() {
-        x[k] /= a[k * n + k];
+        x[k] /= a[k * n + k].into();
         let f = x[k];
         if f != 0.0 {
-            for (xi, u) in x[..k].iter_mut().zip(&a[k * n..k * n + k]) {
-                *xi -= u * f;
+            for (xi, &u) in x[..k].iter_mut().zip(&a[k * n..k * n + k]) {
+                *xi -= u.into() * f;
             }
         }
     }
@@ -425,31 +444,43 @@ fn lu_solve_any(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
 
 /// `y <- y - A x`, `A` column-major `y.len() x x.len()` (fixed-length loops for the sizes of
 /// a sail's groups, as in [`lu_solve`]).
-fn sub_matvec(y: &mut [f64], a: &[f64], x: &[f64]) {
+fn sub_matvec<T: Factor>(y: &mut [f64], a: &[T], x: &[f64]) {
     match y.len() {
-        8 => sub_matvec_n::<8>(y, a, x),
-        10 => sub_matvec_n::<10>(y, a, x),
-        16 => sub_matvec_n::<16>(y, a, x),
+        8 => sub_matvec_n::<8, T>(y, a, x),
+        10 => sub_matvec_n::<10, T>(y, a, x),
+        16 => sub_matvec_n::<16, T>(y, a, x),
         _ => sub_matvec_any(y, a, x),
     }
 }
 
-fn sub_matvec_n<const R: usize>(y: &mut [f64], a: &[f64], x: &[f64]) {
+fn sub_matvec_n<const R: usize, T: Factor>(y: &mut [f64], a: &[T], x: &[f64]) {
     let mut acc: [f64; R] = y[..R].try_into().expect("block size");
     for (col, &f) in a[..R * x.len()].chunks_exact(R).zip(x) {
         for i in 0..R {
-            acc[i] -= col[i] * f;
+            acc[i] -= col[i].into() * f;
         }
     }
     y[..R].copy_from_slice(&acc);
 }
 
-fn sub_matvec_any(y: &mut [f64], a: &[f64], x: &[f64]) {
+fn sub_matvec_any<T: Factor>(y: &mut [f64], a: &[T], x: &[f64]) {
     let r = y.len();
     for (j, &f) in x.iter().enumerate() {
         if f != 0.0 {
-            for (yi, aij) in y.iter_mut().zip(&a[j * r..(j + 1) * r]) {
-                *yi -= aij * f;
+            for (yi, &aij) in y.iter_mut().zip(&a[j * r..(j + 1) * r]) {
+                *yi -= aij.into() * f;
+            }
+        }
+    }
+}
+
+/// `y <- y - W t`, `W` column-major with `t.len()` columns of `y.len()`.
+fn sub_columns<T: Factor>(y: &mut [f64], w: &[T], t: &[f64]) {
+    let n = y.len();
+    for (k, &f) in t.iter().enumerate() {
+        if f != 0.0 {
+            for (yi, &wi) in y.iter_mut().zip(&w[k * n..(k + 1) * n]) {
+                *yi -= wi.into() * f;
             }
         }
     }
@@ -589,8 +620,8 @@ impl Chain {
     }
 
     /// `y <- A_cc^-1 y` (condensed, kept unknowns in chain order) for a `y` that is zero
-    /// before group `g0`.
-    fn solve_from(&self, y: &mut [f64], g0: usize) {
+    /// before group `g0`, with the blocks `a` (`self.a` or its rounded copy).
+    fn solve_from<T: Factor>(&self, a: &[T], y: &mut [f64], g0: usize) {
         let ng = self.groups();
         for g in g0..ng {
             let (p, s) = (self.ks[g], self.size(g));
@@ -599,16 +630,16 @@ impl Chain {
             if g > g0 {
                 let sp = self.size(g - 1);
                 let lo = self.gi[g].off[0];
-                sub_matvec(yg, &self.a[lo..lo + s * sp], &done[p - sp..]);
+                sub_matvec(yg, &a[lo..lo + s * sp], &done[p - sp..]);
             }
             let d = self.gi[g].off[1];
-            lu_solve(&self.a[d..d + s * s], s, &self.piv[p..p + s], yg);
+            lu_solve(&a[d..d + s * s], s, &self.piv[p..p + s], yg);
         }
         for g in (0..ng.saturating_sub(1)).rev() {
             let (p, s, sn) = (self.ks[g], self.size(g), self.size(g + 1));
             let (head, tail) = y.split_at_mut(p + s);
             let x = self.gi[g].off[2];
-            sub_matvec(&mut head[p..], &self.a[x..x + s * sn], &tail[..sn]);
+            sub_matvec(&mut head[p..], &a[x..x + s * sn], &tail[..sn]);
         }
     }
 
@@ -656,9 +687,32 @@ impl Chain {
         }
     }
 
+    /// The factors' size in double precision (bytes): what a solve streams through.
+    fn factor_bytes(&self) -> usize {
+        8 * (self.a.len() + self.f.len() + self.kept.len() * self.w_rows.len())
+    }
+
+    /// The single-precision copies of the factors; `W` then is kept only so.
+    fn round_factors(&mut self) {
+        let round = |from: &[f64], to: &mut Vec<f32>| {
+            to.clear();
+            to.extend(from.iter().map(|&v| v as f32));
+        };
+        round(&self.a, &mut self.a_s);
+        round(&self.f, &mut self.f_s);
+        round(&self.w, &mut self.w_s);
+    }
+
+    /// Drop the double-precision `W` once the solves use the rounded one (it is rebuilt at
+    /// every factorisation).
+    fn drop_double_w(&mut self) {
+        self.w = Vec::new();
+    }
+
     /// First half of a solve: fold the eliminated rows' right-hand sides into the kept rows,
-    /// `y = A_cc^-1 r_c` and `contrib = A_bc y` (with the border rows' fold).
-    fn forward(&mut self, rhs: &[f64], nb: usize) {
+    /// `y = A_cc^-1 r_c` and `contrib = A_bc y` (with the border rows' fold). `single`: with
+    /// the rounded factors.
+    fn forward(&mut self, rhs: &[f64], nb: usize, single: bool) {
         let mut y = std::mem::take(&mut self.y);
         y.clear();
         y.extend(self.kept.iter().map(|&i| rhs[i]));
@@ -673,7 +727,13 @@ impl Chain {
                 }
                 let g = gr + p - 1;
                 let be = &self.be[self.es[g]..self.es[g + 1]];
-                sub_matvec(&mut y[k0..k0 + kr], &self.f[off..off + kr * be.len()], be);
+                let yk = &mut y[k0..k0 + kr];
+                let len = kr * be.len();
+                if single {
+                    sub_matvec(yk, &self.f_s[off..off + len], be);
+                } else {
+                    sub_matvec(yk, &self.f[off..off + len], be);
+                }
             }
         }
         self.contrib.clear();
@@ -682,7 +742,11 @@ impl Chain {
             let u = u as usize;
             self.contrib[br as usize] += v * (self.be[u] / self.e_diag[u]);
         }
-        self.solve_from(&mut y, 0);
+        if single {
+            self.solve_from(&self.a_s, &mut y, 0);
+        } else {
+            self.solve_from(&self.a, &mut y, 0);
+        }
         for (&(br, lc), &v) in self.row_idx.iter().zip(&self.row_val) {
             self.contrib[br as usize] += v * y[lc as usize];
         }
@@ -690,19 +754,16 @@ impl Chain {
     }
 
     /// Second half: `y -= W R x_b`, then the eliminated unknowns from their rows.
-    fn backward(&mut self, xb: &[f64]) {
-        let n = self.kept.len();
+    fn backward(&mut self, xb: &[f64], single: bool) {
         self.t.clear();
         self.t.resize(self.w_rows.len(), 0.0);
         for (&(k, bc), &v) in self.col_idx.iter().zip(&self.col_val) {
             self.t[k as usize] += v * xb[bc as usize];
         }
-        for (k, &f) in self.t.iter().enumerate() {
-            if f != 0.0 {
-                for (yi, wi) in self.y.iter_mut().zip(&self.w[k * n..(k + 1) * n]) {
-                    *yi -= wi * f;
-                }
-            }
+        if single {
+            sub_columns(&mut self.y, &self.w_s, &self.t);
+        } else {
+            sub_columns(&mut self.y, &self.w, &self.t);
         }
         for (e, x) in self.be.iter_mut().enumerate() {
             let mut v = *x;
@@ -1005,6 +1066,9 @@ impl StructuredLu {
                 parallel: false,
                 factored: false,
                 factorizations: 0,
+                precision: FactorPrecision::default(),
+                single: false,
+                single_rejected: 0,
             },
             elim_entries,
         })
@@ -1012,6 +1076,16 @@ impl StructuredLu {
 
     pub fn size(&self) -> usize {
         self.n
+    }
+
+    /// How later factorisations are applied (the current ones keep theirs).
+    pub fn set_precision(&mut self, precision: FactorPrecision) {
+        self.precision = precision;
+    }
+
+    /// Whether the current factors are applied in single precision.
+    pub fn single(&self) -> bool {
+        self.single
     }
 
     pub fn is_factored(&self) -> bool {
@@ -1154,19 +1228,65 @@ impl StructuredLu {
         })?;
         self.factored = true;
         self.factorizations += 1;
+        self.single = false;
+        let bytes: usize = self.chains.iter().map(Chain::factor_bytes).sum();
+        let want = match self.precision {
+            FactorPrecision::Double => false,
+            FactorPrecision::Single => true,
+            FactorPrecision::Auto => bytes > AUTO_SINGLE_BYTES,
+        };
+        if want {
+            self.try_single();
+        }
         Ok(())
+    }
+
+    /// Round the factors and test them: the solve of a right-hand side of ones, rounded
+    /// against double. Depends only on the factors, so a run rebuilt from a checkpoint decides
+    /// as the original did.
+    fn try_single(&mut self) {
+        if self.in_parallel() {
+            self.chains.par_iter_mut().for_each(Chain::round_factors);
+        } else {
+            self.chains.iter_mut().for_each(Chain::round_factors);
+        }
+        let mut exact = vec![1.0; self.n];
+        self.solve_in(&mut exact, false);
+        let mut rounded = vec![1.0; self.n];
+        self.solve_in(&mut rounded, true);
+        let (mut diff, mut norm) = (0.0, 0.0);
+        for (r, e) in rounded.iter().zip(&exact) {
+            diff += (r - e) * (r - e);
+            norm += e * e;
+        }
+        // `!(x <= y)` also rejects NaN.
+        if diff.sqrt() <= SINGLE_PRECISION_CHECK * norm.sqrt() {
+            self.single = true;
+            self.chains.iter_mut().for_each(Chain::drop_double_w);
+        } else {
+            self.single_rejected += 1;
+        }
     }
 
     /// Solve `A x = rhs` in place with the current factors.
     pub fn solve(&mut self, rhs: &mut [f64]) {
         debug_assert!(self.factored);
+        self.solve_in(rhs, self.single);
+    }
+
+    /// [`Self::solve`] with the double factors or (`single`) the rounded ones.
+    fn solve_in(&mut self, rhs: &mut [f64], single: bool) {
         let nb = self.nb;
         {
             let r: &[f64] = rhs;
             if self.in_parallel() {
-                self.chains.par_iter_mut().for_each(|ch| ch.forward(r, nb));
+                self.chains
+                    .par_iter_mut()
+                    .for_each(|ch| ch.forward(r, nb, single));
             } else {
-                self.chains.iter_mut().for_each(|ch| ch.forward(r, nb));
+                self.chains
+                    .iter_mut()
+                    .for_each(|ch| ch.forward(r, nb, single));
             }
         }
         for (x, &i) in self.xb.iter_mut().zip(&self.border) {
@@ -1180,9 +1300,13 @@ impl StructuredLu {
         lu_solve(&self.s, nb, &self.s_piv, &mut self.xb);
         let xb: &[f64] = &self.xb;
         if self.in_parallel() {
-            self.chains.par_iter_mut().for_each(|ch| ch.backward(xb));
+            self.chains
+                .par_iter_mut()
+                .for_each(|ch| ch.backward(xb, single));
         } else {
-            self.chains.iter_mut().for_each(|ch| ch.backward(xb));
+            self.chains
+                .iter_mut()
+                .for_each(|ch| ch.backward(xb, single));
         }
         for ch in &self.chains {
             for (&i, &y) in ch.kept.iter().zip(&ch.y) {
@@ -1348,6 +1472,80 @@ mod tests {
                 ],
             ],
         }
+    }
+
+    /// `A x` for the triplets.
+    fn apply(rows: &[usize], cols: &[usize], vals: &[f64], x: &[f64]) -> Vec<f64> {
+        let mut b = vec![0.0; x.len()];
+        for k in 0..vals.len() {
+            b[rows[k]] += vals[k] * x[cols[k]];
+        }
+        b
+    }
+
+    /// Factors applied in single precision solve to about single precision's rounding times
+    /// the conditioning (this matrix: 5e-6 of the solution), and as the double ones when
+    /// asked for double.
+    #[test]
+    fn single_precision_factors_solve_to_their_rounding() {
+        let n = 34;
+        let (rows, cols, vals) = structured_matrix(&with_eliminated());
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+        let b = apply(&rows, &cols, &vals, &x);
+        let mut solved = Vec::new();
+        for p in [FactorPrecision::Double, FactorPrecision::Single] {
+            let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
+            lu.set_precision(p);
+            lu.factor(&rows, &cols, &vals).unwrap();
+            assert_eq!(lu.single(), p == FactorPrecision::Single);
+            assert_eq!(lu.single_rejected, 0);
+            let mut y = b.clone();
+            lu.solve(&mut y);
+            solved.push(y);
+        }
+        let err = |y: &[f64]| {
+            y.iter()
+                .zip(&x)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        };
+        assert!(err(&solved[0]) < 1e-12, "double: {:e}", err(&solved[0]));
+        let e = err(&solved[1]);
+        assert!(e < 2e-5 && e > 1e-12, "single: {e:e}");
+        // Auto keeps a matrix this small in double precision.
+        let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
+        lu.factor(&rows, &cols, &vals).unwrap();
+        assert!(!lu.single());
+    }
+
+    /// A matrix whose rounded factors would solve it badly (two rows equal to 1e-9 of their size) is solved
+    /// with the double factors, and the rejection is counted.
+    #[test]
+    fn badly_conditioned_factors_stay_double() {
+        let n = 34;
+        let (rows, cols, mut vals) = structured_matrix(&with_eliminated());
+        // Rows 5 and 6 (one group's, with the same pattern): row 6 := row 5 + 1e-9 row 6.
+        let at = |r: usize, c: usize| (0..rows.len()).find(|&k| rows[k] == r && cols[k] == c);
+        for k6 in (0..rows.len()).filter(|&k| rows[k] == 6) {
+            let k5 = at(5, cols[k6]).unwrap();
+            vals[k6] = vals[k5] + 1e-9 * vals[k6];
+        }
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+        let b = apply(&rows, &cols, &vals, &x);
+        let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
+        lu.set_precision(FactorPrecision::Single);
+        lu.factor(&rows, &cols, &vals).unwrap();
+        assert!(!lu.single(), "the rounded factors should fail their check");
+        assert_eq!(lu.single_rejected, 1);
+        let mut y = b.clone();
+        lu.solve(&mut y);
+        let r = apply(&rows, &cols, &vals, &y);
+        let res = r
+            .iter()
+            .zip(&b)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(res < 1e-10, "residual with the double factors: {res:e}");
     }
 
     #[test]
