@@ -62,8 +62,8 @@ impl SolverKind {
 /// factors solve a matrix within about 1e-7 of the Newton matrix, which is already an
 /// approximation (simplified Newton reuses it across iterations and steps): Newton's
 /// convergence test on the true residual is unchanged, so is the solution to its tolerance.
-/// Each factorisation is checked: a test solve rounded that far from the double one uses the
-/// double factors instead ([`SINGLE_PRECISION_CHECK`]).
+/// Each factorisation is checked chain by chain: a chain whose rounded test solve strays too
+/// far from the double one keeps its double factors ([`SINGLE_PRECISION_CHECK`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum FactorPrecision {
     /// Single precision where the factors take more than [`AUTO_SINGLE_BYTES`] (where they
@@ -81,10 +81,14 @@ pub enum FactorPrecision {
 /// (100 x 32). Below it the small gain is not worth the different rounding.
 pub const AUTO_SINGLE_BYTES: usize = 8 << 20;
 
-/// A factorisation's test solve (the right-hand side of ones) in single precision must agree
-/// with the double one to this relative 2-norm, or the double factors are used: a rounded
-/// solve that far off would cost Newton contraction, not just a last digit.
-pub const SINGLE_PRECISION_CHECK: f64 = 1e-5;
+/// A chain's test solve (its blocks on a right-hand side of ones) with the rounded factors
+/// must agree with the double one to this relative 2-norm, or that chain keeps its double
+/// factors. A solve off by `delta` makes each simplified-Newton iteration contract by about
+/// `delta` at best; the contraction rule refreshes from 1e-2, so 1e-3 keeps the rounding ten
+/// times below what Newton tolerates from a stale matrix. (The whole system's test solve was
+/// off by 3e-7 at 100 x 32, 4e-5 at 4 x 16,000 and 1e-4 at 100 x 640, each at 1.00 Newton
+/// iteration a step.)
+pub const SINGLE_PRECISION_CHECK: f64 = 1e-3;
 
 impl FactorPrecision {
     pub fn parse(s: &str) -> Option<Self> {

@@ -248,10 +248,14 @@ struct Chain {
     /// Row pivots of the diagonal blocks' LUs, per kept unknown.
     piv: Vec<u32>,
     /// `a`, `f` and `w` rounded to single precision, when the solves apply those
-    /// ([`StructuredLu::single`]; `w` then lives only here).
+    /// ([`StructuredLu::single`]; the double ones are then freed).
     a_s: Vec<f32>,
     f_s: Vec<f32>,
     w_s: Vec<f32>,
+    /// The lengths of `a` and `f` while [`Self::release_double`] has freed them.
+    released: Option<(usize, usize)>,
+    /// The solves apply the rounded copies.
+    single: bool,
 }
 
 pub struct StructuredLu {
@@ -269,10 +273,8 @@ pub struct StructuredLu {
     factored: bool,
     pub factorizations: u64,
     precision: FactorPrecision,
-    /// The solves apply the factors rounded to single precision.
-    single: bool,
-    /// Factorisations whose rounded test solve failed [`SINGLE_PRECISION_CHECK`] (solved in
-    /// double precision instead).
+    /// Chains whose rounded factors failed [`SINGLE_PRECISION_CHECK`] (solved in double
+    /// precision instead), over all factorisations.
     pub single_rejected: u64,
 }
 
@@ -502,8 +504,10 @@ impl Chain {
     }
 
     /// Condense the eliminated unknowns, block-tridiagonal factorisation, then `W` and this
-    /// chain's Schur contribution.
-    fn factor(&mut self, nb: usize) -> Result<(), String> {
+    /// chain's Schur contribution; with `single`, then [`Self::try_single`]. `Ok(false)`: the
+    /// rounded factors failed their check.
+    fn factor(&mut self, nb: usize, single: bool) -> Result<bool, String> {
+        self.single = false;
         let ng = self.groups();
         for (e, &d) in self.e_diag.iter().enumerate() {
             if d.partial_cmp(&0.0)
@@ -616,7 +620,37 @@ impl Chain {
             }
         }
         self.w = w;
-        Ok(())
+        Ok(!single || self.try_single())
+    }
+
+    /// Round the factors to single precision and test them: this chain's solve of a
+    /// right-hand side of ones, rounded against double, must agree to
+    /// [`SINGLE_PRECISION_CHECK`] (the border's part is solved in double either way). On
+    /// success the double ones are freed, one chain at a time, so the copies never hold more
+    /// memory than the double factors they replace. Depends only on the factors: a run
+    /// rebuilt from a checkpoint decides as the original did.
+    fn try_single(&mut self) -> bool {
+        let n = self.kept.len();
+        let mut exact = vec![1.0; n];
+        self.solve_from(&self.a, &mut exact, 0);
+        self.round_factors();
+        let mut rounded = vec![1.0; n];
+        self.solve_from(&self.a_s, &mut rounded, 0);
+        let (mut diff, mut norm) = (0.0, 0.0);
+        for (r, e) in rounded.iter().zip(&exact) {
+            diff += (r - e) * (r - e);
+            norm += e * e;
+        }
+        // A NaN fails the comparison: rejected.
+        if diff.sqrt() <= SINGLE_PRECISION_CHECK * f64::sqrt(norm) {
+            self.single = true;
+            self.release_double();
+        } else {
+            for v in [&mut self.a_s, &mut self.f_s, &mut self.w_s] {
+                *v = Vec::new();
+            }
+        }
+        self.single
     }
 
     /// `y <- A_cc^-1 y` (condensed, kept unknowns in chain order) for a `y` that is zero
@@ -692,7 +726,7 @@ impl Chain {
         8 * (self.a.len() + self.f.len() + self.kept.len() * self.w_rows.len())
     }
 
-    /// The single-precision copies of the factors; `W` then is kept only so.
+    /// The single-precision copies of the factors.
     fn round_factors(&mut self) {
         let round = |from: &[f64], to: &mut Vec<f32>| {
             to.clear();
@@ -703,16 +737,27 @@ impl Chain {
         round(&self.w, &mut self.w_s);
     }
 
-    /// Drop the double-precision `W` once the solves use the rounded one (it is rebuilt at
-    /// every factorisation).
-    fn drop_double_w(&mut self) {
+    /// Free the double-precision blocks, fold blocks and `W` while the solves use the
+    /// rounded copies (half the memory); [`Self::restore_double`] gives the first two back,
+    /// zero, for the next matrix (`W` is rebuilt by every factorisation).
+    fn release_double(&mut self) {
+        self.released = Some((self.a.len(), self.f.len()));
+        self.a = Vec::new();
+        self.f = Vec::new();
         self.w = Vec::new();
     }
 
+    fn restore_double(&mut self) {
+        if let Some((a, f)) = self.released.take() {
+            self.a = written_zeros(a);
+            self.f = written_zeros(f);
+        }
+    }
+
     /// First half of a solve: fold the eliminated rows' right-hand sides into the kept rows,
-    /// `y = A_cc^-1 r_c` and `contrib = A_bc y` (with the border rows' fold). `single`: with
-    /// the rounded factors.
-    fn forward(&mut self, rhs: &[f64], nb: usize, single: bool) {
+    /// `y = A_cc^-1 r_c` and `contrib = A_bc y` (with the border rows' fold).
+    fn forward(&mut self, rhs: &[f64], nb: usize) {
+        let single = self.single;
         let mut y = std::mem::take(&mut self.y);
         y.clear();
         y.extend(self.kept.iter().map(|&i| rhs[i]));
@@ -754,7 +799,8 @@ impl Chain {
     }
 
     /// Second half: `y -= W R x_b`, then the eliminated unknowns from their rows.
-    fn backward(&mut self, xb: &[f64], single: bool) {
+    fn backward(&mut self, xb: &[f64]) {
+        let single = self.single;
         self.t.clear();
         self.t.resize(self.w_rows.len(), 0.0);
         for (&(k, bc), &v) in self.col_idx.iter().zip(&self.col_val) {
@@ -1067,7 +1113,6 @@ impl StructuredLu {
                 factored: false,
                 factorizations: 0,
                 precision: FactorPrecision::default(),
-                single: false,
                 single_rejected: 0,
             },
             elim_entries,
@@ -1083,9 +1128,9 @@ impl StructuredLu {
         self.precision = precision;
     }
 
-    /// Whether the current factors are applied in single precision.
+    /// Whether every chain's current factors are applied in single precision.
     pub fn single(&self) -> bool {
-        self.single
+        self.factored && !self.chains.is_empty() && self.chains.iter().all(|c| c.single)
     }
 
     pub fn is_factored(&self) -> bool {
@@ -1116,6 +1161,7 @@ impl StructuredLu {
         self.factored = false;
         self.s0.fill(0.0);
         for ch in &mut self.chains {
+            ch.restore_double();
             for v in [
                 &mut ch.a,
                 &mut ch.f,
@@ -1207,13 +1253,26 @@ impl StructuredLu {
     pub fn factor_values(&mut self) -> Result<(), LinearError> {
         self.factored = false;
         let nb = self.nb;
-        let results: Vec<Result<(), String>> = if self.in_parallel() {
-            self.chains.par_iter_mut().map(|ch| ch.factor(nb)).collect()
+        let bytes: usize = self.chains.iter().map(Chain::factor_bytes).sum();
+        let single = match self.precision {
+            FactorPrecision::Double => false,
+            FactorPrecision::Single => true,
+            FactorPrecision::Auto => bytes > AUTO_SINGLE_BYTES,
+        };
+        let results: Vec<Result<bool, String>> = if self.in_parallel() {
+            self.chains
+                .par_iter_mut()
+                .map(|ch| ch.factor(nb, single))
+                .collect()
         } else {
-            self.chains.iter_mut().map(|ch| ch.factor(nb)).collect()
+            self.chains
+                .iter_mut()
+                .map(|ch| ch.factor(nb, single))
+                .collect()
         };
         for (c, r) in results.into_iter().enumerate() {
-            r.map_err(|e| LinearError::Numeric(format!("block {c}: {e}")))?;
+            let passed = r.map_err(|e| LinearError::Numeric(format!("block {c}: {e}")))?;
+            self.single_rejected += u64::from(!passed);
         }
         self.s.copy_from_slice(&self.s0);
         for ch in &self.chains {
@@ -1228,65 +1287,19 @@ impl StructuredLu {
         })?;
         self.factored = true;
         self.factorizations += 1;
-        self.single = false;
-        let bytes: usize = self.chains.iter().map(Chain::factor_bytes).sum();
-        let want = match self.precision {
-            FactorPrecision::Double => false,
-            FactorPrecision::Single => true,
-            FactorPrecision::Auto => bytes > AUTO_SINGLE_BYTES,
-        };
-        if want {
-            self.try_single();
-        }
         Ok(())
-    }
-
-    /// Round the factors and test them: the solve of a right-hand side of ones, rounded
-    /// against double. Depends only on the factors, so a run rebuilt from a checkpoint decides
-    /// as the original did.
-    fn try_single(&mut self) {
-        if self.in_parallel() {
-            self.chains.par_iter_mut().for_each(Chain::round_factors);
-        } else {
-            self.chains.iter_mut().for_each(Chain::round_factors);
-        }
-        let mut exact = vec![1.0; self.n];
-        self.solve_in(&mut exact, false);
-        let mut rounded = vec![1.0; self.n];
-        self.solve_in(&mut rounded, true);
-        let (mut diff, mut norm) = (0.0, 0.0);
-        for (r, e) in rounded.iter().zip(&exact) {
-            diff += (r - e) * (r - e);
-            norm += e * e;
-        }
-        // `!(x <= y)` also rejects NaN.
-        if diff.sqrt() <= SINGLE_PRECISION_CHECK * norm.sqrt() {
-            self.single = true;
-            self.chains.iter_mut().for_each(Chain::drop_double_w);
-        } else {
-            self.single_rejected += 1;
-        }
     }
 
     /// Solve `A x = rhs` in place with the current factors.
     pub fn solve(&mut self, rhs: &mut [f64]) {
         debug_assert!(self.factored);
-        self.solve_in(rhs, self.single);
-    }
-
-    /// [`Self::solve`] with the double factors or (`single`) the rounded ones.
-    fn solve_in(&mut self, rhs: &mut [f64], single: bool) {
         let nb = self.nb;
         {
             let r: &[f64] = rhs;
             if self.in_parallel() {
-                self.chains
-                    .par_iter_mut()
-                    .for_each(|ch| ch.forward(r, nb, single));
+                self.chains.par_iter_mut().for_each(|ch| ch.forward(r, nb));
             } else {
-                self.chains
-                    .iter_mut()
-                    .for_each(|ch| ch.forward(r, nb, single));
+                self.chains.iter_mut().for_each(|ch| ch.forward(r, nb));
             }
         }
         for (x, &i) in self.xb.iter_mut().zip(&self.border) {
@@ -1300,13 +1313,9 @@ impl StructuredLu {
         lu_solve(&self.s, nb, &self.s_piv, &mut self.xb);
         let xb: &[f64] = &self.xb;
         if self.in_parallel() {
-            self.chains
-                .par_iter_mut()
-                .for_each(|ch| ch.backward(xb, single));
+            self.chains.par_iter_mut().for_each(|ch| ch.backward(xb));
         } else {
-            self.chains
-                .iter_mut()
-                .for_each(|ch| ch.backward(xb, single));
+            self.chains.iter_mut().for_each(|ch| ch.backward(xb));
         }
         for ch in &self.chains {
             for (&i, &y) in ch.kept.iter().zip(&ch.y) {
@@ -1516,15 +1525,32 @@ mod tests {
         let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
         lu.factor(&rows, &cols, &vals).unwrap();
         assert!(!lu.single());
+        // Single precision freed the double blocks: a second matrix gets them back (twice
+        // the first: the solution halves).
+        let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
+        lu.set_precision(FactorPrecision::Single);
+        lu.factor(&rows, &cols, &vals).unwrap();
+        let twice: Vec<f64> = vals.iter().map(|v| 2.0 * v).collect();
+        lu.factor(&rows, &cols, &twice).unwrap();
+        assert!(lu.single());
+        let mut y = b.clone();
+        lu.solve(&mut y);
+        let e = y
+            .iter()
+            .zip(&x)
+            .map(|(a, b)| (a - 0.5 * b).abs())
+            .fold(0.0, f64::max);
+        assert!(e < 2e-5, "second matrix: {e:e}");
     }
 
-    /// A matrix whose rounded factors would solve it badly (two rows equal to 1e-9 of their size) is solved
-    /// with the double factors, and the rejection is counted.
+    /// A chain whose rounded factors would solve it badly (two rows equal to 1e-9 of their
+    /// size) keeps its double factors, and the rejection is counted; the other chain's pass.
     #[test]
     fn badly_conditioned_factors_stay_double() {
         let n = 34;
         let (rows, cols, mut vals) = structured_matrix(&with_eliminated());
-        // Rows 5 and 6 (one group's, with the same pattern): row 6 := row 5 + 1e-9 row 6.
+        // Rows 5 and 6 (chain 0, one group's, with the same pattern): row 6 := row 5 + 1e-9
+        // row 6.
         let at = |r: usize, c: usize| (0..rows.len()).find(|&k| rows[k] == r && cols[k] == c);
         for k6 in (0..rows.len()).filter(|&k| rows[k] == 6) {
             let k5 = at(5, cols[k6]).unwrap();
@@ -1535,7 +1561,12 @@ mod tests {
         let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
         lu.set_precision(FactorPrecision::Single);
         lu.factor(&rows, &cols, &vals).unwrap();
-        assert!(!lu.single(), "the rounded factors should fail their check");
+        assert!(
+            !lu.chains[0].single,
+            "chain 0's rounded factors should fail their check"
+        );
+        assert!(lu.chains[1].single);
+        assert!(!lu.single());
         assert_eq!(lu.single_rejected, 1);
         let mut y = b.clone();
         lu.solve(&mut y);
@@ -1545,7 +1576,7 @@ mod tests {
             .zip(&b)
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
-        assert!(res < 1e-10, "residual with the double factors: {res:e}");
+        assert!(res < 1e-5, "residual: {res:e}");
     }
 
     #[test]
