@@ -55,8 +55,9 @@ impl SolverKind {
 }
 
 /// The precision in which the structured solver applies its factors
-/// (`integrator.factor_precision`). They are always computed in double precision; what a
-/// solve reads can be a copy rounded to single precision, half the bytes. A solve of a large
+/// (`integrator.factor_precision`). They are always computed in double precision; once
+/// computed they can be rounded to single precision in place, and a solve then reads half the
+/// bytes. A solve of a large
 /// sail is bound by the bytes it streams from memory (every block once a solve: 5.6 KB an
 /// element), so that is up to a third of a step at 100 x 32 (BENCHMARKS.md). The rounded
 /// factors solve a matrix within about 1e-7 of the Newton matrix, which is already an

@@ -247,14 +247,8 @@ struct Chain {
     tmp: Vec<f64>,
     /// Row pivots of the diagonal blocks' LUs, per kept unknown.
     piv: Vec<u32>,
-    /// `a`, `f` and `w` rounded to single precision, when the solves apply those
-    /// ([`StructuredLu::single`]; the double ones are then freed).
-    a_s: Vec<f32>,
-    f_s: Vec<f32>,
-    w_s: Vec<f32>,
-    /// The lengths of `a` and `f` while [`Self::release_double`] has freed them.
-    released: Option<(usize, usize)>,
-    /// The solves apply the rounded copies.
+    /// `a`, `f` and `w` hold their factors rounded to single precision, in place (the first
+    /// half of each list's storage, [`single_view`]), and the solves apply those.
     single: bool,
 }
 
@@ -292,6 +286,50 @@ fn written_zeros(len: usize) -> Vec<f64> {
 trait Factor: Copy + Into<f64> + Send + Sync {}
 impl Factor for f64 {}
 impl Factor for f32 {}
+impl Factor for ViaSingle {}
+
+/// A double read as if it had been stored in single precision: a solve through these gives
+/// the bits of the same solve with the rounded factors, without storing them.
+#[derive(Clone, Copy)]
+#[repr(transparent)]
+struct ViaSingle(f64);
+
+impl From<ViaSingle> for f64 {
+    #[inline(always)]
+    fn from(x: ViaSingle) -> f64 {
+        f64::from(x.0 as f32)
+    }
+}
+
+/// `v`'s entries read as [`ViaSingle`].
+fn via_single(v: &[f64]) -> &[ViaSingle] {
+    // SAFETY: `ViaSingle` is a transparent wrapper of `f64`.
+    unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<ViaSingle>(), v.len()) }
+}
+
+/// Round `v` to single precision in place: entry `i` goes to bytes `4i..4i + 4` of its
+/// storage, read back by [`single_view`]. Ascending, every double is read before a single
+/// is written over its bytes (entry `i >= 1` starts at byte `8i >= 4i + 4`). No new memory
+/// (a copy's fresh pages fault in one by one: 8 ms of a 15 ms factorisation at 4 x 1,000).
+fn round_in_place(v: &mut [f64]) {
+    let p = v.as_mut_ptr();
+    let q = p.cast::<f32>();
+    for i in 0..v.len() {
+        // SAFETY: `i < len`: both accesses lie inside `v`; the read of double `i` comes
+        // before any write to its bytes, and raw pointers carry no aliasing promise.
+        unsafe {
+            let x = p.add(i).read();
+            q.add(i).write(x as f32);
+        }
+    }
+}
+
+/// The singles [`round_in_place`] left in `v`.
+fn single_view(v: &[f64]) -> &[f32] {
+    // SAFETY: `v`'s storage holds `8 len` bytes, of which the first `4 len` are read as
+    // `len` singles (any bits are a valid `f32`, and `f64` alignment covers `f32`'s).
+    unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<f32>(), v.len()) }
+}
 
 /// `LU = P A` in place (column-major `n x n`), partial pivoting. `Err(k)`: zero pivot at `k`.
 fn lu_factor(a: &mut [f64], n: usize, piv: &mut [u32]) -> Result<(), usize> {
@@ -584,23 +622,32 @@ impl Chain {
         self.tmp = col;
         // W = A_cc^-1 E: one column per chain row that couples to the border (A_cb = E R,
         // E the unit columns of those rows), so fewer columns than coupled border columns.
+        // With `single`, one more column of ones: the test solve of [`Self::try_single`] in
+        // double precision, at the cost of its arithmetic only (the blocks are read once for
+        // all the columns; each column gets the same operations as alone).
         let n = self.kept.len();
+        let nw = self.w_rows.len();
+        let cols = nw + usize::from(single);
         let mut w = std::mem::take(&mut self.w);
         w.clear();
-        if w.capacity() < n * self.w_rows.len() {
-            w.reserve_exact(n * self.w_rows.len());
+        if w.capacity() < n * cols {
+            w.reserve_exact(n * cols);
             super::advise_huge_pages(&w);
         }
-        w.resize(n * self.w_rows.len(), 0.0);
+        w.resize(n * cols, 0.0);
         // Each column is zero above its row's group: its forward sweep starts there.
-        let mut g0 = Vec::with_capacity(self.w_rows.len());
+        let mut g0 = Vec::with_capacity(cols);
         for (k, &r) in self.w_rows.iter().enumerate() {
             w[k * n + r] = 1.0;
             g0.push(self.ks.partition_point(|&p| p <= r) - 1);
         }
+        if single {
+            w[nw * n..].fill(1.0);
+            g0.push(0);
+        }
         self.solve_columns(&mut w, &g0);
+        let exact = w.split_off(nw * n);
         // Schur contribution A_bc W R, via P = A_bc W (border x w_rows).
-        let nw = self.w_rows.len();
         let mut p = vec![0.0; nb * nw];
         for (&(br, lc), &v) in self.row_idx.iter().zip(&self.row_val) {
             for k in 0..nw {
@@ -620,35 +667,29 @@ impl Chain {
             }
         }
         self.w = w;
-        Ok(!single || self.try_single())
+        Ok(!single || self.try_single(&exact))
     }
 
-    /// Round the factors to single precision and test them: this chain's solve of a
-    /// right-hand side of ones, rounded against double, must agree to
-    /// [`SINGLE_PRECISION_CHECK`] (the border's part is solved in double either way). On
-    /// success the double ones are freed, one chain at a time, so the copies never hold more
-    /// memory than the double factors they replace. Depends only on the factors: a run
-    /// rebuilt from a checkpoint decides as the original did.
-    fn try_single(&mut self) -> bool {
-        let n = self.kept.len();
-        let mut exact = vec![1.0; n];
-        self.solve_from(&self.a, &mut exact, 0);
-        self.round_factors();
-        let mut rounded = vec![1.0; n];
-        self.solve_from(&self.a_s, &mut rounded, 0);
+    /// Test the factors rounded to single precision: this chain's solve of a right-hand
+    /// side of ones through them ([`ViaSingle`]) against `exact`, the double one, must agree
+    /// to [`SINGLE_PRECISION_CHECK`] (the border's part is solved in double either way). If
+    /// it does, the factors are rounded in place ([`round_in_place`]); if not, they stay
+    /// double. Depends only on the factors: a run rebuilt from a checkpoint decides as the
+    /// original did.
+    fn try_single(&mut self, exact: &[f64]) -> bool {
+        let mut rounded = vec![1.0; self.kept.len()];
+        self.solve_from(via_single(&self.a), &mut rounded, 0);
         let (mut diff, mut norm) = (0.0, 0.0);
-        for (r, e) in rounded.iter().zip(&exact) {
+        for (r, e) in rounded.iter().zip(exact) {
             diff += (r - e) * (r - e);
             norm += e * e;
         }
         // A NaN fails the comparison: rejected.
-        if diff.sqrt() <= SINGLE_PRECISION_CHECK * f64::sqrt(norm) {
-            self.single = true;
-            self.release_double();
-        } else {
-            for v in [&mut self.a_s, &mut self.f_s, &mut self.w_s] {
-                *v = Vec::new();
-            }
+        self.single = diff.sqrt() <= SINGLE_PRECISION_CHECK * f64::sqrt(norm);
+        if self.single {
+            round_in_place(&mut self.a);
+            round_in_place(&mut self.f);
+            round_in_place(&mut self.w);
         }
         self.single
     }
@@ -726,34 +767,6 @@ impl Chain {
         8 * (self.a.len() + self.f.len() + self.kept.len() * self.w_rows.len())
     }
 
-    /// The single-precision copies of the factors.
-    fn round_factors(&mut self) {
-        let round = |from: &[f64], to: &mut Vec<f32>| {
-            to.clear();
-            to.extend(from.iter().map(|&v| v as f32));
-        };
-        round(&self.a, &mut self.a_s);
-        round(&self.f, &mut self.f_s);
-        round(&self.w, &mut self.w_s);
-    }
-
-    /// Free the double-precision blocks, fold blocks and `W` while the solves use the
-    /// rounded copies (half the memory); [`Self::restore_double`] gives the first two back,
-    /// zero, for the next matrix (`W` is rebuilt by every factorisation).
-    fn release_double(&mut self) {
-        self.released = Some((self.a.len(), self.f.len()));
-        self.a = Vec::new();
-        self.f = Vec::new();
-        self.w = Vec::new();
-    }
-
-    fn restore_double(&mut self) {
-        if let Some((a, f)) = self.released.take() {
-            self.a = written_zeros(a);
-            self.f = written_zeros(f);
-        }
-    }
-
     /// First half of a solve: fold the eliminated rows' right-hand sides into the kept rows,
     /// `y = A_cc^-1 r_c` and `contrib = A_bc y` (with the border rows' fold).
     fn forward(&mut self, rhs: &[f64], nb: usize) {
@@ -775,7 +788,7 @@ impl Chain {
                 let yk = &mut y[k0..k0 + kr];
                 let len = kr * be.len();
                 if single {
-                    sub_matvec(yk, &self.f_s[off..off + len], be);
+                    sub_matvec(yk, &single_view(&self.f)[off..off + len], be);
                 } else {
                     sub_matvec(yk, &self.f[off..off + len], be);
                 }
@@ -788,7 +801,7 @@ impl Chain {
             self.contrib[br as usize] += v * (self.be[u] / self.e_diag[u]);
         }
         if single {
-            self.solve_from(&self.a_s, &mut y, 0);
+            self.solve_from(single_view(&self.a), &mut y, 0);
         } else {
             self.solve_from(&self.a, &mut y, 0);
         }
@@ -807,7 +820,7 @@ impl Chain {
             self.t[k as usize] += v * xb[bc as usize];
         }
         if single {
-            sub_columns(&mut self.y, &self.w_s, &self.t);
+            sub_columns(&mut self.y, single_view(&self.w), &self.t);
         } else {
             sub_columns(&mut self.y, &self.w, &self.t);
         }
@@ -1161,7 +1174,6 @@ impl StructuredLu {
         self.factored = false;
         self.s0.fill(0.0);
         for ch in &mut self.chains {
-            ch.restore_double();
             for v in [
                 &mut ch.a,
                 &mut ch.f,
@@ -1525,8 +1537,8 @@ mod tests {
         let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
         lu.factor(&rows, &cols, &vals).unwrap();
         assert!(!lu.single());
-        // Single precision freed the double blocks: a second matrix gets them back (twice
-        // the first: the solution halves).
+        // A second matrix (twice the first: the solution halves) is rounded into the same
+        // storage.
         let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
         lu.set_precision(FactorPrecision::Single);
         lu.factor(&rows, &cols, &vals).unwrap();
