@@ -695,7 +695,7 @@ impl Chain {
     }
 
     /// `y <- A_cc^-1 y` (condensed, kept unknowns in chain order) for a `y` that is zero
-    /// before group `g0`, with the blocks `a` (`self.a` or its rounded copy).
+    /// before group `g0`, with the blocks `a` (`self.a`, or a view of it as rounded).
     fn solve_from<T: Factor>(&self, a: &[T], y: &mut [f64], g0: usize) {
         let ng = self.groups();
         for g in g0..ng {
@@ -1174,6 +1174,7 @@ impl StructuredLu {
         self.factored = false;
         self.s0.fill(0.0);
         for ch in &mut self.chains {
+            ch.single = false;
             for v in [
                 &mut ch.a,
                 &mut ch.f,
@@ -1263,6 +1264,14 @@ impl StructuredLu {
 
     /// Numeric factorisation of the values added since [`Self::clear_values`].
     pub fn factor_values(&mut self) -> Result<(), LinearError> {
+        if self.chains.iter().any(|c| c.single) {
+            // Their values were rounded in place by the last factorisation.
+            return Err(LinearError::Numeric(
+                "the factors were rounded to single precision in place: assemble the matrix \
+                 again (clear_values, add) before factorising it"
+                    .into(),
+            ));
+        }
         self.factored = false;
         let nb = self.nb;
         let bytes: usize = self.chains.iter().map(Chain::factor_bytes).sum();
@@ -1553,6 +1562,8 @@ mod tests {
             .map(|(a, b)| (a - 0.5 * b).abs())
             .fold(0.0, f64::max);
         assert!(e < 2e-5, "second matrix: {e:e}");
+        // Factorising again without assembling again would factorise the rounded values.
+        assert!(lu.factor_values().is_err());
     }
 
     /// A chain whose rounded factors would solve it badly (two rows equal to 1e-9 of their
