@@ -404,8 +404,10 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
     let big = *sizes.last().expect("sizes");
     runs.push((big, "structured", 2));
     // The largest sail's factors also in double precision (`auto` applies them in single
-    // there): the gain of the rounded factors, in the same run.
-    runs.push((big, "structured double", 1));
+    // there, at 100 x 32): the gain of the rounded factors, in the same run.
+    if !quick {
+        runs.push((big, "structured double", 1));
+    }
     for ((count, n), solver, threads) in runs {
         let mut case = scaling_case(count, n)?;
         let (kind, precision) = solver.split_once(' ').unwrap_or((solver, "auto"));

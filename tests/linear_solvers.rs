@@ -90,13 +90,14 @@ fn structured_and_sparse_solvers_take_the_same_steps() {
 }
 
 /// With the structured solver's factors rounded to single precision: a different simplified
-/// Newton matrix, the same stage equations solved to the same tolerance, so the same steps to
-/// the same bounds (measured: positions 1.8e-11, velocities 5.4e-9, hub 1.6e-13).
+/// Newton matrix, the same stage equations solved to the same tolerance, so the same steps
+/// (measured: positions 1.8e-11, velocities 5.4e-9, hub 1.6e-13; the positions' bound leaves
+/// room for another compiler's rounding).
 #[test]
 fn single_precision_factors_take_the_same_steps() {
     let worst = compare("single");
     eprintln!("worst relative differences (positions, velocities, hub): {worst:?}");
-    assert!(worst[0] <= 2e-11, "positions: {:e}", worst[0]);
+    assert!(worst[0] <= 5e-11, "positions: {:e}", worst[0]);
     assert!(worst[1] <= 1e-8, "velocities: {:e}", worst[1]);
     assert!(worst[2] <= 1e-12, "hub: {:e}", worst[2]);
 }

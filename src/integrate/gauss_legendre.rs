@@ -495,7 +495,8 @@ impl GaussLegendre {
         }
     }
 
-    /// Choose the linear solver (takes effect at the next mesh change or [`Self::invalidate`]).
+    /// Choose the linear solver: a change drops the current factors, and the next
+    /// factorisation uses it.
     pub fn set_linear_solver(&mut self, kind: SolverKind) {
         if self.ws.kind != kind {
             self.ws.retired += self.ws.lu.as_ref().map_or(0, |l| l.factorizations());
@@ -508,8 +509,8 @@ impl GaussLegendre {
         }
     }
 
-    /// How the structured solver applies its factors (takes effect at the next mesh change
-    /// or [`Self::invalidate`], like [`Self::set_linear_solver`]).
+    /// How the structured solver applies its factors: a change drops the current factors,
+    /// and the next factorisation uses it.
     pub fn set_factor_precision(&mut self, precision: FactorPrecision) {
         if self.ws.precision != precision {
             self.ws.retired += self.ws.lu.as_ref().map_or(0, |l| l.factorizations());

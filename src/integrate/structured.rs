@@ -646,7 +646,6 @@ impl Chain {
             g0.push(0);
         }
         self.solve_columns(&mut w, &g0);
-        let exact = w.split_off(nw * n);
         // Schur contribution A_bc W R, via P = A_bc W (border x w_rows).
         let mut p = vec![0.0; nb * nw];
         for (&(br, lc), &v) in self.row_idx.iter().zip(&self.row_val) {
@@ -667,25 +666,32 @@ impl Chain {
             }
         }
         self.w = w;
-        Ok(!single || self.try_single(&exact))
+        Ok(!single || self.try_single(nw * n))
     }
 
-    /// Test the factors rounded to single precision: this chain's solve of a right-hand
-    /// side of ones through them ([`ViaSingle`]) against `exact`, the double one, must agree
-    /// to [`SINGLE_PRECISION_CHECK`] (the border's part is solved in double either way). If
-    /// it does, the factors are rounded in place ([`round_in_place`]); if not, they stay
+    /// Test the factors rounded to single precision: this chain's block solve of a
+    /// right-hand side of ones through them ([`ViaSingle`]) against the double one (`W`'s
+    /// last column, from `exact_at` on) must agree to [`SINGLE_PRECISION_CHECK`]. The test
+    /// covers the blocks; the fold blocks and `W` enter a solve only through products, where
+    /// rounding adds 6e-8 relative, so for them it is enough that they stay in single
+    /// precision's range. The Schur complement on the border stays double. If the test
+    /// passes, the factors are rounded in place ([`round_in_place`]); if not, they stay
     /// double. Depends only on the factors: a run rebuilt from a checkpoint decides as the
     /// original did.
-    fn try_single(&mut self, exact: &[f64]) -> bool {
+    fn try_single(&mut self, exact_at: usize) -> bool {
         let mut rounded = vec![1.0; self.kept.len()];
         self.solve_from(via_single(&self.a), &mut rounded, 0);
         let (mut diff, mut norm) = (0.0, 0.0);
-        for (r, e) in rounded.iter().zip(exact) {
+        for (r, e) in rounded.iter().zip(&self.w[exact_at..]) {
             diff += (r - e) * (r - e);
             norm += e * e;
         }
-        // A NaN fails the comparison: rejected.
-        self.single = diff.sqrt() <= SINGLE_PRECISION_CHECK * f64::sqrt(norm);
+        self.w.truncate(exact_at);
+        let in_range = |v: &[f64]| v.iter().all(|x| x.abs() <= f64::from(f32::MAX));
+        // A NaN fails the comparisons: rejected.
+        self.single = diff.sqrt() <= SINGLE_PRECISION_CHECK * f64::sqrt(norm)
+            && in_range(&self.f)
+            && in_range(&self.w);
         if self.single {
             round_in_place(&mut self.a);
             round_in_place(&mut self.f);
@@ -1174,7 +1180,10 @@ impl StructuredLu {
         self.factored = false;
         self.s0.fill(0.0);
         for ch in &mut self.chains {
+            // `W` is rebuilt by every factorisation; emptied, no solve can read its rounded
+            // bytes as doubles before then.
             ch.single = false;
+            ch.w.clear();
             for v in [
                 &mut ch.a,
                 &mut ch.f,
@@ -1264,6 +1273,7 @@ impl StructuredLu {
 
     /// Numeric factorisation of the values added since [`Self::clear_values`].
     pub fn factor_values(&mut self) -> Result<(), LinearError> {
+        self.factored = false;
         if self.chains.iter().any(|c| c.single) {
             // Their values were rounded in place by the last factorisation.
             return Err(LinearError::Numeric(
@@ -1272,7 +1282,6 @@ impl StructuredLu {
                     .into(),
             ));
         }
-        self.factored = false;
         let nb = self.nb;
         let bytes: usize = self.chains.iter().map(Chain::factor_bytes).sum();
         let single = match self.precision {
@@ -1600,6 +1609,23 @@ mod tests {
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         assert!(res < 1e-5, "residual: {res:e}");
+    }
+
+    /// A fold block beyond single precision's range (an eliminated row of diagonal 1e-40 and
+    /// no other entries: `J_KE / d` ~ 1e40) keeps its chain double, whatever its blocks.
+    #[test]
+    fn factors_beyond_single_range_stay_double() {
+        let n = 34;
+        let (rows, cols, mut vals) = structured_matrix(&with_eliminated());
+        for k in (0..rows.len()).filter(|&k| rows[k] == 23) {
+            vals[k] = if cols[k] == 23 { 1e-40 } else { 0.0 };
+        }
+        let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
+        lu.set_precision(FactorPrecision::Single);
+        lu.factor(&rows, &cols, &vals).unwrap();
+        assert!(!lu.chains[0].single);
+        assert!(lu.chains[1].single);
+        assert_eq!(lu.single_rejected, 1);
     }
 
     #[test]
