@@ -83,10 +83,7 @@ fn structured_and_sparse_solvers_take_the_same_steps() {
     // system lets round-off move: two solvers differ there by ~1e-9 of the tip speed even
     // with Newton converged to 1e-14 (tried), so that is no sign of an inaccurate solve (the
     // backward error of each solve is tested in `integrate::gauss_legendre`).
-    eprintln!("worst relative differences (positions, velocities, hub): {worst:?}");
-    assert!(worst[0] <= 2e-11, "positions: {:e}", worst[0]);
-    assert!(worst[1] <= 1e-8, "velocities: {:e}", worst[1]);
-    assert!(worst[2] <= 1e-12, "hub: {:e}", worst[2]);
+    assert_within(worst, 2e-11);
 }
 
 /// With the structured solver's factors rounded to single precision: a different simplified
@@ -95,45 +92,46 @@ fn structured_and_sparse_solvers_take_the_same_steps() {
 /// room for another compiler's rounding).
 #[test]
 fn single_precision_factors_take_the_same_steps() {
-    let worst = compare("single");
+    assert_within(compare("single"), 5e-11);
+}
+
+/// The largest differences of [`compare`] within `positions`, 1e-8 for the velocities and
+/// 1e-12 for the hub.
+fn assert_within(worst: [f64; 3], positions: f64) {
     eprintln!("worst relative differences (positions, velocities, hub): {worst:?}");
-    assert!(worst[0] <= 5e-11, "positions: {:e}", worst[0]);
+    assert!(worst[0] <= positions, "positions: {:e}", worst[0]);
     assert!(worst[1] <= 1e-8, "velocities: {:e}", worst[1]);
     assert!(worst[2] <= 1e-12, "hub: {:e}", worst[2]);
 }
 
+/// Each of `bad` for `key` is rejected naming it; each of `good` is accepted.
+fn check_key(key: &str, bad: &[&str], good: &[&str]) {
+    let with = |v: &str| esail::case::apply_sets(case("A"), &[format!("{key}={v}")]);
+    for v in bad {
+        let err = with(v)
+            .and_then(|c| esail::case::validate(&c).map(|_| c))
+            .expect_err(v);
+        assert!(err.to_string().contains(key), "{v}: {err}");
+    }
+    for v in good {
+        esail::case::validate(&with(v).unwrap()).unwrap();
+    }
+}
+
 #[test]
 fn an_unknown_linear_solver_is_rejected_naming_the_key() {
-    for bad in ["\"dense\"", "3"] {
-        let set = vec![format!("integrator.linear_solver={bad}")];
-        let err = esail::case::apply_sets(case("A"), &set)
-            .and_then(|c| esail::case::validate(&c).map(|_| c))
-            .expect_err(bad);
-        assert!(
-            err.to_string().contains("integrator.linear_solver"),
-            "{bad}: {err}"
-        );
-    }
-    let c = esail::case::apply_sets(case("A"), &["integrator.linear_solver=\"sparse\"".into()])
-        .unwrap();
-    esail::case::validate(&c).unwrap();
+    check_key(
+        "integrator.linear_solver",
+        &["\"dense\"", "3"],
+        &["\"sparse\""],
+    );
 }
 
 #[test]
 fn an_unknown_factor_precision_is_rejected_naming_the_key() {
-    for bad in ["\"half\"", "32"] {
-        let set = vec![format!("integrator.factor_precision={bad}")];
-        let err = esail::case::apply_sets(case("A"), &set)
-            .and_then(|c| esail::case::validate(&c).map(|_| c))
-            .expect_err(bad);
-        assert!(
-            err.to_string().contains("integrator.factor_precision"),
-            "{bad}: {err}"
-        );
-    }
-    for good in ["\"auto\"", "\"double\"", "\"single\""] {
-        let set = vec![format!("integrator.factor_precision={good}")];
-        let c = esail::case::apply_sets(case("A"), &set).unwrap();
-        esail::case::validate(&c).unwrap();
-    }
+    check_key(
+        "integrator.factor_precision",
+        &["\"half\"", "32"],
+        &["\"auto\"", "\"double\"", "\"single\""],
+    );
 }

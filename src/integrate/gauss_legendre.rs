@@ -499,12 +499,7 @@ impl GaussLegendre {
     /// factorisation uses it.
     pub fn set_linear_solver(&mut self, kind: SolverKind) {
         if self.ws.kind != kind {
-            self.ws.retired += self.ws.lu.as_ref().map_or(0, |l| l.factorizations());
-            self.ws.lu = None;
-            if let Some(f) = self.spare.as_mut() {
-                self.ws.retired += f.lu.as_ref().map_or(0, |l| l.factorizations());
-                *f = Factors::default();
-            }
+            self.drop_factors();
             self.ws.kind = kind;
         }
     }
@@ -513,13 +508,18 @@ impl GaussLegendre {
     /// and the next factorisation uses it.
     pub fn set_factor_precision(&mut self, precision: FactorPrecision) {
         if self.ws.precision != precision {
-            self.ws.retired += self.ws.lu.as_ref().map_or(0, |l| l.factorizations());
-            self.ws.lu = None;
-            if let Some(f) = self.spare.as_mut() {
-                self.ws.retired += f.lu.as_ref().map_or(0, |l| l.factorizations());
-                *f = Factors::default();
-            }
+            self.drop_factors();
             self.ws.precision = precision;
+        }
+    }
+
+    /// Drop the current and spare factors (their factorisations still counted).
+    fn drop_factors(&mut self) {
+        self.ws.retired += self.ws.lu.as_ref().map_or(0, |l| l.factorizations());
+        self.ws.lu = None;
+        if let Some(f) = self.spare.as_mut() {
+            self.ws.retired += f.lu.as_ref().map_or(0, |l| l.factorizations());
+            *f = Factors::default();
         }
     }
 
