@@ -28,6 +28,11 @@ pub const DAMPED_ENOUGH: f64 = 0.5;
 /// Models with at least this many states evaluate their tethers' residuals in parallel.
 const PARALLEL_STATES: usize = 8 * 512;
 
+thread_local! {
+    /// The element rows of one residual evaluation on the sequential path.
+    static ELEMENT_ROWS: std::cell::RefCell<Vec<[f64; 8]>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 /// Where each tether's states and multipliers sit.
 #[derive(Debug, Clone, Default)]
 pub struct Layout {
@@ -486,9 +491,70 @@ impl Model {
     fn element_pos_idx(a: usize) -> [usize; 8] {
         std::array::from_fn(|i| if i < 4 { a + i } else { a + 4 + i })
     }
+    /// The element rows ([`element::rows`]) of every element of `tethers`, in order, appended
+    /// to `out`: four elements of one section at a time ([`element::rows4`]), the rest one by
+    /// one. The same bits either way; four at once overlap the divisions and square roots
+    /// that bound one element's evaluation.
+    fn element_rows(
+        &self,
+        tethers: std::ops::Range<usize>,
+        z: &[f64],
+        k: &[f64],
+        o_r: &Vector3<f64>,
+        out: &mut Vec<[f64; 8]>,
+    ) {
+        let input = |a: usize| -> element::Input {
+            let (ze, ke) = (&z[a..a + 16], &k[a..a + 16]);
+            let pick = |s: &[f64], off: usize| std::array::from_fn(|i| s[off + i + 4 * (i / 4)]);
+            [pick(ze, 0), pick(ze, 4), pick(ke, 4)]
+        };
+        let one = |s: &element::Section, x: &element::Input| -> [f64; 8] {
+            let d = |m: usize| Dofs::from(x[m]);
+            element::rows::<f64>(s, &d(0), &d(1), &d(2), &self.orbit, o_r).into()
+        };
+        let mut batch: [element::Input; 4] = [[[0.0; 8]; 3]; 4];
+        let mut filled = 0;
+        let mut section: Option<element::Section> = None;
+        let flush = |s: &element::Section,
+                     batch: &mut [element::Input; 4],
+                     n: usize,
+                     out: &mut Vec<[f64; 8]>| {
+            // Three or four elements: one pass of four lanes is cheaper than three scalar ones.
+            if n >= 3 {
+                for l in n..4 {
+                    batch[l] = batch[0];
+                }
+                out.extend_from_slice(&element::rows4(s, batch, &self.orbit, o_r)[..n]);
+            } else {
+                out.extend(batch[..n].iter().map(|x| one(s, x)));
+            }
+        };
+        for j in tethers {
+            let tether = &self.tethers[j];
+            if section.is_some_and(|s| s != tether.section) {
+                flush(&section.unwrap(), &mut batch, filled, out);
+                filled = 0;
+            }
+            section = Some(tether.section);
+            let base = self.node(j, 0);
+            for e in 0..tether.elements() {
+                batch[filled] = input(base + 8 * e);
+                filled += 1;
+                if filled == 4 {
+                    flush(&tether.section, &mut batch, 4, out);
+                    filled = 0;
+                }
+            }
+        }
+        if let Some(s) = section {
+            flush(&s, &mut batch, filled, out);
+        }
+    }
+
     /// Residual rows of tether `j`: its states' rows `rs` and multipliers' rows `rl` (local
-    /// numbering); returns its anchor reaction on the hub (force on the velocity rows, torque
-    /// on the rate rows). `tb2g` is the hub attitude matrix of `z`.
+    /// numbering), with its elements' rows `rows` ([`Self::element_rows`]); returns its
+    /// anchor reaction on the hub (force on the velocity rows, torque on the rate rows).
+    /// `tb2g` is the hub attitude matrix of `z`.
     #[allow(clippy::too_many_arguments)]
     fn tether_residual(
         &self,
@@ -498,6 +564,7 @@ impl Model {
         z: &[f64],
         k: &[f64],
         lam: &[f64],
+        rows: &[[f64; 8]],
         rs: &mut [f64],
         rl: &mut [f64],
     ) -> (Vector3<f64>, Vector3<f64>) {
@@ -513,18 +580,7 @@ impl Model {
                 r[c] = k[c] - z[4 + c];
             }
         }
-        for e in 0..nn - 1 {
-            // The element's two nodes: (q, v) from `z`, accelerations from `k`, and its rows.
-            let (ze, ke) = (&zt[8 * e..8 * e + 16], &kt[8 * e..8 * e + 16]);
-            let pick = |s: &[f64], off: usize| Dofs::from_fn(|i, _| s[off + i + 4 * (i / 4)]);
-            let rows = element::rows::<f64>(
-                &tether.section,
-                &pick(ze, 0),
-                &pick(ze, 4),
-                &pick(ke, 4),
-                &self.orbit,
-                o_r,
-            );
+        for (e, rows) in rows.iter().enumerate() {
             let re = &mut rs[8 * e..8 * e + 16];
             for i in 0..8 {
                 re[4 + i + 4 * (i / 4)] += rows[i];
@@ -641,8 +697,8 @@ impl Dae for Model {
             rl = d;
             (a, c)
         };
-        let one = |j: usize, (rs, rl): (&mut [f64], &mut [f64])| {
-            self.tether_residual(j, t, (&o_r, &tb2g), z, k, lam, rs, rl)
+        let one = |j: usize, rows: &[[f64; 8]], (rs, rl): (&mut [f64], &mut [f64])| {
+            self.tether_residual(j, t, (&o_r, &tb2g), z, k, lam, rows, rs, rl)
         };
         // On one thread the pool's hand-off is pure overhead.
         if nz >= PARALLEL_STATES && rayon::current_num_threads() > 1 {
@@ -650,14 +706,26 @@ impl Dae for Model {
             let reactions: Vec<_> = parts
                 .into_par_iter()
                 .enumerate()
-                .map(|(j, p)| one(j, p))
+                .map(|(j, p)| {
+                    let mut rows = Vec::with_capacity(self.tethers[j].elements());
+                    self.element_rows(j..j + 1, z, k, &o_r, &mut rows);
+                    one(j, &rows, p)
+                })
                 .collect();
             reactions.into_iter().for_each(react);
         } else {
-            // Small sails: no allocation per evaluation.
-            for j in 0..self.tethers.len() {
-                react(one(j, next(j)));
-            }
+            // Small sails: no allocation per evaluation (the rows' buffer is kept), and the
+            // elements are taken four at a time across tethers.
+            ELEMENT_ROWS.with_borrow_mut(|rows| {
+                rows.clear();
+                self.element_rows(0..self.tethers.len(), z, k, &o_r, rows);
+                let mut at = 0;
+                for j in 0..self.tethers.len() {
+                    let n = self.tethers[j].elements();
+                    react(one(j, &rows[at..at + n], next(j)));
+                    at += n;
+                }
+            });
         }
     }
 

@@ -299,3 +299,99 @@ fn critical_fraction_scales_with_the_element_length() {
     let c: f64 = s.damping_coefficient(2.5);
     assert!((c - 0.8 * 2.5 * (2.0 * SEC.ea * SEC.mu).sqrt()).abs() < 1e-15);
 }
+
+mod four_at_once {
+    //! `element::rows4` (four elements in `F64x4` lanes) is the scalar `element::rows`, bit
+    //! for bit, on either side of the tension law's kink, with and without damping and gravity.
+    use super::*;
+    use esail::force::gravity::{AU_M, Orbit};
+    use esail::tether::element::Input;
+    use proptest::prelude::*;
+
+    fn same_bits(s: &Section, orbit: &Orbit, t: f64, inputs: &[Input; 4]) {
+        let o_r = orbit.reference(t);
+        let four = element::rows4(s, inputs, orbit, &o_r);
+        for (l, x) in inputs.iter().enumerate() {
+            let d = |m: usize| Dofs::from(x[m]);
+            let one = element::rows::<f64>(s, &d(0), &d(1), &d(2), orbit, &o_r);
+            for k in 0..8 {
+                assert_eq!(
+                    four[l][k].to_bits(),
+                    one[k].to_bits(),
+                    "lane {l} row {k}: {} against {}",
+                    four[l][k],
+                    one[k]
+                );
+            }
+        }
+    }
+
+    fn element() -> impl Strategy<Value = Input> {
+        // Node b 1-3 m from node a along a random direction, its material coordinate 2 m on:
+        // strains from -50 % to +50 %, some exactly at the kink (stretch 1).
+        (
+            prop::array::uniform3(-50.0..50.0f64),
+            prop::array::uniform3(-1.0..1.0f64),
+            prop_oneof![Just(2.0), 1.0..3.0f64],
+            prop::array::uniform8(-2.0..2.0f64),
+            prop::array::uniform8(-50.0..50.0f64),
+        )
+            .prop_filter("a direction", |(_, u, ..)| {
+                u.iter().map(|c| c * c).sum::<f64>() > 1e-3
+            })
+            .prop_map(|(xa, u, len, v, a)| {
+                let n = u.iter().map(|c| c * c).sum::<f64>().sqrt();
+                let pa = xa[0] * 0.1;
+                let mut q = [xa[0], xa[1], xa[2], pa, 0.0, 0.0, 0.0, pa + 2.0];
+                for i in 0..3 {
+                    q[4 + i] = xa[i] + u[i] / n * len;
+                }
+                [q, v, a]
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+        #[test]
+        fn four_lanes_are_four_scalar_evaluations(
+            inputs in prop::array::uniform4(element()),
+            damping in prop_oneof![Just(0.0), Just(0.05), Just(-0.8)],
+            gravity in any::<bool>(),
+            t in 0.0..1e5f64,
+        ) {
+            let s = Section { damping, ..SEC };
+            let orbit = Orbit { radius_m: AU_M, mu: 1.3271244e20, gravity };
+            same_bits(&s, &orbit, t, &inputs);
+        }
+    }
+
+    #[test]
+    fn special_elements_too() {
+        // A slack element at rest, one exactly at its unstretched length, a taut one shortening
+        // so fast that the damping clamps its tension to zero, and one with zero velocities
+        // (signed zeros in the rows).
+        let orbit = Orbit {
+            radius_m: AU_M,
+            mu: 1.3271244e20,
+            gravity: true,
+        };
+        let at = |len: f64, rate: f64| -> Input {
+            let q = [1.0, 2.0, 3.0, 0.5, 1.0 + len, 2.0, 3.0, 2.5];
+            let mut v = [0.0; 8];
+            v[4] = rate;
+            [q, v, [0.0; 8]]
+        };
+        let damped = Section {
+            damping: -0.8,
+            ..SEC
+        };
+        for s in [SEC, damped] {
+            same_bits(
+                &s,
+                &orbit,
+                10.0,
+                &[at(1.5, 0.0), at(2.0, 0.0), at(2.1, -1e4), at(2.2, 0.0)],
+            );
+        }
+    }
+}

@@ -2,7 +2,7 @@
 //! circular reference orbit `O_r(t)`, and gravity enters as the differential acceleration
 //! `dg(x) = g(O_r + x) - g(O_r)`, evaluated without cancellation (Battin's `f(q)`).
 
-use crate::scalar::Real;
+use crate::scalar::{Field, Real};
 use nalgebra::Vector3;
 
 pub const AU_M: f64 = 1.495978707e11;
@@ -27,7 +27,7 @@ impl Orbit {
     }
 
     /// Differential gravity `g(O_r + x) - g(O_r)` at relative position `x`.
-    pub fn differential<T: Real>(&self, o_r: &Vector3<f64>, x: &Vector3<T>) -> Vector3<T> {
+    pub fn differential<T: Field>(&self, o_r: &Vector3<f64>, x: &Vector3<T>) -> Vector3<T> {
         if !self.gravity {
             return Vector3::zeros();
         }

@@ -5,13 +5,13 @@
 //! inertia couples positions and material coordinates through `P = [I, -d]`, `d = Delta / ell`.
 
 use crate::force::gravity::Orbit;
-use crate::scalar::Real;
+use crate::scalar::{F64x4, Field};
 use nalgebra::{SMatrix, SVector, Vector3};
 
 pub type Dofs<T> = SVector<T, 8>;
 
 /// Mass per unstretched length, axial stiffness and axial (Kelvin-Voigt) damping of a tether.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Section {
     /// `rho A` (kg/m).
     pub mu: f64,
@@ -28,7 +28,7 @@ impl Section {
     /// of the element's axial mode as [`crate::system`] models it (a node of half the
     /// element's mass on the element's stiffness `EA / ell`, `omega = sqrt(2 EA / mu) / ell`),
     /// expressed per strain rate. So every element, however long, gets the same damping ratio.
-    pub fn damping_coefficient<T: Real>(&self, ell: T) -> T {
+    pub fn damping_coefficient<T: Field>(&self, ell: T) -> T {
         if self.damping >= 0.0 {
             T::c(self.damping)
         } else {
@@ -65,7 +65,7 @@ pub struct Geometry<T> {
     pub len: T,
 }
 
-impl<T: Real> Geometry<T> {
+impl<T: Field> Geometry<T> {
     pub fn new(q: &Dofs<T>) -> Self {
         let xa = Vector3::new(q[0], q[1], q[2]);
         let xb = Vector3::new(q[4], q[5], q[6]);
@@ -96,14 +96,14 @@ impl<T: Real> Geometry<T> {
     }
 }
 
-fn put<T: Real>(out: &mut Dofs<T>, node: usize, f: [T; 4]) {
+fn put<T: Field>(out: &mut Dofs<T>, node: usize, f: [T; 4]) {
     for (k, v) in f.into_iter().enumerate() {
         out[4 * node + k] += v;
     }
 }
 
 /// `M_e(q) a`, the consistent mass matrix times the element accelerations.
-pub fn inertia<T: Real>(s: &Section, g: &Geometry<T>, a: &Dofs<T>) -> Dofs<T> {
+pub fn inertia<T: Field>(s: &Section, g: &Geometry<T>, a: &Dofs<T>) -> Dofs<T> {
     let m = g.ell * T::c(s.mu);
     let (pa, pb) = (g.p(&a.as_slice()[0..4]), g.p(&a.as_slice()[4..8]));
     let wa = (pa * T::c(1.0 / 3.0) + pb * T::c(1.0 / 6.0)) * m;
@@ -138,12 +138,12 @@ pub fn mass_matrix(s: &Section, q: &Dofs<f64>) -> SMatrix<f64, 8, 8> {
 }
 
 /// `d_dot = (u_b - u_a) / ell`, with `u = x_dot - d p_dot`.
-pub fn d_dot<T: Real>(g: &Geometry<T>, v: &Dofs<T>) -> Vector3<T> {
+pub fn d_dot<T: Field>(g: &Geometry<T>, v: &Dofs<T>) -> Vector3<T> {
     (g.p(&v.as_slice()[4..8]) - g.p(&v.as_slice()[0..4])) / g.ell
 }
 
 /// ALE transport force `F_p` (the part of the material acceleration not in `N_e Xdd_e`).
-pub fn transport<T: Real>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> Dofs<T> {
+pub fn transport<T: Field>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> Dofs<T> {
     let dd = d_dot(g, v);
     let m = g.ell * T::c(-2.0 * s.mu);
     let (dpa, dpb) = (v[3], v[7]);
@@ -156,41 +156,37 @@ pub fn transport<T: Real>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> Dofs<T> 
 }
 
 /// Elastic part of the tension, `EA eps`, zero when slack (no compressive stiffness).
-pub fn elastic_tension<T: Real>(s: &Section, g: &Geometry<T>) -> T {
+pub fn elastic_tension<T: Field>(s: &Section, g: &Geometry<T>) -> T {
     let eps = g.strain();
-    if eps.re() > 0.0 {
-        eps * T::c(s.ea)
-    } else {
-        T::zero()
-    }
+    eps.if_positive(eps * T::c(s.ea), T::zero())
 }
 
 /// Material strain rate `deps/dt = (d . d_dot) / |d|` (uniform in the element; `v` are the
 /// nodal rates `(x_dot, p_dot)`, so it is the rate at fixed material points, not at nodes).
-pub fn strain_rate<T: Real>(g: &Geometry<T>, v: &Dofs<T>) -> T {
+pub fn strain_rate<T: Field>(g: &Geometry<T>, v: &Dofs<T>) -> T {
     g.d.dot(&d_dot(g, v)) * g.ell / g.len
 }
 
 /// Damping part of the tension, `T - EA eps` with `T = max(0, EA eps + c deps/dt)` while taut
 /// (`eps > 0`) and `T = 0` while slack: a slack element carries no force, and the damping
 /// may relax a taut element's tension to zero but never make it compressive.
-pub fn viscous_tension<T: Real>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> T {
-    let eps = g.strain();
-    if s.damping == 0.0 || eps.re() <= 0.0 {
+pub fn viscous_tension<T: Field>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> T {
+    if s.damping == 0.0 {
         return T::zero();
     }
+    let eps = g.strain();
     let td = s.damping_coefficient(g.ell) * strain_rate(g, v);
     let floor = -(eps * T::c(s.ea));
-    if td.re() < floor.re() { floor } else { td }
+    eps.if_positive(td.if_less(floor, floor, td), T::zero())
 }
 
 /// Axial tension `T` (elastic plus damping), never compressive.
-pub fn tension<T: Real>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> T {
+pub fn tension<T: Field>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> T {
     elastic_tension(s, g) + viscous_tension(s, g, v)
 }
 
 /// Elastic force `F_e = -dU/dX_e`, `U = EA ell eps^2 / 2` while taut.
-pub fn elastic<T: Real>(s: &Section, g: &Geometry<T>) -> Dofs<T> {
+pub fn elastic<T: Field>(s: &Section, g: &Geometry<T>) -> Dofs<T> {
     let t = elastic_tension(s, g);
     let e = (g.xb - g.xa) / g.len;
     let axial = t * (T::one() + g.strain() * T::c(0.5));
@@ -205,7 +201,7 @@ pub fn elastic<T: Real>(s: &Section, g: &Geometry<T>) -> Dofs<T> {
 /// `d eps / d x_b = e / ell`, `d eps / d p_b = -(1 + eps) / ell`). The damping dissipates
 /// `ell T_d deps/dt >= 0` (`c ell (deps/dt)^2` while it does not clamp). Written with the
 /// total tension `T`, so that a clamped element (`T = 0`) carries exactly no axial force.
-pub fn internal<T: Real>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> Dofs<T> {
+pub fn internal<T: Field>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> Dofs<T> {
     if s.damping == 0.0 {
         return elastic(s, g);
     }
@@ -228,7 +224,7 @@ pub fn strain_energy(s: &Section, g: &Geometry<f64>) -> f64 {
 }
 
 /// Consistent differential-gravity load `mu ell int N^T dg(x(xi)) dxi` (2-point Gauss).
-pub fn gravity<T: Real>(
+pub fn gravity<T: Field>(
     s: &Section,
     g: &Geometry<T>,
     orbit: &Orbit,
@@ -263,7 +259,7 @@ pub fn gravity_potential(s: &Section, g: &Geometry<f64>, orbit: &Orbit, o_r: &Ve
 }
 
 /// The element's share of its velocity rows of `A K - f`: `M_e a + F_p - F_e - F_d - F_g`.
-pub fn rows<T: Real>(
+pub fn rows<T: Field>(
     s: &Section,
     q: &Dofs<T>,
     v: &Dofs<T>,
@@ -273,6 +269,18 @@ pub fn rows<T: Real>(
 ) -> Dofs<T> {
     let g = Geometry::new(q);
     inertia(s, &g, a) + transport(s, &g, v) - internal(s, &g, v) - gravity(s, &g, orbit, o_r)
+}
+
+/// One element's inputs as [`rows`] reads them: positions and material coordinates,
+/// their rates, and their accelerations.
+pub type Input = [[f64; 8]; 3];
+
+/// [`rows`] of four elements of one section at once, in [`F64x4`] lanes: each lane's result
+/// is bit for bit `rows::<f64>` of its element.
+pub fn rows4(s: &Section, inputs: &[Input; 4], orbit: &Orbit, o_r: &Vector3<f64>) -> [[f64; 8]; 4] {
+    let lanes = |m: usize| Dofs::from_fn(|k, _| F64x4(std::array::from_fn(|l| inputs[l][m][k])));
+    let r = rows::<F64x4>(s, &lanes(0), &lanes(1), &lanes(2), orbit, o_r);
+    std::array::from_fn(|l| std::array::from_fn(|k| r[k].0[l]))
 }
 
 /// Kinetic energy of the element's material (velocities are linear in `xi`).
