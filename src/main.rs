@@ -316,6 +316,12 @@ fn report(s: &Summary, dir: &Path) {
             esail::sim::MAX_HALVINGS
         );
     }
+    if s.single_precision_rejected > 0 {
+        eprintln!(
+            "note: {} tether factorisations failed the single-precision check and were applied              in double precision (`single_precision_rejected` in summary.json; the results are              unaffected, the solves of those tethers were slower).",
+            s.single_precision_rejected
+        );
+    }
 }
 
 fn execute(sim: &mut Simulation, out: &mut RunDir) -> Result<(), Fail> {

@@ -62,6 +62,10 @@ pub struct Outcome {
     pub residual_max: f64,
     pub constraint_residual_max: f64,
     pub factorizations: u64,
+    /// Chain factorisations that failed the single-precision check and kept double
+    /// precision ([`crate::integrate::linear::FactorPrecision`]).
+    #[serde(default)]
+    pub single_rejected: u64,
     pub splits: u64,
     /// Element merges (`deployment.max_elements`) and the energy they changed in all (J).
     #[serde(default)]
@@ -307,6 +311,7 @@ impl Simulation {
                     residual_max: 0.0,
                     constraint_residual_max: 0.0,
                     factorizations: 0,
+                    single_rejected: 0,
                     splits: 0,
                     merges: 0,
                     merge_energy: 0.0,
@@ -942,5 +947,6 @@ impl Simulation {
         out.t_final = self.t;
         out.steps = self.steps;
         out.factorizations = self.integrator.factorizations();
+        out.single_rejected = self.integrator.single_rejected();
     }
 }

@@ -72,6 +72,9 @@ fn compare(precision: &str) -> [f64; 3] {
         "tether 2 should have jammed"
     );
     assert_eq!(a.integrator.factors_in_single(), precision == "single");
+    // Every tether passed its single-precision check (the failing ones are tested in
+    // `integrate::structured`).
+    assert_eq!(a.integrator.single_rejected(), 0);
     worst
 }
 

@@ -43,11 +43,23 @@ pub struct Workspace {
     kind: SolverKind,
     precision: FactorPrecision,
     structure: u64,
-    /// Factorisations done with solvers of earlier meshes.
+    /// Factorisations done with solvers of earlier meshes (or dropped), and their chains
+    /// that failed the single-precision check ([`Lu::single_rejected`]).
     retired: u64,
+    retired_rejected: u64,
     /// Where the current factors were linearised: `(t, dt, z0, x)`. With it a restored run
     /// rebuilds exactly the factors it had, and so continues bit for bit.
     jac_point: Option<JacPoint>,
+}
+
+impl Workspace {
+    /// Count the work of factors about to be dropped.
+    fn retire(&mut self, lu: Option<&Lu>) {
+        if let Some(l) = lu {
+            self.retired += l.factorizations();
+            self.retired_rejected += l.single_rejected();
+        }
+    }
 }
 
 /// `"auto"`'s threshold for the structured solver under these Newton settings.
@@ -83,6 +95,9 @@ pub struct IntegratorState {
     pub last_dt: f64,
     pub last_residual: f64,
     pub factorizations: u64,
+    /// [`GaussLegendre::single_rejected`]; absent from checkpoints written before it.
+    #[serde(default)]
+    pub single_rejected: u64,
     pub jac_point: Option<JacPoint>,
     /// The spare factors' linearisation point (adaptive mode).
     #[serde(default)]
@@ -329,7 +344,8 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
         self.stage_states(x);
         let structure = self.dae.structure();
         if self.ws.lu.is_none() || self.ws.structure != structure {
-            self.ws.retired += self.ws.lu.take().map_or(0, |l| l.factorizations());
+            let old = self.ws.lu.take();
+            self.ws.retire(old.as_ref());
             self.ws.structure = structure;
             self.ws.blocks = if Lu::wants_structured(self.ws.kind, self.dim(), self.auto_from) {
                 self.dae
@@ -466,7 +482,7 @@ impl GaussLegendre {
         if on && self.spare.is_none() {
             self.spare = Some(Factors::default());
         } else if !on && let Some(f) = self.spare.take() {
-            self.ws.retired += f.lu.as_ref().map_or(0, |l| l.factorizations());
+            self.ws.retire(f.lu.as_ref());
         }
     }
 
@@ -515,10 +531,10 @@ impl GaussLegendre {
 
     /// Drop the current and spare factors (their factorisations still counted).
     fn drop_factors(&mut self) {
-        self.ws.retired += self.ws.lu.as_ref().map_or(0, |l| l.factorizations());
-        self.ws.lu = None;
+        let old = self.ws.lu.take();
+        self.ws.retire(old.as_ref());
         if let Some(f) = self.spare.as_mut() {
-            self.ws.retired += f.lu.as_ref().map_or(0, |l| l.factorizations());
+            self.ws.retire(f.lu.as_ref());
             *f = Factors::default();
         }
     }
@@ -534,6 +550,21 @@ impl GaussLegendre {
     /// ([`FactorPrecision`]); false for the sparse LU.
     pub fn factors_in_single(&self) -> bool {
         matches!(&self.ws.lu, Some(Lu::Structured(lu)) if lu.single())
+    }
+
+    /// Chain factorisations that failed the single-precision check and kept double
+    /// precision, so far ([`FactorPrecision`]; 0 where nothing asked for single precision).
+    pub fn single_rejected(&self) -> u64 {
+        self.ws.lu.as_ref().map_or(0, |l| l.single_rejected())
+            + self.spare_rejected()
+            + self.ws.retired_rejected
+    }
+
+    fn spare_rejected(&self) -> u64 {
+        self.spare
+            .as_ref()
+            .and_then(|f| f.lu.as_ref())
+            .map_or(0, |l| l.single_rejected())
     }
 
     fn spare_factorizations(&self) -> u64 {
@@ -564,6 +595,7 @@ impl GaussLegendre {
             last_dt: self.last_dt,
             last_residual: self.last_residual,
             factorizations: self.factorizations(),
+            single_rejected: self.single_rejected(),
             jac_point: if factored {
                 self.ws.jac_point.clone()
             } else {
@@ -601,6 +633,9 @@ impl GaussLegendre {
         let current =
             self.ws.lu.as_ref().map_or(0, |l| l.factorizations()) + self.spare_factorizations();
         self.ws.retired = st.factorizations.saturating_sub(current);
+        let rejected =
+            self.ws.lu.as_ref().map_or(0, |l| l.single_rejected()) + self.spare_rejected();
+        self.ws.retired_rejected = st.single_rejected.saturating_sub(rejected);
         Ok(())
     }
 

@@ -128,6 +128,15 @@ impl Lu {
         }
     }
 
+    /// Chain factorisations whose single-precision check failed, so that they kept double
+    /// precision (none for the sparse LU, which is always double).
+    pub fn single_rejected(&self) -> u64 {
+        match self {
+            Self::Sparse(_) => 0,
+            Self::Structured(l) => l.single_rejected,
+        }
+    }
+
     pub fn is_factored(&self) -> bool {
         match self {
             Self::Sparse(l) => l.is_factored(),

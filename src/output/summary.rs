@@ -22,6 +22,10 @@ pub struct Summary {
     pub residual_max: f64,
     pub constraint_residual_max: f64,
     pub factorizations: u64,
+    /// Tether factorisations whose single-precision check failed, so that they kept double
+    /// precision (`integrator.factor_precision`; 0 where all passed or none was asked for).
+    #[serde(default)]
+    pub single_precision_rejected: u64,
     pub splits: u64,
     /// Element merges (`deployment.max_elements`) and the total energy change they made (J).
     pub merges: u64,
@@ -60,6 +64,7 @@ impl Summary {
             residual_max: o.residual_max,
             constraint_residual_max: o.constraint_residual_max,
             factorizations: o.factorizations,
+            single_precision_rejected: o.single_rejected,
             splits: o.splits,
             merges: o.merges,
             merge_energy_change_j: o.merge_energy,
