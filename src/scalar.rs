@@ -158,14 +158,15 @@ mod sse2 {
     }
 }
 
-#[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+#[cfg(all(target_arch = "x86_64", any(target_feature = "avx", test)))]
 mod avx {
     use std::arch::x86_64::*;
 
     pub type V = __m256d;
 
-    // SAFETY (every function here): this module is compiled only where the build targets
-    // CPUs with AVX; unaligned loads and stores.
+    // SAFETY (every function here): this module is compiled where the build targets CPUs
+    // with AVX, and in tests, which call it only after finding AVX on the CPU; unaligned
+    // loads and stores.
     #[inline(always)]
     pub fn load(a: &[f64; 4]) -> V {
         unsafe { _mm256_loadu_pd(a.as_ptr()) }
@@ -422,5 +423,37 @@ mod tests {
     #[test]
     fn the_portable_lanes_are_f64() {
         lanes_are_f64::<Portable>();
+    }
+
+    /// The AVX lanes of `target-cpu` builds, tested in every build where the CPU has AVX
+    /// (here the intrinsics are calls, not inlined: slow, the same arithmetic).
+    #[cfg(target_arch = "x86_64")]
+    #[derive(Debug, Clone, Copy, PartialEq)]
+    struct Avx([f64; 4]);
+    #[cfg(target_arch = "x86_64")]
+    lane_type!(Avx, avx);
+
+    #[cfg(target_arch = "x86_64")]
+    impl From<Avx> for [f64; 4] {
+        fn from(x: Avx) -> Self {
+            x.0
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    impl From<[f64; 4]> for Avx {
+        fn from(x: [f64; 4]) -> Self {
+            Self(x)
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx_lanes_are_f64() {
+        if std::is_x86_feature_detected!("avx") {
+            lanes_are_f64::<Avx>();
+        } else {
+            eprintln!("no AVX on this CPU: the AVX lanes are not tested");
+        }
     }
 }
