@@ -88,6 +88,10 @@ pub struct BenchOptions {
     /// Also the `large` group: 100 x 640 and 4 x 16,000 elements, one and two threads
     /// (minutes, gigabytes).
     pub large: bool,
+    /// Measure every point this many times (0 counts as 1) and keep the fastest; the peer is
+    /// run as often, alternating with esail's first point of its model, and its fastest kept.
+    /// On a shared or throttled machine one window of either side can be slowed by half.
+    pub repeat: usize,
 }
 
 /// Where the peer script is looked for by default (relative to the repository).
@@ -485,15 +489,52 @@ pub fn run(
     let mut points = Vec::with_capacity(specs.len());
     // One peer run per model, shared by the points of different solvers.
     let mut peer_runs: Vec<(Vec<String>, Result<f64, String>)> = Vec::new();
+    let repeat = opts.repeat.max(1);
     for spec in &specs {
-        let mut point = measure(spec);
-        if let (Some(args), Some(python)) = (&spec.peer, &opts.exudyn_python) {
-            let known = peer_runs
+        let peer = match (&spec.peer, &opts.exudyn_python) {
+            (Some(args), Some(python)) => Some((args, python)),
+            _ => None,
+        };
+        let known = peer.and_then(|(args, _)| {
+            peer_runs
                 .iter()
                 .find(|(a, _)| a == args)
-                .map(|(_, r)| r.clone());
-            let result = known.unwrap_or_else(|| {
+                .map(|(_, r)| r.clone())
+        });
+        let mut point = measure(spec);
+        // The peer's runs alternate with this point's (a slow minute slows both sides).
+        let mut peer_best = match (peer, &known) {
+            (Some((args, python)), None) => Some(run_peer(python, &opts.exudyn_script, args)),
+            _ => None,
+        };
+        for _ in 1..repeat {
+            let again = measure(spec);
+            if again.steps_per_s > point.steps_per_s {
+                point = again;
+            }
+            if let (Some((args, python)), Some(best)) = (peer, peer_best.as_mut()) {
                 let r = run_peer(python, &opts.exudyn_script, args);
+                let faster = match (&r, &*best) {
+                    (Ok(new), Ok(old)) => new > old,
+                    (Ok(_), Err(_)) => true,
+                    (Err(_), _) => false,
+                };
+                if faster {
+                    *best = r;
+                }
+            }
+        }
+        if repeat > 1 {
+            let best = format!("fastest of {repeat}");
+            point.note = if point.note.is_empty() {
+                best
+            } else {
+                format!("{best}; {}", point.note)
+            };
+        }
+        if let Some((args, _)) = peer {
+            let result = known.unwrap_or_else(|| {
+                let r = peer_best.expect("the peer ran with this point");
                 peer_runs.push((args.clone(), r.clone()));
                 r
             });
@@ -1341,5 +1382,19 @@ mod tests {
             ..Default::default()
         };
         assert!(run(&none, &mut |_| {}).is_err());
+    }
+
+    #[test]
+    fn repeated_points_keep_the_fastest() {
+        let opts = BenchOptions {
+            quick: true,
+            filter: Some("scaling/4x1".into()),
+            repeat: 2,
+            ..Default::default()
+        };
+        let pts = run(&opts, &mut |_| {}).unwrap();
+        assert_eq!(pts.len(), 1);
+        assert!(pts[0].steps_per_s > 0.0, "{:?}", pts[0]);
+        assert!(pts[0].note.starts_with("fastest of 2"), "{:?}", pts[0].note);
     }
 }

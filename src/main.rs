@@ -140,6 +140,10 @@ enum Command {
         /// Also the large group: 100 x 640 and 4 x 16,000 elements (minutes, gigabytes).
         #[arg(long)]
         large: bool,
+        /// Measure every point N times and keep the fastest (the peer as often, alternating
+        /// with esail): steadier figures on a shared or throttled machine.
+        #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+        repeat: u16,
     },
     /// Parameter studies: plan a sweep, run it here or as a Slurm job array, collect one table.
     Sweep {
@@ -654,6 +658,7 @@ fn main() -> ExitCode {
             exudyn_python,
             exudyn_script,
             large,
+            repeat,
         } => bench(
             esail::bench::BenchOptions {
                 quick,
@@ -664,6 +669,7 @@ fn main() -> ExitCode {
                     .or_else(|| std::env::var_os("ESAIL_EXUDYN_SCRIPT").map(PathBuf::from))
                     .unwrap_or_else(|| PathBuf::from(esail::bench::EXUDYN_SCRIPT)),
                 large,
+                repeat: usize::from(repeat),
             },
             markdown,
         ),
