@@ -1385,7 +1385,7 @@ mod tests {
     }
 
     #[test]
-    fn repeated_points_keep_the_fastest() {
+    fn a_repeated_point_runs_and_says_how_often_it_was_measured() {
         let opts = BenchOptions {
             quick: true,
             filter: Some("scaling/4x1".into()),
