@@ -322,7 +322,9 @@ fn report(s: &Summary, dir: &Path) {
     }
     if s.single_precision_rejected > 0 {
         eprintln!(
-            "note: {} tether factorisations failed the single-precision check and were applied              in double precision (`single_precision_rejected` in summary.json; the results are              unaffected, the solves of those tethers were slower).",
+            "note: {} tether factorisations failed the single-precision check and were applied \
+             in double precision (`single_precision_rejected` in summary.json; the results are \
+             unaffected, the solves of those tethers were slower).",
             s.single_precision_rejected
         );
     }

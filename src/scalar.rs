@@ -260,6 +260,18 @@ macro_rules! lane_type {
                 Self($m::store($m::blend(m, $m::load(&then.0), $m::load(&otherwise.0))))
             }
         }
+        impl From<[f64; 4]> for $ty {
+            #[inline(always)]
+            fn from(x: [f64; 4]) -> Self {
+                Self(x)
+            }
+        }
+        impl From<$ty> for [f64; 4] {
+            #[inline(always)]
+            fn from(x: $ty) -> Self {
+                x.0
+            }
+        }
         lane_type!(@op $ty, $m, Add, add, AddAssign, add_assign);
         lane_type!(@op $ty, $m, Sub, sub, SubAssign, sub_assign);
         lane_type!(@op $ty, $m, Mul, mul, MulAssign, mul_assign);
@@ -386,18 +398,6 @@ mod tests {
         }
     }
 
-    impl From<F64x4> for [f64; 4] {
-        fn from(x: F64x4) -> Self {
-            x.0
-        }
-    }
-
-    impl From<[f64; 4]> for F64x4 {
-        fn from(x: [f64; 4]) -> Self {
-            Self(x)
-        }
-    }
-
     #[test]
     fn the_lanes_of_this_build_are_f64() {
         lanes_are_f64::<F64x4>();
@@ -408,18 +408,6 @@ mod tests {
     struct Portable([f64; 4]);
     lane_type!(Portable, scalar_lanes);
 
-    impl From<Portable> for [f64; 4] {
-        fn from(x: Portable) -> Self {
-            x.0
-        }
-    }
-
-    impl From<[f64; 4]> for Portable {
-        fn from(x: [f64; 4]) -> Self {
-            Self(x)
-        }
-    }
-
     #[test]
     fn the_portable_lanes_are_f64() {
         lanes_are_f64::<Portable>();
@@ -428,32 +416,20 @@ mod tests {
     /// The AVX lanes of `target-cpu` builds, tested in every build where the CPU has AVX
     /// (here the intrinsics are calls, not inlined: slow, the same arithmetic).
     #[cfg(target_arch = "x86_64")]
-    #[derive(Debug, Clone, Copy, PartialEq)]
-    struct Avx([f64; 4]);
-    #[cfg(target_arch = "x86_64")]
-    lane_type!(Avx, avx);
+    mod avx_lanes {
+        use super::super::{Field, avx};
 
-    #[cfg(target_arch = "x86_64")]
-    impl From<Avx> for [f64; 4] {
-        fn from(x: Avx) -> Self {
-            x.0
-        }
-    }
+        #[derive(Debug, Clone, Copy, PartialEq)]
+        struct Avx([f64; 4]);
+        lane_type!(Avx, avx);
 
-    #[cfg(target_arch = "x86_64")]
-    impl From<[f64; 4]> for Avx {
-        fn from(x: [f64; 4]) -> Self {
-            Self(x)
-        }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn the_avx_lanes_are_f64() {
-        if std::is_x86_feature_detected!("avx") {
-            lanes_are_f64::<Avx>();
-        } else {
-            eprintln!("no AVX on this CPU: the AVX lanes are not tested");
+        #[test]
+        fn the_avx_lanes_are_f64() {
+            if std::is_x86_feature_detected!("avx") {
+                super::lanes_are_f64::<Avx>();
+            } else {
+                eprintln!("no AVX on this CPU: the AVX lanes are not tested");
+            }
         }
     }
 }

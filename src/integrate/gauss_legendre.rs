@@ -541,9 +541,7 @@ impl GaussLegendre {
 
     /// Numeric factorisations done so far.
     pub fn factorizations(&self) -> u64 {
-        self.ws.lu.as_ref().map_or(0, |l| l.factorizations())
-            + self.spare_factorizations()
-            + self.ws.retired
+        self.live(Lu::factorizations) + self.ws.retired
     }
 
     /// Whether the current factors are applied in single precision
@@ -555,23 +553,13 @@ impl GaussLegendre {
     /// Chain factorisations that failed the single-precision check and kept double
     /// precision, so far ([`FactorPrecision`]; 0 where nothing asked for single precision).
     pub fn single_rejected(&self) -> u64 {
-        self.ws.lu.as_ref().map_or(0, |l| l.single_rejected())
-            + self.spare_rejected()
-            + self.ws.retired_rejected
+        self.live(Lu::single_rejected) + self.ws.retired_rejected
     }
 
-    fn spare_rejected(&self) -> u64 {
-        self.spare
-            .as_ref()
-            .and_then(|f| f.lu.as_ref())
-            .map_or(0, |l| l.single_rejected())
-    }
-
-    fn spare_factorizations(&self) -> u64 {
-        self.spare
-            .as_ref()
-            .and_then(|f| f.lu.as_ref())
-            .map_or(0, |l| l.factorizations())
+    /// A count of the factors still held, the current and the spare set's.
+    fn live(&self, count: fn(&Lu) -> u64) -> u64 {
+        let spare = self.spare.as_ref().and_then(|f| f.lu.as_ref());
+        self.ws.lu.iter().chain(spare).map(count).sum()
     }
 
     /// Drop the factors: the next step linearises anew.
@@ -630,12 +618,12 @@ impl GaussLegendre {
             f.rent = st.spare_refresh_rent;
         }
         // The rebuild is bookkeeping, not work of the run: keep the saved count.
-        let current =
-            self.ws.lu.as_ref().map_or(0, |l| l.factorizations()) + self.spare_factorizations();
-        self.ws.retired = st.factorizations.saturating_sub(current);
-        let rejected =
-            self.ws.lu.as_ref().map_or(0, |l| l.single_rejected()) + self.spare_rejected();
-        self.ws.retired_rejected = st.single_rejected.saturating_sub(rejected);
+        self.ws.retired = st
+            .factorizations
+            .saturating_sub(self.live(Lu::factorizations));
+        self.ws.retired_rejected = st
+            .single_rejected
+            .saturating_sub(self.live(Lu::single_rejected));
         Ok(())
     }
 
