@@ -5,6 +5,7 @@
 
 use crate::case::Case;
 use crate::observe::Observation;
+use crate::output::clock::SparseClock;
 use crate::output::geometry;
 use crate::output::run_dir::{self, RunDir, RunDirError, Schedule};
 use crate::output::summary::Summary;
@@ -114,6 +115,7 @@ pub struct Memory {
     bar: ProgressBar,
     started: Instant,
     last_draw: Instant,
+    clock: SparseClock,
     stop: bool,
 }
 
@@ -127,6 +129,7 @@ impl Memory {
             bar: run_dir::progress_bar(case, !progress),
             started: Instant::now(),
             last_draw: Instant::now(),
+            clock: SparseClock::new(),
             stop: false,
         }
     }
@@ -151,8 +154,10 @@ impl Sink for Memory {
 
     fn after_step(&mut self, sim: &Simulation) -> anyhow::Result<()> {
         self.snapshot(sim, sim.finished())?;
-        if self.last_draw.elapsed().as_millis() >= 200 {
-            self.last_draw = Instant::now();
+        if let Some(now) = self.clock.tick()
+            && now.duration_since(self.last_draw).as_millis() >= 200
+        {
+            self.last_draw = now;
             run_dir::draw_progress(&self.bar, sim, self.started, 0);
         }
         Ok(())

@@ -77,25 +77,43 @@ pub fn libration(model: &Model, z: &[f64], j: usize) -> (f64, f64) {
     libration_in(model, z, j, &attitude(&v3(&z[hub::ATT..])))
 }
 
-/// [`libration`] of every tether (the hub attitude computed once).
-pub fn librations(model: &Model, z: &[f64]) -> Vec<(f64, f64)> {
-    let tb2g = attitude(&v3(&z[hub::ATT..]));
-    (0..model.tethers.len())
-        .map(|j| libration_in(model, z, j, &tb2g))
-        .collect()
-}
-
-fn libration_in(model: &Model, z: &[f64], j: usize, tb2g: &Matrix3<f64>) -> (f64, f64) {
+/// The virtual straight tether `j` from the drum node to the remote unit in its anchor frame
+/// (radial, spin direction, spin axis): what the libration angles are taken from.
+fn chord_in(model: &Model, z: &[f64], j: usize, tb2g: &Matrix3<f64>) -> Vector3<f64> {
     let tether = &model.tethers[j];
     let x1 = v3(&z[model.node(j, 0)..]);
     let xn = v3(&z[model.node(j, tether.elements())..]);
     let rb = tb2g.transpose() * (xn - x1);
-    let (rx, ry, rz) = (
+    Vector3::new(
         rb.dot(&tether.radial),
         rb.dot(&tether.spin_direction()),
         rb.z,
-    );
+    )
+}
+
+/// [`chord_in`] of every tether into `out` (the hub attitude computed once).
+pub fn chords_into(model: &Model, z: &[f64], out: &mut Vec<Vector3<f64>>) {
+    let tb2g = attitude(&v3(&z[hub::ATT..]));
+    out.clear();
+    out.extend((0..model.tethers.len()).map(|j| chord_in(model, z, j, &tb2g)));
+}
+
+/// The libration angles `(alpha, beta)` of a chord.
+pub fn chord_angles(c: &Vector3<f64>) -> (f64, f64) {
+    let (rx, ry, rz) = (c.x, c.y, c.z);
     (ry.atan2(rx), rz.atan2(rx.hypot(ry)))
+}
+
+/// Whether a chord's angles may reach past 90 deg: false only where both lie at least about
+/// 1e-8 rad inside (`alpha` needs `rx < 0`, `beta` never passes 90 deg), so that the
+/// arctangents of a step are taken only near a wrap.
+pub fn chord_may_wrap(c: &Vector3<f64>) -> bool {
+    let (rx, ry, rz) = (c.x, c.y, c.z);
+    !(rx > 1e-8 * ry.abs() && rz.abs() < 1e8 * (rx.abs() + ry.abs()))
+}
+
+fn libration_in(model: &Model, z: &[f64], j: usize, tb2g: &Matrix3<f64>) -> (f64, f64) {
+    chord_angles(&chord_in(model, z, j, tb2g))
 }
 
 /// `(alpha, d alpha / dt)` of tether `j`: the rate from `r_b = T_g2b (x_N - x_1)`,
@@ -226,5 +244,45 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
         angular_momentum: ang,
         anchor_residual: anchor_sq.sqrt(),
         material_residual: material_sq.sqrt(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn wraps(c: &Vector3<f64>) -> bool {
+        let (a, b) = chord_angles(c);
+        a.abs() > std::f64::consts::FRAC_PI_2 || b.abs() > std::f64::consts::FRAC_PI_2
+    }
+
+    proptest! {
+        /// The run loop takes a step's arctangents only where the filter lets a chord
+        /// through: it must let every chord through whose angles pass 90 deg.
+        #[test]
+        fn a_chord_past_ninety_degrees_is_never_filtered_out(
+            x in -1e3..1e3f64, y in -1e3..1e3f64, z in -1e3..1e3f64, scale in -12..12i32,
+        ) {
+            let c = Vector3::new(x, y, z) * 10f64.powi(scale);
+            prop_assert!(chord_may_wrap(&c) || !wraps(&c));
+        }
+    }
+
+    #[test]
+    fn chords_on_the_edges_are_let_through_where_they_wrap() {
+        let tiny = f64::MIN_POSITIVE * f64::EPSILON;
+        let edges = [0.0, -0.0, tiny, -tiny, 1.0, -1.0, 1e300, -1e300, f64::NAN];
+        for &x in &edges {
+            for &y in &edges {
+                for &z in &edges {
+                    let c = Vector3::new(x, y, z);
+                    assert!(chord_may_wrap(&c) || !wraps(&c), "{c:?}");
+                }
+            }
+        }
+        // A tether along the radial direction is filtered out; one pointing inwards is not.
+        assert!(!chord_may_wrap(&Vector3::new(10.0, 1.0, 0.5)));
+        assert!(chord_may_wrap(&Vector3::new(-10.0, 1.0, 0.5)));
     }
 }

@@ -7,10 +7,11 @@ use crate::integrate::gauss_legendre::GaussLegendre;
 use crate::integrate::gauss_legendre::IntegratorState;
 use crate::integrate::linear::{FactorPrecision, SolverKind};
 use crate::integrate::newton::{self, Settings};
-use crate::observe::{Observation, librations, observe};
+use crate::observe::{Observation, chord_angles, chord_may_wrap, chords_into, observe};
 use crate::setup;
 use crate::system::Model;
 use crate::tether::Drum;
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// What happened since the previous timeseries row.
@@ -789,12 +790,21 @@ impl Simulation {
     }
 
     /// The first tether (and angle) whose libration passed 90 deg, with the crossing time
-    /// interpolated inside the last step (`now`: the librations at its end).
-    fn wrapped(&self, before: &[(f64, f64)], now: &[(f64, f64)], t_before: f64) -> Option<Wrap> {
+    /// interpolated inside the last step (`before`, `now`: the tethers' chords at its ends;
+    /// their angles are taken only where a chord may have passed).
+    fn wrapped(
+        &self,
+        before: &[Vector3<f64>],
+        now: &[Vector3<f64>],
+        t_before: f64,
+    ) -> Option<Wrap> {
         let limit = std::f64::consts::FRAC_PI_2;
         for j in 0..self.model.tethers.len() {
-            let (a, b) = now[j];
-            for (name, now, then) in [("alpha", a, before[j].0), ("beta", b, before[j].1)] {
+            if !chord_may_wrap(&now[j]) {
+                continue;
+            }
+            let ((a, b), (a0, b0)) = (chord_angles(&now[j]), chord_angles(&before[j]));
+            for (name, now, then) in [("alpha", a, a0), ("beta", b, b0)] {
                 if now.abs() > limit {
                     let f = ((limit - then.abs()) / (now.abs() - then.abs())).clamp(0.0, 1.0);
                     let time_s = t_before + f * (self.t - t_before);
@@ -814,8 +824,8 @@ impl Simulation {
         None
     }
 
-    fn librations(&self) -> Vec<(f64, f64)> {
-        librations(&self.model, &self.z)
+    fn chords_into(&self, out: &mut Vec<Vector3<f64>>) {
+        chords_into(&self.model, &self.z, out);
     }
 
     /// Jams due at the current time: the drum stops and the thrust switches off; the state is
@@ -870,7 +880,8 @@ impl Simulation {
         // The row at t = 0 waits for the first step: its stage multipliers, extrapolated back
         // to t = 0, give the initial drum force.
         let mut first = (!self.run.first_row_written).then(|| self.observe());
-        let mut angles = self.librations();
+        let (mut chords, mut now) = (Vec::new(), Vec::new());
+        self.chords_into(&mut chords);
         while !self.finished() {
             let t_before = self.t;
             match self.step() {
@@ -902,15 +913,19 @@ impl Simulation {
                 sink.row(&self.model, &obs, &Window::default())?;
                 self.run.first_row_written = true;
             }
-            let now = self.librations();
-            let wrap = self.wrapped(&angles, &now, t_before);
+            self.chords_into(&mut now);
+            let wrap = self.wrapped(&chords, &now, t_before);
             if wrap.is_some() {
                 self.run.outcome.status = Status::Wrapped;
                 self.run.outcome.wrap = wrap;
             } else {
                 let splits = self.apply_splits();
                 self.run.outcome.splits += splits;
-                angles = if splits > 0 { self.librations() } else { now };
+                if splits > 0 {
+                    self.chords_into(&mut chords);
+                } else {
+                    std::mem::swap(&mut chords, &mut now);
+                }
             }
             let row_due = self.t >= self.run.next_row as f64 * self.interval - 1e-9 * self.dt;
             if row_due || self.finished() {

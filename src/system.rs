@@ -310,8 +310,24 @@ impl Model {
     pub fn fastest_axial_frequency(&self, z: &[f64]) -> f64 {
         let mut w: f64 = 0.0;
         for (j, t) in self.tethers.iter().enumerate() {
+            // A correctly rounded `c / ell` never rises with `ell`, so over positive lengths the
+            // shortest element's frequency is the highest, to the bit: one division a tether.
+            let mut shortest = f64::INFINITY;
+            let mut positive = true;
             for e in 0..t.elements() {
-                w = w.max(self.axial_frequency(z, j, e));
+                let a = self.node(j, e);
+                let ell = z[a + 11] - z[a + 3];
+                positive &= ell > 0.0;
+                shortest = shortest.min(ell);
+            }
+            if positive {
+                if t.elements() > 0 {
+                    w = w.max(t.section.axial_frequency(shortest));
+                }
+            } else {
+                for e in 0..t.elements() {
+                    w = w.max(self.axial_frequency(z, j, e));
+                }
             }
         }
         w
@@ -332,11 +348,13 @@ impl Model {
     pub fn unresolved_slack_changes(&self, z0: &[f64], z1: &[f64], h: f64) -> Option<(usize, f64)> {
         let mut found: Option<(usize, f64)> = None;
         for (j, t) in self.tethers.iter().enumerate() {
+            let c = t.section.axial_frequency_length();
             for e in 0..t.elements() {
                 let ell = z1[self.node(j, e) + 11] - z1[self.node(j, e) + 3];
-                let w = self.axial_frequency(z1, j, e);
-                if t.section.damping_ratio(ell) < DAMPED_ENOUGH
-                    && w * h > 1.0
+                // `axial_frequency(ell)`, its constant taken once a tether.
+                let w = c / ell;
+                if w * h > 1.0
+                    && t.section.damping_ratio(ell) < DAMPED_ENOUGH
                     && (self.strain(z0, j, e) > 0.0) != (self.strain(z1, j, e) > 0.0)
                 {
                     found = Some(found.map_or((1, w), |(n, m)| (n + 1, m.max(w))));

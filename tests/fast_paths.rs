@@ -106,3 +106,33 @@ fn a_tighter_refresh_contraction_trades_factorisations_for_iterations_on_the_sam
     }
     assert!(dx <= 2e-6, "positions differ by {dx:e} m");
 }
+
+/// The step's slack watch takes the highest element frequency from each tether's shortest
+/// element: it must be the highest of the elements' own frequencies to the bit, through
+/// splits (the drum element grows and divides) and with elements of every length.
+#[test]
+fn the_fastest_axial_frequency_is_the_elements_highest() {
+    let brute = |sim: &Simulation| {
+        let m = &sim.model;
+        let mut w: f64 = 0.0;
+        for (j, t) in m.tethers.iter().enumerate() {
+            for e in 0..t.elements() {
+                let a = m.node(j, e);
+                w = w.max(t.section.axial_frequency(sim.z[a + 11] - sim.z[a + 3]));
+            }
+        }
+        w
+    };
+    let mut c = case("E");
+    c.deployment.element_length_m = 3.0;
+    c.integrator.dt_s = 2e-3;
+    let mut sim = Simulation::new(&c);
+    let mut splits = 0;
+    for _ in 0..2000 {
+        sim.step().unwrap();
+        splits += sim.apply_splits();
+        let w = sim.model.fastest_axial_frequency(&sim.z);
+        assert_eq!(w.to_bits(), brute(&sim).to_bits());
+    }
+    assert!(splits > 0, "the drum elements should have split");
+}

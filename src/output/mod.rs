@@ -1,6 +1,7 @@
 //! The edges that write results: timeseries CSV, JSON summary. They see only observations
 //! and outcomes, never the integrator.
 
+pub mod clock;
 pub mod figures;
 pub mod geometry;
 pub mod lock;

@@ -2,6 +2,7 @@
 //! `checkpoint` and `summary.json`, written so that a run killed at any moment leaves valid
 //! files, and a checkpointed run can be resumed and appended to.
 
+use super::clock::SparseClock;
 use super::geometry::{self, NodeOut};
 use super::lock::{LockError, RunLock};
 use super::summary::Summary;
@@ -213,6 +214,7 @@ pub struct RunDir {
     bar: ProgressBar,
     started: Instant,
     last_draw: Instant,
+    clock: SparseClock,
     steps_at_start: u64,
     /// Without a terminal: a progress line on stderr every [`LOG_EVERY`] (logs, Slurm, CI).
     log: bool,
@@ -347,6 +349,7 @@ impl RunDir {
             bar: progress_bar(case, quiet),
             started: Instant::now(),
             last_draw: Instant::now(),
+            clock: SparseClock::new(),
             steps_at_start: 0,
             log: log_lines(quiet),
             last_log: Instant::now(),
@@ -527,6 +530,7 @@ impl RunDir {
                 state,
                 started: Instant::now(),
                 last_draw: Instant::now(),
+                clock: SparseClock::new(),
                 steps_at_start: steps,
                 log: log_lines(quiet),
                 last_log: Instant::now(),
@@ -660,8 +664,11 @@ impl Sink for RunDir {
         if (due || self.stop_requested()) && !finished || completed {
             self.checkpoint(sim)?;
         }
-        if self.log && self.last_log.elapsed() >= LOG_EVERY {
-            self.last_log = Instant::now();
+        let Some(now) = self.clock.tick() else {
+            return Ok(());
+        };
+        if self.log && now.duration_since(self.last_log) >= LOG_EVERY {
+            self.last_log = now;
             let wall = self.started.elapsed().as_secs_f64().max(1e-9);
             let rate = (sim.steps - self.steps_at_start) as f64 / wall;
             let t_end = self.case.integrator.t_end_s;
@@ -678,8 +685,8 @@ impl Sink for RunDir {
                 100.0 * sim.t / t_end
             );
         }
-        if self.last_draw.elapsed().as_millis() >= 200 {
-            self.last_draw = Instant::now();
+        if now.duration_since(self.last_draw).as_millis() >= 200 {
+            self.last_draw = now;
             draw_progress(&self.bar, sim, self.started, self.steps_at_start);
         }
         Ok(())

@@ -39,7 +39,12 @@ impl Section {
     /// Axial frequency `sqrt(2 EA / mu) / ell` (rad/s) of an element of unstretched length
     /// `ell` (lumped: a node of half the element's mass on its stiffness).
     pub fn axial_frequency(&self, ell: f64) -> f64 {
-        (2.0 * self.ea / self.mu).sqrt() / ell
+        self.axial_frequency_length() / ell
+    }
+
+    /// `sqrt(2 EA / mu)` (m/s): [`Self::axial_frequency`] times the element's length.
+    pub fn axial_frequency_length(&self) -> f64 {
+        (2.0 * self.ea / self.mu).sqrt()
     }
 
     /// The fraction of critical damping of the axial mode of an element of unstretched
