@@ -421,6 +421,17 @@ impl Model {
         }
     }
 
+    /// The reference point's position for the residual and Jacobian: it enters them only
+    /// through the differential gravity and its torque, so without gravity its trigonometry
+    /// is skipped.
+    fn gravity_reference(&self, t: f64) -> Vector3<f64> {
+        if self.orbit.gravity {
+            self.orbit.reference(t)
+        } else {
+            Vector3::zeros()
+        }
+    }
+
     /// Hub mass after the tether paid out so far (paper Eq. 18).
     pub fn hub_mass(&self, t: f64) -> f64 {
         self.hub.mass
@@ -682,21 +693,33 @@ impl Dae for Model {
     }
 
     fn residual(&self, t: f64, z: &[f64], k: &[f64], lam: &[f64], r: &mut [f64]) {
+        let (rz, rl) = r.split_at_mut(self.layout.n_z);
+        self.residual_split(t, (z, k, lam), rz, rl, &mut Vec::new());
+    }
+
+    fn residual_split(
+        &self,
+        t: f64,
+        (z, k, lam): (&[f64], &[f64], &[f64]),
+        head: &mut [f64],
+        lam_rows: &mut [f64],
+        _scratch: &mut Vec<f64>,
+    ) {
         let nz = self.layout.n_z;
-        r.fill(0.0);
-        let o_r = self.orbit.reference(t);
+        head.fill(0.0);
+        lam_rows.fill(0.0);
+        let o_r = self.gravity_reference(t);
         // Hub.
         for i in 0..3 {
-            r[hub::POS + i] = k[hub::POS + i] - z[hub::VEL + i];
+            head[hub::POS + i] = k[hub::POS + i] - z[hub::VEL + i];
         }
         // The hub attitude's trigonometric functions once for all the rows that need them.
         let att = Euler::new(&v3(&z[hub::ATT..]));
         let tb2g = att.body_to_global();
         let hub_in = (&v3(&z[hub::POS..]), &att, &v3(&z[hub::RATE..]));
-        add(r, hub::VEL, &self.hub_rows(t, &o_r, hub_in, k));
+        add(head, hub::VEL, &self.hub_rows(t, &o_r, hub_in, k));
         // The tethers write disjoint rows (their states' and multipliers'); their reactions
         // on the hub are added in tether order, whichever thread computed them.
-        let (head, lam_rows) = r.split_at_mut(nz);
         let (hub_part, mut rs) = head.split_at_mut(hub::N);
         let mut rl = lam_rows;
         let mut react = |(force, torque): (Vector3<f64>, Vector3<f64>)| {
@@ -757,7 +780,7 @@ impl Dae for Model {
             .reserve(128 * elements + 5 * nodes + 64 * count + 128);
         jac.dl.reserve(nodes + 16 * count);
         let nz = self.layout.n_z;
-        let o_r = self.orbit.reference(t);
+        let o_r = self.gravity_reference(t);
         let inertia = self.hub_inertia(t);
         let m = self.hub_mass(t);
         // Hub.

@@ -319,18 +319,16 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
     fn residual(&mut self, x: &[f64], g: &mut [f64]) {
         let (nz, nl) = (self.nz(), self.nl());
         self.stage_states(x);
-        self.ws.r.resize(nz + nl, 0.0);
+        let (gz, gl) = g.split_at_mut(2 * nz);
         for i in 0..STAGES {
             let (k, lam) = self.stage_unknowns(i, x);
-            self.dae.residual(
+            self.dae.residual_split(
                 self.t + C[i] * self.dt,
-                &self.ws.zs[i],
-                k,
-                lam,
+                (&self.ws.zs[i], k, lam),
+                &mut gz[i * nz..(i + 1) * nz],
+                &mut gl[i * nl..(i + 1) * nl],
                 &mut self.ws.r,
             );
-            g[i * nz..(i + 1) * nz].copy_from_slice(&self.ws.r[..nz]);
-            g[2 * nz + i * nl..2 * nz + (i + 1) * nl].copy_from_slice(&self.ws.r[nz..]);
         }
     }
 

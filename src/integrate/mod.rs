@@ -19,6 +19,23 @@ pub trait Dae {
     /// Changes whenever the sparsity pattern of the Jacobian does (a mesh change).
     fn structure(&self) -> u64;
     fn residual(&self, t: f64, z: &[f64], k: &[f64], lam: &[f64], r: &mut [f64]);
+    /// [`Self::residual`] with its state rows in `rz` and its multiplier rows in `rl`: the
+    /// stage system keeps the two apart in its Newton vector. By default through `scratch`;
+    /// a model that writes them in place saves a copy of every row per evaluation.
+    #[allow(clippy::too_many_arguments)]
+    fn residual_split(
+        &self,
+        t: f64,
+        (z, k, lam): (&[f64], &[f64], &[f64]),
+        rz: &mut [f64],
+        rl: &mut [f64],
+        scratch: &mut Vec<f64>,
+    ) {
+        scratch.resize(rz.len() + rl.len(), 0.0);
+        self.residual(t, z, k, lam, scratch);
+        rz.copy_from_slice(&scratch[..rz.len()]);
+        rl.copy_from_slice(&scratch[rz.len()..]);
+    }
     /// The three partial derivatives of the stage residual. For a fixed `structure()` the
     /// entries must be pushed in the same order every call (their values may be zero).
     fn jacobian(&self, t: f64, z: &[f64], k: &[f64], lam: &[f64], jac: &mut StageJacobian);

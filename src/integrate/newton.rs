@@ -200,9 +200,10 @@ impl Newton {
                 *d = -g;
             }
             sys.solve(&mut self.dx);
-            self.x_old.copy_from_slice(x);
             std::mem::swap(&mut self.g, &mut self.g_old);
-            for (xi, d) in x.iter_mut().zip(&self.dx) {
+            // Keep the iterate for a step back, in the same pass.
+            for ((xi, xo), d) in x.iter_mut().zip(self.x_old.iter_mut()).zip(&self.dx) {
+                *xo = *xi;
                 *xi += d;
             }
             rep.iterations += 1;
