@@ -22,7 +22,6 @@ pub trait Dae {
     /// [`Self::residual`] with its state rows in `rz` and its multiplier rows in `rl`: the
     /// stage system keeps the two apart in its Newton vector. By default through `scratch`;
     /// a model that writes them in place saves a copy of every row per evaluation.
-    #[allow(clippy::too_many_arguments)]
     fn residual_split(
         &self,
         t: f64,
