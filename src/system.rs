@@ -320,10 +320,9 @@ impl Model {
                 positive &= ell > 0.0;
                 shortest = shortest.min(ell);
             }
+            // (No elements: `c / inf` is 0, which leaves `w` as it is.)
             if positive {
-                if t.elements() > 0 {
-                    w = w.max(t.section.axial_frequency(shortest));
-                }
+                w = w.max(t.section.axial_frequency(shortest));
             } else {
                 for e in 0..t.elements() {
                     w = w.max(self.axial_frequency(z, j, e));
