@@ -150,6 +150,10 @@ pub struct SimState {
     /// The adaptive step controller (absent for fixed steps).
     #[serde(default)]
     pub control: Option<Controller>,
+    /// The halving level the next fixed step starts at (inside a burst of slack/taut
+    /// switches); absent from checkpoints written before it, whose runs had none.
+    #[serde(default)]
+    pub burst: u32,
 }
 
 /// Why a step could not be taken; the run ends `failed` with this as its message.
@@ -227,6 +231,14 @@ pub struct Simulation {
     fine_history: crate::integrate::gauss_legendre::History,
     /// Error weights' reference magnitudes ([`Model::error_scales`]).
     scales: Vec<f64>,
+    /// The halving level at which the next fixed step starts ([`Self::advance`]; 0: whole).
+    /// Part of the state a checkpoint keeps.
+    burst: u32,
+    /// Inside a step: its size, the deepest level it went to, and whether one of its parts
+    /// saw an element switch that the whole step would not have resolved.
+    whole_h: f64,
+    deepest: u32,
+    burst_seen: bool,
 }
 
 impl Simulation {
@@ -302,6 +314,10 @@ impl Simulation {
             first_half: Vec::new(),
             fine_history: Default::default(),
             scales: Vec::new(),
+            burst: 0,
+            whole_h: 0.0,
+            deepest: 0,
+            burst_seen: false,
             run: RunState {
                 outcome: Outcome {
                     status: Status::Completed,
@@ -358,6 +374,7 @@ impl Simulation {
             integrator: self.integrator.state(),
             run: self.run.clone(),
             control: self.adaptive.map(|a| a.control),
+            burst: self.burst,
         }
     }
 
@@ -388,6 +405,7 @@ impl Simulation {
         sim.seg_steps = st.seg_steps;
         sim.seg_start = st.seg_start;
         sim.run = st.run;
+        sim.burst = st.burst;
         if let (Some(a), Some(c)) = (sim.adaptive.as_mut(), st.control) {
             a.control = c;
         }
@@ -687,11 +705,60 @@ impl Simulation {
     /// halvings in between would each be redone too (4 x 200 unstretched: every level of
     /// every step): the step goes straight to that level's equal parts. At the deepest level a
     /// change still unresolved is accepted and counted ([`Outcome::unresolved_switches`]).
+    ///
+    /// Switches come in bursts (a tether going slack or taut along its length: 60 of the 64
+    /// elements of the unstretched matched model at n = 16 in one step). A step that had to
+    /// resolve one remembers the level it went down to, and the next step starts there instead
+    /// of trying the whole step and each halving first; the burst is over after a step none of
+    /// whose parts saw a switch the whole step would not have resolved. This halves the work of
+    /// that model's switches and steadies it (92-120 factorisations over five Newton
+    /// tolerances, where trying every level first gave 496-1061; BENCHMARKS.md).
     fn advance(&mut self, t: f64, h: f64, depth: u32) -> Result<usize, newton::Failure> {
+        if depth > 0 {
+            self.deepest = self.deepest.max(depth);
+            return self.advance_part(t, h, depth);
+        }
+        self.whole_h = h;
+        self.deepest = 0;
+        self.burst_seen = false;
+        let iterations = if self.burst > 0 && self.model.fastest_axial_frequency(&self.z) * h > 1.0
+        {
+            self.advance_parts(t, h, 0, self.burst)?
+        } else {
+            self.advance_part(t, h, 0)?
+        };
+        self.burst = if self.burst_seen { self.deepest } else { 0 };
+        Ok(iterations)
+    }
+
+    /// [`Self::advance`] over `2^levels` equal parts of `[t, t + h]`.
+    fn advance_parts(
+        &mut self,
+        t: f64,
+        h: f64,
+        depth: u32,
+        levels: u32,
+    ) -> Result<usize, newton::Failure> {
+        // A power of two: the parts' size is exact, and two parts are the halves as before.
+        let parts = 1u32 << levels;
+        let hp = h / f64::from(parts);
+        self.run.outcome.substeps += u64::from(parts);
+        let mut iterations = 0;
+        for i in 0..parts {
+            iterations += self.advance(t + f64::from(i) * hp, hp, depth + levels)?;
+        }
+        Ok(iterations)
+    }
+
+    /// One attempt at `[t, t + h]` at halving level `depth`, redone in parts where needed.
+    fn advance_part(&mut self, t: f64, h: f64, depth: u32) -> Result<usize, newton::Failure> {
         let d = depth as usize;
-        let watched = self.model.fastest_axial_frequency(&self.z) * h > 1.0;
+        let fastest = self.model.fastest_axial_frequency(&self.z);
+        let watched = fastest * h > 1.0;
         let redo = depth < MAX_HALVINGS;
-        if watched {
+        // A part watched for the burst's sake: for switches the whole step would not resolve.
+        let track = depth > 0 && fastest * self.whole_h > 1.0;
+        if watched || track {
             // One buffer per halving level, reused from step to step.
             if self.saved.len() <= d {
                 self.saved.resize_with(d + 1, Default::default);
@@ -707,6 +774,14 @@ impl Simulation {
                 .model
                 .unresolved_slack_changes(&self.saved[d].0, &self.z, h),
             _ => None,
+        };
+        self.burst_seen |= match &result {
+            Ok(_) if depth == 0 => crossings.is_some(),
+            Ok(_) if track => {
+                self.model
+                    .unresolved_slack_change(&self.saved[d].0, &self.z, self.whole_h)
+            }
+            _ => false,
         };
         // Levels to go down by, if the step is redone.
         let levels = match (&result, crossings) {
@@ -736,15 +811,7 @@ impl Simulation {
             self.z.clone_from(&self.saved[d].0);
             self.integrator.restore_history(&self.saved[d].1);
         }
-        // A power of two: the parts' size is exact, and two parts are the halves as before.
-        let parts = 1u32 << levels;
-        let hp = h / f64::from(parts);
-        self.run.outcome.substeps += u64::from(parts);
-        let mut iterations = 0;
-        for i in 0..parts {
-            iterations += self.advance(t + f64::from(i) * hp, hp, depth + levels)?;
-        }
-        Ok(iterations)
+        self.advance_parts(t, h, depth, levels)
     }
 
     /// Split every drum element that has reached `L_max`; returns how many were split. A

@@ -161,3 +161,48 @@ fn a_run_refreshing_by_cost_stopped_and_resumed_is_the_whole_run() {
     let b = std::fs::read(part.join("timeseries.csv")).unwrap();
     assert!(a == b, "timeseries.csv differs after resuming");
 }
+
+/// The level a burst of slack/taut switches is being stepped at is part of a checkpoint: a
+/// run of the ringing unstretched mesh stopped inside a burst and resumed is the whole run.
+#[test]
+fn a_run_stopped_inside_a_burst_of_switches_and_resumed_is_the_whole_run() {
+    let mut c = case("A");
+    c.tether.initial_elements = 8;
+    c.tether.prestretch = false;
+    c.tether.remote_unit_mass_kg = 1.0;
+    c.spin.control = false;
+    c.orbit.gravity = false;
+    c.integrator.t_end_s = 3.0;
+    c.output.interval_s = 0.05;
+    let whole = temp("burst-whole");
+    run_dir(&c, &whole);
+
+    // Cut at the first step from 1 s on after which the next step starts in parts.
+    let mut probe = esail::sim::Simulation::new(&c);
+    let mut cut = 0;
+    while cut < 2000 || probe.state().burst == 0 {
+        probe.step().unwrap();
+        cut += 1;
+        assert!(probe.t < 2.5, "no burst to cut in");
+    }
+    let part = temp("burst-part");
+    let (mut sink, mut sim) = api::start_dir(&c, &part, true, false).unwrap();
+    let mut polls = 0;
+    let mut stop = || {
+        polls += 1;
+        polls == cut
+    };
+    let partial = api::execute(&mut sim, &mut sink, &mut stop).unwrap();
+    assert_eq!(partial.status, "interrupted");
+    drop(sink);
+    let (mut sink, mut sim) = RunDir::resume(&part, true).unwrap();
+    assert!(
+        sim.state().burst > 0,
+        "the checkpoint keeps the burst's level"
+    );
+    let end = api::execute(&mut sim, &mut sink, &mut || false).unwrap();
+    assert_eq!(end.status, "completed");
+    let a = std::fs::read(whole.join("timeseries.csv")).unwrap();
+    let b = std::fs::read(part.join("timeseries.csv")).unwrap();
+    assert!(a == b, "timeseries.csv differs after resuming");
+}

@@ -366,3 +366,57 @@ fn a_dense_burst_takes_the_steps_of_the_level_that_resolves_it() {
         "states differ by {worst:e} (scale {scale})"
     );
 }
+
+#[test]
+fn a_burst_keeps_the_level_that_resolved_it_until_it_is_over() {
+    // The mesh of `a_dense_burst_takes_the_steps_of_the_level_that_resolves_it`: the first
+    // step goes down to dt / 64 (66 sub-steps). The steps after it, still inside the burst of
+    // switches, start at that level at once (64 parts each, no attempt at the whole step or
+    // at a halving first), until a step whose parts saw no switch ends the burst; from then
+    // on whole steps again. Its steps are those of dt / 64 all along: the state after the
+    // burst equals that of plain steps of dt / 64 to Newton's tolerance.
+    let model = |dt: f64| {
+        let mut c = case("A");
+        c.tether.initial_elements = 64;
+        c.tether.prestretch = false;
+        c.integrator.refresh = Some("cost".into());
+        c.integrator.dt_s = dt;
+        Simulation::new(&c)
+    };
+    let dt = 1e-3;
+    let mut burst = model(dt);
+    let mut added = Vec::new();
+    for _ in 0..12 {
+        let before = burst.run.outcome.substeps;
+        burst.step().expect("step converges");
+        added.push(burst.run.outcome.substeps - before);
+    }
+    assert_eq!(added[0], 2 + 2 * 32);
+    let in_burst = added[1..].iter().take_while(|&&a| a == 64).count();
+    assert!(
+        in_burst >= 1,
+        "the burst ended with its first step: {added:?}"
+    );
+    assert!(
+        added[1 + in_burst..].iter().all(|&a| a == 0),
+        "after the burst, whole steps: {added:?}"
+    );
+    assert_eq!(burst.run.outcome.unresolved_switches, 0);
+    let mut fine = model(dt / 64.0);
+    for _ in 0..64 * 12 {
+        fine.step().expect("step converges");
+    }
+    assert_eq!(fine.run.outcome.substeps, 0);
+    // As in the test above: Newton's tolerance on modes at `omega h` near 1, now over 12
+    // steps (measured 5e-7 of the largest state).
+    let scale = fine.z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let worst = burst
+        .z
+        .iter()
+        .zip(&fine.z)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(
+        worst <= 5e-6 * scale,
+        "states differ by {worst:e} (scale {scale})"
+    );
+}
