@@ -12,6 +12,7 @@ use faer::sparse::linalg::lu::simplicial::{
 use faer::sparse::linalg::lu::{LuSymbolicParams, SymbolicLu, factorize_symbolic_lu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 
+use super::refactor::{Columns, Replay};
 use super::structured::StructuredLu;
 
 /// Which LU factorises the Newton matrix (`integrator.linear_solver`).
@@ -182,8 +183,11 @@ pub struct SparseLu {
     work: Vec<f64>,
     factored: bool,
     buf: MemBuffer,
-    /// Numeric factorisations done.
+    /// The last fresh factorisation's pivots, replayed by the next ones while they hold.
+    replay: Option<Replay>,
+    /// Numeric factorisations done, and how many of them were replays.
     pub factorizations: u64,
+    replays: u64,
 }
 
 /// `P A Q = L U` laid out for the solve: both permutations as gathers, and each triangle as
@@ -218,6 +222,11 @@ struct Sweep {
     /// Rows shared by a pair's two columns, and their two negated entries.
     pair_row: Vec<u32>,
     pair_val: Vec<[f64; 2]>,
+    /// Where each entry above comes from in the triangle's values (for a refill), and per
+    /// block its two diagonals' (`NONE`: 1) and its link's.
+    src_val: Vec<u32>,
+    src_pair: Vec<[u32; 2]>,
+    src_block: Vec<[u32; 3]>,
 }
 
 /// One column (`second == NONE`) or two consecutive ones of a [`Sweep`].
@@ -299,7 +308,9 @@ impl SparseLu {
             work: vec![0.0; n],
             factored: false,
             buf: MemBuffer::new(req),
+            replay: None,
             factorizations: 0,
+            replays: 0,
         })
     }
 
@@ -336,6 +347,18 @@ impl SparseLu {
         self.factored = false;
         // What faer's `SymbolicLu::factorize_numeric_lu` does for a simplicial analysis (the
         // only kind `analyze` asks for), into factors this solver can read.
+        let (col_perm, col_perm_inv) = self.symbolic.col_perm().arrays();
+        if let Some(r) = self.replay.as_mut()
+            && r.run(self.pattern.col_ptr(), self.pattern.row_idx(), &self.values)
+        {
+            // Same pattern and pivots as the factors the solve holds: new values only.
+            self.factors.refill(r.l().val, r.u().val);
+            self.factored = true;
+            self.factorizations += 1;
+            self.replays += 1;
+            return Ok(());
+        }
+        self.replay = None;
         factorize_simplicial_numeric_lu(
             &mut self.row_perm,
             &mut self.row_perm_inv,
@@ -345,14 +368,25 @@ impl SparseLu {
             MemStack::new(&mut self.buf),
         )
         .map_err(|e| LinearError::Numeric(format!("{e:?}")))?;
-        self.factors.load(
+        let replay = Replay::record(
             &self.numeric,
             &self.row_perm,
-            self.symbolic.col_perm().arrays().1,
+            &self.row_perm_inv,
+            col_perm,
+            self.pattern.col_ptr(),
+            self.pattern.row_idx(),
         );
+        self.factors
+            .load(replay.l(), replay.u(), &self.row_perm, col_perm_inv);
+        self.replay = Some(replay);
         self.factored = true;
         self.factorizations += 1;
         Ok(())
+    }
+
+    /// Factorisations that replayed the last pivot sequence ([`Replay`]).
+    pub fn replays(&self) -> u64 {
+        self.replays
     }
 
     /// Solve `A x = rhs` in place with the current factors.
@@ -363,7 +397,7 @@ impl SparseLu {
 }
 
 impl Factors {
-    fn load(&mut self, lu: &SimplicialLu<usize, f64>, row_perm: &[usize], col_perm_inv: &[usize]) {
+    fn load(&mut self, l: Columns, u: Columns, row_perm: &[usize], col_perm_inv: &[usize]) {
         let n = row_perm.len();
         assert!(
             n < NONE as usize,
@@ -381,25 +415,38 @@ impl Factors {
                 .all(|&i| (i as usize) < n),
             "LU permutation index out of range"
         );
-        let (l, u) = (lu.l_factor_unsorted(), lu.u_factor_unsorted());
         // faer stores L's unit diagonal first in its column and U's diagonal last.
         self.lower.load(
             n,
             (0..n).map(|j| {
-                let (rows, vals) = (l.row_idx_of_col_raw(j), l.val_of_col(j));
+                let (rows, vals) = l.col(j);
                 assert_eq!(rows[0], j, "L's diagonal is not first in column {j}");
-                (j, 1.0, &rows[1..], &vals[1..])
+                (j, 1.0, NONE, &rows[1..], &vals[1..], l.ptr[j] + 1)
             }),
         );
         self.upper.load(
             n,
             (0..n).rev().map(|j| {
-                let (rows, vals) = (u.row_idx_of_col_raw(j), u.val_of_col(j));
+                let (rows, vals) = u.col(j);
                 let last = rows.len() - 1;
                 assert_eq!(rows[last], j, "U's diagonal is not last in column {j}");
-                (j, 1.0 / vals[last], &rows[..last], &vals[..last])
+                let at = u.ptr[j];
+                (
+                    j,
+                    1.0 / vals[last],
+                    (at + last) as u32,
+                    &rows[..last],
+                    &vals[..last],
+                    at,
+                )
             }),
         );
+    }
+
+    /// New values for the factors `load` laid out, of the same pattern and pivots.
+    fn refill(&mut self, l: &[f64], u: &[f64]) {
+        self.lower.refill(l);
+        self.upper.refill(u);
     }
 
     /// `x = Q U^-1 L^-1 P b` in place of `b`; `y` is scratch of the system's size.
@@ -421,24 +468,30 @@ impl Factors {
 }
 
 impl Sweep {
-    /// From the columns in solve order: `(j, 1 / t_jj, rows, entries)` without the diagonal.
+    /// From the columns in solve order: `(j, 1 / t_jj, rows, entries)` without the diagonal,
+    /// with where `t_jj` (`NONE`: 1) and the first entry sit in the triangle's values (for
+    /// [`Self::refill`]).
     fn load<'a>(
         &mut self,
         n: usize,
-        columns: impl Iterator<Item = (usize, f64, &'a [usize], &'a [f64])>,
+        columns: impl Iterator<Item = (usize, f64, u32, &'a [usize], &'a [f64], usize)>,
     ) {
         self.blocks.clear();
         self.row.clear();
         self.val.clear();
         self.pair_row.clear();
         self.pair_val.clear();
+        self.src_val.clear();
+        self.src_pair.clear();
+        self.src_block.clear();
         let columns: Vec<_> = columns.collect();
         let idx = |v: usize| v as u32;
         // Where each row sits in the next column (scratch, `NONE` where absent).
         let mut in_second = vec![NONE; n];
         let mut c = 0;
         while c < columns.len() {
-            let (j, dj, rows_j, vals_j) = columns[c];
+            let (j, dj, dsrc_j, rows_j, vals_j, src_j) = columns[c];
+            let mut src_block = [dsrc_j, NONE, NONE];
             let mut block = Block {
                 first: idx(j),
                 second: NONE,
@@ -452,7 +505,7 @@ impl Sweep {
                 pair_end: 0,
             };
             let next = columns.get(c + 1).copied();
-            let shared = next.map_or(0, |(k, _, rows_k, _)| {
+            let shared = next.map_or(0, |(k, _, _, rows_k, _, _)| {
                 for (p, &i) in rows_k.iter().enumerate() {
                     in_second[i] = idx(p);
                 }
@@ -463,29 +516,34 @@ impl Sweep {
                     .count()
             });
             match next {
-                Some((k, dk, rows_k, vals_k)) if shared >= PAIR_MIN_SHARED => {
+                Some((k, dk, dsrc_k, rows_k, vals_k, src_k)) if shared >= PAIR_MIN_SHARED => {
                     block.second = idx(k);
                     block.diag_inv[1] = dk;
+                    src_block[1] = dsrc_k;
                     let mut taken = vec![false; rows_k.len()];
-                    for (&i, &v) in rows_j.iter().zip(vals_j) {
+                    for (q, (&i, &v)) in rows_j.iter().zip(vals_j).enumerate() {
                         if i == k {
                             block.link = true;
                             block.link_val = -v;
+                            src_block[2] = idx(src_j + q);
                         } else if in_second[i] != NONE {
                             let p = in_second[i] as usize;
                             taken[p] = true;
                             self.pair_row.push(idx(i));
                             self.pair_val.push([-v, -vals_k[p]]);
+                            self.src_pair.push([idx(src_j + q), idx(src_k + p)]);
                         } else {
                             self.row.push(idx(i));
                             self.val.push(-v);
+                            self.src_val.push(idx(src_j + q));
                         }
                     }
                     block.mid = idx(self.row.len());
-                    for ((&i, &v), &t) in rows_k.iter().zip(vals_k).zip(&taken) {
+                    for (p, ((&i, &v), &t)) in rows_k.iter().zip(vals_k).zip(&taken).enumerate() {
                         if !t {
                             self.row.push(idx(i));
                             self.val.push(-v);
+                            self.src_val.push(idx(src_k + p));
                         }
                     }
                     c += 2;
@@ -493,11 +551,14 @@ impl Sweep {
                 _ => {
                     self.row.extend(rows_j.iter().map(|&i| idx(i)));
                     self.val.extend(vals_j.iter().map(|v| -v));
+                    self.src_val
+                        .extend((0..rows_j.len()).map(|q| idx(src_j + q)));
                     block.mid = idx(self.row.len());
                     c += 1;
                 }
             }
-            if let Some((_, _, rows_k, _)) = next {
+            self.src_block.push(src_block);
+            if let Some((_, _, _, rows_k, _, _)) = next {
                 for &i in rows_k {
                     in_second[i] = NONE;
                 }
@@ -516,6 +577,28 @@ impl Sweep {
                     .all(|b| inside(b.first) && (b.second == NONE || inside(b.second))),
             "LU factor index out of range"
         );
+    }
+
+    /// New entries from the triangle's values `vals`, for the pattern `load` laid out: the
+    /// same arithmetic as `load`, so the same bits.
+    fn refill(&mut self, vals: &[f64]) {
+        for (v, &s) in self.val.iter_mut().zip(&self.src_val) {
+            *v = -vals[s as usize];
+        }
+        for (v, &[a, b]) in self.pair_val.iter_mut().zip(&self.src_pair) {
+            *v = [-vals[a as usize], -vals[b as usize]];
+        }
+        for (b, &[d0, d1, link]) in self.blocks.iter_mut().zip(&self.src_block) {
+            if d0 != NONE {
+                b.diag_inv[0] = 1.0 / vals[d0 as usize];
+            }
+            if d1 != NONE {
+                b.diag_inv[1] = 1.0 / vals[d1 as usize];
+            }
+            if b.link {
+                b.link_val = -vals[link as usize];
+            }
+        }
     }
 
     fn run(&self, y: &mut [f64]) {
@@ -621,6 +704,73 @@ mod tests {
         for i in 0..3 {
             assert!((b[i] - x[i]).abs() < 1e-14);
         }
+    }
+
+    /// A refactorisation that replays the last pivot sequence gives faer's factors to the bit,
+    /// and one whose values make faer pivot elsewhere is factorised afresh.
+    #[test]
+    fn a_replayed_factorisation_is_faers_to_the_bit() {
+        let n = 40;
+        let (mut rows, mut cols) = (Vec::new(), Vec::new());
+        for i in 0..n {
+            for c in [i, (i + 1) % n, (i + 5) % n, n - 1] {
+                rows.push(i);
+                cols.push(c);
+            }
+            rows.push(n - 3);
+            cols.push(i);
+        }
+        // Weak diagonals (pivoting happens) and values that move with `s`.
+        let values = |s: f64| -> Vec<f64> {
+            (0..rows.len())
+                .map(|k| {
+                    let w = if rows[k] == cols[k] { 0.05 } else { 1.0 };
+                    w * ((k as f64 * 0.77 + s).sin() + 0.3 * s)
+                })
+                .collect()
+        };
+        let fresh = |vals: &[f64]| {
+            let mut lu = SparseLu::analyze(n, &rows, &cols).unwrap();
+            lu.factor(vals).unwrap();
+            lu
+        };
+        let bits = |lu: &SparseLu| {
+            let r = lu.replay.as_ref().unwrap();
+            let (l, u) = (r.l(), r.u());
+            let b = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            (
+                b(l.val),
+                b(u.val),
+                l.row.to_vec(),
+                u.row.to_vec(),
+                lu.row_perm.clone(),
+            )
+        };
+        let mut lu = fresh(&values(0.0));
+        assert_eq!(lu.replays(), 0);
+        // Small changes keep the pivots: replayed, and equal to faer's factors of the matrix.
+        for s in [1e-3, 2e-3, 5e-3] {
+            lu.factor(&values(s)).unwrap();
+            assert!(bits(&lu) == bits(&fresh(&values(s))), "s = {s}");
+            let b: Vec<f64> = (0..n).map(|i| (i as f64).cos()).collect();
+            let (mut x, mut y) = (b.clone(), b);
+            lu.solve(&mut x);
+            fresh(&values(s)).solve(&mut y);
+            assert!(x.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+        assert_eq!(lu.replays(), 3);
+        // Large ones move some pivot: factorised afresh, still faer's factors.
+        let before = lu.replays();
+        let mut moved = 0;
+        for s in [0.7, 1.9, 3.1] {
+            let kept = lu.row_perm.clone();
+            lu.factor(&values(s)).unwrap();
+            assert!(bits(&lu) == bits(&fresh(&values(s))), "s = {s}");
+            moved += usize::from(lu.row_perm != kept);
+        }
+        assert!(moved > 0, "the test needs a pivot change");
+        assert!(lu.replays() - before < 3);
+        assert_eq!(lu.factorizations, 7);
     }
 
     /// The solve's own triangular sweeps do faer's floating-point operations in faer's order:

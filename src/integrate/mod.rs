@@ -6,6 +6,7 @@ pub mod adaptive;
 pub mod gauss_legendre;
 pub mod linear;
 pub mod newton;
+mod refactor;
 pub mod structured;
 
 use std::ops::Range;
