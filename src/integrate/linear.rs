@@ -5,14 +5,10 @@
 
 use std::ops::Range;
 
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::sparse::linalg::lu::simplicial::{
-    SimplicialLu, factorize_simplicial_numeric_lu, factorize_simplicial_numeric_lu_scratch,
-};
+use faer::sparse::SymbolicSparseColMat;
 use faer::sparse::linalg::lu::{LuSymbolicParams, SymbolicLu, factorize_symbolic_lu};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 
-use super::refactor::{Columns, Replay};
+use super::refactor::{Columns, Csc, Numeric, Pivots};
 use super::structured::StructuredLu;
 
 /// Which LU factorises the Newton matrix (`integrator.linear_solver`).
@@ -168,24 +164,22 @@ pub enum LinearError {
     Numeric(String),
 }
 
-/// faer's simplicial LU (column ordering by COLAMD, partial pivoting by rows), with its own
-/// triangular solves on a copy of the factors made for them (see [`Factors`]).
+/// faer's simplicial LU (column ordering by COLAMD, partial pivoting by rows; the numeric
+/// factorisation faer's to the bit, with refactorisations along the last pivots,
+/// [`Numeric`]), with its own triangular solves on a copy of the factors made for them (see
+/// [`Factors`]).
 pub struct SparseLu {
     n: usize,
     pattern: SymbolicSparseColMat<usize>,
     slots: Vec<usize>,
     values: Vec<f64>,
     symbolic: SymbolicLu<usize>,
-    numeric: SimplicialLu<usize, f64>,
+    numeric: Numeric,
     row_perm: Vec<usize>,
-    row_perm_inv: Vec<usize>,
     factors: Factors,
     work: Vec<f64>,
     factored: bool,
-    buf: MemBuffer,
-    /// The last fresh factorisation's pivots, replayed by the next ones while they hold.
-    replay: Option<Replay>,
-    /// Numeric factorisations done, and how many of them were replays.
+    /// Numeric factorisations done, and how many of them kept the last one's pivots.
     pub factorizations: u64,
     replays: u64,
 }
@@ -294,21 +288,18 @@ impl SparseLu {
         };
         let symbolic = factorize_symbolic_lu(pattern.as_ref(), params)
             .map_err(|e| LinearError::Symbolic(format!("{e:?}")))?;
-        let req = factorize_simplicial_numeric_lu_scratch::<usize, f64>(n, n);
+        let numeric = Numeric::new(symbolic.col_perm().arrays().0);
         Ok(Self {
             n,
             pattern,
             slots,
             values: vec![0.0; nnz],
             symbolic,
-            numeric: SimplicialLu::new(),
+            numeric,
             row_perm: vec![0; n],
-            row_perm_inv: vec![0; n],
             factors: Factors::default(),
             work: vec![0.0; n],
             factored: false,
-            buf: MemBuffer::new(req),
-            replay: None,
             factorizations: 0,
             replays: 0,
         })
@@ -343,48 +334,38 @@ impl SparseLu {
                 "non-finite entry at slot {bad}"
             )));
         }
-        let a = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
         self.factored = false;
-        // What faer's `SymbolicLu::factorize_numeric_lu` does for a simplicial analysis (the
-        // only kind `analyze` asks for), into factors this solver can read.
-        let (col_perm, col_perm_inv) = self.symbolic.col_perm().arrays();
-        if let Some(r) = self.replay.as_mut()
-            && r.run(self.pattern.col_ptr(), self.pattern.row_idx(), &self.values)
-        {
+        let a = Csc {
+            ptr: self.pattern.col_ptr(),
+            row: self.pattern.row_idx(),
+            val: &self.values,
+        };
+        let num = &mut self.numeric;
+        match num.factor(&a) {
             // Same pattern and pivots as the factors the solve holds: new values only.
-            self.factors.refill(r.l().val, r.u().val);
-            self.factored = true;
-            self.factorizations += 1;
-            self.replays += 1;
-            return Ok(());
+            Ok(Pivots::Kept) => {
+                self.factors.refill(num.l().val, num.u().val);
+                self.replays += 1;
+            }
+            Ok(Pivots::Moved) => {
+                self.row_perm.clear();
+                self.row_perm.extend(num.row_perm());
+                let col_perm_inv = self.symbolic.col_perm().arrays().1;
+                self.factors
+                    .load(num.l(), num.u(), &self.row_perm, col_perm_inv);
+            }
+            Err(j) => {
+                return Err(LinearError::Numeric(format!(
+                    "no pivot in column {j} of the factorisation"
+                )));
+            }
         }
-        self.replay = None;
-        factorize_simplicial_numeric_lu(
-            &mut self.row_perm,
-            &mut self.row_perm_inv,
-            &mut self.numeric,
-            a,
-            self.symbolic.col_perm(),
-            MemStack::new(&mut self.buf),
-        )
-        .map_err(|e| LinearError::Numeric(format!("{e:?}")))?;
-        let replay = Replay::record(
-            &self.numeric,
-            &self.row_perm,
-            &self.row_perm_inv,
-            col_perm,
-            self.pattern.col_ptr(),
-            self.pattern.row_idx(),
-        );
-        self.factors
-            .load(replay.l(), replay.u(), &self.row_perm, col_perm_inv);
-        self.replay = Some(replay);
         self.factored = true;
         self.factorizations += 1;
         Ok(())
     }
 
-    /// Factorisations that replayed the last pivot sequence ([`Replay`]).
+    /// Factorisations that kept the last one's pivots ([`Numeric`]).
     pub fn replays(&self) -> u64 {
         self.replays
     }
@@ -706,10 +687,63 @@ mod tests {
         }
     }
 
-    /// A refactorisation that replays the last pivot sequence gives faer's factors to the bit,
-    /// and one whose values make faer pivot elsewhere is factorised afresh.
+    /// faer's own simplicial factorisation of `vals` on `lu`'s analysis: `L`'s and `U`'s
+    /// values (as bits) and rows, and the row permutation.
+    fn faers_factors(lu: &SparseLu, vals: &[f64]) -> Factored {
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::sparse::SparseColMatRef;
+        use faer::sparse::linalg::lu::simplicial::{
+            SimplicialLu, factorize_simplicial_numeric_lu, factorize_simplicial_numeric_lu_scratch,
+        };
+        let n = lu.n;
+        let mut values = vec![0.0; lu.nnz()];
+        for (k, &v) in vals.iter().enumerate() {
+            values[lu.slots[k]] += v;
+        }
+        let a = SparseColMatRef::new(lu.pattern.as_ref(), &values);
+        let (mut row_perm, mut row_perm_inv) = (vec![0usize; n], vec![0usize; n]);
+        let mut numeric = SimplicialLu::new();
+        let mut buf = MemBuffer::new(factorize_simplicial_numeric_lu_scratch::<usize, f64>(n, n));
+        factorize_simplicial_numeric_lu(
+            &mut row_perm,
+            &mut row_perm_inv,
+            &mut numeric,
+            a,
+            lu.symbolic.col_perm(),
+            MemStack::new(&mut buf),
+        )
+        .unwrap();
+        let (l, u) = (numeric.l_factor_unsorted(), numeric.u_factor_unsorted());
+        // faer's arrays may run past the last column's end.
+        let (nl, nu) = (l.col_ptr()[n], u.col_ptr()[n]);
+        let b = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        (
+            b(&l.val()[..nl]),
+            b(&u.val()[..nu]),
+            l.row_idx()[..nl].to_vec(),
+            u.row_idx()[..nu].to_vec(),
+            row_perm,
+        )
+    }
+
+    type Factored = (Vec<u64>, Vec<u64>, Vec<usize>, Vec<usize>, Vec<usize>);
+
+    fn our_factors(lu: &SparseLu) -> Factored {
+        let (l, u) = (lu.numeric.l(), lu.numeric.u());
+        let b = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        (
+            b(l.val),
+            b(u.val),
+            l.row.to_vec(),
+            u.row.to_vec(),
+            lu.row_perm.clone(),
+        )
+    }
+
+    /// The numeric factorisation is faer's to the bit: afresh, along the last pivots, and
+    /// where new values move a pivot part of the way through (the rest searched again).
     #[test]
-    fn a_replayed_factorisation_is_faers_to_the_bit() {
+    fn the_factors_are_faers_to_the_bit_afresh_and_along_the_last_pivots() {
         let n = 40;
         let (mut rows, mut cols) = (Vec::new(), Vec::new());
         for i in 0..n {
@@ -729,48 +763,53 @@ mod tests {
                 })
                 .collect()
         };
-        let fresh = |vals: &[f64]| {
-            let mut lu = SparseLu::analyze(n, &rows, &cols).unwrap();
-            lu.factor(vals).unwrap();
-            lu
-        };
-        let bits = |lu: &SparseLu| {
-            let r = lu.replay.as_ref().unwrap();
-            let (l, u) = (r.l(), r.u());
-            let b = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            (
-                b(l.val),
-                b(u.val),
-                l.row.to_vec(),
-                u.row.to_vec(),
-                lu.row_perm.clone(),
-            )
-        };
-        let mut lu = fresh(&values(0.0));
+        let mut lu = SparseLu::analyze(n, &rows, &cols).unwrap();
+        lu.factor(&values(0.0)).unwrap();
+        assert!(our_factors(&lu) == faers_factors(&lu, &values(0.0)));
         assert_eq!(lu.replays(), 0);
-        // Small changes keep the pivots: replayed, and equal to faer's factors of the matrix.
+        // Small changes keep the pivots.
         for s in [1e-3, 2e-3, 5e-3] {
             lu.factor(&values(s)).unwrap();
-            assert!(bits(&lu) == bits(&fresh(&values(s))), "s = {s}");
+            assert!(
+                our_factors(&lu) == faers_factors(&lu, &values(s)),
+                "s = {s}"
+            );
+            // And the solve with the refilled sweeps is the solve of freshly loaded ones.
+            let mut fresh = SparseLu::analyze(n, &rows, &cols).unwrap();
+            fresh.factor(&values(s)).unwrap();
             let b: Vec<f64> = (0..n).map(|i| (i as f64).cos()).collect();
             let (mut x, mut y) = (b.clone(), b);
             lu.solve(&mut x);
-            fresh(&values(s)).solve(&mut y);
+            fresh.solve(&mut y);
             assert!(x.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()));
         }
         assert_eq!(lu.replays(), 3);
-        // Large ones move some pivot: factorised afresh, still faer's factors.
-        let before = lu.replays();
-        let mut moved = 0;
-        for s in [0.7, 1.9, 3.1] {
+        // Large ones move some pivot after the first column.
+        let mut moved_late = 0;
+        for s in [0.7, 1.9, 3.1, 4.4] {
             let kept = lu.row_perm.clone();
             lu.factor(&values(s)).unwrap();
-            assert!(bits(&lu) == bits(&fresh(&values(s))), "s = {s}");
-            moved += usize::from(lu.row_perm != kept);
+            assert!(
+                our_factors(&lu) == faers_factors(&lu, &values(s)),
+                "s = {s}"
+            );
+            moved_late += usize::from(lu.row_perm[0] == kept[0] && lu.row_perm != kept);
         }
-        assert!(moved > 0, "the test needs a pivot change");
-        assert!(lu.replays() - before < 3);
-        assert_eq!(lu.factorizations, 7);
+        assert!(
+            moved_late > 0,
+            "the test needs a pivot moved part of the way through"
+        );
+        assert_eq!(lu.factorizations, 8);
+    }
+
+    /// A column left with no row to pivot on is refused, as faer refuses it.
+    #[test]
+    fn a_matrix_with_a_row_of_no_entries_is_refused() {
+        // [[1, 2], [0, 0]]: the second column's only row is the first column's pivot.
+        let mut lu = SparseLu::analyze(2, &[0, 0], &[0, 1]).unwrap();
+        let err = lu.factor(&[1.0, 2.0]).unwrap_err();
+        assert!(err.to_string().contains("no pivot"), "{err}");
+        assert!(!lu.is_factored());
     }
 
     /// The solve's own triangular sweeps do faer's floating-point operations in faer's order:
@@ -779,7 +818,8 @@ mod tests {
     /// faer's solve).
     #[test]
     fn the_solve_is_faers_to_the_bit() {
-        use faer::dyn_stack::StackReq;
+        use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+        use faer::sparse::SparseColMatRef;
         use faer::sparse::linalg::lu::NumericLu;
         use faer::{Conj, MatMut, Par};
         let n = 60;

@@ -1,13 +1,12 @@
-//! Refactorisation along a known pivot sequence (what KLU calls `refactor`): faer's simplicial
-//! LU (left-looking Gilbert-Peierls with partial pivoting by rows) replayed on a new matrix of
-//! the same pattern. Each column's sparse triangular solve visits the rows that faer's
-//! depth-first search found for it, in the same order, so the replay does faer's
-//! floating-point operations in faer's order and gives its factors to the bit, without the
-//! searches (most of a factorisation of these small, filled patterns; BENCHMARKS.md). Where
-//! the new values would make faer pick another pivot the replay stops, and the caller
-//! factorises afresh (and records that one).
-
-use faer::sparse::linalg::lu::simplicial::SimplicialLu;
+//! The numeric LU of the sparse solver: faer's simplicial left-looking LU (Gilbert-Peierls,
+//! partial pivoting by rows), operation for operation, so its factors are faer's to the bit
+//! (tested against faer), plus what faer lacks, a refactorisation along the last pivot
+//! sequence (what KLU calls `refactor`). Each column's sparse triangular solve visits the
+//! rows its depth-first search found, in the search's order; a refactorisation of a matrix of
+//! the same pattern visits the recorded ones without searching (most of a factorisation of
+//! these small, filled patterns: case E adaptive spent 55 % of its run in faer's
+//! factorisation, BENCHMARKS.md). At the first column whose new values make another row the
+//! pivot, it searches again from there on, as a fresh factorisation would.
 
 /// One triangle by columns as faer lays it out: column pointers, rows, values.
 pub(super) struct Columns<'a> {
@@ -24,117 +23,86 @@ impl<'a> Columns<'a> {
     }
 }
 
-/// A factorisation's pivot sequence, the rows each column's solve visits, and the factors'
-/// layout, with room for new values.
-pub(super) struct Replay {
-    /// Per factor column `j`: the column of `A` it factors (faer's column permutation).
-    a_col: Vec<u32>,
-    /// Per factor column: the rows its solve visits, in faer's (topological) order.
-    reach_ptr: Vec<u32>,
+/// A matrix's CSC pattern and values.
+pub(super) struct Csc<'a> {
+    pub ptr: &'a [usize],
+    pub row: &'a [usize],
+    pub val: &'a [f64],
+}
+
+/// What a factorisation did to the pivot sequence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Pivots {
+    /// Those of the last factorisation: the factors' layout is unchanged.
+    Kept,
+    /// New from some column on (or the first factorisation).
+    Moved,
+}
+
+/// The factors `P A Q = L U` with, per column, the rows its solve visits.
+pub(super) struct Numeric {
+    n: usize,
+    /// Per factor column `j`: the column of `A` it factors (the column permutation).
+    a_col: Vec<usize>,
+    /// Columns factored so far with a known pivot (0 before the first factorisation).
+    done: usize,
+    /// Per factor column: the rows its solve visits, in the search's (topological) order.
+    reach_ptr: Vec<usize>,
     reach: Vec<u32>,
-    /// The factor column at which each row became a pivot (faer's `row_perm_inv`), and each
-    /// column's pivot row (`row_perm`).
+    /// The factor column at which each row became a pivot (`NONE`: not yet), and each
+    /// column's pivot row: faer's `row_perm_inv` and `row_perm`.
     pivot_col: Vec<u32>,
     pivot_row: Vec<u32>,
-    /// `L` by columns, its rows in the matrix's numbering (the pivot first), and in faer's
-    /// (pivot order) for the solve; values as the last replay made them.
+    /// `L` by columns (unit diagonal first), rows in the matrix's numbering and, for the
+    /// solve, in pivot order; `U` by columns (diagonal last), rows in pivot order.
     l_ptr: Vec<usize>,
     l_row: Vec<u32>,
     l_row_pivot: Vec<usize>,
     l_val: Vec<f64>,
-    /// `U` by columns in faer's layout (the diagonal last).
     u_ptr: Vec<usize>,
     u_row: Vec<usize>,
     u_val: Vec<f64>,
+    /// Scratch: the column being solved, search marks, the search's stack.
     x: Vec<f64>,
+    marked: Vec<u32>,
+    xi: Vec<u32>,
+    stack: Vec<usize>,
 }
 
-impl Replay {
-    /// Record the factorisation `lu` (with its row permutation `row_perm` / `row_perm_inv`)
-    /// of a matrix with column pointers `a_ptr` and row indices `a_row`, factored in the
-    /// column order `col_perm`.
-    pub fn record(
-        lu: &SimplicialLu<usize, f64>,
-        row_perm: &[usize],
-        row_perm_inv: &[usize],
-        col_perm: &[usize],
-        a_ptr: &[usize],
-        a_row: &[usize],
-    ) -> Self {
-        let n = row_perm.len();
-        let idx = |v: usize| u32::try_from(v).expect("LU of more than 2^32 entries");
-        let (l, u) = (lu.l_factor_unsorted(), lu.u_factor_unsorted());
-        let l_ptr = l.col_ptr().to_vec();
-        let l_row_pivot = l.row_idx().to_vec();
-        let l_row: Vec<u32> = l_row_pivot.iter().map(|&i| idx(row_perm[i])).collect();
-        let pivot_col: Vec<u32> = row_perm_inv.iter().map(|&c| idx(c)).collect();
-        // faer's search for column `j`, on `L`'s first `j` columns: from each row of `A`'s
-        // column in turn, depth first through the columns of rows already pivots, each row
-        // placed when its search is done, the finished ones filling `xi` from the back.
-        let mut reach_ptr = Vec::with_capacity(n + 1);
-        let mut reach = Vec::new();
-        let mut marked = vec![0u32; n];
-        let mut xi = vec![0u32; n];
-        let mut stack = vec![0usize; n];
-        reach_ptr.push(0);
-        for j in 0..n {
-            let mark = idx(j + 1);
-            let mut tail = n;
-            let pj = col_perm[j];
-            for &b in &a_row[a_ptr[pj]..a_ptr[pj + 1]] {
-                if marked[b] >= mark {
-                    continue;
-                }
-                let mut head = 1usize;
-                xi[0] = idx(b);
-                'dfs: while head > 0 {
-                    let b = xi[head - 1] as usize;
-                    let pb = pivot_col[b] as usize;
-                    let range = if pb < j {
-                        l_ptr[pb]..l_ptr[pb + 1]
-                    } else {
-                        0..0
-                    };
-                    if marked[b] < mark {
-                        marked[b] = mark;
-                        stack[head - 1] = range.start;
-                    }
-                    for ptr in stack[head - 1]..range.end {
-                        let i = l_row[ptr] as usize;
-                        if marked[i] == mark {
-                            continue;
-                        }
-                        stack[head - 1] = ptr;
-                        xi[head] = idx(i);
-                        head += 1;
-                        continue 'dfs;
-                    }
-                    head -= 1;
-                    tail -= 1;
-                    xi[tail] = idx(b);
-                }
-            }
-            reach.extend_from_slice(&xi[tail..]);
-            reach_ptr.push(idx(reach.len()));
-        }
+const NONE: u32 = u32::MAX;
+
+fn idx(v: usize) -> u32 {
+    u32::try_from(v).expect("LU of more than 2^32 rows")
+}
+
+impl Numeric {
+    /// For an `n x n` matrix factored in the column order `col_perm` (`A`'s column of each
+    /// factor column).
+    pub fn new(col_perm: &[usize]) -> Self {
+        let n = col_perm.len();
+        assert!(n < NONE as usize, "LU of more than 2^32 rows");
         Self {
-            a_col: col_perm.iter().map(|&c| idx(c)).collect(),
-            reach_ptr,
-            reach,
-            pivot_col,
-            pivot_row: row_perm.iter().map(|&r| idx(r)).collect(),
-            l_ptr,
-            l_row,
-            l_row_pivot,
-            l_val: l.val().to_vec(),
-            u_ptr: u.col_ptr().to_vec(),
-            u_row: u.row_idx().to_vec(),
-            u_val: u.val().to_vec(),
+            n,
+            a_col: col_perm.to_vec(),
+            done: 0,
+            reach_ptr: vec![0],
+            reach: Vec::new(),
+            pivot_col: vec![NONE; n],
+            pivot_row: vec![NONE; n],
+            l_ptr: vec![0],
+            l_row: Vec::new(),
+            l_row_pivot: Vec::new(),
+            l_val: Vec::new(),
+            u_ptr: vec![0],
+            u_row: Vec::new(),
+            u_val: Vec::new(),
             x: vec![0.0; n],
+            marked: vec![0; n],
+            xi: vec![0; n],
+            stack: vec![0; n],
         }
     }
 
-    /// The factors the last replay made (or the recorded ones), rows in pivot order.
     pub fn l(&self) -> Columns<'_> {
         Columns {
             ptr: &self.l_ptr,
@@ -151,68 +119,209 @@ impl Replay {
         }
     }
 
-    /// Factor the matrix with values `a_val` (the recorded pattern's) along the recorded
-    /// pivots; `false` (factors unusable) where faer would have pivoted elsewhere.
-    pub fn run(&mut self, a_ptr: &[usize], a_row: &[usize], a_val: &[f64]) -> bool {
-        let n = self.pivot_row.len();
-        let x = &mut self.x;
+    /// Each factor row's row of `A` (faer's `row_perm`).
+    pub fn row_perm(&self) -> impl Iterator<Item = usize> + '_ {
+        self.pivot_row.iter().map(|&r| r as usize)
+    }
+
+    /// Factor `a` (of the pattern this was made for): along the last pivot sequence while it
+    /// holds, searching afresh from the first column where it does not.
+    pub fn factor(&mut self, a: &Csc) -> Result<Pivots, usize> {
+        let n = self.n;
+        let mut pivots = if self.done == n {
+            Pivots::Kept
+        } else {
+            // No (complete) sequence to follow: search every column.
+            self.pivot_col.fill(NONE);
+            self.marked.fill(0);
+            Pivots::Moved
+        };
         for j in 0..n {
-            let pj = self.a_col[j] as usize;
-            for p in a_ptr[pj]..a_ptr[pj + 1] {
-                x[a_row[p]] += a_val[p];
+            let pj = self.a_col[j];
+            for p in a.ptr[pj]..a.ptr[pj + 1] {
+                self.x[a.row[p]] += a.val[p];
             }
-            let reach = &self.reach[self.reach_ptr[j] as usize..self.reach_ptr[j + 1] as usize];
-            for &i in reach {
-                let k = self.pivot_col[i as usize] as usize;
-                if k >= j {
+            if pivots == Pivots::Moved {
+                self.search(j, &a.row[a.ptr[pj]..a.ptr[pj + 1]]);
+            }
+            let reach = self.reach_ptr[j]..self.reach_ptr[j + 1];
+            for r in reach.clone() {
+                let i = self.reach[r] as usize;
+                let k = self.pivot_col[i];
+                if k as usize >= j {
                     continue;
                 }
-                let xi = x[i as usize];
-                let range = self.l_ptr[k] + 1..self.l_ptr[k + 1];
-                for (&r, &v) in self.l_row[range.clone()].iter().zip(&self.l_val[range]) {
-                    x[r as usize] -= v * xi;
+                let xi = self.x[i];
+                let col = self.l_ptr[k as usize] + 1..self.l_ptr[k as usize + 1];
+                for (&li, &lv) in self.l_row[col.clone()].iter().zip(&self.l_val[col]) {
+                    self.x[li as usize] -= lv * xi;
                 }
             }
-            // faer's choice: the first largest magnitude among the rows not yet pivots.
+            // The first largest magnitude among the rows not yet pivots (`NONE` is above
+            // every column, and so is a later pivot of the recorded sequence).
             let mut best = n;
             let mut best_val = -1.0f64;
-            let mut u_pos = self.u_ptr[j];
-            for &i in reach {
-                let xi = x[i as usize];
-                if self.pivot_col[i as usize] as usize >= j {
-                    let val = xi.abs();
+            for r in reach.clone() {
+                let i = self.reach[r] as usize;
+                if self.pivot_col[i] as usize >= j {
+                    let val = self.x[i].abs();
                     if matches!(
                         val.partial_cmp(&best_val),
                         None | Some(core::cmp::Ordering::Greater)
                     ) {
-                        best = i as usize;
+                        best = i;
                         best_val = val;
                     }
-                } else {
-                    self.u_val[u_pos] = xi;
-                    u_pos += 1;
                 }
             }
-            if best != self.pivot_row[j] as usize {
-                for &i in reach {
-                    x[i as usize] = 0.0;
+            if best == n {
+                for r in reach {
+                    self.x[self.reach[r] as usize] = 0.0;
                 }
-                return false;
+                self.done = j;
+                return Err(j);
             }
-            let x_piv = x[best];
-            let x_piv_inv = x_piv.recip();
-            self.u_val[u_pos] = x_piv;
-            let mut l_pos = self.l_ptr[j];
-            self.l_val[l_pos] = 1.0;
-            l_pos += 1;
-            for &i in reach {
-                if self.pivot_col[i as usize] as usize > j {
-                    self.l_val[l_pos] = x[i as usize] * x_piv_inv;
-                    l_pos += 1;
+            if pivots == Pivots::Kept && best != self.pivot_row[j] as usize {
+                // Another pivot from here on: forget the sequence's rest, and its layout.
+                pivots = Pivots::Moved;
+                self.marked.fill(0);
+                for c in &mut self.pivot_col {
+                    if *c != NONE && *c as usize >= j {
+                        *c = NONE;
+                    }
                 }
-                x[i as usize] = 0.0;
+                self.reach.truncate(self.reach_ptr[j + 1]);
+                self.reach_ptr.truncate(j + 2);
+                self.l_ptr.truncate(j + 1);
+                self.u_ptr.truncate(j + 1);
+            }
+            if pivots == Pivots::Moved {
+                self.pivot_col[best] = idx(j);
+                self.pivot_row[j] = idx(best);
+                self.store_moved(j, best);
+            } else {
+                self.store_kept(j, best);
             }
         }
-        true
+        if pivots == Pivots::Moved {
+            self.l_row_pivot.clear();
+            let pc = &self.pivot_col;
+            self.l_row_pivot
+                .extend(self.l_row.iter().map(|&i| pc[i as usize] as usize));
+        }
+        self.done = n;
+        Ok(pivots)
+    }
+
+    /// faer's depth-first search for column `j` from the rows `b` of `A`'s column, through
+    /// the columns of rows already pivots: each row placed when its search is done, the
+    /// finished ones filling `xi` from the back; appended to `reach`.
+    fn search(&mut self, j: usize, b: &[usize]) {
+        let n = self.n;
+        let mark = idx(j + 1);
+        let mut tail = n;
+        let (marked, xi, stack) = (&mut self.marked, &mut self.xi, &mut self.stack);
+        for &b in b {
+            if marked[b] >= mark {
+                continue;
+            }
+            let mut head = 1usize;
+            xi[0] = idx(b);
+            'dfs: while head > 0 {
+                let b = xi[head - 1] as usize;
+                let pb = self.pivot_col[b] as usize;
+                let range = if pb < j {
+                    self.l_ptr[pb]..self.l_ptr[pb + 1]
+                } else {
+                    0..0
+                };
+                if marked[b] < mark {
+                    marked[b] = mark;
+                    stack[head - 1] = range.start;
+                }
+                for ptr in stack[head - 1]..range.end {
+                    let i = self.l_row[ptr] as usize;
+                    if marked[i] == mark {
+                        continue;
+                    }
+                    stack[head - 1] = ptr;
+                    xi[head] = idx(i);
+                    head += 1;
+                    continue 'dfs;
+                }
+                head -= 1;
+                tail -= 1;
+                xi[tail] = idx(b);
+            }
+        }
+        self.reach.truncate(self.reach_ptr[j]);
+        self.reach.extend_from_slice(&xi[tail..]);
+        self.reach_ptr.truncate(j + 1);
+        self.reach_ptr.push(self.reach.len());
+    }
+
+    /// Column `j` of `U` and `L` from the solved column in `x` (cleared), pivot `best`, laid
+    /// out as faer does: `U`'s rows in the order visited, its diagonal last; `L`'s pivot row
+    /// first (1), then the rows not yet pivots as visited, divided by the pivot (as a product
+    /// with its reciprocal).
+    fn store_moved(&mut self, j: usize, best: usize) {
+        let reach = self.reach_ptr[j]..self.reach_ptr[j + 1];
+        let (l0, u0) = (self.l_ptr[j], self.u_ptr[j]);
+        self.l_row.truncate(l0);
+        self.l_val.truncate(l0);
+        self.u_row.truncate(u0);
+        self.u_val.truncate(u0);
+        for r in reach.clone() {
+            let i = self.reach[r] as usize;
+            if (self.pivot_col[i] as usize) < j {
+                self.u_row.push(self.pivot_col[i] as usize);
+                self.u_val.push(self.x[i]);
+            }
+        }
+        let x_piv = self.x[best];
+        let x_piv_inv = x_piv.recip();
+        self.u_row.push(j);
+        self.u_val.push(x_piv);
+        self.u_ptr.truncate(j + 1);
+        self.u_ptr.push(self.u_val.len());
+        self.l_row.push(idx(best));
+        self.l_val.push(1.0);
+        for r in reach {
+            let i = self.reach[r] as usize;
+            if self.pivot_col[i] == NONE {
+                self.l_row.push(idx(i));
+                self.l_val.push(self.x[i] * x_piv_inv);
+            }
+            self.x[i] = 0.0;
+        }
+        self.l_ptr.truncate(j + 1);
+        self.l_ptr.push(self.l_val.len());
+    }
+
+    /// [`Self::store_moved`] into the recorded layout (same pivot, same rows).
+    fn store_kept(&mut self, j: usize, best: usize) {
+        let reach = self.reach_ptr[j]..self.reach_ptr[j + 1];
+        let mut u_pos = self.u_ptr[j];
+        for r in reach.clone() {
+            let i = self.reach[r] as usize;
+            if (self.pivot_col[i] as usize) < j {
+                self.u_val[u_pos] = self.x[i];
+                u_pos += 1;
+            }
+        }
+        let x_piv = self.x[best];
+        let x_piv_inv = x_piv.recip();
+        self.u_val[u_pos] = x_piv;
+        let mut l_pos = self.l_ptr[j];
+        self.l_val[l_pos] = 1.0;
+        l_pos += 1;
+        for r in reach {
+            let i = self.reach[r] as usize;
+            if self.pivot_col[i] as usize > j {
+                self.l_val[l_pos] = self.x[i] * x_piv_inv;
+                l_pos += 1;
+            }
+            self.x[i] = 0.0;
+        }
     }
 }
