@@ -1,6 +1,7 @@
 //! Sparse LU of the Newton matrix, with faer's symbolic/numeric split: the pattern is analysed
-//! once per mesh ([`SparseLu::analyze`]), numeric refactorisations reuse that analysis and
-//! write values straight into the matrix through a precomputed triplet-to-slot map.
+//! once per mesh ([`SparseLu::analyze`], faer's COLAMD), numeric refactorisations reuse that
+//! analysis, write values straight into the matrix through a precomputed triplet-to-slot map,
+//! and follow the last factorisation's pivots while they hold ([`super::refactor`]).
 //! [`Lu`] chooses between it and the structured solver of [`super::structured`].
 
 use std::ops::Range;
