@@ -691,6 +691,11 @@ mod tests {
     /// faer's own simplicial factorisation of `vals` on `lu`'s analysis: `L`'s and `U`'s
     /// values (as bits) and rows, and the row permutation.
     fn faers_factors(lu: &SparseLu, vals: &[f64]) -> Factored {
+        faers_result(lu, vals).expect("faer factorises it")
+    }
+
+    /// [`faers_factors`], or the column where faer found no pivot.
+    fn faers_result(lu: &SparseLu, vals: &[f64]) -> Result<Factored, usize> {
         use faer::dyn_stack::{MemBuffer, MemStack};
         use faer::sparse::SparseColMatRef;
         use faer::sparse::linalg::lu::simplicial::{
@@ -705,26 +710,29 @@ mod tests {
         let (mut row_perm, mut row_perm_inv) = (vec![0usize; n], vec![0usize; n]);
         let mut numeric = SimplicialLu::new();
         let mut buf = MemBuffer::new(factorize_simplicial_numeric_lu_scratch::<usize, f64>(n, n));
-        factorize_simplicial_numeric_lu(
+        match factorize_simplicial_numeric_lu(
             &mut row_perm,
             &mut row_perm_inv,
             &mut numeric,
             a,
             lu.symbolic.col_perm(),
             MemStack::new(&mut buf),
-        )
-        .unwrap();
+        ) {
+            Ok(()) => {}
+            Err(faer::sparse::linalg::LuError::SymbolicSingular { index }) => return Err(index),
+            Err(e) => panic!("{e:?}"),
+        }
         let (l, u) = (numeric.l_factor_unsorted(), numeric.u_factor_unsorted());
         // faer's arrays may run past the last column's end.
         let (nl, nu) = (l.col_ptr()[n], u.col_ptr()[n]);
         let b = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        (
+        Ok((
             b(&l.val()[..nl]),
             b(&u.val()[..nu]),
             l.row_idx()[..nl].to_vec(),
             u.row_idx()[..nu].to_vec(),
             row_perm,
-        )
+        ))
     }
 
     type Factored = (Vec<u64>, Vec<u64>, Vec<usize>, Vec<usize>, Vec<usize>);
@@ -801,6 +809,91 @@ mod tests {
             "the test needs a pivot moved part of the way through"
         );
         assert_eq!(lu.factorizations, 8);
+    }
+
+    /// Random patterns, some structurally singular, each factorised again and again with
+    /// values that keep or move pivots, tie them, or hold zeros and signed zeros: every
+    /// factorisation is faer's to the bit (values, layout, row permutation) or fails at the
+    /// column where faer fails, and every solve after one that kept the pivots is that of a
+    /// fresh analysis.
+    #[test]
+    fn refactorisations_of_random_matrices_are_faers_to_the_bit() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let (mut kept, mut moved, mut refused) = (0, 0, 0);
+        for trial in 0..400 {
+            let n = 1 + (next() % if trial % 3 == 0 { 60 } else { 12 }) as usize;
+            let (mut rows, mut cols) = (Vec::new(), Vec::new());
+            let per_column = 1 + next() % 4;
+            for c in 0..n {
+                if next() % 10 != 0 {
+                    rows.push(c);
+                    cols.push(c);
+                }
+                for _ in 0..per_column {
+                    rows.push((next() % n as u64) as usize);
+                    cols.push(c);
+                }
+            }
+            let Ok(mut lu) = SparseLu::analyze(n, &rows, &cols) else {
+                continue;
+            };
+            let mut unit = || (next() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0;
+            let base: Vec<f64> = (0..rows.len()).map(|_| unit()).collect();
+            for step in 0..10 {
+                let vals: Vec<f64> = match step % 5 {
+                    0 => base.clone(),
+                    1 => base.iter().map(|v| v + 1e-6 * unit()).collect(),
+                    2 => base
+                        .iter()
+                        .map(|_| [1.0, -1.0, 0.0, 2.0][(unit().abs() * 3.99) as usize])
+                        .collect(),
+                    3 => base
+                        .iter()
+                        .map(|&v| if unit() > 0.3 { -0.0 } else { v })
+                        .collect(),
+                    _ => base.iter().map(|v| v * (1.0 + 0.5 * unit())).collect(),
+                };
+                let before = lu.replays();
+                match (faers_result(&lu, &vals), lu.factor(&vals)) {
+                    (Ok(theirs), Ok(())) => {
+                        assert!(our_factors(&lu) == theirs, "trial {trial} step {step}");
+                        if lu.replays() > before {
+                            kept += 1;
+                            let mut fresh = SparseLu::analyze(n, &rows, &cols).unwrap();
+                            fresh.factor(&vals).unwrap();
+                            let b: Vec<f64> = (0..n).map(|i| (0.9 * i as f64).cos()).collect();
+                            let (mut x, mut y) = (b.clone(), b);
+                            lu.solve(&mut x);
+                            fresh.solve(&mut y);
+                            assert!(x.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()));
+                        } else {
+                            moved += 1;
+                        }
+                    }
+                    (Err(j), Err(e)) => {
+                        assert!(
+                            e.to_string().contains(&format!("column {j} ")),
+                            "{e} vs {j}"
+                        );
+                        refused += 1;
+                    }
+                    (theirs, ours) => panic!(
+                        "trial {trial} step {step}: faer {:?}, esail {ours:?}",
+                        theirs.err()
+                    ),
+                }
+            }
+        }
+        assert!(
+            kept > 100 && moved > 100 && refused > 10,
+            "{kept} {moved} {refused}"
+        );
     }
 
     /// A column left with no row to pivot on is refused, as faer refuses it.
