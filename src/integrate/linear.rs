@@ -325,6 +325,8 @@ impl SparseLu {
 
     /// Numeric factorisation of the matrix whose triplet values (in the analysed order) are `vals`.
     pub fn factor(&mut self, vals: &[f64]) -> Result<(), LinearError> {
+        // The triplets of `analyze`, in its order: the pattern the pivots were recorded on.
+        debug_assert_eq!(vals.len(), self.slots.len());
         self.values.fill(0.0);
         for (k, &v) in vals.iter().enumerate() {
             self.values[self.slots[k]] += v;
