@@ -110,16 +110,41 @@ fn a_run_in_memory_stopped_on_request_keeps_its_rows() {
     assert_eq!(t.len(), 6, "rows at t = 0, 0.1, ..., 0.5");
 }
 
-/// The cost rule's rent on the reused factors is part of a checkpoint: a run of the ringing
-/// unstretched mesh stopped mid-way and resumed refreshes where the whole run does.
-#[test]
-fn a_run_refreshing_by_cost_stopped_and_resumed_is_the_whole_run() {
+/// The unstretched 4 x 8 mesh of case A with 1 kg tips, no controller and no gravity: its
+/// tethers ring between slack and taut.
+fn ringing_mesh() -> Case {
     let mut c = case("A");
     c.tether.initial_elements = 8;
     c.tether.prestretch = false;
     c.tether.remote_unit_mass_kg = 1.0;
     c.spin.control = false;
     c.orbit.gravity = false;
+    c
+}
+
+/// Run `c` into `dir`, stopped on request after `cut` steps.
+fn interrupt_after(c: &Case, dir: &std::path::Path, cut: usize) {
+    let (mut sink, mut sim) = api::start_dir(c, dir, true, false).unwrap();
+    let mut polls = 0;
+    let mut stop = || {
+        polls += 1;
+        polls == cut
+    };
+    let partial = api::execute(&mut sim, &mut sink, &mut stop).unwrap();
+    assert_eq!(partial.status, "interrupted");
+}
+
+fn assert_same_timeseries(whole: &std::path::Path, part: &std::path::Path) {
+    let a = std::fs::read(whole.join("timeseries.csv")).unwrap();
+    let b = std::fs::read(part.join("timeseries.csv")).unwrap();
+    assert!(a == b, "timeseries.csv differs after resuming");
+}
+
+/// The cost rule's rent on the reused factors is part of a checkpoint: a run of the ringing
+/// unstretched mesh stopped mid-way and resumed refreshes where the whole run does.
+#[test]
+fn a_run_refreshing_by_cost_stopped_and_resumed_is_the_whole_run() {
+    let mut c = ringing_mesh();
     c.integrator.refresh = Some("cost".into());
     c.integrator.t_end_s = 6.0;
     c.output.interval_s = 0.05;
@@ -134,15 +159,7 @@ fn a_run_refreshing_by_cost_stopped_and_resumed_is_the_whole_run() {
         cut += 1;
     }
     let part = temp("rent-part");
-    let (mut sink, mut sim) = api::start_dir(&c, &part, true, false).unwrap();
-    let mut polls = 0;
-    let mut stop = || {
-        polls += 1;
-        polls == cut
-    };
-    let partial = api::execute(&mut sim, &mut sink, &mut stop).unwrap();
-    assert_eq!(partial.status, "interrupted");
-    drop(sink);
+    interrupt_after(&c, &part, cut);
     let checkpoint = std::fs::read_to_string(part.join("checkpoint")).unwrap();
     let rent: f64 = checkpoint
         .split("\"refresh_rent\":")
@@ -157,21 +174,14 @@ fn a_run_refreshing_by_cost_stopped_and_resumed_is_the_whole_run() {
     assert_eq!(sim.integrator.state().refresh_rent, Some(rent));
     let end = api::execute(&mut sim, &mut sink, &mut || false).unwrap();
     assert_eq!(end.status, "completed");
-    let a = std::fs::read(whole.join("timeseries.csv")).unwrap();
-    let b = std::fs::read(part.join("timeseries.csv")).unwrap();
-    assert!(a == b, "timeseries.csv differs after resuming");
+    assert_same_timeseries(&whole, &part);
 }
 
 /// The level a burst of slack/taut switches is being stepped at is part of a checkpoint: a
 /// run of the ringing unstretched mesh stopped inside a burst and resumed is the whole run.
 #[test]
 fn a_run_stopped_inside_a_burst_of_switches_and_resumed_is_the_whole_run() {
-    let mut c = case("A");
-    c.tether.initial_elements = 8;
-    c.tether.prestretch = false;
-    c.tether.remote_unit_mass_kg = 1.0;
-    c.spin.control = false;
-    c.orbit.gravity = false;
+    let mut c = ringing_mesh();
     c.integrator.t_end_s = 3.0;
     c.output.interval_s = 0.05;
     let whole = temp("burst-whole");
@@ -186,15 +196,7 @@ fn a_run_stopped_inside_a_burst_of_switches_and_resumed_is_the_whole_run() {
         assert!(probe.t < 2.5, "no burst to cut in");
     }
     let part = temp("burst-part");
-    let (mut sink, mut sim) = api::start_dir(&c, &part, true, false).unwrap();
-    let mut polls = 0;
-    let mut stop = || {
-        polls += 1;
-        polls == cut
-    };
-    let partial = api::execute(&mut sim, &mut sink, &mut stop).unwrap();
-    assert_eq!(partial.status, "interrupted");
-    drop(sink);
+    interrupt_after(&c, &part, cut);
     let (mut sink, mut sim) = RunDir::resume(&part, true).unwrap();
     assert!(
         sim.state().burst > 0,
@@ -202,7 +204,5 @@ fn a_run_stopped_inside_a_burst_of_switches_and_resumed_is_the_whole_run() {
     );
     let end = api::execute(&mut sim, &mut sink, &mut || false).unwrap();
     assert_eq!(end.status, "completed");
-    let a = std::fs::read(whole.join("timeseries.csv")).unwrap();
-    let b = std::fs::read(part.join("timeseries.csv")).unwrap();
-    assert!(a == b, "timeseries.csv differs after resuming");
+    assert_same_timeseries(&whole, &part);
 }

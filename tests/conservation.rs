@@ -325,6 +325,30 @@ fn switches_the_halvings_cannot_resolve_are_counted() {
     assert!(coarse.unresolved_switches > 0, "{coarse:?}");
 }
 
+/// 4 x 64 unstretched elements of case A at step `dt`, refreshing by cost.
+fn unstretched_64(dt: f64) -> Simulation {
+    let mut c = case("A");
+    c.tether.initial_elements = 64;
+    c.tether.prestretch = false;
+    c.integrator.refresh = Some("cost".into());
+    c.integrator.dt_s = dt;
+    Simulation::new(&c)
+}
+
+/// The two runs' states differ by at most `rel` of `fine`'s largest state.
+fn assert_states_within(burst: &Simulation, fine: &Simulation, rel: f64) {
+    let scale = fine.z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let worst = burst
+        .z
+        .iter()
+        .zip(&fine.z)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(
+        worst <= rel * scale,
+        "states differ by {worst:e} (scale {scale})"
+    );
+}
+
 #[test]
 fn a_dense_burst_takes_the_steps_of_the_level_that_resolves_it() {
     // 4 x 64 unstretched elements at dt = 1e-3: `omega dt` about 63, and the first step
@@ -332,20 +356,12 @@ fn a_dense_burst_takes_the_steps_of_the_level_that_resolves_it() {
     // than the 32 parts of dt / 64 (the level with `omega h <= 1`), so each goes straight to
     // those parts instead of redoing every level in between (2 + 2 x 32 sub-steps, not the
     // complete tree's 126), and the result is that of 64 plain steps of dt / 64.
-    let model = |dt: f64| {
-        let mut c = case("A");
-        c.tether.initial_elements = 64;
-        c.tether.prestretch = false;
-        c.integrator.refresh = Some("cost".into());
-        c.integrator.dt_s = dt;
-        Simulation::new(&c)
-    };
     let dt = 1e-3;
-    let mut burst = model(dt);
+    let mut burst = unstretched_64(dt);
     burst.step().expect("step converges");
     assert_eq!(burst.run.outcome.substeps, 2 + 2 * 32);
     assert_eq!(burst.run.outcome.unresolved_switches, 0);
-    let mut fine = model(dt / 64.0);
+    let mut fine = unstretched_64(dt / 64.0);
     for _ in 0..64 {
         fine.step().expect("step converges");
     }
@@ -355,16 +371,7 @@ fn a_dense_burst_takes_the_steps_of_the_level_that_resolves_it() {
     // (a mean residual of 1e-10 over 4,000 stage equations, on axial modes at `omega h` near 1
     // that pass it on; measured 4e-7 of the largest state). A part of another size or at
     // another time would move the nodes by their speed times the difference (10 m/s x 1e-5 s).
-    let scale = fine.z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let worst = burst
-        .z
-        .iter()
-        .zip(&fine.z)
-        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    assert!(
-        worst <= 2e-6 * scale,
-        "states differ by {worst:e} (scale {scale})"
-    );
+    assert_states_within(&burst, &fine, 2e-6);
 }
 
 #[test]
@@ -375,16 +382,8 @@ fn a_burst_keeps_the_level_that_resolved_it_until_it_is_over() {
     // at a halving first), until a step whose parts saw no switch ends the burst; from then
     // on whole steps again. Its steps are those of dt / 64 all along: the state after the
     // burst equals that of plain steps of dt / 64 to Newton's tolerance.
-    let model = |dt: f64| {
-        let mut c = case("A");
-        c.tether.initial_elements = 64;
-        c.tether.prestretch = false;
-        c.integrator.refresh = Some("cost".into());
-        c.integrator.dt_s = dt;
-        Simulation::new(&c)
-    };
     let dt = 1e-3;
-    let mut burst = model(dt);
+    let mut burst = unstretched_64(dt);
     let mut added = Vec::new();
     for _ in 0..12 {
         let before = burst.run.outcome.substeps;
@@ -402,21 +401,12 @@ fn a_burst_keeps_the_level_that_resolved_it_until_it_is_over() {
         "after the burst, whole steps: {added:?}"
     );
     assert_eq!(burst.run.outcome.unresolved_switches, 0);
-    let mut fine = model(dt / 64.0);
+    let mut fine = unstretched_64(dt / 64.0);
     for _ in 0..64 * 12 {
         fine.step().expect("step converges");
     }
     assert_eq!(fine.run.outcome.substeps, 0);
     // As in the test above: Newton's tolerance on modes at `omega h` near 1, now over 12
     // steps (measured 5e-7 of the largest state).
-    let scale = fine.z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let worst = burst
-        .z
-        .iter()
-        .zip(&fine.z)
-        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-    assert!(
-        worst <= 5e-6 * scale,
-        "states differ by {worst:e} (scale {scale})"
-    );
+    assert_states_within(&burst, &fine, 5e-6);
 }

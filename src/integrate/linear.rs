@@ -176,7 +176,6 @@ pub struct SparseLu {
     values: Vec<f64>,
     symbolic: SymbolicLu<usize>,
     numeric: Numeric,
-    row_perm: Vec<usize>,
     factors: Factors,
     work: Vec<f64>,
     factored: bool,
@@ -297,7 +296,6 @@ impl SparseLu {
             values: vec![0.0; nnz],
             symbolic,
             numeric,
-            row_perm: vec![0; n],
             factors: Factors::default(),
             work: vec![0.0; n],
             factored: false,
@@ -351,11 +349,9 @@ impl SparseLu {
                 self.replays += 1;
             }
             Ok(Pivots::Moved) => {
-                self.row_perm.clear();
-                self.row_perm.extend(num.row_perm());
                 let col_perm_inv = self.symbolic.col_perm().arrays().1;
                 self.factors
-                    .load(num.l(), num.u(), &self.row_perm, col_perm_inv);
+                    .load(num.l(), num.u(), num.row_perm(), col_perm_inv);
             }
             Err(j) => {
                 return Err(LinearError::Numeric(format!(
@@ -381,14 +377,14 @@ impl SparseLu {
 }
 
 impl Factors {
-    fn load(&mut self, l: Columns, u: Columns, row_perm: &[usize], col_perm_inv: &[usize]) {
+    fn load(&mut self, l: Columns, u: Columns, row_perm: &[u32], col_perm_inv: &[usize]) {
         let n = row_perm.len();
         assert!(
             n < NONE as usize,
             "Newton system too large for 32-bit indices"
         );
         self.row_gather.clear();
-        self.row_gather.extend(row_perm.iter().map(|&i| i as u32));
+        self.row_gather.extend_from_slice(row_perm);
         self.col_gather.clear();
         self.col_gather
             .extend(col_perm_inv.iter().map(|&i| i as u32));
@@ -405,7 +401,14 @@ impl Factors {
             (0..n).map(|j| {
                 let (rows, vals) = l.col(j);
                 assert_eq!(rows[0], j, "L's diagonal is not first in column {j}");
-                (j, 1.0, NONE, &rows[1..], &vals[1..], l.ptr[j] + 1)
+                SweepColumn {
+                    j,
+                    diag_inv: 1.0,
+                    diag_src: NONE,
+                    rows: &rows[1..],
+                    vals: &vals[1..],
+                    src: l.ptr[j] + 1,
+                }
             }),
         );
         self.upper.load(
@@ -415,14 +418,14 @@ impl Factors {
                 let last = rows.len() - 1;
                 assert_eq!(rows[last], j, "U's diagonal is not last in column {j}");
                 let at = u.ptr[j];
-                (
+                SweepColumn {
                     j,
-                    1.0 / vals[last],
-                    (at + last) as u32,
-                    &rows[..last],
-                    &vals[..last],
-                    at,
-                )
+                    diag_inv: 1.0 / vals[last],
+                    diag_src: (at + last) as u32,
+                    rows: &rows[..last],
+                    vals: &vals[..last],
+                    src: at,
+                }
             }),
         );
     }
@@ -451,15 +454,24 @@ impl Factors {
     }
 }
 
+/// One column of a triangle as [`Sweep::load`] takes it: its other entries than the
+/// diagonal, and where they and the diagonal sit in the triangle's values (for
+/// [`Sweep::refill`]).
+#[derive(Clone, Copy)]
+struct SweepColumn<'a> {
+    j: usize,
+    /// `1 / t_jj`, and `t_jj`'s place (`NONE`: the unit diagonal of `L`).
+    diag_inv: f64,
+    diag_src: u32,
+    rows: &'a [usize],
+    vals: &'a [f64],
+    /// The place of `vals[0]`.
+    src: usize,
+}
+
 impl Sweep {
-    /// From the columns in solve order: `(j, 1 / t_jj, rows, entries)` without the diagonal,
-    /// with where `t_jj` (`NONE`: 1) and the first entry sit in the triangle's values (for
-    /// [`Self::refill`]).
-    fn load<'a>(
-        &mut self,
-        n: usize,
-        columns: impl Iterator<Item = (usize, f64, u32, &'a [usize], &'a [f64], usize)>,
-    ) {
+    /// From the columns in solve order.
+    fn load<'a>(&mut self, n: usize, columns: impl Iterator<Item = SweepColumn<'a>>) {
         self.blocks.clear();
         self.row.clear();
         self.val.clear();
@@ -474,7 +486,14 @@ impl Sweep {
         let mut in_second = vec![NONE; n];
         let mut c = 0;
         while c < columns.len() {
-            let (j, dj, dsrc_j, rows_j, vals_j, src_j) = columns[c];
+            let SweepColumn {
+                j,
+                diag_inv: dj,
+                diag_src: dsrc_j,
+                rows: rows_j,
+                vals: vals_j,
+                src: src_j,
+            } = columns[c];
             let mut src_block = [dsrc_j, NONE, NONE];
             let mut block = Block {
                 first: idx(j),
@@ -489,18 +508,30 @@ impl Sweep {
                 pair_end: 0,
             };
             let next = columns.get(c + 1).copied();
-            let shared = next.map_or(0, |(k, _, _, rows_k, _, _)| {
-                for (p, &i) in rows_k.iter().enumerate() {
-                    in_second[i] = idx(p);
-                }
-                assert!(!rows_k.contains(&j), "column {k} has an entry in row {j}");
-                rows_j
-                    .iter()
-                    .filter(|&&i| i != k && in_second[i] != NONE)
-                    .count()
-            });
+            let shared = next.map_or(
+                0,
+                |SweepColumn {
+                     j: k, rows: rows_k, ..
+                 }| {
+                    for (p, &i) in rows_k.iter().enumerate() {
+                        in_second[i] = idx(p);
+                    }
+                    assert!(!rows_k.contains(&j), "column {k} has an entry in row {j}");
+                    rows_j
+                        .iter()
+                        .filter(|&&i| i != k && in_second[i] != NONE)
+                        .count()
+                },
+            );
             match next {
-                Some((k, dk, dsrc_k, rows_k, vals_k, src_k)) if shared >= PAIR_MIN_SHARED => {
+                Some(SweepColumn {
+                    j: k,
+                    diag_inv: dk,
+                    diag_src: dsrc_k,
+                    rows: rows_k,
+                    vals: vals_k,
+                    src: src_k,
+                }) if shared >= PAIR_MIN_SHARED => {
                     block.second = idx(k);
                     block.diag_inv[1] = dk;
                     src_block[1] = dsrc_k;
@@ -542,7 +573,7 @@ impl Sweep {
                 }
             }
             self.src_block.push(src_block);
-            if let Some((_, _, _, rows_k, _, _)) = next {
+            if let Some(SweepColumn { rows: rows_k, .. }) = next {
                 for &i in rows_k {
                     in_second[i] = NONE;
                 }
@@ -739,6 +770,10 @@ mod tests {
 
     type Factored = (Vec<u64>, Vec<u64>, Vec<usize>, Vec<usize>, Vec<usize>);
 
+    fn row_perm(lu: &SparseLu) -> Vec<usize> {
+        lu.numeric.row_perm().iter().map(|&r| r as usize).collect()
+    }
+
     fn our_factors(lu: &SparseLu) -> Factored {
         let (l, u) = (lu.numeric.l(), lu.numeric.u());
         let b = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -747,7 +782,7 @@ mod tests {
             b(u.val),
             l.row.to_vec(),
             u.row.to_vec(),
-            lu.row_perm.clone(),
+            row_perm(lu),
         )
     }
 
@@ -798,13 +833,14 @@ mod tests {
         // Large ones move some pivot after the first column.
         let mut moved_late = 0;
         for s in [0.7, 1.9, 3.1, 4.4] {
-            let kept = lu.row_perm.clone();
+            let kept = row_perm(&lu);
             lu.factor(&values(s)).unwrap();
             assert!(
                 our_factors(&lu) == faers_factors(&lu, &values(s)),
                 "s = {s}"
             );
-            moved_late += usize::from(lu.row_perm[0] == kept[0] && lu.row_perm != kept);
+            let now = row_perm(&lu);
+            moved_late += usize::from(now[0] == kept[0] && now != kept);
         }
         assert!(
             moved_late > 0,

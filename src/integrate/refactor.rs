@@ -120,8 +120,8 @@ impl Numeric {
     }
 
     /// Each factor row's row of `A` (faer's `row_perm`).
-    pub fn row_perm(&self) -> impl Iterator<Item = usize> + '_ {
-        self.pivot_row.iter().map(|&r| r as usize)
+    pub fn row_perm(&self) -> &[u32] {
+        &self.pivot_row
     }
 
     /// Factor `a` (of the pattern this was made for): along the last pivot sequence while it
