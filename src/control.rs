@@ -5,6 +5,7 @@
 use crate::frame::{Euler, exp_rotation, skew, zyx_angles};
 use crate::scalar::Real;
 use nalgebra::{Matrix3, Vector3};
+use std::sync::Mutex;
 
 #[derive(Debug, Clone, Copy)]
 pub struct Controller {
@@ -17,10 +18,41 @@ pub struct Controller {
 }
 
 /// Desired Euler angles, rates and accelerations at time `t`.
+#[derive(Debug, Clone, Copy)]
 pub struct Desired {
     pub angles: Vector3<f64>,
     pub rates: Vector3<f64>,
     pub accels: Vector3<f64>,
+}
+
+/// The last two [`Controller::desired`] values. A step evaluates its residual at the same two
+/// stage times at least twice, and the closed form costs eight trigonometric functions (a
+/// few per cent of a step of the paper's sails, BENCHMARKS.md); the values are the same bits.
+#[derive(Debug, Default)]
+pub struct DesiredMemo(Mutex<[Option<(Key, Desired)>; 2]>);
+
+/// `t` and `omega_d`, bit for bit.
+type Key = (u64, [u64; 3]);
+
+impl Clone for DesiredMemo {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
+
+impl DesiredMemo {
+    pub fn desired(&self, c: &Controller, t: f64) -> Desired {
+        let key = (t.to_bits(), [0, 1, 2].map(|i| c.omega_d[i].to_bits()));
+        // A panic elsewhere cannot leave a wrong value here: entries are written whole.
+        let mut last = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, d)) = last.iter().flatten().find(|(k, _)| *k == key) {
+            return *d;
+        }
+        let d = c.desired(t);
+        last[1] = last[0];
+        last[0] = Some((key, d));
+        d
+    }
 }
 
 impl Controller {
@@ -97,5 +129,32 @@ mod tests {
         let m = c.total_torque(&d, &inertia, &Euler::new(&d.angles), &c.omega_d);
         let expect = c.omega_d.cross(&c.omega_d.component_mul(&inertia));
         assert_relative_eq!(m, expect, epsilon = 1e-9);
+    }
+
+    #[test]
+    fn the_memo_gives_the_closed_forms_bits_for_every_time_and_rate() {
+        let mut c = Controller {
+            omega_d: Vector3::new(2e-7, 0.0, 0.48f64.to_radians()),
+            kp: 1e6,
+            kd: 1e6,
+            enabled: true,
+        };
+        let memo = DesiredMemo::default();
+        let bits =
+            |d: Desired| [d.angles, d.rates, d.accels].map(|v| [0, 1, 2].map(|i| v[i].to_bits()));
+        // Two stage times over and over, a third, then the first two with another rate.
+        let times = [10.1, 10.4, 10.1, 10.4, 10.1, 10.7, 10.1, 10.4];
+        for (n, &t) in times.iter().enumerate() {
+            if n == 6 {
+                c.omega_d[2] *= 1.5;
+            }
+            assert_eq!(
+                bits(memo.desired(&c, t)),
+                bits(c.desired(t)),
+                "call {n} at {t}"
+            );
+        }
+        // A copy starts empty and agrees too.
+        assert_eq!(bits(memo.clone().desired(&c, 10.1)), bits(c.desired(10.1)));
     }
 }

@@ -8,7 +8,7 @@
 //! The paper's sign convention: `M a + C_q^T lambda = F`.
 
 use crate::constraint;
-use crate::control::Controller;
+use crate::control::{Controller, DesiredMemo};
 use crate::force::gravity::Orbit;
 use crate::frame::Euler;
 use crate::hub::{self, Cylinder};
@@ -51,6 +51,7 @@ pub struct Model {
     pub control: Controller,
     pub tethers: Vec<Tether>,
     pub layout: Layout,
+    desired: DesiredMemo,
 }
 
 fn v3(s: &[f64]) -> Vector3<f64> {
@@ -71,6 +72,7 @@ impl Model {
             control,
             tethers,
             layout: Layout::default(),
+            desired: DesiredMemo::default(),
         };
         m.relayout();
         m
@@ -467,7 +469,7 @@ impl Model {
             &v3(&k[hub::RATE..]),
         );
         if self.control.enabled {
-            let des = self.control.desired(t);
+            let des = self.desired.desired(&self.control, t);
             rot -= self.control.total_torque(&des, &inertia, att, rate);
         } else {
             let g2b = att.body_to_global().transpose();
