@@ -207,6 +207,12 @@ struct Factors {
 /// included, so entries are stored negated); a shared row is loaded and stored once instead
 /// of twice, which is what the solve of these small, filled factors spends its time on
 /// (measured: groups of four columns were slower than pairs, BENCHMARKS.md).
+///
+/// Entries that are exactly zero are left out: their update leaves `y_i` as it is, except
+/// that `-0 + 0` is `+0` and that `0 inf` is `NaN` (a singular matrix's solution is not finite
+/// either way). The factors of a sail without gravity, control or thrust are 60 % zeros, the
+/// paper's cases' 8 % (BENCHMARKS.md); their results are the same bits as before. A refill
+/// that finds one of them non-zero has the sweep laid out again.
 #[derive(Default)]
 struct Sweep {
     blocks: Vec<Block>,
@@ -221,6 +227,18 @@ struct Sweep {
     src_val: Vec<u32>,
     src_pair: Vec<[u32; 2]>,
     src_block: Vec<[u32; 3]>,
+    /// The places of the entries left out because they were zero.
+    src_zero: Vec<u32>,
+}
+
+/// A column's non-zero entries off the diagonal, as [`Sweep::load`] lays them out.
+struct Entries {
+    j: usize,
+    diag_inv: f64,
+    diag_src: u32,
+    rows: Vec<usize>,
+    vals: Vec<f64>,
+    src: Vec<u32>,
 }
 
 /// One column (`second == NONE`) or two consecutive ones of a [`Sweep`].
@@ -344,14 +362,18 @@ impl SparseLu {
         let num = &mut self.numeric;
         match num.factor(&a) {
             // Same pattern and pivots as the factors the solve holds: new values only.
-            Ok(Pivots::Kept) => {
-                self.factors.refill(num.l().val, num.u().val);
-                self.replays += 1;
-            }
-            Ok(Pivots::Moved) => {
-                let col_perm_inv = self.symbolic.col_perm().arrays().1;
-                self.factors
-                    .load(num.l(), num.u(), num.row_perm(), col_perm_inv);
+            Ok(pivots) => {
+                // Same pattern and pivots as the factors the solve holds, and no entry the
+                // sweeps leave out (a zero) become non-zero: new values only.
+                let kept = pivots == Pivots::Kept && self.factors.refill(num.l().val, num.u().val);
+                if !kept {
+                    let col_perm_inv = self.symbolic.col_perm().arrays().1;
+                    self.factors
+                        .load(num.l(), num.u(), num.row_perm(), col_perm_inv);
+                }
+                if pivots == Pivots::Kept {
+                    self.replays += 1;
+                }
             }
             Err(j) => {
                 return Err(LinearError::Numeric(format!(
@@ -430,10 +452,11 @@ impl Factors {
         );
     }
 
-    /// New values for the factors `load` laid out, of the same pattern and pivots.
-    fn refill(&mut self, l: &[f64], u: &[f64]) {
-        self.lower.refill(l);
-        self.upper.refill(u);
+    /// New values for the factors `load` laid out, of the same pattern and pivots; `false`
+    /// (and the factors unusable until the next `load`) where an entry the sweeps left out
+    /// is no longer zero.
+    fn refill(&mut self, l: &[f64], u: &[f64]) -> bool {
+        self.lower.refill(l) && self.upper.refill(u)
     }
 
     /// `x = Q U^-1 L^-1 P b` in place of `b`; `y` is scratch of the system's size.
@@ -480,25 +503,43 @@ impl Sweep {
         self.src_val.clear();
         self.src_pair.clear();
         self.src_block.clear();
-        let columns: Vec<_> = columns.collect();
+        self.src_zero.clear();
         let idx = |v: usize| v as u32;
+        // Each column's non-zero entries (a zero's update leaves `y_i` as it is), with their
+        // places.
+        let columns: Vec<Entries> = columns
+            .map(|c| {
+                let mut e = Entries {
+                    j: c.j,
+                    diag_inv: c.diag_inv,
+                    diag_src: c.diag_src,
+                    rows: Vec::with_capacity(c.rows.len()),
+                    vals: Vec::with_capacity(c.rows.len()),
+                    src: Vec::with_capacity(c.rows.len()),
+                };
+                for (q, (&i, &v)) in c.rows.iter().zip(c.vals).enumerate() {
+                    if v == 0.0 {
+                        self.src_zero.push(idx(c.src + q));
+                    } else {
+                        e.rows.push(i);
+                        e.vals.push(v);
+                        e.src.push(idx(c.src + q));
+                    }
+                }
+                e
+            })
+            .collect();
         // Where each row sits in the next column (scratch, `NONE` where absent).
         let mut in_second = vec![NONE; n];
         let mut c = 0;
         while c < columns.len() {
-            let SweepColumn {
-                j,
-                diag_inv: dj,
-                diag_src: dsrc_j,
-                rows: rows_j,
-                vals: vals_j,
-                src: src_j,
-            } = columns[c];
-            let mut src_block = [dsrc_j, NONE, NONE];
+            let first = &columns[c];
+            let j = first.j;
+            let mut src_block = [first.diag_src, NONE, NONE];
             let mut block = Block {
                 first: idx(j),
                 second: NONE,
-                diag_inv: [dj, 1.0],
+                diag_inv: [first.diag_inv, 1.0],
                 link_val: 0.0,
                 link: false,
                 start: idx(self.row.len()),
@@ -507,74 +548,67 @@ impl Sweep {
                 pair_start: idx(self.pair_row.len()),
                 pair_end: 0,
             };
-            let next = columns.get(c + 1).copied();
-            let shared = next.map_or(
-                0,
-                |SweepColumn {
-                     j: k, rows: rows_k, ..
-                 }| {
-                    for (p, &i) in rows_k.iter().enumerate() {
-                        in_second[i] = idx(p);
-                    }
-                    assert!(!rows_k.contains(&j), "column {k} has an entry in row {j}");
-                    rows_j
-                        .iter()
-                        .filter(|&&i| i != k && in_second[i] != NONE)
-                        .count()
-                },
-            );
+            let next = columns.get(c + 1);
+            let shared = next.map_or(0, |second| {
+                for (p, &i) in second.rows.iter().enumerate() {
+                    in_second[i] = idx(p);
+                }
+                assert!(
+                    !second.rows.contains(&j),
+                    "column {} has an entry in row {j}",
+                    second.j
+                );
+                first
+                    .rows
+                    .iter()
+                    .filter(|&&i| i != second.j && in_second[i] != NONE)
+                    .count()
+            });
             match next {
-                Some(SweepColumn {
-                    j: k,
-                    diag_inv: dk,
-                    diag_src: dsrc_k,
-                    rows: rows_k,
-                    vals: vals_k,
-                    src: src_k,
-                }) if shared >= PAIR_MIN_SHARED => {
+                Some(second) if shared >= PAIR_MIN_SHARED => {
+                    let k = second.j;
                     block.second = idx(k);
-                    block.diag_inv[1] = dk;
-                    src_block[1] = dsrc_k;
-                    let mut taken = vec![false; rows_k.len()];
-                    for (q, (&i, &v)) in rows_j.iter().zip(vals_j).enumerate() {
+                    block.diag_inv[1] = second.diag_inv;
+                    src_block[1] = second.diag_src;
+                    let mut taken = vec![false; second.rows.len()];
+                    for (q, (&i, &v)) in first.rows.iter().zip(&first.vals).enumerate() {
                         if i == k {
                             block.link = true;
                             block.link_val = -v;
-                            src_block[2] = idx(src_j + q);
+                            src_block[2] = first.src[q];
                         } else if in_second[i] != NONE {
                             let p = in_second[i] as usize;
                             taken[p] = true;
                             self.pair_row.push(idx(i));
-                            self.pair_val.push([-v, -vals_k[p]]);
-                            self.src_pair.push([idx(src_j + q), idx(src_k + p)]);
+                            self.pair_val.push([-v, -second.vals[p]]);
+                            self.src_pair.push([first.src[q], second.src[p]]);
                         } else {
                             self.row.push(idx(i));
                             self.val.push(-v);
-                            self.src_val.push(idx(src_j + q));
+                            self.src_val.push(first.src[q]);
                         }
                     }
                     block.mid = idx(self.row.len());
-                    for (p, ((&i, &v), &t)) in rows_k.iter().zip(vals_k).zip(&taken).enumerate() {
-                        if !t {
+                    for (p, (&i, &v)) in second.rows.iter().zip(&second.vals).enumerate() {
+                        if !taken[p] {
                             self.row.push(idx(i));
                             self.val.push(-v);
-                            self.src_val.push(idx(src_k + p));
+                            self.src_val.push(second.src[p]);
                         }
                     }
                     c += 2;
                 }
                 _ => {
-                    self.row.extend(rows_j.iter().map(|&i| idx(i)));
-                    self.val.extend(vals_j.iter().map(|v| -v));
-                    self.src_val
-                        .extend((0..rows_j.len()).map(|q| idx(src_j + q)));
+                    self.row.extend(first.rows.iter().map(|&i| idx(i)));
+                    self.val.extend(first.vals.iter().map(|v| -v));
+                    self.src_val.extend(&first.src);
                     block.mid = idx(self.row.len());
                     c += 1;
                 }
             }
             self.src_block.push(src_block);
-            if let Some(SweepColumn { rows: rows_k, .. }) = next {
-                for &i in rows_k {
+            if let Some(second) = next {
+                for &i in &second.rows {
                     in_second[i] = NONE;
                 }
             }
@@ -595,8 +629,12 @@ impl Sweep {
     }
 
     /// New entries from the triangle's values `vals`, for the pattern `load` laid out: the
-    /// same arithmetic as `load`, so the same bits.
-    fn refill(&mut self, vals: &[f64]) {
+    /// same arithmetic as `load`, so the same bits; `false` (and this sweep unusable until the
+    /// next `load`) where an entry `load` left out as zero is not zero any more.
+    fn refill(&mut self, vals: &[f64]) -> bool {
+        if self.src_zero.iter().any(|&s| vals[s as usize] != 0.0) {
+            return false;
+        }
         for (v, &s) in self.val.iter_mut().zip(&self.src_val) {
             *v = -vals[s as usize];
         }
@@ -614,6 +652,7 @@ impl Sweep {
                 b.link_val = -vals[link as usize];
             }
         }
+        true
     }
 
     fn run(&self, y: &mut [f64]) {
@@ -909,7 +948,21 @@ mod tests {
                             let (mut x, mut y) = (b.clone(), b);
                             lu.solve(&mut x);
                             fresh.solve(&mut y);
-                            assert!(x.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()));
+                            // Refilled sweeps keep the entries that became zero, fresh ones
+                            // leave them out: only a zero's sign may differ, and a singular
+                            // matrix's solution is not finite in both, but not necessarily in
+                            // the same entries (`0 inf` is `NaN`).
+                            let finite = |v: &[f64]| v.iter().all(|a| a.is_finite());
+                            assert!(
+                                if finite(&x) && finite(&y) {
+                                    x.iter().zip(&y).all(|(a, b)| {
+                                        a.to_bits() == b.to_bits() || (*a == 0.0 && *b == 0.0)
+                                    })
+                                } else {
+                                    !finite(&x) && !finite(&y)
+                                },
+                                "trial {trial} step {step}: {x:?} vs {y:?}"
+                            );
                         } else {
                             moved += 1;
                         }
@@ -950,33 +1003,14 @@ mod tests {
     /// faer's solve).
     #[test]
     fn the_solve_is_faers_to_the_bit() {
-        use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
-        use faer::sparse::SparseColMatRef;
-        use faer::sparse::linalg::lu::NumericLu;
-        use faer::{Conj, MatMut, Par};
         let n = 60;
-        let (mut rows, mut cols, mut vals) = (Vec::new(), Vec::new(), Vec::new());
-        let mut push = |r: usize, c: usize, v: f64| {
-            rows.push(r);
-            cols.push(c);
-            vals.push(v);
-        };
-        for i in 0..n {
-            // A weak diagonal (pivoting happens), a band, an arrowhead border and some zeros.
-            push(i, i, 0.1 + (i as f64 * 0.7).sin().abs() * 0.2);
-            push(i, (i + 1) % n, (i as f64 * 1.3).cos());
-            push((i + 3) % n, i, (i as f64 * 0.37).sin());
-            push(
-                i,
-                n - 1,
-                if i % 7 == 0 {
-                    0.0
-                } else {
-                    1.0 / (i + 1) as f64
-                },
-            );
-            push(n - 2, i, (i as f64).sqrt() - 3.0);
-        }
+        let (rows, cols, vals) = arrowhead(n, 0.0, |i| {
+            if i % 7 == 0 {
+                0.0
+            } else {
+                1.0 / (i + 1) as f64
+            }
+        });
         let mut ours = SparseLu::analyze(n, &rows, &cols).unwrap();
         ours.factor(&vals).unwrap();
         // Both kinds of sweep block occur (the arrowhead's rows are shared by many columns).
@@ -985,38 +1019,8 @@ mod tests {
             assert!(sweep.blocks.iter().any(|b| b.second != NONE && b.link));
             assert!(sweep.blocks.iter().any(|b| b.pair_end > b.pair_start));
         }
-
-        // faer end to end on the same matrix.
-        let mut numeric = NumericLu::<usize, f64>::new();
-        let mut values = vec![0.0; ours.nnz()];
-        for (k, &v) in vals.iter().enumerate() {
-            values[ours.slots[k]] += v;
-        }
-        let a = SparseColMatRef::new(ours.pattern.as_ref(), &values);
-        let req = StackReq::any_of(&[
-            ours.symbolic
-                .factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
-            ours.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
-        ]);
-        let mut buf = MemBuffer::new(req);
-        let lu = ours
-            .symbolic
-            .factorize_numeric_lu(
-                &mut numeric,
-                a,
-                Par::Seq,
-                MemStack::new(&mut buf),
-                Default::default(),
-            )
-            .unwrap();
         let b: Vec<f64> = (0..n).map(|i| (0.9 * i as f64).cos() - 0.2).collect();
-        let mut theirs = b.clone();
-        lu.solve_in_place_with_conj(
-            Conj::No,
-            MatMut::from_column_major_slice_mut(&mut theirs, n, 1),
-            Par::Seq,
-            MemStack::new(&mut buf),
-        );
+        let theirs = faers_solve(&ours, &vals, &b);
         let mut x = b.clone();
         ours.solve(&mut x);
         for i in 0..n {
@@ -1034,5 +1038,127 @@ mod tests {
             r[rows[k]] -= vals[k] * x[cols[k]];
         }
         assert!(r.iter().all(|v| v.abs() < 1e-10), "{r:?}");
+    }
+
+    /// Entries of the factors that are exactly zero are left out of the sweeps (the matched
+    /// model's factors are 60 % zeros: no gravity, no control, no thrust), and a refactorisation
+    /// along the same pivots that makes one of them non-zero lays the sweeps out again.
+    #[test]
+    fn zeros_of_the_factors_are_left_out_of_the_solve_until_they_are_not_zero() {
+        let n = 60;
+        let border = |on: bool| {
+            move |i: usize| {
+                if on && i.is_multiple_of(2) {
+                    0.5 / (i + 1) as f64
+                } else {
+                    0.0
+                }
+            }
+        };
+        // A diagonal strong enough that every factorisation pivots on it.
+        let (rows, cols, zeros) = arrowhead(n, 10.0, border(false));
+        let (_, _, full) = arrowhead(n, 10.0, border(true));
+        let swept = |lu: &SparseLu| {
+            let f = &lu.factors;
+            [&f.lower, &f.upper]
+                .iter()
+                .map(|s| {
+                    s.row.len() + 2 * s.pair_row.len() + s.blocks.iter().filter(|b| b.link).count()
+                })
+                .sum::<usize>()
+        };
+        let b: Vec<f64> = (0..n).map(|i| (0.9 * i as f64).cos() - 0.2).collect();
+        let mut lu = SparseLu::analyze(n, &rows, &cols).unwrap();
+        let mut counts = Vec::new();
+        for vals in [&zeros, &full, &zeros] {
+            lu.factor(vals).unwrap();
+            counts.push(swept(&lu));
+            let theirs = faers_solve(&lu, vals, &b);
+            let mut x = b.clone();
+            lu.solve(&mut x);
+            // faer's numbers; only a zero's sign may differ (`-0 + 0` is `+0`).
+            assert!(
+                x.iter().zip(&theirs).all(|(a, b)| a == b),
+                "{x:?} vs {theirs:?}"
+            );
+        }
+        assert_eq!(lu.replays(), 2, "the refactorisations kept the pivots");
+        // The border's zeros left out at first, swept once they are not zero, and kept in the
+        // sweep when they are zero again (a refill keeps its layout).
+        assert!(
+            counts[0] < counts[1] && counts[1] == counts[2],
+            "{counts:?}"
+        );
+        // A refilled or relaid sweep solves as factors laid out afresh for their values.
+        let mut fresh = SparseLu::analyze(n, &rows, &cols).unwrap();
+        fresh.factor(&full).unwrap();
+        assert_eq!(swept(&fresh), counts[1]);
+        let (mut x, mut y) = (b.clone(), b.clone());
+        lu.factor(&full).unwrap();
+        lu.solve(&mut x);
+        fresh.solve(&mut y);
+        assert!(x.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()));
+    }
+
+    /// A banded matrix with a diagonal `strong` plus 0.1-0.3 (pivoting happens where `strong`
+    /// is small), a border column of entries `border(i)` and a border row: triplets
+    /// `(rows, cols, vals)`.
+    fn arrowhead(
+        n: usize,
+        strong: f64,
+        border: impl Fn(usize) -> f64,
+    ) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+        let (mut rows, mut cols, mut vals) = (Vec::new(), Vec::new(), Vec::new());
+        let mut push = |r: usize, c: usize, v: f64| {
+            rows.push(r);
+            cols.push(c);
+            vals.push(v);
+        };
+        for i in 0..n {
+            push(i, i, strong + 0.1 + (i as f64 * 0.7).sin().abs() * 0.2);
+            push(i, (i + 1) % n, (i as f64 * 1.3).cos());
+            push((i + 3) % n, i, (i as f64 * 0.37).sin());
+            push(i, n - 1, border(i));
+            push(n - 2, i, (i as f64).sqrt() - 3.0);
+        }
+        (rows, cols, vals)
+    }
+
+    /// faer's own factorisation and solve of `A x = b`, on `lu`'s analysis.
+    fn faers_solve(lu: &SparseLu, vals: &[f64], b: &[f64]) -> Vec<f64> {
+        use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+        use faer::sparse::SparseColMatRef;
+        use faer::sparse::linalg::lu::NumericLu;
+        use faer::{Conj, MatMut, Par};
+        let mut numeric = NumericLu::<usize, f64>::new();
+        let mut values = vec![0.0; lu.nnz()];
+        for (k, &v) in vals.iter().enumerate() {
+            values[lu.slots[k]] += v;
+        }
+        let a = SparseColMatRef::new(lu.pattern.as_ref(), &values);
+        let req = StackReq::any_of(&[
+            lu.symbolic
+                .factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
+            lu.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
+        ]);
+        let mut buf = MemBuffer::new(req);
+        let factors = lu
+            .symbolic
+            .factorize_numeric_lu(
+                &mut numeric,
+                a,
+                Par::Seq,
+                MemStack::new(&mut buf),
+                Default::default(),
+            )
+            .unwrap();
+        let mut x = b.to_vec();
+        factors.solve_in_place_with_conj(
+            Conj::No,
+            MatMut::from_column_major_slice_mut(&mut x, b.len(), 1),
+            Par::Seq,
+            MemStack::new(&mut buf),
+        );
+        x
     }
 }
