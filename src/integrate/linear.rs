@@ -179,10 +179,22 @@ pub struct SparseLu {
     factors: Factors,
     work: Vec<f64>,
     factored: bool,
+    /// Solves since the sweeps were laid out with every entry, and whether they have since
+    /// been laid out again without the zeros ([`COMPACT_AFTER`]).
+    solves: u32,
+    compact: bool,
     /// Numeric factorisations done, and how many of them kept the last one's pivots.
     pub factorizations: u64,
     replays: u64,
 }
+
+/// Solves after which the sweeps are laid out again without the factors' zeros: a layout
+/// costs about a hundred solves of the paper's sails (allocation and the pairing of columns),
+/// and leaving out their 8 % of zeros saves 8 % of a solve, so the factors must serve about a
+/// thousand solves to pay it back. Fixed steps reuse factors for thousands of steps; adaptive
+/// ones refactorise every step or two (where laying out without zeros at each factorisation
+/// made case E adaptive 40 % slower: some zeros turn non-zero at the next one).
+const COMPACT_AFTER: u32 = 1000;
 
 /// `P A Q = L U` laid out for the solve: both permutations as gathers, and each triangle as
 /// a [`Sweep`].
@@ -208,11 +220,12 @@ struct Factors {
 /// of twice, which is what the solve of these small, filled factors spends its time on
 /// (measured: groups of four columns were slower than pairs, BENCHMARKS.md).
 ///
-/// Entries that are exactly zero are left out: their update leaves `y_i` as it is, except
-/// that `-0 + 0` is `+0` and that `0 inf` is `NaN` (a singular matrix's solution is not finite
-/// either way). The factors of a sail without gravity, control or thrust are 60 % zeros, the
-/// paper's cases' 8 % (BENCHMARKS.md); their results are the same bits as before. A refill
-/// that finds one of them non-zero has the sweep laid out again.
+/// Factors that serve many solves ([`COMPACT_AFTER`]) are laid out again without the entries
+/// that are exactly zero: their update leaves `y_i` as it is, except that `-0 + 0` is `+0` and
+/// that `0 inf` is `NaN` (a singular matrix's solution is not finite either way). The factors
+/// of a sail without gravity, control or thrust are 60 % zeros, the paper's cases' 8 %
+/// (BENCHMARKS.md); their results are the same bits as before. A refill that finds one of them
+/// non-zero has the sweep laid out again with every entry.
 #[derive(Default)]
 struct Sweep {
     blocks: Vec<Block>,
@@ -317,6 +330,8 @@ impl SparseLu {
             factors: Factors::default(),
             work: vec![0.0; n],
             factored: false,
+            solves: 0,
+            compact: false,
             factorizations: 0,
             replays: 0,
         })
@@ -369,7 +384,9 @@ impl SparseLu {
                 if !kept {
                     let col_perm_inv = self.symbolic.col_perm().arrays().1;
                     self.factors
-                        .load(num.l(), num.u(), num.row_perm(), col_perm_inv);
+                        .load(num.l(), num.u(), num.row_perm(), col_perm_inv, false);
+                    self.solves = 0;
+                    self.compact = false;
                 }
                 if pivots == Pivots::Kept {
                     self.replays += 1;
@@ -394,12 +411,30 @@ impl SparseLu {
     /// Solve `A x = rhs` in place with the current factors.
     pub fn solve(&mut self, rhs: &mut [f64]) {
         debug_assert!(self.factored);
+        if !self.compact {
+            self.solves += 1;
+            if self.solves >= COMPACT_AFTER {
+                let num = &self.numeric;
+                let col_perm_inv = self.symbolic.col_perm().arrays().1;
+                self.factors
+                    .load(num.l(), num.u(), num.row_perm(), col_perm_inv, true);
+                self.compact = true;
+            }
+        }
         self.factors.solve(rhs, &mut self.work);
     }
 }
 
 impl Factors {
-    fn load(&mut self, l: Columns, u: Columns, row_perm: &[u32], col_perm_inv: &[usize]) {
+    /// `zeros_out`: leave the entries that are zero out of the sweeps.
+    fn load(
+        &mut self,
+        l: Columns,
+        u: Columns,
+        row_perm: &[u32],
+        col_perm_inv: &[usize],
+        zeros_out: bool,
+    ) {
         let n = row_perm.len();
         assert!(
             n < NONE as usize,
@@ -420,6 +455,7 @@ impl Factors {
         // faer stores L's unit diagonal first in its column and U's diagonal last.
         self.lower.load(
             n,
+            zeros_out,
             (0..n).map(|j| {
                 let (rows, vals) = l.col(j);
                 assert_eq!(rows[0], j, "L's diagonal is not first in column {j}");
@@ -435,6 +471,7 @@ impl Factors {
         );
         self.upper.load(
             n,
+            zeros_out,
             (0..n).rev().map(|j| {
                 let (rows, vals) = u.col(j);
                 let last = rows.len() - 1;
@@ -493,8 +530,13 @@ struct SweepColumn<'a> {
 }
 
 impl Sweep {
-    /// From the columns in solve order.
-    fn load<'a>(&mut self, n: usize, columns: impl Iterator<Item = SweepColumn<'a>>) {
+    /// From the columns in solve order; `zeros_out`: without their zero entries.
+    fn load<'a>(
+        &mut self,
+        n: usize,
+        zeros_out: bool,
+        columns: impl Iterator<Item = SweepColumn<'a>>,
+    ) {
         self.blocks.clear();
         self.row.clear();
         self.val.clear();
@@ -518,7 +560,7 @@ impl Sweep {
                     src: Vec::with_capacity(c.rows.len()),
                 };
                 for (q, (&i, &v)) in c.rows.iter().zip(c.vals).enumerate() {
-                    if v == 0.0 {
+                    if zeros_out && v == 0.0 {
                         self.src_zero.push(idx(c.src + q));
                     } else {
                         e.rows.push(i);
@@ -1040,11 +1082,12 @@ mod tests {
         assert!(r.iter().all(|v| v.abs() < 1e-10), "{r:?}");
     }
 
-    /// Entries of the factors that are exactly zero are left out of the sweeps (the matched
-    /// model's factors are 60 % zeros: no gravity, no control, no thrust), and a refactorisation
-    /// along the same pivots that makes one of them non-zero lays the sweeps out again.
+    /// Entries of the factors that are exactly zero are left out of the sweeps once the
+    /// factors have served [`COMPACT_AFTER`] solves (the matched model's factors are 60 %
+    /// zeros: no gravity, no control, no thrust), and a refactorisation along the same pivots
+    /// that makes one of them non-zero lays the sweeps out again with every entry.
     #[test]
-    fn zeros_of_the_factors_are_left_out_of_the_solve_until_they_are_not_zero() {
+    fn zeros_of_long_used_factors_are_left_out_of_the_solve_until_they_are_not_zero() {
         let n = 60;
         let border = |on: bool| {
             move |i: usize| {
@@ -1068,36 +1111,54 @@ mod tests {
                 .sum::<usize>()
         };
         let b: Vec<f64> = (0..n).map(|i| (0.9 * i as f64).cos() - 0.2).collect();
+        // Solves `count` times; each time faer's numbers (only a zero's sign may differ:
+        // `-0 + 0` is `+0`). The sweeps' entries after the first solve and after the last.
+        let solve = |lu: &mut SparseLu, vals: &[f64], count: u32| {
+            let theirs = faers_solve(lu, vals, &b);
+            let mut after = Vec::new();
+            for _ in 0..count {
+                let mut x = b.clone();
+                lu.solve(&mut x);
+                assert!(
+                    x.iter().zip(&theirs).all(|(a, b)| a == b),
+                    "{x:?} vs {theirs:?}"
+                );
+                if after.is_empty() {
+                    after.push(swept(lu));
+                }
+            }
+            after.push(swept(lu));
+            (after[0], after[1])
+        };
         let mut lu = SparseLu::analyze(n, &rows, &cols).unwrap();
-        let mut counts = Vec::new();
-        for vals in [&zeros, &full, &zeros] {
-            lu.factor(vals).unwrap();
-            counts.push(swept(&lu));
-            let theirs = faers_solve(&lu, vals, &b);
-            let mut x = b.clone();
-            lu.solve(&mut x);
-            // faer's numbers; only a zero's sign may differ (`-0 + 0` is `+0`).
-            assert!(
-                x.iter().zip(&theirs).all(|(a, b)| a == b),
-                "{x:?} vs {theirs:?}"
-            );
-        }
-        assert_eq!(lu.replays(), 2, "the refactorisations kept the pivots");
-        // The border's zeros left out at first, swept once they are not zero, and kept in the
-        // sweep when they are zero again (a refill keeps its layout).
+        lu.factor(&zeros).unwrap();
+        let every = swept(&lu);
+        let (first, compacted) = solve(&mut lu, &zeros, COMPACT_AFTER + 1);
         assert!(
-            counts[0] < counts[1] && counts[1] == counts[2],
-            "{counts:?}"
+            first == every && compacted < every,
+            "{every} {first} {compacted}"
         );
-        // A refilled or relaid sweep solves as factors laid out afresh for their values.
+        // The border turns non-zero: every entry again, and the same bits as factors laid out
+        // afresh for these values.
+        lu.factor(&full).unwrap();
+        assert_eq!(lu.replays(), 1, "the refactorisation kept the pivots");
         let mut fresh = SparseLu::analyze(n, &rows, &cols).unwrap();
         fresh.factor(&full).unwrap();
-        assert_eq!(swept(&fresh), counts[1]);
+        assert!(swept(&lu) == every && swept(&fresh) == every);
         let (mut x, mut y) = (b.clone(), b.clone());
-        lu.factor(&full).unwrap();
         lu.solve(&mut x);
         fresh.solve(&mut y);
         assert!(x.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()));
+        solve(&mut lu, &full, 3);
+        // Zero again: a refill keeps the layout with every entry until the factors have
+        // served long enough again.
+        lu.factor(&zeros).unwrap();
+        let with_border = swept(&lu);
+        let (first, compacted) = solve(&mut lu, &zeros, COMPACT_AFTER + 1);
+        assert!(
+            with_border == every && first == every && compacted < every,
+            "{with_border} {first} {compacted} {every}"
+        );
     }
 
     /// A banded matrix with a diagonal `strong` plus 0.1-0.3 (pivoting happens where `strong`
