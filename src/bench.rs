@@ -59,6 +59,11 @@ pub struct BenchPoint {
     pub factorizations_per_step: f64,
     /// Exudyn's steps per second for the same point, where one was measured.
     pub reference_steps_per_s: Option<f64>,
+    /// esail's steps/s over the peer's of each back-to-back pair of runs (`--repeat`), where
+    /// the peer ran beside this point. Their median is the `exudyn` table's ratio: on a guest
+    /// whose speed changes from one minute to the next, the fastest of each side can come from
+    /// different minutes, a pair rarely does.
+    pub pair_ratios: Vec<f64>,
     /// Why the point stopped early, how it was sampled, or how the run ended; empty if it
     /// ran its whole window normally.
     pub note: String,
@@ -507,13 +512,21 @@ pub fn run(
             (Some((args, python)), None) => Some(run_peer(python, &opts.exudyn_script, args)),
             _ => None,
         };
+        let mut pairs = Vec::new();
+        if let Some(Ok(r)) = &peer_best {
+            pairs.push(point.steps_per_s / r);
+        }
         for _ in 1..repeat {
             let again = measure(spec);
+            let this = again.steps_per_s;
             if again.steps_per_s > point.steps_per_s {
                 point = again;
             }
             if let (Some((args, python)), Some(best)) = (peer, peer_best.as_mut()) {
                 let r = run_peer(python, &opts.exudyn_script, args);
+                if let Ok(peer_now) = &r {
+                    pairs.push(this / peer_now);
+                }
                 let faster = match (&r, &*best) {
                     (Ok(new), Ok(old)) => new > old,
                     (Ok(_), Err(_)) => true,
@@ -524,6 +537,7 @@ pub fn run(
                 }
             }
         }
+        point.pair_ratios = pairs;
         if repeat > 1 {
             let best = format!("fastest of {repeat}");
             point.note = if point.note.is_empty() {
@@ -729,6 +743,7 @@ fn measure_here(spec: &Spec) -> BenchPoint {
         newton_iters_per_step: timed.newton / steps,
         factorizations_per_step: timed.factorizations as f64 / steps,
         reference_steps_per_s: spec.reference,
+        pair_ratios: Vec::new(),
         note: timed.note,
         mem_kib,
         vm_hwm_kib: vm_hwm,
@@ -937,6 +952,18 @@ fn fit_memory_exponent(points: &[BenchPoint], min_elements: usize) -> Option<f64
     )
 }
 
+/// The median (the mean of the middle two of an even count); `None` of nothing.
+fn median(v: &[f64]) -> Option<f64> {
+    let mut v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(v[n / 2]),
+        _ => Some(0.5 * (v[n / 2 - 1] + v[n / 2])),
+    }
+}
+
 fn verdict(ok: bool) -> &'static str {
     if ok { "PASS" } else { "FAIL" }
 }
@@ -971,7 +998,11 @@ pub fn markdown(points: &[BenchPoint]) -> String {
              `structured`, Newton refreshing by cost (the default outside the paper cases); \
              `refresh=1e-4`: by contraction, `integrator.refresh_contraction = 1e-4`; \
              `damping=-0.001`: 0.1 % of critical axial damping, about the peer's own numerical \
-             dissipation of these axial modes (the peer's tethers never go slack). Targets: >= {TARGET_PEER_RATIO_PRESTRETCHED}x pre-stretched, >= \
+             dissipation of these axial modes (the peer's tethers never go slack). With `--repeat N`, \
+             steps/s are the fastest of N runs, and the ratio of a point the peer ran beside is \
+             the median of the N back-to-back pairs' ratios (each pair's listed), which a \
+             machine whose speed changes between minutes disturbs less than the fastest of \
+             each side. Targets: >= {TARGET_PEER_RATIO_PRESTRETCHED}x pre-stretched, >= \
              {TARGET_PEER_RATIO_UNSTRETCHED}x unstretched.\n\n\
              | point | simulated s | steps | wall s | cpu s | steps/s | Newton it/step | \
              factorisations/step | Exudyn steps/s | ratio | target | note |\n\
@@ -985,10 +1016,25 @@ pub fn markdown(points: &[BenchPoint]) -> String {
             };
             let (ex, ratio, pass) = match p.reference_steps_per_s {
                 Some(r) => {
-                    let ratio = p.steps_per_s / r;
+                    let (ratio, shown) = match median(&p.pair_ratios) {
+                        Some(m) if p.pair_ratios.len() > 1 => (
+                            m,
+                            format!(
+                                "{} (pairs {}; fastest {})",
+                                num(m, 2),
+                                p.pair_ratios
+                                    .iter()
+                                    .map(|x| num(*x, 2))
+                                    .collect::<Vec<_>>()
+                                    .join(" "),
+                                num(p.steps_per_s / r, 2)
+                            ),
+                        ),
+                        _ => (p.steps_per_s / r, num(p.steps_per_s / r, 2)),
+                    };
                     (
                         format!("{r:.0}"),
-                        num(ratio, 2),
+                        shown,
                         format!("{} ({goal}x)", verdict(ratio >= goal)),
                     )
                 }
@@ -1284,11 +1330,31 @@ mod tests {
             newton_iters_per_step: 2.0,
             factorizations_per_step: 1.0,
             reference_steps_per_s: None,
+            pair_ratios: Vec::new(),
             note: String::new(),
             mem_kib: Some((tethers * n) as u64 * 10),
             vm_hwm_kib: Some(1000),
             hwm_reset: true,
         }
+    }
+
+    #[test]
+    fn the_exudyn_table_gives_the_median_of_the_pairs_and_lists_them() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), Some(2.0));
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), Some(2.5));
+        assert_eq!(median(&[f64::NAN, 5.0]), Some(5.0));
+        assert_eq!(median(&[]), None);
+        let mut p = point(4, 1, 1e-5);
+        p.group = "exudyn".into();
+        p.label = "pre-stretched n=1 auto".into();
+        p.reference_steps_per_s = Some(10_000.0);
+        // The fastest of each side would say 10x; the pairs, from the same minutes, 7.5x.
+        p.pair_ratios = vec![7.0, 7.5, 9.0];
+        let table = markdown(&[p]);
+        assert!(
+            table.contains("| 7.50 (pairs 7.00 7.50 9.00; fastest 10.00) | FAIL (8x) |"),
+            "{table}"
+        );
     }
 
     #[test]

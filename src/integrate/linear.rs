@@ -189,11 +189,11 @@ pub struct SparseLu {
 }
 
 /// Solves after which the sweeps are laid out again without the factors' zeros: a layout
-/// costs about a hundred solves of the paper's sails (allocation and the pairing of columns),
-/// and leaving out their 8 % of zeros saves 8 % of a solve, so the factors must serve about a
-/// thousand solves to pay it back. Fixed steps reuse factors for thousands of steps; adaptive
-/// ones refactorise every step or two (where laying out without zeros at each factorisation
-/// made case E adaptive 40 % slower: some zeros turn non-zero at the next one).
+/// costs about a hundred solves of the paper's sails (measured through the 1,455 layouts that
+/// made case E adaptive 40 % slower when zeros were left out at every factorisation, some
+/// turning non-zero at the next; BENCHMARKS.md), and leaving out their 8 % of zeros saves 8 %
+/// of a solve, so the factors must serve about a thousand solves to pay it back. Fixed steps
+/// reuse factors for thousands of steps; adaptive ones refactorise every step or two.
 const COMPACT_AFTER: u32 = 1000;
 
 /// `P A Q = L U` laid out for the solve: both permutations as gathers, and each triangle as
