@@ -376,10 +376,9 @@ impl SparseLu {
         };
         let num = &mut self.numeric;
         match num.factor(&a) {
-            // Same pattern and pivots as the factors the solve holds: new values only.
             Ok(pivots) => {
                 // Same pattern and pivots as the factors the solve holds, and no entry the
-                // sweeps leave out (a zero) become non-zero: new values only.
+                // sweeps leave out (a zero) became non-zero: new values only.
                 let kept = pivots == Pivots::Kept && self.factors.refill(num.l().val, num.u().val);
                 if !kept {
                     let col_perm_inv = self.symbolic.col_perm().arrays().1;
