@@ -244,14 +244,14 @@ struct Sweep {
     src_zero: Vec<u32>,
 }
 
-/// A column's non-zero entries off the diagonal, as [`Sweep::load`] lays them out.
-struct Entries {
+/// A column's entries off the diagonal that [`Sweep::load`] lays out, and their places.
+struct Entries<'a> {
     j: usize,
     diag_inv: f64,
     diag_src: u32,
-    rows: Vec<usize>,
-    vals: Vec<f64>,
-    src: Vec<u32>,
+    rows: &'a [usize],
+    vals: &'a [f64],
+    src: &'a [u32],
 }
 
 /// One column (`second == NONE`) or two consecutive ones of a [`Sweep`].
@@ -546,28 +546,41 @@ impl Sweep {
         self.src_block.clear();
         self.src_zero.clear();
         let idx = |v: usize| v as u32;
-        // Each column's non-zero entries (a zero's update leaves `y_i` as it is), with their
-        // places.
+        // Each column's entries (without its zeros if `zeros_out`: a zero's update leaves
+        // `y_i` as it is), with their places, in three lists for all columns.
+        let columns: Vec<SweepColumn<'a>> = columns.collect();
+        let total: usize = columns.iter().map(|c| c.rows.len()).sum();
+        let (mut rows, mut vals, mut src) = (
+            Vec::with_capacity(total),
+            Vec::with_capacity(total),
+            Vec::with_capacity(total),
+        );
+        let mut ends = Vec::with_capacity(columns.len());
+        for c in &columns {
+            for (q, (&i, &v)) in c.rows.iter().zip(c.vals).enumerate() {
+                if zeros_out && v == 0.0 {
+                    self.src_zero.push(idx(c.src + q));
+                } else {
+                    rows.push(i);
+                    vals.push(v);
+                    src.push(idx(c.src + q));
+                }
+            }
+            ends.push(rows.len());
+        }
         let columns: Vec<Entries> = columns
-            .map(|c| {
-                let mut e = Entries {
+            .iter()
+            .zip(&ends)
+            .scan(0, |start, (c, &end)| {
+                let at = std::mem::replace(start, end)..end;
+                Some(Entries {
                     j: c.j,
                     diag_inv: c.diag_inv,
                     diag_src: c.diag_src,
-                    rows: Vec::with_capacity(c.rows.len()),
-                    vals: Vec::with_capacity(c.rows.len()),
-                    src: Vec::with_capacity(c.rows.len()),
-                };
-                for (q, (&i, &v)) in c.rows.iter().zip(c.vals).enumerate() {
-                    if zeros_out && v == 0.0 {
-                        self.src_zero.push(idx(c.src + q));
-                    } else {
-                        e.rows.push(i);
-                        e.vals.push(v);
-                        e.src.push(idx(c.src + q));
-                    }
-                }
-                e
+                    rows: &rows[at.clone()],
+                    vals: &vals[at.clone()],
+                    src: &src[at],
+                })
             })
             .collect();
         // Where each row sits in the next column (scratch, `NONE` where absent).
@@ -612,7 +625,7 @@ impl Sweep {
                     block.diag_inv[1] = second.diag_inv;
                     src_block[1] = second.diag_src;
                     let mut taken = vec![false; second.rows.len()];
-                    for (q, (&i, &v)) in first.rows.iter().zip(&first.vals).enumerate() {
+                    for (q, (&i, &v)) in first.rows.iter().zip(first.vals).enumerate() {
                         if i == k {
                             block.link = true;
                             block.link_val = -v;
@@ -630,7 +643,7 @@ impl Sweep {
                         }
                     }
                     block.mid = idx(self.row.len());
-                    for (p, (&i, &v)) in second.rows.iter().zip(&second.vals).enumerate() {
+                    for (p, (&i, &v)) in second.rows.iter().zip(second.vals).enumerate() {
                         if !taken[p] {
                             self.row.push(idx(i));
                             self.val.push(-v);
@@ -642,14 +655,14 @@ impl Sweep {
                 _ => {
                     self.row.extend(first.rows.iter().map(|&i| idx(i)));
                     self.val.extend(first.vals.iter().map(|v| -v));
-                    self.src_val.extend(&first.src);
+                    self.src_val.extend(first.src);
                     block.mid = idx(self.row.len());
                     c += 1;
                 }
             }
             self.src_block.push(src_block);
             if let Some(second) = next {
-                for &i in &second.rows {
+                for &i in second.rows {
                     in_second[i] = NONE;
                 }
             }
@@ -989,19 +1002,9 @@ mod tests {
                             let (mut x, mut y) = (b.clone(), b);
                             lu.solve(&mut x);
                             fresh.solve(&mut y);
-                            // Refilled sweeps keep the entries that became zero, fresh ones
-                            // leave them out: only a zero's sign may differ, and a singular
-                            // matrix's solution is not finite in both, but not necessarily in
-                            // the same entries (`0 inf` is `NaN`).
-                            let finite = |v: &[f64]| v.iter().all(|a| a.is_finite());
+                            // Both laid out with every entry: the same bits.
                             assert!(
-                                if finite(&x) && finite(&y) {
-                                    x.iter().zip(&y).all(|(a, b)| {
-                                        a.to_bits() == b.to_bits() || (*a == 0.0 && *b == 0.0)
-                                    })
-                                } else {
-                                    !finite(&x) && !finite(&y)
-                                },
+                                x.iter().zip(&y).all(|(a, b)| a.to_bits() == b.to_bits()),
                                 "trial {trial} step {step}: {x:?} vs {y:?}"
                             );
                         } else {
