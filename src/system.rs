@@ -773,13 +773,52 @@ impl Dae for Model {
 
     fn jacobian(&self, t: f64, z: &[f64], k: &[f64], lam: &[f64], jac: &mut StageJacobian) {
         jac.clear();
-        // The entries pushed below, about (room only: untouched capacity is not memory).
         let nodes: usize = self.tethers.iter().map(|t| t.nodes()).sum();
-        let (elements, count) = (nodes - self.tethers.len(), self.tethers.len());
-        jac.dk.reserve(64 * elements + 4 * nodes + 3 * count + 16);
-        jac.dz
-            .reserve(128 * elements + 5 * nodes + 64 * count + 128);
-        jac.dl.reserve(nodes + 16 * count);
+        reserve_jacobian(jac, nodes, self.tethers.len());
+        self.jacobian_into(t, (z, k, lam), jac, &mut |_| {});
+    }
+
+    /// The parts: the hub's rows, then each tether's (its nodes, elements, tip, anchor and
+    /// its multipliers' rows). Every entry of the Newton matrix is then summed in the order
+    /// of [`Self::jacobian`]'s lists: an entry on a tether's rows or multiplier columns gets
+    /// all its terms from that tether's part, and one of the hub's rows and columns gets the
+    /// hub's terms first and the tethers' (anchor torques, all `d/dz`) in tether order.
+    fn jacobian_parts(
+        &self,
+        t: f64,
+        zkl: (&[f64], &[f64], &[f64]),
+        jac: &mut StageJacobian,
+        part: &mut dyn FnMut(&StageJacobian),
+    ) {
+        jac.clear();
+        let nodes = self.tethers.iter().map(|t| t.nodes()).max().unwrap_or(0);
+        reserve_jacobian(jac, nodes, 1);
+        self.jacobian_into(t, zkl, jac, &mut |j: &mut StageJacobian| {
+            part(j);
+            j.clear();
+        });
+    }
+}
+
+/// Room for the entries of `nodes` nodes on `count` tethers (room only: untouched capacity
+/// is not memory).
+fn reserve_jacobian(jac: &mut StageJacobian, nodes: usize, count: usize) {
+    let elements = nodes.saturating_sub(count);
+    jac.dk.reserve(64 * elements + 4 * nodes + 3 * count + 16);
+    jac.dz
+        .reserve(128 * elements + 5 * nodes + 64 * count + 128);
+    jac.dl.reserve(nodes + 16 * count);
+}
+
+impl Model {
+    /// [`Dae::jacobian`]'s entries, `flush` called after the hub's and after each tether's.
+    fn jacobian_into(
+        &self,
+        t: f64,
+        (z, k, lam): (&[f64], &[f64], &[f64]),
+        jac: &mut StageJacobian,
+        flush: &mut dyn FnMut(&mut StageJacobian),
+    ) {
         let nz = self.layout.n_z;
         let o_r = self.gravity_reference(t);
         let inertia = self.hub_inertia(t);
@@ -806,6 +845,7 @@ impl Dae for Model {
             |at: usize| Vector3::from_fn(|i, _| Dual::<6>::from_re(att[i]).derivative(at + i));
         let tb2g_tip = hub::attitude(&angles_at(3));
         let tb2g_anchor = hub::attitude(&angles_at(0));
+        flush(jac);
         for (j, tether) in self.tethers.iter().enumerate() {
             let base = self.node(j, 0);
             let nn = tether.nodes();
@@ -897,6 +937,7 @@ impl Dae for Model {
                 jac.dl.push(b + 7, lo + 3 + i, 1.0);
                 jac.dz.push(nz + lo + 3 + i, b + 7, 1.0);
             }
+            flush(jac);
         }
     }
 }

@@ -141,3 +141,91 @@ fn damped_tether_jacobian_matches_finite_differences() {
         check(&c, seed);
     }
 }
+
+/// The parts a structured solver adds one at a time are the whole Jacobian's lists, cut:
+/// concatenated they are the same entries in the same order to the bit (so its sums are the
+/// same), the first holds only the hub's rows, and each later one only its tether's rows and
+/// multiplier columns besides the hub's.
+#[test]
+fn the_jacobian_in_parts_is_the_whole_one_cut_hub_first_then_tether_by_tether() {
+    let c = generic_case();
+    let (model, z0) = setup::build(&c);
+    let (nz, nl) = (model.n_states(), model.n_multipliers());
+    let mut rng = Lcg(6);
+    let z: Vec<f64> = z0.iter().map(|&v| v + 1e-3 * rng.next()).collect();
+    let k: Vec<f64> = (0..nz).map(|_| 1e-2 * rng.next()).collect();
+    let lam: Vec<f64> = (0..nl).map(|_| 1e-2 * rng.next()).collect();
+    let mut whole = StageJacobian::default();
+    model.jacobian(2.1, &z, &k, &lam, &mut whole);
+    let coupling = model.coupling().expect("the sail describes its coupling");
+    // The tether that owns a state row or multiplier index (`None`: the hub).
+    let owner = |i: usize, multiplier: bool| {
+        coupling.chains.iter().position(|chain| {
+            chain.iter().any(|g| {
+                if multiplier {
+                    g.multipliers.contains(&i)
+                } else {
+                    g.states.contains(&i)
+                }
+            })
+        })
+    };
+    let row_owner = |r: usize| {
+        if r < nz {
+            owner(r, false)
+        } else {
+            owner(r - nz, true)
+        }
+    };
+    let mut joined = StageJacobian::default();
+    let mut parts: usize = 0;
+    let mut parted = StageJacobian::default();
+    model.jacobian_parts(2.1, (&z, &k, &lam), &mut parted, &mut |part| {
+        for (from, to) in [
+            (&part.dk, &mut joined.dk),
+            (&part.dz, &mut joined.dz),
+            (&part.dl, &mut joined.dl),
+        ] {
+            for n in 0..from.len() {
+                let (r, col, v) = from.get(n);
+                to.push(r, col, v);
+                let expected = parts.checked_sub(1);
+                assert!(
+                    row_owner(r) == expected || (row_owner(r).is_none() && parts > 0),
+                    "part {parts}: row {r} belongs to {:?}",
+                    row_owner(r)
+                );
+            }
+        }
+        // The hub's rows take no `d/dk` terms after the hub's part: with the hub's part
+        // first, each of their sums keeps the whole lists' order.
+        for n in 0..part.dk.len() {
+            let (r, _, _) = part.dk.get(n);
+            assert!(
+                parts == 0 || row_owner(r).is_some(),
+                "part {parts}: d/dk on hub row {r}"
+            );
+        }
+        for n in 0..part.dl.len() {
+            let (_, col, _) = part.dl.get(n);
+            assert_eq!(
+                owner(col, true),
+                parts.checked_sub(1),
+                "part {parts}: multiplier {col}"
+            );
+        }
+        parts += 1;
+    });
+    assert_eq!(parts, 1 + c.tether.count);
+    assert!(parted.dk.is_empty() && parted.dz.is_empty() && parted.dl.is_empty());
+    for (a, b) in [
+        (&whole.dk, &joined.dk),
+        (&whole.dz, &joined.dz),
+        (&whole.dl, &joined.dl),
+    ] {
+        assert_eq!(a.rows, b.rows);
+        assert_eq!(a.cols, b.cols);
+        let bits = |t: &Triplets<u32>| t.vals.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(a), bits(b));
+    }
+}

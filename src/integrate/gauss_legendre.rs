@@ -196,12 +196,18 @@ impl<D: Dae> StageSystem<'_, D> {
                 Some(StructuredLu::begin(self.dim(), blocks)?)
             }
         };
+        // Each stage's Jacobian in parts (the hub, then each tether), each added at once:
+        // only one part's entries are held, and the sums are those of the whole lists.
         for i in 0..STAGES {
-            self.stage_jacobian(i, x);
-            let jac = &self.ws.jac;
-            match (analysis.as_mut(), self.ws.lu.as_mut()) {
-                (Some(a), _) => newton_entries(i, nz, nl, dt, jac, a)?,
-                (None, Some(Lu::Structured(lu))) => newton_entries(i, nz, nl, dt, jac, lu)?,
+            let (k, lam) = self.stage_unknowns(i, x);
+            let t = self.t + C[i] * self.dt;
+            let ws = &mut *self.ws;
+            let (zkl, jac) = ((&ws.zs[i][..], k, lam), &mut ws.jac);
+            match (analysis.as_mut(), ws.lu.as_mut()) {
+                (Some(a), _) => stage_parts(self.dae, t, zkl, jac, (i, nz, nl, dt), a)?,
+                (None, Some(Lu::Structured(lu))) => {
+                    stage_parts(self.dae, t, zkl, jac, (i, nz, nl, dt), lu)?;
+                }
                 (None, _) => {}
             }
         }
@@ -250,6 +256,25 @@ fn newton_entries<S: Sink>(
         f.add(row(r), 2 * nz + i * nl + c, v)?;
     }
     Ok(())
+}
+
+/// Stage `i`'s Jacobian by [`Dae::jacobian_parts`], each part's Newton entries added to `f`
+/// as it comes (the first error stops the adding).
+fn stage_parts<D: Dae, S: Sink>(
+    dae: &D,
+    t: f64,
+    zkl: (&[f64], &[f64], &[f64]),
+    jac: &mut StageJacobian,
+    (i, nz, nl, dt): (usize, usize, usize, f64),
+    f: &mut S,
+) -> Result<(), S::Error> {
+    let mut result = Ok(());
+    dae.jacobian_parts(t, zkl, jac, &mut |part| {
+        if result.is_ok() {
+            result = newton_entries(i, nz, nl, dt, part, f);
+        }
+    });
+    result
 }
 
 /// Where [`newton_entries`] puts the Newton matrix's entries.

@@ -39,6 +39,23 @@ pub trait Dae {
     /// The three partial derivatives of the stage residual. For a fixed `structure()` the
     /// entries must be pushed in the same order every call (their values may be zero).
     fn jacobian(&self, t: f64, z: &[f64], k: &[f64], lam: &[f64], jac: &mut StageJacobian);
+    /// [`Self::jacobian`] handed over in parts, for a solver that adds the entries into its
+    /// own storage as they come: `part` gets `jac` holding one part's entries, which are then
+    /// cleared. Each part's lists are [`Self::jacobian`]'s entries of that part in their order,
+    /// and the parts come in order. A model whose parts are independent pieces (the sail:
+    /// the hub, then each tether) keeps only one piece's entries at a time, a small fraction
+    /// of a large mesh's. By default the whole Jacobian is one part.
+    fn jacobian_parts(
+        &self,
+        t: f64,
+        (z, k, lam): (&[f64], &[f64], &[f64]),
+        jac: &mut StageJacobian,
+        part: &mut dyn FnMut(&StageJacobian),
+    ) {
+        self.jacobian(t, z, k, lam, jac);
+        part(jac);
+        jac.clear();
+    }
     /// How the unknowns couple, for the structured linear solver (`None`: no structure to
     /// follow, the general sparse LU is used). Read once per `structure()`.
     fn coupling(&self) -> Option<Coupling> {
