@@ -206,6 +206,52 @@ fn interrupted_run_resumes_bit_identically(signal: i32, code: i32) {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// A signal repeated at once (GNU `timeout` signals its child, then its process group) is
+/// one request: the run still stops after its step with a checkpoint, instead of the repeat
+/// ending it as a second Ctrl-C would.
+#[test]
+fn a_signal_repeated_at_once_still_leaves_a_checkpoint() {
+    let root = temp("repeat");
+    // Steps of a few milliseconds (4 x 2,000 elements), so that the repeat lands while the
+    // step that the first signal waits for is still running.
+    let mut args = short_a(1.0);
+    args.extend(
+        [
+            "--out",
+            "cut",
+            "--set",
+            "tether.initial_elements=2000",
+            "--set",
+            "output.interval_s=0.001",
+        ]
+        .map(String::from),
+    );
+    let child = Command::new(env!("CARGO_BIN_EXE_esail"))
+        .args(&args)
+        .current_dir(&root)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let csv = root.join("cut/timeseries.csv");
+    let start = Instant::now();
+    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 5 {
+        assert!(start.elapsed() < Duration::from_secs(60), "no rows");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let pid = libc::pid_t::try_from(child.id()).unwrap();
+    for _ in 0..2 {
+        // SAFETY: sends a signal to our own child.
+        assert_eq!(unsafe { libc::kill(pid, libc::SIGINT) }, 0);
+        std::thread::sleep(Duration::from_micros(300));
+    }
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(root.join("cut/checkpoint").is_file());
+    let summary = std::fs::read_to_string(root.join("cut/summary.json")).unwrap();
+    assert!(summary.contains("\"interrupted\""), "{summary}");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
 #[test]
 fn sigint_leaves_a_resumable_run_and_exits_130() {
     interrupted_run_resumes_bit_identically(libc::SIGINT, 130);
