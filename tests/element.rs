@@ -289,6 +289,72 @@ fn damping_never_pushes() {
     assert_eq!(element::tension(&DAMPED, &gs, &vs), 0.0);
 }
 
+/// An element going taut while extending: its tension rises continuously from zero (no jump
+/// to `c deps/dt`, for which the implicit stage equations need not have a solution), is the
+/// Kelvin-Voigt tension from [`element::DAMPING_ONSET_STRAIN`] on, and inside the onset band
+/// its derivative (dual numbers, as in the Jacobian) is the difference quotient's.
+#[test]
+fn the_damped_tension_rises_continuously_where_an_element_goes_taut() {
+    use esail::scalar::{Dual, seed, split};
+    let onset = element::DAMPING_ONSET_STRAIN;
+    // Element along x, unstretched length 10, extending at 1 m/s: deps/dt = 0.1 /s.
+    let at = |eps: f64| {
+        let mut q = Dofs::zeros();
+        q[3] = 0.0;
+        q[4] = 10.0 * (1.0 + eps);
+        q[7] = 10.0;
+        let mut v = Dofs::zeros();
+        v[4] = 1.0;
+        (q, v)
+    };
+    let tension = |eps: f64| {
+        let (q, v) = at(eps);
+        element::tension(&DAMPED, &Geometry::new(&q), &v)
+    };
+    let rate = {
+        let (q, v) = at(0.0);
+        element::strain_rate(&Geometry::new(&q), &v)
+    };
+    assert!((rate - 0.1).abs() < 1e-15);
+    assert_eq!(tension(-1e-9), 0.0);
+    assert_eq!(tension(0.0), 0.0);
+    // Just taut: a tension of the order of the strain, not c deps/dt = 0.05 N.
+    for eps in [1e-14, 1e-12, 1e-9] {
+        let t = tension(eps);
+        // The strain as computed (10 (1 + eps) is rounded to a double).
+        let actual = Geometry::new(&at(eps).0).strain();
+        let bound = (SEC.ea + 0.5 * rate / onset) * actual * (1.0 + 1e-9);
+        assert!(t > 0.0 && t <= bound, "eps {eps}: {t} > {bound}");
+    }
+    // Past the onset: Kelvin-Voigt.
+    for eps in [onset, 2.0 * onset, 1e-4] {
+        let (q, v) = at(eps);
+        let g = Geometry::new(&q);
+        let kv = SEC.ea * g.strain() + 0.5 * element::strain_rate(&g, &v);
+        assert!((tension(eps) - kv).abs() <= 1e-14 * kv, "eps {eps}");
+    }
+    // Inside the band, d T / d q by dual numbers against a central difference in x_b.
+    let eps = 0.4 * onset;
+    let (q, v) = at(eps);
+    let x = seed(&q);
+    let qd = Dofs::from_fn(|i, _| x[i]);
+    let vd = v.map(Dual::<8>::from);
+    let td = element::tension(&DAMPED, &Geometry::new(&qd), &vd);
+    let (_, jac) = split(&nalgebra::SVector::<Dual<8>, 1>::new(td));
+    let exact = jac[(0, 4)];
+    let h = 1e-3 * onset * 10.0;
+    let mut qp = q;
+    let mut qm = q;
+    qp[4] += h;
+    qm[4] -= h;
+    let fd = |q: &Dofs<f64>| element::tension(&DAMPED, &Geometry::new(q), &v);
+    let diff = (fd(&qp) - fd(&qm)) / (2.0 * h);
+    assert!(
+        (exact - diff).abs() <= 1e-6 * diff.abs(),
+        "{exact} vs {diff}"
+    );
+}
+
 #[test]
 fn critical_fraction_scales_with_the_element_length() {
     // damping = -zeta: c = zeta ell sqrt(2 EA mu).

@@ -172,15 +172,27 @@ pub fn strain_rate<T: Field>(g: &Geometry<T>, v: &Dofs<T>) -> T {
     g.d.dot(&d_dot(g, v)) * g.ell / g.len
 }
 
-/// Damping part of the tension, `T - EA eps` with `T = max(0, EA eps + c deps/dt)` while taut
-/// (`eps > 0`) and `T = 0` while slack: a slack element carries no force, and the damping
-/// may relax a taut element's tension to zero but never make it compressive.
+/// Strain over which the damping tension engages, from zero at `eps = 0` to all of
+/// `c deps/dt` at this strain (linearly). Without it the tension of an element going taut
+/// jumps from 0 to `c deps/dt`: the stage equations then need not have a solution, and Newton
+/// cycled at every step size down to `dt / 64` (4 x 100 unstretched elements at 0.8 of
+/// critical, t = 21.2 s). 1e-7 is 3e-5 N on the paper's tether (EA = 300 N), far below the
+/// strain of any tether the spin keeps taut (4e-6 at 10 m in case A), so taut elements damp
+/// as Kelvin-Voigt elements.
+pub const DAMPING_ONSET_STRAIN: f64 = 1e-7;
+
+/// Damping part of the tension, `T - EA eps` with `T = max(0, EA eps + c r deps/dt)` while
+/// taut (`eps > 0`) and `T = 0` while slack: a slack element carries no force, and the
+/// damping may relax a taut element's tension to zero but never make it compressive. `r =
+/// min(1, eps / DAMPING_ONSET_STRAIN)` makes `T` continuous where an element goes taut.
 pub fn viscous_tension<T: Field>(s: &Section, g: &Geometry<T>, v: &Dofs<T>) -> T {
     if s.damping == 0.0 {
         return T::zero();
     }
     let eps = g.strain();
     let td = s.damping_coefficient(g.ell) * strain_rate(g, v);
+    let onset = T::c(DAMPING_ONSET_STRAIN);
+    let td = eps.if_less(onset, td * (eps / onset), td);
     let floor = -(eps * T::c(s.ea));
     eps.if_positive(td.if_less(floor, floor, td), T::zero())
 }
