@@ -107,7 +107,8 @@ pub struct Tether {
     /// Start pre-stretched to the relative equilibrium of the spinning sail. Default true.
     #[serde(default = "yes")]
     pub prestretch: bool,
-    /// Kelvin-Voigt axial damping while taut, `T = max(0, EA eps + c deps/dt)`: `c` (N s) when
+    /// Kelvin-Voigt axial damping while taut, `T = max(0, EA eps + c r deps/dt)` with `r =
+    /// min(1, eps / 1e-7)` (the damping engages over the first 1e-7 of strain): `c` (N s) when
     /// at least 0, minus a fraction of each element's critical axial damping when negative
     /// (MoorDyn's BA convention). Default 0, the paper's undamped tether.
     #[serde(default)]
