@@ -27,8 +27,9 @@ fn monotonic_ns() -> u64 {
         tv_sec: 0,
         tv_nsec: 0,
     };
-    // SAFETY: `ts` is a valid timespec to write; CLOCK_MONOTONIC always exists on Linux and
-    // the BSDs (a failure leaves 0, which reads as "just now").
+    // SAFETY: `ts` is a valid timespec to write. CLOCK_MONOTONIC always exists on Linux and
+    // the BSDs; were the call to fail, every signal would read as a repeat of the first (the
+    // run still stops after its step, only a second Ctrl-C would not cut it short).
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     (ts.tv_sec as u64)
         .wrapping_mul(1_000_000_000)
