@@ -163,6 +163,25 @@ fn a_live_lock_is_refused_naming_its_pid_and_a_stale_one_is_taken_over() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// Start `esail args` (writing to `cut/`) in `root`, and return once it has written a few
+/// rows, so that a signal lands mid-run.
+fn spawn_until_rows(args: &[String], root: &Path) -> (std::process::Child, libc::pid_t) {
+    let child = Command::new(env!("CARGO_BIN_EXE_esail"))
+        .args(args)
+        .current_dir(root)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let csv = root.join("cut/timeseries.csv");
+    let start = Instant::now();
+    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 5 {
+        assert!(start.elapsed() < Duration::from_secs(60), "no rows");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let pid = libc::pid_t::try_from(child.id()).unwrap();
+    (child, pid)
+}
+
 /// SIGINT or SIGTERM: the step finishes, a checkpoint and an `interrupted` summary are
 /// written, the exit code is 128 + the signal, and resume reproduces the uninterrupted run.
 fn interrupted_run_resumes_bit_identically(signal: i32, code: i32) {
@@ -171,20 +190,8 @@ fn interrupted_run_resumes_bit_identically(signal: i32, code: i32) {
     let t_end = 8.0;
     let mut args = short_a(t_end);
     args.extend(["--out", "cut"].map(String::from));
-    let child = Command::new(env!("CARGO_BIN_EXE_esail"))
-        .args(&args)
-        .current_dir(&root)
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    // Wait for a few rows, then signal.
+    let (child, pid) = spawn_until_rows(&args, &root);
     let csv = root.join("cut/timeseries.csv");
-    let start = Instant::now();
-    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 5 {
-        assert!(start.elapsed() < Duration::from_secs(60), "no rows");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let pid = libc::pid_t::try_from(child.id()).unwrap();
     // SAFETY: sends a signal to our own child.
     assert_eq!(unsafe { libc::kill(pid, signal) }, 0);
     let o = child.wait_with_output().unwrap();
@@ -226,19 +233,7 @@ fn a_signal_repeated_at_once_still_leaves_a_checkpoint() {
         ]
         .map(String::from),
     );
-    let child = Command::new(env!("CARGO_BIN_EXE_esail"))
-        .args(&args)
-        .current_dir(&root)
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let csv = root.join("cut/timeseries.csv");
-    let start = Instant::now();
-    while std::fs::read_to_string(&csv).map_or(0, |t| t.lines().count()) < 5 {
-        assert!(start.elapsed() < Duration::from_secs(60), "no rows");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    let pid = libc::pid_t::try_from(child.id()).unwrap();
+    let (child, pid) = spawn_until_rows(&args, &root);
     for _ in 0..2 {
         // SAFETY: sends a signal to our own child.
         assert_eq!(unsafe { libc::kill(pid, libc::SIGINT) }, 0);
