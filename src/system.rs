@@ -678,6 +678,7 @@ impl Dae for Model {
                             } else {
                                 lo + 3 + i..lo + 4 + i
                             },
+                            prescribed: vec![(b + 7, lo + 3 + i)],
                         }
                     })
                     .collect()
@@ -688,6 +689,7 @@ impl Dae for Model {
                 states: 0..hub::N,
                 multipliers: 0..0,
                 local: 0..0,
+                prescribed: Vec::new(),
             }],
             chains,
         })

@@ -206,7 +206,7 @@ impl<D: Dae> StageSystem<'_, D> {
             match (analysis.as_mut(), ws.lu.as_mut()) {
                 (Some(a), _) => stage_parts(self.dae, t, zkl, jac, (i, nz, nl, dt), a)?,
                 (None, Some(Lu::Structured(lu))) => {
-                    stage_parts(self.dae, t, zkl, jac, (i, nz, nl, dt), lu)?;
+                    stage_parts(self.dae, t, zkl, jac, (i, nz, nl, dt), &mut **lu)?;
                 }
                 (None, _) => {}
             }
@@ -214,7 +214,7 @@ impl<D: Dae> StageSystem<'_, D> {
         if let Some(a) = analysis {
             let mut lu = a.finish();
             lu.set_precision(self.ws.precision);
-            self.ws.lu = Some(Lu::Structured(lu));
+            self.ws.lu = Some(Lu::Structured(Box::new(lu)));
         }
         match self.ws.lu.as_mut() {
             Some(Lu::Structured(lu)) => lu.factor_values(),
@@ -411,32 +411,58 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
 /// states for both stages, then its multipliers for both stages (a group couples the two
 /// stages of its own unknowns, so they stay together). A local state's stage row involves,
 /// besides itself, only the group's stage derivatives (through `Z_i = Z_n + dt sum a_ij K_j`),
-/// so its unknowns of both stages are the group's eliminated ones.
+/// so its unknowns of both stages are the group's eliminated ones. A prescribed pair `(v, m)`
+/// gives, per stage, a determined unknown (the derivative of `v`, on `m`'s constraint row,
+/// which involves only `v` of both stages) and a last one (`m`, on `v`'s row, its only row).
 fn stage_blocks(c: &Coupling, nz: usize, nl: usize) -> Blocks {
     let expand = |g: &super::Group| {
         let mut kept = Vec::with_capacity(2 * (g.states.len() + g.multipliers.len()));
         let mut eliminated = Vec::with_capacity(2 * g.local.len());
+        let (mut determined, mut last) = (Vec::new(), Vec::new());
+        let state = |s: usize, m: usize| s * nz + m;
+        let multiplier = |s: usize, m: usize| 2 * nz + s * nl + m;
+        let prescribed = |m: usize| g.prescribed.iter().any(|p| p.0 == m);
+        let prescribing = |m: usize| g.prescribed.iter().any(|p| p.1 == m);
         for s in 0..STAGES {
             for m in g.states.clone() {
                 if g.local.contains(&m) {
-                    eliminated.push(s * nz + m);
-                } else {
-                    kept.push(s * nz + m);
+                    eliminated.push(state(s, m));
+                } else if !prescribed(m) {
+                    kept.push(state(s, m));
                 }
             }
         }
         for s in 0..STAGES {
-            kept.extend(g.multipliers.clone().map(|m| 2 * nz + s * nl + m));
+            kept.extend(
+                g.multipliers
+                    .clone()
+                    .filter(|&m| !prescribing(m))
+                    .map(|m| multiplier(s, m)),
+            );
         }
-        BlockGroup { kept, eliminated }
+        for s in 0..STAGES {
+            for &(v, m) in &g.prescribed {
+                determined.push((multiplier(s, m), state(s, v)));
+                last.push((state(s, v), multiplier(s, m)));
+            }
+        }
+        BlockGroup {
+            kept,
+            eliminated,
+            determined,
+            last,
+        }
     };
     Blocks {
         border: c
             .border
             .iter()
             .flat_map(|g| {
+                // The border is solved whole: every unknown of it as one (a pair's row and
+                // column are both among its unknowns).
                 let b = expand(g);
-                b.kept.into_iter().chain(b.eliminated)
+                let cols = b.determined.into_iter().chain(b.last).map(|p| p.1);
+                b.kept.into_iter().chain(b.eliminated).chain(cols)
             })
             .collect(),
         chains: c

@@ -103,7 +103,7 @@ impl FactorPrecision {
 /// The LU of the Newton matrix, whichever solver was chosen.
 pub enum Lu {
     Sparse(Box<SparseLu>),
-    Structured(StructuredLu),
+    Structured(Box<StructuredLu>),
 }
 
 impl Lu {

@@ -72,6 +72,14 @@ pub struct Group {
     /// themselves, on a non-zero diagonal (a node's positions: `k_x - v`). The structured
     /// solver eliminates them inside their group, which shrinks every block it factorises.
     pub local: Range<usize>,
+    /// `(state, multiplier)` pairs of a prescribed state: the multiplier's constraint row
+    /// involves only that state, and the multiplier enters only that state's row (a node's
+    /// material coordinate, whose velocity is prescribed; the multiplier is the force that
+    /// prescribes it). The state's stage derivatives then follow from the constraint alone,
+    /// and the multiplier from the state's row once everything else is known: the structured
+    /// solver takes both out of the blocks it factorises. (A local state may depend on a
+    /// prescribed one.)
+    pub prescribed: Vec<(usize, usize)>,
 }
 
 /// The coupling of a stage's unknowns: chains of groups, each group coupled only to its

@@ -7,14 +7,22 @@
 //! (rayon), summing their border contributions in chain order so that the result is the same
 //! for any thread count.
 //!
-//! Before that, each group's *eliminated* unknowns (rows with a non-zero diagonal and
-//! otherwise entries only on the group's kept unknowns: a node's position rows `k_x - v` of
-//! both stages) are condensed out exactly, so the blocks that are factorised and streamed
-//! through by every solve hold only the kept unknowns (a sail node: 10 of 18). (Explicit
-//! inverses of the diagonal blocks instead of their LU were tried: 100x larger backward
-//! error on a test matrix with zero diagonals, so the LU stays.)
+//! Before that, three kinds of a group's unknowns are taken out of the blocks, exactly, so
+//! that the blocks factorised and streamed through by every solve hold only the *kept* ones
+//! (a sail node: 6 of 18):
+//! - *determined* unknowns, whose rows involve only themselves (a node's material
+//!   coordinate, its velocity prescribed by its constraint row), are solved first, group by
+//!   group, and enter the other rows as right-hand sides;
+//! - *eliminated* unknowns (rows with a non-zero diagonal and otherwise entries only on the
+//!   group's kept and determined unknowns: a node's position rows `k_x - v` of both stages)
+//!   are condensed out;
+//! - *last* unknowns, whose columns have an entry only on their own row (the multiplier that
+//!   prescribes the material coordinate, on that coordinate's row), leave that row out of the
+//!   system and follow from it once everything else is known.
+//! (Explicit inverses of the diagonal blocks instead of their LU were tried: 100x larger
+//! backward error on a test matrix with zero diagonals, so the LU stays.)
 //!
-//! The group blocks are 10-30 unknowns wide: plain loops on them need no workspace and no
+//! The group blocks are 6-30 unknowns wide: plain loops on them need no workspace and no
 //! dispatch per block, which faer's dense LU (built for large matrices) does.
 //!
 //! A solve can apply the factors rounded to single precision ([`FactorPrecision`]): the
@@ -34,8 +42,16 @@ const NONE: usize = usize::MAX;
 #[derive(Debug, Clone, Default)]
 pub struct BlockGroup {
     pub kept: Vec<usize>,
-    /// Unknowns whose rows have a non-zero diagonal and otherwise entries only on `kept`.
+    /// Unknowns whose rows have a non-zero diagonal and otherwise entries only on `kept`
+    /// (and on `determined` columns).
     pub eliminated: Vec<usize>,
+    /// `(row, column)` pairs whose rows have entries only on the group's `determined`
+    /// columns: those unknowns follow from their own rows alone, solved first.
+    pub determined: Vec<(usize, usize)>,
+    /// `(row, column)` pairs whose columns have an entry only on their own row: those rows
+    /// are left out of the system and give their unknowns last, from everything else (within
+    /// the neighbouring groups; no border columns).
+    pub last: Vec<(usize, usize)>,
 }
 
 /// The unknowns of the Newton matrix, as the solver sees them: `border` and, per chain, its
@@ -54,9 +70,19 @@ struct Owner {
     group: u32,
     /// Its position in the chain's kept or eliminated list (in the border for the border's).
     pos: u32,
-    /// Its position in its group's kept or eliminated list (its row or column in a block).
+    /// Its position in its group's list of its kind (its row or column in a block).
     local: u16,
-    elim: bool,
+    kind: Kind,
+}
+
+/// The four kinds of a chain's unknowns (of a row, or of a column: a `determined` or
+/// `last` pair's row and column are different unknowns).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Kept,
+    Elim,
+    Det,
+    Last,
 }
 
 /// A group's blocks, in one record for placing entries: the offsets in `a` of its blocks on
@@ -77,33 +103,45 @@ enum Place {
     Border(usize),
     /// Kept row, kept column: chain, offset in its block storage `a`.
     Block(usize, usize),
-    /// Kept row, eliminated column: chain, fold block `3 g + p`, offset inside the block.
+    /// Kept row, eliminated or determined column: chain, fold block `3 g + p`, offset inside
+    /// the block.
     Fold(usize, usize, usize),
     /// Diagonal of an eliminated row: chain, eliminated index.
     Diag(usize, usize),
     /// Eliminated row, kept column: chain, (eliminated index, chain-local kept column).
     Elim(usize, (u32, u32)),
+    /// Eliminated row, determined column: chain, (eliminated index, determined index).
+    ElimDet(usize, (u32, u32)),
+    /// Determined row, determined column: chain, offset in `dd`.
+    DetBlock(usize, usize),
+    /// Last row, an unknown of its window: chain, offset in `lr`.
+    LastRow(usize, usize),
+    /// A last row on its own column: chain, last index.
+    LastDiag(usize, usize),
     /// Kept chain row, border column: chain, (kept index, border index).
     Col(usize, (u32, u32)),
     /// Border row, kept chain column: chain, (border index, kept index).
     Row(usize, (u32, u32)),
     /// Border row, eliminated chain column: chain, (border index, eliminated index).
     RowElim(usize, (u32, u32)),
+    /// Border row, determined chain column: chain, (border index, determined index).
+    RowDet(usize, (u32, u32)),
 }
 
-/// Where entry `(r, c)` goes, or why it cannot be in a matrix of this structure.
+/// Where entry `(r, c)` goes (`rows` and `cols` the owners of rows and of columns), or why
+/// it cannot be in a matrix of this structure.
 #[inline(always)]
 fn locate(
-    owner: &[Owner],
+    (rows, cols): (&[Owner], &[Owner]),
     chains: &[Chain],
     nb: usize,
     r: usize,
     c: usize,
 ) -> Result<Place, LinearError> {
-    let (Some(&or), Some(&oc)) = (owner.get(r), owner.get(c)) else {
+    let (Some(&or), Some(&oc)) = (rows.get(r), cols.get(c)) else {
         return Err(LinearError::Symbolic(format!(
             "entry ({r}, {c}) lies outside the matrix ({})",
-            owner.len()
+            cols.len()
         )));
     };
     let outside = |why: &str| {
@@ -114,13 +152,20 @@ fn locate(
     Ok(match (or.chain == BORDER, oc.chain == BORDER) {
         (true, true) => Place::Border(oc.pos as usize * nb + or.pos as usize),
         (false, true) => {
-            if or.elim {
-                return Err(outside("an eliminated row on a border column"));
+            if or.kind != Kind::Kept {
+                return Err(outside("a row other than a kept one on a border column"));
             }
             Place::Col(or.chain as usize, (or.pos, oc.pos))
         }
-        (true, false) if oc.elim => Place::RowElim(oc.chain as usize, (or.pos, oc.pos)),
-        (true, false) => Place::Row(oc.chain as usize, (or.pos, oc.pos)),
+        (true, false) => {
+            let key = (or.pos, oc.pos);
+            match oc.kind {
+                Kind::Kept => Place::Row(oc.chain as usize, key),
+                Kind::Elim => Place::RowElim(oc.chain as usize, key),
+                Kind::Det => Place::RowDet(oc.chain as usize, key),
+                Kind::Last => return Err(outside("a last column on a border row")),
+            }
+        }
         (false, false) => {
             let (gr, gc) = (or.group as usize, oc.group as usize);
             if or.chain != oc.chain || gr.abs_diff(gc) > 1 {
@@ -132,52 +177,73 @@ fn locate(
             let ci = or.chain as usize;
             let ch = &chains[ci];
             let (i, j) = (or.local as usize, oc.local as usize);
-            match (or.elim, oc.elim) {
-                (true, true) if r == c => Place::Diag(ci, or.pos as usize),
-                (true, true) => {
-                    return Err(outside("an eliminated row on another eliminated column"));
+            let p = gc + 1 - gr;
+            match (or.kind, oc.kind) {
+                (Kind::Kept, Kind::Kept) => {
+                    let gi = &ch.gi[gr];
+                    Place::Block(ci, gi.off[p] + j * gi.rows + i)
                 }
-                (true, false) if gr != gc => {
+                (Kind::Kept, Kind::Elim) => Place::Fold(ci, 3 * gr + p, j * ch.gi[gr].rows + i),
+                (Kind::Kept, Kind::Det) => {
+                    let ne = ch.es[gc + 1] - ch.es[gc];
+                    Place::Fold(ci, 3 * gr + p, (ne + j) * ch.gi[gr].rows + i)
+                }
+                (Kind::Elim, Kind::Elim) if r == c => Place::Diag(ci, or.pos as usize),
+                (Kind::Elim, Kind::Kept | Kind::Det) if gr != gc => {
                     return Err(outside("an eliminated row outside its group"));
                 }
-                (true, false) => Place::Elim(ci, (or.pos, oc.pos)),
-                (false, true) => Place::Fold(ci, 3 * gr + gc + 1 - gr, j * ch.gi[gr].rows + i),
-                (false, false) => {
-                    let gi = &ch.gi[gr];
-                    Place::Block(ci, gi.off[gc + 1 - gr] + j * gi.rows + i)
+                (Kind::Elim, Kind::Kept) => Place::Elim(ci, (or.pos, oc.pos)),
+                (Kind::Elim, Kind::Det) => Place::ElimDet(ci, (or.pos, oc.pos)),
+                (Kind::Elim, _) => {
+                    return Err(outside("an eliminated row on another eliminated column"));
                 }
+                (Kind::Det, Kind::Det) if gr == gc => {
+                    let nd = ch.ds[gr + 1] - ch.ds[gr];
+                    Place::DetBlock(ci, ch.dd_off[gr] + j * nd + i)
+                }
+                (Kind::Det, _) => {
+                    return Err(outside(
+                        "a determined row off its group's determined columns",
+                    ));
+                }
+                (Kind::Last, Kind::Last) if or.pos == oc.pos => {
+                    Place::LastDiag(ci, or.pos as usize)
+                }
+                (Kind::Last, Kind::Last) | (_, Kind::Last) => {
+                    return Err(outside("a last column on a row other than its own"));
+                }
+                (Kind::Last, kind) => Place::LastRow(
+                    ci,
+                    ch.lr_off[or.pos as usize] + ch.window_offset(gr, gc, kind) + j,
+                ),
             }
         }
     })
 }
 
 /// Where entries `(r, c0)` and `(r, c1)` go: two columns of one row, as a stage's `d/dz`
-/// entry gives on both stages' columns. When both columns belong to the same group and kind
-/// (kept or eliminated), the second entry's place is the first's shifted by whole columns of
-/// its block, without a second search.
+/// entry gives on both stages' columns. When both columns belong to the same group and kind,
+/// the second entry's place is the first's shifted, without a second search.
 #[inline(always)]
 fn locate_pair(
-    owner: &[Owner],
+    (rows, cols): (&[Owner], &[Owner]),
     chains: &[Chain],
     nb: usize,
     r: usize,
     c0: usize,
     c1: usize,
 ) -> Result<(Place, Place), LinearError> {
-    let p0 = locate(owner, chains, nb, r, c0)?;
-    if let (Some(o0), Some(o1)) = (owner.get(c0), owner.get(c1))
+    let p0 = locate((rows, cols), chains, nb, r, c0)?;
+    if let (Some(o0), Some(o1)) = (cols.get(c0), cols.get(c1))
         && o0.chain == o1.chain
         && o0.group == o1.group
-        && o0.elim == o1.elim
+        && o0.kind == o1.kind
     {
+        let step = (o1.pos as usize).wrapping_sub(o0.pos as usize);
         // Column `j` of a block starts at `j * rows`: the two entries lie `pos1 - pos0`
-        // columns apart. (Border columns and eliminated rows are placed otherwise.)
-        let shift = |ci: usize| {
-            let rows = chains[ci].gi[owner[r].group as usize].rows;
-            (o1.pos as usize)
-                .wrapping_sub(o0.pos as usize)
-                .wrapping_mul(rows)
-        };
+        // columns apart; in a last row's window, `pos1 - pos0` entries. (Border columns and
+        // the other rows are placed otherwise.)
+        let shift = |ci: usize| step.wrapping_mul(chains[ci].gi[rows[r].group as usize].rows);
         match p0 {
             Place::Block(ci, off) => {
                 return Ok((p0, Place::Block(ci, off.wrapping_add(shift(ci)))));
@@ -185,10 +251,13 @@ fn locate_pair(
             Place::Fold(ci, b, off) => {
                 return Ok((p0, Place::Fold(ci, b, off.wrapping_add(shift(ci)))));
             }
+            Place::LastRow(ci, off) => {
+                return Ok((p0, Place::LastRow(ci, off.wrapping_add(step))));
+            }
             _ => {}
         }
     }
-    Ok((p0, locate(owner, chains, nb, r, c1)?))
+    Ok((p0, locate((rows, cols), chains, nb, r, c1)?))
 }
 
 #[derive(Default)]
@@ -205,9 +274,9 @@ struct Chain {
     /// the LU of its Schur update `D'`, the right blocks by `D'^-1 Up`; the left blocks stay.
     gi: Vec<GroupInfo>,
     a: Vec<f64>,
-    /// Fold blocks: kept rows of group `g` x eliminated columns of group `g - 1 + p` at
-    /// `f_off[3 g + p]` (`NONE`: no entries), column-major; scaled by the eliminated rows'
-    /// diagonals once factorised.
+    /// Fold blocks: kept rows of group `g` x eliminated, then determined columns of group
+    /// `g - 1 + p` at `f_off[3 g + p]` (`NONE`: no entries), column-major; the eliminated
+    /// columns scaled by their rows' diagonals once factorised.
     f_off: Vec<usize>,
     f: Vec<f64>,
     /// Eliminated rows: diagonal, and their kept entries sorted by row
@@ -247,6 +316,38 @@ struct Chain {
     tmp: Vec<f64>,
     /// Row pivots of the diagonal blocks' LUs, per kept unknown.
     piv: Vec<u32>,
+    /// Determined unknowns (columns) and their rows; group `g`'s are `ds[g]..ds[g + 1]`.
+    det: Vec<usize>,
+    det_rows: Vec<usize>,
+    ds: Vec<usize>,
+    /// Per group, its determined rows on its determined columns (column-major at
+    /// `dd_off[g]`), then their LU; its pivots.
+    dd_off: Vec<usize>,
+    dd: Vec<f64>,
+    dpiv: Vec<u32>,
+    /// Eliminated rows' entries on determined columns, sorted by row (`cd_start[e]..`).
+    cd_start: Vec<usize>,
+    cd_col: Vec<u32>,
+    cd_val: Vec<f64>,
+    /// Border rows x determined columns: `(border row, determined index)` and values.
+    rowd_idx: Vec<(u32, u32)>,
+    rowd_val: Vec<f64>,
+    rowd_map: HashMap<(u32, u32), u32>,
+    /// Last unknowns (columns) and their rows; group `g`'s are `ls[g]..ls[g + 1]`.
+    last: Vec<usize>,
+    last_rows: Vec<usize>,
+    ls: Vec<usize>,
+    /// Each last row's entries on its window (the kept, eliminated and determined unknowns
+    /// of groups `g - 1 ..= g + 1`, group by group in that order) at `lr_off[l]`, and on its
+    /// own column.
+    lr_off: Vec<usize>,
+    lr: Vec<f64>,
+    l_diag: Vec<f64>,
+    /// A solve's determined unknowns, and the last rows' right-hand sides, then unknowns.
+    xd: Vec<f64>,
+    xl: Vec<f64>,
+    xf: Vec<f64>,
+    bx: Vec<f64>,
     /// `a`, `f` and `w` hold their factors rounded to single precision, in place (the first
     /// half of each list's storage, [`single_view`]), and the solves apply those.
     single: bool,
@@ -257,7 +358,9 @@ pub struct StructuredLu {
     nb: usize,
     border: Vec<usize>,
     chains: Vec<Chain>,
+    /// Who owns each column, and each row (the same but for `determined` and `last` pairs).
     owner: Vec<Owner>,
+    row_owner: Vec<Owner>,
     /// Border-border values, then the Schur complement's LU.
     s0: Vec<f64>,
     s: Vec<f64>,
@@ -376,7 +479,10 @@ fn lu_factor(a: &mut [f64], n: usize, piv: &mut [u32]) -> Result<(), usize> {
 /// of fixed length (unrolled, in registers); measured 1.5x faster than the general loop.
 fn lu_solve<T: Factor>(a: &[T], n: usize, piv: &[u32], x: &mut [f64]) {
     match n {
+        2 => lu_solve_n::<2, T>(a, piv, x),
+        6 => lu_solve_n::<6, T>(a, piv, x),
         10 => lu_solve_n::<10, T>(a, piv, x),
+        12 => lu_solve_n::<12, T>(a, piv, x),
         16 => lu_solve_n::<16, T>(a, piv, x),
         _ => lu_solve_any(a, n, piv, x),
     }
@@ -421,7 +527,9 @@ fn lu_solve_columns(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
 /// [`lu_solve`] of `x` and of `y`.
 fn lu_solve_2(a: &[f64], n: usize, piv: &[u32], x: &mut [f64], y: &mut [f64]) {
     match n {
+        6 => lu_solve_n2::<6>(a, piv, x, y),
         10 => lu_solve_n2::<10>(a, piv, x, y),
+        12 => lu_solve_n2::<12>(a, piv, x, y),
         16 => lu_solve_n2::<16>(a, piv, x, y),
         _ => {
             lu_solve_any(a, n, piv, x);
@@ -486,8 +594,10 @@ fn lu_solve_any<T: Factor>(a: &[T], n: usize, piv: &[u32], x: &mut [f64]) {
 /// a sail's groups, as in [`lu_solve`]).
 fn sub_matvec<T: Factor>(y: &mut [f64], a: &[T], x: &[f64]) {
     match y.len() {
+        6 => sub_matvec_n::<6, T>(y, a, x),
         8 => sub_matvec_n::<8, T>(y, a, x),
         10 => sub_matvec_n::<10, T>(y, a, x),
+        12 => sub_matvec_n::<12, T>(y, a, x),
         16 => sub_matvec_n::<16, T>(y, a, x),
         _ => sub_matvec_any(y, a, x),
     }
@@ -531,6 +641,33 @@ impl Chain {
         self.ks.len() - 1
     }
 
+    /// Unknowns of group `g` of all kinds but last.
+    fn full(&self, g: usize) -> usize {
+        (self.ks[g + 1] - self.ks[g])
+            + (self.es[g + 1] - self.es[g])
+            + (self.ds[g + 1] - self.ds[g])
+    }
+
+    /// Groups of the window of a last row of group `g`.
+    fn window(&self, g: usize) -> std::ops::Range<usize> {
+        g.saturating_sub(1)..(g + 2).min(self.groups())
+    }
+
+    /// Where the unknowns of kind `kind` of group `gc` start in the window of a last row of
+    /// group `gr`.
+    #[inline(always)]
+    fn window_offset(&self, gr: usize, gc: usize, kind: Kind) -> usize {
+        let h0 = gr.saturating_sub(1);
+        let before =
+            (self.ks[gc] - self.ks[h0]) + (self.es[gc] - self.es[h0]) + (self.ds[gc] - self.ds[h0]);
+        before
+            + match kind {
+                Kind::Kept => 0,
+                Kind::Elim => self.size(gc),
+                _ => self.size(gc) + (self.es[gc + 1] - self.es[gc]),
+            }
+    }
+
     /// Kept unknowns of group `g`.
     fn size(&self, g: usize) -> usize {
         self.ks[g + 1] - self.ks[g]
@@ -554,6 +691,30 @@ impl Chain {
                 return Err(format!(
                     "zero diagonal of eliminated unknown {}",
                     self.elim[e]
+                ));
+            }
+        }
+        for (l, &d) in self.l_diag.iter().enumerate() {
+            if d.partial_cmp(&0.0)
+                .is_none_or(|o| o == std::cmp::Ordering::Equal)
+            {
+                return Err(format!("zero diagonal of last unknown {}", self.last[l]));
+            }
+        }
+        // The determined unknowns' blocks (their rows involve nothing else).
+        for g in 0..ng {
+            let (d0, nd) = (self.ds[g], self.ds[g + 1] - self.ds[g]);
+            if nd == 0 {
+                continue;
+            }
+            let off = self.dd_off[g];
+            if let Err(k) = lu_factor(
+                &mut self.dd[off..off + nd * nd],
+                nd,
+                &mut self.dpiv[d0..d0 + nd],
+            ) {
+                return Err(format!(
+                    "zero pivot in the determined unknowns of group {g}, row {k}"
                 ));
             }
         }
@@ -672,7 +833,8 @@ impl Chain {
     /// Test the factors rounded to single precision: this chain's block solve of a
     /// right-hand side of ones through them ([`ViaSingle`]) against the double one (`W`'s
     /// last column, from `exact_at` on) must agree to [`SINGLE_PRECISION_CHECK`]. The test
-    /// covers the blocks; the fold blocks and `W` enter a solve only through products, where
+    /// covers the blocks; the fold blocks, `W` and the last rows enter a solve only through
+    /// products, where
     /// rounding adds 6e-8 relative, so for them it is enough that they stay in single
     /// precision's range. The Schur complement on the border stays double. If the test
     /// passes, the factors are rounded in place ([`round_in_place`]); if not, they stay
@@ -691,11 +853,13 @@ impl Chain {
         // A NaN fails the comparisons: rejected.
         self.single = diff.sqrt() <= SINGLE_PRECISION_CHECK * f64::sqrt(norm)
             && in_range(&self.f)
-            && in_range(&self.w);
+            && in_range(&self.w)
+            && in_range(&self.lr);
         if self.single {
             round_in_place(&mut self.a);
             round_in_place(&mut self.f);
             round_in_place(&mut self.w);
+            round_in_place(&mut self.lr);
         }
         self.single
     }
@@ -770,7 +934,7 @@ impl Chain {
 
     /// The factors' size in double precision (bytes): what a solve streams through.
     fn factor_bytes(&self) -> usize {
-        8 * (self.a.len() + self.f.len() + self.kept.len() * self.w_rows.len())
+        8 * (self.a.len() + self.f.len() + self.kept.len() * self.w_rows.len() + self.lr.len())
     }
 
     /// First half of a solve: fold the eliminated rows' right-hand sides into the kept rows,
@@ -782,6 +946,40 @@ impl Chain {
         y.extend(self.kept.iter().map(|&i| rhs[i]));
         self.be.clear();
         self.be.extend(self.elim.iter().map(|&i| rhs[i]));
+        self.xd.clear();
+        self.xd.extend(self.det_rows.iter().map(|&i| rhs[i]));
+        self.xl.clear();
+        self.xl.extend(self.last_rows.iter().map(|&i| rhs[i]));
+        // Group by group: the determined unknowns from their rows, then the eliminated
+        // rows' right-hand sides less their determined terms, and the fold blocks' columns
+        // (each group's eliminated, then determined unknowns).
+        let mut cols = std::mem::take(&mut self.bx);
+        cols.clear();
+        if !self.det.is_empty() {
+            for g in 0..self.groups() {
+                let (d0, nd) = (self.ds[g], self.ds[g + 1] - self.ds[g]);
+                let xd = &mut self.xd[d0..d0 + nd];
+                if nd > 0 {
+                    let off = self.dd_off[g];
+                    lu_solve(
+                        &self.dd[off..off + nd * nd],
+                        nd,
+                        &self.dpiv[d0..d0 + nd],
+                        xd,
+                    );
+                }
+                let be = &mut self.be[self.es[g]..self.es[g + 1]];
+                for (e, b) in (self.es[g]..).zip(be.iter_mut()) {
+                    for ci in self.cd_start[e]..self.cd_start[e + 1] {
+                        *b -= self.cd_val[ci] * self.xd[self.cd_col[ci] as usize];
+                    }
+                }
+                cols.extend_from_slice(be);
+                cols.extend_from_slice(&self.xd[d0..d0 + nd]);
+            }
+        }
+        let bx: &[f64] = if self.det.is_empty() { &self.be } else { &cols };
+        let start = |g: usize| self.es[g] + self.ds[g];
         for gr in 0..self.groups() {
             let (k0, kr) = (self.ks[gr], self.size(gr));
             for p in 0..3 {
@@ -790,7 +988,7 @@ impl Chain {
                     continue;
                 }
                 let g = gr + p - 1;
-                let be = &self.be[self.es[g]..self.es[g + 1]];
+                let be = &bx[start(g)..start(g + 1)];
                 let yk = &mut y[k0..k0 + kr];
                 let len = kr * be.len();
                 if single {
@@ -800,11 +998,15 @@ impl Chain {
                 }
             }
         }
+        self.bx = cols;
         self.contrib.clear();
         self.contrib.resize(nb, 0.0);
         for (&(br, u), &v) in self.rowe_idx.iter().zip(&self.rowe_val) {
             let u = u as usize;
             self.contrib[br as usize] += v * (self.be[u] / self.e_diag[u]);
+        }
+        for (&(br, d), &v) in self.rowd_idx.iter().zip(&self.rowd_val) {
+            self.contrib[br as usize] += v * self.xd[d as usize];
         }
         if single {
             self.solve_from(single_view(&self.a), &mut y, 0);
@@ -830,14 +1032,79 @@ impl Chain {
         } else {
             sub_columns(&mut self.y, &self.w, &self.t);
         }
-        for (e, x) in self.be.iter_mut().enumerate() {
-            let mut v = *x;
-            for ci in self.c_start[e]..self.c_start[e + 1] {
-                v -= self.c_val[ci] * self.y[self.c_col[ci] as usize];
+        if self.last.is_empty() {
+            for e in 0..self.elim.len() {
+                self.be[e] = self.eliminated(e, self.be[e]);
             }
-            *x = v / self.e_diag[e];
+            return;
+        }
+        // Then the last unknowns, each from its row: a dot product with its window, a slice
+        // of the chain's other unknowns laid out group by group as the windows are (a group's
+        // rows once the next group is in).
+        let mut xf = std::mem::take(&mut self.xf);
+        xf.clear();
+        let ng = self.groups();
+        for g in 0..ng {
+            for e in self.es[g]..self.es[g + 1] {
+                self.be[e] = self.eliminated(e, self.be[e]);
+            }
+            xf.extend_from_slice(&self.y[self.ks[g]..self.ks[g + 1]]);
+            xf.extend_from_slice(&self.be[self.es[g]..self.es[g + 1]]);
+            xf.extend_from_slice(&self.xd[self.ds[g]..self.ds[g + 1]]);
+            if g > 0 {
+                self.last_rows(g - 1, &xf);
+            }
+        }
+        if ng > 0 {
+            self.last_rows(ng - 1, &xf);
+        }
+        self.xf = xf;
+    }
+
+    /// Eliminated unknown `e` from its row, whose right-hand side is `b`.
+    #[inline(always)]
+    fn eliminated(&self, e: usize, b: f64) -> f64 {
+        let mut v = b;
+        for ci in self.c_start[e]..self.c_start[e + 1] {
+            v -= self.c_val[ci] * self.y[self.c_col[ci] as usize];
+        }
+        v / self.e_diag[e]
+    }
+
+    /// Group `g`'s last unknowns, `xf` the other unknowns of the chain through its window.
+    fn last_rows(&mut self, g: usize, xf: &[f64]) {
+        let start = |h: usize| self.ks[h] + self.es[h] + self.ds[h];
+        let w = self.window(g);
+        let x = &xf[start(w.start)..start(w.end)];
+        for l in self.ls[g]..self.ls[g + 1] {
+            let off = self.lr_off[l];
+            let v = self.xl[l]
+                - if self.single {
+                    dot(&single_view(&self.lr)[off..off + x.len()], x)
+                } else {
+                    dot(&self.lr[off..off + x.len()], x)
+                };
+            self.xl[l] = v / self.l_diag[l];
         }
     }
+}
+
+/// `a . b` in four interleaved partial sums (a sequential sum waits on each add).
+fn dot<T: Factor>(a: &[T], b: &[f64]) -> f64 {
+    let mut s = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(&x, y)| x.into() * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for i in 0..4 {
+            s[i] += x[i].into() * y[i];
+        }
+    }
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
 /// An entry's value must be finite: a NaN or infinity would spread through the factors.
@@ -859,6 +1126,31 @@ pub struct Analysis {
     /// Per chain: the eliminated rows' entries on kept columns, `(eliminated, kept)`, and
     /// their values, repeats included, in the order added.
     elim_entries: Vec<Vec<((u32, u32), f64)>>,
+    /// The same for their entries on determined columns, `(eliminated, determined)`.
+    elim_det_entries: Vec<Vec<((u32, u32), f64)>>,
+}
+
+/// Entries `((row, column), value)` of `rows` rows as sorted rows: each row's start, the
+/// columns and the values, repeats summed in the order they were added (a stable sort).
+fn rows_of(rows: usize, mut entries: Vec<((u32, u32), f64)>) -> (Vec<usize>, Vec<u32>, Vec<f64>) {
+    entries.sort_by_key(|&(key, _)| key);
+    let mut start = vec![0; rows + 1];
+    let mut col = Vec::with_capacity(entries.len());
+    let mut val: Vec<f64> = Vec::with_capacity(entries.len());
+    let mut last = None;
+    for &((e, kc), v) in &entries {
+        if last != Some((e, kc)) {
+            last = Some((e, kc));
+            start[e as usize + 1] += 1;
+            col.push(kc);
+            val.push(0.0);
+        }
+        *val.last_mut().expect("pushed above") += v;
+    }
+    for e in 0..rows {
+        start[e + 1] += start[e];
+    }
+    (start, col, val)
 }
 
 /// Index of `key` in `list` (its value in `vals`), appended if new.
@@ -880,7 +1172,8 @@ impl Analysis {
     /// structure on its first occurrence.
     pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
         finite(r, c, v)?;
-        let place = locate(&self.lu.owner, &self.lu.chains, self.lu.nb, r, c)?;
+        let lu = &self.lu;
+        let place = locate((&lu.row_owner, &lu.owner), &lu.chains, lu.nb, r, c)?;
         self.put(place, v);
         Ok(())
     }
@@ -897,7 +1190,7 @@ impl Analysis {
         finite(r, c0, v0)?;
         finite(r, c1, v1)?;
         let lu = &self.lu;
-        let (p0, p1) = locate_pair(&lu.owner, &lu.chains, lu.nb, r, c0, c1)?;
+        let (p0, p1) = locate_pair((&lu.row_owner, &lu.owner), &lu.chains, lu.nb, r, c0, c1)?;
         self.put(p0, v0);
         self.put(p1, v1);
         Ok(())
@@ -916,7 +1209,7 @@ impl Analysis {
                 if ch.f_off[b] == NONE {
                     let (gr, g) = (b / 3, b / 3 + b % 3 - 1);
                     ch.f_off[b] = ch.f.len();
-                    let len = ch.size(gr) * (ch.es[g + 1] - ch.es[g]);
+                    let len = ch.size(gr) * (ch.es[g + 1] - ch.es[g] + ch.ds[g + 1] - ch.ds[g]);
                     ch.f.resize(ch.f.len() + len, 0.0);
                 }
                 ch.f[ch.f_off[b] + off] += v;
@@ -937,6 +1230,15 @@ impl Analysis {
                 ch.rowe_val[i] += v;
             }
             Place::Elim(ci, key) => self.elim_entries[ci].push((key, v)),
+            Place::ElimDet(ci, key) => self.elim_det_entries[ci].push((key, v)),
+            Place::DetBlock(ci, off) => lu.chains[ci].dd[off] += v,
+            Place::LastRow(ci, off) => lu.chains[ci].lr[off] += v,
+            Place::LastDiag(ci, l) => lu.chains[ci].l_diag[l] += v,
+            Place::RowDet(ci, key) => {
+                let ch = &mut lu.chains[ci];
+                let i = intern(&mut ch.rowd_map, &mut ch.rowd_idx, &mut ch.rowd_val, key);
+                ch.rowd_val[i] += v;
+            }
         }
     }
 
@@ -946,28 +1248,14 @@ impl Analysis {
         let Self {
             mut lu,
             elim_entries,
+            elim_det_entries,
         } = self;
         let mut total = 0;
-        for (ch, mut entries) in lu.chains.iter_mut().zip(elim_entries) {
-            // Eliminated rows' entries sorted by row, then column; repeats summed in the
-            // order they were added (a stable sort).
-            entries.sort_by_key(|&(key, _)| key);
-            ch.c_start = vec![0; ch.elim.len() + 1];
-            ch.c_col = Vec::with_capacity(entries.len());
-            ch.c_val = Vec::with_capacity(entries.len());
-            let mut last = None;
-            for &((e, kc), v) in &entries {
-                if last != Some((e, kc)) {
-                    last = Some((e, kc));
-                    ch.c_start[e as usize + 1] += 1;
-                    ch.c_col.push(kc);
-                    ch.c_val.push(0.0);
-                }
-                *ch.c_val.last_mut().expect("pushed above") += v;
-            }
-            for e in 0..ch.elim.len() {
-                ch.c_start[e + 1] += ch.c_start[e];
-            }
+        for ((ch, entries), det_entries) in
+            lu.chains.iter_mut().zip(elim_entries).zip(elim_det_entries)
+        {
+            (ch.c_start, ch.c_col, ch.c_val) = rows_of(ch.elim.len(), entries);
+            (ch.cd_start, ch.cd_col, ch.cd_val) = rows_of(ch.elim.len(), det_entries);
             // Border rows on eliminated columns fold into their rows on the kept columns.
             for ri in 0..ch.rowe_idx.len() {
                 let (br, u) = ch.rowe_idx[ri];
@@ -987,7 +1275,7 @@ impl Analysis {
                 e.0 = wr.binary_search(&(e.0 as usize)).unwrap_or(0) as u32;
             }
             ch.w_rows = wr;
-            total += ch.kept.len() + ch.elim.len();
+            total += ch.kept.len() + ch.elim.len() + ch.det.len() + ch.last.len();
         }
         lu.parallel = total >= PARALLEL_UNKNOWNS;
         lu
@@ -1013,28 +1301,30 @@ impl StructuredLu {
     /// Start the analysis of a matrix of `n` unknowns laid out as `blocks`: the block
     /// storage is fixed here, the entries are added next ([`Analysis::add`]).
     pub fn begin(n: usize, blocks: Blocks) -> Result<Analysis, LinearError> {
-        let mut owner = vec![
-            Owner {
-                chain: BORDER,
-                group: 0,
-                pos: 0,
-                local: 0,
-                elim: false,
-            };
-            n
-        ];
-        let mut seen = vec![false; n];
-        let mut claim = |i: usize| -> Result<(), LinearError> {
+        let unowned = Owner {
+            chain: BORDER,
+            group: 0,
+            pos: 0,
+            local: 0,
+            kind: Kind::Kept,
+        };
+        let mut owner = vec![unowned; n];
+        let mut row_owner = vec![unowned; n];
+        // Every unknown is claimed once as a column and once as a row.
+        let (mut seen, mut row_seen) = (vec![false; n], vec![false; n]);
+        let claim = |seen: &mut Vec<bool>, i: usize, what: &str| -> Result<(), LinearError> {
             if i >= n || std::mem::replace(&mut seen[i], true) {
                 return Err(LinearError::Symbolic(format!(
-                    "unknown {i} is declared twice or lies outside the matrix ({n})"
+                    "{what} {i} is declared twice or lies outside the matrix ({n})"
                 )));
             }
             Ok(())
         };
         for (k, &i) in blocks.border.iter().enumerate() {
-            claim(i)?;
+            claim(&mut seen, i, "unknown")?;
+            claim(&mut row_seen, i, "row")?;
             owner[i].pos = k as u32;
+            row_owner[i].pos = k as u32;
         }
         let nb = blocks.border.len();
         let mut chains = Vec::with_capacity(blocks.chains.len());
@@ -1042,10 +1332,18 @@ impl StructuredLu {
             let mut ch = Chain {
                 ks: vec![0],
                 es: vec![0],
+                ds: vec![0],
+                ls: vec![0],
                 ..Default::default()
             };
             for (g, grp) in groups.iter().enumerate() {
-                for (list, eliminated) in [(&grp.kept, false), (&grp.eliminated, true)] {
+                let pairs = |l: &[usize]| l.iter().map(|&i| (i, i)).collect::<Vec<_>>();
+                for (list, kind) in [
+                    (pairs(&grp.kept), Kind::Kept),
+                    (pairs(&grp.eliminated), Kind::Elim),
+                    (grp.determined.clone(), Kind::Det),
+                    (grp.last.clone(), Kind::Last),
+                ] {
                     if list.len() > usize::from(u16::MAX) {
                         return Err(LinearError::Symbolic(format!(
                             "group {g} of chain {c} has {} unknowns of one kind (at most {})",
@@ -1053,25 +1351,34 @@ impl StructuredLu {
                             u16::MAX
                         )));
                     }
-                    for (local, &i) in list.iter().enumerate() {
-                        claim(i)?;
-                        let to = if eliminated {
-                            &mut ch.elim
-                        } else {
-                            &mut ch.kept
+                    for (local, &(r, i)) in list.iter().enumerate() {
+                        claim(&mut seen, i, "unknown")?;
+                        claim(&mut row_seen, r, "row")?;
+                        let (cols, rows) = match kind {
+                            Kind::Kept => (&mut ch.kept, None),
+                            Kind::Elim => (&mut ch.elim, None),
+                            Kind::Det => (&mut ch.det, Some(&mut ch.det_rows)),
+                            Kind::Last => (&mut ch.last, Some(&mut ch.last_rows)),
                         };
-                        owner[i] = Owner {
+                        let o = Owner {
                             chain: c as u32,
                             group: g as u32,
-                            pos: to.len() as u32,
+                            pos: cols.len() as u32,
                             local: local as u16,
-                            elim: eliminated,
+                            kind,
                         };
-                        to.push(i);
+                        owner[i] = o;
+                        row_owner[r] = o;
+                        cols.push(i);
+                        if let Some(rows) = rows {
+                            rows.push(r);
+                        }
                     }
                 }
                 ch.ks.push(ch.kept.len());
                 ch.es.push(ch.elim.len());
+                ch.ds.push(ch.det.len());
+                ch.ls.push(ch.last.len());
             }
             let ng = groups.len();
             let (mut d_off, mut lo_off, mut up_off) = (vec![0; ng], vec![0; ng], vec![0; ng]);
@@ -1102,13 +1409,34 @@ impl StructuredLu {
             let most: usize = (0..ng)
                 .map(|g| {
                     let near = g.saturating_sub(1)..(g + 2).min(ng);
-                    ch.size(g) * (ch.es[near.end] - ch.es[near.start])
+                    let cols =
+                        ch.es[near.end] - ch.es[near.start] + ch.ds[near.end] - ch.ds[near.start];
+                    ch.size(g) * cols
                 })
                 .sum();
             ch.f = Vec::with_capacity(most);
             super::advise_huge_pages(&ch.f);
             ch.e_diag = written_zeros(ch.elim.len());
             ch.piv = vec![0; ch.kept.len()];
+            // The determined unknowns' blocks and folds, and the last rows, laid out whole
+            // (a few unknowns a group).
+            let nd = |g: usize| ch.ds[g + 1] - ch.ds[g];
+            ch.dd_off = (0..ng)
+                .scan(0, |o, g| Some(std::mem::replace(o, *o + nd(g) * nd(g))))
+                .collect();
+            ch.dd = written_zeros((0..ng).map(|g| nd(g) * nd(g)).sum());
+            ch.dpiv = vec![0; ch.det.len()];
+            ch.lr_off = Vec::with_capacity(ch.last.len());
+            let mut lr_len = 0;
+            for g in 0..ng {
+                let width: usize = ch.window(g).map(|h| ch.full(h)).sum();
+                for _ in ch.ls[g]..ch.ls[g + 1] {
+                    ch.lr_off.push(lr_len);
+                    lr_len += width;
+                }
+            }
+            ch.lr = written_zeros(lr_len);
+            ch.l_diag = written_zeros(ch.last.len());
             chains.push(ch);
         }
         if let Some(i) = seen.iter().position(|s| !s) {
@@ -1116,7 +1444,13 @@ impl StructuredLu {
                 "unknown {i} belongs to no block and not to the border"
             )));
         }
+        if let Some(i) = row_seen.iter().position(|s| !s) {
+            return Err(LinearError::Symbolic(format!(
+                "row {i} belongs to no block and not to the border"
+            )));
+        }
         let elim_entries = vec![Vec::new(); chains.len()];
+        let elim_det_entries = vec![Vec::new(); chains.len()];
         Ok(Analysis {
             lu: Self {
                 n,
@@ -1124,6 +1458,7 @@ impl StructuredLu {
                 border: blocks.border,
                 chains,
                 owner,
+                row_owner,
                 s0: vec![0.0; nb * nb],
                 s: vec![0.0; nb * nb],
                 s_piv: vec![0; nb],
@@ -1135,6 +1470,7 @@ impl StructuredLu {
                 single_rejected: 0,
             },
             elim_entries,
+            elim_det_entries,
         })
     }
 
@@ -1192,6 +1528,11 @@ impl StructuredLu {
                 &mut ch.col_val,
                 &mut ch.row_val,
                 &mut ch.rowe_val,
+                &mut ch.dd,
+                &mut ch.cd_val,
+                &mut ch.rowd_val,
+                &mut ch.lr,
+                &mut ch.l_diag,
             ] {
                 v.fill(0.0);
             }
@@ -1203,7 +1544,7 @@ impl StructuredLu {
     #[inline]
     pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
         finite(r, c, v)?;
-        let place = locate(&self.owner, &self.chains, self.nb, r, c)?;
+        let place = locate((&self.row_owner, &self.owner), &self.chains, self.nb, r, c)?;
         self.put(place, r, c, v)
     }
 
@@ -1218,7 +1559,8 @@ impl StructuredLu {
     ) -> Result<(), LinearError> {
         finite(r, c0, v0)?;
         finite(r, c1, v1)?;
-        let (p0, p1) = locate_pair(&self.owner, &self.chains, self.nb, r, c0, c1)?;
+        let owners = (&self.row_owner[..], &self.owner[..]);
+        let (p0, p1) = locate_pair(owners, &self.chains, self.nb, r, c0, c1)?;
         self.put(p0, r, c0, v0)?;
         self.put(p1, r, c1, v1)
     }
@@ -1259,6 +1601,20 @@ impl StructuredLu {
                 let ch = &mut self.chains[ci];
                 let i = *ch.rowe_map.get(&key).ok_or_else(missing)?;
                 ch.rowe_val[i as usize] += v;
+            }
+            Place::ElimDet(ci, (e, d)) => {
+                let ch = &mut self.chains[ci];
+                let (a, b) = (ch.cd_start[e as usize], ch.cd_start[e as usize + 1]);
+                let k = ch.cd_col[a..b].binary_search(&d).map_err(|_| missing())?;
+                ch.cd_val[a + k] += v;
+            }
+            Place::DetBlock(ci, off) => self.chains[ci].dd[off] += v,
+            Place::LastRow(ci, off) => self.chains[ci].lr[off] += v,
+            Place::LastDiag(ci, l) => self.chains[ci].l_diag[l] += v,
+            Place::RowDet(ci, key) => {
+                let ch = &mut self.chains[ci];
+                let i = *ch.rowd_map.get(&key).ok_or_else(missing)?;
+                ch.rowd_val[i as usize] += v;
             }
         }
         Ok(())
@@ -1354,6 +1710,12 @@ impl StructuredLu {
             for (&i, &x) in ch.elim.iter().zip(&ch.be) {
                 rhs[i] = x;
             }
+            for (&i, &x) in ch.det.iter().zip(&ch.xd) {
+                rhs[i] = x;
+            }
+            for (&i, &x) in ch.last.iter().zip(&ch.xl) {
+                rhs[i] = x;
+            }
         }
         for (&i, &x) in self.border.iter().zip(&self.xb) {
             rhs[i] = x;
@@ -1436,6 +1798,43 @@ mod tests {
                 }
             }
         }
+        // Determined and last pairs.
+        for chain in &blocks.chains {
+            for (g, grp) in chain.iter().enumerate() {
+                let near: Vec<&BlockGroup> = (g.saturating_sub(1)..(g + 2).min(chain.len()))
+                    .map(|h| &chain[h])
+                    .collect();
+                for (a, &(r, _)) in grp.determined.iter().enumerate() {
+                    for (b, &(_, c)) in grp.determined.iter().enumerate() {
+                        // Zero diagonals ask for pivoting here too.
+                        let x = if a == b { 0.0 } else { 3.0 + rnd() };
+                        push(r, c, x);
+                    }
+                }
+                for &(_, c) in &grp.determined {
+                    for o in &near {
+                        for &i in &o.kept {
+                            push(i, c, rnd());
+                        }
+                    }
+                    for &i in &grp.eliminated {
+                        push(i, c, rnd());
+                    }
+                    if g == 0 {
+                        push(blocks.border[1], c, rnd());
+                    }
+                }
+                for &(r, c) in &grp.last {
+                    push(r, c, 2.0 + rnd());
+                    for o in &near {
+                        let cols = o.kept.iter().chain(&o.eliminated).copied();
+                        for j in cols.chain(o.determined.iter().map(|p| p.1)) {
+                            push(r, j, rnd());
+                        }
+                    }
+                }
+            }
+        }
         // A duplicate: entries add.
         push(blocks.border[0], blocks.border[0], 1.0);
         (r, c, v)
@@ -1468,7 +1867,7 @@ mod tests {
         v.into_iter()
             .map(|kept| BlockGroup {
                 kept,
-                eliminated: Vec::new(),
+                ..Default::default()
             })
             .collect()
     }
@@ -1493,7 +1892,11 @@ mod tests {
 
     /// Two chains over 34 unknowns, one or two eliminated unknowns in every group.
     fn with_eliminated() -> Blocks {
-        let g = |kept: Vec<usize>, eliminated: Vec<usize>| BlockGroup { kept, eliminated };
+        let g = |kept: Vec<usize>, eliminated: Vec<usize>| BlockGroup {
+            kept,
+            eliminated,
+            ..Default::default()
+        };
         Blocks {
             border: vec![20, 0, 7],
             chains: vec![
@@ -1511,6 +1914,25 @@ mod tests {
                 ],
             ],
         }
+    }
+
+    /// [`with_eliminated`] with two determined and one last pair in every group (their rows
+    /// and columns different unknowns, as a prescribed state's are), over 58 unknowns.
+    #[test]
+    fn determined_and_last_unknowns_solve_like_a_dense_lu() {
+        let mut blocks = with_eliminated();
+        let mut next = 34;
+        for chain in &mut blocks.chains {
+            for grp in chain.iter_mut() {
+                let (a, b, c) = (next, next + 1, next + 2);
+                next += 3;
+                // Unknown `a`'s row determines `b`, `b`'s row gives `a` last; `c` pairs
+                // with itself.
+                grp.determined = vec![(a, b), (c, c)];
+                grp.last = vec![(b, a)];
+            }
+        }
+        check_against_dense(blocks, next);
     }
 
     /// `A x` for the triplets.
@@ -1735,10 +2157,11 @@ mod tests {
                 BlockGroup {
                     kept: vec![1],
                     eliminated: vec![2],
+                    ..Default::default()
                 },
                 BlockGroup {
                     kept: vec![3],
-                    eliminated: Vec::new(),
+                    ..Default::default()
                 },
             ]],
         };
