@@ -62,9 +62,13 @@ impl Workspace {
     }
 }
 
-/// `"auto"`'s threshold for the structured solver under these Newton settings.
-fn auto_from(settings: &Settings) -> usize {
-    if settings.refresh_cost.is_finite() {
+/// `"auto"`'s threshold for the structured solver under these Newton settings, with the
+/// adaptive mode's factor cache or without. The higher threshold is for the fixed step under
+/// the contraction rule, the paper cases' settings only: the adaptive mode refactorises at
+/// every new step size, where the structured LU's cheaper factorisation pays from the lower
+/// one on (deploy-20km's first 3,000 s: 1.5x faster).
+fn auto_from(settings: &Settings, adaptive: bool) -> usize {
+    if settings.refresh_cost.is_finite() || adaptive {
         super::linear::AUTO_STRUCTURED_UNKNOWNS_BY_COST
     } else {
         super::linear::AUTO_STRUCTURED_UNKNOWNS
@@ -684,7 +688,7 @@ impl GaussLegendre {
             z0: &jp.z0,
             ws: &mut self.ws,
             match_dt: false,
-            auto_from: auto_from(&self.settings),
+            auto_from: auto_from(&self.settings, self.spare.is_some()),
         };
         sys.refresh(&jp.x)
     }
@@ -801,7 +805,7 @@ impl GaussLegendre {
             z0: &*z,
             ws: &mut self.ws,
             match_dt: self.spare.is_some(),
-            auto_from: auto_from(&self.settings),
+            auto_from: auto_from(&self.settings, self.spare.is_some()),
         };
         let rep = self
             .newton

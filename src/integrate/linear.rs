@@ -16,7 +16,8 @@ use super::structured::StructuredLu;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SolverKind {
     /// [`SolverKind::Sparse`] for Newton systems of fewer than [`AUTO_STRUCTURED_UNKNOWNS`]
-    /// unknowns (with the cost rule of refreshing, [`AUTO_STRUCTURED_UNKNOWNS_BY_COST`]),
+    /// unknowns (with the cost rule of refreshing or adaptive steps,
+    /// [`AUTO_STRUCTURED_UNKNOWNS_BY_COST`]),
     /// [`SolverKind::Structured`] from there up. Every case of the paper (4 tethers
     /// of at most 16 elements: <= 1,300 unknowns) stays on the general sparse LU, whose
     /// rounding docs/paper-report.md was produced with (the structured solve's different
@@ -35,7 +36,8 @@ pub enum SolverKind {
 pub const AUTO_STRUCTURED_UNKNOWNS: usize = 2048;
 
 /// ... where Newton refreshes by cost (the default outside the paper cases, which keep the
-/// threshold above: their numbers were made with the sparse LU's rounding). From here the
+/// threshold above: their numbers were made with the sparse LU's rounding), and with
+/// adaptive steps, which refactorise at every new step size (deploy-2km: 1.7x faster). From here the
 /// structured solve is within 5-8 % of the sparse one a step (4 x 8 to 4 x 32, BENCHMARKS.md),
 /// and its refactorisation 2-3 times cheaper: the unstretched fine meshes refactorise at
 /// their slack/taut switches (matched model, n = 8 and 16: 1.3x and 1.4x faster).
