@@ -19,6 +19,7 @@
 //! - *last* unknowns, whose columns have an entry only on their own row (the multiplier that
 //!   prescribes the material coordinate, on that coordinate's row), leave that row out of the
 //!   system and follow from it once everything else is known.
+//!
 //! (Explicit inverses of the diagonal blocks instead of their LU were tried: 100x larger
 //! backward error on a test matrix with zero diagonals, so the LU stays.)
 //!
