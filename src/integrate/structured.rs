@@ -338,16 +338,15 @@ struct Chain {
     last: Vec<usize>,
     last_rows: Vec<usize>,
     ls: Vec<usize>,
-    /// Each last row's entries on its window (the kept, eliminated and determined unknowns
-    /// of groups `g - 1 ..= g + 1`, group by group in that order) at `lr_off[l]`, and on its
-    /// own column.
+    /// Each last row's entries on its window (the kept, then the eliminated, then the
+    /// determined unknowns of groups `g - 1 ..= g + 1`, each in chain order) at `lr_off[l]`,
+    /// and on its own column.
     lr_off: Vec<usize>,
     lr: Vec<f64>,
     l_diag: Vec<f64>,
     /// A solve's determined unknowns, and the last rows' right-hand sides, then unknowns.
     xd: Vec<f64>,
     xl: Vec<f64>,
-    xf: Vec<f64>,
     bx: Vec<f64>,
     /// `a`, `f` and `w` hold their factors rounded to single precision, in place (the first
     /// half of each list's storage, [`single_view`]), and the solves apply those.
@@ -658,15 +657,16 @@ impl Chain {
     /// group `gr`.
     #[inline(always)]
     fn window_offset(&self, gr: usize, gc: usize, kind: Kind) -> usize {
-        let h0 = gr.saturating_sub(1);
-        let before =
-            (self.ks[gc] - self.ks[h0]) + (self.es[gc] - self.es[h0]) + (self.ds[gc] - self.ds[h0]);
-        before
-            + match kind {
-                Kind::Kept => 0,
-                Kind::Elim => self.size(gc),
-                _ => self.size(gc) + (self.es[gc + 1] - self.es[gc]),
+        let std::ops::Range { start: h0, end: h1 } = self.window(gr);
+        match kind {
+            Kind::Kept => self.ks[gc] - self.ks[h0],
+            Kind::Elim => (self.ks[h1] - self.ks[h0]) + (self.es[gc] - self.es[h0]),
+            _ => {
+                (self.ks[h1] - self.ks[h0])
+                    + (self.es[h1] - self.es[h0])
+                    + (self.ds[gc] - self.ds[h0])
             }
+        }
     }
 
     /// Kept unknowns of group `g`.
@@ -1033,33 +1033,13 @@ impl Chain {
         } else {
             sub_columns(&mut self.y, &self.w, &self.t);
         }
-        if self.last.is_empty() {
-            for e in 0..self.elim.len() {
-                self.be[e] = self.eliminated(e, self.be[e]);
-            }
-            return;
+        for e in 0..self.elim.len() {
+            self.be[e] = self.eliminated(e, self.be[e]);
         }
-        // Then the last unknowns, each from its row: a dot product with its window, a slice
-        // of the chain's other unknowns laid out group by group as the windows are (a group's
-        // rows once the next group is in).
-        let mut xf = std::mem::take(&mut self.xf);
-        xf.clear();
-        let ng = self.groups();
-        for g in 0..ng {
-            for e in self.es[g]..self.es[g + 1] {
-                self.be[e] = self.eliminated(e, self.be[e]);
-            }
-            xf.extend_from_slice(&self.y[self.ks[g]..self.ks[g + 1]]);
-            xf.extend_from_slice(&self.be[self.es[g]..self.es[g + 1]]);
-            xf.extend_from_slice(&self.xd[self.ds[g]..self.ds[g + 1]]);
-            if g > 0 {
-                self.last_rows(g - 1, &xf);
-            }
+        // Then the last unknowns, each from its row.
+        for g in 0..self.groups() {
+            self.last_rows(g);
         }
-        if ng > 0 {
-            self.last_rows(ng - 1, &xf);
-        }
-        self.xf = xf;
     }
 
     /// Eliminated unknown `e` from its row, whose right-hand side is `b`.
@@ -1072,22 +1052,31 @@ impl Chain {
         v / self.e_diag[e]
     }
 
-    /// Group `g`'s last unknowns, `xf` the other unknowns of the chain through its window.
-    fn last_rows(&mut self, g: usize, xf: &[f64]) {
-        let start = |h: usize| self.ks[h] + self.es[h] + self.ds[h];
-        let w = self.window(g);
-        let x = &xf[start(w.start)..start(w.end)];
+    /// Group `g`'s last unknowns: each its row's dot product with the kept, eliminated and
+    /// determined unknowns of its window (three slices of the chain's lists).
+    fn last_rows(&mut self, g: usize) {
+        let std::ops::Range { start: h0, end: h1 } = self.window(g);
+        let xk = &self.y[self.ks[h0]..self.ks[h1]];
+        let xe = &self.be[self.es[h0]..self.es[h1]];
+        let xd = &self.xd[self.ds[h0]..self.ds[h1]];
+        let width = xk.len() + xe.len() + xd.len();
         for l in self.ls[g]..self.ls[g + 1] {
             let off = self.lr_off[l];
-            let v = self.xl[l]
-                - if self.single {
-                    dot(&single_view(&self.lr)[off..off + x.len()], x)
-                } else {
-                    dot(&self.lr[off..off + x.len()], x)
-                };
-            self.xl[l] = v / self.l_diag[l];
+            let v = if self.single {
+                row_dot(&single_view(&self.lr)[off..off + width], (xk, xe, xd))
+            } else {
+                row_dot(&self.lr[off..off + width], (xk, xe, xd))
+            };
+            self.xl[l] = (self.xl[l] - v) / self.l_diag[l];
         }
     }
+}
+
+/// A last row's window `row` times its three slices of unknowns.
+fn row_dot<T: Factor>(row: &[T], (xk, xe, xd): (&[f64], &[f64], &[f64])) -> f64 {
+    let (rk, rest) = row.split_at(xk.len());
+    let (re, rd) = rest.split_at(xe.len());
+    dot(rk, xk) + dot(re, xe) + dot(rd, xd)
 }
 
 /// `a . b` in four interleaved partial sums (a sequential sum waits on each add).
