@@ -180,8 +180,9 @@ pub struct Integrator {
     pub tolerance: f64,
     /// Newton iterations allowed per step before the run fails.
     pub max_iterations: usize,
-    /// LU of the Newton matrix: `"auto"` (the default: sparse below 512 Newton unknowns, or
-    /// 2,048 with fixed steps and `refresh = "contraction"`, structured from there), `"structured"` (per-tether blocks and a Schur complement on
+    /// LU of the Newton matrix: `"auto"` (the default: sparse below 512 Newton unknowns, 256
+    /// with adaptive steps, 2,048 with fixed steps and `refresh = "contraction"`, structured
+    /// from there), `"structured"` (per-tether blocks and a Schur complement on
     /// the hub) or `"sparse"` (one general sparse LU).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub linear_solver: Option<String>,

@@ -63,12 +63,14 @@ impl Workspace {
 }
 
 /// `"auto"`'s threshold for the structured solver under these Newton settings, with the
-/// adaptive mode's factor cache or without. The higher threshold is for the fixed step under
-/// the contraction rule, the paper cases' settings only: the adaptive mode refactorises at
-/// every new step size, where the structured LU's cheaper factorisation pays from the lower
-/// one on (deploy-20km's first 3,000 s: 1.5x faster).
+/// adaptive mode's factor cache or without. The highest threshold is for the fixed step
+/// under the contraction rule, the paper cases' settings only. The adaptive mode
+/// refactorises at every new step size, where the structured LU's cheaper factorisation
+/// pays on all but the smallest sails.
 fn auto_from(settings: &Settings, adaptive: bool) -> usize {
-    if settings.refresh_cost.is_finite() || adaptive {
+    if adaptive {
+        super::linear::AUTO_STRUCTURED_UNKNOWNS_ADAPTIVE
+    } else if settings.refresh_cost.is_finite() {
         super::linear::AUTO_STRUCTURED_UNKNOWNS_BY_COST
     } else {
         super::linear::AUTO_STRUCTURED_UNKNOWNS
