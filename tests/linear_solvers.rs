@@ -8,9 +8,15 @@ use common::case;
 use esail::case::Jam;
 use esail::sim::Simulation;
 
-fn sim(solver: &str, precision: &str) -> Simulation {
+/// Case E deploying with 4 m elements (`elements`: that many elements from the start
+/// instead, which makes a system large enough for the structured solver to take the
+/// material coordinates out of its blocks).
+fn sim(solver: &str, precision: &str, elements: Option<usize>) -> Simulation {
     let mut c = case("E");
     c.deployment.element_length_m = 4.0;
+    if let Some(n) = elements {
+        c.tether.initial_elements = n;
+    }
     c.integrator.dt_s = 1e-3;
     c.integrator.tolerance = 1e-12;
     c.integrator.linear_solver = Some(solver.into());
@@ -24,15 +30,23 @@ fn sim(solver: &str, precision: &str) -> Simulation {
 }
 
 /// Runs both solvers side by side (the structured one's factors in `precision`): the largest
-/// relative differences of positions, velocities and hub states over 2,500 steps.
-fn compare(precision: &str) -> [f64; 3] {
-    let (mut a, mut b) = (sim("structured", precision), sim("sparse", precision));
+/// relative differences of positions, velocities and hub states over `steps` steps.
+fn compare(precision: &str, elements: Option<usize>, steps: usize) -> [f64; 3] {
+    let (mut a, mut b) = (
+        sim("structured", precision, elements),
+        sim("sparse", precision, elements),
+    );
     let mut splits = 0;
     let mut worst = [0.0f64; 3];
-    for step in 0..2500 {
+    for step in 0..steps {
         let ia = a.step().unwrap();
         let ib = b.step().unwrap();
-        assert_eq!(ia, ib, "Newton iterations of step {step}");
+        // On the 16-element mesh a step's last residual can lie at the tolerance itself,
+        // where round-off decides between one iteration and two (so for either layout of
+        // the structured solver): there the states are compared, not the iterations.
+        if elements.is_none() {
+            assert_eq!(ia, ib, "Newton iterations of step {step}");
+        }
         let (sa, sb) = (a.apply_splits(), b.apply_splits());
         assert_eq!(sa, sb, "splits after step {step}");
         splits += sa;
@@ -64,7 +78,7 @@ fn compare(precision: &str) -> [f64; 3] {
         }
     }
     assert!(
-        splits >= 4,
+        splits >= 4 || elements.is_some(),
         "the deployment should split elements ({splits})"
     );
     assert!(
@@ -80,7 +94,7 @@ fn compare(precision: &str) -> [f64; 3] {
 
 #[test]
 fn structured_and_sparse_solvers_take_the_same_steps() {
-    let worst = compare("double");
+    let worst = compare("double", None, 2500);
     // Measured: positions 6.9e-12, velocities 1.1e-9, hub 1.4e-14 after 2500 steps. The
     // velocities of the light interior nodes (3e-5 kg) are what the conditioning of the stage
     // system lets round-off move: two solvers differ there by ~1e-9 of the tip speed even
@@ -95,7 +109,22 @@ fn structured_and_sparse_solvers_take_the_same_steps() {
 /// room for another compiler's rounding).
 #[test]
 fn single_precision_factors_take_the_same_steps() {
-    assert_within(compare("single"), 5e-11);
+    assert_within(compare("single", None, 2500), 5e-11);
+}
+
+/// The same on 4 x 16 elements, where the structured solver takes the material coordinates
+/// and their multipliers out of its blocks (solved first and last), through the jam. Some
+/// steps end with their residual at the tolerance, where round-off decides between one
+/// Newton iteration and two, so the states differ at the tolerance's level, not round-off's.
+/// Measured: positions 8.7e-11, velocities 1.6e-6, hub 2.4e-12; the structured solver with
+/// the coordinates kept in its blocks gives 3.9e-11, 7.6e-7 and 1.1e-12 on the same run.
+#[test]
+fn the_material_coordinates_solved_apart_take_the_same_steps() {
+    let worst = compare("double", Some(16), 1200);
+    eprintln!("worst relative differences (positions, velocities, hub): {worst:?}");
+    assert!(worst[0] <= 5e-10, "positions: {:e}", worst[0]);
+    assert!(worst[1] <= 1e-5, "velocities: {:e}", worst[1]);
+    assert!(worst[2] <= 1e-11, "hub: {:e}", worst[2]);
 }
 
 /// The largest differences of [`compare`] within `positions`, 1e-8 for the velocities and

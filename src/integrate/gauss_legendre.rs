@@ -62,6 +62,13 @@ impl Workspace {
     }
 }
 
+/// From this many Newton unknowns on, the structured solver takes the model's prescribed
+/// pairs out of its blocks ([`stage_blocks`]). Below, the blocks stay in cache and the
+/// pairs' extra passes cost more than the smaller blocks save: matched pre-stretched sail of
+/// 4 x 8 elements (696 unknowns) about 6 % slower apart; 4 x 16 (1,272) level; 100 x 32
+/// 1.29x faster (BENCHMARKS.md).
+const PRESCRIBED_APART_UNKNOWNS: usize = 1024;
+
 /// `"auto"`'s threshold for the structured solver under these Newton settings, with the
 /// adaptive mode's factor cache or without. The highest threshold is for the fixed step
 /// under the contraction rule, the paper cases' settings only. The adaptive mode
@@ -377,9 +384,10 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
             self.ws.retire(old.as_ref());
             self.ws.structure = structure;
             self.ws.blocks = if Lu::wants_structured(self.ws.kind, self.dim(), self.auto_from) {
+                let apart = self.dim() >= PRESCRIBED_APART_UNKNOWNS;
                 self.dae
                     .coupling()
-                    .map(|c| stage_blocks(&c, self.nz(), self.nl()))
+                    .map(|c| stage_blocks(&c, self.nz(), self.nl(), apart))
             } else {
                 None
             };
@@ -419,16 +427,18 @@ impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
 /// besides itself, only the group's stage derivatives (through `Z_i = Z_n + dt sum a_ij K_j`),
 /// so its unknowns of both stages are the group's eliminated ones. A prescribed pair `(v, m)`
 /// gives, per stage, a determined unknown (the derivative of `v`, on `m`'s constraint row,
-/// which involves only `v` of both stages) and a last one (`m`, on `v`'s row, its only row).
-fn stage_blocks(c: &Coupling, nz: usize, nl: usize) -> Blocks {
+/// which involves only `v` of both stages) and a last one (`m`, on `v`'s row, its only row);
+/// without `apart`, both stay kept.
+fn stage_blocks(c: &Coupling, nz: usize, nl: usize, apart: bool) -> Blocks {
     let expand = |g: &super::Group| {
         let mut kept = Vec::with_capacity(2 * (g.states.len() + g.multipliers.len()));
         let mut eliminated = Vec::with_capacity(2 * g.local.len());
         let (mut determined, mut last) = (Vec::new(), Vec::new());
         let state = |s: usize, m: usize| s * nz + m;
         let multiplier = |s: usize, m: usize| 2 * nz + s * nl + m;
-        let prescribed = |m: usize| g.prescribed.iter().any(|p| p.0 == m);
-        let prescribing = |m: usize| g.prescribed.iter().any(|p| p.1 == m);
+        let pairs: &[(usize, usize)] = if apart { &g.prescribed } else { &[] };
+        let prescribed = |m: usize| pairs.iter().any(|p| p.0 == m);
+        let prescribing = |m: usize| pairs.iter().any(|p| p.1 == m);
         for s in 0..STAGES {
             for m in g.states.clone() {
                 if g.local.contains(&m) {
@@ -447,7 +457,7 @@ fn stage_blocks(c: &Coupling, nz: usize, nl: usize) -> Blocks {
             );
         }
         for s in 0..STAGES {
-            for &(v, m) in &g.prescribed {
+            for &(v, m) in pairs {
                 determined.push((multiplier(s, m), state(s, v)));
                 last.push((state(s, v), multiplier(s, m)));
             }
@@ -912,10 +922,18 @@ mod tests {
     /// each solve's backward error `|J x - b| / (|J| |x|)` at round-off level.
     #[test]
     fn structured_and_sparse_solves_of_the_sail_have_round_off_backward_error() {
+        // 16 elements: the structured solver takes the material coordinates apart.
+        for (elements, apart) in [(5, false), (16, true)] {
+            backward_errors(elements, apart);
+        }
+    }
+
+    fn backward_errors(elements: usize, apart: bool) {
         let mut case = crate::case::builtin("E").unwrap();
-        case.tether.initial_elements = 5;
+        case.tether.initial_elements = elements;
         let (model, z0) = crate::setup::build(&case);
         let n = 2 * (model.n_states() + model.n_multipliers());
+        assert_eq!(n >= PRESCRIBED_APART_UNKNOWNS, apart, "{n} unknowns");
         let x: Vec<f64> = (0..n).map(|i| 1e-3 * (i as f64).sin()).collect();
         let b: Vec<f64> = (0..n).map(|i| (0.37 * i as f64).cos()).collect();
         for kind in [SolverKind::Structured, SolverKind::Sparse] {
