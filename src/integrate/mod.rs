@@ -77,8 +77,8 @@ pub struct Group {
     /// material coordinate, whose velocity is prescribed; the multiplier is the force that
     /// prescribes it). The state's stage derivatives then follow from the constraint alone,
     /// and the multiplier from the state's row once everything else is known: the structured
-    /// solver takes both out of the blocks it factorises. (A local state may depend on a
-    /// prescribed one.)
+    /// solver takes both out of the blocks it factorises, on systems large enough for that to
+    /// pay (`gauss_legendre`). (A local state may depend on a prescribed one.)
     pub prescribed: Vec<(usize, usize)>,
 }
 
