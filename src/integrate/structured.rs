@@ -347,7 +347,6 @@ struct Chain {
     /// A solve's determined unknowns, and the last rows' right-hand sides, then unknowns.
     xd: Vec<f64>,
     xl: Vec<f64>,
-    bx: Vec<f64>,
     /// `a`, `f` and `w` hold their factors rounded to single precision, in place (the first
     /// half of each list's storage, [`single_view`]), and the solves apply those.
     single: bool,
@@ -952,16 +951,13 @@ impl Chain {
         self.xl.clear();
         self.xl.extend(self.last_rows.iter().map(|&i| rhs[i]));
         // Group by group: the determined unknowns from their rows, then the eliminated
-        // rows' right-hand sides less their determined terms, and the fold blocks' columns
-        // (each group's eliminated, then determined unknowns).
-        let mut cols = std::mem::take(&mut self.bx);
-        cols.clear();
+        // rows' right-hand sides less their determined terms.
         if !self.det.is_empty() {
             for g in 0..self.groups() {
                 let (d0, nd) = (self.ds[g], self.ds[g + 1] - self.ds[g]);
-                let xd = &mut self.xd[d0..d0 + nd];
                 if nd > 0 {
                     let off = self.dd_off[g];
+                    let xd = &mut self.xd[d0..d0 + nd];
                     lu_solve(
                         &self.dd[off..off + nd * nd],
                         nd,
@@ -975,12 +971,8 @@ impl Chain {
                         *b -= self.cd_val[ci] * self.xd[self.cd_col[ci] as usize];
                     }
                 }
-                cols.extend_from_slice(be);
-                cols.extend_from_slice(&self.xd[d0..d0 + nd]);
             }
         }
-        let bx: &[f64] = if self.det.is_empty() { &self.be } else { &cols };
-        let start = |g: usize| self.es[g] + self.ds[g];
         for gr in 0..self.groups() {
             let (k0, kr) = (self.ks[gr], self.size(gr));
             for p in 0..3 {
@@ -989,17 +981,26 @@ impl Chain {
                     continue;
                 }
                 let g = gr + p - 1;
-                let be = &bx[start(g)..start(g + 1)];
+                // The block's eliminated columns, then its determined ones (each column
+                // applied in turn either way).
+                let be = &self.be[self.es[g]..self.es[g + 1]];
+                let xd = &self.xd[self.ds[g]..self.ds[g + 1]];
+                let (mid, end) = (off + kr * be.len(), off + kr * (be.len() + xd.len()));
                 let yk = &mut y[k0..k0 + kr];
-                let len = kr * be.len();
                 if single {
-                    sub_matvec(yk, &single_view(&self.f)[off..off + len], be);
+                    let f = single_view(&self.f);
+                    sub_matvec(yk, &f[off..mid], be);
+                    if !xd.is_empty() {
+                        sub_matvec(yk, &f[mid..end], xd);
+                    }
                 } else {
-                    sub_matvec(yk, &self.f[off..off + len], be);
+                    sub_matvec(yk, &self.f[off..mid], be);
+                    if !xd.is_empty() {
+                        sub_matvec(yk, &self.f[mid..end], xd);
+                    }
                 }
             }
         }
-        self.bx = cols;
         self.contrib.clear();
         self.contrib.resize(nb, 0.0);
         for (&(br, u), &v) in self.rowe_idx.iter().zip(&self.rowe_val) {
