@@ -120,6 +120,11 @@ pub const TARGET_CASE_E_WALL_S: f64 = 15.0;
 pub const TARGET_100X32_STEPS_PER_S: f64 = 1500.0;
 /// `scaling` target: fitted exponent of seconds per step vs total elements at most this.
 pub const TARGET_EXPONENT: f64 = 1.1;
+/// `scaling` target: the cost per element and step of every sail from
+/// [`FLAT_MIN_ELEMENTS`] elements on (with `--large`, to 64,000) within this fraction of
+/// the middle of its range.
+pub const TARGET_FLAT: f64 = 0.25;
+const FLAT_MIN_ELEMENTS: usize = 64;
 
 /// Wall budgets (s): a point that has not finished by then stops and reports what it did.
 const BUDGET_CASE_A_S: f64 = 60.0;
@@ -925,6 +930,41 @@ fn total_elements(p: &BenchPoint) -> usize {
     p.tethers * p.elements_per_tether
 }
 
+/// A sail's nodes: each tether's elements and its drum node.
+fn total_nodes(p: &BenchPoint) -> usize {
+    p.tethers * (p.elements_per_tether + 1)
+}
+
+/// Wall microseconds per step.
+fn us_per_step(p: &BenchPoint) -> f64 {
+    p.wall_s / p.steps.max(1) as f64 * 1e6
+}
+
+/// The one-thread points of `scaling` and `large` of at least `min_elements` elements.
+fn flat_points(points: &[BenchPoint], min_elements: usize) -> impl Iterator<Item = &BenchPoint> {
+    points.iter().filter(move |p| {
+        let one_thread =
+            p.group == "scaling" || (p.group == "large" && p.label.ends_with("threads=1"));
+        one_thread && p.steps > 0 && total_elements(p) >= min_elements
+    })
+}
+
+/// The least and largest `cost` over `points` and their half-spread `(max - min) / (max +
+/// min)`: every cost lies within that fraction of the middle of the range. `None` of no
+/// finite cost.
+fn spread<'a>(
+    points: impl Iterator<Item = &'a BenchPoint>,
+    cost: impl Fn(&BenchPoint) -> f64,
+) -> Option<(f64, f64, f64)> {
+    let (lo, hi) = points
+        .map(cost)
+        .filter(|c| c.is_finite() && *c > 0.0)
+        .fold(None, |acc: Option<(f64, f64)>, c| {
+            Some(acc.map_or((c, c), |(lo, hi)| (lo.min(c), hi.max(c))))
+        })?;
+    Some((lo, hi, (hi - lo) / (hi + lo)))
+}
+
 fn scaling_points(points: &[BenchPoint], min_elements: usize) -> impl Iterator<Item = &BenchPoint> {
     points
         .iter()
@@ -980,6 +1020,47 @@ fn mem(p: &BenchPoint) -> String {
     p.mem_kib
         .map(|k| format!("{:.1}", k as f64 / 1024.0))
         .unwrap_or_else(|| "-".into())
+}
+
+/// The flat-cost target's lines: the spread of the cost per element and step, and for
+/// comparison per node (a one-element tether has two nodes to its element, a long one about
+/// one: per element it costs up to twice as much for the same work a node).
+fn flatness(s: &mut String, points: &[BenchPoint]) {
+    let n = flat_points(points, FLAT_MIN_ELEMENTS).count();
+    let per_element = |p: &BenchPoint| us_per_step(p) / total_elements(p) as f64;
+    let per_node = |p: &BenchPoint| us_per_step(p) / total_nodes(p) as f64;
+    let Some((lo, hi, half)) = spread(flat_points(points, FLAT_MIN_ELEMENTS), per_element) else {
+        let _ = writeln!(
+            s,
+            "- Flat cost: no point of >= {FLAT_MIN_ELEMENTS} elements measured"
+        );
+        return;
+    };
+    let _ = writeln!(
+        s,
+        "- Cost per element and step over the {n} one-thread points of >= {FLAT_MIN_ELEMENTS} \
+         elements (`scaling`, and `large` if run): {lo:.2}-{hi:.2} us, +-{:.0} % of the middle; \
+         target +-{:.0} %: **{}**",
+        100.0 * half,
+        100.0 * TARGET_FLAT,
+        verdict(half <= TARGET_FLAT)
+    );
+    if let Some((lo, hi, half)) = spread(flat_points(points, FLAT_MIN_ELEMENTS), per_node) {
+        let _ = writeln!(
+            s,
+            "- The same per node (tethers x (elements + 1)): {lo:.2}-{hi:.2} us, +-{:.0} %",
+            100.0 * half
+        );
+    }
+    let long = flat_points(points, FLAT_MIN_ELEMENTS).filter(|p| p.elements_per_tether >= 4);
+    if let Some((lo, hi, half)) = spread(long, per_element) {
+        let _ = writeln!(
+            s,
+            "- Per element over the sails of >= 4 elements a tether only: {lo:.2}-{hi:.2} us, \
+             +-{:.0} %",
+            100.0 * half
+        );
+    }
 }
 
 /// Tables for BENCHMARKS.md, one per group present, with the targets and PASS/FAIL.
@@ -1203,14 +1284,15 @@ pub fn markdown(points: &[BenchPoint]) -> String {
              before its model was built, freed heap trimmed first (MiB; allocator slack and \
              page granularity make small points noise).\n\n\
              | tethers | el/tether | total el | timed steps | simulated s | wall s | cpu s | steps/s | \
-             us/step | us/step/element | cpu us/step/element | Newton it/step | factorisations/step | mem MiB | note |\n\
-             |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+             us/step | us/step/element | us/step/node | cpu us/step/element | Newton it/step | \
+             factorisations/step | mem MiB | note |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
         );
         for p in group("scaling") {
             let per_step = p.wall_s / p.steps.max(1) as f64;
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 p.tethers,
                 p.elements_per_tether,
                 total_elements(p),
@@ -1221,6 +1303,7 @@ pub fn markdown(points: &[BenchPoint]) -> String {
                 num(p.steps_per_s, 0),
                 num(per_step * 1e6, 1),
                 num(per_step * 1e6 / total_elements(p) as f64, 2),
+                num(per_step * 1e6 / total_nodes(p) as f64, 2),
                 num(
                     p.cpu_s / p.steps.max(1) as f64 * 1e6 / total_elements(p) as f64,
                     2
@@ -1287,6 +1370,7 @@ pub fn markdown(points: &[BenchPoint]) -> String {
                 );
             }
         }
+        flatness(&mut s, points);
         let peak = points.iter().filter_map(|p| p.vm_hwm_kib).max();
         let reset = points.iter().all(|p| p.hwm_reset);
         if let Some(peak) = peak {
@@ -1376,6 +1460,44 @@ mod tests {
         assert_eq!(fit_exponent(&pts), None);
         pts.push(point(4, 1, 1e-5));
         assert!(fit_exponent(&pts).unwrap().abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_flat_cost_line_takes_the_one_thread_points_of_64_elements_and_more() {
+        // 1 us per element and step, but 64 x 1 at 2 us (one node per element more), a
+        // 32-element sail far off (below the range) and a two-thread point ignored.
+        let mut pts: Vec<_> = [(64, 4), (100, 32), (16, 16)]
+            .iter()
+            .map(|&(t, n)| point(t, n, 1e-6 * (t * n) as f64))
+            .collect();
+        pts.push(point(4, 8, 1e-3));
+        let mut two = point(100, 640, 1e-9);
+        (two.group, two.label) = ("large".into(), "100x640 threads=2".into());
+        pts.push(two);
+        let mut large = point(4, 16_000, 1.2e-6 * 64_000.0);
+        (large.group, large.label) = ("large".into(), "4x16000 threads=1".into());
+        pts.push(large);
+        let md = markdown(&pts);
+        assert!(md.contains("4 one-thread points"), "{md}");
+        assert!(
+            md.contains("1.00-1.20 us, +-9 % of the middle; target +-25 %: **PASS**"),
+            "{md}"
+        );
+        pts.push(point(64, 1, 2e-6 * 64.0));
+        let md = markdown(&pts);
+        assert!(
+            md.contains("1.00-2.00 us, +-33 % of the middle; target +-25 %: **FAIL**"),
+            "{md}"
+        );
+        // Per node 64 x 1 costs 1 us, 64 x 4 0.8 us.
+        assert!(
+            md.contains("per node (tethers x (elements + 1)): 0.80-1.20 us"),
+            "{md}"
+        );
+        assert!(
+            md.contains("4 elements a tether only: 1.00-1.20 us, +-9 %"),
+            "{md}"
+        );
     }
 
     #[test]
