@@ -763,7 +763,7 @@ impl Simulation {
             if self.saved.len() <= d {
                 self.saved.resize_with(d + 1, Default::default);
             }
-            self.saved[d].0.clone_from(&self.z);
+            crate::integrate::copy_into(&mut self.saved[d].0, &self.z);
             if redo {
                 self.integrator.save_history(&mut self.saved[d].1);
             }

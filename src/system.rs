@@ -347,9 +347,10 @@ impl Model {
     /// The elements of [`Self::unresolved_slack_change`]: how many, and the highest axial
     /// frequency among them (rad/s); `None` if none.
     pub fn unresolved_slack_changes(&self, z0: &[f64], z1: &[f64], h: f64) -> Option<(usize, f64)> {
-        let mut found: Option<(usize, f64)> = None;
-        for (j, t) in self.tethers.iter().enumerate() {
+        let tether = |j: usize| {
+            let t = &self.tethers[j];
             let c = t.section.axial_frequency_length();
+            let mut found: Option<(usize, f64)> = None;
             for e in 0..t.elements() {
                 let ell = z1[self.node(j, e) + 11] - z1[self.node(j, e) + 3];
                 // `axial_frequency(ell)`, its constant taken once a tether.
@@ -361,8 +362,19 @@ impl Model {
                     found = Some(found.map_or((1, w), |(n, m)| (n + 1, m.max(w))));
                 }
             }
+            found
+        };
+        // A count and a maximum: the same whichever thread took which tether.
+        let both = |a: Option<(usize, f64)>, b: Option<(usize, f64)>| match (a, b) {
+            (Some((n, w)), Some((m, v))) => Some((n + m, w.max(v))),
+            (a, b) => a.or(b),
+        };
+        let range = 0..self.tethers.len();
+        if self.layout.n_z >= PARALLEL_STATES && rayon::current_num_threads() > 1 {
+            range.into_par_iter().map(tether).reduce(|| None, both)
+        } else {
+            range.map(tether).fold(None, both)
         }
-        found
     }
 
     /// Take out of `other - z` (states of the same mesh) its components along the tether at
@@ -709,8 +721,14 @@ impl Dae for Model {
         _scratch: &mut Vec<f64>,
     ) {
         let nz = self.layout.n_z;
-        head.fill(0.0);
-        lam_rows.fill(0.0);
+        // In parallel each tether's thread clears its own rows (then in its cache).
+        let parallel = nz >= PARALLEL_STATES && rayon::current_num_threads() > 1;
+        if parallel {
+            head[..hub::N].fill(0.0);
+        } else {
+            head.fill(0.0);
+            lam_rows.fill(0.0);
+        }
         let o_r = self.gravity_reference(t);
         // Hub.
         for i in 0..3 {
@@ -745,12 +763,16 @@ impl Dae for Model {
             self.tether_residual(j, t, (&o_r, &tb2g), z, k, lam, rows, rs, rl)
         };
         // On one thread the pool's hand-off is pure overhead.
-        if nz >= PARALLEL_STATES && rayon::current_num_threads() > 1 {
+        if parallel {
             let parts: Vec<_> = (0..self.tethers.len()).map(&mut next).collect();
+            rs.fill(0.0);
+            rl.fill(0.0);
             let reactions: Vec<_> = parts
                 .into_par_iter()
                 .enumerate()
                 .map(|(j, p)| {
+                    p.0.fill(0.0);
+                    p.1.fill(0.0);
                     let mut rows = Vec::with_capacity(self.tethers[j].elements());
                     self.element_rows(j..j + 1, z, k, &o_r, &mut rows);
                     one(j, &rows, p)

@@ -7,7 +7,8 @@ mod common;
 use common::case;
 use esail::sim::Simulation;
 
-/// Case E on a mesh fine enough for the parallel paths (4 x 130 elements), with short split
+/// Case E on a mesh fine enough for every parallel path (4 x 520 elements: 16,684 states,
+/// past the length from which vectors are shared), with short split
 /// lengths so that drum elements split within the window (tethers 1 and 2 by step 70), its
 /// factors applied in `precision`.
 fn run(threads: usize, precision: &str) -> (Vec<f64>, f64, u64) {
@@ -17,8 +18,8 @@ fn run(threads: usize, precision: &str) -> (Vec<f64>, f64, u64) {
         .unwrap();
     pool.install(|| {
         let mut c = case("E");
-        c.tether.initial_elements = 130;
-        c.deployment.element_length_m = 0.05;
+        c.tether.initial_elements = 520;
+        c.deployment.element_length_m = 0.0125;
         c.integrator.linear_solver = Some("structured".into());
         c.integrator.factor_precision = Some(precision.into());
         let mut sim = Simulation::new(&c);

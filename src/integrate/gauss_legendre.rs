@@ -137,13 +137,18 @@ impl<D: Dae> StageSystem<'_, D> {
     fn stage_states(&mut self, x: &[f64]) {
         let nz = self.nz();
         let (k1, k2) = (&x[..nz], &x[nz..2 * nz]);
+        let (z0, dt) = (self.z0, self.dt);
         for i in 0..STAGES {
             let zi = &mut self.ws.zs[i];
             zi.resize(nz, 0.0);
             let (a1, a2) = (A[i][0], A[i][1]);
-            for (((zi, z0), k1), k2) in zi.iter_mut().zip(self.z0).zip(k1).zip(k2) {
-                *zi = z0 + self.dt * (a1 * k1 + a2 * k2);
-            }
+            super::chunks_mut(zi, |o, zi| {
+                let n = zi.len();
+                let (z0, k1, k2) = (&z0[o..o + n], &k1[o..o + n], &k2[o..o + n]);
+                for (((zi, z0), k1), k2) in zi.iter_mut().zip(z0).zip(k1).zip(k2) {
+                    *zi = z0 + dt * (a1 * k1 + a2 * k2);
+                }
+            });
         }
     }
 
@@ -725,7 +730,7 @@ impl GaussLegendre {
     /// Copy the predictor's memory into `into` (reusing its allocation), to put back with
     /// [`Self::restore_history`] if the caller rejects the next step.
     pub fn save_history(&self, into: &mut History) {
-        into.last.clone_from(&self.last);
+        super::copy_into(&mut into.last, &self.last);
         into.structure = self.last_structure;
         into.dt = self.last_dt;
         into.residual = self.last_residual;
@@ -799,9 +804,12 @@ impl GaussLegendre {
             for i in 0..STAGES {
                 let w = (1.0 + C[i] * ratio - C[0]) / (C[1] - C[0]);
                 let line = |out: &mut [f64], a: &[f64], b: &[f64]| {
-                    for ((o, a), b) in out.iter_mut().zip(a).zip(b) {
-                        *o = a + w * (b - a);
-                    }
+                    super::chunks_mut(out, |o, out| {
+                        let (a, b) = (&a[o..o + out.len()], &b[o..o + out.len()]);
+                        for ((o, a), b) in out.iter_mut().zip(a).zip(b) {
+                            *o = a + w * (b - a);
+                        }
+                    });
                 };
                 line(&mut tk[i * nz..(i + 1) * nz], k1, k2);
                 line(&mut tl[i * nl..(i + 1) * nl], l1, l2);
@@ -823,9 +831,12 @@ impl GaussLegendre {
             .newton
             .solve(&mut sys, &mut self.trial, &self.settings)?;
         let (k1, k2) = (&self.trial[..nz], &self.trial[nz..2 * nz]);
-        for ((z, k1), k2) in z.iter_mut().zip(k1).zip(k2) {
-            *z += dt * (B[0] * k1 + B[1] * k2);
-        }
+        super::chunks_mut(z, |o, z| {
+            let (k1, k2) = (&k1[o..o + z.len()], &k2[o..o + z.len()]);
+            for ((z, k1), k2) in z.iter_mut().zip(k1).zip(k2) {
+                *z += dt * (B[0] * k1 + B[1] * k2);
+            }
+        });
         std::mem::swap(&mut self.last, &mut self.trial);
         self.last_residual = rep.residual;
         self.last_dt = dt;

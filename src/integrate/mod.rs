@@ -11,6 +11,50 @@ pub mod structured;
 
 use std::ops::Range;
 
+use rayon::prelude::*;
+
+/// Vectors from this length on are shared among the threads by [`chunks_mut`] (a 100 x 32
+/// sail's stage vectors are 26,000 and 60,000 long; below, the hand-off costs more than half
+/// the pass).
+const PARALLEL_LEN: usize = 16_384;
+const CHUNK: usize = 4_096;
+
+/// `f(offset, part)` over consecutive parts of `out`, on the pool's threads where `out` is
+/// long and there is more than one. For elementwise work: each entry is computed as in one
+/// pass over the whole, so the results are the same bits for every thread count.
+pub fn chunks_mut<T: Send>(out: &mut [T], f: impl Fn(usize, &mut [T]) + Sync) {
+    if out.len() >= PARALLEL_LEN && rayon::current_num_threads() > 1 {
+        out.par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, part)| f(c * CHUNK, part));
+    } else {
+        f(0, out);
+    }
+}
+
+/// `dst` made a copy of `src` (as `clone_from`), long ones by the pool's threads.
+pub fn copy_into(dst: &mut Vec<f64>, src: &[f64]) {
+    dst.resize(src.len(), 0.0);
+    chunks_mut(dst, |o, d| d.copy_from_slice(&src[o..o + d.len()]));
+}
+
+/// [`chunks_mut`] over two vectors of the same length at once.
+pub fn chunks_mut2<T: Send>(
+    a: &mut [T],
+    b: &mut [T],
+    f: impl Fn(usize, &mut [T], &mut [T]) + Sync,
+) {
+    assert_eq!(a.len(), b.len());
+    if a.len() >= PARALLEL_LEN && rayon::current_num_threads() > 1 {
+        a.par_chunks_mut(CHUNK)
+            .zip(b.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (a, b))| f(c * CHUNK, a, b));
+    } else {
+        f(0, a, b);
+    }
+}
+
 /// A semi-explicit index-2 DAE `A(z) z' = f(z, lambda, t)`, `G(z) z' -> 0` written as the
 /// residual of one Runge-Kutta stage: rows `[A(z) k - f(z, lambda, t); g(z, t)]` with the
 /// constraints at velocity level.

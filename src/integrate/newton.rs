@@ -196,16 +196,24 @@ impl Newton {
                     history: rep.history,
                 });
             }
-            for (d, g) in self.dx.iter_mut().zip(&self.g) {
-                *d = -g;
-            }
+            let g = &self.g;
+            super::chunks_mut(&mut self.dx, |o, dx| {
+                let n = dx.len();
+                for (d, g) in dx.iter_mut().zip(&g[o..o + n]) {
+                    *d = -g;
+                }
+            });
             sys.solve(&mut self.dx);
             std::mem::swap(&mut self.g, &mut self.g_old);
             // Keep the iterate for a step back, in the same pass.
-            for ((xi, xo), d) in x.iter_mut().zip(self.x_old.iter_mut()).zip(&self.dx) {
-                *xo = *xi;
-                *xi += d;
-            }
+            let dx = &self.dx;
+            super::chunks_mut2(x, &mut self.x_old, |o, x, x_old| {
+                let n = x.len();
+                for ((xi, xo), d) in x.iter_mut().zip(x_old).zip(&dx[o..o + n]) {
+                    *xo = *xi;
+                    *xi += d;
+                }
+            });
             rep.iterations += 1;
             sys.residual(x, &mut self.g);
             let mut new = norm(&self.g) * scale;

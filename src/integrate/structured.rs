@@ -384,6 +384,11 @@ fn written_zeros(len: usize) -> Vec<f64> {
     v
 }
 
+/// A vector that chains write in parallel, each only its own unknowns' entries.
+struct Disjoint(*mut f64, usize);
+// SAFETY: shared only by `StructuredLu::solve` among chains that write disjoint entries.
+unsafe impl Sync for Disjoint {}
+
 /// A stored factor entry: double, or rounded to single ([`FactorPrecision`]).
 trait Factor: Copy + Into<f64> + Send + Sync {}
 impl Factor for f64 {}
@@ -1022,6 +1027,30 @@ impl Chain {
     }
 
     /// Second half: `y -= W R x_b`, then the eliminated unknowns from their rows.
+    /// Write the chain's unknowns of the last solve into `out` at their places.
+    ///
+    /// # Safety
+    /// No other thread may touch the entries of this chain's unknowns meanwhile.
+    unsafe fn put_solution(&self, out: &Disjoint) {
+        let put = |i: usize, v: f64| {
+            assert!(i < out.1);
+            // SAFETY: in bounds (asserted); the caller keeps the entry to this thread.
+            unsafe { *out.0.add(i) = v };
+        };
+        for (&i, &y) in self.kept.iter().zip(&self.y) {
+            put(i, y);
+        }
+        for (&i, &x) in self.elim.iter().zip(&self.be) {
+            put(i, x);
+        }
+        for (&i, &x) in self.det.iter().zip(&self.xd) {
+            put(i, x);
+        }
+        for (&i, &x) in self.last.iter().zip(&self.xl) {
+            put(i, x);
+        }
+    }
+
     fn backward(&mut self, xb: &[f64]) {
         let single = self.single;
         self.t.clear();
@@ -1690,22 +1719,19 @@ impl StructuredLu {
         lu_solve(&self.s, nb, &self.s_piv, &mut self.xb);
         let xb: &[f64] = &self.xb;
         if self.in_parallel() {
-            self.chains.par_iter_mut().for_each(|ch| ch.backward(xb));
+            let out = Disjoint(rhs.as_mut_ptr(), rhs.len());
+            self.chains.par_iter_mut().for_each(|ch| {
+                ch.backward(xb);
+                // SAFETY: `begin` gave every unknown below `n` (the length of `rhs`) to one
+                // chain or the border only, so the chains write disjoint entries.
+                unsafe { ch.put_solution(&out) };
+            });
         } else {
-            self.chains.iter_mut().for_each(|ch| ch.backward(xb));
-        }
-        for ch in &self.chains {
-            for (&i, &y) in ch.kept.iter().zip(&ch.y) {
-                rhs[i] = y;
-            }
-            for (&i, &x) in ch.elim.iter().zip(&ch.be) {
-                rhs[i] = x;
-            }
-            for (&i, &x) in ch.det.iter().zip(&ch.xd) {
-                rhs[i] = x;
-            }
-            for (&i, &x) in ch.last.iter().zip(&ch.xl) {
-                rhs[i] = x;
+            let out = Disjoint(rhs.as_mut_ptr(), rhs.len());
+            for ch in &mut self.chains {
+                ch.backward(xb);
+                // SAFETY: as above, and one chain at a time.
+                unsafe { ch.put_solution(&out) };
             }
         }
         for (&i, &x) in self.border.iter().zip(&self.xb) {
