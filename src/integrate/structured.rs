@@ -372,7 +372,57 @@ pub struct StructuredLu {
     /// Chains whose rounded factors failed [`SINGLE_PRECISION_CHECK`] (solved in double
     /// precision instead), over all factorisations.
     pub single_rejected: u64,
+    /// Where each entry of a matrix went, in the order they were added ([`Slot`]): the model
+    /// adds the same entries in the same order for one pattern, so the next matrices are
+    /// added by replaying these places instead of locating each entry again.
+    slots: Vec<Slot>,
+    /// The next entry's place in `slots`.
+    cursor: usize,
+    /// Whether `slots` holds the places of a whole matrix (else they are being recorded).
+    replay: bool,
+    /// The pattern has more than [`MAX_SLOTS`] entries, or added a matrix unlike the one
+    /// recorded: its entries are located one by one.
+    unrecorded: bool,
 }
+
+/// An entry's place in the storage: which list ([`Slot::BORDER`] .. [`Slot::L_DIAG`]) in
+/// its top 4 bits, the chain in the next 20 and the offset in the low 40.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Slot(u64);
+
+impl Slot {
+    const BORDER: u64 = 0;
+    const A: u64 = 1;
+    const F: u64 = 2;
+    const E_DIAG: u64 = 3;
+    const C_VAL: u64 = 4;
+    const CD_VAL: u64 = 5;
+    const COL_VAL: u64 = 6;
+    const ROW_VAL: u64 = 7;
+    const ROWE_VAL: u64 = 8;
+    const ROWD_VAL: u64 = 9;
+    const DD: u64 = 10;
+    const LR: u64 = 11;
+    const L_DIAG: u64 = 12;
+
+    /// `None` where a chain or offset does not fit (no such sail is stored here).
+    fn new(list: u64, chain: usize, off: usize) -> Option<Self> {
+        (chain < 1 << 20 && off < 1 << 40)
+            .then_some(Self(list << 60 | (chain as u64) << 40 | off as u64))
+    }
+
+    fn parts(self) -> (u64, usize, usize) {
+        (
+            self.0 >> 60,
+            ((self.0 >> 40) & ((1 << 20) - 1)) as usize,
+            (self.0 & ((1 << 40) - 1)) as usize,
+        )
+    }
+}
+
+/// At most this many places are recorded (8 bytes each): on the largest sails, refreshed
+/// rarely, the record would outweigh the storage it speeds up.
+const MAX_SLOTS: usize = 1 << 22;
 
 /// `len` zeros written into fresh memory. (`vec![0.0; len]` takes pages the kernel has
 /// not yet given: the first `+=` on one reads it, which maps the shared zero page, and its
@@ -1127,6 +1177,14 @@ fn dot<T: Factor>(a: &[T], b: &[f64]) -> f64 {
     (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
+/// A pair of entries whose second has no recorded place: the matrix has more entries than
+/// the one recorded for this pattern.
+fn replay_lost(r: usize, c: usize) -> LinearError {
+    LinearError::Symbolic(format!(
+        "entry ({r}, {c}) has no recorded place: more entries than the pattern's first matrix"
+    ))
+}
+
 /// An entry's value must be finite: a NaN or infinity would spread through the factors.
 #[inline(always)]
 fn finite(r: usize, c: usize, v: f64) -> Result<(), LinearError> {
@@ -1488,6 +1546,10 @@ impl StructuredLu {
                 factorizations: 0,
                 precision: FactorPrecision::default(),
                 single_rejected: 0,
+                slots: Vec::new(),
+                cursor: 0,
+                replay: false,
+                unrecorded: false,
             },
             elim_entries,
             elim_det_entries,
@@ -1534,6 +1596,10 @@ impl StructuredLu {
     /// Start a new matrix: every value zero (the factors are gone).
     pub fn clear_values(&mut self) {
         self.factored = false;
+        self.cursor = 0;
+        if !self.replay {
+            self.slots.clear();
+        }
         self.s0.fill(0.0);
         for ch in &mut self.chains {
             // `W` is rebuilt by every factorisation; emptied, no solve can read its rounded
@@ -1564,8 +1630,13 @@ impl StructuredLu {
     #[inline]
     pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
         finite(r, c, v)?;
+        if let Some(slot) = self.replayed() {
+            return self.put_slot(slot, v);
+        }
         let place = locate((&self.row_owner, &self.owner), &self.chains, self.nb, r, c)?;
-        self.put(place, r, c, v)
+        let slot = self.slot(place, r, c)?;
+        self.record(slot);
+        self.put_slot(slot, v)
     }
 
     /// [`Self::add`] of `v0` to `(r, c0)`, then of `v1` to `(r, c1)`, the second placed from
@@ -1579,64 +1650,150 @@ impl StructuredLu {
     ) -> Result<(), LinearError> {
         finite(r, c0, v0)?;
         finite(r, c1, v1)?;
+        if let Some(s0) = self.replayed() {
+            self.put_slot(s0, v0)?;
+            let s1 = self.replayed().ok_or_else(|| replay_lost(r, c1))?;
+            return self.put_slot(s1, v1);
+        }
         let owners = (&self.row_owner[..], &self.owner[..]);
         let (p0, p1) = locate_pair(owners, &self.chains, self.nb, r, c0, c1)?;
-        self.put(p0, r, c0, v0)?;
-        self.put(p1, r, c1, v1)
+        let (s0, s1) = (self.slot(p0, r, c0)?, self.slot(p1, r, c1)?);
+        self.record(s0);
+        self.record(s1);
+        self.put_slot(s0, v0)?;
+        self.put_slot(s1, v1)
     }
 
-    /// Add `v` at `place`, the place of entry `(r, c)`.
+    /// The next recorded place, when a whole matrix's are recorded.
     #[inline(always)]
-    fn put(&mut self, place: Place, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+    fn replayed(&mut self) -> Option<Slot> {
+        if !self.replay {
+            return None;
+        }
+        let slot = self.slots.get(self.cursor).copied();
+        if slot.is_none() {
+            // More entries than recorded: the rest are located (the ones before went where
+            // the recorded matrix's did, as the model adds them in the same order).
+            self.give_up();
+        }
+        self.cursor += 1;
+        slot
+    }
+
+    /// Locate every entry of this pattern from now on.
+    fn give_up(&mut self) {
+        self.replay = false;
+        self.unrecorded = true;
+        self.slots = Vec::new();
+    }
+
+    /// Note `slot` as the next entry's place, while recording.
+    #[inline(always)]
+    fn record(&mut self, slot: Slot) {
+        if !self.unrecorded {
+            if self.slots.len() < MAX_SLOTS {
+                self.slots.push(slot);
+            } else {
+                self.give_up();
+            }
+        }
+        self.cursor += 1;
+    }
+
+    /// The places of a whole matrix were recorded (every entry since [`Self::clear_values`]):
+    /// replay them from the next matrix on.
+    fn end_recording(&mut self) {
+        if self.unrecorded {
+            return;
+        }
+        if !self.replay && self.cursor > 0 && self.slots.len() == self.cursor {
+            self.replay = true;
+        } else if self.replay && self.cursor != self.slots.len() {
+            // Fewer entries than recorded: not the recorded pattern.
+            self.give_up();
+        }
+    }
+
+    /// The storage place of `place`, the place of entry `(r, c)`.
+    #[inline(always)]
+    fn slot(&self, place: Place, r: usize, c: usize) -> Result<Slot, LinearError> {
         let missing =
             || LinearError::Symbolic(format!("entry ({r}, {c}) is not in the analysed pattern"));
-        match place {
-            Place::Border(off) => self.s0[off] += v,
-            Place::Block(ci, off) => self.chains[ci].a[off] += v,
+        let (list, ci, off) = match place {
+            Place::Border(off) => (Slot::BORDER, 0, off),
+            Place::Block(ci, off) => (Slot::A, ci, off),
             Place::Fold(ci, b, off) => {
-                let ch = &mut self.chains[ci];
+                let ch = &self.chains[ci];
                 if ch.f_off[b] == NONE {
                     return Err(missing());
                 }
-                ch.f[ch.f_off[b] + off] += v;
+                (Slot::F, ci, ch.f_off[b] + off)
             }
-            Place::Diag(ci, e) => self.chains[ci].e_diag[e] += v,
+            Place::Diag(ci, e) => (Slot::E_DIAG, ci, e),
             Place::Elim(ci, (e, kc)) => {
-                let ch = &mut self.chains[ci];
+                let ch = &self.chains[ci];
                 let (a, b) = (ch.c_start[e as usize], ch.c_start[e as usize + 1]);
                 let k = ch.c_col[a..b].binary_search(&kc).map_err(|_| missing())?;
-                ch.c_val[a + k] += v;
+                (Slot::C_VAL, ci, a + k)
             }
             Place::Col(ci, key) => {
-                let ch = &mut self.chains[ci];
-                let i = *ch.col_map.get(&key).ok_or_else(missing)?;
-                ch.col_val[i as usize] += v;
+                let i = *self.chains[ci].col_map.get(&key).ok_or_else(missing)?;
+                (Slot::COL_VAL, ci, i as usize)
             }
             Place::Row(ci, key) => {
-                let ch = &mut self.chains[ci];
-                let i = *ch.row_map.get(&key).ok_or_else(missing)?;
-                ch.row_val[i as usize] += v;
+                let i = *self.chains[ci].row_map.get(&key).ok_or_else(missing)?;
+                (Slot::ROW_VAL, ci, i as usize)
             }
             Place::RowElim(ci, key) => {
-                let ch = &mut self.chains[ci];
-                let i = *ch.rowe_map.get(&key).ok_or_else(missing)?;
-                ch.rowe_val[i as usize] += v;
+                let i = *self.chains[ci].rowe_map.get(&key).ok_or_else(missing)?;
+                (Slot::ROWE_VAL, ci, i as usize)
             }
             Place::ElimDet(ci, (e, d)) => {
-                let ch = &mut self.chains[ci];
+                let ch = &self.chains[ci];
                 let (a, b) = (ch.cd_start[e as usize], ch.cd_start[e as usize + 1]);
                 let k = ch.cd_col[a..b].binary_search(&d).map_err(|_| missing())?;
-                ch.cd_val[a + k] += v;
+                (Slot::CD_VAL, ci, a + k)
             }
-            Place::DetBlock(ci, off) => self.chains[ci].dd[off] += v,
-            Place::LastRow(ci, off) => self.chains[ci].lr[off] += v,
-            Place::LastDiag(ci, l) => self.chains[ci].l_diag[l] += v,
+            Place::DetBlock(ci, off) => (Slot::DD, ci, off),
+            Place::LastRow(ci, off) => (Slot::LR, ci, off),
+            Place::LastDiag(ci, l) => (Slot::L_DIAG, ci, l),
             Place::RowDet(ci, key) => {
-                let ch = &mut self.chains[ci];
-                let i = *ch.rowd_map.get(&key).ok_or_else(missing)?;
-                ch.rowd_val[i as usize] += v;
+                let i = *self.chains[ci].rowd_map.get(&key).ok_or_else(missing)?;
+                (Slot::ROWD_VAL, ci, i as usize)
             }
-        }
+        };
+        Slot::new(list, ci, off).ok_or_else(missing)
+    }
+
+    /// Add `v` at `slot`.
+    #[inline(always)]
+    fn put_slot(&mut self, slot: Slot, v: f64) -> Result<(), LinearError> {
+        let (list, ci, off) = slot.parts();
+        let lost = || {
+            LinearError::Symbolic(format!(
+                "a recorded place ({slot:?}) lies outside the storage"
+            ))
+        };
+        let target = if list == Slot::BORDER {
+            self.s0.get_mut(off)
+        } else {
+            let ch = self.chains.get_mut(ci).ok_or_else(lost)?;
+            match list {
+                Slot::A => ch.a.get_mut(off),
+                Slot::F => ch.f.get_mut(off),
+                Slot::E_DIAG => ch.e_diag.get_mut(off),
+                Slot::C_VAL => ch.c_val.get_mut(off),
+                Slot::CD_VAL => ch.cd_val.get_mut(off),
+                Slot::COL_VAL => ch.col_val.get_mut(off),
+                Slot::ROW_VAL => ch.row_val.get_mut(off),
+                Slot::ROWE_VAL => ch.rowe_val.get_mut(off),
+                Slot::ROWD_VAL => ch.rowd_val.get_mut(off),
+                Slot::DD => ch.dd.get_mut(off),
+                Slot::LR => ch.lr.get_mut(off),
+                _ => ch.l_diag.get_mut(off),
+            }
+        };
+        *target.ok_or_else(lost)? += v;
         Ok(())
     }
 
@@ -1650,6 +1807,7 @@ impl StructuredLu {
     /// Numeric factorisation of the values added since [`Self::clear_values`].
     pub fn factor_values(&mut self) -> Result<(), LinearError> {
         self.factored = false;
+        self.end_recording();
         if self.chains.iter().any(|c| c.single) {
             // Their values were rounded in place by the last factorisation.
             return Err(LinearError::Numeric(
@@ -1950,6 +2108,70 @@ mod tests {
             }
         }
         check_against_dense(blocks, next);
+    }
+
+    /// [`with_eliminated`] with determined and last pairs: every kind of place.
+    fn with_every_kind() -> (Blocks, usize) {
+        let mut blocks = with_eliminated();
+        let mut next = 34;
+        for chain in &mut blocks.chains {
+            for grp in chain.iter_mut() {
+                let (a, b, c) = (next, next + 1, next + 2);
+                next += 3;
+                grp.determined = vec![(a, b), (c, c)];
+                grp.last = vec![(b, a)];
+            }
+        }
+        (blocks, next)
+    }
+
+    /// Later matrices of a pattern are added at the places recorded from the first one
+    /// added after the analysis, with the bits of a solver that locates every entry; a
+    /// matrix with fewer or more entries than the recorded one is still added right (its
+    /// entries located from then on).
+    #[test]
+    fn recorded_places_add_later_matrices_like_located_ones() {
+        let (blocks, n) = with_every_kind();
+        let (rows, cols, vals) = structured_matrix(&blocks);
+        let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+        let check = |lu: &mut StructuredLu, rows: &[usize], cols: &[usize], vals: &[f64]| {
+            lu.factor(rows, cols, vals).unwrap();
+            // Its first matrix after the analysis: every entry located.
+            let mut fresh = StructuredLu::analyze(n, rows, cols, blocks.clone()).unwrap();
+            fresh.factor(rows, cols, vals).unwrap();
+            let (mut x, mut y) = (b.clone(), b.clone());
+            lu.solve(&mut x);
+            fresh.solve(&mut y);
+            for i in 0..n {
+                assert_eq!(x[i].to_bits(), y[i].to_bits(), "x[{i}]");
+            }
+        };
+        for round in 0..3 {
+            let scaled: Vec<f64> = vals
+                .iter()
+                .map(|v| v * (1.0 + 0.25 * round as f64))
+                .collect();
+            check(&mut lu, &rows, &cols, &scaled);
+            // Recorded by the first, replayed by the others.
+            assert!(lu.replay, "round {round}");
+            assert_eq!(lu.slots.len(), vals.len());
+        }
+        // One entry more (a duplicate of the first): located, and the pattern is located
+        // from then on.
+        fn more<T: Copy>(v: &[T]) -> Vec<T> {
+            [v, &v[..1]].concat()
+        }
+        check(&mut lu, &more(&rows), &more(&cols), &more(&vals));
+        assert!(!lu.replay && lu.unrecorded && lu.slots.is_empty());
+        check(&mut lu, &rows, &cols, &vals);
+        // Fewer: the first ones replayed, then recording given up.
+        let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
+        check(&mut lu, &rows, &cols, &vals);
+        let k = vals.len() - 1;
+        check(&mut lu, &rows[..k], &cols[..k], &vals[..k]);
+        assert!(!lu.replay && lu.unrecorded);
+        check(&mut lu, &rows, &cols, &vals);
     }
 
     /// `A x` for the triplets.
