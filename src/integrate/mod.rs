@@ -14,8 +14,8 @@ use std::ops::Range;
 use rayon::prelude::*;
 
 /// Vectors from this length on are shared among the threads by [`chunks_mut`] (a 100 x 32
-/// sail's stage vectors are 26,000 and 60,000 long; below, the hand-off costs more than half
-/// the pass).
+/// sail's stage vectors are 26,000 and 60,000 long); shorter ones, a few microseconds a
+/// pass, stay on the calling thread.
 const PARALLEL_LEN: usize = 16_384;
 const CHUNK: usize = 4_096;
 
