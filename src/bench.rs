@@ -124,7 +124,8 @@ pub const TARGET_EXPONENT: f64 = 1.1;
 /// [`FLAT_MIN_ELEMENTS`] elements on (with `--large`, to 64,000) within this fraction of
 /// the middle of its range.
 pub const TARGET_FLAT: f64 = 0.25;
-const FLAT_MIN_ELEMENTS: usize = 64;
+/// The smallest sail (total elements) the flat-cost target covers.
+pub const FLAT_MIN_ELEMENTS: usize = 64;
 
 /// Wall budgets (s): a point that has not finished by then stops and reports what it did.
 const BUDGET_CASE_A_S: f64 = 60.0;

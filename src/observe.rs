@@ -91,7 +91,7 @@ fn chord_in(model: &Model, z: &[f64], j: usize, tb2g: &Matrix3<f64>) -> Vector3<
     )
 }
 
-/// [`chord_in`] of every tether into `out` (the hub attitude computed once).
+/// `chord_in` of every tether into `out` (the hub attitude computed once).
 pub fn chords_into(model: &Model, z: &[f64], out: &mut Vec<Vector3<f64>>) {
     let tb2g = attitude(&v3(&z[hub::ATT..]));
     out.clear();

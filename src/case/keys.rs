@@ -383,7 +383,7 @@ pub(crate) fn section_keys(section: &str) -> Option<&'static [Key]> {
         })
 }
 
-/// Where a key of a section is, for messages: "at the top level", "in [tether]", "in [[jam]]".
+/// Where a key of a section is, for messages: "at the top level", "in \[tether\]", "in \[\[jam\]\]".
 pub(crate) fn section_label(section: &str) -> String {
     let is_array = ROOT
         .iter()

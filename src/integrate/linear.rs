@@ -1,7 +1,7 @@
 //! Sparse LU of the Newton matrix, with faer's symbolic/numeric split: the pattern is analysed
 //! once per mesh ([`SparseLu::analyze`], faer's COLAMD), numeric refactorisations reuse that
 //! analysis, write values straight into the matrix through a precomputed triplet-to-slot map,
-//! and follow the last factorisation's pivots while they hold ([`super::refactor`]).
+//! and follow the last factorisation's pivots while they hold (`super::refactor`).
 //! [`Lu`] chooses between it and the structured solver of [`super::structured`].
 
 use std::ops::Range;
@@ -174,8 +174,8 @@ pub enum LinearError {
 
 /// faer's simplicial LU (column ordering by COLAMD, partial pivoting by rows; the numeric
 /// factorisation faer's to the bit, with refactorisations along the last pivots,
-/// [`Numeric`]), with its own triangular solves on a copy of the factors made for them (see
-/// [`Factors`]).
+/// `Numeric`), with its own triangular solves on a copy of the factors made for them (see
+/// `Factors`).
 pub struct SparseLu {
     n: usize,
     pattern: SymbolicSparseColMat<usize>,
@@ -409,7 +409,7 @@ impl SparseLu {
         Ok(())
     }
 
-    /// Factorisations that kept the last one's pivots ([`Numeric`]).
+    /// Factorisations that kept the last one's pivots (`Numeric`).
     pub fn replays(&self) -> u64 {
         self.replays
     }

@@ -1640,7 +1640,7 @@ impl StructuredLu {
     }
 
     /// [`Self::add`] of `v0` to `(r, c0)`, then of `v1` to `(r, c1)`, the second placed from
-    /// the first where they share a block ([`locate_pair`]).
+    /// the first where they share a block (`locate_pair`).
     #[inline]
     pub fn add_pair(
         &mut self,
