@@ -764,9 +764,8 @@ impl Dae for Model {
         };
         // On one thread the pool's hand-off is pure overhead.
         if parallel {
+            // The tethers' rows are all the rows past the hub's (`relayout`).
             let parts: Vec<_> = (0..self.tethers.len()).map(&mut next).collect();
-            rs.fill(0.0);
-            rl.fill(0.0);
             let reactions: Vec<_> = parts
                 .into_par_iter()
                 .enumerate()

@@ -19,11 +19,17 @@ use rayon::prelude::*;
 const PARALLEL_LEN: usize = 16_384;
 const CHUNK: usize = 4_096;
 
+/// Whether a vector this long is shared among the threads (the length first: a short one
+/// never asks the pool).
+fn shared(len: usize) -> bool {
+    len >= PARALLEL_LEN && rayon::current_num_threads() > 1
+}
+
 /// `f(offset, part)` over consecutive parts of `out`, on the pool's threads where `out` is
 /// long and there is more than one. For elementwise work: each entry is computed as in one
 /// pass over the whole, so the results are the same bits for every thread count.
 pub fn chunks_mut<T: Send>(out: &mut [T], f: impl Fn(usize, &mut [T]) + Sync) {
-    if out.len() >= PARALLEL_LEN && rayon::current_num_threads() > 1 {
+    if shared(out.len()) {
         out.par_chunks_mut(CHUNK)
             .enumerate()
             .for_each(|(c, part)| f(c * CHUNK, part));
@@ -45,7 +51,7 @@ pub fn chunks_mut2<T: Send>(
     f: impl Fn(usize, &mut [T], &mut [T]) + Sync,
 ) {
     assert_eq!(a.len(), b.len());
-    if a.len() >= PARALLEL_LEN && rayon::current_num_threads() > 1 {
+    if shared(a.len()) {
         a.par_chunks_mut(CHUNK)
             .zip(b.par_chunks_mut(CHUNK))
             .enumerate()

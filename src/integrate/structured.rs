@@ -1177,14 +1177,6 @@ fn dot<T: Factor>(a: &[T], b: &[f64]) -> f64 {
     (s[0] + s[1]) + (s[2] + s[3]) + tail
 }
 
-/// A pair of entries whose second has no recorded place: the matrix has more entries than
-/// the one recorded for this pattern.
-fn replay_lost(r: usize, c: usize) -> LinearError {
-    LinearError::Symbolic(format!(
-        "entry ({r}, {c}) has no recorded place: more entries than the pattern's first matrix"
-    ))
-}
-
 /// An entry's value must be finite: a NaN or infinity would spread through the factors.
 #[inline(always)]
 fn finite(r: usize, c: usize, v: f64) -> Result<(), LinearError> {
@@ -1630,9 +1622,14 @@ impl StructuredLu {
     #[inline]
     pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
         finite(r, c, v)?;
-        if let Some(slot) = self.replayed() {
-            return self.put_slot(slot, v);
+        match self.replayed() {
+            Some(slot) => self.put_slot(slot, v),
+            None => self.add_located(r, c, v),
         }
+    }
+
+    /// [`Self::add`] of an entry without a recorded place: located, and recorded.
+    fn add_located(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
         let place = locate((&self.row_owner, &self.owner), &self.chains, self.nb, r, c)?;
         let slot = self.slot(place, r, c)?;
         self.record(slot);
@@ -1652,8 +1649,11 @@ impl StructuredLu {
         finite(r, c1, v1)?;
         if let Some(s0) = self.replayed() {
             self.put_slot(s0, v0)?;
-            let s1 = self.replayed().ok_or_else(|| replay_lost(r, c1))?;
-            return self.put_slot(s1, v1);
+            // The record may end between the two.
+            return match self.replayed() {
+                Some(s1) => self.put_slot(s1, v1),
+                None => self.add_located(r, c1, v1),
+            };
         }
         let owners = (&self.row_owner[..], &self.owner[..]);
         let (p0, p1) = locate_pair(owners, &self.chains, self.nb, r, c0, c1)?;
@@ -2092,9 +2092,9 @@ mod tests {
     }
 
     /// [`with_eliminated`] with two determined and one last pair in every group (their rows
-    /// and columns different unknowns, as a prescribed state's are), over 58 unknowns.
-    #[test]
-    fn determined_and_last_unknowns_solve_like_a_dense_lu() {
+    /// and columns different unknowns, as a prescribed state's are), over 58 unknowns: every
+    /// kind of place.
+    fn with_every_kind() -> (Blocks, usize) {
         let mut blocks = with_eliminated();
         let mut next = 34;
         for chain in &mut blocks.chains {
@@ -2107,22 +2107,13 @@ mod tests {
                 grp.last = vec![(b, a)];
             }
         }
-        check_against_dense(blocks, next);
+        (blocks, next)
     }
 
-    /// [`with_eliminated`] with determined and last pairs: every kind of place.
-    fn with_every_kind() -> (Blocks, usize) {
-        let mut blocks = with_eliminated();
-        let mut next = 34;
-        for chain in &mut blocks.chains {
-            for grp in chain.iter_mut() {
-                let (a, b, c) = (next, next + 1, next + 2);
-                next += 3;
-                grp.determined = vec![(a, b), (c, c)];
-                grp.last = vec![(b, a)];
-            }
-        }
-        (blocks, next)
+    #[test]
+    fn determined_and_last_unknowns_solve_like_a_dense_lu() {
+        let (blocks, n) = with_every_kind();
+        check_against_dense(blocks, n);
     }
 
     /// Later matrices of a pattern are added at the places recorded from the first one
@@ -2172,6 +2163,34 @@ mod tests {
         check(&mut lu, &rows[..k], &cols[..k], &vals[..k]);
         assert!(!lu.replay && lu.unrecorded);
         check(&mut lu, &rows, &cols, &vals);
+        // A record that ends inside a pair: the pair's first entry replayed, its second
+        // located. The last entry, then one more on its row, as a pair.
+        let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
+        check(&mut lu, &rows, &cols, &vals);
+        assert!(lu.replay);
+        let (r, c) = (rows[k], cols[k]);
+        let other = (0..vals.len())
+            .find(|&i| rows[i] == r && cols[i] != c)
+            .unwrap();
+        lu.clear_values();
+        for i in 0..k {
+            lu.add(rows[i], cols[i], vals[i]).unwrap();
+        }
+        lu.add_pair(r, (c, vals[k]), (cols[other], 0.5)).unwrap();
+        lu.factor_values().unwrap();
+        assert!(!lu.replay && lu.unrecorded);
+        let (mut rows2, mut cols2, mut vals2) = (rows.clone(), cols.clone(), vals.clone());
+        rows2.push(r);
+        cols2.push(cols[other]);
+        vals2.push(0.5);
+        let mut fresh = StructuredLu::analyze(n, &rows2, &cols2, blocks.clone()).unwrap();
+        fresh.factor(&rows2, &cols2, &vals2).unwrap();
+        let (mut x, mut y) = (b.clone(), b.clone());
+        lu.solve(&mut x);
+        fresh.solve(&mut y);
+        for i in 0..n {
+            assert_eq!(x[i].to_bits(), y[i].to_bits(), "x[{i}]");
+        }
     }
 
     /// `A x` for the triplets.
