@@ -821,6 +821,28 @@ impl Dae for Model {
             j.clear();
         });
     }
+
+    fn jacobian_part_count(&self) -> usize {
+        1 + self.tethers.len()
+    }
+
+    fn jacobian_part(
+        &self,
+        t: f64,
+        zkl: (&[f64], &[f64], &[f64]),
+        part: usize,
+        jac: &mut StageJacobian,
+    ) {
+        jac.clear();
+        let frame = self.jacobian_frame(t, zkl.0);
+        match part {
+            0 => self.hub_jacobian(t, zkl, &frame, jac),
+            p => {
+                reserve_jacobian(jac, self.tethers[p - 1].nodes(), 1);
+                self.tether_jacobian(p - 1, zkl, &frame, jac);
+            }
+        }
+    }
 }
 
 /// Room for the entries of `nodes` nodes on `count` tethers (room only: untouched capacity
@@ -833,20 +855,54 @@ fn reserve_jacobian(jac: &mut StageJacobian, nodes: usize, count: usize) {
     jac.dl.reserve(nodes + 16 * count);
 }
 
+/// What every part of a stage Jacobian reads of the hub's state: the gravity reference and
+/// the attitude matrix as a function of the angles, for the tip rows (inputs `(x_N, theta)`)
+/// and the anchor rows (`(theta, lambda_1)` and `(theta, omega)`).
+struct JacobianFrame {
+    o_r: Vector3<f64>,
+    tb2g_tip: Matrix3<Dual<6>>,
+    tb2g_anchor: Matrix3<Dual<6>>,
+}
+
 impl Model {
     /// [`Dae::jacobian`]'s entries, `flush` called after the hub's and after each tether's.
     fn jacobian_into(
         &self,
         t: f64,
-        (z, k, lam): (&[f64], &[f64], &[f64]),
+        zkl: (&[f64], &[f64], &[f64]),
         jac: &mut StageJacobian,
         flush: &mut dyn FnMut(&mut StageJacobian),
     ) {
-        let nz = self.layout.n_z;
-        let o_r = self.gravity_reference(t);
+        let frame = self.jacobian_frame(t, zkl.0);
+        self.hub_jacobian(t, zkl, &frame, jac);
+        flush(jac);
+        for j in 0..self.tethers.len() {
+            self.tether_jacobian(j, zkl, &frame, jac);
+            flush(jac);
+        }
+    }
+
+    fn jacobian_frame(&self, t: f64, z: &[f64]) -> JacobianFrame {
+        let att = v3(&z[hub::ATT..]);
+        let angles_at =
+            |at: usize| Vector3::from_fn(|i, _| Dual::<6>::from_re(att[i]).derivative(at + i));
+        JacobianFrame {
+            o_r: self.gravity_reference(t),
+            tb2g_tip: hub::attitude(&angles_at(3)),
+            tb2g_anchor: hub::attitude(&angles_at(0)),
+        }
+    }
+
+    /// The hub's rows on its own states.
+    fn hub_jacobian(
+        &self,
+        t: f64,
+        (z, k, _): (&[f64], &[f64], &[f64]),
+        frame: &JacobianFrame,
+        jac: &mut StageJacobian,
+    ) {
         let inertia = self.hub_inertia(t);
         let m = self.hub_mass(t);
-        // Hub.
         for i in 0..3 {
             jac.dk.push(hub::POS + i, hub::POS + i, 1.0);
             jac.dz.push(hub::POS + i, hub::VEL + i, -1.0);
@@ -858,109 +914,111 @@ impl Model {
         let s = seed(&hx);
         let v = |i: usize| Vector3::new(s[i], s[i + 1], s[i + 2]);
         let hub_in = (&v(0), &Euler::new(&v(3)), &v(6));
-        let (_, dh) = split(&self.hub_rows(t, &o_r, hub_in, k));
+        let (_, dh) = split(&self.hub_rows(t, &frame.o_r, hub_in, k));
         jac.dz.block(&HUB_ROWS, &HUB_IN, &dh);
-        let att = v3(&z[hub::ATT..]);
+    }
+
+    /// Tether `j`'s rows (its nodes, elements, tip, anchor and its multipliers' rows).
+    fn tether_jacobian(
+        &self,
+        j: usize,
+        (z, k, lam): (&[f64], &[f64], &[f64]),
+        frame: &JacobianFrame,
+        jac: &mut StageJacobian,
+    ) {
+        let nz = self.layout.n_z;
         let rate = v3(&z[hub::RATE..]);
-        // The attitude matrix as a function of the angles, for the tip rows (inputs
-        // `(x_N, theta)`) and the anchor rows (`(theta, lambda_1)` and `(theta, omega)`).
-        let angles_at =
-            |at: usize| Vector3::from_fn(|i, _| Dual::<6>::from_re(att[i]).derivative(at + i));
-        let tb2g_tip = hub::attitude(&angles_at(3));
-        let tb2g_anchor = hub::attitude(&angles_at(0));
-        flush(jac);
-        for (j, tether) in self.tethers.iter().enumerate() {
-            let base = self.node(j, 0);
-            let nn = tether.nodes();
-            for i in 0..nn {
-                let b = base + 8 * i;
-                for c in 0..4 {
-                    jac.dk.push(b + c, b + c, 1.0);
-                    jac.dz.push(b + c, b + 4 + c, -1.0);
-                }
+        let (o_r, tb2g_tip, tb2g_anchor) = (&frame.o_r, &frame.tb2g_tip, &frame.tb2g_anchor);
+        let tether = &self.tethers[j];
+        let base = self.node(j, 0);
+        let nn = tether.nodes();
+        for i in 0..nn {
+            let b = base + 8 * i;
+            for c in 0..4 {
+                jac.dk.push(b + c, b + c, 1.0);
+                jac.dz.push(b + c, b + 4 + c, -1.0);
             }
-            for e in 0..nn - 1 {
-                let a = base + 8 * e;
-                let (q, v, acc) = self.element_input(z, k, a);
-                let qv = SVector::<f64, 16>::from_fn(|i, _| if i < 8 { q[i] } else { v[i - 8] });
-                let x = seed(&qv);
-                let qd = element::Dofs::from_fn(|i, _| x[i]);
-                let vd = element::Dofs::from_fn(|i, _| x[8 + i]);
-                let ad = element::Dofs::from_fn(|i, _| Dual::<16>::from(acc[i]));
-                let (_, d) = split(&element::rows(
-                    &tether.section,
-                    &qd,
-                    &vd,
-                    &ad,
-                    &self.orbit,
-                    &o_r,
-                ));
-                let rows = Self::element_rows_idx(a);
-                let pos = Self::element_pos_idx(a);
-                jac.dz
-                    .block(&rows, &pos, &d.fixed_view::<8, 8>(0, 0).into_owned());
-                jac.dz
-                    .block(&rows, &rows, &d.fixed_view::<8, 8>(0, 8).into_owned());
-                let mm = element::mass_matrix(&tether.section, &SVector::from(q));
-                jac.dk.block(&rows, &rows, &mm);
-            }
-            let tip = base + 8 * (nn - 1);
-            for i in 0..3 {
-                jac.dk.push(tip + 4 + i, tip + 4 + i, tether.tip_mass);
-            }
-            let xn = Vector3::from_fn(|i, _| Dual::<6>::from_re(z[tip + i]).derivative(i));
-            let (_, dt) = split(&self.tip_rows(j, &o_r, &xn, &tb2g_tip, &k[tip + 4..]));
-            let trows = [tip + 4, tip + 5, tip + 6];
-            jac.dz.block(
-                &trows,
-                &[tip, tip + 1, tip + 2, hub::ATT, hub::ATT + 1, hub::ATT + 2],
-                &dt,
-            );
-            // Anchor constraint: reactions on hub and drum node, and its velocity-level row.
-            let lo = self.layout.lam_off[j];
-            for i in 0..3 {
-                jac.dl.push(hub::VEL + i, lo + i, 1.0);
-                jac.dl.push(base + 4 + i, lo + i, -1.0);
-                jac.dz.push(nz + lo + i, hub::VEL + i, 1.0);
-                jac.dz.push(nz + lo + i, base + 4 + i, -1.0);
-            }
-            let l1 = v3(&lam[lo..]);
-            let l1 = Vector3::from_fn(|i, _| Dual::<6>::from_re(l1[i]).derivative(3 + i));
-            let torque = constraint::anchor_torque(&tether.anchor, &tb2g_anchor, &l1);
-            let (_, dtq) = split(&torque);
-            let rate_rows = [hub::RATE, hub::RATE + 1, hub::RATE + 2];
-            jac.dz.block(
-                &rate_rows,
-                &[hub::ATT, hub::ATT + 1, hub::ATT + 2],
-                &dtq.fixed_view::<3, 3>(0, 0).into_owned(),
-            );
-            jac.dl.block(
-                &rate_rows,
-                &[lo, lo + 1, lo + 2],
-                &dtq.fixed_view::<3, 3>(0, 3).into_owned(),
-            );
-            let w = Vector3::from_fn(|i, _| Dual::<6>::from_re(rate[i]).derivative(3 + i));
-            let va = constraint::anchor_velocity(&tether.anchor, &tb2g_anchor, &w);
-            let (_, dva): (_, SMatrix<f64, 3, 6>) = split(&va);
-            jac.dz.block(
-                &[nz + lo, nz + lo + 1, nz + lo + 2],
-                &[
-                    hub::ATT,
-                    hub::ATT + 1,
-                    hub::ATT + 2,
-                    hub::RATE,
-                    hub::RATE + 1,
-                    hub::RATE + 2,
-                ],
-                &dva,
-            );
-            // Material-coordinate constraints (drum node and normal nodes).
-            for i in 0..nn {
-                let b = base + 8 * i;
-                jac.dl.push(b + 7, lo + 3 + i, 1.0);
-                jac.dz.push(nz + lo + 3 + i, b + 7, 1.0);
-            }
-            flush(jac);
+        }
+        for e in 0..nn - 1 {
+            let a = base + 8 * e;
+            let (q, v, acc) = self.element_input(z, k, a);
+            let qv = SVector::<f64, 16>::from_fn(|i, _| if i < 8 { q[i] } else { v[i - 8] });
+            let x = seed(&qv);
+            let qd = element::Dofs::from_fn(|i, _| x[i]);
+            let vd = element::Dofs::from_fn(|i, _| x[8 + i]);
+            let ad = element::Dofs::from_fn(|i, _| Dual::<16>::from(acc[i]));
+            let (_, d) = split(&element::rows(
+                &tether.section,
+                &qd,
+                &vd,
+                &ad,
+                &self.orbit,
+                o_r,
+            ));
+            let rows = Self::element_rows_idx(a);
+            let pos = Self::element_pos_idx(a);
+            jac.dz
+                .block(&rows, &pos, &d.fixed_view::<8, 8>(0, 0).into_owned());
+            jac.dz
+                .block(&rows, &rows, &d.fixed_view::<8, 8>(0, 8).into_owned());
+            let mm = element::mass_matrix(&tether.section, &SVector::from(q));
+            jac.dk.block(&rows, &rows, &mm);
+        }
+        let tip = base + 8 * (nn - 1);
+        for i in 0..3 {
+            jac.dk.push(tip + 4 + i, tip + 4 + i, tether.tip_mass);
+        }
+        let xn = Vector3::from_fn(|i, _| Dual::<6>::from_re(z[tip + i]).derivative(i));
+        let (_, dt) = split(&self.tip_rows(j, o_r, &xn, tb2g_tip, &k[tip + 4..]));
+        let trows = [tip + 4, tip + 5, tip + 6];
+        jac.dz.block(
+            &trows,
+            &[tip, tip + 1, tip + 2, hub::ATT, hub::ATT + 1, hub::ATT + 2],
+            &dt,
+        );
+        // Anchor constraint: reactions on hub and drum node, and its velocity-level row.
+        let lo = self.layout.lam_off[j];
+        for i in 0..3 {
+            jac.dl.push(hub::VEL + i, lo + i, 1.0);
+            jac.dl.push(base + 4 + i, lo + i, -1.0);
+            jac.dz.push(nz + lo + i, hub::VEL + i, 1.0);
+            jac.dz.push(nz + lo + i, base + 4 + i, -1.0);
+        }
+        let l1 = v3(&lam[lo..]);
+        let l1 = Vector3::from_fn(|i, _| Dual::<6>::from_re(l1[i]).derivative(3 + i));
+        let torque = constraint::anchor_torque(&tether.anchor, tb2g_anchor, &l1);
+        let (_, dtq) = split(&torque);
+        let rate_rows = [hub::RATE, hub::RATE + 1, hub::RATE + 2];
+        jac.dz.block(
+            &rate_rows,
+            &[hub::ATT, hub::ATT + 1, hub::ATT + 2],
+            &dtq.fixed_view::<3, 3>(0, 0).into_owned(),
+        );
+        jac.dl.block(
+            &rate_rows,
+            &[lo, lo + 1, lo + 2],
+            &dtq.fixed_view::<3, 3>(0, 3).into_owned(),
+        );
+        let w = Vector3::from_fn(|i, _| Dual::<6>::from_re(rate[i]).derivative(3 + i));
+        let va = constraint::anchor_velocity(&tether.anchor, tb2g_anchor, &w);
+        let (_, dva): (_, SMatrix<f64, 3, 6>) = split(&va);
+        jac.dz.block(
+            &[nz + lo, nz + lo + 1, nz + lo + 2],
+            &[
+                hub::ATT,
+                hub::ATT + 1,
+                hub::ATT + 2,
+                hub::RATE,
+                hub::RATE + 1,
+                hub::RATE + 2,
+            ],
+            &dva,
+        );
+        // Material-coordinate constraints (drum node and normal nodes).
+        for i in 0..nn {
+            let b = base + 8 * i;
+            jac.dl.push(b + 7, lo + 3 + i, 1.0);
+            jac.dz.push(nz + lo + 3 + i, b + 7, 1.0);
         }
     }
 }

@@ -12,6 +12,16 @@ use esail::sim::Simulation;
 /// lengths so that drum elements split within the window (tethers 1 and 2 by step 70), its
 /// factors applied in `precision`.
 fn run(threads: usize, precision: &str) -> (Vec<f64>, f64, u64) {
+    run_refreshing(threads, precision, None).0
+}
+
+/// [`run`], the factors dropped every `refresh` steps if given (each tether's Jacobian is
+/// then added in parallel from a mesh's third matrix on); also the parallel assemblies.
+fn run_refreshing(
+    threads: usize,
+    precision: &str,
+    refresh: Option<usize>,
+) -> ((Vec<f64>, f64, u64), u64) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -24,18 +34,24 @@ fn run(threads: usize, precision: &str) -> (Vec<f64>, f64, u64) {
         c.integrator.factor_precision = Some(precision.into());
         let mut sim = Simulation::new(&c);
         let mut splits = 0;
-        for _ in 0..70 {
+        for step in 0..70 {
+            if refresh.is_some_and(|r| step % r == 0) {
+                sim.integrator.invalidate();
+            }
             sim.step().unwrap();
             splits += sim.apply_splits();
         }
         assert_eq!(sim.integrator.factors_in_single(), precision == "single");
-        (sim.z, sim.t, splits)
+        let parallel = sim.integrator.parallel_assemblies();
+        ((sim.z, sim.t, splits), parallel)
     })
 }
 
 fn same_bits(precision: &str) {
-    let (z1, t1, s1) = run(1, precision);
-    let (z2, t2, s2) = run(2, precision);
+    compare(run(1, precision), run(2, precision));
+}
+
+fn compare((z1, t1, s1): (Vec<f64>, f64, u64), (z2, t2, s2): (Vec<f64>, f64, u64)) {
     assert!(s1 >= 2, "drum elements should split ({s1} splits)");
     assert_eq!((s1, t1.to_bits()), (s2, t2.to_bits()));
     assert_eq!(z1.len(), z2.len());
@@ -53,4 +69,15 @@ fn one_and_two_threads_give_the_same_bits() {
 #[test]
 fn one_and_two_threads_give_the_same_bits_with_single_precision_factors() {
     same_bits("single");
+}
+
+/// Refreshed every fourth step: the Jacobians assembled tether by tether in parallel on two
+/// threads give the bits of the one-thread assembly.
+#[test]
+fn jacobians_assembled_in_parallel_give_the_same_bits() {
+    let (one, serial) = run_refreshing(1, "double", Some(4));
+    let (two, parallel) = run_refreshing(2, "double", Some(4));
+    assert_eq!(serial, 0);
+    assert!(parallel >= 5, "{parallel} parallel assemblies");
+    compare(one, two);
 }

@@ -6,7 +6,7 @@
 
 use super::linear::{FactorPrecision, LinearError, Lu, SolverKind, SparseLu};
 use super::newton::{self, Newton, NonlinearSystem, Report, Settings};
-use super::structured::{BlockGroup, Blocks, StructuredLu};
+use super::structured::{BlockGroup, Blocks, PartSink, StructuredLu};
 use super::{Coupling, Dae, StageJacobian, Triplets};
 
 pub const STAGES: usize = 2;
@@ -35,6 +35,10 @@ pub struct Workspace {
     zs: [Vec<f64>; 2],
     r: Vec<f64>,
     jac: StageJacobian,
+    /// One Jacobian part's entries per thread, for [`StageSystem::add_parts`].
+    part_jacs: Vec<std::sync::Mutex<StageJacobian>>,
+    /// Newton matrices added part by part in parallel, so far.
+    parallel_assemblies: u64,
     newton_jac: Triplets,
     lu: Option<Lu>,
     /// The structured solver's layout of the Newton unknowns for `structure`, until its
@@ -206,6 +210,9 @@ impl<D: Dae> StageSystem<'_, D> {
             Some(lu) => {
                 if let Lu::Structured(lu) = lu {
                     lu.clear_values();
+                    if self.add_parts(x)? {
+                        return self.factor_structured();
+                    }
                 }
                 None
             }
@@ -234,10 +241,52 @@ impl<D: Dae> StageSystem<'_, D> {
             lu.set_precision(self.ws.precision);
             self.ws.lu = Some(Lu::Structured(Box::new(lu)));
         }
+        self.factor_structured()
+    }
+
+    fn factor_structured(&mut self) -> Result<(), LinearError> {
         match self.ws.lu.as_mut() {
             Some(Lu::Structured(lu)) => lu.factor_values(),
             _ => Ok(()),
         }
+    }
+
+    /// The structured LU's matrix added part by part in parallel, each thread computing its
+    /// parts' Jacobians ([`Dae::jacobian_part`]) and adding them into their chains, where the
+    /// solver has recorded the parts ([`StructuredLu::add_parts`]); `false` where it has not
+    /// (or the parts were not those recorded: then nothing is added).
+    fn add_parts(&mut self, x: &[f64]) -> Result<bool, LinearError> {
+        let (nz, nl, dt) = (self.nz(), self.nl(), self.dt);
+        let dae = self.dae;
+        let stages = [0, 1].map(|i| {
+            let (k, lam) = self.stage_unknowns(i, x);
+            (self.t + C[i] * self.dt, k, lam)
+        });
+        let ws = &mut *self.ws;
+        let Some(Lu::Structured(lu)) = ws.lu.as_mut() else {
+            return Ok(false);
+        };
+        if lu.parallel_parts() != Some(dae.jacobian_part_count()) {
+            return Ok(false);
+        }
+        let threads = rayon::current_num_threads();
+        if ws.part_jacs.len() != threads {
+            ws.part_jacs = (0..threads).map(|_| Default::default()).collect();
+        }
+        let (zs, jacs) = (&ws.zs, &ws.part_jacs);
+        let added = lu.add_parts(|p, sink| {
+            let at = rayon::current_thread_index().unwrap_or(0) % jacs.len();
+            // Each thread takes its own workspace: never waited on.
+            let mut jac = jacs[at].lock().unwrap_or_else(|e| e.into_inner());
+            for (i, &(t, k, lam)) in stages.iter().enumerate() {
+                sink.begin_part(i, p);
+                dae.jacobian_part(t, (&zs[i], k, lam), p, &mut jac);
+                newton_entries(i, nz, nl, dt, &jac, sink)?;
+            }
+            Ok(())
+        })?;
+        ws.parallel_assemblies += u64::from(added);
+        Ok(added)
     }
 }
 
@@ -287,10 +336,13 @@ fn stage_parts<D: Dae, S: Sink>(
     f: &mut S,
 ) -> Result<(), S::Error> {
     let mut result = Ok(());
+    let mut p = 0;
     dae.jacobian_parts(t, zkl, jac, &mut |part| {
         if result.is_ok() {
+            f.begin_part(i, p);
             result = newton_entries(i, nz, nl, dt, part, f);
         }
+        p += 1;
     });
     result
 }
@@ -298,6 +350,8 @@ fn stage_parts<D: Dae, S: Sink>(
 /// Where [`newton_entries`] puts the Newton matrix's entries.
 trait Sink {
     type Error;
+    /// Part `part` of stage `stage`'s Jacobian comes next ([`Dae::jacobian_parts`]).
+    fn begin_part(&mut self, _stage: usize, _part: usize) {}
     fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), Self::Error>;
     /// Two entries of row `r`, added in this order (a `d/dz` entry on both stages' columns).
     fn add_pair(
@@ -339,6 +393,9 @@ impl Sink for super::structured::Analysis {
 
 impl Sink for StructuredLu {
     type Error = LinearError;
+    fn begin_part(&mut self, stage: usize, part: usize) {
+        StructuredLu::begin_part(self, stage, part);
+    }
     #[inline]
     fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
         StructuredLu::add(self, r, c, v)
@@ -351,6 +408,26 @@ impl Sink for StructuredLu {
         e1: (usize, f64),
     ) -> Result<(), LinearError> {
         StructuredLu::add_pair(self, r, e0, e1)
+    }
+}
+
+impl Sink for PartSink<'_> {
+    type Error = LinearError;
+    fn begin_part(&mut self, stage: usize, part: usize) {
+        PartSink::begin_part(self, stage, part);
+    }
+    #[inline]
+    fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        PartSink::add(self, r, c, v)
+    }
+    #[inline]
+    fn add_pair(
+        &mut self,
+        r: usize,
+        e0: (usize, f64),
+        e1: (usize, f64),
+    ) -> Result<(), LinearError> {
+        PartSink::add_pair(self, r, e0, e1)
     }
 }
 
@@ -627,6 +704,12 @@ impl GaussLegendre {
     }
 
     /// A count of the factors still held, the current and the spare set's.
+    /// Newton matrices whose Jacobian parts were computed and added in parallel so far
+    /// ([`StructuredLu::add_parts`]).
+    pub fn parallel_assemblies(&self) -> u64 {
+        self.ws.parallel_assemblies
+    }
+
     fn live(&self, count: fn(&Lu) -> u64) -> u64 {
         let spare = self.spare.as_ref().and_then(|f| f.lu.as_ref());
         self.ws.lu.iter().chain(spare).map(count).sum()

@@ -64,7 +64,7 @@ pub fn chunks_mut2<T: Send>(
 /// A semi-explicit index-2 DAE `A(z) z' = f(z, lambda, t)`, `G(z) z' -> 0` written as the
 /// residual of one Runge-Kutta stage: rows `[A(z) k - f(z, lambda, t); g(z, t)]` with the
 /// constraints at velocity level.
-pub trait Dae {
+pub trait Dae: Sync {
     fn n_states(&self) -> usize;
     fn n_multipliers(&self) -> usize;
     /// Changes whenever the sparsity pattern of the Jacobian does (a mesh change).
@@ -105,6 +105,24 @@ pub trait Dae {
         self.jacobian(t, z, k, lam, jac);
         part(jac);
         jac.clear();
+    }
+    /// How many parts [`Self::jacobian_parts`] hands over.
+    fn jacobian_part_count(&self) -> usize {
+        1
+    }
+    /// Part `part` of [`Self::jacobian_parts`] alone, in `jac` (cleared first): the same
+    /// entries in the same order. Different parts may be asked for at once, from several
+    /// threads: a solver that keeps each part's entries apart adds them in parallel.
+    fn jacobian_part(
+        &self,
+        t: f64,
+        (z, k, lam): (&[f64], &[f64], &[f64]),
+        part: usize,
+        jac: &mut StageJacobian,
+    ) {
+        assert_eq!(part, 0, "a model of one Jacobian part");
+        jac.clear();
+        self.jacobian(t, z, k, lam, jac);
     }
     /// How the unknowns couple, for the structured linear solver (`None`: no structure to
     /// follow, the general sparse LU is used). Read once per `structure()`.

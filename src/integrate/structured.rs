@@ -383,6 +383,157 @@ pub struct StructuredLu {
     /// The pattern has more than [`MAX_SLOTS`] entries, or added a matrix unlike the one
     /// recorded: its entries are located one by one.
     unrecorded: bool,
+    /// While recording: where each part began, `(stage, part, place in slots)`
+    /// ([`Self::begin_part`]).
+    marks: Vec<(usize, usize, usize)>,
+    /// The recorded matrix's parts, where they can be added at once ([`Self::add_parts`]).
+    parts: Option<PartTable>,
+}
+
+/// The parts of a recorded matrix (a stage's hub, then each tether, for both stages), where
+/// each part's entries lie in the border and in one chain of its own: then they can be added
+/// in parallel, each part into its chain, with its border entries kept and added afterwards
+/// in the recorded order, which sums every entry as the serial adding does.
+#[derive(Debug, Clone)]
+struct PartTable {
+    /// Parts a stage.
+    count: usize,
+    /// Where part `p` of stage `i` begins in `slots`: at `starts[i * count + p]`; and the end.
+    starts: Vec<usize>,
+    /// Each part's chain (none: only border entries).
+    chain: Vec<Option<usize>>,
+}
+
+impl PartTable {
+    /// The table of `slots` recorded with `marks`, if its parts are the stages' parts in
+    /// order and each keeps to one chain of its own.
+    fn new(marks: &[(usize, usize, usize)], slots: &[Slot], chains: usize) -> Option<Self> {
+        let count = marks.len() / 2;
+        let in_order = marks
+            .iter()
+            .enumerate()
+            .all(|(q, &(i, p, _))| i == q / count.max(1) && p == q % count.max(1));
+        if count == 0 || !marks.len().is_multiple_of(2) || !in_order || marks[0].2 != 0 {
+            return None;
+        }
+        let mut starts: Vec<usize> = marks.iter().map(|m| m.2).collect();
+        starts.push(slots.len());
+        let mut chain = vec![None; count];
+        let mut taken = vec![false; chains];
+        for q in 0..2 * count {
+            let p = q % count;
+            for slot in &slots[starts[q]..starts[q + 1]] {
+                let (list, ci, _) = slot.parts();
+                if list == Slot::BORDER {
+                    continue;
+                }
+                match chain[p] {
+                    Some(c) if c == ci => {}
+                    None if !std::mem::replace(&mut taken[ci], true) => chain[p] = Some(ci),
+                    _ => return None,
+                }
+            }
+        }
+        Some(Self {
+            count,
+            starts,
+            chain,
+        })
+    }
+}
+
+/// One part's entries of a matrix added in parallel ([`StructuredLu::add_parts`]): its
+/// chain's entries straight into the chain, its border entries kept for later.
+pub struct PartSink<'a> {
+    part: usize,
+    chain: Option<(usize, &'a mut Chain)>,
+    slots: &'a [Slot],
+    table: &'a PartTable,
+    stage: usize,
+    at: usize,
+    end: usize,
+    /// Which stages were begun.
+    begun: [bool; 2],
+    /// Each stage's border entries `(place in s0, value)`, in the order added.
+    border: [Vec<(usize, f64)>; 2],
+    /// The entries were not the recorded matrix's.
+    mismatch: bool,
+}
+
+impl PartSink<'_> {
+    /// The entries of this part of stage `stage` come next.
+    pub fn begin_part(&mut self, stage: usize, part: usize) {
+        let q = stage * self.table.count + part;
+        if part != self.part || stage >= 2 || self.begun[stage] || self.at != self.end {
+            self.mismatch = true;
+            return;
+        }
+        self.begun[stage] = true;
+        self.stage = stage;
+        (self.at, self.end) = (self.table.starts[q], self.table.starts[q + 1]);
+    }
+
+    fn mismatched(&mut self) -> LinearError {
+        self.mismatch = true;
+        LinearError::Symbolic("not the recorded matrix".into())
+    }
+
+    #[inline]
+    pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        finite(r, c, v)?;
+        if self.mismatch || self.at >= self.end {
+            return Err(self.mismatched());
+        }
+        let (list, ci, off) = self.slots[self.at].parts();
+        self.at += 1;
+        if list == Slot::BORDER {
+            self.border[self.stage].push((off, v));
+            return Ok(());
+        }
+        match &mut self.chain {
+            Some((c, ch)) if *c == ci => match chain_entry(ch, list, off) {
+                Some(e) => {
+                    *e += v;
+                    Ok(())
+                }
+                None => Err(self.mismatched()),
+            },
+            _ => Err(self.mismatched()),
+        }
+    }
+
+    #[inline]
+    pub fn add_pair(
+        &mut self,
+        r: usize,
+        (c0, v0): (usize, f64),
+        (c1, v1): (usize, f64),
+    ) -> Result<(), LinearError> {
+        finite(r, c0, v0)?;
+        finite(r, c1, v1)?;
+        self.add(r, c0, v0)?;
+        self.add(r, c1, v1)
+    }
+}
+
+/// The entry at `off` of chain list `list` ([`Slot`]).
+#[inline(always)]
+fn chain_entry(ch: &mut Chain, list: u64, off: usize) -> Option<&mut f64> {
+    match list {
+        Slot::A => ch.a.get_mut(off),
+        Slot::F => ch.f.get_mut(off),
+        Slot::E_DIAG => ch.e_diag.get_mut(off),
+        Slot::C_VAL => ch.c_val.get_mut(off),
+        Slot::CD_VAL => ch.cd_val.get_mut(off),
+        Slot::COL_VAL => ch.col_val.get_mut(off),
+        Slot::ROW_VAL => ch.row_val.get_mut(off),
+        Slot::ROWE_VAL => ch.rowe_val.get_mut(off),
+        Slot::ROWD_VAL => ch.rowd_val.get_mut(off),
+        Slot::DD => ch.dd.get_mut(off),
+        Slot::LR => ch.lr.get_mut(off),
+        Slot::L_DIAG => ch.l_diag.get_mut(off),
+        _ => None,
+    }
 }
 
 /// An entry's place in the storage: which list ([`Slot::BORDER`] .. [`Slot::L_DIAG`]) in
@@ -1542,6 +1693,8 @@ impl StructuredLu {
                 cursor: 0,
                 replay: false,
                 unrecorded: false,
+                marks: Vec::new(),
+                parts: None,
             },
             elim_entries,
             elim_det_entries,
@@ -1591,6 +1744,7 @@ impl StructuredLu {
         self.cursor = 0;
         if !self.replay {
             self.slots.clear();
+            self.marks.clear();
         }
         self.s0.fill(0.0);
         for ch in &mut self.chains {
@@ -1664,6 +1818,93 @@ impl StructuredLu {
         self.put_slot(s1, v1)
     }
 
+    /// Part `part` of stage `stage` of the matrix comes next (the model's Jacobian parts:
+    /// noted while recording, for [`Self::add_parts`]).
+    pub fn begin_part(&mut self, stage: usize, part: usize) {
+        if !self.replay && !self.unrecorded {
+            self.marks.push((stage, part, self.cursor));
+        }
+    }
+
+    /// Parts a stage of the recorded matrix, where [`Self::add_parts`] adds them in
+    /// parallel (a large matrix and more than one thread).
+    pub fn parallel_parts(&self) -> Option<usize> {
+        if !self.replay || !self.in_parallel() {
+            return None;
+        }
+        self.parts.as_ref().map(|p| p.count)
+    }
+
+    /// Add the matrix (after [`Self::clear_values`]) part by part in parallel:
+    /// `fill(part, sink)` adds part `part` of each stage in stage order, calling
+    /// [`PartSink::begin_part`] before each. The sums are those of adding the parts one after
+    /// the other. `Ok(false)`: the entries were not the recorded matrix's, or one was not
+    /// finite; the values are cleared again, to be added one by one.
+    pub fn add_parts<F>(&mut self, fill: F) -> Result<bool, LinearError>
+    where
+        F: Fn(usize, &mut PartSink<'_>) -> Result<(), LinearError> + Sync,
+    {
+        let Some(table) = self.parts.as_ref().filter(|_| self.replay) else {
+            return Ok(false);
+        };
+        let mut own: Vec<Option<&mut Chain>> = (0..table.count).map(|_| None).collect();
+        let mut by_chain = vec![None; self.chains.len()];
+        for (p, c) in table.chain.iter().enumerate() {
+            if let Some(c) = *c {
+                by_chain[c] = Some(p);
+            }
+        }
+        for (c, ch) in self.chains.iter_mut().enumerate() {
+            if let Some(p) = by_chain[c] {
+                own[p] = Some(ch);
+            }
+        }
+        let mut sinks: Vec<PartSink<'_>> = own
+            .into_iter()
+            .enumerate()
+            .map(|(p, ch)| PartSink {
+                part: p,
+                chain: ch.map(|ch| (table.chain[p].unwrap_or(usize::MAX), ch)),
+                slots: &self.slots,
+                table,
+                stage: 0,
+                at: 0,
+                end: 0,
+                begun: [false; 2],
+                border: [Vec::new(), Vec::new()],
+                mismatch: false,
+            })
+            .collect();
+        let added: Vec<bool> = sinks
+            .par_iter_mut()
+            .map(|sink| fill(sink.part, sink).is_ok())
+            .collect();
+        // An error (a non-finite entry) is left to the adding one by one, which reports the
+        // first in its order.
+        let whole = added.iter().all(|&a| a)
+            && sinks
+                .iter()
+                .all(|s| !s.mismatch && s.begun == [true; 2] && s.at == s.end);
+        if whole {
+            for stage in 0..2 {
+                for sink in &sinks {
+                    for &(off, v) in &sink.border[stage] {
+                        *self.s0.get_mut(off).ok_or_else(|| {
+                            LinearError::Symbolic("a recorded place lies outside the border".into())
+                        })? += v;
+                    }
+                }
+            }
+        }
+        drop(sinks);
+        if !whole {
+            self.clear_values();
+            return Ok(false);
+        }
+        self.cursor = self.slots.len();
+        Ok(true)
+    }
+
     /// The next recorded place, when a whole matrix's are recorded.
     #[inline(always)]
     fn replayed(&mut self) -> Option<Slot> {
@@ -1685,6 +1926,8 @@ impl StructuredLu {
         self.replay = false;
         self.unrecorded = true;
         self.slots = Vec::new();
+        self.marks = Vec::new();
+        self.parts = None;
     }
 
     /// Note `slot` as the next entry's place, while recording.
@@ -1708,6 +1951,8 @@ impl StructuredLu {
         }
         if !self.replay && self.cursor > 0 && self.slots.len() == self.cursor {
             self.replay = true;
+            self.parts = PartTable::new(&self.marks, &self.slots, self.chains.len());
+            self.marks = Vec::new();
         } else if self.replay && self.cursor != self.slots.len() {
             // Fewer entries than recorded: not the recorded pattern.
             self.give_up();
@@ -1778,20 +2023,7 @@ impl StructuredLu {
             self.s0.get_mut(off)
         } else {
             let ch = self.chains.get_mut(ci).ok_or_else(lost)?;
-            match list {
-                Slot::A => ch.a.get_mut(off),
-                Slot::F => ch.f.get_mut(off),
-                Slot::E_DIAG => ch.e_diag.get_mut(off),
-                Slot::C_VAL => ch.c_val.get_mut(off),
-                Slot::CD_VAL => ch.cd_val.get_mut(off),
-                Slot::COL_VAL => ch.col_val.get_mut(off),
-                Slot::ROW_VAL => ch.row_val.get_mut(off),
-                Slot::ROWE_VAL => ch.rowe_val.get_mut(off),
-                Slot::ROWD_VAL => ch.rowd_val.get_mut(off),
-                Slot::DD => ch.dd.get_mut(off),
-                Slot::LR => ch.lr.get_mut(off),
-                _ => ch.l_diag.get_mut(off),
-            }
+            chain_entry(ch, list, off)
         };
         *target.ok_or_else(lost)? += v;
         Ok(())
@@ -2114,6 +2346,122 @@ mod tests {
     fn determined_and_last_unknowns_solve_like_a_dense_lu() {
         let (blocks, n) = with_every_kind();
         check_against_dense(blocks, n);
+    }
+
+    /// A matrix added in parts in parallel ([`StructuredLu::add_parts`]) has the bits of the
+    /// same parts added one after the other; parts that are not the recorded ones are left
+    /// to the serial adding, and a part spanning two chains records no parts at all.
+    #[test]
+    fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
+        let (blocks, n) = with_every_kind();
+        let (mut rows, mut cols, mut vals) = structured_matrix(&blocks);
+        // The parts: the border's entries, then each chain's (an entry belongs to the chain
+        // of its row, or of its column on a border row), in the order of the list; each part
+        // given for two "stages", the second with half the values.
+        let chain_of = |i: usize| {
+            blocks.chains.iter().position(|ch| {
+                ch.iter().any(|g| {
+                    g.kept.contains(&i)
+                        || g.eliminated.contains(&i)
+                        || g.determined.iter().any(|p| p.0 == i || p.1 == i)
+                        || g.last.iter().any(|p| p.0 == i || p.1 == i)
+                })
+            })
+        };
+        let part_of = |k: usize| {
+            chain_of(rows[k])
+                .or_else(|| chain_of(cols[k]))
+                .map_or(0, |c| c + 1)
+        };
+        let count = 1 + blocks.chains.len();
+        let mut parts: Vec<Vec<usize>> = (0..count)
+            .map(|p| (0..vals.len()).filter(|&k| part_of(k) == p).collect())
+            .collect();
+        // Each chain's part also adds to border entries (as a tether's anchor torque does to
+        // the hub's rows), in values whose sum depends on the order.
+        let (b0, b1) = (blocks.border[0], blocks.border[1]);
+        for (p, part) in parts.iter_mut().enumerate().skip(1) {
+            for (r, c) in [(b0, b1), (b1, b1), (b0, b1)] {
+                part.push(vals.len());
+                rows.push(r);
+                cols.push(c);
+                vals.push(1.0 / (3.0 + p as f64) + 1e-3 * vals.len() as f64);
+            }
+        }
+        let (rows, cols, vals) = (rows, cols, vals);
+        let value = |stage: usize, k: usize| vals[k] * [1.0, 0.5][stage];
+        // In turn; `merge`: chains 1 and 2 as one part.
+        let in_turn = |lu: &mut StructuredLu, merge: bool| {
+            lu.clear_values();
+            for stage in 0..2 {
+                for (p, part) in parts.iter().enumerate() {
+                    if !(merge && p == 2) {
+                        lu.begin_part(stage, p.min(if merge { 1 } else { p }));
+                    }
+                    for &k in part {
+                        lu.add(rows[k], cols[k], value(stage, k)).unwrap();
+                    }
+                }
+            }
+            lu.factor_values().unwrap();
+        };
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+        let solved = |lu: &mut StructuredLu| {
+            let mut x = b.clone();
+            lu.solve(&mut x);
+            x
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut serial = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
+            in_turn(&mut serial, false);
+            in_turn(&mut serial, false);
+            let expected = solved(&mut serial);
+            let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
+            lu.parallel = true;
+            in_turn(&mut lu, false);
+            assert_eq!(lu.parallel_parts(), Some(count));
+            let (parts, rows, cols) = (&parts, &rows, &cols);
+            let fill = |drop_last: bool| {
+                move |p: usize, sink: &mut PartSink<'_>| {
+                    for stage in 0..2 {
+                        sink.begin_part(stage, p);
+                        let part = &parts[p];
+                        let end = part.len() - usize::from(drop_last && p == 1 && stage == 1);
+                        for &k in &part[..end] {
+                            sink.add(rows[k], cols[k], value(stage, k))?;
+                        }
+                    }
+                    Ok(())
+                }
+            };
+            for _ in 0..2 {
+                lu.clear_values();
+                assert!(lu.add_parts(fill(false)).unwrap());
+                lu.factor_values().unwrap();
+                let x = solved(&mut lu);
+                for i in 0..n {
+                    assert_eq!(x[i].to_bits(), expected[i].to_bits(), "x[{i}]");
+                }
+            }
+            // One entry short: refused, the values cleared, the adding in turn still right.
+            lu.clear_values();
+            assert!(!lu.add_parts(fill(true)).unwrap());
+            in_turn(&mut lu, false);
+            let x = solved(&mut lu);
+            for i in 0..n {
+                assert_eq!(x[i].to_bits(), expected[i].to_bits(), "x[{i}]");
+            }
+            // Chains 1 and 2 in one part: no parts to add in parallel.
+            let mut merged = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
+            merged.parallel = true;
+            in_turn(&mut merged, true);
+            assert!(merged.replay);
+            assert_eq!(merged.parallel_parts(), None);
+        });
     }
 
     /// Later matrices of a pattern are added at the places recorded from the first one
