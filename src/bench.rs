@@ -441,16 +441,17 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
     // Set-up and first step of long tethers.
     let long: &[usize] = if quick { &[100] } else { &[1000, 10_000] };
     for &n in long {
-        for solver in ["structured", "sparse"] {
+        // Two threads: each tether's first matrix is computed and analysed by its own.
+        for (solver, threads) in [("structured", 1), ("sparse", 1), ("structured", 2)] {
             let mut case = scaling_case(4, n)?;
             case.integrator.linear_solver = Some(solver.into());
             specs.push(Spec {
                 group: "setup",
-                label: format!("4x{n} {solver}"),
+                label: format!("4x{n} {solver} threads={threads}"),
                 case,
                 reference: None,
                 mode: Mode::First,
-                threads: Some(1),
+                threads: Some(threads),
                 peer: None,
             });
         }
@@ -1198,7 +1199,7 @@ pub fn markdown(points: &[BenchPoint]) -> String {
             "setup",
             "### setup: build and first step of long tethers (4 tethers, pre-stretched)\n\n\
              wall s = model build, initial equilibrium, symbolic analysis, first \
-             factorisation and the first step (cold predictor), on one thread.",
+             factorisation and the first step (cold predictor), on the threads named.",
         ),
         (
             "large",

@@ -6,8 +6,9 @@
 
 use super::linear::{FactorPrecision, LinearError, Lu, SolverKind, SparseLu};
 use super::newton::{self, Newton, NonlinearSystem, Report, Settings};
-use super::structured::{BlockGroup, Blocks, PartSink, StructuredLu};
+use super::structured::{Analysis, AnalysisSink, BlockGroup, Blocks, PartSink, StructuredLu};
 use super::{Coupling, Dae, StageJacobian, Triplets};
+use std::sync::{Mutex, MutexGuard};
 
 pub const STAGES: usize = 2;
 const S3: f64 = 0.288_675_134_594_812_9; // sqrt(3) / 6
@@ -35,8 +36,7 @@ pub struct Workspace {
     zs: [Vec<f64>; 2],
     r: Vec<f64>,
     jac: StageJacobian,
-    /// One Jacobian part's entries per thread, for [`StageSystem::add_parts`].
-    part_jacs: Vec<std::sync::Mutex<StageJacobian>>,
+    part_jacs: PartJacobians,
     /// Newton matrices added part by part in parallel, so far.
     parallel_assemblies: u64,
     newton_jac: Triplets,
@@ -54,6 +54,27 @@ pub struct Workspace {
     /// Where the current factors were linearised: `(t, dt, z0, x)`. With it a restored run
     /// rebuilds exactly the factors it had, and so continues bit for bit.
     jac_point: Option<JacPoint>,
+}
+
+/// One Jacobian part's entries per thread, for the parts computed in parallel
+/// ([`StageSystem::add_parts`], [`StageSystem::analyse_parts`]).
+#[derive(Default)]
+struct PartJacobians(Vec<Mutex<StageJacobian>>);
+
+impl PartJacobians {
+    /// One for each of `threads` threads.
+    fn get(&mut self, threads: usize) -> &Self {
+        if self.0.len() != threads {
+            self.0 = (0..threads).map(|_| Default::default()).collect();
+        }
+        self
+    }
+
+    /// The calling thread's: each thread takes its own, so none is ever waited on.
+    fn of_this_thread(&self) -> MutexGuard<'_, StageJacobian> {
+        let at = rayon::current_thread_index().unwrap_or(0) % self.0.len();
+        self.0[at].lock().unwrap_or_else(|e| e.into_inner())
+    }
 }
 
 impl Workspace {
@@ -218,6 +239,9 @@ impl<D: Dae> StageSystem<'_, D> {
             }
             None => {
                 let blocks = self.ws.blocks.take().unwrap_or_default();
+                if let Some(a) = self.analyse_parts(x, &blocks)? {
+                    return self.finish_analysis(a);
+                }
                 Some(StructuredLu::begin(self.dim(), blocks)?)
             }
         };
@@ -236,12 +260,51 @@ impl<D: Dae> StageSystem<'_, D> {
                 (None, _) => {}
             }
         }
-        if let Some(a) = analysis {
-            let mut lu = a.finish();
-            lu.set_precision(self.ws.precision);
-            self.ws.lu = Some(Lu::Structured(Box::new(lu)));
+        match analysis {
+            Some(a) => self.finish_analysis(a),
+            None => self.factor_structured(),
         }
+    }
+
+    fn finish_analysis(&mut self, a: Analysis) -> Result<(), LinearError> {
+        let mut lu = a.finish();
+        lu.set_precision(self.ws.precision);
+        self.ws.lu = Some(Lu::Structured(Box::new(lu)));
         self.factor_structured()
+    }
+
+    /// The first matrix of a new pattern analysed part by part in parallel
+    /// ([`Analysis::add_parts`]), on a large matrix with more than one thread; `None` where
+    /// not (or a part strayed out of its chain: then it is analysed one entry at a time).
+    fn analyse_parts(
+        &mut self,
+        x: &[f64],
+        blocks: &Blocks,
+    ) -> Result<Option<Analysis>, LinearError> {
+        let count = self.dae.jacobian_part_count();
+        if count < 2 || !StructuredLu::parallel_for(self.dim()) {
+            return Ok(None);
+        }
+        let mut a = StructuredLu::begin(self.dim(), blocks.clone())?;
+        let (nz, nl, dt, dae) = (self.nz(), self.nl(), self.dt, self.dae);
+        let stages = [0, 1].map(|i| {
+            let (k, lam) = self.stage_unknowns(i, x);
+            (self.t + C[i] * self.dt, k, lam)
+        });
+        let ws = &mut *self.ws;
+        let jacs = ws.part_jacs.get(rayon::current_num_threads());
+        let zs = &ws.zs;
+        let whole = a.add_parts(count, |p, sink| {
+            let mut jac = jacs.of_this_thread();
+            for (i, &(t, k, lam)) in stages.iter().enumerate() {
+                sink.begin_part(i, p);
+                dae.jacobian_part(t, (&zs[i], k, lam), p, &mut jac);
+                newton_entries(i, nz, nl, dt, &jac, sink)?;
+            }
+            Ok(())
+        });
+        ws.parallel_assemblies += u64::from(whole);
+        Ok(whole.then_some(a))
     }
 
     fn factor_structured(&mut self) -> Result<(), LinearError> {
@@ -269,15 +332,10 @@ impl<D: Dae> StageSystem<'_, D> {
         if lu.parallel_parts() != Some(dae.jacobian_part_count()) {
             return Ok(false);
         }
-        let threads = rayon::current_num_threads();
-        if ws.part_jacs.len() != threads {
-            ws.part_jacs = (0..threads).map(|_| Default::default()).collect();
-        }
-        let (zs, jacs) = (&ws.zs, &ws.part_jacs);
+        let jacs = ws.part_jacs.get(rayon::current_num_threads());
+        let zs = &ws.zs;
         let added = lu.add_parts(|p, sink| {
-            let at = rayon::current_thread_index().unwrap_or(0) % jacs.len();
-            // Each thread takes its own workspace: never waited on.
-            let mut jac = jacs[at].lock().unwrap_or_else(|e| e.into_inner());
+            let mut jac = jacs.of_this_thread();
             for (i, &(t, k, lam)) in stages.iter().enumerate() {
                 sink.begin_part(i, p);
                 dae.jacobian_part(t, (&zs[i], k, lam), p, &mut jac);
@@ -408,6 +466,26 @@ impl Sink for StructuredLu {
         e1: (usize, f64),
     ) -> Result<(), LinearError> {
         StructuredLu::add_pair(self, r, e0, e1)
+    }
+}
+
+impl Sink for AnalysisSink<'_, '_> {
+    type Error = LinearError;
+    fn begin_part(&mut self, stage: usize, part: usize) {
+        AnalysisSink::begin_part(self, stage, part);
+    }
+    #[inline]
+    fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        AnalysisSink::add(self, r, c, v)
+    }
+    #[inline]
+    fn add_pair(
+        &mut self,
+        r: usize,
+        e0: (usize, f64),
+        e1: (usize, f64),
+    ) -> Result<(), LinearError> {
+        AnalysisSink::add_pair(self, r, e0, e1)
     }
 }
 

@@ -32,6 +32,7 @@
 use super::linear::{AUTO_SINGLE_BYTES, FactorPrecision, LinearError, SINGLE_PRECISION_CHECK};
 use rayon::prelude::*;
 use std::collections::HashMap;
+use std::sync::{Mutex, MutexGuard};
 
 /// Chains at least this many unknowns long in total are processed in parallel; below it the
 /// thread hand-off costs more than the work (the paper's four short tethers).
@@ -129,12 +130,56 @@ enum Place {
     RowDet(usize, (u32, u32)),
 }
 
+/// The chains an entry may be placed in: all of them, or one part's own ([`OwnChain`]).
+trait Chains {
+    fn chain(&self, ci: usize) -> Option<&Chain>;
+}
+
+impl Chains for [Chain] {
+    #[inline(always)]
+    fn chain(&self, ci: usize) -> Option<&Chain> {
+        self.get(ci)
+    }
+}
+
+/// Chain `.0` only.
+struct OwnChain<'a>(usize, &'a Chain);
+
+impl Chains for OwnChain<'_> {
+    #[inline(always)]
+    fn chain(&self, ci: usize) -> Option<&Chain> {
+        (ci == self.0).then_some(self.1)
+    }
+}
+
+impl Place {
+    /// The chain of a place other than a border one.
+    #[inline(always)]
+    fn chain(self) -> usize {
+        match self {
+            Place::Border(_) => usize::MAX,
+            Place::Block(ci, _)
+            | Place::Fold(ci, _, _)
+            | Place::Diag(ci, _)
+            | Place::Elim(ci, _)
+            | Place::ElimDet(ci, _)
+            | Place::DetBlock(ci, _)
+            | Place::LastRow(ci, _)
+            | Place::LastDiag(ci, _)
+            | Place::Col(ci, _)
+            | Place::Row(ci, _)
+            | Place::RowElim(ci, _)
+            | Place::RowDet(ci, _) => ci,
+        }
+    }
+}
+
 /// Where entry `(r, c)` goes (`rows` and `cols` the owners of rows and of columns), or why
 /// it cannot be in a matrix of this structure.
 #[inline(always)]
-fn locate(
+fn locate<C: Chains + ?Sized>(
     (rows, cols): (&[Owner], &[Owner]),
-    chains: &[Chain],
+    chains: &C,
     nb: usize,
     r: usize,
     c: usize,
@@ -176,7 +221,9 @@ fn locate(
                 )));
             }
             let ci = or.chain as usize;
-            let ch = &chains[ci];
+            let Some(ch) = chains.chain(ci) else {
+                return Err(outside("its chain is another part's"));
+            };
             let (i, j) = (or.local as usize, oc.local as usize);
             let p = gc + 1 - gr;
             match (or.kind, oc.kind) {
@@ -226,9 +273,9 @@ fn locate(
 /// entry gives on both stages' columns. When both columns belong to the same group and kind,
 /// the second entry's place is the first's shifted, without a second search.
 #[inline(always)]
-fn locate_pair(
+fn locate_pair<C: Chains + ?Sized>(
     (rows, cols): (&[Owner], &[Owner]),
-    chains: &[Chain],
+    chains: &C,
     nb: usize,
     r: usize,
     c0: usize,
@@ -244,7 +291,12 @@ fn locate_pair(
         // Column `j` of a block starts at `j * rows`: the two entries lie `pos1 - pos0`
         // columns apart; in a last row's window, `pos1 - pos0` entries. (Border columns and
         // the other rows are placed otherwise.)
-        let shift = |ci: usize| step.wrapping_mul(chains[ci].gi[rows[r].group as usize].rows);
+        let shift = |ci: usize| {
+            let rows = chains
+                .chain(ci)
+                .map_or(0, |ch| ch.gi[rows[r].group as usize].rows);
+            step.wrapping_mul(rows)
+        };
         match p0 {
             Place::Block(ci, off) => {
                 return Ok((p0, Place::Block(ci, off.wrapping_add(shift(ci)))));
@@ -454,8 +506,7 @@ pub struct PartSink<'a> {
     end: usize,
     /// Which stages were begun.
     begun: [bool; 2],
-    /// Each stage's border entries `(place in s0, value)`, in the order added.
-    border: [Vec<(usize, f64)>; 2],
+    border: StageBorders,
     /// The entries were not the recorded matrix's.
     mismatch: bool,
 }
@@ -1388,13 +1439,176 @@ fn intern(
     }) as usize
 }
 
+type Entries = Vec<((u32, u32), f64)>;
+
+/// A part's border entries of each stage, `(place in s0, value)` in the order added.
+type StageBorders = [Vec<(usize, f64)>; 2];
+
+/// Add `v` at a chain's `place` (any but a border one), into that chain's storage and its
+/// eliminated rows' entries, laying out the storage it needs on first use.
+#[inline(always)]
+fn put_chain((ch, elim, det): (&mut Chain, &mut Entries, &mut Entries), place: Place, v: f64) {
+    match place {
+        Place::Border(_) => unreachable!("a border place in a chain"),
+        Place::Block(_, off) => ch.a[off] += v,
+        Place::Diag(_, e) => ch.e_diag[e] += v,
+        Place::Fold(_, b, off) => {
+            if ch.f_off[b] == NONE {
+                let (gr, g) = (b / 3, b / 3 + b % 3 - 1);
+                ch.f_off[b] = ch.f.len();
+                let len = ch.size(gr) * (ch.es[g + 1] - ch.es[g] + ch.ds[g + 1] - ch.ds[g]);
+                ch.f.resize(ch.f.len() + len, 0.0);
+            }
+            ch.f[ch.f_off[b] + off] += v;
+        }
+        Place::Col(_, key) => {
+            let i = intern(&mut ch.col_map, &mut ch.col_idx, &mut ch.col_val, key);
+            ch.col_val[i] += v;
+        }
+        Place::Row(_, key) => {
+            let i = intern(&mut ch.row_map, &mut ch.row_idx, &mut ch.row_val, key);
+            ch.row_val[i] += v;
+        }
+        Place::RowElim(_, key) => {
+            let i = intern(&mut ch.rowe_map, &mut ch.rowe_idx, &mut ch.rowe_val, key);
+            ch.rowe_val[i] += v;
+        }
+        Place::Elim(_, key) => elim.push((key, v)),
+        Place::ElimDet(_, key) => det.push((key, v)),
+        Place::DetBlock(_, off) => ch.dd[off] += v,
+        Place::LastRow(_, off) => ch.lr[off] += v,
+        Place::LastDiag(_, l) => ch.l_diag[l] += v,
+        Place::RowDet(_, key) => {
+            let i = intern(&mut ch.rowd_map, &mut ch.rowd_idx, &mut ch.rowd_val, key);
+            ch.rowd_val[i] += v;
+        }
+    }
+}
+
+/// One chain's analysis state, and the part that claimed it ([`Analysis::add_parts`]).
+struct Claim<'a> {
+    chain: &'a mut Chain,
+    elim: &'a mut Entries,
+    det: &'a mut Entries,
+    by: Option<usize>,
+}
+
+/// One part's entries of the first matrix added in parallel ([`Analysis::add_parts`]): its
+/// chain claimed by its first entry there, its border entries kept for later.
+pub struct AnalysisSink<'s, 'a> {
+    part: usize,
+    owners: (&'s [Owner], &'s [Owner]),
+    nb: usize,
+    claims: &'s [Mutex<Claim<'a>>],
+    own: Option<(usize, MutexGuard<'s, Claim<'a>>)>,
+    stage: usize,
+    begun: [bool; 2],
+    border: StageBorders,
+    failed: bool,
+}
+
+impl AnalysisSink<'_, '_> {
+    /// The entries of this part of stage `stage` come next.
+    pub fn begin_part(&mut self, stage: usize, part: usize) {
+        if part != self.part || stage >= 2 || self.begun[stage] {
+            self.failed = true;
+            return;
+        }
+        self.begun[stage] = true;
+        self.stage = stage;
+    }
+
+    fn fail(&mut self) -> LinearError {
+        self.failed = true;
+        LinearError::Symbolic("a part outside its own chain".into())
+    }
+
+    /// Claim the chain of entry `(r, c)` (none for a border entry) for this part.
+    fn claim(&mut self, r: usize, c: usize) -> Result<(), LinearError> {
+        let (Some(or), Some(oc)) = (self.owners.0.get(r), self.owners.1.get(c)) else {
+            return Err(self.fail());
+        };
+        let ci = match (or.chain, oc.chain) {
+            (BORDER, BORDER) => return Ok(()),
+            (BORDER, ci) | (ci, _) => ci as usize,
+        };
+        match &self.own {
+            Some((own, _)) if *own == ci => return Ok(()),
+            Some(_) => return Err(self.fail()),
+            None => {}
+        }
+        let Some(Ok(mut claim)) = self.claims.get(ci).map(Mutex::try_lock) else {
+            return Err(self.fail());
+        };
+        if claim.by.is_some_and(|p| p != self.part) {
+            return Err(self.fail());
+        }
+        claim.by = Some(self.part);
+        self.own = Some((ci, claim));
+        Ok(())
+    }
+
+    fn locate(&self, r: usize, c: usize) -> Result<Place, LinearError> {
+        match &self.own {
+            Some((ci, claim)) => locate(self.owners, &OwnChain(*ci, claim.chain), self.nb, r, c),
+            None => locate(self.owners, &[][..], self.nb, r, c),
+        }
+    }
+
+    fn put(&mut self, place: Place, v: f64) {
+        match (place, &mut self.own) {
+            (Place::Border(off), _) => self.border[self.stage].push((off, v)),
+            (_, Some((_, claim))) => {
+                let Claim {
+                    chain, elim, det, ..
+                } = &mut **claim;
+                put_chain((chain, elim, det), place, v);
+            }
+            // `locate` places nothing in a chain not claimed.
+            (_, None) => unreachable!("a chain place without a claimed chain"),
+        }
+    }
+
+    #[inline]
+    pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        finite(r, c, v).inspect_err(|_| self.failed = true)?;
+        self.claim(r, c)?;
+        let place = self.locate(r, c).inspect_err(|_| self.failed = true)?;
+        self.put(place, v);
+        Ok(())
+    }
+
+    #[inline]
+    pub fn add_pair(
+        &mut self,
+        r: usize,
+        (c0, v0): (usize, f64),
+        (c1, v1): (usize, f64),
+    ) -> Result<(), LinearError> {
+        for (c, v) in [(c0, v0), (c1, v1)] {
+            finite(r, c, v).inspect_err(|_| self.failed = true)?;
+            self.claim(r, c)?;
+        }
+        let (p0, p1) = match &self.own {
+            Some((ci, claim)) => {
+                locate_pair(self.owners, &OwnChain(*ci, claim.chain), self.nb, r, c0, c1)
+            }
+            None => locate_pair(self.owners, &[][..], self.nb, r, c0, c1),
+        }
+        .inspect_err(|_| self.failed = true)?;
+        self.put(p0, v0);
+        self.put(p1, v1);
+        Ok(())
+    }
+}
+
 impl Analysis {
     /// Add `v` to entry `(r, c)` of the matrix (repeats add), placing the entry in the
     /// structure on its first occurrence.
     pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
         finite(r, c, v)?;
         let lu = &self.lu;
-        let place = locate((&lu.row_owner, &lu.owner), &lu.chains, lu.nb, r, c)?;
+        let place = locate((&lu.row_owner, &lu.owner), &lu.chains[..], lu.nb, r, c)?;
         self.put(place, v);
         Ok(())
     }
@@ -1411,7 +1625,7 @@ impl Analysis {
         finite(r, c0, v0)?;
         finite(r, c1, v1)?;
         let lu = &self.lu;
-        let (p0, p1) = locate_pair((&lu.row_owner, &lu.owner), &lu.chains, lu.nb, r, c0, c1)?;
+        let (p0, p1) = locate_pair((&lu.row_owner, &lu.owner), &lu.chains[..], lu.nb, r, c0, c1)?;
         self.put(p0, v0);
         self.put(p1, v1);
         Ok(())
@@ -1420,47 +1634,77 @@ impl Analysis {
     /// Add `v` at `place`, laying out the storage it needs on first use.
     #[inline(always)]
     fn put(&mut self, place: Place, v: f64) {
-        let lu = &mut self.lu;
         match place {
-            Place::Border(off) => lu.s0[off] += v,
-            Place::Block(ci, off) => lu.chains[ci].a[off] += v,
-            Place::Diag(ci, e) => lu.chains[ci].e_diag[e] += v,
-            Place::Fold(ci, b, off) => {
-                let ch = &mut lu.chains[ci];
-                if ch.f_off[b] == NONE {
-                    let (gr, g) = (b / 3, b / 3 + b % 3 - 1);
-                    ch.f_off[b] = ch.f.len();
-                    let len = ch.size(gr) * (ch.es[g + 1] - ch.es[g] + ch.ds[g + 1] - ch.ds[g]);
-                    ch.f.resize(ch.f.len() + len, 0.0);
-                }
-                ch.f[ch.f_off[b] + off] += v;
-            }
-            Place::Col(ci, key) => {
-                let ch = &mut lu.chains[ci];
-                let i = intern(&mut ch.col_map, &mut ch.col_idx, &mut ch.col_val, key);
-                ch.col_val[i] += v;
-            }
-            Place::Row(ci, key) => {
-                let ch = &mut lu.chains[ci];
-                let i = intern(&mut ch.row_map, &mut ch.row_idx, &mut ch.row_val, key);
-                ch.row_val[i] += v;
-            }
-            Place::RowElim(ci, key) => {
-                let ch = &mut lu.chains[ci];
-                let i = intern(&mut ch.rowe_map, &mut ch.rowe_idx, &mut ch.rowe_val, key);
-                ch.rowe_val[i] += v;
-            }
-            Place::Elim(ci, key) => self.elim_entries[ci].push((key, v)),
-            Place::ElimDet(ci, key) => self.elim_det_entries[ci].push((key, v)),
-            Place::DetBlock(ci, off) => lu.chains[ci].dd[off] += v,
-            Place::LastRow(ci, off) => lu.chains[ci].lr[off] += v,
-            Place::LastDiag(ci, l) => lu.chains[ci].l_diag[l] += v,
-            Place::RowDet(ci, key) => {
-                let ch = &mut lu.chains[ci];
-                let i = intern(&mut ch.rowd_map, &mut ch.rowd_idx, &mut ch.rowd_val, key);
-                ch.rowd_val[i] += v;
+            Place::Border(off) => self.lu.s0[off] += v,
+            _ => {
+                let ci = place.chain();
+                let (elim, det) = (&mut self.elim_entries[ci], &mut self.elim_det_entries[ci]);
+                put_chain((&mut self.lu.chains[ci], elim, det), place, v);
             }
         }
+    }
+
+    /// Add the matrix part by part in parallel, as [`StructuredLu::add_parts`] does a
+    /// recorded one: `fill(part, sink)` adds the `count` parts of each stage, each part's
+    /// entries to keep to the border and one chain that no other part adds to. Each chain
+    /// is then laid out from its entries in the order the serial adding gives them, and the
+    /// border's are summed in that order: the same storage and sums. `false` where a part
+    /// strayed into a second chain or another part's, or added a non-finite entry: this
+    /// analysis is then spoilt, to be begun again and added one by one.
+    pub fn add_parts<F>(&mut self, count: usize, fill: F) -> bool
+    where
+        F: Fn(usize, &mut AnalysisSink<'_, '_>) -> Result<(), LinearError> + Sync,
+    {
+        let Self {
+            lu,
+            elim_entries,
+            elim_det_entries,
+        } = self;
+        let claims: Vec<Mutex<Claim<'_>>> = lu
+            .chains
+            .iter_mut()
+            .zip(elim_entries.iter_mut())
+            .zip(elim_det_entries.iter_mut())
+            .map(|((chain, elim), det)| {
+                Mutex::new(Claim {
+                    chain,
+                    elim,
+                    det,
+                    by: None,
+                })
+            })
+            .collect();
+        let (owners, nb) = ((&lu.row_owner[..], &lu.owner[..]), lu.nb);
+        let borders: Vec<Option<StageBorders>> = (0..count)
+            .into_par_iter()
+            .map(|part| {
+                let mut sink = AnalysisSink {
+                    part,
+                    owners,
+                    nb,
+                    claims: &claims,
+                    own: None,
+                    stage: 0,
+                    begun: [false; 2],
+                    border: [Vec::new(), Vec::new()],
+                    failed: false,
+                };
+                let ok = fill(part, &mut sink).is_ok() && !sink.failed && sink.begun == [true; 2];
+                ok.then_some(sink.border)
+            })
+            .collect();
+        drop(claims);
+        let Some(borders) = borders.into_iter().collect::<Option<Vec<_>>>() else {
+            return false;
+        };
+        for stage in 0..2 {
+            for b in &borders {
+                for &(off, v) in &b[stage] {
+                    lu.s0[off] += v;
+                }
+            }
+        }
+        true
     }
 
     /// The solver for the pattern added, holding the values added (to factorise with
@@ -1784,7 +2028,13 @@ impl StructuredLu {
 
     /// [`Self::add`] of an entry without a recorded place: located, and recorded.
     fn add_located(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        let place = locate((&self.row_owner, &self.owner), &self.chains, self.nb, r, c)?;
+        let place = locate(
+            (&self.row_owner, &self.owner),
+            &self.chains[..],
+            self.nb,
+            r,
+            c,
+        )?;
         let slot = self.slot(place, r, c)?;
         self.record(slot);
         self.put_slot(slot, v)
@@ -1810,7 +2060,7 @@ impl StructuredLu {
             };
         }
         let owners = (&self.row_owner[..], &self.owner[..]);
-        let (p0, p1) = locate_pair(owners, &self.chains, self.nb, r, c0, c1)?;
+        let (p0, p1) = locate_pair(owners, &self.chains[..], self.nb, r, c0, c1)?;
         let (s0, s1) = (self.slot(p0, r, c0)?, self.slot(p1, r, c1)?);
         self.record(s0);
         self.record(s1);
@@ -2027,6 +2277,12 @@ impl StructuredLu {
         };
         *target.ok_or_else(lost)? += v;
         Ok(())
+    }
+
+    /// Whether a matrix of `n` unknowns is handed to rayon (the analysis of its parts
+    /// included): a large one, and more than one thread.
+    pub fn parallel_for(n: usize) -> bool {
+        n >= PARALLEL_UNKNOWNS && rayon::current_num_threads() > 1
     }
 
     /// Whether to hand the chains to rayon: a large matrix, and more than one thread to hand
@@ -2350,7 +2606,8 @@ mod tests {
 
     /// A matrix added in parts in parallel ([`StructuredLu::add_parts`]) has the bits of the
     /// same parts added one after the other; parts that are not the recorded ones are left
-    /// to the serial adding, and a part spanning two chains records no parts at all.
+    /// to the serial adding, and a part spanning two chains records no parts at all. The
+    /// same for the first matrix, analysed in parts ([`Analysis::add_parts`]).
     #[test]
     fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
         let (blocks, n) = with_every_kind();
@@ -2455,8 +2712,48 @@ mod tests {
             for i in 0..n {
                 assert_eq!(x[i].to_bits(), expected[i].to_bits(), "x[{i}]");
             }
+            // The first matrix, analysed in parts in parallel: the bits of the analysis of
+            // the parts in turn.
+            let mut first = StructuredLu::begin(n, blocks.clone()).unwrap();
+            for stage in 0..2 {
+                for part in parts.iter() {
+                    for &k in part {
+                        first.add(rows[k], cols[k], value(stage, k)).unwrap();
+                    }
+                }
+            }
+            let mut first = first.finish();
+            first.factor_values().unwrap();
+            let expected = solved(&mut first);
+            let analyse = |stray: bool| {
+                let mut a = StructuredLu::begin(n, blocks.clone()).unwrap();
+                let whole = a.add_parts(count, |p, sink| {
+                    for stage in 0..2 {
+                        sink.begin_part(stage, p);
+                        for &k in &parts[p] {
+                            sink.add(rows[k], cols[k], value(stage, k))?;
+                        }
+                        // Part 1 adding one of part 2's entries: refused.
+                        if stray && p == 1 {
+                            let k = parts[2][0];
+                            sink.add(rows[k], cols[k], 0.0)?;
+                        }
+                    }
+                    Ok(())
+                });
+                (whole, a)
+            };
+            let (whole, a) = analyse(false);
+            assert!(whole);
+            let mut lu = a.finish();
+            lu.factor_values().unwrap();
+            let x = solved(&mut lu);
+            for i in 0..n {
+                assert_eq!(x[i].to_bits(), expected[i].to_bits(), "x[{i}]");
+            }
+            assert!(!analyse(true).0);
             // Chains 1 and 2 in one part: no parts to add in parallel.
-            let mut merged = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
+            let mut merged = StructuredLu::analyze(n, rows, cols, blocks.clone()).unwrap();
             merged.parallel = true;
             in_turn(&mut merged, true);
             assert!(merged.replay);
