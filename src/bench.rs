@@ -13,6 +13,7 @@
 //!   (total elements)^1.1 (least-squares slope of log(s/step) vs log(elements));
 //! * `solver`: both linear solvers from 4 x 2 to 100 x 32, and two threads on the largest;
 //! * `setup`: model build and first step of 4 x 1,000 and 4 x 10,000 elements;
+//! * `refresh`: steps that refactorise, 4 x 1,000 and 100 x 32, one and two threads;
 //! * `large` (with `--large`): 100 x 640 and 4 x 16,000 elements, one and two threads.
 //!
 //! Only the stepping loop is timed (`Instant` around it; building the model, validation and
@@ -151,6 +152,9 @@ enum Mode {
     /// The set-up and the first step, timed together: model build, pre-stretched equilibrium,
     /// symbolic analysis, first factorisation, cold-predictor Newton.
     First,
+    /// Steps that refactorise: after the first step and one refresh (the analysis, then the
+    /// record of the places), `repeats` steps each with the factors dropped first.
+    Refresh { repeats: u64 },
 }
 
 struct Spec {
@@ -456,6 +460,25 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
             });
         }
     }
+    // Refreshes (the Jacobian assembled and factorised anew) on one and two threads.
+    let refreshed: &[(usize, usize)] = if quick {
+        &[(4, 100)]
+    } else {
+        &[(4, 1000), (100, 32)]
+    };
+    for &(count, n) in refreshed {
+        for threads in [1, 2] {
+            specs.push(Spec {
+                group: "refresh",
+                label: format!("{count}x{n} threads={threads}"),
+                case: scaling_case(count, n)?,
+                reference: None,
+                mode: Mode::Refresh { repeats: 10 },
+                threads: Some(threads),
+                peer: None,
+            });
+        }
+    }
     // The largest sails, behind `--large`: a few steps each, one and two threads.
     if opts.large {
         for (count, n) in [(100, 640), (4, 16_000)] {
@@ -494,7 +517,7 @@ pub fn run(
         .collect();
     if specs.is_empty() {
         anyhow::bail!(
-            "no benchmark point matches filter {:?} (groups: exudyn, caseA, caseE, scaling, solver, setup, large with --large)",
+            "no benchmark point matches filter {:?} (groups: exudyn, caseA, caseE, scaling, solver, setup, refresh, large with --large)",
             opts.filter.as_deref().unwrap_or("")
         );
     }
@@ -715,6 +738,7 @@ fn measure_here(spec: &Spec) -> BenchPoint {
                 note,
             }
         }
+        Mode::Refresh { repeats } => refresh_steps(&mut sim, repeats),
         Mode::Window { budget_s } => step_window(&mut sim, budget_s),
         Mode::Sample {
             warmup,
@@ -846,6 +870,51 @@ fn step_sample(
         simulated_s: sim.t - t0,
         wall_s,
         cpu_s,
+        newton: newton as f64,
+        factorizations: sim.integrator.factorizations() - f0,
+        note,
+    }
+}
+
+/// [`Mode::Refresh`].
+fn refresh_steps(sim: &mut Simulation, repeats: u64) -> Timed {
+    let failed = |note: String| Timed {
+        steps: 0,
+        simulated_s: 0.0,
+        wall_s: 0.0,
+        cpu_s: 0.0,
+        newton: 0.0,
+        factorizations: 0,
+        note,
+    };
+    for warm in 0..2 {
+        if warm == 1 {
+            sim.integrator.invalidate();
+        }
+        if let Err(e) = sim.step() {
+            return failed(short(format_args!("Newton failed in the warm-up: {e}")));
+        }
+    }
+    let (t0, s0, f0) = (sim.t, sim.steps, sim.integrator.factorizations());
+    let mut newton = 0u64;
+    let mut note = String::new();
+    let start = Instant::now();
+    let cpu0 = cpu_now();
+    for _ in 0..repeats {
+        sim.integrator.invalidate();
+        match sim.step() {
+            Ok(iters) => newton += iters as u64,
+            Err(e) => {
+                note = short(format_args!("Newton failed at t = {:.4} s: {e}", sim.t));
+                break;
+            }
+        }
+    }
+    Timed {
+        steps: sim.steps - s0,
+        simulated_s: sim.t - t0,
+        wall_s: start.elapsed().as_secs_f64(),
+        cpu_s: cpu_now() - cpu0,
         newton: newton as f64,
         factorizations: sim.integrator.factorizations() - f0,
         note,
@@ -1200,6 +1269,12 @@ pub fn markdown(points: &[BenchPoint]) -> String {
             "### setup: build and first step of long tethers (4 tethers, pre-stretched)\n\n\
              wall s = model build, initial equilibrium, symbolic analysis, first \
              factorisation and the first step (cold predictor), on the threads named.",
+        ),
+        (
+            "refresh",
+            "### refresh: steps that assemble and factorise the Newton matrix anew\n\n\
+             After the first step and one refresh (the analysis, then the record of the \
+             places), ten steps each with the factors dropped first; steps/s counts them.",
         ),
         (
             "large",
