@@ -6,7 +6,9 @@
 
 use super::linear::{FactorPrecision, LinearError, Lu, SolverKind, SparseLu};
 use super::newton::{self, Newton, NonlinearSystem, Report, Settings};
-use super::structured::{Analysis, AnalysisSink, BlockGroup, Blocks, PartSink, StructuredLu};
+use super::structured::{
+    Analysis, AnalysisSink, BlockGroup, Blocks, LocatedSink, PartSink, StructuredLu,
+};
 use super::{Coupling, Dae, StageJacobian, Triplets};
 use std::sync::{Mutex, MutexGuard};
 
@@ -286,22 +288,12 @@ impl<D: Dae> StageSystem<'_, D> {
             return Ok(None);
         }
         let mut a = StructuredLu::begin(self.dim(), blocks.clone())?;
-        let (nz, nl, dt, dae) = (self.nz(), self.nl(), self.dt, self.dae);
-        let stages = [0, 1].map(|i| {
-            let (k, lam) = self.stage_unknowns(i, x);
-            (self.t + C[i] * self.dt, k, lam)
-        });
+        let (shape, stages) = (self.shape(), self.stages(x));
         let ws = &mut *self.ws;
         let jacs = ws.part_jacs.get(rayon::current_num_threads());
-        let zs = &ws.zs;
+        let (dae, zs) = (self.dae, &ws.zs);
         let whole = a.add_parts(count, |p, sink| {
-            let mut jac = jacs.of_this_thread();
-            for (i, &(t, k, lam)) in stages.iter().enumerate() {
-                sink.begin_part(i, p);
-                dae.jacobian_part(t, (&zs[i], k, lam), p, &mut jac);
-                newton_entries(i, nz, nl, dt, &jac, sink)?;
-            }
-            Ok(())
+            fill_part(dae, (zs, &stages), p, shape, jacs, sink)
         });
         ws.parallel_assemblies += u64::from(whole);
         Ok(whole.then_some(a))
@@ -315,37 +307,66 @@ impl<D: Dae> StageSystem<'_, D> {
     }
 
     /// The structured LU's matrix added part by part in parallel, each thread computing its
-    /// parts' Jacobians ([`Dae::jacobian_part`]) and adding them into their chains, where the
-    /// solver has recorded the parts ([`StructuredLu::add_parts`]); `false` where it has not
-    /// (or the parts were not those recorded: then nothing is added).
+    /// parts' Jacobians ([`Dae::jacobian_part`]) and adding them into their chains: at the
+    /// places recorded ([`StructuredLu::add_parts`]), or located
+    /// ([`StructuredLu::add_located_parts`]); `false` where neither applies (or the parts
+    /// strayed from their chains: then nothing is added).
     fn add_parts(&mut self, x: &[f64]) -> Result<bool, LinearError> {
-        let (nz, nl, dt) = (self.nz(), self.nl(), self.dt);
-        let dae = self.dae;
-        let stages = [0, 1].map(|i| {
-            let (k, lam) = self.stage_unknowns(i, x);
-            (self.t + C[i] * self.dt, k, lam)
-        });
+        let (count, shape) = (self.dae.jacobian_part_count(), self.shape());
+        let stages = self.stages(x);
         let ws = &mut *self.ws;
         let Some(Lu::Structured(lu)) = ws.lu.as_mut() else {
             return Ok(false);
         };
-        if lu.parallel_parts() != Some(dae.jacobian_part_count()) {
-            return Ok(false);
-        }
         let jacs = ws.part_jacs.get(rayon::current_num_threads());
-        let zs = &ws.zs;
-        let added = lu.add_parts(|p, sink| {
-            let mut jac = jacs.of_this_thread();
-            for (i, &(t, k, lam)) in stages.iter().enumerate() {
-                sink.begin_part(i, p);
-                dae.jacobian_part(t, (&zs[i], k, lam), p, &mut jac);
-                newton_entries(i, nz, nl, dt, &jac, sink)?;
-            }
-            Ok(())
-        })?;
+        let (dae, zs) = (self.dae, &ws.zs);
+        let added = if lu.parallel_parts() == Some(count) {
+            lu.add_parts(|p, sink| fill_part(dae, (zs, &stages), p, shape, jacs, sink))?
+        } else if count >= 2 && lu.locates_parts() {
+            lu.add_located_parts(count, |p, sink| {
+                fill_part(dae, (zs, &stages), p, shape, jacs, sink)
+            })?
+        } else {
+            false
+        };
         ws.parallel_assemblies += u64::from(added);
         Ok(added)
     }
+
+    /// `(nz, nl, dt)`.
+    fn shape(&self) -> (usize, usize, f64) {
+        (self.nz(), self.nl(), self.dt)
+    }
+
+    /// Each stage's time, derivatives and multipliers in `x`.
+    fn stages<'x>(&self, x: &'x [f64]) -> Stages<'x> {
+        [0, 1].map(|i| {
+            let (k, lam) = self.stage_unknowns(i, x);
+            (self.t + C[i] * self.dt, k, lam)
+        })
+    }
+}
+
+/// Each stage's time, derivatives and multipliers.
+type Stages<'x> = [(f64, &'x [f64], &'x [f64]); STAGES];
+
+/// Part `p` of both stages' Newton matrix entries into `sink`, its Jacobians computed in
+/// this thread's workspace (stage states `zs`).
+fn fill_part<D: Dae, S: Sink<Error = LinearError>>(
+    dae: &D,
+    (zs, stages): (&[Vec<f64>; STAGES], &Stages<'_>),
+    p: usize,
+    (nz, nl, dt): (usize, usize, f64),
+    jacs: &PartJacobians,
+    sink: &mut S,
+) -> Result<(), LinearError> {
+    let mut jac = jacs.of_this_thread();
+    for (i, &(t, k, lam)) in stages.iter().enumerate() {
+        sink.begin_part(i, p);
+        dae.jacobian_part(t, (&zs[i], k, lam), p, &mut jac);
+        newton_entries(i, nz, nl, dt, &jac, sink)?;
+    }
+    Ok(())
 }
 
 /// Stage `i`'s entries of the Newton matrix `(row, column, value)` from its Jacobian `jac`,
@@ -486,6 +507,26 @@ impl Sink for AnalysisSink<'_, '_> {
         e1: (usize, f64),
     ) -> Result<(), LinearError> {
         AnalysisSink::add_pair(self, r, e0, e1)
+    }
+}
+
+impl Sink for LocatedSink<'_, '_> {
+    type Error = LinearError;
+    fn begin_part(&mut self, stage: usize, part: usize) {
+        LocatedSink::begin_part(self, stage, part);
+    }
+    #[inline]
+    fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        LocatedSink::add(self, r, c, v)
+    }
+    #[inline]
+    fn add_pair(
+        &mut self,
+        r: usize,
+        e0: (usize, f64),
+        e1: (usize, f64),
+    ) -> Result<(), LinearError> {
+        LocatedSink::add_pair(self, r, e0, e1)
     }
 }
 

@@ -1444,6 +1444,9 @@ type Entries = Vec<((u32, u32), f64)>;
 /// A part's border entries of each stage, `(place in s0, value)` in the order added.
 type StageBorders = [Vec<(usize, f64)>; 2];
 
+/// A part's places of each stage, in the order added.
+type StageSlots = [Vec<Slot>; 2];
+
 /// Add `v` at a chain's `place` (any but a border one), into that chain's storage and its
 /// eliminated rows' entries, laying out the storage it needs on first use.
 #[inline(always)]
@@ -1485,67 +1488,124 @@ fn put_chain((ch, elim, det): (&mut Chain, &mut Entries, &mut Entries), place: P
     }
 }
 
-/// One chain's analysis state, and the part that claimed it ([`Analysis::add_parts`]).
+/// The storage place of `place`, the place of entry `(r, c)`, in `chains`.
+#[inline(always)]
+fn slot_of<C: Chains + ?Sized>(
+    chains: &C,
+    place: Place,
+    r: usize,
+    c: usize,
+) -> Result<Slot, LinearError> {
+    let missing =
+        || LinearError::Symbolic(format!("entry ({r}, {c}) is not in the analysed pattern"));
+    let (list, ci, off) = match place {
+        Place::Border(off) => (Slot::BORDER, 0, off),
+        Place::Block(ci, off) => (Slot::A, ci, off),
+        Place::Fold(ci, b, off) => {
+            let ch = chains.chain(ci).ok_or_else(missing)?;
+            if ch.f_off[b] == NONE {
+                return Err(missing());
+            }
+            (Slot::F, ci, ch.f_off[b] + off)
+        }
+        Place::Diag(ci, e) => (Slot::E_DIAG, ci, e),
+        Place::Elim(ci, (e, kc)) => {
+            let ch = chains.chain(ci).ok_or_else(missing)?;
+            let (a, b) = (ch.c_start[e as usize], ch.c_start[e as usize + 1]);
+            let k = ch.c_col[a..b].binary_search(&kc).map_err(|_| missing())?;
+            (Slot::C_VAL, ci, a + k)
+        }
+        Place::Col(ci, key) => {
+            let i = *chains
+                .chain(ci)
+                .ok_or_else(missing)?
+                .col_map
+                .get(&key)
+                .ok_or_else(missing)?;
+            (Slot::COL_VAL, ci, i as usize)
+        }
+        Place::Row(ci, key) => {
+            let i = *chains
+                .chain(ci)
+                .ok_or_else(missing)?
+                .row_map
+                .get(&key)
+                .ok_or_else(missing)?;
+            (Slot::ROW_VAL, ci, i as usize)
+        }
+        Place::RowElim(ci, key) => {
+            let i = *chains
+                .chain(ci)
+                .ok_or_else(missing)?
+                .rowe_map
+                .get(&key)
+                .ok_or_else(missing)?;
+            (Slot::ROWE_VAL, ci, i as usize)
+        }
+        Place::ElimDet(ci, (e, d)) => {
+            let ch = chains.chain(ci).ok_or_else(missing)?;
+            let (a, b) = (ch.cd_start[e as usize], ch.cd_start[e as usize + 1]);
+            let k = ch.cd_col[a..b].binary_search(&d).map_err(|_| missing())?;
+            (Slot::CD_VAL, ci, a + k)
+        }
+        Place::DetBlock(ci, off) => (Slot::DD, ci, off),
+        Place::LastRow(ci, off) => (Slot::LR, ci, off),
+        Place::LastDiag(ci, l) => (Slot::L_DIAG, ci, l),
+        Place::RowDet(ci, key) => {
+            let i = *chains
+                .chain(ci)
+                .ok_or_else(missing)?
+                .rowd_map
+                .get(&key)
+                .ok_or_else(missing)?;
+            (Slot::ROWD_VAL, ci, i as usize)
+        }
+    };
+    Slot::new(list, ci, off).ok_or_else(missing)
+}
+
+/// A chain's storage while parts are added in parallel, and the part that claimed it.
 struct Claim<'a> {
     chain: &'a mut Chain,
-    elim: &'a mut Entries,
-    det: &'a mut Entries,
+    /// The analysis's entries of the eliminated rows (none once analysed).
+    elim: Option<(&'a mut Entries, &'a mut Entries)>,
     by: Option<usize>,
 }
 
-/// One part's entries of the first matrix added in parallel ([`Analysis::add_parts`]): its
-/// chain claimed by its first entry there, its border entries kept for later.
-pub struct AnalysisSink<'s, 'a> {
+/// One part's hold on its chain, among parts added in parallel: the chain is claimed by the
+/// part's first entry in it, and an entry in any other chain, or in a chain another part
+/// claimed, fails the part (the matrix is then added one entry at a time).
+struct PartClaim<'s, 'a> {
     part: usize,
     owners: (&'s [Owner], &'s [Owner]),
     nb: usize,
     claims: &'s [Mutex<Claim<'a>>],
     own: Option<(usize, MutexGuard<'s, Claim<'a>>)>,
-    stage: usize,
-    begun: [bool; 2],
-    border: StageBorders,
-    failed: bool,
 }
 
-impl AnalysisSink<'_, '_> {
-    /// The entries of this part of stage `stage` come next.
-    pub fn begin_part(&mut self, stage: usize, part: usize) {
-        if part != self.part || stage >= 2 || self.begun[stage] {
-            self.failed = true;
-            return;
-        }
-        self.begun[stage] = true;
-        self.stage = stage;
-    }
-
-    fn fail(&mut self) -> LinearError {
-        self.failed = true;
-        LinearError::Symbolic("a part outside its own chain".into())
-    }
-
-    /// Claim the chain of entry `(r, c)` (none for a border entry) for this part.
-    fn claim(&mut self, r: usize, c: usize) -> Result<(), LinearError> {
+impl PartClaim<'_, '_> {
+    /// Claim the chain of entry `(r, c)` (none for a border entry); `false` where it is not
+    /// this part's to claim.
+    fn claim(&mut self, r: usize, c: usize) -> bool {
         let (Some(or), Some(oc)) = (self.owners.0.get(r), self.owners.1.get(c)) else {
-            return Err(self.fail());
+            return false;
         };
         let ci = match (or.chain, oc.chain) {
-            (BORDER, BORDER) => return Ok(()),
+            (BORDER, BORDER) => return true,
             (BORDER, ci) | (ci, _) => ci as usize,
         };
-        match &self.own {
-            Some((own, _)) if *own == ci => return Ok(()),
-            Some(_) => return Err(self.fail()),
-            None => {}
+        if let Some((own, _)) = &self.own {
+            return *own == ci;
         }
         let Some(Ok(mut claim)) = self.claims.get(ci).map(Mutex::try_lock) else {
-            return Err(self.fail());
+            return false;
         };
         if claim.by.is_some_and(|p| p != self.part) {
-            return Err(self.fail());
+            return false;
         }
         claim.by = Some(self.part);
         self.own = Some((ci, claim));
-        Ok(())
+        true
     }
 
     fn locate(&self, r: usize, c: usize) -> Result<Place, LinearError> {
@@ -1555,14 +1615,97 @@ impl AnalysisSink<'_, '_> {
         }
     }
 
+    fn locate_pair(&self, r: usize, c0: usize, c1: usize) -> Result<(Place, Place), LinearError> {
+        match &self.own {
+            Some((ci, claim)) => {
+                locate_pair(self.owners, &OwnChain(*ci, claim.chain), self.nb, r, c0, c1)
+            }
+            None => locate_pair(self.owners, &[][..], self.nb, r, c0, c1),
+        }
+    }
+}
+
+/// The claims on `chains` (with the analysis's entry lists where analysing).
+fn claims_of<'a>(
+    chains: &'a mut [Chain],
+    mut elim: Option<(&'a mut [Entries], &'a mut [Entries])>,
+) -> Vec<Mutex<Claim<'a>>> {
+    let mut lists = elim
+        .as_mut()
+        .map(|(e, d)| (std::mem::take(e).iter_mut(), std::mem::take(d).iter_mut()));
+    chains
+        .iter_mut()
+        .map(|chain| {
+            let elim = lists
+                .as_mut()
+                .and_then(|(e, d)| Some((e.next()?, d.next()?)));
+            Mutex::new(Claim {
+                chain,
+                elim,
+                by: None,
+            })
+        })
+        .collect()
+}
+
+/// Which stages of a part were begun ([`AnalysisSink::begin_part`],
+/// [`LocatedSink::begin_part`]).
+#[derive(Default)]
+struct Stages {
+    stage: usize,
+    begun: [bool; 2],
+}
+
+impl Stages {
+    /// Stage `stage` of part `part` of a sink for part `own`; `false` out of order.
+    fn begin(&mut self, own: usize, stage: usize, part: usize) -> bool {
+        if part != own || stage >= 2 || self.begun[stage] {
+            return false;
+        }
+        self.begun[stage] = true;
+        self.stage = stage;
+        true
+    }
+
+    fn both(&self) -> bool {
+        self.begun == [true; 2]
+    }
+}
+
+fn strayed() -> LinearError {
+    LinearError::Symbolic("a part outside its own chain".into())
+}
+
+/// One part's entries of the first matrix added in parallel ([`Analysis::add_parts`]): laid
+/// out in the part's chain, its border entries kept for later.
+pub struct AnalysisSink<'s, 'a> {
+    claim: PartClaim<'s, 'a>,
+    stages: Stages,
+    border: StageBorders,
+    failed: bool,
+}
+
+impl AnalysisSink<'_, '_> {
+    /// The entries of this part of stage `stage` come next.
+    pub fn begin_part(&mut self, stage: usize, part: usize) {
+        self.failed |= !self.stages.begin(self.claim.part, stage, part);
+    }
+
+    /// `Err` (and the part failed) unless `ok`.
+    fn check(&mut self, ok: Result<(), LinearError>) -> Result<(), LinearError> {
+        self.failed |= ok.is_err();
+        ok
+    }
+
     fn put(&mut self, place: Place, v: f64) {
-        match (place, &mut self.own) {
-            (Place::Border(off), _) => self.border[self.stage].push((off, v)),
+        match (place, &mut self.claim.own) {
+            (Place::Border(off), _) => self.border[self.stages.stage].push((off, v)),
             (_, Some((_, claim))) => {
-                let Claim {
-                    chain, elim, det, ..
-                } = &mut **claim;
-                put_chain((chain, elim, det), place, v);
+                let Claim { chain, elim, .. } = &mut **claim;
+                match elim {
+                    Some((elim, det)) => put_chain((chain, elim, det), place, v),
+                    None => unreachable!("an analysis without its entry lists"),
+                }
             }
             // `locate` places nothing in a chain not claimed.
             (_, None) => unreachable!("a chain place without a claimed chain"),
@@ -1571,9 +1714,11 @@ impl AnalysisSink<'_, '_> {
 
     #[inline]
     pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        finite(r, c, v).inspect_err(|_| self.failed = true)?;
-        self.claim(r, c)?;
-        let place = self.locate(r, c).inspect_err(|_| self.failed = true)?;
+        self.check(finite(r, c, v))?;
+        let claimed = self.claim.claim(r, c);
+        self.check(if claimed { Ok(()) } else { Err(strayed()) })?;
+        let place = self.claim.locate(r, c);
+        let place = place.inspect_err(|_| self.failed = true)?;
         self.put(place, v);
         Ok(())
     }
@@ -1586,19 +1731,81 @@ impl AnalysisSink<'_, '_> {
         (c1, v1): (usize, f64),
     ) -> Result<(), LinearError> {
         for (c, v) in [(c0, v0), (c1, v1)] {
-            finite(r, c, v).inspect_err(|_| self.failed = true)?;
-            self.claim(r, c)?;
+            self.check(finite(r, c, v))?;
+            let claimed = self.claim.claim(r, c);
+            self.check(if claimed { Ok(()) } else { Err(strayed()) })?;
         }
-        let (p0, p1) = match &self.own {
-            Some((ci, claim)) => {
-                locate_pair(self.owners, &OwnChain(*ci, claim.chain), self.nb, r, c0, c1)
-            }
-            None => locate_pair(self.owners, &[][..], self.nb, r, c0, c1),
-        }
-        .inspect_err(|_| self.failed = true)?;
+        let places = self.claim.locate_pair(r, c0, c1);
+        let (p0, p1) = places.inspect_err(|_| self.failed = true)?;
         self.put(p0, v0);
         self.put(p1, v1);
         Ok(())
+    }
+}
+
+/// One part's entries of a matrix of an analysed pattern added in parallel, each located
+/// ([`StructuredLu::add_located_parts`]): into the part's chain, its border entries kept for
+/// later, and its places recorded where the solver records them.
+pub struct LocatedSink<'s, 'a> {
+    claim: PartClaim<'s, 'a>,
+    stages: Stages,
+    border: StageBorders,
+    /// Recording only.
+    slots: Option<StageSlots>,
+    failed: bool,
+}
+
+impl LocatedSink<'_, '_> {
+    /// The entries of this part of stage `stage` come next.
+    pub fn begin_part(&mut self, stage: usize, part: usize) {
+        self.failed |= !self.stages.begin(self.claim.part, stage, part);
+    }
+
+    #[inline]
+    pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        let placed = finite(r, c, v).and_then(|()| self.place(r, c, v));
+        self.failed |= placed.is_err();
+        placed
+    }
+
+    fn place(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        if !self.claim.claim(r, c) {
+            return Err(strayed());
+        }
+        let place = self.claim.locate(r, c)?;
+        let slot = match &self.claim.own {
+            Some((ci, claim)) => slot_of(&OwnChain(*ci, claim.chain), place, r, c)?,
+            None => slot_of(&[][..], place, r, c)?,
+        };
+        if let Some(slots) = &mut self.slots {
+            slots[self.stages.stage].push(slot);
+        }
+        let (list, _, off) = slot.parts();
+        if list == Slot::BORDER {
+            self.border[self.stages.stage].push((off, v));
+            return Ok(());
+        }
+        let entry = self
+            .claim
+            .own
+            .as_mut()
+            .and_then(|(_, claim)| chain_entry(claim.chain, list, off));
+        *entry.ok_or_else(strayed)? += v;
+        Ok(())
+    }
+
+    #[inline]
+    pub fn add_pair(
+        &mut self,
+        r: usize,
+        (c0, v0): (usize, f64),
+        (c1, v1): (usize, f64),
+    ) -> Result<(), LinearError> {
+        let both = finite(r, c0, v0).and_then(|()| finite(r, c1, v1));
+        self.failed |= both.is_err();
+        both?;
+        self.add(r, c0, v0)?;
+        self.add(r, c1, v1)
     }
 }
 
@@ -1660,36 +1867,27 @@ impl Analysis {
             elim_entries,
             elim_det_entries,
         } = self;
-        let claims: Vec<Mutex<Claim<'_>>> = lu
-            .chains
-            .iter_mut()
-            .zip(elim_entries.iter_mut())
-            .zip(elim_det_entries.iter_mut())
-            .map(|((chain, elim), det)| {
-                Mutex::new(Claim {
-                    chain,
-                    elim,
-                    det,
-                    by: None,
-                })
-            })
-            .collect();
+        let claims = claims_of(
+            &mut lu.chains,
+            Some((&mut elim_entries[..], &mut elim_det_entries[..])),
+        );
         let (owners, nb) = ((&lu.row_owner[..], &lu.owner[..]), lu.nb);
         let borders: Vec<Option<StageBorders>> = (0..count)
             .into_par_iter()
             .map(|part| {
                 let mut sink = AnalysisSink {
-                    part,
-                    owners,
-                    nb,
-                    claims: &claims,
-                    own: None,
-                    stage: 0,
-                    begun: [false; 2],
+                    claim: PartClaim {
+                        part,
+                        owners,
+                        nb,
+                        claims: &claims,
+                        own: None,
+                    },
+                    stages: Stages::default(),
                     border: [Vec::new(), Vec::new()],
                     failed: false,
                 };
-                let ok = fill(part, &mut sink).is_ok() && !sink.failed && sink.begun == [true; 2];
+                let ok = fill(part, &mut sink).is_ok() && !sink.failed && sink.stages.both();
                 ok.then_some(sink.border)
             })
             .collect();
@@ -2155,6 +2353,83 @@ impl StructuredLu {
         Ok(true)
     }
 
+    /// Whether [`Self::add_located_parts`] would add the next matrix: one of an analysed
+    /// pattern not replayed (being recorded, or never), on a large matrix and more than one
+    /// thread.
+    pub fn locates_parts(&self) -> bool {
+        !self.replay && self.cursor == 0 && self.in_parallel()
+    }
+
+    /// [`Self::add_parts`] for a matrix whose places are not replayed: each part's entries
+    /// located in its own chain (as [`Analysis::add_parts`] claims them), and recorded part by
+    /// part where this matrix is the one recorded, the record then the serial adding's.
+    /// `Ok(false)`: a part strayed out of its chain or added a non-finite entry; the values
+    /// are cleared again, to be added one by one.
+    pub fn add_located_parts<F>(&mut self, count: usize, fill: F) -> Result<bool, LinearError>
+    where
+        F: Fn(usize, &mut LocatedSink<'_, '_>) -> Result<(), LinearError> + Sync,
+    {
+        if !self.locates_parts() {
+            return Ok(false);
+        }
+        let record = !self.unrecorded;
+        let claims = claims_of(&mut self.chains, None);
+        let (owners, nb) = ((&self.row_owner[..], &self.owner[..]), self.nb);
+        let parts: Vec<Option<(StageBorders, Option<StageSlots>)>> = (0..count)
+            .into_par_iter()
+            .map(|part| {
+                let mut sink = LocatedSink {
+                    claim: PartClaim {
+                        part,
+                        owners,
+                        nb,
+                        claims: &claims,
+                        own: None,
+                    },
+                    stages: Stages::default(),
+                    border: [Vec::new(), Vec::new()],
+                    slots: record.then(|| [Vec::new(), Vec::new()]),
+                    failed: false,
+                };
+                let ok = fill(part, &mut sink).is_ok() && !sink.failed && sink.stages.both();
+                ok.then_some((sink.border, sink.slots))
+            })
+            .collect();
+        drop(claims);
+        let Some(parts) = parts.into_iter().collect::<Option<Vec<_>>>() else {
+            self.clear_values();
+            return Ok(false);
+        };
+        for stage in 0..2 {
+            for (border, _) in &parts {
+                for &(off, v) in &border[stage] {
+                    *self.s0.get_mut(off).ok_or_else(strayed)? += v;
+                }
+            }
+        }
+        let slots = |stage: usize| {
+            parts
+                .iter()
+                .flat_map(move |(_, s)| s.iter().map(move |s| &s[stage]))
+        };
+        let total: usize = (0..2).flat_map(slots).map(Vec::len).sum();
+        if record && total > MAX_SLOTS {
+            self.give_up();
+        } else if record {
+            self.slots.clear();
+            self.marks.clear();
+            self.slots.reserve(total);
+            for stage in 0..2 {
+                for (part, list) in slots(stage).enumerate() {
+                    self.marks.push((stage, part, self.slots.len()));
+                    self.slots.extend_from_slice(list);
+                }
+            }
+            self.cursor = self.slots.len();
+        }
+        Ok(true)
+    }
+
     /// The next recorded place, when a whole matrix's are recorded.
     #[inline(always)]
     fn replayed(&mut self) -> Option<Slot> {
@@ -2212,52 +2487,7 @@ impl StructuredLu {
     /// The storage place of `place`, the place of entry `(r, c)`.
     #[inline(always)]
     fn slot(&self, place: Place, r: usize, c: usize) -> Result<Slot, LinearError> {
-        let missing =
-            || LinearError::Symbolic(format!("entry ({r}, {c}) is not in the analysed pattern"));
-        let (list, ci, off) = match place {
-            Place::Border(off) => (Slot::BORDER, 0, off),
-            Place::Block(ci, off) => (Slot::A, ci, off),
-            Place::Fold(ci, b, off) => {
-                let ch = &self.chains[ci];
-                if ch.f_off[b] == NONE {
-                    return Err(missing());
-                }
-                (Slot::F, ci, ch.f_off[b] + off)
-            }
-            Place::Diag(ci, e) => (Slot::E_DIAG, ci, e),
-            Place::Elim(ci, (e, kc)) => {
-                let ch = &self.chains[ci];
-                let (a, b) = (ch.c_start[e as usize], ch.c_start[e as usize + 1]);
-                let k = ch.c_col[a..b].binary_search(&kc).map_err(|_| missing())?;
-                (Slot::C_VAL, ci, a + k)
-            }
-            Place::Col(ci, key) => {
-                let i = *self.chains[ci].col_map.get(&key).ok_or_else(missing)?;
-                (Slot::COL_VAL, ci, i as usize)
-            }
-            Place::Row(ci, key) => {
-                let i = *self.chains[ci].row_map.get(&key).ok_or_else(missing)?;
-                (Slot::ROW_VAL, ci, i as usize)
-            }
-            Place::RowElim(ci, key) => {
-                let i = *self.chains[ci].rowe_map.get(&key).ok_or_else(missing)?;
-                (Slot::ROWE_VAL, ci, i as usize)
-            }
-            Place::ElimDet(ci, (e, d)) => {
-                let ch = &self.chains[ci];
-                let (a, b) = (ch.cd_start[e as usize], ch.cd_start[e as usize + 1]);
-                let k = ch.cd_col[a..b].binary_search(&d).map_err(|_| missing())?;
-                (Slot::CD_VAL, ci, a + k)
-            }
-            Place::DetBlock(ci, off) => (Slot::DD, ci, off),
-            Place::LastRow(ci, off) => (Slot::LR, ci, off),
-            Place::LastDiag(ci, l) => (Slot::L_DIAG, ci, l),
-            Place::RowDet(ci, key) => {
-                let i = *self.chains[ci].rowd_map.get(&key).ok_or_else(missing)?;
-                (Slot::ROWD_VAL, ci, i as usize)
-            }
-        };
-        Slot::new(list, ci, off).ok_or_else(missing)
+        slot_of(&self.chains[..], place, r, c)
     }
 
     /// Add `v` at `slot`.
@@ -2607,7 +2837,8 @@ mod tests {
     /// A matrix added in parts in parallel ([`StructuredLu::add_parts`]) has the bits of the
     /// same parts added one after the other; parts that are not the recorded ones are left
     /// to the serial adding, and a part spanning two chains records no parts at all. The
-    /// same for the first matrix, analysed in parts ([`Analysis::add_parts`]).
+    /// same for a matrix located in parts ([`StructuredLu::add_located_parts`]), and for the
+    /// first matrix, analysed in parts ([`Analysis::add_parts`]).
     #[test]
     fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
         let (blocks, n) = with_every_kind();
@@ -2711,6 +2942,40 @@ mod tests {
             let x = solved(&mut lu);
             for i in 0..n {
                 assert_eq!(x[i].to_bits(), expected[i].to_bits(), "x[{i}]");
+            }
+            // Located in parts in parallel: recorded as in turn (the same places and parts),
+            // or with nothing recorded; the same bits either way.
+            let located = |p: usize, sink: &mut LocatedSink<'_, '_>| {
+                for stage in 0..2 {
+                    sink.begin_part(stage, p);
+                    for &k in &parts[p] {
+                        sink.add(rows[k], cols[k], value(stage, k))?;
+                    }
+                }
+                Ok(())
+            };
+            for unrecorded in [false, true] {
+                let mut other = StructuredLu::analyze(n, rows, cols, blocks.clone()).unwrap();
+                other.parallel = true;
+                if unrecorded {
+                    other.give_up();
+                }
+                other.clear_values();
+                assert!(other.locates_parts());
+                assert!(other.add_located_parts(count, located).unwrap());
+                other.factor_values().unwrap();
+                if unrecorded {
+                    assert!(!other.replay && other.slots.is_empty());
+                } else {
+                    assert!(other.replay);
+                    assert_eq!(other.slots, lu.slots);
+                    let (a, b) = (other.parts.as_ref().unwrap(), lu.parts.as_ref().unwrap());
+                    assert_eq!((&a.starts, &a.chain), (&b.starts, &b.chain));
+                }
+                let x = solved(&mut other);
+                for i in 0..n {
+                    assert_eq!(x[i].to_bits(), expected[i].to_bits(), "x[{i}]");
+                }
             }
             // The first matrix, analysed in parts in parallel: the bits of the analysis of
             // the parts in turn.
