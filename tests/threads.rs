@@ -15,13 +15,13 @@ fn run(threads: usize, precision: &str) -> (Vec<f64>, f64, u64) {
     run_refreshing(threads, precision, None).0
 }
 
-/// [`run`], the factors dropped every `refresh` steps if given (each tether's Jacobian is
-/// then added in parallel from a mesh's third matrix on); also the parallel assemblies.
+/// [`run`], the factors dropped every `refresh` steps if given; also the Newton matrices
+/// assembled in parallel (tether by tether) and all of them.
 fn run_refreshing(
     threads: usize,
     precision: &str,
     refresh: Option<usize>,
-) -> ((Vec<f64>, f64, u64), u64) {
+) -> ((Vec<f64>, f64, u64), (u64, u64)) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -42,8 +42,11 @@ fn run_refreshing(
             splits += sim.apply_splits();
         }
         assert_eq!(sim.integrator.factors_in_single(), precision == "single");
-        let parallel = sim.integrator.parallel_assemblies();
-        ((sim.z, sim.t, splits), parallel)
+        let assembled = (
+            sim.integrator.parallel_assemblies(),
+            sim.integrator.factorizations(),
+        );
+        ((sim.z, sim.t, splits), assembled)
     })
 }
 
@@ -71,13 +74,15 @@ fn one_and_two_threads_give_the_same_bits_with_single_precision_factors() {
     same_bits("single");
 }
 
-/// Refreshed every fourth step: the Jacobians assembled tether by tether in parallel on two
-/// threads give the bits of the one-thread assembly.
+/// Refreshed every fourth step: on two threads every Newton matrix (each mesh's first, which
+/// is analysed, its second, whose places are recorded, and the later ones, replayed) is
+/// assembled tether by tether in parallel, with the bits of the one-thread assembly.
 #[test]
 fn jacobians_assembled_in_parallel_give_the_same_bits() {
-    let (one, serial) = run_refreshing(1, "double", Some(4));
-    let (two, parallel) = run_refreshing(2, "double", Some(4));
+    let (one, (serial, matrices_one)) = run_refreshing(1, "double", Some(4));
+    let (two, (parallel, matrices)) = run_refreshing(2, "double", Some(4));
     assert_eq!(serial, 0);
-    assert!(parallel >= 5, "{parallel} parallel assemblies");
+    assert!(matrices >= 15, "{matrices} matrices");
+    assert_eq!((parallel, matrices), (matrices_one, matrices_one));
     compare(one, two);
 }

@@ -65,17 +65,48 @@ struct PartJacobians(Vec<Mutex<StageJacobian>>);
 
 impl PartJacobians {
     /// One for each of `threads` threads.
-    fn get(&mut self, threads: usize) -> &Self {
+    fn sized_for(&mut self, threads: usize) -> &Self {
         if self.0.len() != threads {
             self.0 = (0..threads).map(|_| Default::default()).collect();
         }
         self
     }
 
-    /// The calling thread's: each thread takes its own, so none is ever waited on.
-    fn of_this_thread(&self) -> MutexGuard<'_, StageJacobian> {
+    /// The calling thread's: each thread takes its own, so none is waited on. (A thread
+    /// that holds its own already, a model's `jacobian_part` having handed it another part
+    /// through rayon, gets a new one.)
+    fn of_this_thread(&self) -> Held<'_> {
         let at = rayon::current_thread_index().unwrap_or(0) % self.0.len();
-        self.0[at].lock().unwrap_or_else(|e| e.into_inner())
+        match self.0[at].try_lock() {
+            Ok(jac) => Held::Kept(jac),
+            Err(std::sync::TryLockError::Poisoned(e)) => Held::Kept(e.into_inner()),
+            Err(std::sync::TryLockError::WouldBlock) => Held::New(StageJacobian::default()),
+        }
+    }
+}
+
+/// A thread's Jacobian workspace ([`PartJacobians::of_this_thread`]).
+enum Held<'a> {
+    Kept(MutexGuard<'a, StageJacobian>),
+    New(StageJacobian),
+}
+
+impl std::ops::Deref for Held<'_> {
+    type Target = StageJacobian;
+    fn deref(&self) -> &StageJacobian {
+        match self {
+            Held::Kept(j) => j,
+            Held::New(j) => j,
+        }
+    }
+}
+
+impl std::ops::DerefMut for Held<'_> {
+    fn deref_mut(&mut self) -> &mut StageJacobian {
+        match self {
+            Held::Kept(j) => j,
+            Held::New(j) => j,
+        }
     }
 }
 
@@ -290,7 +321,7 @@ impl<D: Dae> StageSystem<'_, D> {
         let mut a = StructuredLu::begin(self.dim(), blocks.clone())?;
         let (shape, stages) = (self.shape(), self.stages(x));
         let ws = &mut *self.ws;
-        let jacs = ws.part_jacs.get(rayon::current_num_threads());
+        let jacs = ws.part_jacs.sized_for(rayon::current_num_threads());
         let (dae, zs) = (self.dae, &ws.zs);
         let whole = a.add_parts(count, |p, sink| {
             fill_part(dae, (zs, &stages), p, shape, jacs, sink)
@@ -318,7 +349,7 @@ impl<D: Dae> StageSystem<'_, D> {
         let Some(Lu::Structured(lu)) = ws.lu.as_mut() else {
             return Ok(false);
         };
-        let jacs = ws.part_jacs.get(rayon::current_num_threads());
+        let jacs = ws.part_jacs.sized_for(rayon::current_num_threads());
         let (dae, zs) = (self.dae, &ws.zs);
         let added = if lu.parallel_parts() == Some(count) {
             lu.add_parts(|p, sink| fill_part(dae, (zs, &stages), p, shape, jacs, sink))?
@@ -822,13 +853,14 @@ impl GaussLegendre {
         self.live(Lu::single_rejected) + self.ws.retired_rejected
     }
 
-    /// A count of the factors still held, the current and the spare set's.
-    /// Newton matrices whose Jacobian parts were computed and added in parallel so far
-    /// ([`StructuredLu::add_parts`]).
+    /// Newton matrices whose Jacobian parts were computed and added in parallel so far:
+    /// analysed ([`Analysis::add_parts`]), located ([`StructuredLu::add_located_parts`]) or
+    /// replayed ([`StructuredLu::add_parts`]).
     pub fn parallel_assemblies(&self) -> u64 {
         self.ws.parallel_assemblies
     }
 
+    /// A count of the factors still held, the current and the spare set's.
     fn live(&self, count: fn(&Lu) -> u64) -> u64 {
         let spare = self.spare.as_ref().and_then(|f| f.lu.as_ref());
         self.ws.lu.iter().chain(spare).map(count).sum()

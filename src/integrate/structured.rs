@@ -501,11 +501,9 @@ pub struct PartSink<'a> {
     chain: Option<(usize, &'a mut Chain)>,
     slots: &'a [Slot],
     table: &'a PartTable,
-    stage: usize,
+    stages: Stages,
     at: usize,
     end: usize,
-    /// Which stages were begun.
-    begun: [bool; 2],
     border: StageBorders,
     /// The entries were not the recorded matrix's.
     mismatch: bool,
@@ -514,13 +512,11 @@ pub struct PartSink<'a> {
 impl PartSink<'_> {
     /// The entries of this part of stage `stage` come next.
     pub fn begin_part(&mut self, stage: usize, part: usize) {
-        let q = stage * self.table.count + part;
-        if part != self.part || stage >= 2 || self.begun[stage] || self.at != self.end {
+        if self.at != self.end || !self.stages.begin(self.part, stage, part) {
             self.mismatch = true;
             return;
         }
-        self.begun[stage] = true;
-        self.stage = stage;
+        let q = stage * self.table.count + part;
         (self.at, self.end) = (self.table.starts[q], self.table.starts[q + 1]);
     }
 
@@ -538,7 +534,7 @@ impl PartSink<'_> {
         let (list, ci, off) = self.slots[self.at].parts();
         self.at += 1;
         if list == Slot::BORDER {
-            self.border[self.stage].push((off, v));
+            self.border[self.stages.stage].push((off, v));
             return Ok(());
         }
         match &mut self.chain {
@@ -560,8 +556,6 @@ impl PartSink<'_> {
         (c0, v0): (usize, f64),
         (c1, v1): (usize, f64),
     ) -> Result<(), LinearError> {
-        finite(r, c0, v0)?;
-        finite(r, c1, v1)?;
         self.add(r, c0, v0)?;
         self.add(r, c1, v1)
     }
@@ -1648,7 +1642,7 @@ fn claims_of<'a>(
         .collect()
 }
 
-/// Which stages of a part were begun ([`AnalysisSink::begin_part`],
+/// Which stages of a part were begun ([`PartSink::begin_part`], [`AnalysisSink::begin_part`],
 /// [`LocatedSink::begin_part`]).
 #[derive(Default)]
 struct Stages {
@@ -1659,7 +1653,13 @@ struct Stages {
 impl Stages {
     /// Stage `stage` of part `part` of a sink for part `own`; `false` out of order.
     fn begin(&mut self, own: usize, stage: usize, part: usize) -> bool {
-        if part != own || stage >= 2 || self.begun[stage] {
+        // Stage 0 first: a chain sums its terms in stage order.
+        let next = match self.begun {
+            [false, false] => 0,
+            [true, false] => 1,
+            _ => 2,
+        };
+        if part != own || stage != next {
             return false;
         }
         self.begun[stage] = true;
@@ -2315,10 +2315,9 @@ impl StructuredLu {
                 chain: ch.map(|ch| (table.chain[p].unwrap_or(usize::MAX), ch)),
                 slots: &self.slots,
                 table,
-                stage: 0,
+                stages: Stages::default(),
                 at: 0,
                 end: 0,
-                begun: [false; 2],
                 border: [Vec::new(), Vec::new()],
                 mismatch: false,
             })
@@ -2332,7 +2331,7 @@ impl StructuredLu {
         let whole = added.iter().all(|&a| a)
             && sinks
                 .iter()
-                .all(|s| !s.mismatch && s.begun == [true; 2] && s.at == s.end);
+                .all(|s| !s.mismatch && s.stages.both() && s.at == s.end);
         if whole {
             for stage in 0..2 {
                 for sink in &sinks {
@@ -2935,6 +2934,18 @@ mod tests {
                     assert_eq!(x[i].to_bits(), expected[i].to_bits(), "x[{i}]");
                 }
             }
+            // Stage 1 first: refused (a chain sums its terms in stage order).
+            lu.clear_values();
+            let reversed = lu.add_parts(|p, sink| {
+                for stage in [1, 0] {
+                    sink.begin_part(stage, p);
+                    for &k in &parts[p] {
+                        sink.add(rows[k], cols[k], value(stage, k))?;
+                    }
+                }
+                Ok(())
+            });
+            assert!(!reversed.unwrap());
             // One entry short: refused, the values cleared, the adding in turn still right.
             lu.clear_values();
             assert!(!lu.add_parts(fill(true)).unwrap());
