@@ -824,22 +824,12 @@ fn step_sample(
 ) -> Timed {
     for _ in 0..warmup {
         if let Err(e) = sim.step() {
-            return Timed {
-                steps: 0,
-                simulated_s: 0.0,
-                wall_s: 0.0,
-                cpu_s: 0.0,
-                newton: 0.0,
-                factorizations: 0,
-                note: short(format_args!("Newton failed in the warm-up: {e}")),
-            };
+            return Timed::warm_up_failed(e);
         }
     }
-    let (t0, s0, f0) = (sim.t, sim.steps, sim.integrator.factorizations());
+    let watch = Stopwatch::start(sim);
     let mut newton = 0u64;
     let mut note = String::new();
-    let start = Instant::now();
-    let cpu0 = cpu_now();
     loop {
         if sim.done() {
             break;
@@ -851,9 +841,9 @@ fn step_sample(
                 break;
             }
         }
-        let n = sim.steps - s0;
+        let n = sim.steps - watch.steps;
         if n >= min_steps || n.is_multiple_of(16) {
-            let wall = start.elapsed().as_secs_f64();
+            let wall = watch.start.elapsed().as_secs_f64();
             if n >= min_steps && wall >= min_wall_s {
                 break;
             }
@@ -863,43 +853,70 @@ fn step_sample(
             }
         }
     }
-    let wall_s = start.elapsed().as_secs_f64();
-    let cpu_s = cpu_now() - cpu0;
-    Timed {
-        steps: sim.steps - s0,
-        simulated_s: sim.t - t0,
-        wall_s,
-        cpu_s,
-        newton: newton as f64,
-        factorizations: sim.integrator.factorizations() - f0,
-        note,
+    watch.timed(sim, newton, note)
+}
+
+/// Where a timed stretch of steps began.
+struct Stopwatch {
+    t: f64,
+    steps: u64,
+    factorizations: u64,
+    start: Instant,
+    cpu: f64,
+}
+
+impl Stopwatch {
+    fn start(sim: &Simulation) -> Self {
+        Self {
+            t: sim.t,
+            steps: sim.steps,
+            factorizations: sim.integrator.factorizations(),
+            start: Instant::now(),
+            cpu: cpu_now(),
+        }
+    }
+
+    /// The stretch from the start to now, with its `newton` iterations.
+    fn timed(&self, sim: &Simulation, newton: u64, note: String) -> Timed {
+        Timed {
+            steps: sim.steps - self.steps,
+            simulated_s: sim.t - self.t,
+            wall_s: self.start.elapsed().as_secs_f64(),
+            cpu_s: cpu_now() - self.cpu,
+            newton: newton as f64,
+            factorizations: sim.integrator.factorizations() - self.factorizations,
+            note,
+        }
+    }
+}
+
+impl Timed {
+    fn warm_up_failed(e: impl std::fmt::Display) -> Self {
+        Timed {
+            steps: 0,
+            simulated_s: 0.0,
+            wall_s: 0.0,
+            cpu_s: 0.0,
+            newton: 0.0,
+            factorizations: 0,
+            note: short(format_args!("Newton failed in the warm-up: {e}")),
+        }
     }
 }
 
 /// [`Mode::Refresh`].
 fn refresh_steps(sim: &mut Simulation, repeats: u64) -> Timed {
-    let failed = |note: String| Timed {
-        steps: 0,
-        simulated_s: 0.0,
-        wall_s: 0.0,
-        cpu_s: 0.0,
-        newton: 0.0,
-        factorizations: 0,
-        note,
-    };
     for warm in 0..2 {
         if warm == 1 {
             sim.integrator.invalidate();
         }
         if let Err(e) = sim.step() {
-            return failed(short(format_args!("Newton failed in the warm-up: {e}")));
+            return Timed::warm_up_failed(e);
         }
     }
-    let (t0, s0, f0) = (sim.t, sim.steps, sim.integrator.factorizations());
+    let watch = Stopwatch::start(sim);
     let mut newton = 0u64;
     let mut note = String::new();
-    let start = Instant::now();
-    let cpu0 = cpu_now();
     for _ in 0..repeats {
         sim.integrator.invalidate();
         match sim.step() {
@@ -910,15 +927,7 @@ fn refresh_steps(sim: &mut Simulation, repeats: u64) -> Timed {
             }
         }
     }
-    Timed {
-        steps: sim.steps - s0,
-        simulated_s: sim.t - t0,
-        wall_s: start.elapsed().as_secs_f64(),
-        cpu_s: cpu_now() - cpu0,
-        newton: newton as f64,
-        factorizations: sim.integrator.factorizations() - f0,
-        note,
-    }
+    watch.timed(sim, newton, note)
 }
 
 fn run_full(sim: &mut Simulation, t_end_s: f64, budget_s: f64) -> Timed {

@@ -501,85 +501,37 @@ impl Sink for super::structured::Analysis {
     }
 }
 
-impl Sink for StructuredLu {
-    type Error = LinearError;
-    fn begin_part(&mut self, stage: usize, part: usize) {
-        StructuredLu::begin_part(self, stage, part);
-    }
-    #[inline]
-    fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        StructuredLu::add(self, r, c, v)
-    }
-    #[inline]
-    fn add_pair(
-        &mut self,
-        r: usize,
-        e0: (usize, f64),
-        e1: (usize, f64),
-    ) -> Result<(), LinearError> {
-        StructuredLu::add_pair(self, r, e0, e1)
-    }
+/// [`Sink`] for the structured solver's sinks, each of which has the three methods itself.
+macro_rules! structured_sink {
+    ($($sink:ty),*) => {$(
+        impl Sink for $sink {
+            type Error = LinearError;
+            fn begin_part(&mut self, stage: usize, part: usize) {
+                <$sink>::begin_part(self, stage, part);
+            }
+            #[inline]
+            fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+                <$sink>::add(self, r, c, v)
+            }
+            #[inline]
+            fn add_pair(
+                &mut self,
+                r: usize,
+                e0: (usize, f64),
+                e1: (usize, f64),
+            ) -> Result<(), LinearError> {
+                <$sink>::add_pair(self, r, e0, e1)
+            }
+        }
+    )*};
 }
 
-impl Sink for AnalysisSink<'_, '_> {
-    type Error = LinearError;
-    fn begin_part(&mut self, stage: usize, part: usize) {
-        AnalysisSink::begin_part(self, stage, part);
-    }
-    #[inline]
-    fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        AnalysisSink::add(self, r, c, v)
-    }
-    #[inline]
-    fn add_pair(
-        &mut self,
-        r: usize,
-        e0: (usize, f64),
-        e1: (usize, f64),
-    ) -> Result<(), LinearError> {
-        AnalysisSink::add_pair(self, r, e0, e1)
-    }
-}
-
-impl Sink for LocatedSink<'_, '_> {
-    type Error = LinearError;
-    fn begin_part(&mut self, stage: usize, part: usize) {
-        LocatedSink::begin_part(self, stage, part);
-    }
-    #[inline]
-    fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        LocatedSink::add(self, r, c, v)
-    }
-    #[inline]
-    fn add_pair(
-        &mut self,
-        r: usize,
-        e0: (usize, f64),
-        e1: (usize, f64),
-    ) -> Result<(), LinearError> {
-        LocatedSink::add_pair(self, r, e0, e1)
-    }
-}
-
-impl Sink for PartSink<'_> {
-    type Error = LinearError;
-    fn begin_part(&mut self, stage: usize, part: usize) {
-        PartSink::begin_part(self, stage, part);
-    }
-    #[inline]
-    fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        PartSink::add(self, r, c, v)
-    }
-    #[inline]
-    fn add_pair(
-        &mut self,
-        r: usize,
-        e0: (usize, f64),
-        e1: (usize, f64),
-    ) -> Result<(), LinearError> {
-        PartSink::add_pair(self, r, e0, e1)
-    }
-}
+structured_sink!(
+    StructuredLu,
+    AnalysisSink<'_, '_>,
+    LocatedSink<'_, '_>,
+    PartSink<'_>
+);
 
 impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
     fn dim(&self) -> usize {

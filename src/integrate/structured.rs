@@ -1492,68 +1492,41 @@ fn slot_of<C: Chains + ?Sized>(
 ) -> Result<Slot, LinearError> {
     let missing =
         || LinearError::Symbolic(format!("entry ({r}, {c}) is not in the analysed pattern"));
-    let (list, ci, off) = match place {
-        Place::Border(off) => (Slot::BORDER, 0, off),
-        Place::Block(ci, off) => (Slot::A, ci, off),
-        Place::Fold(ci, b, off) => {
-            let ch = chains.chain(ci).ok_or_else(missing)?;
+    if let Place::Border(off) = place {
+        return Slot::new(Slot::BORDER, 0, off).ok_or_else(missing);
+    }
+    let ci = place.chain();
+    let ch = chains.chain(ci).ok_or_else(missing)?;
+    let interned = |map: &HashMap<(u32, u32), u32>, key| {
+        map.get(&key).map(|&i| i as usize).ok_or_else(missing)
+    };
+    // The `k`th entry of sorted row `e`'s columns `cols[start[e]..start[e + 1]]`.
+    let sorted = |start: &[usize], cols: &[u32], e: u32, k: u32| {
+        let (a, b) = (start[e as usize], start[e as usize + 1]);
+        cols[a..b]
+            .binary_search(&k)
+            .map(|i| a + i)
+            .map_err(|_| missing())
+    };
+    let (list, off) = match place {
+        Place::Border(_) => unreachable!("returned above"),
+        Place::Block(_, off) => (Slot::A, off),
+        Place::Fold(_, b, off) => {
             if ch.f_off[b] == NONE {
                 return Err(missing());
             }
-            (Slot::F, ci, ch.f_off[b] + off)
+            (Slot::F, ch.f_off[b] + off)
         }
-        Place::Diag(ci, e) => (Slot::E_DIAG, ci, e),
-        Place::Elim(ci, (e, kc)) => {
-            let ch = chains.chain(ci).ok_or_else(missing)?;
-            let (a, b) = (ch.c_start[e as usize], ch.c_start[e as usize + 1]);
-            let k = ch.c_col[a..b].binary_search(&kc).map_err(|_| missing())?;
-            (Slot::C_VAL, ci, a + k)
-        }
-        Place::Col(ci, key) => {
-            let i = *chains
-                .chain(ci)
-                .ok_or_else(missing)?
-                .col_map
-                .get(&key)
-                .ok_or_else(missing)?;
-            (Slot::COL_VAL, ci, i as usize)
-        }
-        Place::Row(ci, key) => {
-            let i = *chains
-                .chain(ci)
-                .ok_or_else(missing)?
-                .row_map
-                .get(&key)
-                .ok_or_else(missing)?;
-            (Slot::ROW_VAL, ci, i as usize)
-        }
-        Place::RowElim(ci, key) => {
-            let i = *chains
-                .chain(ci)
-                .ok_or_else(missing)?
-                .rowe_map
-                .get(&key)
-                .ok_or_else(missing)?;
-            (Slot::ROWE_VAL, ci, i as usize)
-        }
-        Place::ElimDet(ci, (e, d)) => {
-            let ch = chains.chain(ci).ok_or_else(missing)?;
-            let (a, b) = (ch.cd_start[e as usize], ch.cd_start[e as usize + 1]);
-            let k = ch.cd_col[a..b].binary_search(&d).map_err(|_| missing())?;
-            (Slot::CD_VAL, ci, a + k)
-        }
-        Place::DetBlock(ci, off) => (Slot::DD, ci, off),
-        Place::LastRow(ci, off) => (Slot::LR, ci, off),
-        Place::LastDiag(ci, l) => (Slot::L_DIAG, ci, l),
-        Place::RowDet(ci, key) => {
-            let i = *chains
-                .chain(ci)
-                .ok_or_else(missing)?
-                .rowd_map
-                .get(&key)
-                .ok_or_else(missing)?;
-            (Slot::ROWD_VAL, ci, i as usize)
-        }
+        Place::Diag(_, e) => (Slot::E_DIAG, e),
+        Place::Elim(_, (e, kc)) => (Slot::C_VAL, sorted(&ch.c_start, &ch.c_col, e, kc)?),
+        Place::ElimDet(_, (e, d)) => (Slot::CD_VAL, sorted(&ch.cd_start, &ch.cd_col, e, d)?),
+        Place::Col(_, key) => (Slot::COL_VAL, interned(&ch.col_map, key)?),
+        Place::Row(_, key) => (Slot::ROW_VAL, interned(&ch.row_map, key)?),
+        Place::RowElim(_, key) => (Slot::ROWE_VAL, interned(&ch.rowe_map, key)?),
+        Place::RowDet(_, key) => (Slot::ROWD_VAL, interned(&ch.rowd_map, key)?),
+        Place::DetBlock(_, off) => (Slot::DD, off),
+        Place::LastRow(_, off) => (Slot::LR, off),
+        Place::LastDiag(_, l) => (Slot::L_DIAG, l),
     };
     Slot::new(list, ci, off).ok_or_else(missing)
 }
@@ -2295,16 +2268,16 @@ impl StructuredLu {
         let Some(table) = self.parts.as_ref().filter(|_| self.replay) else {
             return Ok(false);
         };
-        let mut own: Vec<Option<&mut Chain>> = (0..table.count).map(|_| None).collect();
         let mut by_chain = vec![None; self.chains.len()];
         for (p, c) in table.chain.iter().enumerate() {
             if let Some(c) = *c {
                 by_chain[c] = Some(p);
             }
         }
+        let mut own: Vec<Option<(usize, &mut Chain)>> = (0..table.count).map(|_| None).collect();
         for (c, ch) in self.chains.iter_mut().enumerate() {
             if let Some(p) = by_chain[c] {
-                own[p] = Some(ch);
+                own[p] = Some((c, ch));
             }
         }
         let mut sinks: Vec<PartSink<'_>> = own
@@ -2312,7 +2285,7 @@ impl StructuredLu {
             .enumerate()
             .map(|(p, ch)| PartSink {
                 part: p,
-                chain: ch.map(|ch| (table.chain[p].unwrap_or(usize::MAX), ch)),
+                chain: ch,
                 slots: &self.slots,
                 table,
                 stages: Stages::default(),
