@@ -13,6 +13,7 @@ pub mod bench;
 pub mod case;
 pub mod constraint;
 pub mod control;
+pub mod cpu;
 pub mod force;
 pub mod frame;
 pub mod hub;

@@ -609,6 +609,11 @@ fn sweep(command: SweepCommand) -> Result<(), Fail> {
 }
 
 fn main() -> ExitCode {
+    // Before anything this build compiled can run an instruction the CPU lacks.
+    if let Err(e) = esail::cpu::check() {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
     let cli = Cli::parse();
     if let Some(n) = cli.threads
         && let Err(e) = rayon::ThreadPoolBuilder::new()
