@@ -484,23 +484,6 @@ impl Sink for Triplets {
     }
 }
 
-impl Sink for super::structured::Analysis {
-    type Error = LinearError;
-    #[inline]
-    fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        super::structured::Analysis::add(self, r, c, v)
-    }
-    #[inline]
-    fn add_pair(
-        &mut self,
-        r: usize,
-        e0: (usize, f64),
-        e1: (usize, f64),
-    ) -> Result<(), LinearError> {
-        super::structured::Analysis::add_pair(self, r, e0, e1)
-    }
-}
-
 /// [`Sink`] for the structured solver's sinks, each of which has the three methods itself.
 macro_rules! structured_sink {
     ($($sink:ty),*) => {$(
@@ -527,6 +510,7 @@ macro_rules! structured_sink {
 }
 
 structured_sink!(
+    Analysis,
     StructuredLu,
     AnalysisSink<'_, '_>,
     LocatedSink<'_, '_>,

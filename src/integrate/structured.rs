@@ -1685,11 +1685,18 @@ impl AnalysisSink<'_, '_> {
         }
     }
 
-    #[inline]
-    pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+    /// `v` at `(r, c)` may be added: finite, and in this part's chain (claimed by its first
+    /// entry there) or the border.
+    #[inline(always)]
+    fn admit(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
         self.check(finite(r, c, v))?;
         let claimed = self.claim.claim(r, c);
-        self.check(if claimed { Ok(()) } else { Err(strayed()) })?;
+        self.check(if claimed { Ok(()) } else { Err(strayed()) })
+    }
+
+    #[inline]
+    pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        self.admit(r, c, v)?;
         let place = self.claim.locate(r, c);
         let place = place.inspect_err(|_| self.failed = true)?;
         self.put(place, v);
@@ -1703,11 +1710,8 @@ impl AnalysisSink<'_, '_> {
         (c0, v0): (usize, f64),
         (c1, v1): (usize, f64),
     ) -> Result<(), LinearError> {
-        for (c, v) in [(c0, v0), (c1, v1)] {
-            self.check(finite(r, c, v))?;
-            let claimed = self.claim.claim(r, c);
-            self.check(if claimed { Ok(()) } else { Err(strayed()) })?;
-        }
+        self.admit(r, c0, v0)?;
+        self.admit(r, c1, v1)?;
         let places = self.claim.locate_pair(r, c0, c1);
         let (p0, p1) = places.inspect_err(|_| self.failed = true)?;
         self.put(p0, v0);
@@ -1783,6 +1787,10 @@ impl LocatedSink<'_, '_> {
 }
 
 impl Analysis {
+    /// The parts of the first matrix need no marks: the record of the parts is made from the
+    /// second matrix ([`StructuredLu::begin_part`]).
+    pub fn begin_part(&mut self, _stage: usize, _part: usize) {}
+
     /// Add `v` to entry `(r, c)` of the matrix (repeats add), placing the entry in the
     /// structure on its first occurrence.
     pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
