@@ -201,7 +201,10 @@ def test_ctrl_c_raises_keyboard_interrupt_and_leaves_a_resumable_run_directory(t
 
 def _ctrl_c_check(tmp_path):
     out = tmp_path / "run"
-    sets = {"integrator.t_end_s": 12.0, "deployment.element_length_m": 2.0}
+    # Far longer than the 0.5 s before the signal on any build (a release build runs 12 s
+    # of this case in about 0.45 s); the resume below then ends shortly after the stop.
+    t_end = 600.0
+    sets = {"integrator.t_end_s": t_end, "deployment.element_length_m": 2.0}
     timer = threading.Timer(0.5, _thread.interrupt_main)
     timer.start()
     started = time.monotonic()
@@ -212,9 +215,11 @@ def _ctrl_c_check(tmp_path):
     import json
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
-    assert summary["t_final_s"] < 12.0
+    assert summary["t_final_s"] < t_end
     assert (out / "checkpoint").is_file()
-    r = esail.resume(out)
+    # Two output rows (0.5 s apart) past the stop.
+    end = (math.floor(summary["t_final_s"] / 0.5) + 2) * 0.5
+    r = esail.resume(out, set={"integrator.t_end_s": end})
     assert r.status == "completed"
     t = r.timeseries["t_s"]
-    assert t[-1] == 12.0 and np.all(np.diff(t) > 0)
+    assert t[-1] == end and np.all(np.diff(t) > 0)
