@@ -9,7 +9,7 @@ use crate::integrate::linear::{FactorPrecision, SolverKind};
 use crate::integrate::newton::{self, Settings};
 use crate::observe::{Observation, chord_angles, chord_may_wrap, chords_into, observe};
 use crate::setup;
-use crate::system::Model;
+use crate::system::{AlongTether, Model};
 use crate::tether::Drum;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -154,6 +154,10 @@ pub struct SimState {
     /// switches); absent from checkpoints written before it, whose runs had none.
     #[serde(default)]
     pub burst: u32,
+    /// Thrust samples taken so far ([`Simulation::sample_thrust`]); absent from checkpoints
+    /// written before the sampled laws had a clock of their own.
+    #[serde(default)]
+    pub thrust_samples: u64,
 }
 
 /// Why a step could not be taken; the run ends `failed` with this as its message.
@@ -197,6 +201,8 @@ struct Adaptive {
     atol: f64,
     dt_min: f64,
     dt_max: f64,
+    /// The along-tether motion the error norm controls.
+    along: AlongTether,
     control: Controller,
 }
 
@@ -229,8 +235,8 @@ pub struct Simulation {
     fine: Vec<f64>,
     first_half: Vec<f64>,
     fine_history: crate::integrate::gauss_legendre::History,
-    /// Error weights' reference magnitudes ([`Model::error_scales`]).
-    scales: Vec<f64>,
+    /// The error norm's groups ([`Model::error_groups`]).
+    groups: adaptive::ErrorGroups,
     /// The halving level at which the next fixed step starts ([`Self::advance`]; 0: whole).
     /// Part of the state a checkpoint keeps.
     burst: u32,
@@ -239,6 +245,11 @@ pub struct Simulation {
     whole_h: f64,
     deepest: u32,
     burst_seen: bool,
+    /// The sample period of the thrust laws that read the state (`thrust.sample_s`; none for
+    /// the constant law), and the samples taken so far: the next is due at
+    /// `thrust_samples * period`.
+    thrust_period: Option<f64>,
+    thrust_samples: u64,
 }
 
 impl Simulation {
@@ -306,6 +317,11 @@ impl Simulation {
                     atol: i.atol,
                     dt_min: i.dt_min_s,
                     dt_max: i.dt_max_s,
+                    along: i
+                        .error_norm
+                        .as_deref()
+                        .and_then(AlongTether::parse)
+                        .unwrap_or_default(),
                     control: Controller::new(i.dt_s.clamp(i.dt_min_s, i.dt_max_s)),
                 }
             }),
@@ -313,8 +329,10 @@ impl Simulation {
             fine: Vec::new(),
             first_half: Vec::new(),
             fine_history: Default::default(),
-            scales: Vec::new(),
+            groups: Default::default(),
             burst: 0,
+            thrust_period: case.thrust.sample_period(),
+            thrust_samples: 0,
             whole_h: 0.0,
             deepest: 0,
             burst_seen: false,
@@ -347,7 +365,7 @@ impl Simulation {
             },
         };
         // The first row shows the thrust the first step will apply.
-        sim.command_thrust();
+        sim.sample_thrust();
         sim
     }
 
@@ -375,6 +393,7 @@ impl Simulation {
             run: self.run.clone(),
             control: self.adaptive.map(|a| a.control),
             burst: self.burst,
+            thrust_samples: self.thrust_samples,
         }
     }
 
@@ -406,6 +425,7 @@ impl Simulation {
         sim.seg_start = st.seg_start;
         sim.run = st.run;
         sim.burst = st.burst;
+        sim.thrust_samples = st.thrust_samples;
         if let (Some(a), Some(c)) = (sim.adaptive.as_mut(), st.control) {
             a.control = c;
         }
@@ -436,13 +456,15 @@ impl Simulation {
             .collect()
     }
 
-    /// The next jam, or corner of a drum's speed profile (ramp ends, stop), after `t`.
+    /// The next jam, corner of a drum's speed profile (ramp ends, stop) or thrust sample,
+    /// after `t`.
     fn next_event(&self) -> Option<f64> {
         let after = self.t + 1e-9 * self.dt;
         self.jams
             .iter()
             .filter(|j| !j.2)
             .map(|j| j.1)
+            .chain(self.next_thrust_sample().filter(|&s| s > after))
             .chain(
                 self.model
                     .tethers
@@ -456,6 +478,8 @@ impl Simulation {
     /// One step: fixed (shortened to end exactly on an event or on the end time) or adaptive.
     /// Returns the Newton iterations it took.
     pub fn step(&mut self) -> Result<usize, StepError> {
+        // Before the step's end is chosen: the next sample is a landing.
+        self.sample_thrust();
         if self.adaptive.is_some() {
             return self.adaptive_step();
         }
@@ -521,10 +545,10 @@ impl Simulation {
     /// goes straight to one that resolves it). Ends exactly on output times, jams and the end.
     fn adaptive_step(&mut self) -> Result<usize, StepError> {
         let mut ad = self.adaptive.expect("adaptive stepping");
+        // The thrust was sampled in [`Self::step`]: a rejected try restarts from the same
+        // state and the same held thrust.
         let target = self.next_landing();
         let t0 = self.t;
-        // Sampled once at the step's start: a rejected try restarts from the same state.
-        self.command_thrust();
         let mut iterations = 0;
         let mut rejected_here = 0u64;
         let mut why = String::new();
@@ -586,10 +610,12 @@ impl Simulation {
             let verdict = match result {
                 Err(e) => Err((0.25 * h, format!("Newton failed: {e}"))),
                 Ok(_) => {
-                    self.model.error_scales(&self.saved[0].0, &mut self.scales);
-                    self.model.drop_axial_difference(&self.z, &mut self.coarse);
-                    let (z0, zc) = (&self.saved[0].0, &self.coarse);
-                    let err = adaptive::error_norm(z0, zc, &self.z, &self.scales, ad.rtol, ad.atol);
+                    self.model.error_groups(&self.saved[0].0, &mut self.groups);
+                    self.model
+                        .drop_axial_difference(&self.z, ad.along, &mut self.coarse);
+                    let est =
+                        adaptive::error_norm(&self.coarse, &self.z, &self.groups, ad.rtol, ad.atol);
+                    let err = est.norm;
                     if self
                         .model
                         .unresolved_slack_change(&self.saved[0].0, &self.z, half)
@@ -601,17 +627,17 @@ impl Simulation {
                         ))
                     } else if err.is_nan() || err > 1.0 {
                         let mut c = ad.control;
-                        c.reject(h, err);
+                        c.reject(h, est);
                         Err((c.h, format!("error estimate {err:.3e} > 1")))
                     } else {
-                        Ok(err)
+                        Ok(est)
                     }
                 }
             };
             match verdict {
-                Ok(err) => {
+                Ok(est) => {
                     let proposal = ad.control.h;
-                    ad.control.accept(h, err);
+                    ad.control.accept(h, est);
                     if h < proposal {
                         // Shortened to land on a time: that says nothing against the proposal.
                         ad.control.h = ad.control.h.max(proposal);
@@ -640,7 +666,30 @@ impl Simulation {
         }
     }
 
-    /// Set every tether's thrust for the coming step from its law and the current state.
+    /// The time of the next thrust sample, for the laws that read the state.
+    fn next_thrust_sample(&self) -> Option<f64> {
+        self.thrust_period
+            .map(|period| self.thrust_samples as f64 * period)
+    }
+
+    /// The thrust for the coming step. The Coriolis and libration laws are a controller with
+    /// its own clock: sampled every `thrust.sample_s` and held in between (a zero-order hold),
+    /// with every step ending on the samples ([`Self::next_event`]), so that neither a fixed
+    /// `dt_s` nor the adaptive step size changes what the controller reads or commands. The
+    /// constant law reads nothing and is set at every step.
+    fn sample_thrust(&mut self) {
+        let Some(period) = self.thrust_period else {
+            return self.command_thrust();
+        };
+        if self.t >= self.thrust_samples as f64 * period - 1e-9 * self.dt {
+            self.command_thrust();
+            // Counted from the time, so that a checkpoint without the count resumes on the
+            // clock instead of catching up sample by sample.
+            self.thrust_samples = (self.t / period + 1e-9).floor() as u64 + 1;
+        }
+    }
+
+    /// Set every tether's thrust from its law and the current state.
     fn command_thrust(&mut self) {
         let t = self.t;
         for j in 0..self.model.tethers.len() {
@@ -680,7 +729,6 @@ impl Simulation {
     fn fixed_step(&mut self) -> Result<usize, newton::Failure> {
         let (t_next, cut) = self.fixed_step_end();
         let h = t_next - self.t;
-        self.command_thrust();
         let iterations = self.advance(self.t, h, 0)?;
         self.steps += 1;
         self.t = t_next;

@@ -12,6 +12,7 @@ use crate::control::{Controller, DesiredMemo};
 use crate::force::gravity::Orbit;
 use crate::frame::Euler;
 use crate::hub::{self, Cylinder};
+use crate::integrate::adaptive::ErrorGroups;
 use crate::integrate::{Coupling, Dae, Group, StageJacobian};
 use crate::scalar::{Dual, Real, seed, split};
 use crate::tether::Tether;
@@ -31,6 +32,37 @@ const PARALLEL_STATES: usize = 8 * 512;
 thread_local! {
     /// The element rows of one residual evaluation on the sequential path.
     static ELEMENT_ROWS: std::cell::RefCell<Vec<[f64; 8]>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Which motion along the tethers the adaptive step's error norm controls
+/// (`integrator.error_norm`; [`Model::drop_axial_difference`]).
+///
+/// The inner nodes' along-tether motion is the elements' axial vibration (`omega = sqrt(2 EA /
+/// mu) / ell`, about 350 rad/s for the paper's 20 m elements), excited by every split and
+/// undamped at `tether.axial_damping = 0`; no result depends on its phase, and resolving it
+/// holds the step near 0.01 s. The remote unit's along-tether motion is its bounce on the
+/// tether (1-5 rad/s on the paper's sails): the hub and tip tensions follow it, and so does
+/// the deployment control's chord rate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AlongTether {
+    /// `"remote_units"`: the remote units' along-tether motion in, the inner nodes' out.
+    #[default]
+    InnerNodesLeftOut,
+    /// `"transverse"`: only the motion transverse to the tether, at every node.
+    LeftOut,
+    /// `"full"`: every node's whole motion.
+    Full,
+}
+
+impl AlongTether {
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "remote_units" => Some(Self::InnerNodesLeftOut),
+            "transverse" => Some(Self::LeftOut),
+            "full" => Some(Self::Full),
+            _ => None,
+        }
+    }
 }
 
 /// Where each tether's states and multipliers sit.
@@ -378,16 +410,22 @@ impl Model {
     }
 
     /// Take out of `other - z` (states of the same mesh) its components along the tether at
-    /// each node but the anchor, for node positions and velocities: `other` is moved so that
+    /// the nodes `along` names, for node positions and velocities: `other` is moved so that
     /// the difference is transverse to the tether's local direction (the mean of the
     /// directions of the elements meeting at the node, at `z`). The adaptive step's error
-    /// norm leaves the axial vibration out this way (see [`crate::integrate::adaptive`]).
-    pub fn drop_axial_difference(&self, z: &[f64], other: &mut [f64]) {
+    /// norm leaves the elements' axial vibration out this way (see
+    /// [`crate::integrate::adaptive`] and [`AlongTether`]).
+    pub fn drop_axial_difference(&self, z: &[f64], along: AlongTether, other: &mut [f64]) {
         for (j, t) in self.tethers.iter().enumerate() {
             let nn = t.nodes();
+            let last = match along {
+                AlongTether::Full => continue,
+                AlongTether::InnerNodesLeftOut => nn - 1,
+                AlongTether::LeftOut => nn,
+            };
             let x = |i: usize| v3(&z[self.node(j, i)..]);
             let unit = |a: usize, b: usize| (x(b) - x(a)).try_normalize(0.0);
-            for i in 1..nn {
+            for i in 1..last {
                 let dir = match (
                     unit(i - 1, i),
                     (i + 1 < nn).then(|| unit(i, i + 1)).flatten(),
@@ -408,28 +446,45 @@ impl Model {
         }
     }
 
-    /// Reference magnitude of every state for the adaptive step's error weights: the largest
-    /// magnitude among the states of its kind (hub position, velocity, angles, rates; per
-    /// tether the node positions, material coordinates, velocities, material rates). So a
-    /// node's velocity is weighed against the tether's fastest node, not against its own
-    /// (possibly tiny) value: `rtol` is relative to the size of each kind of state.
-    pub fn error_scales(&self, z: &[f64], out: &mut Vec<f64>) {
-        out.clear();
-        out.resize(z.len(), 0.0);
+    /// The groups of the adaptive step's error norm at the step's start `z`
+    /// ([`crate::integrate::adaptive::error_norm`], which takes the largest group's RMS):
+    ///
+    /// - the hub's position, velocity, attitude and angular rate, four groups;
+    /// - per tether, its node positions and its node velocities, two groups (the anchor node
+    ///   left out: the anchor constraint makes it the hub's).
+    ///
+    /// Left out: the material coordinates and their rates (the couplings prescribe them) and
+    /// the multipliers (not states). Positions have error order 4, velocities 2
+    /// ([`crate::integrate::adaptive::VELOCITY_ORDER`]). A group's reference magnitude is the
+    /// largest magnitude among its states (a node's velocity is weighed against the tether's
+    /// fastest node, not against its own, possibly tiny, value), except the attitude's: 1 rad,
+    /// since the Euler angles' values (the yaw grows by the spin without bound) say nothing of
+    /// the size of an attitude error.
+    pub fn error_groups(&self, z: &[f64], out: &mut ErrorGroups) {
+        use crate::integrate::adaptive::{ORDER, VELOCITY_ORDER};
+        out.clear(z.len());
         let amax = |it: &mut dyn Iterator<Item = usize>| it.map(|i| z[i].abs()).fold(0.0, f64::max);
-        for g in 0..4 {
+        for (g, order) in [ORDER, VELOCITY_ORDER, ORDER, VELOCITY_ORDER]
+            .into_iter()
+            .enumerate()
+        {
             let idx = || 3 * g..3 * g + 3;
-            let m = amax(&mut idx());
-            idx().for_each(|i| out[i] = m);
+            let scale = if idx().start == hub::ATT {
+                1.0
+            } else {
+                amax(&mut idx())
+            };
+            out.push(order, scale, idx());
         }
         for (j, t) in self.tethers.iter().enumerate() {
             let base = self.node(j, 0);
             let nn = t.nodes();
-            for (off, width) in [(0, 3), (3, 1), (4, 3), (7, 1)] {
-                let idx =
-                    || (0..nn).flat_map(move |i| (0..width).map(move |c| base + 8 * i + off + c));
-                let m = amax(&mut idx());
-                idx().for_each(|i| out[i] = m);
+            for (off, order) in [(0, ORDER), (4, VELOCITY_ORDER)] {
+                let idx = |from: usize| {
+                    (from..nn).flat_map(move |i| (0..3).map(move |c| base + 8 * i + off + c))
+                };
+                let scale = amax(&mut idx(0));
+                out.push(order, scale, idx(1));
             }
         }
     }

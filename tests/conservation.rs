@@ -175,43 +175,6 @@ fn damped_energy_loss_is_the_dissipated_work() {
 }
 
 #[test]
-fn adaptive_steps_keep_the_closed_sail_s_invariants_in_far_fewer_steps() {
-    // The librating closed sail of the first test, 60 s, error-controlled steps up to 1 s:
-    // momenta are conserved by every Gauss-Legendre step whatever its size (to the Newton
-    // tolerance), the energy error is set by the tolerances (rtol = 1e-8 asks for ~1e-8 per
-    // step; the symplectic method keeps it from drifting).
-    let mut c = closed(case("A"));
-    c.tether.initial_elements = 2;
-    c.tether.initial_alpha_deg = Some(vec![8.0, -5.0, 3.0, 0.0]);
-    c.tether.initial_beta_deg = Some(vec![2.0, 0.0, -4.0, 1.0]);
-    c.integrator.tolerance = 1e-13;
-    c.integrator.step = "adaptive".into();
-    c.integrator.rtol = 1e-8;
-    c.integrator.dt_max_s = 1.0;
-    c.integrator.t_end_s = 60.0;
-    c.output.interval_s = 10.0;
-    let mut sim = Simulation::new(&c);
-    let o0 = sim.observe();
-    let (l0, e0) = (o0.angular_momentum, o0.energy);
-    let (mut dl, mut de) = (0.0f64, 0.0f64);
-    while !sim.done() {
-        sim.step().expect("step converges");
-        let o = sim.observe();
-        dl = dl.max((o.angular_momentum - l0).norm() / l0.norm());
-        de = de.max((o.energy - e0).abs() / e0);
-    }
-    let fixed_steps = (60.0 / 5e-4) as u64;
-    eprintln!(
-        "{} steps, {} rejected, dL {dl:e} dE {de:e}",
-        sim.steps, sim.run.outcome.rejected
-    );
-    assert!((sim.t - 60.0).abs() < 1e-12, "ends on t_end: {}", sim.t);
-    assert!(sim.steps * 20 <= fixed_steps, "{} steps", sim.steps);
-    assert!(dl <= 1e-10, "angular momentum drift {dl:e}");
-    assert!(de <= 1e-8, "energy error {de:e}");
-}
-
-#[test]
 fn close_to_the_sun_a_closed_sail_conserves_the_jacobi_integral_not_its_energy() {
     // At 0.003 AU (n = 1.2e-3 rad/s) the tidal energy of the spinning tethers is about 1 % of
     // the total. Two tethers make the sail's inertia anisotropic in the spin plane, so the

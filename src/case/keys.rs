@@ -285,6 +285,11 @@ const THRUST: &[Key] = &[
         .range(NonNegative)
         .default("none (unlimited)")
         .means("saturation of every law"),
+    opt("sample_s", Kind::Float)
+        .unit("s")
+        .range(Positive)
+        .default("1")
+        .means("coriolis and libration laws: sample period of the controller, which holds each command until the next sample; every step ends on a sample"),
 ];
 
 const INTEGRATOR: &[Key] = &[
@@ -299,6 +304,7 @@ const INTEGRATOR: &[Key] = &[
     opt("atol", Kind::Float).range(Positive).default("1e-8").means("adaptive: absolute tolerance of the local error (SI units of each state)"),
     opt("dt_min_s", Kind::Float).unit("s").range(Positive).default("1e-9").means("adaptive: smallest step, at most dt_max_s; needing less fails the run"),
     opt("dt_max_s", Kind::Float).unit("s").range(Positive).default("10.0").means("adaptive: largest step"),
+    opt("error_norm", Kind::Str).range(Range::OneOf(&["remote_units", "transverse", "full"])).default("\"remote_units\"").means("adaptive: the along-tether motion the error estimate controls: remote_units: the remote units' (their bounce on the tether, which the tensions follow) but not the inner nodes' (the elements' axial vibration); transverse: none; full: all (resolves the axial vibration: small steps)"),
     opt("refresh", Kind::Str).range(Range::OneOf(&super::schema::REFRESH_RULES)).default("\"cost\" (fixed step), \"contraction\" (adaptive)").means("when Newton refactorises its reused Jacobian: cost (once the extra iterations the reused factors have cost, plus those still predicted, would exceed refresh_cost) or contraction (when an iteration leaves more than refresh_contraction of the residual); the paper cases set contraction, with which their printed iteration counts were made; unset with one of the two parameters set: that one's rule (with both: contraction, and a warning names refresh_cost)"),
     opt("refresh_contraction", Kind::Float).range(Range::Inside(0.0, 1.0)).default("0.01").means("refresh = contraction: refactorise when an iteration leaves more than this fraction of the residual (unset: 0.01 fixed, 0.9 adaptive); smaller refactorises more often: a Jacobian reused over thousands of steps goes stale as the sail turns, and 1e-4 saves the second iteration of the matched model at 4-16 elements a tether but makes fast deployments (case G) refactorise every few steps (BENCHMARKS.md)"),
     opt("refresh_cost", Kind::Float).range(AtLeast(1.0)).default("32").means("refresh = cost: the price of one refactorisation in Newton iterations; a Jacobian gone stale for good (a turning sail) is refreshed after about this many extra iterations, one disturbed for a few steps (an element switching between slack and taut) is ridden through (BENCHMARKS.md)"),
@@ -735,7 +741,7 @@ mod metadata {
                 continue; // "off", "none", "0 for every tether": described, not literal
             };
             // These stay absent (vtk_binary: written only when true), which the code reads as the
-            // default printed.
+            // default printed (thrust.sample_s: only the laws that read the state have one).
             if key.required
                 || [
                     "output.vtk_frame",
@@ -745,6 +751,8 @@ mod metadata {
                     "integrator.refresh",
                     "integrator.refresh_contraction",
                     "integrator.refresh_cost",
+                    "integrator.error_norm",
+                    "thrust.sample_s",
                 ]
                 .contains(&path.as_str())
             {

@@ -121,6 +121,7 @@ fn case_a() -> Case {
             atol: schema::default_atol(),
             dt_min_s: schema::default_dt_min(),
             dt_max_s: schema::default_dt_max(),
+            error_norm: None,
             // The paper cases' rule, with which docs/paper-report.md's iteration counts were
             // made (the default for other cases is the cost rule).
             refresh: Some("contraction".into()),
@@ -181,11 +182,9 @@ fn deploying(name: &str, speed_mps: f64, force_n: f64, split: bool) -> Case {
 ///   rad/s) and are what splits and merges excite; undamped, their ringing holds the adaptive
 ///   step near 0.05 s (2 km, measured before the error norm left out the axial node motion:
 ///   105,728 steps against 11,149 damped). Real tethers dissipate.
-/// - Largest step 1 s: the thrust is sampled at each step's start and held over it, so the
-///   step is the controller's sample period. Left to the error estimate (which no longer
-///   follows the axial bounce of the remote unit) the step reaches the 10 s rows while the
-///   tether is one element, and the controller, reading an aliased chord rate, lets alpha
-///   reach 0.18 deg instead of 0.04. A 1 Hz controller is what a remote unit would fly.
+/// - Controller: sampled at 1 Hz (`thrust.sample_s`'s default, what a remote unit would fly)
+///   and held in between; the steps end on the samples, so the step size the error estimate
+///   chooses does not change what the controller reads.
 fn controlled_deployment(
     name: &str,
     target_m: f64,
@@ -211,7 +210,6 @@ fn controlled_deployment(
     case.integrator.step = "adaptive".into();
     // Not a paper case: the default rule (contraction, for the adaptive step).
     case.integrator.refresh = None;
-    case.integrator.dt_max_s = 1.0;
     case.integrator.t_end_s = t_end_s;
     case.output.interval_s = row_s;
     case

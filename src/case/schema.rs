@@ -166,6 +166,25 @@ pub struct Thrust {
     /// Saturation of every law (N), >= 0; none: unlimited.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_force_n: Option<f64>,
+    /// Sample period (s) of the laws that read the state (`"coriolis"`, `"libration"`): the
+    /// law is evaluated on this clock and held in between; default [`Thrust::SAMPLE_S`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_s: Option<f64>,
+}
+
+impl Thrust {
+    /// The default sample period of the Coriolis and libration laws (s): a 1 Hz controller,
+    /// what a remote unit would fly, far faster than the libration (periods of minutes to
+    /// hours).
+    pub const SAMPLE_S: f64 = 1.0;
+
+    /// The sample period of the thrust law, none for the constant law (which reads nothing).
+    pub fn sample_period(&self) -> Option<f64> {
+        match self.law.as_deref().unwrap_or("constant") {
+            "constant" => None,
+            _ => Some(self.sample_s.unwrap_or(Self::SAMPLE_S)),
+        }
+    }
 }
 
 /// The 2-stage Gauss-Legendre integrator and its Newton iteration.
@@ -207,6 +226,11 @@ pub struct Integrator {
     /// Adaptive: largest step (s).
     #[serde(default = "default_dt_max")]
     pub dt_max_s: f64,
+    /// Adaptive: which along-tether motion the error norm controls: `"remote_units"` (the
+    /// default: the remote units' in, the inner nodes' element vibration out),
+    /// `"transverse"` (only the motion transverse to the tethers) or `"full"` (all of it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error_norm: Option<String>,
     /// When Newton refactorises its reused Jacobian: `"cost"` (rent or buy: once the extra
     /// iterations the reused factors cost would exceed `refresh_cost`) or `"contraction"`
     /// (when an iteration leaves more than `refresh_contraction` of the residual; the paper

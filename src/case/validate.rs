@@ -149,6 +149,12 @@ pub fn warnings(case: &Case) -> Vec<String> {
             }
         }
     }
+    if law == "constant" && thrust.sample_s.is_some() {
+        out.push(
+            "thrust.sample_s is not used by thrust.law = \"constant\" (it reads nothing to sample)"
+                .to_string(),
+        );
+    }
     if law != "constant" && thrust.force_n != 0.0 {
         out.push(format!(
             "thrust.force_n = {} is not used by thrust.law = \"{law}\" (only \"constant\" uses it)",

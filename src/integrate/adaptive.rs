@@ -11,20 +11,27 @@
 //! solution stays the symplectic method's, no extrapolation). The cost is three solves per
 //! step instead of one, paid back many times over where the paper's dt over-resolves.
 //!
-//! What the error norm weighs. The node positions and velocities enter without their
-//! components along the tether ([`crate::system::Model::drop_axial_difference`]): what is
-//! followed in time is the motion transverse to the tether (libration, string modes, the
-//! hub), not the axial vibration of the elements. That vibration (`omega = sqrt(2 EA / mu) /
-//! ell`, about 350 rad/s for the paper's 20 m elements) is excited by every split, is
-//! undamped at `tether.axial_damping = 0`, and no result depends on its phase: the Table 4
-//! angles and the wrap times are the libration's. Gauss-Legendre is A-stable and symplectic,
-//! so an axial mode it does not resolve keeps its amplitude (`|R(i omega h)| = 1`) instead of
-//! growing, and its mean, the static stretch, is right. With it in the norm case E held dt at
-//! ~0.01 s for 42,659 steps; without it the step reaches the output interval (2,557 steps)
-//! and Table 4 is unchanged to 1e-5 deg (BENCHMARKS.md). The one place the axial mode is
-//! dangerous, an element switching between slack and taut at `omega h > 1`, is checked
-//! separately ([`crate::system::Model::unresolved_slack_change`]). The axial positions still
-//! enter through the constraints and the transverse error they cause.
+//! What the error norm weighs ([`error_norm`], with the groups the model gives:
+//! [`crate::system::Model::error_groups`]). The hub's position, velocity, attitude and rate,
+//! and per tether its node positions and its node velocities, are groups; the norm is the
+//! largest group's RMS, so that one tether's or the hub's error is not diluted by the
+//! thousands of states of the others. Each group's weight is `atol + rtol scale`, its scale
+//! the largest magnitude among its states (1 rad for the attitude, whose Euler angles grow
+//! with the spin). Each group's estimate uses its own order: 4 for positions, 2 for
+//! velocities ([`VELOCITY_ORDER`]), measured on the pendulum in `gauss_legendre`'s tests.
+//! Left out: the material coordinates and their rates (prescribed by the couplings), the
+//! multipliers (algebraic, not states: the tensions and the drum force are computed from the
+//! state and the multipliers, and are not error-controlled themselves), and by default the
+//! along-tether motion of the inner nodes ([`crate::system::AlongTether`]): the elements'
+//! axial vibration (`omega = sqrt(2 EA / mu) / ell`, about 350 rad/s for the paper's 20 m
+//! elements), excited by every split and undamped at `tether.axial_damping = 0`. No angle or
+//! wrap time depends on its phase; resolving it held case E's step near 0.01 s (42,659 steps
+//! against 2,557 without it). Gauss-Legendre is A-stable and symplectic, so an axial mode it
+//! does not resolve keeps its amplitude instead of growing, and its mean, the static
+//! stretch, is right. The remote units' along-tether motion, their bounce on the tethers
+//! (1-5 rad/s), is in: the tensions follow it. The one place the axial mode is dangerous, an
+//! element switching between slack and taut at `omega h > 1`, is checked separately
+//! ([`crate::system::Model::unresolved_slack_change`]).
 //!
 //! Cost per step. Every step ends on the next output row, so `output.interval_s` caps dt
 //! (0.5 s for the paper's cases: 1,500 steps for case E at least). The Newton matrix depends
@@ -48,28 +55,99 @@ pub const NEWTON_CONTRACTION: f64 = 0.9;
 /// many further iterations (a refresh costs about 15 on case E's meshes).
 pub const NEWTON_PREDICTED: f64 = 8.0;
 
-/// Order of the method (the local error is `O(h^5)`).
+/// Global order of the method in the states at position level (the local error is
+/// `O(h^5)`).
 pub const ORDER: i32 = 4;
 
-/// Weighted RMS norm of the local error estimate `(fine - coarse) / (2^p - 1)` with weights
-/// `atol + rtol max(|start|, |fine|, scale)` per component (`scale`: a reference magnitude of
-/// the component's kind); below 1 the step is accepted.
+/// Global order in the velocities. With the couplings at velocity level (an index-2 DAE), the
+/// 2-stage Gauss-Legendre method keeps order 4 in the positions but only order 2 in the
+/// velocities (Hairer, Lubich & Roche: order `s` for even `s`); the repository's pendulum
+/// shows both (`gauss_legendre`'s tests).
+pub const VELOCITY_ORDER: i32 = 2;
+
+/// A state that no group holds ([`ErrorGroups::of_state`]): prescribed, or left out.
+pub const LEFT_OUT: u32 = u32::MAX;
+
+/// How the states enter the error norm: each in one group (or [`LEFT_OUT`]), each group with
+/// the global order of its states' error and the reference magnitude of its weights.
+#[derive(Debug, Clone, Default)]
+pub struct ErrorGroups {
+    /// Per state: its group, or [`LEFT_OUT`].
+    pub of_state: Vec<u32>,
+    /// Per group: the global order `q` of its error (the step-doubling estimate is
+    /// `(fine - coarse) / (2^q - 1)`).
+    pub order: Vec<i32>,
+    /// Per group: its reference magnitude (the weight is `atol + rtol scale`).
+    pub scale: Vec<f64>,
+}
+
+impl ErrorGroups {
+    pub fn clear(&mut self, n_states: usize) {
+        self.of_state.clear();
+        self.of_state.resize(n_states, LEFT_OUT);
+        self.order.clear();
+        self.scale.clear();
+    }
+
+    /// A new group of order `order` and reference magnitude `scale` holding `states`.
+    pub fn push(&mut self, order: i32, scale: f64, states: impl IntoIterator<Item = usize>) {
+        let g = self.order.len() as u32;
+        self.order.push(order);
+        self.scale.push(scale);
+        for i in states {
+            self.of_state[i] = g;
+        }
+    }
+}
+
+/// The error estimate of one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// The largest over the groups of the RMS of `(fine - coarse) / ((2^q - 1) w)` over the
+    /// group's states; below 1 the step is accepted.
+    pub norm: f64,
+    /// The order of the group that gave it (the controller's exponent).
+    pub order: i32,
+}
+
+/// The error norm of a step-doubling pair: per group the RMS of the weighted estimates of its
+/// states, then the largest group (so that one remote unit's error is not diluted by the
+/// thousands of states that have none; a NaN anywhere gives a NaN).
 pub fn error_norm(
-    start: &[f64],
     coarse: &[f64],
     fine: &[f64],
-    scale: &[f64],
+    groups: &ErrorGroups,
     rtol: f64,
     atol: f64,
-) -> f64 {
-    let richardson = 1.0 / (2f64.powi(ORDER) - 1.0);
-    let mut sum = 0.0;
-    for i in 0..start.len() {
-        let w = atol + rtol * start[i].abs().max(fine[i].abs()).max(scale[i]);
-        let e = (fine[i] - coarse[i]) * richardson / w;
-        sum += e * e;
+) -> Estimate {
+    let n = groups.order.len();
+    let (mut sum, mut count) = (vec![0.0; n], vec![0usize; n]);
+    for (i, &g) in groups.of_state.iter().enumerate() {
+        if g != LEFT_OUT {
+            let g = g as usize;
+            sum[g] += (fine[i] - coarse[i]).powi(2);
+            count[g] += 1;
+        }
     }
-    (sum / start.len().max(1) as f64).sqrt()
+    let mut worst = Estimate {
+        norm: 0.0,
+        order: ORDER,
+    };
+    for g in (0..n).filter(|&g| count[g] > 0) {
+        let richardson = 1.0 / (2f64.powi(groups.order[g]) - 1.0);
+        let w = atol + rtol * groups.scale[g];
+        let e = (sum[g] / count[g] as f64).sqrt() * richardson / w;
+        if e > worst.norm || e.is_nan() {
+            worst = Estimate {
+                norm: e,
+                order: groups.order[g],
+            };
+            if e.is_nan() {
+                break;
+            }
+        }
+    }
+    worst
 }
 
 /// The PI controller's memory (part of a checkpoint, so a resumed run continues bit for bit).
@@ -91,13 +169,14 @@ impl Controller {
         Self { h, err_prev: 1e-4 }
     }
 
-    /// After an accepted step of size `h` with error norm `err`: the next step,
-    /// `h 0.9 err^-a err_prev^b`, `a = 1/(p + 1) - 0.75 b`, `b = 0.04` (Hairer's DOPRI5
-    /// stabilised PI law, Hairer, Norsett & Wanner I, II.4), the factor within [0.2, 5].
-    pub fn accept(&mut self, h: f64, err: f64) {
+    /// After an accepted step of size `h` with error estimate `est`: the next step,
+    /// `h 0.9 err^-a err_prev^b`, `a = 1/(q + 1) - 0.75 b`, `b = 0.04` (Hairer's DOPRI5
+    /// stabilised PI law, Hairer, Norsett & Wanner I, II.4), the factor within [0.2, 5]; `q`
+    /// is the order of the group that gave the estimate (its local error is `O(h^(q+1))`).
+    pub fn accept(&mut self, h: f64, est: Estimate) {
         let b = 0.04;
-        let a = 1.0 / (ORDER + 1) as f64 - 0.75 * b;
-        let err = err.max(1e-10);
+        let a = 1.0 / (est.order + 1) as f64 - 0.75 * b;
+        let err = est.norm.max(1e-10);
         let fac = SAFETY * err.powf(-a) * self.err_prev.powf(b);
         // A small growth is not worth new Newton factors (RADAU5 holds h for 1 <= fac <= 1.2).
         self.h = if (1.0..=HOLD).contains(&fac) {
@@ -108,10 +187,10 @@ impl Controller {
         self.err_prev = err.max(1e-4);
     }
 
-    /// After a step of size `h` rejected for its error norm `err > 1`: an elementary shrink,
-    /// `h 0.9 err^(-1/(p+1))`, at least by the factor 0.2.
-    pub fn reject(&mut self, h: f64, err: f64) {
-        let fac = SAFETY * err.powf(-1.0 / (ORDER + 1) as f64);
+    /// After a step of size `h` rejected for its error estimate (`est.norm > 1`): an
+    /// elementary shrink, `h 0.9 err^(-1/(q+1))`, at least by the factor 0.2.
+    pub fn reject(&mut self, h: f64, est: Estimate) {
+        let fac = SAFETY * est.norm.powf(-1.0 / (est.order + 1) as f64);
         self.h = h * if fac.is_finite() {
             fac.clamp(MAX_SHRINK, SAFETY)
         } else {
@@ -124,31 +203,62 @@ impl Controller {
 mod tests {
     use super::*;
 
+    fn one_group(order: i32, scale: f64, n: usize) -> ErrorGroups {
+        let mut g = ErrorGroups::default();
+        g.clear(n);
+        g.push(order, scale, 0..n);
+        g
+    }
+
     #[test]
     fn norm_is_one_at_the_tolerance() {
-        // A difference of 15 (atol + rtol |y|) in every component is an error of 1.
+        // A difference of (2^q - 1)(atol + rtol scale) in every state is an error of 1, for
+        // either order.
         let (rtol, atol) = (1e-6, 1e-8);
-        let start = [2.0, -3.0];
-        let fine = [2.0, -3.0];
-        let coarse: Vec<f64> = start
-            .iter()
-            .map(|y: &f64| y + 15.0 * (atol + rtol * y.abs()))
-            .collect();
-        let e = error_norm(&start, &coarse, &fine, &[0.0; 2], rtol, atol);
-        assert!((e - 1.0).abs() < 1e-9, "{e}");
+        for q in [ORDER, VELOCITY_ORDER] {
+            let fine = [2.0, -3.0];
+            let tol = atol + rtol * 3.0;
+            let coarse = fine.map(|y| y + (2f64.powi(q) - 1.0) * tol);
+            let e = error_norm(&coarse, &fine, &one_group(q, 3.0, 2), rtol, atol);
+            assert!((e.norm - 1.0).abs() < 1e-9 && e.order == q, "{e:?}");
+        }
+    }
+
+    #[test]
+    fn one_group_s_error_is_not_diluted_by_the_others() {
+        // 1,000 states without error beside 3 at the tolerance: the norm is the worst group's.
+        let (rtol, atol) = (1e-6, 0.0);
+        let mut g = ErrorGroups::default();
+        g.clear(1003);
+        g.push(ORDER, 1.0, 0..1000);
+        g.push(VELOCITY_ORDER, 1.0, 1000..1003);
+        let fine = vec![1.0; 1003];
+        let mut coarse = fine.clone();
+        coarse[1000..].iter_mut().for_each(|c| *c += 3.0 * rtol);
+        let e = error_norm(&coarse, &fine, &g, rtol, atol);
+        assert!((e.norm - 1.0).abs() < 1e-9, "{e:?}");
+        assert_eq!(e.order, VELOCITY_ORDER);
+        // A left-out state's difference counts for nothing.
+        let mut g2 = one_group(ORDER, 1.0, 1003);
+        g2.of_state[1000..].iter_mut().for_each(|s| *s = LEFT_OUT);
+        assert_eq!(error_norm(&coarse, &fine, &g2, rtol, atol).norm, 0.0);
+        // A NaN anywhere rejects the step.
+        coarse[5] = f64::NAN;
+        assert!(error_norm(&coarse, &fine, &g, rtol, atol).norm.is_nan());
     }
 
     #[test]
     fn controller_grows_on_small_errors_and_shrinks_on_large() {
+        let est = |norm| Estimate { norm, order: ORDER };
         let mut c = Controller::new(1.0);
-        c.accept(1.0, 1e-3);
+        c.accept(1.0, est(1e-3));
         assert!(c.h > 1.0 && c.h <= MAX_GROWTH);
         let mut c = Controller::new(1.0);
-        c.accept(1.0, 1.0);
+        c.accept(1.0, est(1.0));
         assert!(c.h < 1.0);
-        c.reject(1.0, 1e6);
+        c.reject(1.0, est(1e6));
         assert!((c.h - MAX_SHRINK).abs() < 1e-15);
-        c.reject(1.0, f64::NAN);
+        c.reject(1.0, est(f64::NAN));
         assert!((c.h - MAX_SHRINK).abs() < 1e-15);
     }
 }

@@ -1194,6 +1194,70 @@ mod tests {
     }
 
     #[test]
+    fn second_order_in_the_velocities() {
+        // With the constraint at velocity level (index 2) the velocities lose two orders:
+        // `adaptive::VELOCITY_ORDER`, which the error estimate relies on.
+        let reference = pendulum(1e-4, 1.0, JacobianPolicy::Full);
+        let err = |dt| {
+            let z = pendulum(dt, 1.0, JacobianPolicy::Full);
+            ((z[2] - reference[2]).powi(2) + (z[3] - reference[3]).powi(2)).sqrt()
+        };
+        let (e1, e2) = (err(0.02), err(0.01));
+        let order = (e1 / e2).log2();
+        assert!(
+            (order - super::super::adaptive::VELOCITY_ORDER as f64).abs() < 0.4,
+            "observed order {order} ({e1:e}, {e2:e})"
+        );
+    }
+
+    /// `n` steps of `h / n` from `z0` at `t0`.
+    fn steps_from(z0: [f64; 4], t0: f64, h: f64, n: usize) -> [f64; 4] {
+        let settings = Settings {
+            tolerance: 1e-14,
+            policy: JacobianPolicy::Full,
+            ..Settings::default()
+        };
+        let mut gl = GaussLegendre::new(settings);
+        let mut z = z0;
+        for i in 0..n {
+            gl.step(
+                &Pendulum,
+                t0 + i as f64 * h / n as f64,
+                h / n as f64,
+                &mut z,
+            )
+            .unwrap();
+        }
+        z
+    }
+
+    #[test]
+    fn step_doubling_estimates_the_error_of_positions_and_of_velocities() {
+        // The adaptive step's estimate `(fine - coarse) / (2^q - 1)` against the true local
+        // error of the two half steps (a reference of 1,024 steps over the same interval),
+        // with `q` the order of each kind of state: within a factor of 2 for both.
+        use super::super::adaptive::{ORDER, VELOCITY_ORDER};
+        let t0 = 0.3;
+        let z0 = pendulum(0.01, t0, JacobianPolicy::Full);
+        for h in [0.05, 0.1] {
+            let coarse = steps_from(z0, t0, h, 1);
+            let fine = steps_from(z0, t0, h, 2);
+            let exact = steps_from(z0, t0, h, 1024);
+            let norm = |a: &[f64], b: &[f64]| (a[0] - b[0]).hypot(a[1] - b[1]);
+            for (what, at, q) in [("positions", 0, ORDER), ("velocities", 2, VELOCITY_ORDER)] {
+                let estimate = norm(&fine[at..], &coarse[at..]) / (2f64.powi(q) - 1.0);
+                let truth = norm(&fine[at..], &exact[at..]);
+                let ratio = estimate / truth;
+                eprintln!("h {h}: {what} estimate {estimate:e}, true {truth:e}, ratio {ratio}");
+                assert!(
+                    (0.5..=2.0).contains(&ratio),
+                    "h {h}: {what}: estimated {estimate:e} against the true {truth:e}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn reused_factorisation_gives_the_reference_trajectory() {
         let a = pendulum(0.01, 2.0, JacobianPolicy::Full);
         let b = pendulum(0.01, 2.0, JacobianPolicy::Reuse);

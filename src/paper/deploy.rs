@@ -168,11 +168,12 @@ fn section(
             "thrust law",
             format!(
                 "`{}`: Coriolis feed-forward, k_alpha = {} N/rad, k_rate = {} N s/rad, \
-                 saturation {} N",
+                 saturation {} N, sampled every {} s and held in between",
                 th.law.as_deref().unwrap_or("constant"),
                 th.k_alpha_n_per_rad.unwrap_or(0.0),
                 th.k_rate_ns_per_rad.unwrap_or(0.0),
-                th.max_force_n.unwrap_or(f64::INFINITY)
+                th.max_force_n.unwrap_or(f64::INFINITY),
+                th.sample_period().unwrap_or(0.0)
             ),
         ),
         (
@@ -194,8 +195,13 @@ fn section(
         (
             "step",
             format!(
-                "`{}`, rtol {:e}, atol {:e}, a row every {} s (rows cap the step)",
-                c.integrator.step, c.integrator.rtol, c.integrator.atol, c.output.interval_s
+                "`{}`, rtol {:e}, atol {:e}, error norm `{}`, a row every {} s (rows and \
+                 thrust samples cap the step)",
+                c.integrator.step,
+                c.integrator.rtol,
+                c.integrator.atol,
+                c.integrator.error_norm.as_deref().unwrap_or("remote_units"),
+                c.output.interval_s
             ),
         ),
     ];
