@@ -328,6 +328,14 @@ fn report(s: &Summary, dir: &Path) {
             s.single_precision_rejected
         );
     }
+    if s.structured_fallbacks > 0 {
+        eprintln!(
+            "note: {} factorisations of the tether solver met a pivot too small for its block \
+             or too much growth and were done by the general sparse LU instead \
+             (`structured_fallbacks` in summary.json; those steps were slower).",
+            s.structured_fallbacks
+        );
+    }
 }
 
 fn execute(sim: &mut Simulation, out: &mut RunDir) -> Result<(), Fail> {

@@ -67,6 +67,10 @@ pub struct Outcome {
     /// precision ([`crate::integrate::linear::FactorPrecision`]).
     #[serde(default)]
     pub single_rejected: u64,
+    /// Structured factorisations refused by their pivot or growth check and done by the
+    /// sparse LU instead ([`crate::integrate::structured::StructuredLu::fall_back`]).
+    #[serde(default)]
+    pub fallbacks: u64,
     pub splits: u64,
     /// Element merges (`deployment.max_elements`) and the energy they changed in all (J).
     #[serde(default)]
@@ -329,6 +333,7 @@ impl Simulation {
                     constraint_residual_max: 0.0,
                     factorizations: 0,
                     single_rejected: 0,
+                    fallbacks: 0,
                     splits: 0,
                     merges: 0,
                     merge_energy: 0.0,
@@ -1030,5 +1035,6 @@ impl Simulation {
         out.steps = self.steps;
         out.factorizations = self.integrator.factorizations();
         out.single_rejected = self.integrator.single_rejected();
+        out.fallbacks = self.integrator.fallbacks();
     }
 }

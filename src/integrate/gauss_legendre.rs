@@ -49,10 +49,12 @@ pub struct Workspace {
     kind: SolverKind,
     precision: FactorPrecision,
     structure: u64,
-    /// Factorisations done with solvers of earlier meshes (or dropped), and their chains
-    /// that failed the single-precision check ([`Lu::single_rejected`]).
+    /// Factorisations done with solvers of earlier meshes (or dropped), their chains
+    /// that failed the single-precision check ([`Lu::single_rejected`]), and those that went
+    /// to the sparse LU ([`Lu::fallbacks`]).
     retired: u64,
     retired_rejected: u64,
+    retired_fallbacks: u64,
     /// Where the current factors were linearised: `(t, dt, z0, x)`. With it a restored run
     /// rebuilds exactly the factors it had, and so continues bit for bit.
     jac_point: Option<JacPoint>,
@@ -116,6 +118,7 @@ impl Workspace {
         if let Some(l) = lu {
             self.retired += l.factorizations();
             self.retired_rejected += l.single_rejected();
+            self.retired_fallbacks += l.fallbacks();
         }
     }
 }
@@ -169,6 +172,9 @@ pub struct IntegratorState {
     /// [`GaussLegendre::single_rejected`]; absent from checkpoints written before it.
     #[serde(default)]
     pub single_rejected: u64,
+    /// [`GaussLegendre::fallbacks`]; absent from checkpoints written before it.
+    #[serde(default)]
+    pub fallbacks: u64,
     pub jac_point: Option<JacPoint>,
     /// The spare factors' linearisation point (adaptive mode).
     #[serde(default)]
@@ -231,15 +237,22 @@ impl<D: Dae> StageSystem<'_, D> {
         );
     }
 
-    /// The Newton matrix by the general sparse LU: its triplets assembled from both stages'
-    /// Jacobians, analysed on a new mesh, factorised.
-    fn refresh_sparse(&mut self, x: &[f64]) -> Result<(), LinearError> {
+    /// The Newton matrix at `x` as triplets, from both stages' Jacobians (the stage states
+    /// of `x` already computed), in the workspace's list; taken out of it.
+    fn newton_triplets(&mut self, x: &[f64]) -> Triplets {
         let mut nj = std::mem::take(&mut self.ws.newton_jac);
         nj.clear();
         for i in 0..STAGES {
             self.stage_jacobian(i, x);
             let Ok(()) = newton_entries(i, self.nz(), self.nl(), self.dt, &self.ws.jac, &mut nj);
         }
+        nj
+    }
+
+    /// The Newton matrix by the general sparse LU: its triplets assembled from both stages'
+    /// Jacobians, analysed on a new mesh, factorised.
+    fn refresh_sparse(&mut self, x: &[f64]) -> Result<(), LinearError> {
+        let nj = self.newton_triplets(x);
         if self.ws.lu.is_none() {
             self.ws.lu = Some(Lu::Sparse(Box::new(SparseLu::analyze(
                 self.dim(),
@@ -265,7 +278,7 @@ impl<D: Dae> StageSystem<'_, D> {
                 if let Lu::Structured(lu) = lu {
                     lu.clear_values();
                     if self.add_parts(x)? {
-                        return self.factor_structured();
+                        return self.factor_structured(x);
                     }
                 }
                 None
@@ -273,7 +286,7 @@ impl<D: Dae> StageSystem<'_, D> {
             None => {
                 let blocks = self.ws.blocks.take().unwrap_or_default();
                 if let Some(a) = self.analyse_parts(x, &blocks)? {
-                    return self.finish_analysis(a);
+                    return self.finish_analysis(a, x);
                 }
                 Some(StructuredLu::begin(self.dim(), blocks)?)
             }
@@ -294,16 +307,16 @@ impl<D: Dae> StageSystem<'_, D> {
             }
         }
         match analysis {
-            Some(a) => self.finish_analysis(a),
-            None => self.factor_structured(),
+            Some(a) => self.finish_analysis(a, x),
+            None => self.factor_structured(x),
         }
     }
 
-    fn finish_analysis(&mut self, a: Analysis) -> Result<(), LinearError> {
+    fn finish_analysis(&mut self, a: Analysis, x: &[f64]) -> Result<(), LinearError> {
         let mut lu = a.finish();
         lu.set_precision(self.ws.precision);
         self.ws.lu = Some(Lu::Structured(Box::new(lu)));
-        self.factor_structured()
+        self.factor_structured(x)
     }
 
     /// The first matrix of a new pattern analysed part by part in parallel
@@ -330,11 +343,23 @@ impl<D: Dae> StageSystem<'_, D> {
         Ok(whole.then_some(a))
     }
 
-    fn factor_structured(&mut self) -> Result<(), LinearError> {
-        match self.ws.lu.as_mut() {
-            Some(Lu::Structured(lu)) => lu.factor_values(),
-            _ => Ok(()),
+    /// Factorise the structured LU's matrix at `x`; where its checks refuse it, the same
+    /// matrix, assembled again as triplets, by the sparse LU ([`StructuredLu::fall_back`]).
+    fn factor_structured(&mut self, x: &[f64]) -> Result<(), LinearError> {
+        let factored = match self.ws.lu.as_mut() {
+            Some(Lu::Structured(lu)) => lu.factor_values()?,
+            _ => true,
+        };
+        if factored {
+            return Ok(());
         }
+        let nj = self.newton_triplets(x);
+        let res = match self.ws.lu.as_mut() {
+            Some(Lu::Structured(lu)) => lu.fall_back(&nj.rows, &nj.cols, &nj.vals),
+            _ => Ok(()),
+        };
+        self.ws.newton_jac = nj;
+        res
     }
 
     /// The structured LU's matrix added part by part in parallel, each thread computing its
@@ -789,6 +814,12 @@ impl GaussLegendre {
         self.live(Lu::single_rejected) + self.ws.retired_rejected
     }
 
+    /// Structured factorisations refused by their checks and done by the sparse LU instead,
+    /// so far ([`StructuredLu::fall_back`]).
+    pub fn fallbacks(&self) -> u64 {
+        self.live(Lu::fallbacks) + self.ws.retired_fallbacks
+    }
+
     /// Newton matrices whose Jacobian parts were computed and added in parallel so far:
     /// analysed ([`Analysis::add_parts`]), located ([`StructuredLu::add_located_parts`]) or
     /// replayed ([`StructuredLu::add_parts`]).
@@ -824,6 +855,7 @@ impl GaussLegendre {
             last_residual: self.last_residual,
             factorizations: self.factorizations(),
             single_rejected: self.single_rejected(),
+            fallbacks: self.fallbacks(),
             jac_point: if factored {
                 self.ws.jac_point.clone()
             } else {
@@ -864,6 +896,7 @@ impl GaussLegendre {
         self.ws.retired_rejected = st
             .single_rejected
             .saturating_sub(self.live(Lu::single_rejected));
+        self.ws.retired_fallbacks = st.fallbacks.saturating_sub(self.live(Lu::fallbacks));
         Ok(())
     }
 
@@ -1060,6 +1093,61 @@ mod tests {
         }
     }
 
+    /// `M z' = (1, 2)` with `M = [[1e-12, 1], [1, 1]]`, each state a group of one chain: the
+    /// structured LU's second block grows to `1 - 1e12` (`structured::GROWTH_MAX`).
+    struct TinyPivot;
+
+    impl Dae for TinyPivot {
+        fn n_states(&self) -> usize {
+            2
+        }
+        fn n_multipliers(&self) -> usize {
+            0
+        }
+        fn structure(&self) -> u64 {
+            1
+        }
+        fn residual(&self, _t: f64, _z: &[f64], k: &[f64], _l: &[f64], r: &mut [f64]) {
+            r[0] = 1e-12 * k[0] + k[1] - 1.0;
+            r[1] = k[0] + k[1] - 2.0;
+        }
+        fn jacobian(&self, _t: f64, _z: &[f64], _k: &[f64], _l: &[f64], j: &mut StageJacobian) {
+            j.clear();
+            for (r, c, v) in [(0, 0, 1e-12), (0, 1, 1.0), (1, 0, 1.0), (1, 1, 1.0)] {
+                j.dk.push(r, c, v);
+            }
+        }
+        fn coupling(&self) -> Option<Coupling> {
+            let group = |s: usize| super::super::Group {
+                states: s..s + 1,
+                ..Default::default()
+            };
+            Some(Coupling {
+                border: vec![],
+                chains: vec![vec![group(0), group(1)]],
+            })
+        }
+    }
+
+    /// A step of [`TinyPivot`] on the structured solver: its factorisation goes to the sparse
+    /// LU, is counted (and kept in the integrator's saved state), and the step is exact:
+    /// `z' = M^-1 (1, 2) = (1, 1 - 1e-12) / (1 - 1e-12)`.
+    #[test]
+    fn a_refused_structured_factorisation_is_done_by_the_sparse_lu_and_counted() {
+        let mut gl = GaussLegendre::new(Settings::default());
+        gl.set_linear_solver(SolverKind::Structured);
+        let (mut z, dt) = ([0.0; 2], 0.1);
+        gl.step(&TinyPivot, 0.0, dt, &mut z).unwrap();
+        assert!(matches!(gl.ws.lu, Some(Lu::Structured(_))));
+        assert_eq!(gl.fallbacks(), 1);
+        assert_eq!(gl.factorizations(), 1);
+        assert_eq!(gl.state().fallbacks, 1);
+        let exact = [1.0 / (1.0 - 1e-12), (1.0 - 2e-12) / (1.0 - 1e-12)];
+        for (zi, ki) in z.iter().zip(exact) {
+            assert!((zi - dt * ki).abs() < 1e-16, "{zi} vs {}", dt * ki);
+        }
+    }
+
     #[test]
     fn newton_matrix_is_the_derivative_of_the_stage_residual() {
         let z0 = [0.6, -0.8, 1.2, 0.9];
@@ -1138,7 +1226,8 @@ mod tests {
             );
             let mut sol = b.clone();
             sys.solve(&mut sol);
-            let nj = &newton_triplets(&mut sys, &x);
+            sys.stage_states(&x);
+            let nj = &sys.newton_triplets(&x);
             let mut r = b.clone();
             let mut jmax = 0.0f64;
             for k in 0..nj.len() {
@@ -1150,17 +1239,6 @@ mod tests {
             let backward = rmax / (jmax * xmax);
             assert!(backward < 1e-13, "{kind:?}: backward error {backward:e}");
         }
-    }
-
-    /// The Newton matrix at `x` as triplets (the structured solver keeps none).
-    fn newton_triplets<D: Dae>(sys: &mut StageSystem<'_, D>, x: &[f64]) -> Triplets {
-        sys.stage_states(x);
-        let mut nj = Triplets::default();
-        for i in 0..STAGES {
-            sys.stage_jacobian(i, x);
-            let Ok(()) = newton_entries(i, sys.nz(), sys.nl(), sys.dt, &sys.ws.jac, &mut nj);
-        }
-        nj
     }
 
     fn pendulum(dt: f64, t_end: f64, policy: JacobianPolicy) -> [f64; 4] {

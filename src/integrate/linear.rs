@@ -142,6 +142,15 @@ impl Lu {
         }
     }
 
+    /// Structured factorisations that were refused and went to the sparse LU
+    /// ([`StructuredLu::fall_back`]).
+    pub fn fallbacks(&self) -> u64 {
+        match self {
+            Self::Sparse(_) => 0,
+            Self::Structured(l) => l.fallbacks,
+        }
+    }
+
     pub fn is_factored(&self) -> bool {
         match self {
             Self::Sparse(l) => l.is_factored(),
@@ -350,6 +359,12 @@ impl SparseLu {
 
     pub fn nnz(&self) -> usize {
         self.values.len()
+    }
+
+    /// Triplets the analysed pattern was given as (duplicates included): the length of
+    /// [`Self::factor`]'s values.
+    pub fn entries(&self) -> usize {
+        self.slots.len()
     }
 
     pub fn is_factored(&self) -> bool {

@@ -28,8 +28,16 @@
 //!
 //! A solve can apply the factors rounded to single precision ([`FactorPrecision`]): the
 //! kernels below take blocks of either, and accumulate in double precision.
+//!
+//! Pivoting inside a group cannot choose a pivot from a neighbouring group's rows, so a
+//! factorisation is checked as it goes: a pivot below [`PIVOT_MIN`] of its block row's
+//! largest entry, or a diagonal block grown past [`GROWTH_MAX`] times it by the elimination of
+//! the groups before, refuses it ([`StructuredLu::factor_values`]), and that matrix goes to the
+//! general sparse LU instead ([`StructuredLu::fall_back`]).
 
-use super::linear::{AUTO_SINGLE_BYTES, FactorPrecision, LinearError, SINGLE_PRECISION_CHECK};
+use super::linear::{
+    AUTO_SINGLE_BYTES, FactorPrecision, LinearError, SINGLE_PRECISION_CHECK, SparseLu,
+};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::{Mutex, MutexGuard};
@@ -39,6 +47,24 @@ use std::sync::{Mutex, MutexGuard};
 const PARALLEL_UNKNOWNS: usize = 4096;
 
 const NONE: usize = usize::MAX;
+
+/// A block's pivot must exceed this fraction of the largest entry of its block row (its
+/// group's rows on its own and its neighbours' kept columns, as assembled), or the
+/// factorisation falls back to the sparse LU. Partial pivoting inside the block has already
+/// taken the largest candidate there, so a pivot this small says that the block is singular to
+/// working precision although the pivot the general LU would take across groups may not be.
+/// (Below the 1e-9 of a block whose rounded factors fail the single-precision check,
+/// `badly_conditioned_factors_stay_double`: a merely ill-conditioned block is still
+/// factorised.)
+const PIVOT_MIN: f64 = 1e-13;
+
+/// A diagonal block, after the elimination of the group before (`D_g - Lo_g D'_{g-1}^-1
+/// Up_{g-1}`), must stay within this factor of its block row's largest entry, or the
+/// factorisation falls back to the sparse LU. That growth multiplies the round-off of the
+/// solve: the `[[1e-12, 1], [1, 1]]` chain grows by 1e12 and is solved to 7.5e-5; this bound
+/// keeps a solve within about 1e-10. (The sails' blocks grow by at most 1.2, their pivots
+/// stay above 1e-5 of their rows: cases A-G, 4 x 16 elements, adaptive E, deploy-2km, 100 x 2.)
+const GROWTH_MAX: f64 = 1e6;
 
 /// One group of a chain, as indices into the Newton vector.
 #[derive(Debug, Clone, Default)]
@@ -424,6 +450,11 @@ pub struct StructuredLu {
     /// Chains whose rounded factors failed [`SINGLE_PRECISION_CHECK`] (solved in double
     /// precision instead), over all factorisations.
     pub single_rejected: u64,
+    /// The general sparse LU that refused factorisations go to ([`Self::fall_back`]),
+    /// analysed at the first; whether it holds the current factors; how many it took.
+    sparse: Option<Box<SparseLu>>,
+    on_sparse: bool,
+    pub fallbacks: u64,
     /// Where each entry of a matrix went, in the order they were added ([`Slot`]): the model
     /// adds the same entries in the same order for one pattern, so the next matrices are
     /// added by replaying these places instead of locating each entry again.
@@ -684,8 +715,9 @@ fn single_view(v: &[f64]) -> &[f32] {
     unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<f32>(), v.len()) }
 }
 
-/// `LU = P A` in place (column-major `n x n`), partial pivoting. `Err(k)`: zero pivot at `k`.
-fn lu_factor(a: &mut [f64], n: usize, piv: &mut [u32]) -> Result<(), usize> {
+/// `LU = P A` in place (column-major `n x n`), partial pivoting. `Err(k)`: the pivot at `k`
+/// is not above `tiny` (zero for `tiny = 0`).
+fn lu_factor(a: &mut [f64], n: usize, piv: &mut [u32], tiny: f64) -> Result<(), usize> {
     for k in 0..n {
         let col = &a[k * n..(k + 1) * n];
         let mut p = k;
@@ -696,8 +728,8 @@ fn lu_factor(a: &mut [f64], n: usize, piv: &mut [u32]) -> Result<(), usize> {
                 p = i;
             }
         }
-        // `!(best > 0)` also catches NaN.
-        if best.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+        // `!(best > tiny)` also catches NaN.
+        if best.partial_cmp(&tiny) != Some(std::cmp::Ordering::Greater) {
             return Err(k);
         }
         piv[k] = p as u32;
@@ -963,6 +995,7 @@ impl Chain {
                 &mut self.dd[off..off + nd * nd],
                 nd,
                 &mut self.dpiv[d0..d0 + nd],
+                0.0,
             ) {
                 return Err(format!(
                     "zero pivot in the determined unknowns of group {g}, row {k}"
@@ -1005,6 +1038,9 @@ impl Chain {
         for g in 0..ng {
             let s = self.size(g);
             let d = self.gi[g].off[1];
+            // The block row as assembled: `D_g`, `Lo_g`, `Up_g` lie together from `d` on.
+            let row_end = self.gi.get(g + 1).map_or(self.a.len(), |next| next.off[1]);
+            let row_max = max_abs(&self.a[d..row_end]);
             if g > 0 {
                 // D_g -= Lo_g U_{g-1}, U_{g-1} = D'_{g-1}^-1 Up_{g-1} (s_{g-1} x s).
                 let sp = self.size(g - 1);
@@ -1015,13 +1051,23 @@ impl Chain {
                     let xj = &self.a[x + j * sp..x + (j + 1) * sp];
                     sub_matvec(&mut col[j * s..(j + 1) * s], &self.a[lo..lo + s * sp], xj);
                 }
+                let grown = max_abs(&col);
+                if grown > GROWTH_MAX * row_max {
+                    self.tmp = col;
+                    return Err(format!(
+                        "group {g}'s block grew to {:.1e} times its row (a chain of {ng} groups)",
+                        grown / row_max
+                    ));
+                }
                 self.a[d..d + s * s].copy_from_slice(&col);
             }
             let p0 = self.ks[g];
-            if let Err(k) = lu_factor(&mut self.a[d..d + s * s], s, &mut self.piv[p0..p0 + s]) {
+            let piv = &mut self.piv[p0..p0 + s];
+            if let Err(k) = lu_factor(&mut self.a[d..d + s * s], s, piv, PIVOT_MIN * row_max) {
                 self.tmp = col;
                 return Err(format!(
-                    "zero pivot in group {g}, row {k} of the block (a chain of {ng} groups)"
+                    "pivot below {PIVOT_MIN:e} of its row in group {g}, row {k} of the block (a \
+                     chain of {ng} groups)"
                 ));
             }
             if g + 1 < ng {
@@ -1346,6 +1392,11 @@ impl Chain {
             self.xl[l] = (self.xl[l] - v) / self.l_diag[l];
         }
     }
+}
+
+/// The largest `|v|` of `v` (0 for none).
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m: f64, x| m.max(x.abs()))
 }
 
 /// A last row's window `row` times its three slices of unknowns.
@@ -2112,6 +2163,9 @@ impl StructuredLu {
                 factorizations: 0,
                 precision: FactorPrecision::default(),
                 single_rejected: 0,
+                sparse: None,
+                on_sparse: false,
+                fallbacks: 0,
                 slots: Vec::new(),
                 cursor: 0,
                 replay: false,
@@ -2135,7 +2189,10 @@ impl StructuredLu {
 
     /// Whether every chain's current factors are applied in single precision.
     pub fn single(&self) -> bool {
-        self.factored && !self.chains.is_empty() && self.chains.iter().all(|c| c.single)
+        self.factored
+            && !self.on_sparse
+            && !self.chains.is_empty()
+            && self.chains.iter().all(|c| c.single)
     }
 
     pub fn is_factored(&self) -> bool {
@@ -2147,7 +2204,7 @@ impl StructuredLu {
     }
 
     /// Numeric factorisation of the matrix given as triplets (of the analysed pattern;
-    /// duplicates add).
+    /// duplicates add), by the sparse LU where the block factorisation is refused.
     pub fn factor(
         &mut self,
         rows: &[usize],
@@ -2158,12 +2215,40 @@ impl StructuredLu {
         for ((&r, &c), &v) in rows.iter().zip(cols).zip(vals) {
             self.add(r, c, v)?;
         }
-        self.factor_values()
+        if self.factor_values()? {
+            Ok(())
+        } else {
+            self.fall_back(rows, cols, vals)
+        }
+    }
+
+    /// Factorise the matrix of the last [`Self::factor_values`], which refused it, by the
+    /// general sparse LU (partial pivoting over the whole matrix), given again as triplets in
+    /// the same order each time for one pattern: the solves use those factors until the next
+    /// matrix. The sparse LU's analysis is made once and kept with this pattern's solver.
+    pub fn fall_back(
+        &mut self,
+        rows: &[usize],
+        cols: &[usize],
+        vals: &[f64],
+    ) -> Result<(), LinearError> {
+        self.factored = false;
+        let sparse = match &mut self.sparse {
+            Some(lu) if lu.entries() == vals.len() => lu,
+            slot => slot.insert(Box::new(SparseLu::analyze(self.n, rows, cols)?)),
+        };
+        sparse.factor(vals)?;
+        self.on_sparse = true;
+        self.factored = true;
+        self.factorizations += 1;
+        self.fallbacks += 1;
+        Ok(())
     }
 
     /// Start a new matrix: every value zero (the factors are gone).
     pub fn clear_values(&mut self) {
         self.factored = false;
+        self.on_sparse = false;
         self.cursor = 0;
         if !self.replay {
             self.slots.clear();
@@ -2502,9 +2587,13 @@ impl StructuredLu {
         self.parallel && rayon::current_num_threads() > 1
     }
 
-    /// Numeric factorisation of the values added since [`Self::clear_values`].
-    pub fn factor_values(&mut self) -> Result<(), LinearError> {
+    /// Numeric factorisation of the values added since [`Self::clear_values`]. `Ok(false)`:
+    /// refused (a pivot or a block's growth failed its check, [`PIVOT_MIN`], [`GROWTH_MAX`],
+    /// or a pivot was zero): nothing is factorised, and the matrix goes to
+    /// [`Self::fall_back`].
+    pub fn factor_values(&mut self) -> Result<bool, LinearError> {
         self.factored = false;
+        self.on_sparse = false;
         self.end_recording();
         if self.chains.iter().any(|c| c.single) {
             // Their values were rounded in place by the last factorisation.
@@ -2532,29 +2621,35 @@ impl StructuredLu {
                 .map(|ch| ch.factor(nb, single))
                 .collect()
         };
-        for (c, r) in results.into_iter().enumerate() {
-            let passed = r.map_err(|e| LinearError::Numeric(format!("block {c}: {e}")))?;
-            self.single_rejected += u64::from(!passed);
-        }
+        // A refused chain's reason is left: the sparse LU's verdict on the matrix is the one
+        // that counts.
+        let Ok(passed) = results.into_iter().collect::<Result<Vec<bool>, String>>() else {
+            return Ok(false);
+        };
+        self.single_rejected += passed.iter().map(|&p| u64::from(!p)).sum::<u64>();
         self.s.copy_from_slice(&self.s0);
         for ch in &self.chains {
             for (s, c) in self.s.iter_mut().zip(&ch.schur) {
                 *s -= c;
             }
         }
-        lu_factor(&mut self.s, nb, &mut self.s_piv).map_err(|k| {
-            LinearError::Numeric(format!(
-                "zero pivot in row {k} of the border's Schur complement"
-            ))
-        })?;
+        if lu_factor(&mut self.s, nb, &mut self.s_piv, 0.0).is_err() {
+            return Ok(false);
+        }
         self.factored = true;
         self.factorizations += 1;
-        Ok(())
+        Ok(true)
     }
 
     /// Solve `A x = rhs` in place with the current factors.
     pub fn solve(&mut self, rhs: &mut [f64]) {
         debug_assert!(self.factored);
+        if self.on_sparse
+            && let Some(lu) = self.sparse.as_mut()
+        {
+            lu.solve(rhs);
+            return;
+        }
         let nb = self.nb;
         {
             let r: &[f64] = rhs;
@@ -2721,6 +2816,7 @@ mod tests {
         }
         let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks).unwrap();
         lu.factor(&rows, &cols, &vals).unwrap();
+        assert_eq!(lu.fallbacks, 0, "a well-conditioned matrix fell back");
         let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
         let mut b: Vec<f64> = (0..n)
             .map(|i| (0..n).map(|j| dense[i][j] * x[j]).sum())
@@ -3104,6 +3200,118 @@ mod tests {
         b
     }
 
+    /// The structured solve of `x_true` through the matrix of triplets `(rows, cols, vals)`
+    /// laid out as `blocks`: the largest error of the solution, and the factorisations that
+    /// fell back to the sparse LU.
+    fn solve_error(
+        blocks: Blocks,
+        (rows, cols, vals): (&[usize], &[usize], &[f64]),
+        x_true: &[f64],
+    ) -> (f64, u64) {
+        let mut lu = StructuredLu::analyze(x_true.len(), rows, cols, blocks).unwrap();
+        lu.factor(rows, cols, vals).unwrap();
+        let mut x = apply(rows, cols, vals, x_true);
+        lu.solve(&mut x);
+        let err = x
+            .iter()
+            .zip(x_true)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        (err, lu.fallbacks)
+    }
+
+    /// A chain of two one-unknown groups, `[[p, 1], [1, 1]]`.
+    fn two_by_two(p: f64) -> (Blocks, [usize; 4], [usize; 4], [f64; 4]) {
+        let blocks = Blocks {
+            border: vec![],
+            chains: vec![kept(vec![vec![0], vec![1]])],
+        };
+        (blocks, [0, 0, 1, 1], [0, 1, 0, 1], [p, 1.0, 1.0, 1.0])
+    }
+
+    /// `[[1e-12, 1], [1, 1]]` (condition number 2.6): without pivoting across its two groups
+    /// the second block becomes `1 - 1e12` and the solve is off by 7.5e-5; the growth check
+    /// sends it to the sparse LU, which pivots on the 1 and solves it to round-off.
+    #[test]
+    fn a_chain_whose_block_grows_by_1e12_is_solved_to_round_off_by_the_sparse_lu() {
+        let (blocks, rows, cols, vals) = two_by_two(1e-12);
+        let (err, fallbacks) = solve_error(blocks, (&rows, &cols, &vals), &[0.3, -0.7]);
+        assert!(err < 1e-15, "error {err:e}");
+        assert_eq!(fallbacks, 1);
+    }
+
+    /// `[[0, 1], [1, 1]]` is not singular (its inverse is `[[-1, 1], [1, 0]]`), but its first
+    /// group's block is: the sparse LU solves it.
+    #[test]
+    fn a_chain_with_an_exactly_zero_block_is_solved_by_the_sparse_lu() {
+        let (blocks, rows, cols, vals) = two_by_two(0.0);
+        let (err, fallbacks) = solve_error(blocks, (&rows, &cols, &vals), &[0.3, -0.7]);
+        assert!(err < 1e-15, "error {err:e}");
+        assert_eq!(fallbacks, 1);
+    }
+
+    /// A chain of three groups of three and a border of two, the last group's block singular
+    /// to 1e-15 (its first two rows equal on its kept columns, no entries on the group before,
+    /// so the elimination leaves it as it is) while the border's columns and rows make the
+    /// whole matrix well conditioned: the block's pivot fails [`PIVOT_MIN`] (no growth follows
+    /// it in the chain), and the sparse LU solves it to round-off. The counter counts each
+    /// factorisation.
+    #[test]
+    fn a_chain_with_a_near_singular_last_block_is_solved_by_the_sparse_lu() {
+        let blocks = || Blocks {
+            border: vec![9, 10],
+            chains: vec![kept(vec![vec![0, 1, 2], vec![3, 4, 5], vec![6, 7, 8]])],
+        };
+        let mut rnd = rng();
+        let (mut rows, mut cols, mut vals) = (Vec::new(), Vec::new(), Vec::new());
+        let mut push = |r: usize, c: usize, v: f64| {
+            rows.push(r);
+            cols.push(c);
+            vals.push(v);
+        };
+        let group = |i: usize| i / 3;
+        for r in 0..9 {
+            for c in 0..9 {
+                let (gr, gc) = (group(r), group(c));
+                if gr == 2 && gc == 2 {
+                    // Rows 6 and 7 equal but for 1e-15; row 8 independent.
+                    let v = [[2.0, 1.0, -1.0], [2.0, 1.0, -1.0], [0.5, 3.0, 1.0]][r - 6][c - 6];
+                    push(r, c, v + if (r, c) == (7, 7) { 1e-15 } else { 0.0 });
+                } else if gr == gc {
+                    push(r, c, rnd() + if r == c { 4.0 } else { 0.0 });
+                } else if gr + 1 == gc || (gr == gc + 1 && gr != 2) {
+                    push(r, c, 0.5 * rnd());
+                }
+            }
+        }
+        // The border tells rows 6 and 7 (and their columns) apart.
+        for (r, c, v) in [(6, 9, 1.0), (7, 10, -1.0), (9, 6, 1.0), (10, 7, 1.0)] {
+            push(r, c, v);
+        }
+        for (r, c, v) in [(9, 9, 1.0), (10, 10, 1.0), (9, 10, 0.2), (10, 9, -0.3)] {
+            push(r, c, v);
+        }
+        let x_true: Vec<f64> = (0..11).map(|i| (0.9 * i as f64).cos()).collect();
+        let (err, fallbacks) = solve_error(blocks(), (&rows, &cols, &vals), &x_true);
+        assert!(err < 1e-13, "error {err:e}");
+        assert_eq!(fallbacks, 1);
+        // Factorised again with the same solver: counted again, solved the same.
+        let mut lu = StructuredLu::analyze(11, &rows, &cols, blocks()).unwrap();
+        for k in 1..=2 {
+            lu.factor(&rows, &cols, &vals).unwrap();
+            assert_eq!(lu.fallbacks, k);
+            assert_eq!(lu.factorizations, k);
+        }
+        let mut x = apply(&rows, &cols, &vals, &x_true);
+        lu.solve(&mut x);
+        let again = x
+            .iter()
+            .zip(&x_true)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(again < 1e-13, "error {again:e}");
+    }
+
     /// Factors applied in single precision solve to about single precision's rounding times
     /// the conditioning (this matrix: 5e-6 of the solution), and as the double ones when
     /// asked for double.
@@ -3288,7 +3496,7 @@ mod tests {
                 a[i * n + i] += if i == 0 { 0.0 } else { 3.0 };
             }
             let mut piv = vec![0; n];
-            lu_factor(&mut a, n, &mut piv).unwrap();
+            lu_factor(&mut a, n, &mut piv, 0.0).unwrap();
             let x: Vec<f64> = (0..5 * n).map(|_| rnd()).collect();
             let mut single = x.clone();
             for c in single.chunks_exact_mut(n) {

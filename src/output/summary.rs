@@ -26,6 +26,11 @@ pub struct Summary {
     /// precision (`integrator.factor_precision`; 0 where all passed or none was asked for).
     #[serde(default)]
     pub single_precision_rejected: u64,
+    /// Tether-solver factorisations refused by their pivot or growth check and done by the
+    /// general sparse LU instead (`integrator.linear_solver`; 0 where none was, or where the
+    /// sparse LU was chosen).
+    #[serde(default)]
+    pub structured_fallbacks: u64,
     pub splits: u64,
     /// Element merges (`deployment.max_elements`) and the total energy change they made (J).
     pub merges: u64,
@@ -65,6 +70,7 @@ impl Summary {
             constraint_residual_max: o.constraint_residual_max,
             factorizations: o.factorizations,
             single_precision_rejected: o.single_rejected,
+            structured_fallbacks: o.fallbacks,
             splits: o.splits,
             merges: o.merges,
             merge_energy_change_j: o.merge_energy,
