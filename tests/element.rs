@@ -355,15 +355,28 @@ fn the_damped_tension_rises_continuously_where_an_element_goes_taut() {
     );
 }
 
+/// A negative `tether.axial_damping` is MoorDyn's `BA/-zeta`: `BA = zeta (L/N) sqrt(EA w)`
+/// (MoorDyn's documentation, "Model Stability and Segment Damping"). For the nylon line of
+/// MoorDyn's sample input (EA = 2,515,288 N, w = 13.76 kg/m) at zeta = 0.8, 100 m in 20
+/// segments: `BA = 0.8 * 5 * sqrt(2515288 * 13.76) = 4 * 5883.0573 = 23532.229 N s`.
 #[test]
-fn critical_fraction_scales_with_the_element_length() {
-    // damping = -zeta: c = zeta ell sqrt(2 EA mu).
-    let s = Section {
+fn a_negative_damping_is_moordyns_ba_of_that_damping_ratio() {
+    let nylon = Section {
+        mu: 13.76,
+        ea: 2_515_288.0,
         damping: -0.8,
-        ..SEC
     };
-    let c: f64 = s.damping_coefficient(2.5);
-    assert!((c - 0.8 * 2.5 * (2.0 * SEC.ea * SEC.mu).sqrt()).abs() < 1e-15);
+    let c: f64 = nylon.damping_coefficient(100.0 / 20.0);
+    assert!((c - 23_532.229_092_884_5).abs() < 1e-9 * c, "{c}");
+    // The ratio of an element twice as long is the same, its coefficient twice as large.
+    let c2: f64 = nylon.damping_coefficient(10.0);
+    assert!((c2 - 2.0 * 23_532.229_092_884_5).abs() < 1e-9 * c2, "{c2}");
+    assert_eq!(nylon.damping_ratio(5.0), 0.8);
+    let given = Section {
+        damping: 23_532.229_092_884_5,
+        ..nylon
+    };
+    assert!((given.damping_ratio(5.0) - 0.8).abs() < 1e-12);
 }
 
 mod four_at_once {

@@ -224,7 +224,7 @@ const TETHER: &[Key] = &[
     opt("initial_beta_deg", Kind::Floats(None)).unit("deg").range(Range::Inside(-90.0, 90.0)).default("0 for every tether").means("initial out-of-plane angle of each tether, one per tether"),
     opt("initial_elements", Kind::UInt).range(Range::Between(1.0, MAX_INITIAL_ELEMENTS)).default("1").means("equal elements each tether starts with"),
     opt("prestretch", Kind::Bool).default("true").means("start at the relative equilibrium of the spinning sail"),
-    opt("axial_damping", Kind::Float).unit("N s").range(Finite).default("0.0").means("Kelvin-Voigt axial damping while taut: c if >= 0, minus a fraction of critical damping if < 0"),
+    opt("axial_damping", Kind::Float).unit("N s").range(Finite).default("0.0").means("Kelvin-Voigt axial damping while taut: c if >= 0, minus a fraction zeta of critical damping if < 0 (MoorDyn's BA/-zeta: c = zeta ell sqrt(EA mu), ell the element's unstretched length)"),
 ];
 
 const DEPLOYMENT: &[Key] = &[

@@ -109,8 +109,9 @@ pub struct Tether {
     pub prestretch: bool,
     /// Kelvin-Voigt axial damping while taut, `T = max(0, EA eps + c r deps/dt)` with `r =
     /// min(1, eps / 1e-7)` (the damping engages over the first 1e-7 of strain): `c` (N s) when
-    /// at least 0, minus a fraction of each element's critical axial damping when negative
-    /// (MoorDyn's BA convention). Default 0, the paper's undamped tether.
+    /// at least 0, minus a fraction of each element's critical axial damping when negative:
+    /// `c = zeta ell sqrt(EA mu)` for `-zeta`, MoorDyn's `BA/-zeta`. Default 0, the paper's
+    /// undamped tether.
     #[serde(default)]
     pub axial_damping: f64,
 }

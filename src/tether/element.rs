@@ -17,22 +17,27 @@ pub struct Section {
     pub mu: f64,
     /// `E A` (N).
     pub ea: f64,
-    /// `tether.axial_damping`: `c` (N s) when >= 0; when < 0, minus the fraction `zeta` of the
-    /// critical damping of each element's axial mode (MoorDyn's BA convention).
+    /// `tether.axial_damping`: `c` (N s) when >= 0; when < 0, minus the fraction `zeta` of each
+    /// element's critical axial damping as MoorDyn reckons it (its `BA/-zeta`,
+    /// [`Self::damping_coefficient`]).
     pub damping: f64,
 }
 
 impl Section {
     /// Kelvin-Voigt coefficient `c` (N s, tension per strain rate) of an element of unstretched
-    /// length `ell`. For `damping = -zeta`: `c = zeta ell sqrt(2 EA mu)`, the critical damping
-    /// of the element's axial mode as [`crate::system`] models it (a node of half the
-    /// element's mass on the element's stiffness `EA / ell`, `omega = sqrt(2 EA / mu) / ell`),
-    /// expressed per strain rate. So every element, however long, gets the same damping ratio.
+    /// length `ell`. For `damping = -zeta`: `c = zeta ell sqrt(EA mu)`, exactly what a negative
+    /// `BA/-zeta` means in MoorDyn, so that a damping ratio carries over between the two.
+    /// MoorDyn documents `BA = zeta (L/N) sqrt(EA w)` (docs/troubleshooting.rst, "Model
+    /// Stability and Segment Damping": the segment mode in which adjacent nodes of mass
+    /// `w L/N` move against each other, `c = 4 BA N/L`, `k = 4 EA N/L`), and MoorDyn-C's
+    /// `Line::initialize` sets `c = -BAin * UnstrLen / N * sqrt(E * rho)` per area, applied as
+    /// `Td = c A ldstr / l`, tension per strain rate as here. Every element, however long,
+    /// gets the same damping ratio.
     pub fn damping_coefficient<T: Field>(&self, ell: T) -> T {
         if self.damping >= 0.0 {
             T::c(self.damping)
         } else {
-            ell * T::c(-self.damping * (2.0 * self.ea * self.mu).sqrt())
+            ell * T::c(-self.damping * (self.ea * self.mu).sqrt())
         }
     }
 
@@ -47,11 +52,11 @@ impl Section {
         (2.0 * self.ea / self.mu).sqrt()
     }
 
-    /// The fraction of critical damping of the axial mode of an element of unstretched
-    /// length `ell` (`ell > 0`).
+    /// The fraction of critical axial damping, in [`Self::damping_coefficient`]'s (MoorDyn's)
+    /// terms, of an element of unstretched length `ell` (`ell > 0`).
     pub fn damping_ratio(&self, ell: f64) -> f64 {
         if self.damping >= 0.0 {
-            self.damping / (ell * (2.0 * self.ea * self.mu).sqrt())
+            self.damping / (ell * (self.ea * self.mu).sqrt())
         } else {
             -self.damping
         }
