@@ -61,6 +61,48 @@ fn the_coriolis_law_holds_the_tether_where_no_thrust_lets_it_lag() {
     );
 }
 
+/// The libration law's rate feedback checked by what it does, not by its formula: case A's
+/// constant 10 m tethers (no deployment: the law's Coriolis term is zero), started 2 deg ahead
+/// of radial, under `F = -k_alpha alpha - k_rate alpha_dot` with deploy-2km's `k_alpha` =
+/// 0.01 N/rad. The remote unit (`m L` = 15 kg m) librates about its anchor as
+/// `m L alpha'' + k_rate alpha' + k alpha = 0`, `k = k_alpha + m Omega^2 R` = 0.0102 N/rad
+/// (the centrifugal stiffness 2.1e-4 N/rad, presets.rs). `k_rate` = +2 N s/rad damps it, past
+/// critical: the roots are -0.128 and -0.0053 /s, so from rest alpha creeps back,
+/// `1.042 alpha_0 e^(-0.0053 t)`, 1.52 deg at 60 s (+-5 %: the hub's motion and the
+/// tether's mass are left out). `k_rate` = -2 N s/rad mirrors the roots to +0.128 and
+/// +0.0053 /s: the angle runs away, past 90 deg (where a run would end wrapped) within 60 s.
+/// A sign error anywhere from the measured angle to the applied force swaps the two.
+#[test]
+fn positive_rate_feedback_holds_alpha_and_negative_rate_feedback_diverges() {
+    let run = |k_rate: f64| {
+        let mut c = short(case("A"), 60.0);
+        c.tether.initial_alpha_deg = Some(vec![2.0; 4]);
+        c.thrust.law = Some("libration".into());
+        c.thrust.k_alpha_n_per_rad = Some(0.01);
+        c.thrust.k_rate_ns_per_rad = Some(k_rate);
+        let mut sim = Simulation::new(&c);
+        let mut largest = 0.0f64;
+        while !sim.done() {
+            sim.step().expect("step converges");
+            largest = largest.max(sim.observe().tethers[0].alpha.to_degrees().abs());
+        }
+        let o = sim.observe();
+        (largest, o.tethers[0].alpha.to_degrees(), sim.t)
+    };
+    let (largest, last, t) = run(2.0);
+    eprintln!("k_rate = +2: |alpha| at most {largest} deg, {last} deg at {t} s");
+    assert_eq!(t, 60.0);
+    assert!(largest <= 2.0 + 1e-6, "alpha grew to {largest} deg");
+    let expect = 1.042 * 2.0 * (-0.0053f64 * 60.0).exp();
+    assert!(
+        (last - expect).abs() <= 0.05 * expect,
+        "{last} deg vs {expect}"
+    );
+    let (largest, last, _) = run(-2.0);
+    eprintln!("k_rate = -2: |alpha| at most {largest} deg, {last} deg at 60 s");
+    assert!(largest > 90.0, "alpha stayed within {largest} deg");
+}
+
 #[test]
 fn saturation_caps_the_applied_thrust_and_the_column_shows_it() {
     let mut c = short(case("E"), 0.5);

@@ -1,7 +1,8 @@
 //! Deployment (MODEL.md sections 3, 5, 6, 7): the moving drum node pays tether out at exactly
 //! `v t`, the hub loses that mass (paper Eq. 18), the drum element splits by the rule, a split
 //! moves no material and changes no momentum or energy, and the splitting does not change the
-//! answer (B = C before the first split; halving `L_s` changes the libration negligibly).
+//! answer (C lags and wraps as B past its splits; halving `L_s` changes the libration
+//! negligibly).
 
 mod common;
 
@@ -155,19 +156,46 @@ fn alphas(mut c: esail::case::Case, dt: f64, t_end: f64) -> (Alphas, esail::sim:
     (sink, out)
 }
 
+/// Case C splits its drum elements (first at 115 s, L_max = 33 m) where case B keeps one
+/// straight element per tether; both run on to the wrap. Every bit of the tether moves out at
+/// the reel speed, as the remote unit does, so per unit mass the Coriolis load that makes
+/// them lag is the same all along: the tether lags as a straight line, and the shape that C's
+/// elements resolve departs from B's line only at second order in the tether's mass fraction
+/// `mu L / m` (6.2e-6 kg/m x 56 m / 1.5 kg = 2.3e-4 at the wrap). So past the splits alpha
+/// agrees to `(mu L / m)^2` = 5e-8 of itself, and the wrap time to as much of 231 s. A split
+/// that disturbs the velocity field (as the nodal split does, by a first-order error) breaks
+/// both.
 #[test]
-fn one_and_multiple_elements_agree_until_the_first_split() {
-    // Tether 1 first reaches L_max = 33 m at t = 115 s.
-    let (b, _) = alphas(case("B"), 5e-3, 114.0);
-    let (c, out) = alphas(case("C"), 5e-3, 114.0);
-    assert_eq!(out.splits, 0);
-    for (rb, rc) in b.rows.iter().zip(&c.rows) {
+fn past_its_splits_c_lags_and_wraps_as_b_to_the_square_of_the_tether_mass_fraction() {
+    let (b, out_b) = alphas(case("B"), 5e-3, 300.0);
+    let (c, out_c) = alphas(case("C"), 5e-3, 300.0);
+    assert_eq!(out_b.splits, 0);
+    assert!(out_c.splits >= 8, "C split {} times", out_c.splits);
+    let mu = 1440.0 * std::f64::consts::PI * 7.38e-5f64.powi(2) / 4.0;
+    let fraction = mu * 56.3 / 1.5;
+    let tol = fraction * fraction;
+    let mut compared = 0;
+    for (rb, rc) in b.rows.iter().zip(&c.rows).filter(|(r, _)| r.0 > 115.0) {
         for (ab, ac) in rb.1.iter().zip(&rc.1) {
-            assert!((ab - ac).abs() <= 1e-6, "t {}: {ab} vs {ac}", rb.0);
+            assert!(
+                (ab - ac).abs() <= tol * ab.abs(),
+                "t {}: {ab} vs {ac}",
+                rb.0
+            );
+            compared += 1;
         }
     }
-    // Something happened: the tethers lag the spin by tens of degrees by then.
-    assert!(b.rows.last().unwrap().1[0] < -30.0);
+    assert!(
+        compared >= 4 * 100,
+        "{compared} angles compared past the first split"
+    );
+    let (wb, wc) = (out_b.wrap.expect("B wraps"), out_c.wrap.expect("C wraps"));
+    assert!(
+        (wb.time_s - wc.time_s).abs() <= tol * wb.time_s,
+        "wraps at {} and {} s",
+        wb.time_s,
+        wc.time_s
+    );
 }
 
 #[test]

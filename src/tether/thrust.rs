@@ -155,8 +155,13 @@ mod tests {
             ..Law::constant(0.0)
         };
         let r = reading();
-        let expect = law.coriolis(&r) - 0.1 * 0.01 + 2.0 * 0.002;
-        assert!((law.force(&r) - expect).abs() < 1e-15);
+        // By hand: 2 * 8.37758e-3 * (1.5 * 0.2 + 6.16e-6 * 100 * (0.2 / 6 + 0.2 / 3))
+        // = 5.02758e-3 N, less 0.1 * 0.01 for the angle, plus 2 * 0.002 against its rate.
+        assert!(
+            (law.force(&r) - 8.027_58e-3).abs() < 1e-8,
+            "{}",
+            law.force(&r)
+        );
         let capped = Law {
             max_force: 1e-3,
             ..law
