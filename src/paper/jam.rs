@@ -112,6 +112,10 @@ fn write(runs: &BTreeMap<String, RunRecord>, out: &Path) -> anyhow::Result<Strin
          similar\"; the other three tethers deploy to the full length, so \"a jammed tether can be \
          isolated\". esail's J against E, undamped as in the paper, and with Kelvin-Voigt axial \
          damping (`tether.axial_damping` = {} and {}: that fraction of critical damping). \
+         The fraction is MoorDyn's (a negative `BA/-zeta`: `c = zeta ell sqrt(EA mu)` for an \
+         element of unstretched length `ell`); the sqrt(2) times larger `zeta ell sqrt(2 EA \
+         mu)` of an element's half-mass mode puts alpha_1 of J at 750 s 3.2 deg lower at 0.8 \
+         and 0.5 deg lower at 0.1, and moves the other angles below by at most 0.01 deg. \
          Runs: `esail run --case J`, `esail run --case E`, and each with \
          `--set tether.axial_damping=-0.1` or `=-0.8`.\n",
         DAMPING[0], DAMPING[1]
