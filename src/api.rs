@@ -123,7 +123,10 @@ impl Memory {
     pub fn new(case: &Case, progress: bool) -> Self {
         let schedule = Schedule::new(case.output.geometry_interval_s);
         Self {
-            timeseries: Columns::new(&timeseries::header(case.tether.count)),
+            timeseries: Columns::new(&timeseries::header(
+                case.tether.count,
+                case.esail.as_ref().is_some_and(|e| e.enabled),
+            )),
             geometry: schedule.map(|_| Columns::new(geometry::CSV_HEADER)),
             schedule,
             bar: run_dir::progress_bar(case, !progress),

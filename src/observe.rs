@@ -53,6 +53,22 @@ pub struct Observation {
     /// `|C_1|` over all anchors (m) and `|C_2, C_3|` over all material coordinates (m).
     pub anchor_residual: f64,
     pub material_residual: f64,
+    /// With the E-sail force on (`[esail]`); none when off.
+    pub esail: Option<EsailObs>,
+}
+
+/// The E-sail force at an observation.
+#[derive(Debug, Clone, Default)]
+pub struct EsailObs {
+    /// The total force on the sail (G axes, N).
+    pub force: Vector3<f64>,
+    /// Per tether: its voltage after the ramp (V) and the magnitude of its force (N).
+    pub voltage: Vec<f64>,
+    pub tether_force: Vec<f64>,
+    /// Angles from the Sun line (through the reference point) of the spin axis and of the
+    /// total force (rad).
+    pub sun_angle: f64,
+    pub thrust_angle: f64,
 }
 
 impl Observation {
@@ -244,6 +260,22 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
         angular_momentum: ang,
         anchor_residual: anchor_sq.sqrt(),
         material_residual: material_sq.sqrt(),
+        esail: model.wind.as_ref().map(|wind| {
+            let forces = model.esail_forces(t, z);
+            let force: Vector3<f64> = forces.iter().sum();
+            let sun = o_r.normalize();
+            EsailObs {
+                force,
+                voltage: wind.voltage.iter().map(|v| v * wind.ramp(t)).collect(),
+                tether_force: forces.iter().map(|f| f.norm()).collect(),
+                sun_angle: spin_axis.angle(&sun),
+                thrust_angle: if force.norm() > 0.0 {
+                    force.angle(&sun)
+                } else {
+                    0.0
+                },
+            }
+        }),
     }
 }
 

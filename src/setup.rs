@@ -198,7 +198,11 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
             p_ref: p_ref.clone(),
         });
     }
-    let model = Model::new(orbit, hubc, control, tethers);
+    let mut model = Model::new(orbit, hubc, control, tethers);
+    model.wind = case
+        .esail
+        .as_ref()
+        .and_then(|e| e.solar_wind(case.tether.count));
 
     let mut z = vec![0.0; model.layout.n_z];
     z[hub::RATE..hub::RATE + 3].copy_from_slice(rate.as_slice());

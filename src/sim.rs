@@ -461,8 +461,8 @@ impl Simulation {
             .collect()
     }
 
-    /// The next jam, corner of a drum's speed profile (ramp ends, stop) or thrust sample,
-    /// after `t`.
+    /// The next jam, corner of a drum's speed profile (ramp ends, stop), thrust sample or
+    /// corner of the E-sail voltages' ramp, after `t`.
     fn next_event(&self) -> Option<f64> {
         let after = self.t + 1e-9 * self.dt;
         self.jams
@@ -470,6 +470,13 @@ impl Simulation {
             .filter(|j| !j.2)
             .map(|j| j.1)
             .chain(self.next_thrust_sample().filter(|&s| s > after))
+            .chain(
+                self.model
+                    .wind
+                    .iter()
+                    .flat_map(|w| w.corners())
+                    .filter(|&c| c > after),
+            )
             .chain(
                 self.model
                     .tethers

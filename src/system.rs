@@ -9,6 +9,7 @@
 
 use crate::constraint;
 use crate::control::{Controller, DesiredMemo};
+use crate::force::esail::{self, SolarWind};
 use crate::force::gravity::Orbit;
 use crate::frame::Euler;
 use crate::hub::{self, Cylinder};
@@ -84,6 +85,8 @@ pub struct Model {
     pub tethers: Vec<Tether>,
     pub layout: Layout,
     desired: DesiredMemo,
+    /// The E-sail force on the tethers' elements (`[esail]`); none when off.
+    pub wind: Option<SolarWind>,
 }
 
 fn v3(s: &[f64]) -> Vector3<f64> {
@@ -105,6 +108,7 @@ impl Model {
             tethers,
             layout: Layout::default(),
             desired: DesiredMemo::default(),
+            wind: None,
         };
         m.relayout();
         m
@@ -500,6 +504,27 @@ impl Model {
         }
     }
 
+    /// The E-sail force on each tether (G axes, N) at `t` and `z`: the sum of its elements'
+    /// nodal loads; empty when the force is off.
+    pub fn esail_forces(&self, t: f64, z: &[f64]) -> Vec<Vector3<f64>> {
+        let Some(wind) = &self.wind else {
+            return Vec::new();
+        };
+        let (o, v) = esail::reference(&self.orbit, t);
+        (0..self.tethers.len())
+            .map(|j| {
+                let c = wind.coefficient(j, t, o.norm());
+                (0..self.tethers[j].elements())
+                    .map(|e| {
+                        let a = self.node(j, e);
+                        let (xa, xb) = (v3(&z[a..]), v3(&z[a + 8..]));
+                        esail::element_load(wind, c, (&o, &v), &xa, &xb) * 2.0
+                    })
+                    .sum()
+            })
+            .collect()
+    }
+
     /// Hub mass after the tether paid out so far (paper Eq. 18).
     pub fn hub_mass(&self, t: f64) -> f64 {
         self.hub.mass
@@ -681,6 +706,18 @@ impl Model {
             let re = &mut rs[8 * e..8 * e + 16];
             for i in 0..8 {
                 re[4 + i + 4 * (i / 4)] += rows[i];
+            }
+        }
+        if let Some(wind) = &self.wind {
+            let (o, v) = esail::reference(&self.orbit, t);
+            let c = wind.coefficient(j, t, o.norm());
+            for e in 0..nn - 1 {
+                let (xa, xb) = (v3(&zt[8 * e..]), v3(&zt[8 * e + 8..]));
+                let q = esail::element_load(wind, c, (&o, &v), &xa, &xb);
+                for i in 0..3 {
+                    rs[8 * e + 4 + i] -= q[i];
+                    rs[8 * e + 12 + i] -= q[i];
+                }
             }
         }
         let tip = base + 8 * (nn - 1);
@@ -917,6 +954,14 @@ struct JacobianFrame {
     o_r: Vector3<f64>,
     tb2g_tip: Matrix3<Dual<6>>,
     tb2g_anchor: Matrix3<Dual<6>>,
+    /// With the E-sail force on: the time and the reference orbit the wind comes from.
+    sun: Option<Sun>,
+}
+
+struct Sun {
+    t: f64,
+    o_r: Vector3<f64>,
+    v_r: Vector3<f64>,
 }
 
 impl Model {
@@ -945,6 +990,10 @@ impl Model {
             o_r: self.gravity_reference(t),
             tb2g_tip: hub::attitude(&angles_at(3)),
             tb2g_anchor: hub::attitude(&angles_at(0)),
+            sun: self.wind.as_ref().map(|_| {
+                let (o_r, v_r) = esail::reference(&self.orbit, t);
+                Sun { t, o_r, v_r }
+            }),
         }
     }
 
@@ -1002,7 +1051,7 @@ impl Model {
             let qd = element::Dofs::from_fn(|i, _| x[i]);
             let vd = element::Dofs::from_fn(|i, _| x[8 + i]);
             let ad = element::Dofs::from_fn(|i, _| Dual::<16>::from(acc[i]));
-            let (_, d) = split(&element::rows(
+            let (_, mut d) = split(&element::rows(
                 &tether.section,
                 &qd,
                 &vd,
@@ -1010,6 +1059,31 @@ impl Model {
                 &self.orbit,
                 o_r,
             ));
+            if let (Some(wind), Some(sun)) = (&self.wind, &frame.sun) {
+                // The E-sail load on the x rows of both nodes, by their positions.
+                let x = |at: usize| {
+                    Vector3::from_fn(|i, _| {
+                        Dual::<6>::from_re(q[at + i]).derivative(at / 4 * 3 + i)
+                    })
+                };
+                let c = wind.coefficient(j, sun.t, sun.o_r.norm());
+                let (_, dq) = split(&esail::element_load(
+                    wind,
+                    c,
+                    (&sun.o_r, &sun.v_r),
+                    &x(0),
+                    &x(4),
+                ));
+                for r in [0, 4] {
+                    for i in 0..3 {
+                        for n in 0..2 {
+                            for col in 0..3 {
+                                d[(r + i, 4 * n + col)] -= dq[(i, 3 * n + col)];
+                            }
+                        }
+                    }
+                }
+            }
             let rows = Self::element_rows_idx(a);
             let pos = Self::element_pos_idx(a);
             jac.dz

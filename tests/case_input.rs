@@ -79,11 +79,14 @@ fn assert_invalid(case: &Case, field: &str) {
 // Built-in cases
 
 #[test]
-fn builtin_names_are_the_papers_a_to_j_then_the_two_deployments() {
+fn builtin_names_are_the_papers_a_to_j_then_the_deployments_and_the_e_sail() {
     let paper = ["A", "B", "C", "D", "E", "F", "G", "H", "I", "J"];
     assert_eq!(esail::case::paper_names(), paper);
     assert_eq!(builtin_names()[..10], paper);
-    assert_eq!(builtin_names()[10..], ["deploy-2km", "deploy-20km"]);
+    assert_eq!(
+        builtin_names()[10..],
+        ["deploy-2km", "deploy-20km", "esail-160m"]
+    );
 }
 
 #[test]

@@ -147,6 +147,22 @@ fn damped_tether_jacobian_matches_finite_differences() {
 /// same), the first holds only the hub's rows, and each later one only its tether's rows and
 /// multiplier columns besides the hub's.
 #[test]
+fn e_sail_load_blocks_match_finite_differences() {
+    // 2e9 V: a load of ~0.05 N/m, large enough beside the elements' stiffness for a wrong
+    // block to show; the aberrated wind, which is not along the reference Sun line.
+    for wind in ["sunline", "aberrated"] {
+        let mut c = generic_case();
+        c.esail = Some(esail::case::Esail {
+            enabled: true,
+            voltage_v: Some(esail::case::Voltage::All(2e9)),
+            wind: Some(wind.into()),
+            ..Default::default()
+        });
+        check(&c, 7);
+    }
+}
+
+#[test]
 fn the_jacobian_in_parts_is_the_whole_one_cut_hub_first_then_tether_by_tether() {
     let c = generic_case();
     let (model, z0) = setup::build(&c);

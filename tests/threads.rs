@@ -12,15 +12,17 @@ use esail::sim::Simulation;
 /// lengths so that drum elements split within the window (tethers 1 and 2 by step 70), its
 /// factors applied in `precision`.
 fn run(threads: usize, precision: &str) -> (Vec<f64>, f64, u64) {
-    run_refreshing(threads, precision, None).0
+    run_refreshing(threads, precision, None, false).0
 }
 
-/// [`run`], the factors dropped every `refresh` steps if given; also the Newton matrices
-/// assembled in parallel (tether by tether) and all of them.
+/// [`run`], the factors dropped every `refresh` steps if given, the E-sail force on every
+/// element if `wind` (at a voltage that makes it felt); also the Newton matrices assembled in
+/// parallel (tether by tether) and all of them.
 fn run_refreshing(
     threads: usize,
     precision: &str,
     refresh: Option<usize>,
+    wind: bool,
 ) -> ((Vec<f64>, f64, u64), (u64, u64)) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -32,6 +34,14 @@ fn run_refreshing(
         c.deployment.element_length_m = 0.0125;
         c.integrator.linear_solver = Some("structured".into());
         c.integrator.factor_precision = Some(precision.into());
+        if wind {
+            c.esail = Some(esail::case::Esail {
+                enabled: true,
+                voltage_v: Some(esail::case::Voltage::All(2e6)),
+                wind: Some("aberrated".into()),
+                ..Default::default()
+            });
+        }
         let mut sim = Simulation::new(&c);
         let mut splits = 0;
         for step in 0..70 {
@@ -68,6 +78,14 @@ fn one_and_two_threads_give_the_same_bits() {
     same_bits("double");
 }
 
+#[test]
+fn one_and_two_threads_give_the_same_bits_with_the_e_sail_force() {
+    let pushed = |threads| run_refreshing(threads, "double", None, true).0;
+    let (one, two) = (pushed(1), pushed(2));
+    assert_ne!(run(1, "double").0, one.0, "the force moves the sail");
+    compare(one, two);
+}
+
 /// The same with the factors applied in single precision (the large sails' default).
 #[test]
 fn one_and_two_threads_give_the_same_bits_with_single_precision_factors() {
@@ -79,8 +97,8 @@ fn one_and_two_threads_give_the_same_bits_with_single_precision_factors() {
 /// assembled tether by tether in parallel, with the bits of the one-thread assembly.
 #[test]
 fn jacobians_assembled_in_parallel_give_the_same_bits() {
-    let (one, (serial, matrices_one)) = run_refreshing(1, "double", Some(4));
-    let (two, (parallel, matrices)) = run_refreshing(2, "double", Some(4));
+    let (one, (serial, matrices_one)) = run_refreshing(1, "double", Some(4), false);
+    let (two, (parallel, matrices)) = run_refreshing(2, "double", Some(4), false);
     assert_eq!(serial, 0);
     assert!(matrices >= 15, "{matrices} matrices");
     assert_eq!((parallel, matrices), (matrices_one, matrices_one));

@@ -21,6 +21,8 @@ pub(crate) enum Kind {
     Str,
     /// An array of floats, of exactly this length when given.
     Floats(Option<usize>),
+    /// One float, or an array of them (one per tether).
+    FloatOrFloats,
     /// An array of `[x, y, z]` points.
     Points,
     /// A table (`[hub]`).
@@ -374,6 +376,24 @@ pub(crate) const ROOT: &[Key] = &[
     opt("jam", Kind::Tables(JAM))
         .default("none")
         .means("drums that stop: [[jam]] entries"),
+    opt("esail", Kind::Table(ESAIL))
+        .default("off")
+        .means("the solar wind's push on the charged tethers (ESAIL.md)"),
+];
+
+const ESAIL: &[Key] = &[
+    opt("enabled", Kind::Bool).default("false").means("the E-sail force on; off, the [esail] table is ignored"),
+    opt("model", Kind::Str).range(Range::OneOf(&["janhunen", "sigma"])).default("\"janhunen\"").means("force law: janhunen: C = k max(0, V - V_w) sqrt(eps0 m_p n); sigma: sigma_n_per_m at 1 AU and v_ref_v, scaled by max(0, V - V_w) / (v_ref_v - V_w) and (AU / r)^eta"),
+    opt("k", Kind::Float).range(Positive).default("0.18").means("janhunen: the coefficient K (Janhunen's simplified law, no trapped electrons)"),
+    opt("sigma_n_per_m", Kind::Float).unit("N/m").range(Positive).default("500e-9").means("sigma: force per length on a tether perpendicular to the wind at 1 AU and v_ref_v"),
+    opt("v_ref_v", Kind::Float).unit("V").range(Positive).default("20000").means("sigma: the voltage at which the tether feels sigma_n_per_m, above V_w"),
+    opt("eta", Kind::Float).range(Range::Between(0.0, 3.0)).default("1").means("sigma: the force falls as (AU / r)^eta (7/6 for the law with trapped electrons)"),
+    opt("voltage_v", Kind::FloatOrFloats).unit("V").range(NonNegative).default("20000").means("tether voltage: one for all, or one per tether (positive: the E-sail; a negative polarity is the plasma brake, another law)"),
+    opt("on_s", Kind::Float).unit("s").range(NonNegative).default("0").means("the voltages switch on at this time"),
+    opt("ramp_s", Kind::Float).unit("s").range(NonNegative).default("0 (instant)").means("the voltages rise smoothly (3 s^2 - 2 s^3) to their value over this time; steps end on its start and end"),
+    opt("wind_speed_mps", Kind::Float).unit("m/s").range(Positive).default("400e3").means("solar wind speed u (also sets V_w = m_p u^2 / 2e)"),
+    opt("density_1au_m3", Kind::Float).unit("m^-3").range(Positive).default("7.3e6").means("proton density at 1 AU; n = n_1AU (AU / r)^2"),
+    opt("wind", Kind::Str).range(Range::OneOf(&["sunline", "aberrated"])).default("\"sunline\"").means("sunline: the wind along the Sun line through each element's midpoint; aberrated: minus the orbital velocity as well (about 4.3 deg off the Sun line at 1 AU)"),
 ];
 
 /// The keys of a section by its name (`""` for the top level, `"jam"` for a `[[jam]]` entry).
@@ -419,6 +439,7 @@ pub(crate) fn describe(kind: Kind) -> String {
         Kind::Str => "a string".into(),
         Kind::Floats(Some(n)) => format!("an array of {n} numbers"),
         Kind::Floats(None) => "an array of numbers".into(),
+        Kind::FloatOrFloats => "a number or an array of numbers".into(),
         Kind::Points => "an array of [x, y, z] points".into(),
         Kind::Table(_) => "a table".into(),
         Kind::Tables(_) => "an array of tables".into(),
@@ -533,6 +554,8 @@ fn check_value(value: &Value, kind: Kind, field: &str) -> Result<(), CaseError> 
             }
             Ok(())
         }
+        (Kind::FloatOrFloats, Value::Float(_) | Value::Integer(_)) => Ok(()),
+        (Kind::FloatOrFloats, Value::Array(_)) => check_value(value, Kind::Floats(None), field),
         (Kind::Points, Value::Array(items)) => {
             for (i, item) in items.iter().enumerate() {
                 check_value(item, Kind::Floats(Some(3)), &format!("{field}[{i}]"))?;
@@ -722,7 +745,7 @@ mod metadata {
             );
             let numeric = matches!(
                 key.kind,
-                Kind::Float | Kind::UInt | Kind::Floats(_) | Kind::Points
+                Kind::Float | Kind::UInt | Kind::Floats(_) | Kind::FloatOrFloats | Kind::Points
             );
             assert!(
                 !numeric || !matches!(key.range, Range::Any),
@@ -742,7 +765,9 @@ mod metadata {
             };
             // These stay absent (vtk_binary: written only when true), which the code reads as the
             // default printed (thrust.sample_s: only the laws that read the state have one).
+            // [esail] is absent from case A; its defaults: the next test.
             if key.required
+                || path.starts_with("esail.")
                 || [
                     "output.vtk_frame",
                     "output.vtk_binary",
@@ -777,5 +802,37 @@ mod metadata {
             checked += 1;
         }
         assert!(checked >= 5, "only {checked} defaults checked");
+    }
+
+    /// The `[esail]` defaults printed by `esail keys` are the force law's when the keys are
+    /// absent.
+    #[test]
+    fn printed_e_sail_defaults_are_the_force_law_s() {
+        use crate::force::esail::Law;
+        let printed = |name: &str| -> f64 {
+            let key = ESAIL.iter().find(|k| k.name == name).unwrap();
+            key.default.parse().unwrap()
+        };
+        let on = super::super::Esail {
+            enabled: true,
+            ..Default::default()
+        };
+        let wind = on.solar_wind(4).unwrap();
+        assert_eq!(wind.law, Law::Janhunen { k: printed("k") });
+        assert_eq!(wind.voltage, vec![printed("voltage_v"); 4]);
+        assert_eq!(wind.speed, printed("wind_speed_mps"));
+        assert_eq!(wind.density_1au, printed("density_1au_m3"));
+        assert_eq!(wind.on_s, printed("on_s"));
+        let sigma = super::super::Esail {
+            model: Some("sigma".into()),
+            ..on
+        };
+        let Law::Sigma { sigma, v_ref, eta } = sigma.solar_wind(4).unwrap().law else {
+            panic!("the sigma law");
+        };
+        assert_eq!(
+            (sigma, v_ref, eta),
+            (printed("sigma_n_per_m"), printed("v_ref_v"), printed("eta"))
+        );
     }
 }

@@ -4,6 +4,7 @@
 //! Case A is the base; B-J change only the deployment speed, the thrust, whether elements
 //! split, and (J) a jam of tether 1 at 100 s. The deployments are case E's sail and reel speed
 //! under the libration law, with a ramped start and stop, a bounded mesh and the adaptive step.
+//! `esail-160m` is the paper's deployed sail pushed by the solar wind (`[esail]`).
 
 use super::{Case, Deployment, Hub, Integrator, Jam, Orbit, Output, Spin, Tether, Thrust, schema};
 
@@ -24,6 +25,7 @@ pub(crate) const NAMES: &[&str] = &[
     "J",
     "deploy-2km",
     "deploy-20km",
+    "esail-160m",
 ];
 
 /// The built-in case of this name (exactly as in [`NAMES`]), if there is one.
@@ -31,6 +33,7 @@ pub(crate) fn preset(name: &str) -> Option<Case> {
     let case = match name {
         "deploy-2km" => controlled_deployment(name, 2000.0, 8, 11_000.0, 10.0),
         "deploy-20km" => controlled_deployment(name, 20_000.0, 16, 101_000.0, 20.0),
+        "esail-160m" => esail_160m(),
         "A" => case_a(),
         "B" => deploying("B", 0.2, 0.0, false),
         "C" => deploying("C", 0.2, 0.0, true),
@@ -53,6 +56,28 @@ pub(crate) fn preset(name: &str) -> Option<Case> {
         _ => return None,
     };
     Some(case)
+}
+
+/// The paper's sail at the length it deploys to, pushed by the solar wind instead of its
+/// thrusters: four 160 m tethers at constant length (case E's final length), eight 20 m
+/// elements each (case E's mesh there), pre-stretched, tip thrusters off, 20 kV on every
+/// tether (Janhunen's law, `K = 0.18`: about 450 nN/m at 1 AU, 73 uN a tether), Sun-facing
+/// (the paper's attitude, held by its controller), the paper's fixed step and 750 s.
+fn esail_160m() -> Case {
+    let mut case = case_a();
+    case.name = "esail-160m".into();
+    case.description =
+        "the paper's four 160 m tethers at constant length, thrusters off, 20 kV E-sail force"
+            .into();
+    case.tether.initial_length_m = 160.0;
+    case.tether.initial_elements = 8;
+    case.thrust.force_n = 0.0;
+    case.esail = Some(schema::Esail {
+        enabled: true,
+        voltage_v: Some(schema::Voltage::All(schema::Esail::VOLTAGE_V)),
+        ..Default::default()
+    });
+    case
 }
 
 /// Case A: four constant-length 10 m tethers, one element each, spinning at 0.48 deg/s.
@@ -137,6 +162,7 @@ fn case_a() -> Case {
             geometry_interval_s: None,
         },
         jams: Vec::new(),
+        esail: None,
     }
 }
 

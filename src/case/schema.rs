@@ -33,6 +33,101 @@ pub struct Case {
     /// `[[jam]]` entries; none by default.
     #[serde(default, rename = "jam", skip_serializing_if = "Vec::is_empty")]
     pub jams: Vec<Jam>,
+    /// `[esail]`: the solar wind's push on the charged tethers; off if absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub esail: Option<Esail>,
+}
+
+/// The E-sail force (ESAIL.md; [`crate::force::esail`]).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Esail {
+    /// Off: the table is ignored.
+    #[serde(default)]
+    pub enabled: bool,
+    /// `"janhunen"` (the default) or `"sigma"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
+    /// Janhunen's coefficient `K` (0.18).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k: Option<f64>,
+    /// `"sigma"`: force per length (N/m) at 1 AU and `v_ref_v`, perpendicular to the wind.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sigma_n_per_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub v_ref_v: Option<f64>,
+    /// `"sigma"`: the exponent of `(AU / r)` (1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta: Option<f64>,
+    /// Volts: one for all tethers, or one per tether (20 kV).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub voltage_v: Option<Voltage>,
+    /// Switch-on time and smooth ramp (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub on_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ramp_s: Option<f64>,
+    /// Wind speed (m/s, 400e3) and proton density at 1 AU (m^-3, 7.3e6).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wind_speed_mps: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density_1au_m3: Option<f64>,
+    /// `"sunline"` (the default) or `"aberrated"`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wind: Option<String>,
+}
+
+/// One voltage for every tether, or one per tether.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Voltage {
+    All(f64),
+    PerTether(Vec<f64>),
+}
+
+impl Esail {
+    pub const VOLTAGE_V: f64 = 20e3;
+
+    /// The voltage of each of `count` tethers (a wrong-length array is refused by
+    /// validation).
+    pub fn voltages(&self, count: usize) -> Vec<f64> {
+        match &self.voltage_v {
+            None => vec![Self::VOLTAGE_V; count],
+            Some(Voltage::All(v)) => vec![*v; count],
+            Some(Voltage::PerTether(v)) => v.clone(),
+        }
+    }
+
+    /// The force law and wind of this table, for `count` tethers; none when off.
+    pub fn solar_wind(&self, count: usize) -> Option<crate::force::esail::SolarWind> {
+        use crate::force::esail::{Frame, JANHUNEN_K, Law, SolarWind};
+        if !self.enabled {
+            return None;
+        }
+        let law = match self.model.as_deref().unwrap_or("janhunen") {
+            "sigma" => Law::Sigma {
+                sigma: self.sigma_n_per_m.unwrap_or(500e-9),
+                v_ref: self.v_ref_v.unwrap_or(Self::VOLTAGE_V),
+                eta: self.eta.unwrap_or(1.0),
+            },
+            _ => Law::Janhunen {
+                k: self.k.unwrap_or(JANHUNEN_K),
+            },
+        };
+        Some(SolarWind {
+            law,
+            frame: self
+                .wind
+                .as_deref()
+                .and_then(Frame::parse)
+                .unwrap_or(Frame::Sunline),
+            speed: self.wind_speed_mps.unwrap_or(400e3),
+            density_1au: self.density_1au_m3.unwrap_or(7.3e6),
+            voltage: self.voltages(count),
+            on_s: self.on_s.unwrap_or(0.0),
+            ramp_s: self.ramp_s.unwrap_or(0.0),
+        })
+    }
 }
 
 /// The central spacecraft, a homogeneous cylinder about body z.

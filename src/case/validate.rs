@@ -23,9 +23,11 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
             "retrieval (negative speed) is not supported".into(),
         );
     }
+    check_voltage_polarity(case)?;
     super::keys::check_ranges(&super::tree(case)?)?;
 
     check_tether(case)?;
+    check_esail(case)?;
     if let Some(target) = dep.target_length_m
         && target <= case.tether.initial_length_m
     {
@@ -131,6 +133,64 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
     Ok(())
 }
 
+/// A negative voltage is not this law: say what it would be.
+fn check_voltage_polarity(case: &Case) -> Result<(), CaseError> {
+    let Some(e) = case.esail.as_ref() else {
+        return Ok(());
+    };
+    let v = e.voltages(case.tether.count);
+    let one = matches!(e.voltage_v, Some(super::schema::Voltage::All(_)));
+    if let Some((j, v)) = v.iter().enumerate().find(|(_, v)| **v < 0.0) {
+        let field = if one {
+            "esail.voltage_v".to_string()
+        } else {
+            format!("esail.voltage_v[{j}]")
+        };
+        return invalid(
+            &field,
+            format!(
+                "must be >= 0, found {v}: a negatively charged tether is the plasma brake, \
+                 whose force is another law (the electrons, not the protons, are deflected)"
+            ),
+        );
+    }
+    Ok(())
+}
+
+/// The `[esail]` table's rules that relate keys: one voltage per tether, a sigma law's
+/// reference voltage above the deflection voltage.
+fn check_esail(case: &Case) -> Result<(), CaseError> {
+    let Some(e) = case.esail.as_ref().filter(|e| e.enabled) else {
+        return Ok(());
+    };
+    if let Some(super::schema::Voltage::PerTether(v)) = &e.voltage_v
+        && v.len() != case.tether.count
+    {
+        return invalid(
+            "esail.voltage_v",
+            format!(
+                "expected one voltage or one per tether (tether.count = {}), found {}",
+                case.tether.count,
+                v.len()
+            ),
+        );
+    }
+    let wind = e.solar_wind(case.tether.count).expect("enabled");
+    if let crate::force::esail::Law::Sigma { v_ref, .. } = wind.law
+        && v_ref <= wind.deflection_voltage()
+    {
+        return invalid(
+            "esail.v_ref_v",
+            format!(
+                "must exceed the deflection voltage V_w = m_p u^2 / 2e = {:.1} V of \
+                 esail.wind_speed_mps, found {v_ref}",
+                wind.deflection_voltage()
+            ),
+        );
+    }
+    Ok(())
+}
+
 /// Keys a case gives that its choices leave unused (feedback gains with a law that has no
 /// feedback, a force the law ignores): one line each, for stderr. Not an error.
 pub fn warnings(case: &Case) -> Vec<String> {
@@ -154,6 +214,22 @@ pub fn warnings(case: &Case) -> Vec<String> {
             "thrust.sample_s is not used by thrust.law = \"constant\" (it reads nothing to sample)"
                 .to_string(),
         );
+    }
+    if let Some(wind) = case
+        .esail
+        .as_ref()
+        .and_then(|e| e.solar_wind(case.tether.count))
+    {
+        for (j, v) in wind.voltage.iter().enumerate() {
+            if *v <= wind.deflection_voltage() {
+                out.push(format!(
+                    "esail.voltage_v: tether {} at {v} V is at or below the deflection voltage \
+                     V_w = {:.1} V: the wind does not push it",
+                    j + 1,
+                    wind.deflection_voltage()
+                ));
+            }
+        }
     }
     if law != "constant" && thrust.force_n != 0.0 {
         out.push(format!(

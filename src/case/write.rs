@@ -66,14 +66,15 @@ fn example(key: &Key) -> String {
         return key.default.to_string();
     }
     match key.kind {
-        Kind::UInt => "1".into(),
+        // At least every built-in case's initial elements (deployment.max_elements).
+        Kind::UInt => "16".into(),
         Kind::Bool => "true".into(),
         Kind::Str => match key.range {
             super::keys::Range::OneOf(words) => format!("{:?}", words[0]),
             _ => "\"\"".into(),
         },
-        // Above every case's initial length (deployment.target_length_m must exceed it).
-        _ => "100.0".into(),
+        // Above every built-in case's initial length (deployment.target_length_m).
+        _ => "1000.0".into(),
     }
 }
 

@@ -315,7 +315,14 @@ impl RunDir {
             inner: BufWriter::new(File::create(dir.join("timeseries.csv"))?),
             bytes: 0,
         };
-        writeln!(csv, "{}", timeseries::header(case.tether.count))?;
+        writeln!(
+            csv,
+            "{}",
+            timeseries::header(
+                case.tether.count,
+                case.esail.as_ref().is_some_and(|e| e.enabled)
+            )
+        )?;
         csv.flush()?;
         let geo = match case.output.geometry_interval_s {
             Some(_) => {

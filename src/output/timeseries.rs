@@ -21,7 +21,20 @@ pub const PER_TETHER: [&str; 12] = [
     "ru_vz_mps",
 ];
 
-pub fn header(tethers: usize) -> String {
+/// The columns a run with the E-sail force on adds at the end of each row.
+pub const ESAIL: [&str; 5] = [
+    "esail_force_x_n",
+    "esail_force_y_n",
+    "esail_force_z_n",
+    "sun_angle_deg",
+    "thrust_angle_deg",
+];
+
+/// ... and per tether after them.
+pub const ESAIL_PER_TETHER: [&str; 2] = ["voltage_v", "esail_force_n"];
+
+/// The header of a run with `tethers` tethers, the E-sail columns if `esail`.
+pub fn header(tethers: usize, esail: bool) -> String {
     let mut cols: Vec<String> = [
         "t_s",
         "omega_x_degps",
@@ -59,6 +72,14 @@ pub fn header(tethers: usize) -> String {
         "jacobi_j",
     ] {
         cols.push(name.to_string());
+    }
+    if esail {
+        cols.extend(ESAIL.iter().map(|s| s.to_string()));
+        for j in 1..=tethers {
+            for name in &ESAIL_PER_TETHER {
+                cols.push(format!("{name}_{j}"));
+            }
+        }
     }
     cols.join(",")
 }
@@ -108,6 +129,21 @@ pub fn line(obs: &Observation, win: &Window) -> String {
         win.dt,
         obs.jacobi
     );
+    if let Some(e) = &obs.esail {
+        let f = e.force;
+        let _ = write!(
+            s,
+            ",{:e},{:e},{:e},{:e},{:e}",
+            f.x,
+            f.y,
+            f.z,
+            deg(e.sun_angle),
+            deg(e.thrust_angle)
+        );
+        for (v, f) in e.voltage.iter().zip(&e.tether_force) {
+            let _ = write!(s, ",{v:e},{f:e}");
+        }
+    }
     s
 }
 
@@ -116,8 +152,8 @@ pub struct Writer<W: Write> {
 }
 
 impl<W: Write> Writer<W> {
-    pub fn new(mut out: W, tethers: usize) -> std::io::Result<Self> {
-        writeln!(out, "{}", header(tethers))?;
+    pub fn new(mut out: W, tethers: usize, esail: bool) -> std::io::Result<Self> {
+        writeln!(out, "{}", header(tethers, esail))?;
         out.flush()?;
         Ok(Self { out })
     }
