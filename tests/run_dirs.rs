@@ -323,6 +323,69 @@ fn resume_extends_a_run_and_refuses_to_change_its_physics() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// A `timeseries.csv` cut shorter than its checkpoint counted, at a row boundary or mid-row
+/// (as a crash or a full disk leaves it), has lost rows that resuming cannot give back: resume
+/// exits 2 naming the file and leaves it byte for byte as it was. Rows written after the
+/// checkpoint, a torn last one included, are cut back and written again.
+#[test]
+fn resume_refuses_a_timeseries_cut_before_its_checkpoint_and_redoes_rows_after_it() {
+    let root = temp("cut");
+    let o = run_a(0.02, &["--out", "o"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = root.join("o/timeseries.csv");
+    let full = std::fs::read(&csv).unwrap();
+    // The same run, resumed without harm, to compare with.
+    std::fs::create_dir(root.join("clean")).unwrap();
+    for f in ["case.toml", "timeseries.csv", "summary.json", "checkpoint"] {
+        std::fs::copy(root.join("o").join(f), root.join("clean").join(f)).unwrap();
+    }
+    let last_row = full[..full.len() - 1]
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .unwrap()
+        + 1;
+    for (how, cut) in [
+        ("at a row boundary", &full[..last_row]),
+        ("mid-row", &full[..full.len() - 10]),
+    ] {
+        std::fs::write(&csv, cut).unwrap();
+        for extra in [&["--set", "integrator.t_end_s=0.04"][..], &[]] {
+            let mut args = vec!["resume", "o", "-q"];
+            args.extend(extra);
+            let o = esail(&args, &root);
+            let msg = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "cut {how}, {args:?}: {msg}");
+            assert!(
+                msg.contains("timeseries.csv") && msg.contains("lost"),
+                "cut {how}: {msg}"
+            );
+            assert_eq!(
+                std::fs::read(&csv).unwrap(),
+                cut,
+                "cut {how}: the file changed"
+            );
+        }
+    }
+
+    // After the checkpoint: a whole row and a torn one, as a run killed mid-write leaves them.
+    let mut longer = full.clone();
+    longer.extend_from_slice(&full[last_row..]);
+    longer.extend_from_slice(b"0.03,1.2");
+    std::fs::write(&csv, &longer).unwrap();
+    for dir in ["o", "clean"] {
+        let o = esail(
+            &["resume", dir, "-q", "--set", "integrator.t_end_s=0.04"],
+            &root,
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert!(
+        std::fs::read(&csv).unwrap() == std::fs::read(root.join("clean/timeseries.csv")).unwrap(),
+        "the rows after the checkpoint were not written again"
+    );
+    let _ = std::fs::remove_dir_all(&root);
+}
+
 #[test]
 fn resume_of_a_file_or_a_corrupt_checkpoint_says_so() {
     let root = temp("corrupt");

@@ -242,8 +242,59 @@ fn duration(s: f64) -> String {
     }
 }
 
+/// Whether the CSV output at `path` still holds the `keep` bytes a checkpoint counted, ending
+/// on a row: then [`open_append`] can cut it back to them and append. A file cut shorter (a
+/// crash, a full disk, a user's edit) has lost rows that no checkpoint can give back, and
+/// resuming it would leave a gap, so it is refused and left as it is.
+fn check_output(path: &Path, keep: u64, t: f64) -> Result<(), RunDirError> {
+    let refuse = |what: String| {
+        RunDirError::Input(format!(
+            "{}: {what}; the checkpoint at t = {t} s vouches for its first {keep} bytes. \
+             Resuming would leave a gap in the rows, so the file is left as it is: start the \
+             run again (esail run ... --force)",
+            path.display()
+        ))
+    };
+    let len = match std::fs::metadata(path) {
+        Ok(m) => m.len(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(refuse("missing".into()));
+        }
+        Err(e) => return Err(io_err(path)(e)),
+    };
+    if len < keep {
+        return Err(refuse(format!(
+            "cut to {len} bytes, rows written before the checkpoint are lost"
+        )));
+    }
+    if keep > 0 {
+        use std::io::{Read, Seek};
+        let mut f = File::open(path).map_err(io_err(path))?;
+        let mut last = [0u8];
+        f.seek(std::io::SeekFrom::Start(keep - 1))
+            .and_then(|_| f.read_exact(&mut last))
+            .map_err(io_err(path))?;
+        if last[0] != b'\n' {
+            return Err(refuse(format!(
+                "byte {keep} is not the end of a row: the file is not the one the checkpoint \
+                 counted"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// `path` cut back to the `keep` bytes [`check_output`] found there (rows written after the
+/// checkpoint, and any torn last row, are dropped and written again), open for appending. It
+/// never grows the file: a shorter one would be padded with bytes that are not rows.
 fn open_append(path: &Path, keep: u64) -> std::io::Result<Counted<BufWriter<File>>> {
     let f = OpenOptions::new().write(true).open(path)?;
+    let len = f.metadata()?.len();
+    if len < keep {
+        return Err(std::io::Error::other(format!(
+            "holds {len} bytes, fewer than the {keep} the checkpoint counted"
+        )));
+    }
     f.set_len(keep)?;
     let mut f = f;
     use std::io::Seek;
@@ -444,6 +495,12 @@ impl RunDir {
             return Err(RunDirError::Input(format!(
                 "integrator.t_end_s: {t_end} s is before the time the run has reached ({t} s)"
             )));
+        }
+        // Before anything is written: a resume (or a "nothing to do") must not pass over an
+        // output that lost rows.
+        check_output(&dir.join("timeseries.csv"), cp.outputs.timeseries_bytes, t)?;
+        if cp.outputs.geometry.is_some() {
+            check_output(&dir.join("geometry.csv"), cp.outputs.geometry_bytes, t)?;
         }
         let summary: Option<serde_json::Value> = std::fs::read(dir.join("summary.json"))
             .ok()
