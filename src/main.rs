@@ -357,9 +357,8 @@ fn run(
 ) -> Result<(), Fail> {
     let source = match (file, name) {
         (Some(f), None) if f.as_os_str() == "-" => {
-            let mut text = String::new();
-            std::io::Read::read_to_string(&mut std::io::stdin(), &mut text)
-                .map_err(|e| Fail::Input(format!("cannot read the case from stdin: {e}")))?;
+            let text = case::read_input(std::io::stdin().lock(), "<stdin>")
+                .map_err(|e| Fail::Input(e.to_string()))?;
             CaseSource::Text(text, "<stdin>".into())
         }
         (Some(f), None) => CaseSource::File(f),

@@ -131,6 +131,49 @@ fn a_case_file_runs_into_out_slash_its_stem_and_stdin_is_read_with_a_dash() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// `esail args` with this stdin, killed (and the test failed) if it runs past 30 s.
+fn esail_within_30_s(args: &[&str], stdin: Stdio, cwd: &Path) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_esail"))
+        .args(args)
+        .current_dir(cwd)
+        .stdin(stdin)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > Duration::from_secs(30) {
+            child.kill().unwrap();
+            panic!("esail {args:?} still running after 30 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// An endless input, as a file or on stdin, is refused after a few MB (exit 2, naming it)
+/// instead of being read into memory without end.
+#[test]
+fn endless_case_input_is_refused_naming_it() {
+    let root = temp("endless");
+    let zero = || Stdio::from(std::fs::File::open("/dev/zero").unwrap());
+    for (args, origin) in [
+        (["run", "/dev/zero", "-q"], "/dev/zero"),
+        (["run", "-", "-q"], "<stdin>"),
+    ] {
+        let o = esail_within_30_s(&args, zero(), &root);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!("{origin}: more than")),
+            "{}",
+            stderr(&o)
+        );
+    }
+    assert!(!root.join("out").exists());
+    let _ = std::fs::remove_dir_all(&root);
+}
+
 #[test]
 fn a_live_lock_is_refused_naming_its_pid_and_a_stale_one_is_taken_over() {
     let root = temp("lock");

@@ -59,6 +59,17 @@ pub enum CaseError {
         /// What is wrong and what is allowed.
         message: String,
     },
+    /// Case input longer than [`MAX_INPUT_BYTES`] (an endless stream, a file that is not a
+    /// case): refused before it fills memory.
+    #[error(
+        "{origin}: more than {} MiB of case input; a case file is a few kB (is this the \
+         right file?)",
+        MAX_INPUT_BYTES >> 20
+    )]
+    TooLarge {
+        /// The file, or `<stdin>`.
+        origin: String,
+    },
     /// No built-in case has this name.
     #[error("unknown built-in case `{name}`; the built-in cases are {}", available.join(", "))]
     UnknownCase {
@@ -91,7 +102,10 @@ impl CaseError {
                     .trim()
                     .to_string(),
             ),
-            CaseError::Io { .. } | CaseError::Parse { .. } | CaseError::UnknownCase { .. } => None,
+            CaseError::Io { .. }
+            | CaseError::Parse { .. }
+            | CaseError::TooLarge { .. }
+            | CaseError::UnknownCase { .. } => None,
         }
     }
 }
@@ -246,13 +260,45 @@ pub fn from_toml_str(text: &str, origin: &str) -> Result<Case, CaseError> {
     from_tree(table)
 }
 
-/// Reads a case file (see [`from_toml_str`]).
+/// The most case input read (a file or stdin). Cases of thousands of tethers, each anchor
+/// and angle written out, take well under a MiB; more is an endless stream (`/dev/zero`, a
+/// pipe left open) or the wrong file, and is refused rather than read into memory.
+pub const MAX_INPUT_BYTES: u64 = 8 << 20;
+
+/// At most [`MAX_INPUT_BYTES`] of case text from `input` (`origin` names it in errors).
+pub fn read_input(input: impl std::io::Read, origin: &str) -> Result<String, CaseError> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    let io = |source| CaseError::Io {
+        path: PathBuf::from(origin),
+        source,
+    };
+    input
+        .take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(CaseError::TooLarge {
+            origin: origin.to_string(),
+        });
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        ))
+    })
+}
+
+/// Reads a case file (see [`from_toml_str`]), at most [`MAX_INPUT_BYTES`] of it.
 pub fn load(path: &Path) -> Result<Case, CaseError> {
-    let text = std::fs::read_to_string(path).map_err(|source| CaseError::Io {
+    let origin = path.display().to_string();
+    let file = std::fs::File::open(path).map_err(|source| CaseError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    from_toml_str(&text, &path.display().to_string())
+    let text = read_input(file, &origin)?;
+    from_toml_str(&text, &origin)
 }
 
 /// Applies `--set` overrides in order, each `dotted.key=VALUE` with VALUE in TOML syntax

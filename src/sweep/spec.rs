@@ -53,9 +53,20 @@ fn bad(origin: &str, message: String) -> SweepError {
 impl Spec {
     /// Reads a sweep file.
     pub fn load(path: &Path) -> Result<Spec, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            SweepError::Input(format!("cannot read sweep file {}: {e}", path.display()))
-        })?;
+        use crate::case::CaseError;
+        let origin = path.display().to_string();
+        let text = std::fs::File::open(path)
+            .map_err(|source| CaseError::Io {
+                path: path.to_path_buf(),
+                source,
+            })
+            .and_then(|f| crate::case::read_input(f, &origin))
+            .map_err(|e| match e {
+                CaseError::Io { source, .. } => {
+                    SweepError::Input(format!("cannot read sweep file {origin}: {source}"))
+                }
+                e => SweepError::Input(e.to_string()),
+            })?;
         let folder = path.parent().unwrap_or(Path::new("."));
         Spec::parse(&text, &path.display().to_string(), folder)
     }
