@@ -29,6 +29,51 @@ pub enum RunError {
     Output(String),
 }
 
+/// The cores this process may use (its CPU affinity and cgroup quota included).
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// The worker threads to use when `requested` are asked for: at most [`cores`]. More only
+/// time-slice the same cores, and the results are bit-identical for every count, while each
+/// thread costs a stack and its start (100,000 took minutes to spawn before a step ran). When
+/// the count was capped, the second value says so, to follow the count as the user gave it
+/// (`--threads 100000`, `threads=100000`).
+pub fn worker_threads(requested: usize) -> (usize, Option<String>) {
+    let cores = cores();
+    if requested > cores {
+        let s = if cores == 1 { "" } else { "s" };
+        (
+            cores,
+            Some(format!(
+                "is more than the {cores} core{s} this machine gives esail: using {cores} (more \
+                 threads would only share the same cores; the results are the same for every \
+                 count)"
+            )),
+        )
+    } else {
+        (requested.max(1), None)
+    }
+}
+
+/// `f` run with `threads` workers for its per-tether work, as `--threads` gives the CLI's
+/// runs (None: the global pool, one worker per core): a pool of its own, so that runs in
+/// several threads of one process do not share one. Cap the count with [`worker_threads`]
+/// first. `Err` when the threads cannot be started.
+pub fn with_threads<T: Send>(
+    threads: Option<usize>,
+    f: impl FnOnce() -> T + Send,
+) -> Result<T, String> {
+    match threads {
+        None => Ok(f()),
+        Some(n) => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map(|pool| pool.install(f))
+            .map_err(|e| format!("starting {n} worker threads: {e}")),
+    }
+}
+
 /// Named float64 columns with the header and the values of a CSV output.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Columns {

@@ -17,8 +17,9 @@ use std::process::ExitCode;
     about = "Radial deployment of E-sail tethers (Li, Zhu, Du 2021)"
 )]
 struct Cli {
-    /// Worker threads for the per-tether work of run, resume, paper and bench (default: the
-    /// machine's cores). Results are bit-identical for every count.
+    /// Worker threads for the per-tether work of run, resume, paper and bench (default and
+    /// most: the machine's cores; more are capped with a warning). Results are
+    /// bit-identical for every count.
     #[arg(long, global = true, value_name = "N")]
     threads: Option<std::num::NonZeroUsize>,
     #[command(subcommand)]
@@ -614,13 +615,21 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     }
     let cli = Cli::parse();
-    if let Some(n) = cli.threads
-        && let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(n.get())
+    if let Some(n) = cli.threads {
+        let (n, capped) = api::worker_threads(n.get());
+        if let Some(why) = capped {
+            eprintln!(
+                "warning: --threads {} {why}",
+                cli.threads.map_or(0, |t| t.get())
+            );
+        }
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
             .build_global()
-    {
-        eprintln!("error: --threads {n}: {e}");
-        return ExitCode::from(2);
+        {
+            eprintln!("error: --threads {n}: {e}");
+            return ExitCode::from(2);
+        }
     }
     let result = match cli.command {
         Command::Run {

@@ -174,6 +174,27 @@ fn endless_case_input_is_refused_naming_it() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// `--threads` above the machine's cores is capped with a warning, and the run goes ahead at
+/// once (100,000 threads took minutes to start).
+#[test]
+fn threads_beyond_the_cores_are_capped_with_a_warning() {
+    let root = temp("threads");
+    let mut args = vec!["--threads".to_string(), "100000".to_string()];
+    args.extend(short_a(0.01));
+    args.extend(["--out", "o"].map(String::from));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = esail_within_30_s(&args, Stdio::null(), &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("warning: --threads 100000 is more than the"),
+        "{}",
+        stderr(&o)
+    );
+    let o = esail(&["--threads", "1", "cases"], &root);
+    assert!(o.status.success() && !stderr(&o).contains("warning"));
+    let _ = std::fs::remove_dir_all(&root);
+}
+
 #[test]
 fn a_live_lock_is_refused_naming_its_pid_and_a_stale_one_is_taken_over() {
     let root = temp("lock");

@@ -180,6 +180,14 @@ def _sets(set: Mapping[str, Any] | None) -> dict[str, Any]:
     return dict(set)
 
 
+def _threads(threads: Any) -> int | None:
+    if threads is None:
+        return None
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ValueError(f"threads must be a positive integer or None, found {threads!r}")
+    return threads
+
+
 def run(case: Mapping[str, Any] | str | os.PathLike, out: str | os.PathLike | None = None,
         set: Mapping[str, Any] | None = None, threads: int | None = None,
         progress: bool = False, force: bool = False) -> Result:
@@ -194,9 +202,11 @@ def run(case: Mapping[str, Any] | str | os.PathLike, out: str | os.PathLike | No
             back from it.
         set: overrides by dotted key, the same as ``--set``:
             ``{"integrator.t_end_s": 50.0, "thrust.force_n": 0.01}``.
-        threads: threads inside one run. A run is sequential, so only None or 1 is
-            accepted; run several cases at once in threads or processes instead (the GIL
-            is released while a run steps).
+        threads: worker threads for the run's per-tether work, as the CLI's ``--threads``
+            (None: the machine's cores; more than that are capped with a RuntimeWarning).
+            The results are bit-identical for every count. Small sails step on one thread
+            whatever the count; several runs at once go in threads or processes (the GIL is
+            released while a run steps).
         progress: draw a progress bar on stderr (when it is a terminal).
         force: with ``out``, replace a run already in that directory (esail's files only),
             as ``--force`` does; without it such a directory raises FileExistsError.
@@ -210,35 +220,31 @@ def run(case: Mapping[str, Any] | str | os.PathLike, out: str | os.PathLike | No
         KeyboardInterrupt: Ctrl-C, after the current step; with ``out`` the directory is
             left valid with a checkpoint and status ``interrupted`` (see :func:`resume`).
     """
-    if threads is not None:
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-            raise ValueError(f"threads must be a positive integer or None, found {threads!r}")
-        if threads != 1:
-            raise ValueError("threads: a run is sequential (one thread); run several cases "
-                             "in threads or processes to use more cores")
+    threads = _threads(threads)
     kind, value = _source(case)
     sets = _sets(set)
     if out is not None:
         out = Path(out)
         if out.exists() and not out.is_dir():
             raise NotADirectoryError(20, "exists and is not a directory", str(out))
-    raw = _esail.run(kind, value, sets, out, bool(force), bool(progress))
+    raw = _esail.run(kind, value, sets, out, bool(force), bool(progress), threads)
     return _result(raw, out)
 
 
 def resume(dir: str | os.PathLike, set: Mapping[str, Any] | None = None,
-           progress: bool = False) -> Result:
+           progress: bool = False, threads: int | None = None) -> Result:
     """Continue a stopped (interrupted, killed or checkpointed) run directory from its last
     checkpoint, bit for bit as if it had not stopped, as ``esail resume`` does.
 
     ``set`` may change only the end time and the output intervals
     (``{"integrator.t_end_s": 1500.0}`` extends a run); any other change raises ValueError.
     A run with nothing left to do returns its result as it is. The result holds the whole
-    run, read back from the directory.
+    run, read back from the directory. ``threads`` as for :func:`run`.
     """
+    threads = _threads(threads)
     path = Path(dir)
     if not path.exists():
         raise FileNotFoundError(2, "no such run directory", str(path))
     if not path.is_dir():
         raise NotADirectoryError(20, "not a run directory", str(path))
-    return _result(_esail.resume(path, _sets(set), bool(progress)), path)
+    return _result(_esail.resume(path, _sets(set), bool(progress), threads), path)

@@ -257,13 +257,33 @@ fn summary_json(s: &Summary) -> PyResult<String> {
     serde_json::to_string(s).map_err(|e| PyOSError::new_err(e.to_string()))
 }
 
-/// Runs `f` without the GIL; `f` gets a stop check that is true once Ctrl-C is pending (the
-/// signal is then re-raised as the Python exception its handler makes, KeyboardInterrupt).
+/// The worker threads `threads=` asks for (None: the machine's cores, as the CLI without
+/// `--threads`), capped at the machine's cores with a `RuntimeWarning` as `--threads` is.
+fn worker_threads(py: Python<'_>, threads: Option<usize>) -> PyResult<Option<usize>> {
+    let Some(n) = threads else { return Ok(None) };
+    let (capped_n, capped) = api::worker_threads(n);
+    if let Some(why) = capped {
+        let message = std::ffi::CString::new(format!("threads={n} {why}"))
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        PyErr::warn(
+            py,
+            &py.get_type::<pyo3::exceptions::PyRuntimeWarning>(),
+            &message,
+            2,
+        )?;
+    }
+    Ok(Some(capped_n))
+}
+
+/// Runs `f` without the GIL on `threads` workers (see [`api::with_threads`]); `f` gets a stop
+/// check that is true once Ctrl-C is pending (the signal is then re-raised as the Python
+/// exception its handler makes, KeyboardInterrupt).
 fn detached<T: Send>(
     py: Python<'_>,
+    threads: Option<usize>,
     f: impl FnOnce(&mut dyn FnMut() -> bool) -> T + Send,
-) -> (T, Option<PyErr>) {
-    py.detach(|| {
+) -> PyResult<(T, Option<PyErr>)> {
+    let run = || {
         let mut pending: Option<PyErr> = None;
         let mut last = Instant::now();
         let mut stop = || {
@@ -283,7 +303,9 @@ fn detached<T: Send>(
         };
         let out = f(&mut stop);
         (out, pending)
-    })
+    };
+    py.detach(|| api::with_threads(threads, run))
+        .map_err(pyo3::exceptions::PyRuntimeError::new_err)
 }
 
 fn run_error(e: RunError) -> PyErr {
@@ -329,7 +351,8 @@ fn interrupted(status: &str, pending: Option<PyErr>) -> PyResult<()> {
 
 /// Run a case; returns (summary JSON, timeseries columns, geometry columns or None).
 #[pyfunction]
-#[pyo3(signature = (kind, value, sets, out, force, progress))]
+#[pyo3(signature = (kind, value, sets, out, force, progress, threads))]
+#[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
     kind: &str,
@@ -338,11 +361,14 @@ fn run<'py>(
     out: Option<PathBuf>,
     force: bool,
     progress: bool,
+    threads: Option<usize>,
 ) -> PyResult<Raw<'py>> {
     let c = resolve(py, kind, value, sets)?;
+    let threads = worker_threads(py, threads)?;
     match out {
         None => {
-            let (result, pending) = detached(py, |poll| api::run_in_memory(&c, progress, poll));
+            let (result, pending) =
+                detached(py, threads, |poll| api::run_in_memory(&c, progress, poll))?;
             let f = result.map_err(run_error)?;
             interrupted(&f.summary.status, pending)?;
             finished_to_py(py, &f)
@@ -350,7 +376,8 @@ fn run<'py>(
         Some(dir) => {
             let (mut sink, mut sim) =
                 api::start_dir(&c, &dir, !progress, force).map_err(run_error)?;
-            let (result, pending) = detached(py, |poll| api::execute(&mut sim, &mut sink, poll));
+            let (result, pending) =
+                detached(py, threads, |poll| api::execute(&mut sim, &mut sink, poll))?;
             let summary = result.map_err(run_error)?;
             drop(sink);
             interrupted(&summary.status, pending)?;
@@ -367,13 +394,15 @@ fn run<'py>(
 /// Continue a run directory from its checkpoint (`sets`: the keys a resumed run may change);
 /// returns as `run`.
 #[pyfunction]
-#[pyo3(signature = (dir, sets, progress))]
+#[pyo3(signature = (dir, sets, progress, threads))]
 fn resume<'py>(
     py: Python<'py>,
     dir: PathBuf,
     sets: &Bound<'py, PyDict>,
     progress: bool,
+    threads: Option<usize>,
 ) -> PyResult<Raw<'py>> {
+    let threads = worker_threads(py, threads)?;
     let mut args = Vec::new();
     for (k, v) in sets.iter() {
         let key: String = k.extract()?;
@@ -395,7 +424,8 @@ fn resume<'py>(
         }
         Resumed::Continue(mut sink, mut sim) => {
             let geometry = sink.case().output.geometry_interval_s.is_some();
-            let (result, pending) = detached(py, |poll| api::execute(&mut sim, &mut sink, poll));
+            let (result, pending) =
+                detached(py, threads, |poll| api::execute(&mut sim, &mut sink, poll))?;
             let summary = result.map_err(run_error)?;
             drop(sink);
             interrupted(&summary.status, pending)?;

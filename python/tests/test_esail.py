@@ -149,6 +149,19 @@ def test_bad_arguments_raise_type_and_file_not_found_errors(tmp_path):
         esail.run("A", threads=0)
 
 
+def test_threads_mean_what_the_clis_threads_mean():
+    # 4 x 150 elements: over the size at which the per-tether work goes to the workers.
+    sets = {"integrator.t_end_s": 0.002, "output.interval_s": 0.0005,
+            "tether.initial_elements": 150}
+    one = esail.run("A", set=sets, threads=1)
+    two = esail.run("A", set=sets, threads=2)
+    for name, column in one.timeseries.items():
+        assert np.array_equal(column, two.timeseries[name], equal_nan=True), name
+    with pytest.warns(RuntimeWarning, match="threads=1000000 is more than the"):
+        many = esail.run("A", set=sets, threads=1_000_000)
+    assert np.array_equal(many.timeseries["alpha_deg_1"], one.timeseries["alpha_deg_1"])
+
+
 def test_cases_case_load_and_dumps_agree(tmp_path):
     names = esail.cases()
     assert list(names) == list("ABCDEFGHIJ") + ["deploy-2km", "deploy-20km"]
