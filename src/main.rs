@@ -59,7 +59,8 @@ enum Command {
         dir: PathBuf,
         /// Change the end time or an output interval (`integrator.t_end_s`,
         /// `output.interval_s`, `output.geometry_interval_s`, `output.vtk_interval_s`,
-        /// `output.checkpoint_interval_s`); repeatable. Other keys cannot change mid-run.
+        /// `output.checkpoint_interval_s`) or a limit (`output.max_bytes`,
+        /// `integrator.max_steps`); repeatable. Other keys cannot change mid-run.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
         /// No progress output.
@@ -380,6 +381,8 @@ fn run(
     for w in case::warnings(&case) {
         eprintln!("warning: {w}");
     }
+    // Said before it starts, so that a run far larger than meant is stopped at once.
+    eprintln!("case {}: {}", case.name, case::estimate::estimate(&case));
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(stem.as_ref().unwrap_or(&case.name)));
     esail::interrupt::watch().map_err(|e| Fail::Io(format!("installing signal handlers: {e}")))?;
     let (mut sink, mut sim) = api::start_dir(&case, &dir, quiet, force)?;
@@ -395,11 +398,12 @@ fn resume(dir: &Path, sets: &[String], quiet: bool) -> Result<(), Fail> {
         }
         Resumed::Continue(mut sink, mut sim) => {
             eprintln!(
-                "resuming case {} at t = {} s (step {}) to t = {} s",
+                "resuming case {} at t = {} s (step {}) to t = {} s (the whole run: {})",
                 sink.case().name,
                 time(sim.t),
                 sim.steps,
-                sink.case().integrator.t_end_s
+                sink.case().integrator.t_end_s,
+                case::estimate::estimate(sink.case())
             );
             execute(&mut sim, &mut sink)
         }

@@ -195,6 +195,66 @@ fn threads_beyond_the_cores_are_capped_with_a_warning() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// A run is estimated before it starts: the steps, rows and bytes are printed, and a run
+/// over `output.max_bytes` or `integrator.max_steps` is refused (exit 2, with the estimate)
+/// before anything is written.
+#[test]
+fn a_run_far_too_large_is_refused_before_it_starts() {
+    let root = temp("large");
+    let o = run_a(0.01, &["--out", "o"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // 20 steps of 0.5 ms, rows at 0, 0.01 s.
+    assert!(
+        stderr(&o).contains("case A: 20 steps, 2 rows, about"),
+        "{}",
+        stderr(&o)
+    );
+    let refused = [
+        // 7.5e10 rows: tens of TB.
+        (
+            &[
+                "--set",
+                "integrator.dt_s=1e-8",
+                "--set",
+                "output.interval_s=1e-8",
+            ][..],
+            &[
+                "output.max_bytes",
+                "TB of output",
+                "7.50e10 rows",
+                "interval_s = 1e-8 s",
+            ][..],
+        ),
+        (
+            &["--set", "output.max_bytes=1000"][..],
+            &["output.max_bytes = 1.0 kB"][..],
+        ),
+        (
+            &[
+                "--set",
+                "integrator.dt_s=1e-9",
+                "--set",
+                "output.interval_s=0.5",
+            ][..],
+            &["integrator.max_steps", "7.50e11 steps"][..],
+        ),
+    ];
+    for (sets, needles) in refused {
+        let mut args = vec!["run", "--case", "A", "--out", "big"];
+        args.extend(sets);
+        let o = esail_within_30_s(&args, Stdio::null(), &root);
+        assert_eq!(o.status.code(), Some(2), "{sets:?}: {}", stderr(&o));
+        for needle in needles {
+            assert!(stderr(&o).contains(needle), "{sets:?}: {}", stderr(&o));
+        }
+        assert!(
+            !root.join("big").exists(),
+            "{sets:?}: something was written"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
 #[test]
 fn a_live_lock_is_refused_naming_its_pid_and_a_stale_one_is_taken_over() {
     let root = temp("lock");

@@ -292,6 +292,7 @@ const INTEGRATOR: &[Key] = &[
     req("t_end_s", Kind::Float).unit("s").range(Positive).means("end time"),
     req("tolerance", Kind::Float).range(AtLeast(MIN_TOLERANCE)).means("Newton converged when |g| / n <= tolerance (mixed SI units)"),
     req("max_iterations", Kind::UInt).range(AtLeast(1.0)).means("Newton iterations allowed per step before it is halved"),
+    opt("max_steps", Kind::Float).range(AtLeast(1.0)).default("1e10").means("most steps a run may take (fixed step: t_end_s / dt_s), refused before it starts: a step far too small is a message, not a run of years"),
     opt("linear_solver", Kind::Str).range(Range::OneOf(&["auto", "structured", "sparse"])).default("\"auto\"").means("LU of the Newton matrix: one general sparse LU, or per-tether blocks and a hub Schur complement; auto: structured from 512 Newton unknowns (from 256 with adaptive steps; from 2048 with fixed steps and refresh = contraction, which keeps every paper case on the sparse LU), sparse below"),
     opt("factor_precision", Kind::Str).range(Range::OneOf(&["auto", "double", "single"])).default("\"auto\"").means("precision in which the structured solver applies its factors (always computed in double): single halves the bytes a solve streams (rounded in place, no extra memory), checked tether by tether at every factorisation (a tether whose test solve is off by more than 1e-3 keeps double factors); auto: single where the factors exceed 8 MiB (large sails, whose solves are bound by memory), double below, so small sails and every paper case solve as before"),
     opt("step", Kind::Str).range(Range::OneOf(&["fixed", "adaptive"])).default("\"fixed\"").means("fixed: constant dt_s (the paper's method); adaptive: step doubling error control from dt_s"),
@@ -331,6 +332,11 @@ const OUTPUT: &[Key] = &[
         .range(Positive)
         .default("off")
         .means("every node in geometry.csv every interval, a multiple of dt_s"),
+    opt("max_bytes", Kind::Float)
+        .unit("bytes")
+        .range(Positive)
+        .default("1e10")
+        .means("most output a run may write (timeseries.csv, geometry.csv, VTK), estimated and refused before it starts: an interval far too small is a message, not a full disk"),
 ];
 
 const JAM: &[Key] = &[
@@ -745,6 +751,8 @@ mod metadata {
                     "integrator.refresh",
                     "integrator.refresh_contraction",
                     "integrator.refresh_cost",
+                    "integrator.max_steps",
+                    "output.max_bytes",
                 ]
                 .contains(&path.as_str())
             {

@@ -8,6 +8,7 @@
 mod schema;
 pub use schema::*;
 
+pub mod estimate;
 mod keys;
 mod presets;
 mod set;

@@ -114,6 +114,7 @@ fn case_a() -> Case {
             t_end_s: 750.0,
             tolerance: 1.0e-10,
             max_iterations: 100,
+            max_steps: None,
             linear_solver: None,
             factor_precision: None,
             step: schema::fixed(),
@@ -134,6 +135,7 @@ fn case_a() -> Case {
             vtk_frame: None,
             vtk_binary: false,
             geometry_interval_s: None,
+            max_bytes: None,
         },
         jams: Vec::new(),
     }

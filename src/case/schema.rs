@@ -180,6 +180,10 @@ pub struct Integrator {
     pub tolerance: f64,
     /// Newton iterations allowed per step before the run fails.
     pub max_iterations: usize,
+    /// Most steps a run may take, checked before it starts (fixed step: `t_end_s / dt_s`);
+    /// default [`super::estimate::DEFAULT_MAX_STEPS`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_steps: Option<f64>,
     /// LU of the Newton matrix: `"auto"` (the default: sparse below 512 Newton unknowns, 256
     /// with adaptive steps, 2,048 with fixed steps and `refresh = "contraction"`, structured
     /// from there), `"structured"` (per-tether blocks and a Schur complement on
@@ -286,6 +290,10 @@ pub struct Output {
     /// (off if absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub geometry_interval_s: Option<f64>,
+    /// Most bytes of output a run may write (its CSV files and VTK snapshots, estimated
+    /// before it starts); default [`super::estimate::DEFAULT_MAX_BYTES`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_bytes: Option<f64>,
 }
 
 /// A tether whose drum stops at `time_s`: it deploys no more; its thrust law keeps working

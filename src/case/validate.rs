@@ -107,6 +107,8 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
         }
     }
 
+    check_size(case)?;
+
     for (i, jam) in case.jams.iter().enumerate() {
         if jam.tether < 1 || jam.tether > case.tether.count {
             return invalid(
@@ -203,6 +205,54 @@ fn contraction_on_unresolved_slack(case: &Case) -> Option<f64> {
     }
     let w_dt = s.axial_frequency(ell) * int.dt_s;
     (w_dt.is_finite() && w_dt > 1.0).then_some(w_dt)
+}
+
+/// The run's steps and output against `integrator.max_steps` and `output.max_bytes`, before
+/// anything is written.
+fn check_size(case: &Case) -> Result<(), CaseError> {
+    use super::estimate::{self, DEFAULT_MAX_BYTES, DEFAULT_MAX_STEPS};
+    use super::keys::number;
+    let e = estimate::estimate(case);
+    let (int, out) = (&case.integrator, &case.output);
+    let max_bytes = out.max_bytes.unwrap_or(DEFAULT_MAX_BYTES);
+    if e.bytes > max_bytes {
+        let mut every = format!("output.interval_s = {} s", number(out.interval_s));
+        for (key, interval) in [
+            ("output.geometry_interval_s", out.geometry_interval_s),
+            ("output.vtk_interval_s", out.vtk_interval_s),
+        ] {
+            if let Some(s) = interval {
+                every.push_str(&format!(", {key} = {} s", number(s)));
+            }
+        }
+        return invalid(
+            "output.max_bytes",
+            format!(
+                "this run would write about {} of output ({e}; {every} to \
+                 integrator.t_end_s = {} s), more than output.max_bytes = {}; write less \
+                 often, or raise output.max_bytes",
+                estimate::bytes(e.bytes),
+                number(int.t_end_s),
+                estimate::bytes(max_bytes)
+            ),
+        );
+    }
+    let max_steps = int.max_steps.unwrap_or(DEFAULT_MAX_STEPS);
+    if !e.adaptive && e.steps > max_steps {
+        return invalid(
+            "integrator.max_steps",
+            format!(
+                "this run would take {} steps (integrator.t_end_s = {} s / integrator.dt_s = {} \
+                 s), more than integrator.max_steps = {}; take a larger integrator.dt_s, or \
+                 raise integrator.max_steps",
+                estimate::count(e.steps),
+                number(int.t_end_s),
+                number(int.dt_s),
+                estimate::count(max_steps)
+            ),
+        );
+    }
+    Ok(())
 }
 
 fn check_name(name: &str) -> Result<(), CaseError> {

@@ -181,12 +181,14 @@ pub enum Resumed {
 }
 
 /// The keys a resumed run may change: when it ends and how often it writes.
-pub const RESUMABLE_KEYS: [&str; 5] = [
+pub const RESUMABLE_KEYS: [&str; 7] = [
     "integrator.t_end_s",
     "output.interval_s",
     "output.geometry_interval_s",
     "output.vtk_interval_s",
     "output.checkpoint_interval_s",
+    "output.max_bytes",
+    "integrator.max_steps",
 ];
 
 struct Counted<W: Write> {
