@@ -1,5 +1,5 @@
 //! `esail`: command-line front end. Exit codes: 0 completed (or wrapped), 1 numerical failure
-//! (or an output that could not be written), 2 bad input.
+//! (or an output that could not be written), 2 bad input (a first step that fails included).
 
 use clap::{Parser, Subcommand};
 use esail::api::{self, RunError};
@@ -336,6 +336,15 @@ fn execute(sim: &mut Simulation, out: &mut RunDir) -> Result<(), Fail> {
     // Stops only on Ctrl-C / SIGTERM (`esail::interrupt`).
     let summary = api::execute(sim, out, &mut || false)?;
     report(&summary, &out.dir);
+    if summary.failed() && summary.steps == 0 {
+        // Not a result of the run but of its input: nothing was ever integrated.
+        return Err(Fail::Input(format!(
+            "the first step failed, so this case cannot start: {}. The step is set by \
+             integrator.dt_s, Newton by integrator.tolerance and integrator.max_iterations, the \
+             initial state by spin.rate_degps and the [tether] keys",
+            summary.message
+        )));
+    }
     if summary.failed() {
         return Err(Fail::Numerical(summary.message));
     }

@@ -1288,3 +1288,111 @@ fn a_paper_case_made_fine_and_unstretched_is_told_about_the_cost_rule() {
         assert!(esail::case::warnings(&d).is_empty(), "{d:?}");
     }
 }
+
+#[test]
+fn absurd_values_are_refused_naming_the_key() {
+    // A tolerance that accepts any step.
+    assert_invalid(
+        &with("A", &["integrator.tolerance=1e300"]),
+        "integrator.tolerance",
+    );
+    assert_invalid(
+        &with("A", &["integrator.tolerance=1e-3"]),
+        "integrator.tolerance",
+    );
+    // A drum stops once.
+    let twice = with(
+        "J",
+        &["jam=[{tether=1,time_s=100.0},{tether=2,time_s=50.0},{tether=1,time_s=200.0}]"],
+    );
+    assert_invalid(&twice, "jam[2].tether");
+    assert!(
+        validate(&with(
+            "J",
+            &["jam=[{tether=1,time_s=100.0},{tether=2,time_s=50.0}]"]
+        ))
+        .is_ok()
+    );
+    // A sail with no pre-stretched equilibrium would start past the wrap.
+    for set in [
+        "tether.youngs_modulus_pa=1e-300",
+        "tether.initial_length_m=1e12",
+        "spin.rate_degps=[0,0,1e6]",
+    ] {
+        let c = with("A", &[set]);
+        assert_invalid(&c, "tether.prestretch");
+        let key = set.split('=').next().unwrap().replace("[0,0,1e6]", "");
+        let message = validate(&c).unwrap_err().to_string();
+        assert!(
+            message.contains(&key) && message.contains("past the wrap"),
+            "{message}"
+        );
+        let mut unstretched = c.clone();
+        unstretched.tether.prestretch = false;
+        assert!(validate(&unstretched).is_ok(), "{set} unstretched");
+    }
+}
+
+#[test]
+fn an_integer_too_large_for_toml_is_too_large_not_a_string() {
+    for arg in [
+        "tether.count=99999999999999999999",
+        "spin.rate_degps=[0,0,99999999999999999999]",
+    ] {
+        let e = apply_sets(case("A"), &sets(&[arg]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("too large") && !e.contains("string"), "{e}");
+    }
+    let text = esail::case::builtin_toml("A")
+        .unwrap()
+        .replace("count = 4", "count = 99999999999999999999");
+    let e = esail::case::from_toml_str(&text, "big.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("integer 99999999999999999999 is too large"),
+        "{e}"
+    );
+}
+
+#[test]
+fn keys_a_case_does_not_use_and_anchors_inside_the_hub_are_warned_about() {
+    let warns = |c: &Case, needle: &str| {
+        let w = esail::case::warnings(c);
+        assert!(
+            w.iter().any(|w| w.contains(needle)),
+            "no `{needle}` in {w:?}"
+        );
+    };
+    assert!(esail::case::warnings(&case("A")).is_empty());
+    for key in ["rtol=1e-3", "atol=1e-3", "dt_min_s=1e-6", "dt_max_s=1.0"] {
+        let c = with("A", &[&format!("integrator.{key}")]);
+        warns(
+            &c,
+            &format!("integrator.{} = ", key.split('=').next().unwrap()),
+        );
+        warns(&c, "is not used by integrator.step = \"fixed\"");
+        let mut adaptive = c.clone();
+        adaptive.integrator.step = "adaptive".into();
+        assert!(
+            esail::case::warnings(&adaptive).is_empty(),
+            "{key} adaptive"
+        );
+    }
+    let inside = with(
+        "A",
+        &["tether.anchors_m=[[1.5,0,0],[0,2,0],[-2,0,0],[0,-2,0]]"],
+    );
+    warns(
+        &inside,
+        "tether.anchors_m[0] = [1.5, 0.0, 0.0] lies 1.5 m from the spin axis, inside the hub",
+    );
+    warns(
+        &with(
+            "A",
+            &["spin.rate_degps=[0,0,20000]", "tether.prestretch=false"],
+        ),
+        "deg per step",
+    );
+}

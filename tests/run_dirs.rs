@@ -255,6 +255,50 @@ fn a_run_far_too_large_is_refused_before_it_starts() {
     let _ = std::fs::remove_dir_all(&root);
 }
 
+/// Input that cannot start: a sail with no pre-stretched equilibrium (it would start past
+/// the wrap) exits 2 naming the keys and writes nothing; a first step that fails exits 2
+/// with Newton's reason and the keys that set it, instead of "wrapped at t = 0" or a
+/// numerical failure of a run that never ran.
+#[test]
+fn an_initial_state_past_the_wrap_or_a_failing_first_step_exits_2() {
+    let root = temp("start");
+    let o = run_a(
+        0.01,
+        &["--out", "o", "--set", "tether.youngs_modulus_pa=1e-300"],
+        &root,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    for needle in [
+        "tether.prestretch",
+        "past the wrap",
+        "tether.youngs_modulus_pa",
+    ] {
+        assert!(stderr(&o).contains(needle), "{}", stderr(&o));
+    }
+    assert!(!root.join("o").exists());
+    let o = run_a(
+        0.01,
+        &[
+            "--out",
+            "o",
+            "--set",
+            "integrator.max_iterations=1",
+            "--set",
+            "integrator.tolerance=1e-12",
+        ],
+        &root,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    for needle in [
+        "the first step failed",
+        "Newton did not converge",
+        "integrator.max_iterations",
+    ] {
+        assert!(stderr(&o).contains(needle), "{}", stderr(&o));
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
 #[test]
 fn a_live_lock_is_refused_naming_its_pid_and_a_stale_one_is_taken_over() {
     let root = temp("lock");

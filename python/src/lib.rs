@@ -57,7 +57,12 @@ fn to_toml(py: Python<'_>, v: &Bound<'_, PyAny>, field: &str) -> PyResult<Option
             Ok(i) => Ok(Some(Value::Integer(i))),
             Err(_) => Err(raise_case_error(
                 py,
-                format!("{field}: integer {v} is out of range"),
+                format!(
+                    "{field}: integer {v} is too {}: a case integer is at most {} in size (a \
+                     number key also takes a float, e.g. 1e20)",
+                    if v.gt(0)? { "large" } else { "small" },
+                    i64::MAX
+                ),
                 Some(field.to_string()),
             )),
         };

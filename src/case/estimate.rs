@@ -37,9 +37,17 @@ pub struct Estimate {
     pub bytes: f64,
 }
 
-/// Outputs every `interval` to `t_end`, the one at t = 0 included.
+/// Outputs every `interval` to `t_end`: the one at t = 0, and one at the end where it falls
+/// between two.
 fn outputs(t_end: f64, interval: f64) -> f64 {
-    (t_end / interval).floor() + 1.0
+    let n = t_end / interval;
+    let whole = (n + 1e-9 * n.max(1.0)).floor();
+    let last = if n - whole > 1e-9 * n.max(1.0) {
+        1.0
+    } else {
+        0.0
+    };
+    whole + 1.0 + last
 }
 
 /// Nodes of the whole sail at the end of the run: the deployed length in elements of the

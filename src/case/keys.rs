@@ -63,7 +63,7 @@ impl Range {
             Range::NonNegative => ">= 0".into(),
             Range::AtLeast(x) => format!(">= {x:e}").replace("e0", ""),
             Range::Above(x) => format!("> {x}"),
-            Range::Between(lo, hi) => format!("{lo} to {hi}"),
+            Range::Between(lo, hi) => format!("{} to {}", number(lo), number(hi)),
             Range::Inside(lo, hi) => format!("strictly between {lo} and {hi}"),
             Range::OneOf(words) => words
                 .iter()
@@ -163,6 +163,10 @@ use Range::{AtLeast, Finite, NonNegative, Positive};
 /// Newton cannot get the residual of these equations much below 1e-14 in double precision
 /// (measured: at 1e-15 cases A and E need up to 23 iterations a step, 100x slower).
 pub(crate) const MIN_TOLERANCE: f64 = 1e-14;
+
+/// Newton's tolerance at most: case A's step starts Newton from a residual of about 1e-3, so a
+/// tolerance within a few orders of that accepts a step barely solved (1e300 accepted any).
+pub(crate) const MAX_TOLERANCE: f64 = 1e-6;
 
 /// Most elements a tether may start with (20 km at 0.2 m; the set-up is linear in it).
 pub(crate) const MAX_INITIAL_ELEMENTS: f64 = 100_000.0;
@@ -290,7 +294,7 @@ const THRUST: &[Key] = &[
 const INTEGRATOR: &[Key] = &[
     req("dt_s", Kind::Float).unit("s").range(Positive).means("time step, at most t_end_s"),
     req("t_end_s", Kind::Float).unit("s").range(Positive).means("end time"),
-    req("tolerance", Kind::Float).range(AtLeast(MIN_TOLERANCE)).means("Newton converged when |g| / n <= tolerance (mixed SI units)"),
+    req("tolerance", Kind::Float).range(Range::Between(MIN_TOLERANCE, MAX_TOLERANCE)).means("Newton converged when |g| / n <= tolerance (mixed SI units)"),
     req("max_iterations", Kind::UInt).range(AtLeast(1.0)).means("Newton iterations allowed per step before it is halved"),
     opt("max_steps", Kind::Float).range(AtLeast(1.0)).default("1e10").means("most steps a run may take (fixed step: t_end_s / dt_s), refused before it starts: a step far too small is a message, not a run of years"),
     opt("linear_solver", Kind::Str).range(Range::OneOf(&["auto", "structured", "sparse"])).default("\"auto\"").means("LU of the Newton matrix: one general sparse LU, or per-tether blocks and a hub Schur complement; auto: structured from 512 Newton unknowns (from 256 with adaptive steps; from 2048 with fixed steps and refresh = contraction, which keeps every paper case on the sparse LU), sparse below"),

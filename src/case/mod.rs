@@ -254,7 +254,7 @@ pub fn from_toml_str(text: &str, origin: &str) -> Result<Case, CaseError> {
             origin: origin.to_string(),
             line,
             column,
-            message: e.message().to_string(),
+            message: too_large(e.message()).unwrap_or_else(|| e.message().to_string()),
         }
     })?;
     keys::check_tree(&table)?;
@@ -386,6 +386,20 @@ fn from_tree(table: toml::Table) -> Result<Case, CaseError> {
                 message: message.to_string(),
             }
         })
+}
+
+/// The TOML parser's words for an integer beyond `i64` ("invalid type: integer `1...` as
+/// i128, expected any valid TOML value") said plainly, or None for any other message.
+pub(crate) fn too_large(message: &str) -> Option<String> {
+    let rest = message.split_once("integer `")?.1;
+    let (digits, tail) = rest.split_once('`')?;
+    tail.starts_with(" as i128").then(|| {
+        format!(
+            "integer {digits} is too large: a TOML integer is at most {} (a number key also \
+             takes a float, e.g. 1e20)",
+            i64::MAX
+        )
+    })
 }
 
 /// 1-based line and column (in characters) of byte offset `at` in `text`.

@@ -107,11 +107,19 @@ fn check_path(parts: &[&str]) -> Result<(), String> {
 /// large for a double (`1e400`) is an error, not a string.
 fn parse_value(raw: &str) -> Result<Value, String> {
     let raw = raw.trim();
-    if let Ok(mut table) = format!("v = {raw}\n").parse::<Table>()
-        && table.len() == 1
-        && let Some(value) = table.remove("v")
-    {
-        return Ok(value);
+    match format!("v = {raw}\n").parse::<Table>() {
+        Ok(mut table) if table.len() == 1 => {
+            if let Some(value) = table.remove("v") {
+                return Ok(value);
+            }
+        }
+        // An integer too large for TOML is not a string either.
+        Err(e) => {
+            if let Some(message) = super::too_large(e.message()) {
+                return Err(message);
+            }
+        }
+        Ok(_) => {}
     }
     let numeric = raw
         .trim_start_matches(['+', '-'])

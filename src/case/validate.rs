@@ -9,6 +9,10 @@ use crate::integrate::linear::{FactorPrecision, SolverKind};
 /// Anchors closer than this (m) to each other or to the spin axis are refused.
 const ANCHOR_TOL_M: f64 = 1e-9;
 
+/// Largest hub rotation per fixed step (deg) before a warning: 0.48 deg/s at 0.5 ms turns
+/// 2.4e-4 deg; at 5 deg the step spans a fraction of a turn that no longer resolves it.
+const MAX_TURN_DEG: f64 = 5.0;
+
 /// Longest case name: it becomes a directory name, and file systems allow 255 bytes.
 const MAX_NAME: usize = 100;
 
@@ -26,6 +30,7 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
     super::keys::check_ranges(&super::tree(case)?)?;
 
     check_tether(case)?;
+    check_prestretch(case)?;
     if let Some(target) = dep.target_length_m
         && target <= case.tether.initial_length_m
     {
@@ -110,6 +115,16 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
     check_size(case)?;
 
     for (i, jam) in case.jams.iter().enumerate() {
+        if let Some(k) = case.jams[..i].iter().position(|j| j.tether == jam.tether) {
+            return invalid(
+                &format!("jam[{i}].tether"),
+                format!(
+                    "tether {} already jams in jam[{k}] (at {} s); a drum stops once, so give \
+                     each tether at most one [[jam]]",
+                    jam.tether, case.jams[k].time_s
+                ),
+            );
+        }
         if jam.tether < 1 || jam.tether > case.tether.count {
             return invalid(
                 &format!("jam[{i}].tether"),
@@ -176,6 +191,54 @@ pub fn warnings(case: &Case) -> Vec<String> {
             "{key} is not used by integrator.refresh = \"{rule}\" (set integrator.refresh to \
              the rule it belongs to)"
         ));
+    }
+    if !int.adaptive() {
+        let defaults = [
+            ("integrator.rtol", int.rtol, super::schema::default_rtol()),
+            ("integrator.atol", int.atol, super::schema::default_atol()),
+            (
+                "integrator.dt_min_s",
+                int.dt_min_s,
+                super::schema::default_dt_min(),
+            ),
+            (
+                "integrator.dt_max_s",
+                int.dt_max_s,
+                super::schema::default_dt_max(),
+            ),
+        ];
+        // Written out by `esail case` at their defaults: only a changed one was meant.
+        for (key, value, default) in defaults {
+            if value != default {
+                out.push(format!(
+                    "{key} = {} is not used by integrator.step = \"{}\" (only \"adaptive\" \
+                     steps use it)",
+                    super::keys::number(value),
+                    int.step
+                ));
+            }
+        }
+        let turn = case.spin.rate_degps[2].abs() * int.dt_s;
+        if turn > MAX_TURN_DEG {
+            out.push(format!(
+                "the hub turns {} deg per step (spin.rate_degps[2] x integrator.dt_s): the fixed \
+                 step does not resolve the spin, and its results are not to be trusted; take a \
+                 smaller integrator.dt_s",
+                super::keys::number(turn)
+            ));
+        }
+    }
+    let hub = case.hub.radius_m;
+    for (i, a) in case.tether.anchors_m.iter().enumerate() {
+        let r = a[0].hypot(a[1]);
+        if r < hub * (1.0 - 1e-9) {
+            out.push(format!(
+                "tether.anchors_m[{i}] = {a:?} lies {} m from the spin axis, inside the hub \
+                 (hub.radius_m = {hub} m): the tether starts inside the cylinder (nothing \
+                 keeps it out; the paper's anchors are on the rim)",
+                super::keys::number(r)
+            ));
+        }
     }
     if let Some(w_dt) = contraction_on_unresolved_slack(case) {
         out.push(format!(
@@ -340,6 +403,53 @@ fn check_tether(case: &Case) -> Result<(), CaseError> {
                 ),
             );
         }
+    }
+    Ok(())
+}
+
+/// A pre-stretched start needs the relative equilibrium of the spinning sail to exist: each
+/// element stretched, the tip beyond the anchor. Where the spin's centrifugal stiffness beats
+/// the tether's axial stiffness (a tether far too soft, too long or spun far too fast) the
+/// linear springs' "equilibrium" has the tip on the far side of the hub, which the first step
+/// reports as a wrap at t = 0. That is bad input, not a result.
+fn check_prestretch(case: &Case) -> Result<(), CaseError> {
+    let t = &case.tether;
+    if !t.prestretch {
+        return Ok(());
+    }
+    let section = crate::setup::section(t);
+    let n = t.initial_elements.max(1);
+    let ell = vec![t.initial_length_m / n as f64; n];
+    let w = case.spin.rate_degps[2].to_radians();
+    for (j, a) in t.anchors_m.iter().enumerate() {
+        let s = crate::setup::relative_equilibrium(
+            &ell,
+            &section,
+            t.remote_unit_mass_kg,
+            a[0].hypot(a[1]),
+            w,
+        );
+        if s.iter().all(|x| x.is_finite()) && s.windows(2).all(|p| p[1] > p[0]) {
+            continue;
+        }
+        let l = t.initial_length_m;
+        let spin = w * w * (t.remote_unit_mass_kg + section.mu * l / 3.0);
+        let short = |x: f64| format!("{x:.3e}").replace("e0", "");
+        return invalid(
+            "tether.prestretch",
+            format!(
+                "the spinning sail has no relative equilibrium to start from: tether {}'s \
+                 pre-stretched tip would lie on the far side of its anchor, past the wrap at \
+                 t = 0. The spin's centrifugal stiffness w^2 (m + mu L / 3) = {} N/m \
+                 (spin.rate_degps[2], tether.initial_length_m, tether.remote_unit_mass_kg, \
+                 tether.density_kgpm3) against the axial stiffness E A / L = {} N/m \
+                 (tether.youngs_modulus_pa, tether.diameter_m): spin slower, or take a stiffer \
+                 or shorter tether",
+                j + 1,
+                short(spin),
+                short(section.ea / l)
+            ),
+        );
     }
     Ok(())
 }
