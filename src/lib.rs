@@ -28,3 +28,4 @@ pub mod sim;
 pub mod sweep;
 pub mod system;
 pub mod tether;
+pub mod words;

@@ -84,9 +84,13 @@ fn a_directory_holding_a_run_is_refused_and_force_removes_only_esails_files() {
 
     std::fs::write(dir.join("notes.txt"), "mine").unwrap();
     std::fs::write(dir.join("vtk/mine.vtp"), "mine").unwrap();
+    let o = esail(&["plot", "o"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.join("plot.png").is_file());
     let o = run_a(0.01, &["--out", "o", "--force"], &root);
     assert!(o.status.success(), "{}", stderr(&o));
-    // Nothing of the first run is left; the user's files are.
+    // Nothing of the first run is left, its plot included; the user's files are.
+    assert!(!dir.join("plot.png").exists());
     assert!(!dir.join("geometry.csv").exists());
     assert!(!dir.join("geometry.pvd").exists());
     assert!(!dir.join("vtk/geometry_000000.vtp").exists());

@@ -442,6 +442,7 @@ fn resume<'py>(
 #[pymodule]
 fn _esail(m: &Bound<'_, PyModule>) -> PyResult<()> {
     esail::cpu::check().map_err(pyo3::exceptions::PyImportError::new_err)?;
+    esail::words::speak_python();
     m.add_function(wrap_pyfunction!(cases, m)?)?;
     m.add_function(wrap_pyfunction!(builtin, m)?)?;
     m.add_function(wrap_pyfunction!(load, m)?)?;

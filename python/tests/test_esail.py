@@ -131,6 +131,26 @@ def test_a_value_of_the_wrong_type_in_set_raises_case_error_naming_the_key():
     assert e.value.field == "integrator.dt_s"
 
 
+def test_errors_name_pythons_arguments_not_the_clis_flags(tmp_path):
+    with pytest.raises(esail.CaseError) as e:
+        esail.run("A", set={"tether.count": 10**20})
+    assert "too large" in str(e.value) and "string" not in str(e.value)
+    with pytest.raises(esail.CaseError) as e:
+        esail.run("A", set={"integrator.max_iterations": 2.5})
+    assert str(e.value).startswith('set={"integrator.max_iterations": 2.5}: '), str(e.value)
+    out = tmp_path / "o"
+    sets = {"integrator.t_end_s": 0.01, "output.interval_s": 0.01}
+    esail.run("A", set=sets, out=out)
+    with pytest.raises(FileExistsError) as e:
+        esail.run("A", set=sets, out=out)
+    message = str(e.value)
+    assert "force=True" in message and "esail.resume(" in message, message
+    assert "--" not in message, message
+    with pytest.raises(ValueError) as e:
+        esail.resume(out, set={"tether.count": 2})
+    assert "set=" in str(e.value) and "--set" not in str(e.value), str(e.value)
+
+
 def test_bad_arguments_raise_type_and_file_not_found_errors(tmp_path):
     for bad in (3, 2.5, None, ["A"]):
         with pytest.raises(TypeError):

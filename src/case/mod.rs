@@ -80,7 +80,7 @@ pub enum CaseError {
         available: Vec<String>,
     },
     /// A `--set KEY=VALUE` that names no key or gives a value the key cannot take.
-    #[error("--set {arg}: {message}")]
+    #[error("{}: {message}", crate::words::set_arg(arg))]
     BadSet {
         /// The whole `KEY=VALUE` argument.
         arg: String,

@@ -11,6 +11,7 @@ use crate::case::{self, Case};
 use crate::observe::Observation;
 use crate::sim::{Outcome, SimState, Simulation, Sink, Status, Window};
 use crate::system::Model;
+use crate::words;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::{Deserialize, Serialize};
@@ -84,14 +85,16 @@ const FORMAT: u32 = 1;
 pub const CHECKPOINT: &str = "checkpoint";
 
 /// The files esail writes into a run directory (besides `vtk/geometry_NNNNNN.vtp`): what
-/// marks a directory as holding a run, and all that `--force` removes.
-pub const OWN_FILES: [&str; 6] = [
+/// marks a directory as holding a run, and all that `--force` removes. `plot.png` is what
+/// `esail plot` draws there: left behind, it would show the previous run beside the new one.
+pub const OWN_FILES: [&str; 7] = [
     "case.toml",
     "timeseries.csv",
     "geometry.csv",
     "geometry.pvd",
     "summary.json",
     CHECKPOINT,
+    "plot.png",
 ];
 
 /// What a run directory cannot be used for, and why.
@@ -253,8 +256,9 @@ fn check_output(path: &Path, keep: u64, t: f64) -> Result<(), RunDirError> {
         RunDirError::Input(format!(
             "{}: {what}; the checkpoint at t = {t} s vouches for its first {keep} bytes. \
              Resuming would leave a gap in the rows, so the file is left as it is: start the \
-             run again (esail run ... --force)",
-            path.display()
+             run again ({})",
+            path.display(),
+            words::run_again()
         ))
     };
     let len = match std::fs::metadata(path) {
@@ -343,7 +347,7 @@ impl RunDir {
     ) -> Result<Self, RunDirError> {
         if dir.exists() && !dir.is_dir() {
             return Err(RunDirError::Input(format!(
-                "--out {}: exists and is not a directory",
+                "{}: exists and is not a directory",
                 dir.display()
             )));
         }
@@ -351,10 +355,12 @@ impl RunDir {
         let found = existing_run(dir);
         if !found.is_empty() && !force {
             return Err(RunDirError::Input(format!(
-                "{d} already holds a run ({}); continue it with `esail resume {d}`, write \
-                 elsewhere with --out DIR, or replace it with --force (removes esail's files \
-                 there, nothing else)",
+                "{d} already holds a run ({}); continue it with {}, write elsewhere with {}, or \
+                 replace it with {} (removes esail's files there, nothing else)",
                 found.join(", "),
+                words::resume(&dir.display().to_string()),
+                words::out_dir(),
+                words::force(),
                 d = dir.display()
             )));
         }
@@ -448,8 +454,9 @@ impl RunDir {
         };
         let corrupt = |why: String| {
             RunDirError::Input(format!(
-                "checkpoint corrupt: {}: {why}; start the run again (esail run ... --force)",
-                path.display()
+                "checkpoint corrupt: {}: {why}; start the run again ({})",
+                path.display(),
+                words::run_again()
             ))
         };
         let mut cp: Checkpoint =
@@ -482,10 +489,11 @@ impl RunDir {
             .collect();
         if !fixed.is_empty() {
             return Err(RunDirError::Input(format!(
-                "{}: differs from the run in {d} (in its case.toml or --set), and the physics \
+                "{}: differs from the run in {d} (in its case.toml or {}), and the physics \
                  cannot change mid-run; a resumed run may change only {}. Start a new run for \
                  other changes",
                 fixed.join(", "),
+                words::sets(),
                 RESUMABLE_KEYS.join(", ")
             )));
         }
@@ -519,12 +527,14 @@ impl RunDir {
             Some((status, t_final)) if status == "completed" && *t_final >= t_end - tol => {
                 Some(format!(
                     "the run in {d} already completed at t = {t_final} s; nothing to do (extend \
-                     it with --set integrator.t_end_s=...)"
+                     it with {})",
+                    words::set("integrator.t_end_s", "...")
                 ))
             }
             _ if t >= t_end - tol => Some(format!(
                 "the run in {d} already reached t_end = {t_end} s; nothing to do (extend it \
-                 with --set integrator.t_end_s=...)"
+                 with {})",
+                words::set("integrator.t_end_s", "...")
             )),
             _ => None,
         };
