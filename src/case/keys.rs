@@ -359,7 +359,7 @@ const JAM: &[Key] = &[
 /// The top level of a case file, in the order a case is written out.
 pub(crate) const ROOT: &[Key] = &[
     req("name", Kind::Str)
-        .means("names the output directory: letters, digits, _ . - (at most 100)"),
+        .means("the case's name, in summary.json and the progress lines; letters, digits, _ . - (at most 100). The output directory, unless --out names one: out/<name> for a built-in case or stdin, out/<file stem> for a case file"),
     opt("description", Kind::Str)
         .default("\"\"")
         .means("one line for humans"),

@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
-    /// Names the output directory: letters, digits, `_`, `.`, `-` only.
+    /// The case's name: letters, digits, `_`, `.`, `-` only (where it names the output
+    /// directory: the `name` key's meaning in `keys.rs`).
     pub name: String,
     /// One line for humans.
     #[serde(default)]

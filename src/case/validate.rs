@@ -322,15 +322,15 @@ fn check_name(name: &str) -> Result<(), CaseError> {
     if name.is_empty() {
         return invalid(
             "name",
-            "must not be empty (it names the output directory)".into(),
+            "must not be empty (it can name the output directory, out/<name>)".into(),
         );
     }
     if name.len() > MAX_NAME {
         return invalid(
             "name",
             format!(
-                "is {} characters long; at most {MAX_NAME} are allowed (it names the output \
-                 directory)",
+                "is {} characters long; at most {MAX_NAME} are allowed (it can name the output \
+                 directory, out/<name>)",
                 name.len()
             ),
         );
@@ -343,7 +343,7 @@ fn check_name(name: &str) -> Result<(), CaseError> {
             "name",
             format!(
                 "{name:?} contains {c:?}; only letters A-Z a-z, digits, '_', '.' and '-' are \
-                 allowed (it names the output directory)"
+                 allowed (it can name the output directory, out/<name>)"
             ),
         );
     }
