@@ -187,7 +187,7 @@ enum SweepCommand {
     Slurm {
         /// Sweep directory.
         dir: PathBuf,
-        /// Submit with sbatch and print the job id.
+        /// Submit with sbatch and print the job array's id and its tasks.
         #[arg(long)]
         submit: bool,
         /// With --submit: return when the array has ended (sbatch --wait).
@@ -284,9 +284,14 @@ fn report(s: &Summary, dir: &Path) {
         .wrap
         .as_ref()
         .map(|w| {
+            // To the microsecond, as the end time: `{:.3}` printed a wrap inside the first
+            // 0.5 ms step as 0.001 s, after the run had ended.
             format!(
-                ", tether {} wrapped ({}) at {:.3} s with {:.3} m deployed",
-                w.tether, w.angle, w.time_s, w.length_m
+                ", tether {} wrapped ({}) at {} s with {:.3} m deployed",
+                w.tether,
+                w.angle,
+                time(w.time_s).min(s.t_final_s),
+                w.length_m
             )
         })
         .unwrap_or_default();
@@ -427,6 +432,7 @@ fn paper(opts: esail::paper::Options) -> Result<(), Fail> {
             "--t-end: must be a positive number of seconds, found {t}"
         )));
     }
+    esail::paper::check_only(&opts).map_err(Fail::Input)?;
     esail::interrupt::watch().map_err(|e| Fail::Io(format!("installing signal handlers: {e}")))?;
     let result = esail::paper::run(&opts);
     if esail::interrupt::requested() {
@@ -579,7 +585,8 @@ fn sweep(command: SweepCommand) -> Result<(), Fail> {
             eprintln!("job array of {} runs: {}", plan.len(), script.display());
             if submit {
                 let job = sweep::slurm::submit(&script, wait).map_err(fail)?;
-                println!("{}", job.job_id);
+                let s = if plan.len() == 1 { "" } else { "s" };
+                println!("job array {}, {} task{s}", job.job_id, plan.len());
                 if !job.all_succeeded {
                     eprintln!(
                         "job {}: some array tasks exited non-zero; see `esail sweep status {}`",

@@ -121,6 +121,48 @@ pub fn plan(opts: &Options) -> Vec<(String, Case)> {
     runs
 }
 
+/// `Err(message)` where `opts.only` names a run that this study does not have (a typo, or a
+/// run of `--beyond` or of the convergence study that `opts` leaves out), listing the names
+/// it has: an empty report from a typo looks like success.
+pub fn check_only(opts: &Options) -> Result<(), String> {
+    let names = |opts: &Options| -> Vec<String> {
+        let all = Options {
+            only: Vec::new(),
+            t_end: None,
+            ..opts.clone()
+        };
+        plan(&all).into_iter().map(|(n, _)| n).collect()
+    };
+    let here = names(opts);
+    let beyond = names(&Options {
+        beyond: true,
+        ..opts.clone()
+    });
+    let convergence = names(&Options {
+        convergence: true,
+        ..opts.clone()
+    });
+    let mut sorted = here.clone();
+    sorted.sort();
+    for name in &opts.only {
+        if here.contains(name) {
+            continue;
+        }
+        let why = if beyond.contains(name) {
+            "it is a run of --beyond"
+        } else if convergence.contains(name) {
+            "it is a convergence run, which --no-convergence leaves out"
+        } else {
+            "no run of the study has this name"
+        };
+        return Err(format!(
+            "--only {name}: {why}; the runs are {}",
+            sorted.join(", ")
+        ));
+    }
+    Ok(())
+}
+
 /// The finished run of exactly `c` in `dir`, if there is one (for `--reuse`).
 fn finished(dir: &Path, c: &Case) -> Option<RunRecord> {
     let toml = std::fs::read_to_string(dir.join("case.toml")).ok()?;

@@ -120,3 +120,46 @@ fn beyond_sections_write_their_tables_and_figures_from_their_runs_alone() {
     }
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// `--only` with a name the study does not run exits 2 and lists the names it has (a typo
+/// gave an empty report and exit 0), saying when the name needs `--beyond` or the
+/// convergence runs.
+#[test]
+fn only_with_an_unknown_name_exits_2_listing_the_runs() {
+    let dir = std::env::temp_dir().join(format!("esail-paper-only-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let paper = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_esail"))
+            .arg("paper")
+            .args(["--out", dir.to_str().unwrap(), "-q"])
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    for (args, needles) in [
+        (
+            &["--only", "Q"][..],
+            &[
+                "--only Q: no run of the study has this name",
+                "the runs are A, B,",
+                "E_dt1e-3",
+            ][..],
+        ),
+        (
+            &["--only", "E,deploy-20km"][..],
+            &["--only deploy-20km: it is a run of --beyond"][..],
+        ),
+        (
+            &["--only", "E_dt1e-3", "--no-convergence"][..],
+            &["--only E_dt1e-3: it is a convergence run"][..],
+        ),
+    ] {
+        let o = paper(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        for needle in needles {
+            assert!(err.contains(needle), "{args:?}: {err}");
+        }
+    }
+    assert!(!dir.exists(), "nothing is written");
+}

@@ -55,7 +55,7 @@ cat > "$work/slurm-sweep/runs/0000/task.json" <<'JSON'
 {"state": "running", "pid": 1, "host": "gone-node", "slurm": "424242_0", "exit_code": null, "message": ""}
 JSON
 job=$("$ESAIL" sweep slurm "$work/slurm-sweep" --submit --wait --time 00:05:00)
-echo "slurm_sweep: job $job ended"
+echo "slurm_sweep: $job ended"
 "$ESAIL" sweep status "$work/slurm-sweep"
 "$ESAIL" sweep collect "$work/slurm-sweep"
 "$ESAIL" sweep run "$work/local-sweep" --jobs 2

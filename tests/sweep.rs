@@ -226,6 +226,24 @@ fn submit_without_sbatch_exits_2_and_keeps_the_script() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
 
+/// `--submit` says what it submitted: the job array's id and its tasks, not a bare number.
+#[test]
+fn submit_names_the_job_array_and_its_tasks() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = temp("fakesbatch");
+    let out = plan(&dir, "g", SHORT);
+    let sbatch = dir.join("sbatch");
+    std::fs::write(&sbatch, "#!/bin/sh\necho 1\n").unwrap();
+    std::fs::set_permissions(&sbatch, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_esail"))
+        .args(["sweep", "slurm", s(&out), "--submit"])
+        .env("PATH", s(&dir))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(String::from_utf8_lossy(&o.stdout), "job array 1, 4 tasks\n");
+}
+
 /// Makes a finished run look like one whose task died without a word (kill -9): no summary,
 /// a record naming a process that no longer exists.
 fn interrupt(run: &Path) {
