@@ -797,7 +797,20 @@ pub(crate) struct Curve {
     pub(crate) label: String,
     pub(crate) colour: RGBColor,
     pub(crate) points: Vec<(f64, f64)>,
+    /// Stroke width and dash pattern (dash, gap in pixels; None: solid).
+    width: u32,
+    dash: Option<(u32, u32)>,
 }
+
+/// Line styles of the curves of one kind (the tethers of a sail): drawn in order, each
+/// thinner and more broken than the one before, so that where curves coincide (identical
+/// tethers) every one still shows between the dashes of those on top of it.
+const STYLES: [(u32, Option<(u32, u32)>); 4] = [
+    (5, None),
+    (3, Some((16, 6))),
+    (2, Some((7, 7))),
+    (2, Some((2, 5))),
+];
 
 impl Curve {
     pub(crate) fn new(x: &[f64], y: &[f64], label: String, k: usize) -> Self {
@@ -805,8 +818,58 @@ impl Curve {
             label,
             colour: colour(k),
             points: x.iter().copied().zip(y.iter().copied()).collect(),
+            width: 2,
+            dash: None,
         }
     }
+
+    /// Curve `k` of several alike (tether `k + 1`): its colour and a line style of its own.
+    pub(crate) fn styled(x: &[f64], y: &[f64], label: String, k: usize) -> Self {
+        let (width, dash) = STYLES[k % STYLES.len()];
+        Self {
+            width,
+            dash,
+            ..Self::new(x, y, label, k)
+        }
+    }
+}
+
+/// A panel with more curves than this lists only some in its legend.
+const MAX_LEGEND: usize = 6;
+
+/// The legend entries of `n` curves: all of them, or for many the first three, the last,
+/// and one line for those between.
+fn legend_entries(n: usize) -> usize {
+    if n > MAX_LEGEND { 5 } else { n }
+}
+
+/// Whether curve `k` of `n` has its own legend entry.
+fn in_legend(k: usize, n: usize) -> bool {
+    n <= MAX_LEGEND || k < 3 || k + 1 == n
+}
+
+/// An offset to take off a value axis whose range is a sliver of its magnitude (the hub's x
+/// rate, 1.141e-5 +- 1e-12 deg/s), so that its ticks read `2e-12`, not `1.141000002e-5`
+/// (labels that long overwrote the axis description).
+fn axis_offset(lo: f64, hi: f64) -> Option<f64> {
+    let big = lo.abs().max(hi.abs());
+    let width = hi - lo;
+    if !(width > 0.0 && big > 0.0 && width < 1e-3 * big) {
+        return None;
+    }
+    // The middle, rounded in decimal to the digit above the width: few digits to print.
+    let mid = 0.5 * (lo + hi);
+    let digits = (mid.abs().log10().floor() - width.log10().ceil()).max(0.0) as usize;
+    format!("{mid:.digits$e}").parse().ok()
+}
+
+/// `1.141e-5` for an offset, shortest first.
+fn offset_text(o: f64) -> String {
+    (1..=15)
+        .map(|d| format!("{o:.d$e}", d = d - 1))
+        .find(|s| s.parse::<f64>().is_ok_and(|x| x == o))
+        .unwrap_or_else(|| format!("{o:e}"))
+        .replace("e0", "")
 }
 
 pub(crate) struct Panel {
@@ -894,7 +957,7 @@ fn draw_panel(area: &Area, p: &Panel) -> Result<()> {
     let (x0, x1) = widen(x0, x1, 0.0);
     let (_, plot_h) = plot_dims(&area)?;
     // Room at the top for the legend, so that it never hides a curve.
-    let legend_px = p.curves.len() as f64 * (LEGEND_FONT as f64 + 8.0) + 18.0;
+    let legend_px = legend_entries(p.curves.len()) as f64 * (LEGEND_FONT as f64 + 8.0) + 18.0;
     let head = (legend_px / plot_h.max(1) as f64).min(0.6);
     let fx = tick_formatter(x0, x1);
     if p.log_y {
@@ -922,11 +985,19 @@ fn draw_panel(area: &Area, p: &Panel) -> Result<()> {
             .light_line_style(RGBColor(242, 242, 242))
             .draw()
             .map_err(pe)?;
-        draw_curves(&mut chart, p)?;
+        draw_curves(&mut chart, p, 0.0)?;
     } else {
         let (y0, y1) = span(pts().map(|q| q.1)).unwrap_or((0.0, 1.0));
         let (y0, y1) = widen(y0, y1, 0.05);
         let y1 = y0 + (y1 - y0) / (1.0 - head);
+        let offset = axis_offset(y0, y1);
+        let shift = offset.unwrap_or(0.0);
+        let (y0, y1) = (y0 - shift, y1 - shift);
+        let y_desc = match offset {
+            Some(o) if o < 0.0 => format!("{} + {}", p.y_desc, offset_text(-o)),
+            Some(o) => format!("{} − {}", p.y_desc, offset_text(o)),
+            None => p.y_desc.clone(),
+        };
         let fy = tick_formatter(y0, y1);
         let mut chart = chart_builder(&area)
             .build_cartesian_2d(x0..x1, y0..y1)
@@ -934,7 +1005,7 @@ fn draw_panel(area: &Area, p: &Panel) -> Result<()> {
         chart
             .configure_mesh()
             .x_desc(p.x_desc.as_str())
-            .y_desc(p.y_desc.as_str())
+            .y_desc(y_desc.as_str())
             .x_label_formatter(&fx)
             .y_label_formatter(&fy)
             .label_style((FONT, 16))
@@ -943,30 +1014,57 @@ fn draw_panel(area: &Area, p: &Panel) -> Result<()> {
             .light_line_style(RGBColor(242, 242, 242))
             .draw()
             .map_err(pe)?;
-        draw_curves(&mut chart, p)?;
+        draw_curves(&mut chart, p, shift)?;
     }
     Ok(())
 }
 
+/// The curves of `p`, their values less `shift`, and their legend.
 fn draw_curves<'a, X, Y>(
     chart: &mut ChartContext<'a, BitMapBackend<'a>, Cartesian2d<X, Y>>,
     p: &Panel,
+    shift: f64,
 ) -> Result<()>
 where
     X: plotters::coord::ranged1d::Ranged<ValueType = f64>,
     Y: plotters::coord::ranged1d::Ranged<ValueType = f64>,
 {
-    for c in &p.curves {
-        let style = ShapeStyle::from(&c.colour).stroke_width(2);
-        chart
-            .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
-            .map_err(pe)?
-            .label(c.label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
-        for seg in segments(&c.points, |q| p.drawable(q)) {
+    let n = p.curves.len();
+    for (k, c) in p.curves.iter().enumerate() {
+        let style = ShapeStyle::from(&c.colour).stroke_width(c.width);
+        if in_legend(k, n) {
+            let series = chart
+                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+                .map_err(pe)?
+                .label(c.label.as_str());
+            let line = move |(x, y): (i32, i32)| vec![(x, y), (x + 28, y)];
+            match c.dash {
+                Some((dash, gap)) => series.legend(move |at| {
+                    plotters::element::DashedPathElement::new(line(at), dash, gap, style)
+                }),
+                None => series.legend(move |at| PathElement::new(line(at), style)),
+            };
+        }
+        if n > MAX_LEGEND && k == 3 {
+            // One entry for the curves not listed: no line of its own.
+            chart
+                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+                .map_err(pe)?
+                .label(format!(
+                    "... {} more, one colour and line style each",
+                    n - 4
+                ))
+                .legend(|(x, y)| PathElement::new(vec![(x, y)], WHITE));
+        }
+        let points: Vec<(f64, f64)> = c.points.iter().map(|&(x, y)| (x, y - shift)).collect();
+        for seg in segments(&points, |(x, y)| p.drawable((x, y + shift))) {
             if seg.len() == 1 {
                 chart
                     .draw_series(std::iter::once(Circle::new(seg[0], 2, style.filled())))
+                    .map_err(pe)?;
+            } else if let Some((dash, gap)) = c.dash {
+                chart
+                    .draw_series(DashedLineSeries::new(seg, dash, gap, style))
                     .map_err(pe)?;
             } else {
                 chart.draw_series(LineSeries::new(seg, style)).map_err(pe)?;
@@ -1228,7 +1326,7 @@ pub fn plot_run(run_dir: &Path, file: &Path) -> Result<PathBuf> {
                 None => t.clone(),
             };
             let v = ts.col(&format!("{col}_{j}"))?;
-            p = p.with(Curve::new(&x, &v, format!("tether {j}"), j - 1));
+            p = p.with(Curve::styled(&x, &v, format!("tether {j}"), j - 1));
         }
         Ok(p)
     };
@@ -1281,4 +1379,43 @@ pub fn plot_run(run_dir: &Path, file: &Path) -> Result<PathBuf> {
     let title = format!("esail run {}", run_dir.display());
     render_panels(file, (1400, 1600), &title, (4, 2), &panels)?;
     Ok(file.to_path_buf())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_sliver_of_an_axis_is_labelled_from_an_offset() {
+        // The hub's x rate: 1.141e-5 deg/s give or take 1e-12.
+        let o = axis_offset(1.141e-5 - 1e-12, 1.141e-5 + 1e-12).unwrap();
+        assert_eq!(offset_text(o), "1.141e-5");
+        let ticks = tick_formatter(-1e-12, 1e-12);
+        assert!(ticks(&5e-13).len() <= 8, "{}", ticks(&5e-13));
+        // A range that is not a sliver keeps its own values.
+        assert_eq!(axis_offset(0.0, 0.48), None);
+        assert_eq!(axis_offset(-2.0, 3.0), None);
+    }
+
+    #[test]
+    fn many_curves_list_a_few_in_the_legend() {
+        assert_eq!(legend_entries(4), 4);
+        assert!((0..4).all(|k| in_legend(k, 4)));
+        assert_eq!(legend_entries(100), 5);
+        let listed: Vec<usize> = (0..100).filter(|&k| in_legend(k, 100)).collect();
+        assert_eq!(listed, [0, 1, 2, 99]);
+    }
+
+    #[test]
+    fn curves_alike_get_line_styles_of_their_own() {
+        let styles: Vec<_> = (0..4)
+            .map(|k| {
+                let c = Curve::styled(&[0.0], &[0.0], String::new(), k);
+                (c.width, c.dash)
+            })
+            .collect();
+        for (i, a) in styles.iter().enumerate() {
+            assert!(!styles[..i].contains(a), "style {i} repeats");
+        }
+    }
 }

@@ -1,6 +1,7 @@
 //! `map.png`: the outcome of a sweep over its first two swept keys (circle: completed, cross:
-//! wrapped, triangle: failed or crashed; colour: max |alpha| over all tethers, 0 to 90 deg),
-//! or with one swept key, max |alpha| against it.
+//! wrapped, triangle: failed or crashed; colour: max |alpha| over all tethers, from the
+//! smallest to the largest of the sweep, so that a few degrees of difference show), or with
+//! one swept key, max |alpha| against it.
 
 use super::collect::Row;
 use crate::output::figures::{Area, FONT, pe, with_png};
@@ -8,9 +9,52 @@ use anyhow::Result;
 use plotters::prelude::*;
 use std::path::Path;
 
-/// Blue (0 deg) through yellow to red (90 deg and beyond: a wrap).
-fn heat(alpha_deg: f64) -> RGBColor {
-    let t = (alpha_deg / 90.0).clamp(0.0, 1.0);
+/// The range of max |alpha| the colours span: the sweep's own, so that runs a few degrees
+/// apart get different colours (on a fixed 0-90 deg scale 2 and 5 deg looked alike).
+#[derive(Clone, Copy)]
+struct Scale {
+    lo: f64,
+    hi: f64,
+}
+
+impl Scale {
+    fn of(alphas: impl Iterator<Item = f64>) -> Self {
+        let (lo, hi) = alphas
+            .filter(|a| a.is_finite())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), a| {
+                (lo.min(a), hi.max(a))
+            });
+        if !lo.is_finite() {
+            return Self { lo: 0.0, hi: 90.0 };
+        }
+        // Runs all alike: a band around their value, not a division by zero.
+        let half = if hi - lo > 1e-9 * hi.abs().max(1e-9) {
+            0.0
+        } else {
+            0.05 * lo.abs().max(1e-3)
+        };
+        Self {
+            lo: lo - half,
+            hi: hi + half,
+        }
+    }
+
+    /// Where `alpha` lies on the scale, 0 to 1.
+    fn at(self, alpha: f64) -> f64 {
+        ((alpha - self.lo) / (self.hi - self.lo)).clamp(0.0, 1.0)
+    }
+
+    /// A colour bar label: as many digits as the range needs.
+    fn label(self, alpha: f64) -> String {
+        let step = (self.hi - self.lo) / 10.0;
+        let decimals = (-step.log10().floor()).clamp(0.0, 6.0) as usize;
+        format!("{alpha:.decimals$}")
+    }
+}
+
+/// Blue (the scale's low end) through yellow to red (its high end).
+fn heat(t: f64) -> RGBColor {
+    let t = t.clamp(0.0, 1.0);
     let stops = [
         (49.0, 54.0, 149.0),
         (254.0, 224.0, 144.0),
@@ -101,8 +145,9 @@ pub fn draw(keys: &[String], rows: &[Row], path: &Path) -> Result<(), String> {
     } else {
         "max |alpha| over all tethers (deg)".to_string()
     };
+    let scale = Scale::of(points.iter().map(|p| p.alpha));
     with_png(path, (1000, 720), |root| {
-        plot(root, &title, &keys[0], &y_label, two, &points)
+        plot(root, &title, &keys[0], &y_label, two, &points, scale)
     })
     .map_err(|e| format!("{e:#}"))
 }
@@ -114,6 +159,7 @@ fn plot(
     y_label: &str,
     two: bool,
     points: &[Point],
+    scale: Scale,
 ) -> Result<()> {
     let (main, side) = root.split_horizontally(850);
     let (x0, x1) = span(points.iter().map(|p| p.x));
@@ -142,7 +188,7 @@ fn plot(
     }
     for p in points.iter().filter(|p| p.y.is_finite()) {
         let colour = if p.alpha.is_finite() {
-            heat(p.alpha)
+            heat(scale.at(p.alpha))
         } else {
             RGBColor(128, 128, 128)
         };
@@ -164,26 +210,31 @@ fn plot(
         }
         .map_err(pe)?;
     }
-    legend(&side)
+    legend(&side, scale)
 }
 
 /// The colour bar and the marker key beside the plot.
-fn legend(side: &Area) -> Result<()> {
+fn legend(side: &Area, scale: Scale) -> Result<()> {
     let text = TextStyle::from((FONT, 15).into_font()).color(&BLACK);
-    side.draw(&Text::new("max |alpha|", (10, 40), text.clone()))
+    side.draw(&Text::new("max |alpha| (deg)", (4, 40), text.clone()))
         .map_err(pe)?;
     let (top, height) = (70, 360);
     for k in 0..height {
-        let alpha = 90.0 * (1.0 - k as f64 / (height - 1) as f64);
+        let t = 1.0 - k as f64 / (height - 1) as f64;
         side.draw(&Rectangle::new(
             [(20, top + k), (50, top + k + 1)],
-            heat(alpha).filled(),
+            heat(t).filled(),
         ))
         .map_err(pe)?;
     }
-    for (label, k) in [("90 deg", 0), ("45", height / 2), ("0", height - 1)] {
-        side.draw(&Text::new(label, (56, top + k - 7), text.clone()))
-            .map_err(pe)?;
+    let mid = 0.5 * (scale.lo + scale.hi);
+    for (alpha, k) in [(scale.hi, 0), (mid, height / 2), (scale.lo, height - 1)] {
+        side.draw(&Text::new(
+            scale.label(alpha),
+            (56, top + k - 7),
+            text.clone(),
+        ))
+        .map_err(pe)?;
     }
     let y = top + height + 40;
     let grey = RGBColor(90, 90, 90);
@@ -200,4 +251,23 @@ fn legend(side: &Area) -> Result<()> {
     side.draw(&Text::new("failed", (42, y + 52), text))
         .map_err(pe)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_colours_span_the_sweeps_own_range() {
+        let scale = Scale::of([2.0, 3.5, 5.0].into_iter());
+        // A few degrees apart: the two ends of the colour bar, not two near-identical blues.
+        assert_eq!(heat(scale.at(2.0)), heat(0.0));
+        assert_eq!(heat(scale.at(5.0)), heat(1.0));
+        assert_eq!(scale.label(5.0), "5.0");
+        // Runs all alike still get a scale.
+        let flat = Scale::of([4.0, 4.0].into_iter());
+        assert!(flat.lo < 4.0 && flat.hi > 4.0);
+        let none = Scale::of([f64::NAN].into_iter());
+        assert_eq!((none.lo, none.hi), (0.0, 90.0));
+    }
 }
