@@ -98,18 +98,22 @@ fn rel(a: f64, b: f64) -> f64 {
     (a - b) / b.abs()
 }
 
-/// The Markdown that lists a figure drawn into `out/figures` (as the figure list does).
+/// The Markdown that lists a figure drawn into `out/figures` (as the figure list does): its
+/// path in the study's directory, not an image link, since the report is also read where the
+/// figures are not (docs/paper-report.md).
 pub fn figure_item(out: &Path, file: &Path, title: &str, sources: &[PathBuf]) -> String {
     let rel_file = file.strip_prefix(out).unwrap_or(file).display().to_string();
     let sources: Vec<String> = sources
         .iter()
         .map(|p| p.strip_prefix(out).unwrap_or(p).display().to_string())
         .collect();
-    format!(
-        "- {title} - `{rel_file}` (from {})\n\n  ![]({rel_file})\n",
-        sources.join(", ")
-    )
+    format!("- {title} - `{rel_file}` (from {})\n", sources.join(", "))
 }
+
+/// Where the report's figures are: said once, above its list of figures.
+pub const FIGURES_NOTE: &str = "The figures are PNG files in the directory of the study that \
+     wrote this report (`esail paper --out DIR`, `out/paper` by default), at the paths given \
+     with each.";
 
 /// Write `report.md` (and the figures) into `out`; returns the report's path.
 pub fn write(
@@ -329,11 +333,11 @@ pub fn write(
                  drum to the remote unit, which is what alpha measures. The paper's D agrees with esail to \
                  {d_vs_paper:.3} deg (above), so the model, the thrust-Coriolis balance and the remote-unit mass \
                  are the same; the paper's E differs from its own D by {paper_gap_min:.2}-{paper_gap:.2} deg, \
-                 which no refinement of esail's E reproduces. The likeliest cause is the paper's splitting: MODEL.md section 7 notes that a new \
+                 which no refinement of esail's E reproduces. The likeliest cause is the paper's splitting: docs/model.md (Deployment, splitting and jams) notes that a new \
                  node must carry the material velocity, not the plain interpolation of the node velocities \
                  (they differ by (1 - xi) d dp_1/dt); a split that drops this term injects momentum at every \
-                 split, and with thrust and Coriolis nearly balanced (MODEL.md: +-0.005 kg of remote-unit mass \
-                 moves alpha at 160 m by about 1 deg) such small systematic kicks shift alpha by tenths of a \
+                 split, and with thrust and Coriolis nearly balanced (+-0.005 kg of remote-unit mass moves case D's \
+                 alpha at 160 m by about 1 deg: -0.67, -1.73 and -2.80 deg at 1.495, 1.5 and 1.505 kg) such small systematic kicks shift alpha by tenths of a \
                  degree. esail's splits conserve momentum and energy to round-off (tests/deployment.rs). We \
                  therefore hold esail's E values to be the converged solution of the stated model."
             );
@@ -346,6 +350,7 @@ pub fn write(
     }
 
     let _ = writeln!(r, "\n## Figures\n");
+    let _ = writeln!(r, "{FIGURES_NOTE}\n");
     let figs_dir = out.join("figures");
     std::fs::create_dir_all(&figs_dir)?;
     let dirs: BTreeMap<String, PathBuf> = runs
@@ -368,7 +373,7 @@ pub fn write(
                     .collect();
                 let _ = writeln!(
                     r,
-                    "- {} - `{rel_file}` (from {})\n\n  ![]({rel_file})",
+                    "- {} - `{rel_file}` (from {})",
                     f.title,
                     sources.join(", ")
                 );

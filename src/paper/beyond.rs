@@ -421,7 +421,7 @@ fn write_nodal(
         "\n## Beyond the paper: the paper's case E with a nodal split\n\n\
          The report above holds esail's E to be right and suspects the paper's split. \
          `deployment.split_velocity = \"nodal\"` gives a new node the plain interpolation of its \
-         two neighbours' velocities, without the material-velocity term (MODEL.md section 7). \
+         two neighbours' velocities, without the material-velocity term (docs/model.md, Deployment, splitting and jams). \
          Run: `esail run --case E --set deployment.split_velocity='\"nodal\"'`.\n"
     );
     let (Some(e), Some(n)) = (Run::read(runs, "E"), Run::read(runs, NODAL)) else {

@@ -296,8 +296,8 @@ fn write(runs: &BTreeMap<String, RunRecord>, out: &Path) -> anyhow::Result<Strin
              mean {mean:.2e}, largest {max:.2e} m/s^2) is a force m a on every remote unit: \
              {:.2e} N mean, {:.2e} N largest, {:.1} % and {:.1} % of the {thrust} N thrust that \
              holds tethers 2-4 against the Coriolis force. With thrust and Coriolis force \
-             nearly balanced (MODEL.md: +-0.005 kg of remote-unit mass moves alpha at 160 m by \
-             about 1 deg), a push of that size is enough to move alpha_2 by the tenths of a \
+             nearly balanced (+-0.005 kg of remote-unit mass moves case D's alpha at 160 m by \
+             about 1 deg: -0.67, -1.73 and -2.80 deg at 1.495, 1.5 and 1.505 kg), a push of that size is enough to move alpha_2 by the tenths of a \
              degree above.",
             j0.ru_mass * mean,
             j0.ru_mass * max,
