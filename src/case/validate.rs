@@ -421,14 +421,15 @@ fn check_prestretch(case: &Case) -> Result<(), CaseError> {
     let n = t.initial_elements.max(1);
     let ell = vec![t.initial_length_m / n as f64; n];
     let w = case.spin.rate_degps[2].to_radians();
+    // The equilibrium depends on the anchor's radius alone, which a sail's anchors share.
+    let mut checked: Vec<f64> = Vec::new();
     for (j, a) in t.anchors_m.iter().enumerate() {
-        let s = crate::setup::relative_equilibrium(
-            &ell,
-            &section,
-            t.remote_unit_mass_kg,
-            a[0].hypot(a[1]),
-            w,
-        );
+        let r_a = a[0].hypot(a[1]);
+        if checked.contains(&r_a) {
+            continue;
+        }
+        checked.push(r_a);
+        let s = crate::setup::relative_equilibrium(&ell, &section, t.remote_unit_mass_kg, r_a, w);
         if s.iter().all(|x| x.is_finite()) && s.windows(2).all(|p| p[1] > p[0]) {
             continue;
         }
