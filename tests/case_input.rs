@@ -1365,8 +1365,17 @@ fn keys_a_case_does_not_use_and_anchors_inside_the_hub_are_warned_about() {
             "no `{needle}` in {w:?}"
         );
     };
-    assert!(esail::case::warnings(&case("A")).is_empty());
-    for key in ["rtol=1e-3", "atol=1e-3", "dt_min_s=1e-6", "dt_max_s=1.0"] {
+    for name in esail::case::builtin_names() {
+        let w = esail::case::warnings(&case(name));
+        assert!(w.is_empty(), "{name}: {w:?}");
+    }
+    for key in [
+        "rtol=1e-3",
+        "atol=1e-3",
+        "dt_min_s=1e-6",
+        "dt_max_s=1.0",
+        "error_norm=\"full\"",
+    ] {
         let c = with("A", &[&format!("integrator.{key}")]);
         warns(
             &c,

@@ -224,6 +224,13 @@ pub fn warnings(case: &Case) -> Vec<String> {
                 ));
             }
         }
+        if let Some(norm) = &int.error_norm {
+            out.push(format!(
+                "integrator.error_norm = {norm:?} is not used by integrator.step = \"{}\" \
+                 (only \"adaptive\" steps estimate an error)",
+                int.step
+            ));
+        }
         let turn = case.spin.rate_degps[2].abs() * int.dt_s;
         if turn > MAX_TURN_DEG {
             out.push(format!(
