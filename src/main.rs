@@ -1,5 +1,5 @@
 //! `esail`: command-line front end. Exit codes: 0 completed (or wrapped), 1 numerical failure
-//! (or an output that could not be written), 2 bad input.
+//! (or an output that could not be written), 2 bad input (a first step that fails included).
 
 use clap::{Parser, Subcommand};
 use esail::api::{self, RunError};
@@ -17,8 +17,9 @@ use std::process::ExitCode;
     about = "Radial deployment of E-sail tethers (Li, Zhu, Du 2021)"
 )]
 struct Cli {
-    /// Worker threads for the per-tether work of run, resume, paper and bench (default: the
-    /// machine's cores). Results are bit-identical for every count.
+    /// Worker threads for the per-tether work of run, resume, paper and bench (default and
+    /// most: the machine's cores; more are capped with a warning). Results are
+    /// bit-identical for every count.
     #[arg(long, global = true, value_name = "N")]
     threads: Option<std::num::NonZeroUsize>,
     #[command(subcommand)]
@@ -58,7 +59,8 @@ enum Command {
         dir: PathBuf,
         /// Change the end time or an output interval (`integrator.t_end_s`,
         /// `output.interval_s`, `output.geometry_interval_s`, `output.vtk_interval_s`,
-        /// `output.checkpoint_interval_s`); repeatable. Other keys cannot change mid-run.
+        /// `output.checkpoint_interval_s`) or a limit (`output.max_bytes`,
+        /// `integrator.max_steps`); repeatable. Other keys cannot change mid-run.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         sets: Vec<String>,
         /// No progress output.
@@ -185,7 +187,7 @@ enum SweepCommand {
     Slurm {
         /// Sweep directory.
         dir: PathBuf,
-        /// Submit with sbatch and print the job id.
+        /// Submit with sbatch and print the job array's id and its tasks.
         #[arg(long)]
         submit: bool,
         /// With --submit: return when the array has ended (sbatch --wait).
@@ -282,9 +284,14 @@ fn report(s: &Summary, dir: &Path) {
         .wrap
         .as_ref()
         .map(|w| {
+            // To the microsecond, as the end time: `{:.3}` printed a wrap inside the first
+            // 0.5 ms step as 0.001 s, after the run had ended.
             format!(
-                ", tether {} wrapped ({}) at {:.3} s with {:.3} m deployed",
-                w.tether, w.angle, w.time_s, w.length_m
+                ", tether {} wrapped ({}) at {} s with {:.3} m deployed",
+                w.tether,
+                w.angle,
+                time(w.time_s).min(s.t_final_s),
+                w.length_m
             )
         })
         .unwrap_or_default();
@@ -342,6 +349,15 @@ fn execute(sim: &mut Simulation, out: &mut RunDir) -> Result<(), Fail> {
     // Stops only on Ctrl-C / SIGTERM (`esail::interrupt`).
     let summary = api::execute(sim, out, &mut || false)?;
     report(&summary, &out.dir);
+    if summary.failed() && summary.steps == 0 {
+        // Not a result of the run but of its input: nothing was ever integrated.
+        return Err(Fail::Input(format!(
+            "the first step failed, so this case cannot start: {}. The step is set by \
+             integrator.dt_s, Newton by integrator.tolerance and integrator.max_iterations, the \
+             initial state by spin.rate_degps and the [tether] keys",
+            summary.message
+        )));
+    }
     if summary.failed() {
         return Err(Fail::Numerical(summary.message));
     }
@@ -365,9 +381,8 @@ fn run(
 ) -> Result<(), Fail> {
     let source = match (file, name) {
         (Some(f), None) if f.as_os_str() == "-" => {
-            let mut text = String::new();
-            std::io::Read::read_to_string(&mut std::io::stdin(), &mut text)
-                .map_err(|e| Fail::Input(format!("cannot read the case from stdin: {e}")))?;
+            let text = case::read_input(std::io::stdin().lock(), "<stdin>")
+                .map_err(|e| Fail::Input(e.to_string()))?;
             CaseSource::Text(text, "<stdin>".into())
         }
         (Some(f), None) => CaseSource::File(f),
@@ -388,6 +403,8 @@ fn run(
     for w in case::warnings(&case) {
         eprintln!("warning: {w}");
     }
+    // Said before it starts, so that a run far larger than meant is stopped at once.
+    eprintln!("case {}: {}", case.name, case::estimate::estimate(&case));
     let dir = out.unwrap_or_else(|| PathBuf::from("out").join(stem.as_ref().unwrap_or(&case.name)));
     esail::interrupt::watch().map_err(|e| Fail::Io(format!("installing signal handlers: {e}")))?;
     let (mut sink, mut sim) = api::start_dir(&case, &dir, quiet, force)?;
@@ -403,11 +420,12 @@ fn resume(dir: &Path, sets: &[String], quiet: bool) -> Result<(), Fail> {
         }
         Resumed::Continue(mut sink, mut sim) => {
             eprintln!(
-                "resuming case {} at t = {} s (step {}) to t = {} s",
+                "resuming case {} at t = {} s (step {}) to t = {} s (the whole run: {})",
                 sink.case().name,
                 time(sim.t),
                 sim.steps,
-                sink.case().integrator.t_end_s
+                sink.case().integrator.t_end_s,
+                case::estimate::estimate(sink.case())
             );
             execute(&mut sim, &mut sink)
         }
@@ -422,6 +440,7 @@ fn paper(opts: esail::paper::Options) -> Result<(), Fail> {
             "--t-end: must be a positive number of seconds, found {t}"
         )));
     }
+    esail::paper::check_only(&opts).map_err(Fail::Input)?;
     esail::interrupt::watch().map_err(|e| Fail::Io(format!("installing signal handlers: {e}")))?;
     let result = esail::paper::run(&opts);
     if esail::interrupt::requested() {
@@ -574,7 +593,8 @@ fn sweep(command: SweepCommand) -> Result<(), Fail> {
             eprintln!("job array of {} runs: {}", plan.len(), script.display());
             if submit {
                 let job = sweep::slurm::submit(&script, wait).map_err(fail)?;
-                println!("{}", job.job_id);
+                let s = if plan.len() == 1 { "" } else { "s" };
+                println!("job array {}, {} task{s}", job.job_id, plan.len());
                 if !job.all_succeeded {
                     eprintln!(
                         "job {}: some array tasks exited non-zero; see `esail sweep status {}`",
@@ -623,13 +643,21 @@ fn main() -> ExitCode {
         return ExitCode::from(2);
     }
     let cli = Cli::parse();
-    if let Some(n) = cli.threads
-        && let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(n.get())
+    if let Some(n) = cli.threads {
+        let (n, capped) = api::worker_threads(n.get());
+        if let Some(why) = capped {
+            eprintln!(
+                "warning: --threads {} {why}",
+                cli.threads.map_or(0, |t| t.get())
+            );
+        }
+        if let Err(e) = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
             .build_global()
-    {
-        eprintln!("error: --threads {n}: {e}");
-        return ExitCode::from(2);
+        {
+            eprintln!("error: --threads {n}: {e}");
+            return ExitCode::from(2);
+        }
     }
     let result = match cli.command {
         Command::Run {

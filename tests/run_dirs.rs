@@ -84,9 +84,13 @@ fn a_directory_holding_a_run_is_refused_and_force_removes_only_esails_files() {
 
     std::fs::write(dir.join("notes.txt"), "mine").unwrap();
     std::fs::write(dir.join("vtk/mine.vtp"), "mine").unwrap();
+    let o = esail(&["plot", "o"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.join("plot.png").is_file());
     let o = run_a(0.01, &["--out", "o", "--force"], &root);
     assert!(o.status.success(), "{}", stderr(&o));
-    // Nothing of the first run is left; the user's files are.
+    // Nothing of the first run is left, its plot included; the user's files are.
+    assert!(!dir.join("plot.png").exists());
     assert!(!dir.join("geometry.csv").exists());
     assert!(!dir.join("geometry.pvd").exists());
     assert!(!dir.join("vtk/geometry_000000.vtp").exists());
@@ -128,6 +132,174 @@ fn a_case_file_runs_into_out_slash_its_stem_and_stdin_is_read_with_a_dash() {
     let o = child.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(root.join("s/timeseries.csv").is_file());
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// `esail args` with this stdin, killed (and the test failed) if it runs past 30 s.
+fn esail_within_30_s(args: &[&str], stdin: Stdio, cwd: &Path) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_esail"))
+        .args(args)
+        .current_dir(cwd)
+        .stdin(stdin)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > Duration::from_secs(30) {
+            child.kill().unwrap();
+            panic!("esail {args:?} still running after 30 s");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// An endless input, as a file or on stdin, is refused after a few MB (exit 2, naming it)
+/// instead of being read into memory without end.
+#[test]
+fn endless_case_input_is_refused_naming_it() {
+    let root = temp("endless");
+    let zero = || Stdio::from(std::fs::File::open("/dev/zero").unwrap());
+    for (args, origin) in [
+        (["run", "/dev/zero", "-q"], "/dev/zero"),
+        (["run", "-", "-q"], "<stdin>"),
+    ] {
+        let o = esail_within_30_s(&args, zero(), &root);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!("{origin}: more than")),
+            "{}",
+            stderr(&o)
+        );
+    }
+    assert!(!root.join("out").exists());
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// `--threads` above the machine's cores is capped with a warning, and the run goes ahead at
+/// once (100,000 threads took minutes to start).
+#[test]
+fn threads_beyond_the_cores_are_capped_with_a_warning() {
+    let root = temp("threads");
+    let mut args = vec!["--threads".to_string(), "100000".to_string()];
+    args.extend(short_a(0.01));
+    args.extend(["--out", "o"].map(String::from));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = esail_within_30_s(&args, Stdio::null(), &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("warning: --threads 100000 is more than the"),
+        "{}",
+        stderr(&o)
+    );
+    let o = esail(&["--threads", "1", "cases"], &root);
+    assert!(o.status.success() && !stderr(&o).contains("warning"));
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// A run is estimated before it starts: the steps, rows and bytes are printed, and a run
+/// over `output.max_bytes` or `integrator.max_steps` is refused (exit 2, with the estimate)
+/// before anything is written.
+#[test]
+fn a_run_far_too_large_is_refused_before_it_starts() {
+    let root = temp("large");
+    let o = run_a(0.01, &["--out", "o"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // 20 steps of 0.5 ms, rows at 0, 0.01 s.
+    assert!(
+        stderr(&o).contains("case A: 20 steps, 2 rows, about"),
+        "{}",
+        stderr(&o)
+    );
+    let refused = [
+        // 7.5e10 rows: tens of TB.
+        (
+            &[
+                "--set",
+                "integrator.dt_s=1e-8",
+                "--set",
+                "output.interval_s=1e-8",
+            ][..],
+            &[
+                "output.max_bytes",
+                "TB of output",
+                "7.50e10 rows",
+                "interval_s = 1e-8 s",
+            ][..],
+        ),
+        (
+            &["--set", "output.max_bytes=1000"][..],
+            &["output.max_bytes = 1.0 kB"][..],
+        ),
+        (
+            &[
+                "--set",
+                "integrator.dt_s=1e-9",
+                "--set",
+                "output.interval_s=0.5",
+            ][..],
+            &["integrator.max_steps", "7.50e11 steps"][..],
+        ),
+    ];
+    for (sets, needles) in refused {
+        let mut args = vec!["run", "--case", "A", "--out", "big"];
+        args.extend(sets);
+        let o = esail_within_30_s(&args, Stdio::null(), &root);
+        assert_eq!(o.status.code(), Some(2), "{sets:?}: {}", stderr(&o));
+        for needle in needles {
+            assert!(stderr(&o).contains(needle), "{sets:?}: {}", stderr(&o));
+        }
+        assert!(
+            !root.join("big").exists(),
+            "{sets:?}: something was written"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// Input that cannot start: a sail with no pre-stretched equilibrium (it would start past
+/// the wrap) exits 2 naming the keys and writes nothing; a first step that fails exits 2
+/// with Newton's reason and the keys that set it, instead of "wrapped at t = 0" or a
+/// numerical failure of a run that never ran.
+#[test]
+fn an_initial_state_past_the_wrap_or_a_failing_first_step_exits_2() {
+    let root = temp("start");
+    let o = run_a(
+        0.01,
+        &["--out", "o", "--set", "tether.youngs_modulus_pa=1e-300"],
+        &root,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    for needle in [
+        "tether.prestretch",
+        "past the wrap",
+        "tether.youngs_modulus_pa",
+    ] {
+        assert!(stderr(&o).contains(needle), "{}", stderr(&o));
+    }
+    assert!(!root.join("o").exists());
+    let o = run_a(
+        0.01,
+        &[
+            "--out",
+            "o",
+            "--set",
+            "integrator.max_iterations=1",
+            "--set",
+            "integrator.tolerance=1e-12",
+        ],
+        &root,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    for needle in [
+        "the first step failed",
+        "Newton did not converge",
+        "integrator.max_iterations",
+    ] {
+        assert!(stderr(&o).contains(needle), "{}", stderr(&o));
+    }
     let _ = std::fs::remove_dir_all(&root);
 }
 
@@ -320,6 +492,69 @@ fn resume_extends_a_run_and_refuses_to_change_its_physics() {
     assert_eq!(times.len(), 3 + 4);
     assert!((times[3] - 0.025).abs() < 1e-12 && (times[6] - 0.04).abs() < 1e-12);
     assert!(text.starts_with(std::str::from_utf8(&before).unwrap()));
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// A `timeseries.csv` cut shorter than its checkpoint counted, at a row boundary or mid-row
+/// (as a crash or a full disk leaves it), has lost rows that resuming cannot give back: resume
+/// exits 2 naming the file and leaves it byte for byte as it was. Rows written after the
+/// checkpoint, a torn last one included, are cut back and written again.
+#[test]
+fn resume_refuses_a_timeseries_cut_before_its_checkpoint_and_redoes_rows_after_it() {
+    let root = temp("cut");
+    let o = run_a(0.02, &["--out", "o"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = root.join("o/timeseries.csv");
+    let full = std::fs::read(&csv).unwrap();
+    // The same run, resumed without harm, to compare with.
+    std::fs::create_dir(root.join("clean")).unwrap();
+    for f in ["case.toml", "timeseries.csv", "summary.json", "checkpoint"] {
+        std::fs::copy(root.join("o").join(f), root.join("clean").join(f)).unwrap();
+    }
+    let last_row = full[..full.len() - 1]
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .unwrap()
+        + 1;
+    for (how, cut) in [
+        ("at a row boundary", &full[..last_row]),
+        ("mid-row", &full[..full.len() - 10]),
+    ] {
+        std::fs::write(&csv, cut).unwrap();
+        for extra in [&["--set", "integrator.t_end_s=0.04"][..], &[]] {
+            let mut args = vec!["resume", "o", "-q"];
+            args.extend(extra);
+            let o = esail(&args, &root);
+            let msg = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "cut {how}, {args:?}: {msg}");
+            assert!(
+                msg.contains("timeseries.csv") && msg.contains("lost"),
+                "cut {how}: {msg}"
+            );
+            assert_eq!(
+                std::fs::read(&csv).unwrap(),
+                cut,
+                "cut {how}: the file changed"
+            );
+        }
+    }
+
+    // After the checkpoint: a whole row and a torn one, as a run killed mid-write leaves them.
+    let mut longer = full.clone();
+    longer.extend_from_slice(&full[last_row..]);
+    longer.extend_from_slice(b"0.03,1.2");
+    std::fs::write(&csv, &longer).unwrap();
+    for dir in ["o", "clean"] {
+        let o = esail(
+            &["resume", dir, "-q", "--set", "integrator.t_end_s=0.04"],
+            &root,
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert!(
+        std::fs::read(&csv).unwrap() == std::fs::read(root.join("clean/timeseries.csv")).unwrap(),
+        "the rows after the checkpoint were not written again"
+    );
     let _ = std::fs::remove_dir_all(&root);
 }
 

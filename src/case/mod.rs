@@ -8,6 +8,7 @@
 mod schema;
 pub use schema::*;
 
+pub mod estimate;
 mod keys;
 mod presets;
 mod set;
@@ -59,6 +60,17 @@ pub enum CaseError {
         /// What is wrong and what is allowed.
         message: String,
     },
+    /// Case input longer than [`MAX_INPUT_BYTES`] (an endless stream, a file that is not a
+    /// case): refused before it fills memory.
+    #[error(
+        "{origin}: more than {} MiB of case input; a case file is a few kB (is this the \
+         right file?)",
+        MAX_INPUT_BYTES >> 20
+    )]
+    TooLarge {
+        /// The file, or `<stdin>`.
+        origin: String,
+    },
     /// No built-in case has this name.
     #[error("unknown built-in case `{name}`; the built-in cases are {}", available.join(", "))]
     UnknownCase {
@@ -68,7 +80,7 @@ pub enum CaseError {
         available: Vec<String>,
     },
     /// A `--set KEY=VALUE` that names no key or gives a value the key cannot take.
-    #[error("--set {arg}: {message}")]
+    #[error("{}: {message}", crate::words::set_arg(arg))]
     BadSet {
         /// The whole `KEY=VALUE` argument.
         arg: String,
@@ -91,7 +103,10 @@ impl CaseError {
                     .trim()
                     .to_string(),
             ),
-            CaseError::Io { .. } | CaseError::Parse { .. } | CaseError::UnknownCase { .. } => None,
+            CaseError::Io { .. }
+            | CaseError::Parse { .. }
+            | CaseError::TooLarge { .. }
+            | CaseError::UnknownCase { .. } => None,
         }
     }
 }
@@ -239,20 +254,52 @@ pub fn from_toml_str(text: &str, origin: &str) -> Result<Case, CaseError> {
             origin: origin.to_string(),
             line,
             column,
-            message: e.message().to_string(),
+            message: too_large(e.message()).unwrap_or_else(|| e.message().to_string()),
         }
     })?;
     keys::check_tree(&table)?;
     from_tree(table)
 }
 
-/// Reads a case file (see [`from_toml_str`]).
+/// The most case input read (a file or stdin). Cases of thousands of tethers, each anchor
+/// and angle written out, take well under a MiB; more is an endless stream (`/dev/zero`, a
+/// pipe left open) or the wrong file, and is refused rather than read into memory.
+pub const MAX_INPUT_BYTES: u64 = 8 << 20;
+
+/// At most [`MAX_INPUT_BYTES`] of case text from `input` (`origin` names it in errors).
+pub fn read_input(input: impl std::io::Read, origin: &str) -> Result<String, CaseError> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    let io = |source| CaseError::Io {
+        path: PathBuf::from(origin),
+        source,
+    };
+    input
+        .take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(CaseError::TooLarge {
+            origin: origin.to_string(),
+        });
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        ))
+    })
+}
+
+/// Reads a case file (see [`from_toml_str`]), at most [`MAX_INPUT_BYTES`] of it.
 pub fn load(path: &Path) -> Result<Case, CaseError> {
-    let text = std::fs::read_to_string(path).map_err(|source| CaseError::Io {
+    let origin = path.display().to_string();
+    let file = std::fs::File::open(path).map_err(|source| CaseError::Io {
         path: path.to_path_buf(),
         source,
     })?;
-    from_toml_str(&text, &path.display().to_string())
+    let text = read_input(file, &origin)?;
+    from_toml_str(&text, &origin)
 }
 
 /// Applies `--set` overrides in order, each `dotted.key=VALUE` with VALUE in TOML syntax
@@ -339,6 +386,20 @@ fn from_tree(table: toml::Table) -> Result<Case, CaseError> {
                 message: message.to_string(),
             }
         })
+}
+
+/// The TOML parser's words for an integer beyond `i64` ("invalid type: integer `1...` as
+/// i128, expected any valid TOML value") said plainly, or None for any other message.
+pub(crate) fn too_large(message: &str) -> Option<String> {
+    let rest = message.split_once("integer `")?.1;
+    let (digits, tail) = rest.split_once('`')?;
+    tail.starts_with(" as i128").then(|| {
+        format!(
+            "integer {digits} is too large: a TOML integer is at most {} (a number key also \
+             takes a float, e.g. 1e20)",
+            i64::MAX
+        )
+    })
 }
 
 /// 1-based line and column (in characters) of byte offset `at` in `text`.

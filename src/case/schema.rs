@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Case {
-    /// Names the output directory: letters, digits, `_`, `.`, `-` only.
+    /// The case's name: letters, digits, `_`, `.`, `-` only (where it names the output
+    /// directory: the `name` key's meaning in `keys.rs`).
     pub name: String,
     /// One line for humans.
     #[serde(default)]
@@ -36,6 +37,13 @@ pub struct Case {
     /// `[esail]`: the solar wind's push on the charged tethers; off if absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub esail: Option<Esail>,
+}
+
+impl Case {
+    /// Whether the E-sail force is on (an `[esail]` table with `enabled = true`).
+    pub fn esail_enabled(&self) -> bool {
+        self.esail.as_ref().is_some_and(|e| e.enabled)
+    }
 }
 
 /// The E-sail force (ESAIL.md; [`crate::force::esail`]).
@@ -295,6 +303,10 @@ pub struct Integrator {
     pub tolerance: f64,
     /// Newton iterations allowed per step before the run fails.
     pub max_iterations: usize,
+    /// Most steps a run may take, checked before it starts (fixed step: `t_end_s / dt_s`);
+    /// default [`super::estimate::DEFAULT_MAX_STEPS`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_steps: Option<f64>,
     /// LU of the Newton matrix: `"auto"` (the default: sparse below 512 Newton unknowns, 256
     /// with adaptive steps, 2,048 with fixed steps and `refresh = "contraction"`, structured
     /// from there), `"structured"` (per-tether blocks and a Schur complement on
@@ -406,6 +418,10 @@ pub struct Output {
     /// (off if absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub geometry_interval_s: Option<f64>,
+    /// Most bytes of output a run may write (its CSV files and VTK snapshots, estimated
+    /// before it starts); default [`super::estimate::DEFAULT_MAX_BYTES`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_bytes: Option<f64>,
 }
 
 /// A tether whose drum stops at `time_s`: it deploys no more; its thrust law keeps working

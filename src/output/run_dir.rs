@@ -11,6 +11,7 @@ use crate::case::{self, Case};
 use crate::observe::Observation;
 use crate::sim::{Outcome, SimState, Simulation, Sink, Status, Window};
 use crate::system::Model;
+use crate::words;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::{Deserialize, Serialize};
@@ -84,14 +85,16 @@ const FORMAT: u32 = 1;
 pub const CHECKPOINT: &str = "checkpoint";
 
 /// The files esail writes into a run directory (besides `vtk/geometry_NNNNNN.vtp`): what
-/// marks a directory as holding a run, and all that `--force` removes.
-pub const OWN_FILES: [&str; 6] = [
+/// marks a directory as holding a run, and all that `--force` removes. `plot.png` is what
+/// `esail plot` draws there: left behind, it would show the previous run beside the new one.
+pub const OWN_FILES: [&str; 7] = [
     "case.toml",
     "timeseries.csv",
     "geometry.csv",
     "geometry.pvd",
     "summary.json",
     CHECKPOINT,
+    "plot.png",
 ];
 
 /// What a run directory cannot be used for, and why.
@@ -181,12 +184,14 @@ pub enum Resumed {
 }
 
 /// The keys a resumed run may change: when it ends and how often it writes.
-pub const RESUMABLE_KEYS: [&str; 5] = [
+pub const RESUMABLE_KEYS: [&str; 7] = [
     "integrator.t_end_s",
     "output.interval_s",
     "output.geometry_interval_s",
     "output.vtk_interval_s",
     "output.checkpoint_interval_s",
+    "output.max_bytes",
+    "integrator.max_steps",
 ];
 
 struct Counted<W: Write> {
@@ -242,8 +247,60 @@ fn duration(s: f64) -> String {
     }
 }
 
+/// Whether the CSV output at `path` still holds the `keep` bytes a checkpoint counted, ending
+/// on a row: then [`open_append`] can cut it back to them and append. A file cut shorter (a
+/// crash, a full disk, a user's edit) has lost rows that no checkpoint can give back, and
+/// resuming it would leave a gap, so it is refused and left as it is.
+fn check_output(path: &Path, keep: u64, t: f64) -> Result<(), RunDirError> {
+    let refuse = |what: String| {
+        RunDirError::Input(format!(
+            "{}: {what}; the checkpoint at t = {t} s vouches for its first {keep} bytes. \
+             Resuming would leave a gap in the rows, so the file is left as it is: start the \
+             run again ({})",
+            path.display(),
+            words::run_again()
+        ))
+    };
+    let len = match std::fs::metadata(path) {
+        Ok(m) => m.len(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(refuse("missing".into()));
+        }
+        Err(e) => return Err(io_err(path)(e)),
+    };
+    if len < keep {
+        return Err(refuse(format!(
+            "cut to {len} bytes, rows written before the checkpoint are lost"
+        )));
+    }
+    if keep > 0 {
+        use std::io::{Read, Seek};
+        let mut f = File::open(path).map_err(io_err(path))?;
+        let mut last = [0u8];
+        f.seek(std::io::SeekFrom::Start(keep - 1))
+            .and_then(|_| f.read_exact(&mut last))
+            .map_err(io_err(path))?;
+        if last[0] != b'\n' {
+            return Err(refuse(format!(
+                "byte {keep} is not the end of a row: the file is not the one the checkpoint \
+                 counted"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// `path` cut back to the `keep` bytes [`check_output`] found there (rows written after the
+/// checkpoint, and any torn last row, are dropped and written again), open for appending. It
+/// never grows the file: a shorter one would be padded with bytes that are not rows.
 fn open_append(path: &Path, keep: u64) -> std::io::Result<Counted<BufWriter<File>>> {
     let f = OpenOptions::new().write(true).open(path)?;
+    let len = f.metadata()?.len();
+    if len < keep {
+        return Err(std::io::Error::other(format!(
+            "holds {len} bytes, fewer than the {keep} the checkpoint counted"
+        )));
+    }
     f.set_len(keep)?;
     let mut f = f;
     use std::io::Seek;
@@ -290,7 +347,7 @@ impl RunDir {
     ) -> Result<Self, RunDirError> {
         if dir.exists() && !dir.is_dir() {
             return Err(RunDirError::Input(format!(
-                "--out {}: exists and is not a directory",
+                "{}: exists and is not a directory",
                 dir.display()
             )));
         }
@@ -298,10 +355,12 @@ impl RunDir {
         let found = existing_run(dir);
         if !found.is_empty() && !force {
             return Err(RunDirError::Input(format!(
-                "{d} already holds a run ({}); continue it with `esail resume {d}`, write \
-                 elsewhere with --out DIR, or replace it with --force (removes esail's files \
-                 there, nothing else)",
+                "{d} already holds a run ({}); continue it with {}, write elsewhere with {}, or \
+                 replace it with {} (removes esail's files there, nothing else)",
                 found.join(", "),
+                words::resume(&dir.display().to_string()),
+                words::out_dir(),
+                words::force(),
                 d = dir.display()
             )));
         }
@@ -402,8 +461,9 @@ impl RunDir {
         };
         let corrupt = |why: String| {
             RunDirError::Input(format!(
-                "checkpoint corrupt: {}: {why}; start the run again (esail run ... --force)",
-                path.display()
+                "checkpoint corrupt: {}: {why}; start the run again ({})",
+                path.display(),
+                words::run_again()
             ))
         };
         let mut cp: Checkpoint =
@@ -436,10 +496,11 @@ impl RunDir {
             .collect();
         if !fixed.is_empty() {
             return Err(RunDirError::Input(format!(
-                "{}: differs from the run in {d} (in its case.toml or --set), and the physics \
+                "{}: differs from the run in {d} (in its case.toml or {}), and the physics \
                  cannot change mid-run; a resumed run may change only {}. Start a new run for \
                  other changes",
                 fixed.join(", "),
+                words::sets(),
                 RESUMABLE_KEYS.join(", ")
             )));
         }
@@ -451,6 +512,12 @@ impl RunDir {
             return Err(RunDirError::Input(format!(
                 "integrator.t_end_s: {t_end} s is before the time the run has reached ({t} s)"
             )));
+        }
+        // Before anything is written: a resume (or a "nothing to do") must not pass over an
+        // output that lost rows.
+        check_output(&dir.join("timeseries.csv"), cp.outputs.timeseries_bytes, t)?;
+        if cp.outputs.geometry.is_some() {
+            check_output(&dir.join("geometry.csv"), cp.outputs.geometry_bytes, t)?;
         }
         let summary: Option<serde_json::Value> = std::fs::read(dir.join("summary.json"))
             .ok()
@@ -467,12 +534,14 @@ impl RunDir {
             Some((status, t_final)) if status == "completed" && *t_final >= t_end - tol => {
                 Some(format!(
                     "the run in {d} already completed at t = {t_final} s; nothing to do (extend \
-                     it with --set integrator.t_end_s=...)"
+                     it with {})",
+                    words::set("integrator.t_end_s", "...")
                 ))
             }
             _ if t >= t_end - tol => Some(format!(
                 "the run in {d} already reached t_end = {t_end} s; nothing to do (extend it \
-                 with --set integrator.t_end_s=...)"
+                 with {})",
+                words::set("integrator.t_end_s", "...")
             )),
             _ => None,
         };
