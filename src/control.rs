@@ -15,6 +15,9 @@ pub struct Controller {
     pub kd: f64,
     /// `false`: `M_c = 0` (closed system).
     pub enabled: bool,
+    /// The sail angle (rad): the desired attitude, as the initial one, turned by it about
+    /// body x, the orbit normal at t = 0 (`spin.sail_angle_deg`).
+    pub sail_angle: f64,
 }
 
 /// Desired Euler angles, rates and accelerations at time `t`.
@@ -56,9 +59,17 @@ impl DesiredMemo {
 }
 
 impl Controller {
-    /// Closed form: `Rz Ry Rx (theta_d) = exp(S(omega_d) t)` from `theta_d(0) = 0`, yaw unwrapped.
+    /// Closed form: `Rz Ry Rx (theta_d) = Rx(delta) exp(S(omega_d) t)` from `theta_d(0) =
+    /// (delta, 0, 0)`, `delta` the sail angle, yaw unwrapped.
     pub fn desired(&self, t: f64) -> Desired {
-        let angles = zyx_angles(&exp_rotation(&self.omega_d, t), self.omega_d[2] * t);
+        let spin = exp_rotation(&self.omega_d, t);
+        let rot = if self.sail_angle == 0.0 {
+            spin
+        } else {
+            nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), self.sail_angle).into_inner()
+                * spin
+        };
+        let angles = zyx_angles(&rot, self.omega_d[2] * t);
         let e = Euler::new(&angles);
         let j = e.euler_rates();
         let rates = j * self.omega_d;
@@ -101,18 +112,43 @@ mod tests {
 
     #[test]
     fn desired_trajectory_satisfies_its_kinematics() {
+        for sail_angle in [0.0, 35f64.to_radians(), -60f64.to_radians()] {
+            let c = Controller {
+                omega_d: Vector3::new(2e-7, 0.0, 0.48f64.to_radians()),
+                kp: 1e6,
+                kd: 1e6,
+                enabled: true,
+                sail_angle,
+            };
+            for t in [0.0, 10.0, 400.0, 749.0, 2000.0] {
+                let h = 1e-3;
+                let (a, b, m) = (c.desired(t - h), c.desired(t + h), c.desired(t));
+                assert_relative_eq!((b.angles - a.angles) / (2.0 * h), m.rates, epsilon = 1e-9);
+                assert_relative_eq!((b.rates - a.rates) / (2.0 * h), m.accels, epsilon = 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn the_sail_angle_turns_the_desired_spin_axis_towards_the_orbital_motion() {
+        // At t = 0 the Sun line is +X_g and the orbital motion +Y_g (frame::r0).
+        let delta = 35f64.to_radians();
         let c = Controller {
             omega_d: Vector3::new(2e-7, 0.0, 0.48f64.to_radians()),
             kp: 1e6,
             kd: 1e6,
             enabled: true,
+            sail_angle: delta,
         };
-        for t in [0.0, 10.0, 400.0, 749.0, 2000.0] {
-            let h = 1e-3;
-            let (a, b, m) = (c.desired(t - h), c.desired(t + h), c.desired(t));
-            assert_relative_eq!((b.angles - a.angles) / (2.0 * h), m.rates, epsilon = 1e-9);
-            assert_relative_eq!((b.rates - a.rates) / (2.0 * h), m.accels, epsilon = 1e-9);
-        }
+        let d = c.desired(0.0);
+        let axis = crate::frame::body_to_global(&d.angles)
+            .column(2)
+            .into_owned();
+        assert_relative_eq!(
+            axis,
+            Vector3::new(delta.cos(), delta.sin(), 0.0),
+            epsilon = 1e-15
+        );
     }
 
     #[test]
@@ -123,6 +159,7 @@ mod tests {
             kp: 1e6,
             kd: 1e6,
             enabled: true,
+            sail_angle: 0.0,
         };
         let inertia = Vector3::new(533.3, 533.3, 800.0);
         let d = c.desired(37.0);
@@ -138,6 +175,7 @@ mod tests {
             kp: 1e6,
             kd: 1e6,
             enabled: true,
+            sail_angle: 0.0,
         };
         let memo = DesiredMemo::default();
         let bits =

@@ -144,6 +144,7 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         kp: case.spin.kp,
         kd: case.spin.kd,
         enabled: case.spin.control && !(case.spin.kp == 0.0 && case.spin.kd == 0.0),
+        sail_angle: case.spin.sail_angle_deg.unwrap_or(0.0).to_radians(),
     };
     let tc = &case.tether;
     let section = section(tc);
@@ -206,7 +207,11 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
 
     let mut z = vec![0.0; model.layout.n_z];
     z[hub::RATE..hub::RATE + 3].copy_from_slice(rate.as_slice());
-    let t0 = r0();
+    // The sail angle: a roll about body x, the orbit normal (`T_b2g = R0 Rx(delta)`), which
+    // turns the spin axis from the Sun line towards the orbital motion for delta > 0.
+    let delta = control.sail_angle;
+    z[hub::ATT] = delta;
+    let t0 = r0() * nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), delta).into_inner();
     for (j, tether) in model.tethers.iter().enumerate() {
         let deg = |v: &Option<Vec<f64>>| v.as_ref().map_or(0.0, |a| a[j].to_radians());
         let (alpha, beta) = (deg(&tc.initial_alpha_deg), deg(&tc.initial_beta_deg));

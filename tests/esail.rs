@@ -5,7 +5,8 @@
 //!   spin plane (normal `n`), at one voltage: each tether feels `C L (w - (w.e) e)`, and
 //!   `sum_j e_j e_j^T = (N / 2)(I - n n^T)` (for `N >= 3`), so the sail feels
 //!   `F = (sigma N L / 2)(u_hat + (u_hat.n) n)`, `sigma = C u`. The model's residual, with the
-//!   force on against off, must give that, with nothing on the material coordinates.
+//!   force on against off, must give that, with nothing on the material coordinates, at any
+//!   sail angle (the spin axis turned from the Sun line about the orbit normal).
 //! - With gravity, thrust and deployment off, the only external force is the E-sail's: the
 //!   system's linear momentum changes at that force's rate.
 
@@ -28,8 +29,15 @@ fn esail_on(mut c: Case) -> Case {
 
 #[test]
 fn a_straight_sail_feels_the_rigid_flat_sail_s_force_and_no_material_load() {
-    for (count, elements) in [(3, 3), (4, 8), (5, 1), (7, 2)] {
+    for (count, elements, sail_angle) in [
+        (3, 3, 0.0),
+        (4, 8, 0.0),
+        (5, 1, 35.0),
+        (7, 2, -60.0),
+        (4, 8, 35.0),
+    ] {
         let mut c = esail_on(case("esail-160m"));
+        c.spin.sail_angle_deg = Some(sail_angle);
         c.tether.count = count;
         c.tether.initial_elements = elements;
         // Evenly around the rim, at an arbitrary phase.
@@ -52,7 +60,7 @@ fn a_straight_sail_feels_the_rigid_flat_sail_s_force_and_no_material_load() {
         model.residual(t, &z, &k, &lam, &mut r_on);
         model_off.residual(t, &z, &k, &lam, &mut r_off);
         // The load, from the residual rows (`M a - F`).
-        let mut total = Vector3::zeros();
+        let mut total = Vector3::<f64>::zeros();
         for j in 0..count {
             for i in 0..=elements {
                 let b = model.node(j, i);
@@ -82,6 +90,15 @@ fn a_straight_sail_feels_the_rigid_flat_sail_s_force_and_no_material_load() {
         let expect = (u + n * u.dot(&n)) * (sigma * count as f64 * length / 2.0);
         // The wind at each element's midpoint leans off the reference point's Sun line by up
         // to 160 m / 1 AU = 1e-9 rad: that, not round-off, sets the tolerance.
+        // The sail angle turns the spin axis about the orbit normal (+Z_g) towards the
+        // orbital motion (+Y_g at the reference point's position): so the transverse thrust.
+        let delta = sail_angle.to_radians();
+        assert!(
+            (n.angle(&u) - delta.abs()).abs() < 1e-6,
+            "sun angle {}",
+            n.angle(&u)
+        );
+        assert!(total.y * delta >= 0.0 && (delta == 0.0 || total.y.abs() > 0.1 * total.x));
         let err = (total - expect).norm() / expect.norm();
         assert!(
             err <= 1e-8,

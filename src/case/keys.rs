@@ -216,6 +216,11 @@ const SPIN: &[Key] = &[
     opt("control", Kind::Bool)
         .default("true")
         .means("false: no control torque at all (kp = kd = 0 does the same)"),
+    opt("sail_angle_deg", Kind::Float)
+        .unit("deg")
+        .range(Range::Between(-90.0, 90.0))
+        .default("0")
+        .means("spin axis turned from the Sun line about the orbit normal (> 0: towards the orbital motion, a prograde transverse E-sail thrust), initially and in the controller's desired attitude, held in inertial axes"),
 ];
 
 const TETHER: &[Key] = &[
@@ -790,6 +795,7 @@ mod metadata {
                     "output.max_bytes",
                     "integrator.error_norm",
                     "thrust.sample_s",
+                    "spin.sail_angle_deg",
                 ]
                 .contains(&path.as_str())
             {

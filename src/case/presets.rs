@@ -26,6 +26,7 @@ pub(crate) const NAMES: &[&str] = &[
     "deploy-2km",
     "deploy-20km",
     "esail-160m",
+    "esail-tilted",
 ];
 
 /// The built-in case of this name (exactly as in [`NAMES`]), if there is one.
@@ -34,6 +35,15 @@ pub(crate) fn preset(name: &str) -> Option<Case> {
         "deploy-2km" => controlled_deployment(name, 2000.0, 8, 11_000.0, 10.0),
         "deploy-20km" => controlled_deployment(name, 20_000.0, 16, 101_000.0, 20.0),
         "esail-160m" => esail_160m(),
+        "esail-tilted" => {
+            let mut case = esail_160m();
+            case.name = "esail-tilted".into();
+            case.description = "esail-160m with its spin axis at 35 deg from the Sun line, \
+                                towards the orbital motion"
+                .into();
+            case.spin.sail_angle_deg = Some(35.0);
+            case
+        }
         "A" => case_a(),
         "B" => deploying("B", 0.2, 0.0, false),
         "C" => deploying("C", 0.2, 0.0, true),
@@ -100,6 +110,7 @@ fn case_a() -> Case {
             kp: 1.0e6,
             kd: 1.0e6,
             control: true,
+            sail_angle_deg: None,
         },
         tether: Tether {
             count: 4,
