@@ -625,9 +625,8 @@ impl Simulation {
                     self.model.error_groups(&self.saved[0].0, &mut self.groups);
                     self.model
                         .drop_axial_difference(&self.z, ad.along, &mut self.coarse);
-                    let est =
+                    let err =
                         adaptive::error_norm(&self.coarse, &self.z, &self.groups, ad.rtol, ad.atol);
-                    let err = est.norm;
                     if self
                         .model
                         .unresolved_slack_change(&self.saved[0].0, &self.z, half)
@@ -639,17 +638,17 @@ impl Simulation {
                         ))
                     } else if err.is_nan() || err > 1.0 {
                         let mut c = ad.control;
-                        c.reject(h, est);
+                        c.reject(h, err);
                         Err((c.h, format!("error estimate {err:.3e} > 1")))
                     } else {
-                        Ok(est)
+                        Ok(err)
                     }
                 }
             };
             match verdict {
-                Ok(est) => {
+                Ok(err) => {
                     let proposal = ad.control.h;
-                    ad.control.accept(h, est);
+                    ad.control.accept(h, err);
                     if h < proposal {
                         // Shortened to land on a time: that says nothing against the proposal.
                         ad.control.h = ad.control.h.max(proposal);

@@ -100,26 +100,11 @@ impl ErrorGroups {
     }
 }
 
-/// The error estimate of one step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Estimate {
-    /// The largest over the groups of the RMS of `(fine - coarse) / ((2^q - 1) w)` over the
-    /// group's states; below 1 the step is accepted.
-    pub norm: f64,
-    /// The order of the group that gave it (the controller's exponent).
-    pub order: i32,
-}
-
-/// The error norm of a step-doubling pair: per group the RMS of the weighted estimates of its
-/// states, then the largest group (so that one remote unit's error is not diluted by the
-/// thousands of states that have none; a NaN anywhere gives a NaN).
-pub fn error_norm(
-    coarse: &[f64],
-    fine: &[f64],
-    groups: &ErrorGroups,
-    rtol: f64,
-    atol: f64,
-) -> Estimate {
+/// The error norm of a step-doubling pair: per group the RMS of `(fine - coarse) / ((2^q -
+/// 1) w)` over its states, then the largest group (so that one remote unit's error is not
+/// diluted by the thousands of states that have none; a NaN anywhere gives a NaN). Below 1 the
+/// step is accepted.
+pub fn error_norm(coarse: &[f64], fine: &[f64], groups: &ErrorGroups, rtol: f64, atol: f64) -> f64 {
     let n = groups.order.len();
     let (mut sum, mut count) = (vec![0.0; n], vec![0usize; n]);
     for (i, &g) in groups.of_state.iter().enumerate() {
@@ -129,23 +114,15 @@ pub fn error_norm(
             count[g] += 1;
         }
     }
-    let mut worst = Estimate {
-        norm: 0.0,
-        order: ORDER,
-    };
+    let mut worst = 0.0f64;
     for g in (0..n).filter(|&g| count[g] > 0) {
         let richardson = 1.0 / (2f64.powi(groups.order[g]) - 1.0);
         let w = atol + rtol * groups.scale[g];
         let e = (sum[g] / count[g] as f64).sqrt() * richardson / w;
-        if e > worst.norm || e.is_nan() {
-            worst = Estimate {
-                norm: e,
-                order: groups.order[g],
-            };
-            if e.is_nan() {
-                break;
-            }
+        if e.is_nan() {
+            return e;
         }
+        worst = worst.max(e);
     }
     worst
 }
@@ -169,14 +146,17 @@ impl Controller {
         Self { h, err_prev: 1e-4 }
     }
 
-    /// After an accepted step of size `h` with error estimate `est`: the next step,
-    /// `h 0.9 err^-a err_prev^b`, `a = 1/(q + 1) - 0.75 b`, `b = 0.04` (Hairer's DOPRI5
-    /// stabilised PI law, Hairer, Norsett & Wanner I, II.4), the factor within [0.2, 5]; `q`
-    /// is the order of the group that gave the estimate (its local error is `O(h^(q+1))`).
-    pub fn accept(&mut self, h: f64, est: Estimate) {
+    /// After an accepted step of size `h` with error norm `err`: the next step,
+    /// `h 0.9 err^-a err_prev^b`, `a = 1/(p + 1) - 0.75 b`, `b = 0.04` (Hairer's DOPRI5
+    /// stabilised PI law, Hairer, Norsett & Wanner I, II.4), the factor within [0.2, 5].
+    /// `p` is the positions' order even where the velocities set the norm: their estimate
+    /// behaves as `h^5` more than `h^3` at the steps taken, and the exponent `1/3` let the step
+    /// grow into rejections (deploy-2km: 2,290 rejected of 24,803 steps against 48 of 25,067,
+    /// 5.9 s against 4.5 s).
+    pub fn accept(&mut self, h: f64, err: f64) {
         let b = 0.04;
-        let a = 1.0 / (est.order + 1) as f64 - 0.75 * b;
-        let err = est.norm.max(1e-10);
+        let a = 1.0 / (ORDER + 1) as f64 - 0.75 * b;
+        let err = err.max(1e-10);
         let fac = SAFETY * err.powf(-a) * self.err_prev.powf(b);
         // A small growth is not worth new Newton factors (RADAU5 holds h for 1 <= fac <= 1.2).
         self.h = if (1.0..=HOLD).contains(&fac) {
@@ -187,10 +167,10 @@ impl Controller {
         self.err_prev = err.max(1e-4);
     }
 
-    /// After a step of size `h` rejected for its error estimate (`est.norm > 1`): an
-    /// elementary shrink, `h 0.9 err^(-1/(q+1))`, at least by the factor 0.2.
-    pub fn reject(&mut self, h: f64, est: Estimate) {
-        let fac = SAFETY * est.norm.powf(-1.0 / (est.order + 1) as f64);
+    /// After a step of size `h` rejected for its error norm `err > 1`: an elementary shrink,
+    /// `h 0.9 err^(-1/(p+1))`, at least by the factor 0.2.
+    pub fn reject(&mut self, h: f64, err: f64) {
+        let fac = SAFETY * err.powf(-1.0 / (ORDER + 1) as f64);
         self.h = h * if fac.is_finite() {
             fac.clamp(MAX_SHRINK, SAFETY)
         } else {
@@ -220,7 +200,7 @@ mod tests {
             let tol = atol + rtol * 3.0;
             let coarse = fine.map(|y| y + (2f64.powi(q) - 1.0) * tol);
             let e = error_norm(&coarse, &fine, &one_group(q, 3.0, 2), rtol, atol);
-            assert!((e.norm - 1.0).abs() < 1e-9 && e.order == q, "{e:?}");
+            assert!((e - 1.0).abs() < 1e-9, "{e}");
         }
     }
 
@@ -236,29 +216,27 @@ mod tests {
         let mut coarse = fine.clone();
         coarse[1000..].iter_mut().for_each(|c| *c += 3.0 * rtol);
         let e = error_norm(&coarse, &fine, &g, rtol, atol);
-        assert!((e.norm - 1.0).abs() < 1e-9, "{e:?}");
-        assert_eq!(e.order, VELOCITY_ORDER);
+        assert!((e - 1.0).abs() < 1e-9, "{e}");
         // A left-out state's difference counts for nothing.
         let mut g2 = one_group(ORDER, 1.0, 1003);
         g2.of_state[1000..].iter_mut().for_each(|s| *s = LEFT_OUT);
-        assert_eq!(error_norm(&coarse, &fine, &g2, rtol, atol).norm, 0.0);
+        assert_eq!(error_norm(&coarse, &fine, &g2, rtol, atol), 0.0);
         // A NaN anywhere rejects the step.
         coarse[5] = f64::NAN;
-        assert!(error_norm(&coarse, &fine, &g, rtol, atol).norm.is_nan());
+        assert!(error_norm(&coarse, &fine, &g, rtol, atol).is_nan());
     }
 
     #[test]
     fn controller_grows_on_small_errors_and_shrinks_on_large() {
-        let est = |norm| Estimate { norm, order: ORDER };
         let mut c = Controller::new(1.0);
-        c.accept(1.0, est(1e-3));
+        c.accept(1.0, 1e-3);
         assert!(c.h > 1.0 && c.h <= MAX_GROWTH);
         let mut c = Controller::new(1.0);
-        c.accept(1.0, est(1.0));
+        c.accept(1.0, 1.0);
         assert!(c.h < 1.0);
-        c.reject(1.0, est(1e6));
+        c.reject(1.0, 1e6);
         assert!((c.h - MAX_SHRINK).abs() < 1e-15);
-        c.reject(1.0, est(f64::NAN));
+        c.reject(1.0, f64::NAN);
         assert!((c.h - MAX_SHRINK).abs() < 1e-15);
     }
 }
