@@ -54,8 +54,11 @@ TOML
 cat > "$work/slurm-sweep/runs/0000/task.json" <<'JSON'
 {"state": "running", "pid": 1, "host": "gone-node", "slurm": "424242_0", "exit_code": null, "message": ""}
 JSON
-job=$("$ESAIL" sweep slurm "$work/slurm-sweep" --submit --wait --time 00:05:00)
-echo "slurm_sweep: $job ended"
+submitted=$("$ESAIL" sweep slurm "$work/slurm-sweep" --submit --wait --time 00:05:00)
+echo "slurm_sweep: $submitted ended"
+# "job array 1, 8 tasks": the job id is the third word.
+job=$(echo "$submitted" | awk '{print $3}' | tr -d ,)
+[[ "$job" =~ ^[0-9]+$ ]] || { echo "slurm_sweep: FAILED: no job id in: $submitted" >&2; exit 1; }
 "$ESAIL" sweep status "$work/slurm-sweep"
 "$ESAIL" sweep collect "$work/slurm-sweep"
 "$ESAIL" sweep run "$work/local-sweep" --jobs 2

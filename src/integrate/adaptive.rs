@@ -100,10 +100,10 @@ impl ErrorGroups {
     }
 }
 
-/// The error norm of a step-doubling pair: per group the RMS of `(fine - coarse) / ((2^q -
-/// 1) w)` over its states, then the largest group (so that one remote unit's error is not
-/// diluted by the thousands of states that have none; a NaN anywhere gives a NaN). Below 1 the
-/// step is accepted.
+/// The error norm of a step-doubling pair: per group the RMS over its states of the estimate
+/// `(fine - coarse) / (2^q - 1)` weighted by `1 / w`, then the largest group (so that one
+/// remote unit's error is not diluted by the thousands of states that have none; a NaN
+/// anywhere gives a NaN). Below 1 the step is accepted.
 pub fn error_norm(coarse: &[f64], fine: &[f64], groups: &ErrorGroups, rtol: f64, atol: f64) -> f64 {
     let n = groups.order.len();
     let (mut sum, mut count) = (vec![0.0; n], vec![0usize; n]);
