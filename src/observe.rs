@@ -266,7 +266,9 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
             let sun = o_r.normalize();
             EsailObs {
                 force,
-                voltage: wind.voltage.iter().map(|v| v * wind.ramp(t)).collect(),
+                voltage: (0..wind.voltage.len())
+                    .map(|j| wind.voltage[j] * wind.ramp(t) * model.voltage_factor(j, t))
+                    .collect(),
                 tether_force: forces.iter().map(|f| f.norm()).collect(),
                 sun_angle: spin_axis.angle(&sun),
                 thrust_angle: if force.norm() > 0.0 {

@@ -513,7 +513,7 @@ impl Model {
         let (o, v) = esail::reference(&self.orbit, t);
         (0..self.tethers.len())
             .map(|j| {
-                let c = wind.coefficient(j, t, o.norm());
+                let c = wind.coefficient(j, t, o.norm(), self.voltage_factor(j, t));
                 (0..self.tethers[j].elements())
                     .map(|e| {
                         let a = self.node(j, e);
@@ -523,6 +523,24 @@ impl Model {
                     .sum()
             })
             .collect()
+    }
+
+    /// The factor of tether `j`'s voltage at `t` from its modulation (1 without): from the
+    /// spin phase of its anchor in the controller's desired attitude, so a function of time.
+    pub fn voltage_factor(&self, j: usize, t: f64) -> f64 {
+        let Some(h) = self.wind.as_ref().and_then(|w| w.modulation) else {
+            return 1.0;
+        };
+        let d = crate::frame::body_to_global(&self.desired.desired(&self.control, t).angles);
+        let anchor = self.tethers[j].anchor;
+        let r = d * Vector3::new(anchor.x, anchor.y, 0.0);
+        let u = self.orbit.reference(t).normalize();
+        h.factor(esail::spin_phase(
+            &r,
+            &d.column(2).into_owned(),
+            &u,
+            &Vector3::z(),
+        ))
     }
 
     /// Hub mass after the tether paid out so far (paper Eq. 18).
@@ -710,7 +728,7 @@ impl Model {
         }
         if let Some(wind) = &self.wind {
             let (o, v) = esail::reference(&self.orbit, t);
-            let c = wind.coefficient(j, t, o.norm());
+            let c = wind.coefficient(j, t, o.norm(), self.voltage_factor(j, t));
             for e in 0..nn - 1 {
                 let (xa, xb) = (v3(&zt[8 * e..]), v3(&zt[8 * e + 8..]));
                 let q = esail::element_load(wind, c, (&o, &v), &xa, &xb);
@@ -1066,7 +1084,7 @@ impl Model {
                         Dual::<6>::from_re(q[at + i]).derivative(at / 4 * 3 + i)
                     })
                 };
-                let c = wind.coefficient(j, sun.t, sun.o_r.norm());
+                let c = wind.coefficient(j, sun.t, sun.o_r.norm(), self.voltage_factor(j, sun.t));
                 let (_, dq) = split(&esail::element_load(
                     wind,
                     c,

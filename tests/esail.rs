@@ -79,7 +79,7 @@ fn a_straight_sail_feels_the_rigid_flat_sail_s_force_and_no_material_load() {
         // The closed form, with the deformed length and the spin axis of the initial state.
         let wind: &SolarWind = model.wind.as_ref().unwrap();
         let (o_r, _) = esail::force::esail::reference(&model.orbit, t);
-        let sigma = wind.coefficient(0, t, o_r.norm()) * wind.speed;
+        let sigma = wind.coefficient(0, t, o_r.norm(), 1.0) * wind.speed;
         let x = |j: usize, i: usize| Vector3::from_column_slice(&z[model.node(j, i)..][..3]);
         let length: f64 = (0..elements).map(|i| (x(0, i + 1) - x(0, i)).norm()).sum();
         // The spin axis: the hub's body z (the tethers lie in its plane).
@@ -184,4 +184,47 @@ fn bad_e_sail_input_names_its_key() {
             .any(|w| w.contains("tether 3") && w.contains("esail.voltage_v")),
         "{warnings:?}"
     );
+}
+
+#[test]
+fn a_harmonic_modulation_follows_each_tether_s_spin_phase() {
+    // Four tethers 90 deg apart, g = 0.5 + 0.4 cos(zeta_j - 30 deg): the fractions sum to
+    // 4 g0 at every time (the cosines of evenly spaced phases cancel), each lies within
+    // g0 +- a, and each tether turns through them once per spin period (0.48 deg/s: 750 s).
+    let mut c = case("esail-tilted");
+    let e = c.esail.as_mut().unwrap();
+    e.modulation = Some(esail::case::Modulation {
+        law: Some("harmonic".into()),
+        g0: Some(0.5),
+        amplitude: Some(0.4),
+        phase_deg: Some(30.0),
+    });
+    let (model, _) = setup::build(&c);
+    let mut lo_hi = (f64::MAX, f64::MIN);
+    for t in [0.0, 100.0, 187.5, 401.0, 749.0] {
+        let g: Vec<f64> = (0..4).map(|j| model.voltage_factor(j, t)).collect();
+        let sum: f64 = g.iter().sum();
+        assert!((sum - 2.0).abs() < 1e-9, "t = {t}: {g:?}");
+        for &x in &g {
+            assert!((0.1 - 1e-12..=0.9 + 1e-12).contains(&x), "t = {t}: {g:?}");
+            lo_hi = (lo_hi.0.min(x), lo_hi.1.max(x));
+        }
+        // A quarter turn later (187.5 s at 0.48 deg/s) tether j has tether j+1's phase,
+        // whichever way the sail spins: the factors are the same set.
+        let quarter: Vec<f64> = (0..4).map(|j| model.voltage_factor(j, t + 187.5)).collect();
+        let mut a = g.clone();
+        let mut b = quarter.clone();
+        a.sort_by(f64::total_cmp);
+        b.sort_by(f64::total_cmp);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-4, "t = {t}: {g:?} then {quarter:?}");
+        }
+    }
+    assert!(lo_hi.1 - lo_hi.0 > 0.5, "the factors differ: {lo_hi:?}");
+    // Over one turn one tether's factor sweeps g0 +- a.
+    let one: Vec<f64> = (0..75).map(|i| model.voltage_factor(0, 10.0 * i as f64)).collect();
+    let (lo, hi) = one
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
+    assert!(lo < 0.11 && hi > 0.89, "tether 1 over a turn: {lo} .. {hi}");
 }

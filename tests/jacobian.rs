@@ -156,6 +156,13 @@ fn e_sail_load_blocks_match_finite_differences() {
             enabled: true,
             voltage_v: Some(esail::case::Voltage::All(2e9)),
             wind: Some(wind.into()),
+            // A function of time only: nothing of it may reach the Jacobian.
+            modulation: Some(esail::case::Modulation {
+                law: Some("harmonic".into()),
+                g0: Some(0.6),
+                amplitude: Some(0.3),
+                phase_deg: Some(10.0),
+            }),
             ..Default::default()
         });
         check(&c, 7);

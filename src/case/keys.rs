@@ -396,6 +396,13 @@ pub(crate) const ROOT: &[Key] = &[
         .means("the solar wind's push on the charged tethers (ESAIL.md)"),
 ];
 
+const MODULATION: &[Key] = &[
+    opt("law", Kind::Str).range(Range::OneOf(&["none", "harmonic"])).default("\"none\"").means("harmonic: V_j = V clamp(g0 + amplitude cos(zeta_j - phase_deg), 0, 1), zeta_j tether j's angle in the spin plane from the Sun line's projection (from the orbit normal's when Sun-facing), in the desired attitude"),
+    opt("g0", Kind::Float).range(Range::Between(0.0, 1.0)).default("1").means("harmonic: the mean voltage fraction"),
+    opt("amplitude", Kind::Float).range(Range::Between(-1.0, 1.0)).default("0").means("harmonic: the amplitude of the voltage fraction (g0 +- amplitude outside [0, 1] is clamped, with a warning)"),
+    opt("phase_deg", Kind::Float).unit("deg").range(Finite).default("0").means("harmonic: the spin phase of the largest voltage"),
+];
+
 const ESAIL: &[Key] = &[
     opt("enabled", Kind::Bool).default("false").means("the E-sail force on; off, the [esail] table is ignored"),
     opt("model", Kind::Str).range(Range::OneOf(&["janhunen", "sigma"])).default("\"janhunen\"").means("force law: janhunen: C = k max(0, V - V_w) sqrt(eps0 m_p n); sigma: sigma_n_per_m at 1 AU and v_ref_v, scaled by max(0, V - V_w) / (v_ref_v - V_w) and (AU / r)^eta"),
@@ -408,6 +415,7 @@ const ESAIL: &[Key] = &[
     opt("ramp_s", Kind::Float).unit("s").range(NonNegative).default("0 (instant)").means("the voltages rise smoothly (3 s^2 - 2 s^3) to their value over this time; steps end on its start and end"),
     opt("wind_speed_mps", Kind::Float).unit("m/s").range(Positive).default("400e3").means("solar wind speed u (also sets V_w = m_p u^2 / 2e)"),
     opt("density_1au_m3", Kind::Float).unit("m^-3").range(Positive).default("7.3e6").means("proton density at 1 AU; n = n_1AU (AU / r)^2"),
+    opt("modulation", Kind::Table(MODULATION)).default("none (constant voltages)").means("the voltages following each tether's spin phase"),
     opt("wind", Kind::Str).range(Range::OneOf(&["sunline", "aberrated"])).default("\"sunline\"").means("sunline: the wind along the Sun line through each element's midpoint; aberrated: minus the orbital velocity as well (about 4.3 deg off the Sun line at 1 AU)"),
 ];
 

@@ -83,6 +83,35 @@ pub struct Esail {
     /// `"sunline"` (the default) or `"aberrated"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wind: Option<String>,
+    /// `[esail.modulation]`: the voltages following the spin phase; constant if absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub modulation: Option<Modulation>,
+}
+
+/// Voltage modulation with the spin phase (`[esail.modulation]`).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Modulation {
+    /// `"none"` (the default) or `"harmonic"`: `g = g0 + amplitude cos(zeta_j - phase)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub law: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub g0: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub amplitude: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub phase_deg: Option<f64>,
+}
+
+impl Modulation {
+    /// The harmonic law of this table; none for `"none"`.
+    pub fn harmonic(&self) -> Option<crate::force::esail::Harmonic> {
+        (self.law.as_deref() == Some("harmonic")).then(|| crate::force::esail::Harmonic {
+            g0: self.g0.unwrap_or(1.0),
+            amplitude: self.amplitude.unwrap_or(0.0),
+            phase: self.phase_deg.unwrap_or(0.0).to_radians(),
+        })
+    }
 }
 
 /// One voltage for every tether, or one per tether.
@@ -134,6 +163,7 @@ impl Esail {
             voltage: self.voltages(count),
             on_s: self.on_s.unwrap_or(0.0),
             ramp_s: self.ramp_s.unwrap_or(0.0),
+            modulation: self.modulation.as_ref().and_then(Modulation::harmonic),
         })
     }
 }

@@ -248,6 +248,21 @@ pub fn warnings(case: &Case) -> Vec<String> {
             }
         }
     }
+    if let Some(h) = case
+        .esail
+        .as_ref()
+        .filter(|e| e.enabled)
+        .and_then(|e| e.modulation.as_ref())
+        .and_then(|m| m.harmonic())
+        && (h.g0 + h.amplitude.abs() > 1.0 || h.g0 - h.amplitude.abs() < 0.0)
+    {
+        out.push(format!(
+            "esail.modulation: g0 +- amplitude = {} .. {} leaves [0, 1]: every tether's voltage \
+             is clamped over part of each turn",
+            h.g0 - h.amplitude.abs(),
+            h.g0 + h.amplitude.abs()
+        ));
+    }
     if law != "constant" && thrust.force_n != 0.0 {
         out.push(format!(
             "thrust.force_n = {} is not used by thrust.law = \"{law}\" (only \"constant\" uses it)",

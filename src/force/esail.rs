@@ -56,6 +56,36 @@ impl Frame {
     }
 }
 
+/// How the tethers' voltages follow the spin (`[esail.modulation]`): `V_j = V_j clamp(g_j, 0,
+/// 1)` with `g_j = g0 + a cos(zeta_j - phi)`, `zeta_j` the spin-plane angle of tether `j`
+/// from the in-plane projection of the Sun line, taken from the desired attitude (so that
+/// `g_j` is a function of time; Toivanen & Janhunen 2013).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Harmonic {
+    pub g0: f64,
+    pub amplitude: f64,
+    /// `phi` (rad).
+    pub phase: f64,
+}
+
+impl Harmonic {
+    /// `clamp(g0 + a cos(zeta - phi), 0, 1)`.
+    pub fn factor(&self, zeta: f64) -> f64 {
+        (self.g0 + self.amplitude * (zeta - self.phase).cos()).clamp(0.0, 1.0)
+    }
+}
+
+/// The spin-plane angle (rad) of the direction `r` about the spin axis `n`, from the
+/// projection of the Sun line `u` on the spin plane; for a Sun-facing sail, whose projection
+/// vanishes, from the projection of the orbit normal `z` instead.
+pub fn spin_phase(r: &Vector3<f64>, n: &Vector3<f64>, u: &Vector3<f64>, z: &Vector3<f64>) -> f64 {
+    let project = |v: &Vector3<f64>| v - n * v.dot(n);
+    let s = project(u);
+    let s = if s.norm() > 1e-9 { s } else { project(z) };
+    let s = s.normalize();
+    n.cross(&s).dot(r).atan2(s.dot(r))
+}
+
 /// The solar wind and the tethers' voltages.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SolarWind {
@@ -69,6 +99,8 @@ pub struct SolarWind {
     /// The voltages switch on at `on_s` and reach their value over `ramp_s` (s).
     pub on_s: f64,
     pub ramp_s: f64,
+    /// The voltages' modulation with the spin phase; none: constant.
+    pub modulation: Option<Harmonic>,
 }
 
 impl SolarWind {
@@ -96,9 +128,10 @@ impl SolarWind {
         [self.on_s, self.on_s + self.ramp_s]
     }
 
-    /// `C` of tether `j` at time `t` (N s/m^2) for a sail at distance `r` (m) from the Sun.
-    pub fn coefficient(&self, j: usize, t: f64, r: f64) -> f64 {
-        let v = self.voltage[j] * self.ramp(t);
+    /// `C` of tether `j` at time `t` (N s/m^2) for a sail at distance `r` (m) from the Sun,
+    /// its voltage scaled by `g` (the modulation's factor, 1 without).
+    pub fn coefficient(&self, j: usize, t: f64, r: f64, g: f64) -> f64 {
+        let v = self.voltage[j] * self.ramp(t) * g;
         let above = (v - self.deflection_voltage()).max(0.0);
         if above == 0.0 {
             return 0.0;
@@ -168,6 +201,7 @@ mod tests {
             voltage: vec![20e3],
             on_s: 0.0,
             ramp_s: 0.0,
+            modulation: None,
         }
     }
 
@@ -181,14 +215,14 @@ mod tests {
             "{}",
             w.deflection_voltage()
         );
-        let f = w.coefficient(0, 1.0, AU_M) * w.speed;
+        let f = w.coefficient(0, 1.0, AU_M, 1.0) * w.speed;
         assert!((f - 454e-9).abs() < 2e-9, "{f:e} N/m");
         // 1/r with distance (sqrt of the density), nothing below V_w.
-        let f2 = w.coefficient(0, 1.0, 2.0 * AU_M) * w.speed;
+        let f2 = w.coefficient(0, 1.0, 2.0 * AU_M, 1.0) * w.speed;
         assert!((f2 / f - 0.5).abs() < 1e-12);
         let mut low = janhunen();
         low.voltage = vec![800.0];
-        assert_eq!(low.coefficient(0, 1.0, AU_M), 0.0);
+        assert_eq!(low.coefficient(0, 1.0, AU_M, 1.0), 0.0);
     }
 
     #[test]
@@ -199,10 +233,33 @@ mod tests {
             v_ref: 20e3,
             eta: 7.0 / 6.0,
         };
-        let f = w.coefficient(0, 1.0, AU_M) * w.speed;
+        let f = w.coefficient(0, 1.0, AU_M, 1.0) * w.speed;
         assert!((f - 500e-9).abs() < 1e-20, "{f:e}");
-        let f2 = w.coefficient(0, 1.0, 2.0 * AU_M) * w.speed;
+        let f2 = w.coefficient(0, 1.0, 2.0 * AU_M, 1.0) * w.speed;
         assert!((f2 / f - 0.5f64.powf(7.0 / 6.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_spin_phase_counts_from_the_sun_line_s_projection_about_the_spin_axis() {
+        let (n, z) = (Vector3::z(), Vector3::new(0.0, 0.0, 1.0));
+        let tilt = 35f64.to_radians();
+        // The Sun line tilted off the spin axis towards +x: zeta = 0 along +x, 90 deg along +y.
+        let u = Vector3::new(tilt.sin(), 0.0, tilt.cos());
+        let zeta = |r: Vector3<f64>| spin_phase(&r, &n, &u, &z).to_degrees();
+        assert!(zeta(Vector3::x()).abs() < 1e-12);
+        assert!((zeta(Vector3::y()) - 90.0).abs() < 1e-12);
+        assert!((zeta(-Vector3::x()).abs() - 180.0).abs() < 1e-12);
+        // Sun-facing: from the orbit normal's projection.
+        let orbit_normal = Vector3::x();
+        let along = spin_phase(&Vector3::y(), &n, &n, &orbit_normal).to_degrees();
+        assert!((along - 90.0).abs() < 1e-12, "{along}");
+        let h = Harmonic {
+            g0: 0.5,
+            amplitude: 0.7,
+            phase: 0.0,
+        };
+        assert_eq!((h.factor(0.0), h.factor(std::f64::consts::PI)), (1.0, 0.0));
+        assert!((h.factor(std::f64::consts::FRAC_PI_2) - 0.5).abs() < 1e-15);
     }
 
     #[test]
