@@ -162,7 +162,11 @@ enum Command {
         name: String,
     },
     /// List every case key: kind, default, unit, allowed range and meaning.
-    Keys,
+    Keys {
+        /// Write the table as a Markdown page instead (docs/guide/keys.md is this output).
+        #[arg(long)]
+        markdown: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -733,8 +737,12 @@ fn main() -> ExitCode {
             }
             Err(e) => Err(Fail::Input(e.to_string())),
         },
-        Command::Keys => {
-            print!("{}", case::keys_table());
+        Command::Keys { markdown } => {
+            if markdown {
+                print!("{}", case::keys_markdown());
+            } else {
+                print!("{}", case::keys_table());
+            }
             Ok(())
         }
     };

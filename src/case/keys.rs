@@ -393,7 +393,7 @@ pub(crate) const ROOT: &[Key] = &[
         .means("drums that stop: [[jam]] entries"),
     opt("esail", Kind::Table(ESAIL))
         .default("off")
-        .means("the solar wind's push on the charged tethers (ESAIL.md)"),
+        .means("the solar wind's push on the charged tethers (docs/guide/esail.md)"),
 ];
 
 const ESAIL: &[Key] = &[
