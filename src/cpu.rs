@@ -15,7 +15,7 @@ pub fn check() -> Result<(), String> {
             return Err(format!(
                 "this esail was compiled for x86-64-v3, but this CPU lacks {}; build it for \
                  this CPU instead: RUSTFLAGS=\"-C target-cpu=native\" cargo build --release \
-                 (README.md, Building)",
+                 (docs/guide/long-runs.md, The build)",
                 missing.join(", ")
             ));
         }

@@ -72,7 +72,7 @@ fn adaptive_case_e_follows_the_fixed_step_run_to_200_s() {
     // ~1 deg): Table 4 prints it to 1e-3 deg.
     assert!(alpha <= 1e-5, "alpha off by {alpha:e} deg");
     // The tensions carry the inner elements' axial ringing (about 400 rad/s, undamped, excited
-    // by the splits), whose phase the default norm leaves out (README, "adaptive"): they are
+    // by the splits), whose phase the default norm leaves out (docs/guide/long-runs.md, adaptive steps): they are
     // not error-controlled here, and agree to 0.5 %.
     assert!(tip <= 5e-3, "tip tension off by {tip:e}");
     assert!(hub <= 5e-3, "hub tension off by {hub:e}");
