@@ -222,7 +222,9 @@ fn a_harmonic_modulation_follows_each_tether_s_spin_phase() {
     }
     assert!(lo_hi.1 - lo_hi.0 > 0.5, "the factors differ: {lo_hi:?}");
     // Over one turn one tether's factor sweeps g0 +- a.
-    let one: Vec<f64> = (0..75).map(|i| model.voltage_factor(0, 10.0 * i as f64)).collect();
+    let one: Vec<f64> = (0..75)
+        .map(|i| model.voltage_factor(0, 10.0 * i as f64))
+        .collect();
     let (lo, hi) = one
         .iter()
         .fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
