@@ -224,7 +224,7 @@ def test_a_run_in_a_thread_does_not_block_another_thread():
 
 def test_ctrl_c_raises_keyboard_interrupt_and_leaves_a_resumable_run_directory(tmp_path):
     # A shell starts a background job with SIGINT ignored; Python then installs no handler and
-    # interrupt_main does nothing. Install Python's own, as an interactive session has it.
+    # interrupt_main does nothing. Install Python's own, as the interactive interpreter has it.
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         _ctrl_c_check(tmp_path)

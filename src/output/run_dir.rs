@@ -708,7 +708,7 @@ impl RunDir {
         self.csv.flush()?;
         let wall = self.started.elapsed().as_secs_f64();
         let mut summary = Summary::new(&self.case.name, outcome, wall);
-        // Rates of this session only (a resumed run did part of its steps earlier).
+        // Rates of this process only (a resumed run did part of its steps earlier).
         let steps = outcome.steps.saturating_sub(self.steps_at_start);
         summary.steps_per_s = if wall > 0.0 { steps as f64 / wall } else { 0.0 };
         let path = self.dir.join("summary.json");
