@@ -333,13 +333,17 @@ pub fn write(
                  drum to the remote unit, which is what alpha measures. The paper's D agrees with esail to \
                  {d_vs_paper:.3} deg (above), so the model, the thrust-Coriolis balance and the remote-unit mass \
                  are the same; the paper's E differs from its own D by {paper_gap_min:.2}-{paper_gap:.2} deg, \
-                 which no refinement of esail's E reproduces. The likeliest cause is the paper's splitting: docs/model.md (Deployment, splitting and jams) notes that a new \
-                 node must carry the material velocity, not the plain interpolation of the node velocities \
-                 (they differ by (1 - xi) d dp_1/dt); a split that drops this term injects momentum at every \
-                 split, and with thrust and Coriolis nearly balanced (+-0.005 kg of remote-unit mass moves case D's \
-                 alpha at 160 m by about 1 deg: -0.67, -1.73 and -2.80 deg at 1.495, 1.5 and 1.505 kg) such small systematic kicks shift alpha by tenths of a \
-                 degree. esail's splits conserve momentum and energy to round-off (tests/deployment.rs). We \
-                 therefore hold esail's E values to be the converged solution of the stated model."
+                 which no refinement of esail's E reproduces. A split that gives the new node the plain \
+                 interpolation of the node velocities instead of the material velocity (docs/model.md, \
+                 Deployment, splitting and jams) was a candidate for the paper's difference, but it is \
+                 not the cause: run that way, esail's E moves by less than 1e-7 deg (`esail paper \
+                 --beyond`, \"the paper's case E with a nodal split\"). What makes the paper's E differ from \
+                 its own D is not in the stated model: with thrust and Coriolis nearly balanced, case D's \
+                 alpha at 160 m is -0.67, -1.73 and -2.80 deg at 1.495, 1.5 and 1.505 kg of remote unit, \
+                 so a small difference of mass or thrust in the paper's E run would do it. esail's splits \
+                 conserve momentum and energy to round-off (tests/deployment.rs), and its E converges in \
+                 time step and element length: we hold esail's E values to be the solution of the stated \
+                 model."
             );
         }
     }

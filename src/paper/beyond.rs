@@ -419,7 +419,7 @@ fn write_nodal(
     let _ = writeln!(
         r,
         "\n## Beyond the paper: the paper's case E with a nodal split\n\n\
-         The report above holds esail's E to be right and suspects the paper's split. \
+         The report above holds esail's E to be right; this run tests whether the paper's split could explain its E. \
          `deployment.split_velocity = \"nodal\"` gives a new node the plain interpolation of its \
          two neighbours' velocities, without the material-velocity term (docs/model.md, Deployment, splitting and jams). \
          Run: `esail run --case E --set deployment.split_velocity='\"nodal\"'`.\n"
