@@ -504,16 +504,25 @@ impl Model {
         }
     }
 
+    /// What the E-sail load of tether `j`'s elements needs at `t`: the wind, the tether's
+    /// coefficient `C` (its voltage ramped and modulated) and the reference orbit's position
+    /// and velocity; none when the force is off.
+    fn esail_at(&self, j: usize, t: f64) -> Option<EsailAt<'_>> {
+        let wind = self.wind.as_ref()?;
+        let (o, v) = esail::reference(&self.orbit, t);
+        let c = wind.coefficient(j, t, o.norm(), self.voltage_factor(j, t));
+        Some((wind, c, (o, v)))
+    }
+
     /// The E-sail force on each tether (G axes, N) at `t` and `z`: the sum of its elements'
     /// nodal loads; empty when the force is off.
     pub fn esail_forces(&self, t: f64, z: &[f64]) -> Vec<Vector3<f64>> {
-        let Some(wind) = &self.wind else {
+        if self.wind.is_none() {
             return Vec::new();
-        };
-        let (o, v) = esail::reference(&self.orbit, t);
+        }
         (0..self.tethers.len())
             .map(|j| {
-                let c = wind.coefficient(j, t, o.norm(), self.voltage_factor(j, t));
+                let (wind, c, (o, v)) = self.esail_at(j, t).expect("the force is on");
                 (0..self.tethers[j].elements())
                     .map(|e| {
                         let a = self.node(j, e);
@@ -726,9 +735,7 @@ impl Model {
                 re[4 + i + 4 * (i / 4)] += rows[i];
             }
         }
-        if let Some(wind) = &self.wind {
-            let (o, v) = esail::reference(&self.orbit, t);
-            let c = wind.coefficient(j, t, o.norm(), self.voltage_factor(j, t));
+        if let Some((wind, c, (o, v))) = self.esail_at(j, t) {
             for e in 0..nn - 1 {
                 let (xa, xb) = (v3(&zt[8 * e..]), v3(&zt[8 * e + 8..]));
                 let q = esail::element_load(wind, c, (&o, &v), &xa, &xb);
@@ -972,15 +979,12 @@ struct JacobianFrame {
     o_r: Vector3<f64>,
     tb2g_tip: Matrix3<Dual<6>>,
     tb2g_anchor: Matrix3<Dual<6>>,
-    /// With the E-sail force on: the time and the reference orbit the wind comes from.
-    sun: Option<Sun>,
+    /// The stage time (the E-sail load's voltages and wind).
+    t: f64,
 }
 
-struct Sun {
-    t: f64,
-    o_r: Vector3<f64>,
-    v_r: Vector3<f64>,
-}
+/// [`Model::esail_at`]'s answer.
+type EsailAt<'a> = (&'a SolarWind, f64, (Vector3<f64>, Vector3<f64>));
 
 impl Model {
     /// [`Dae::jacobian`]'s entries, `flush` called after the hub's and after each tether's.
@@ -1008,10 +1012,7 @@ impl Model {
             o_r: self.gravity_reference(t),
             tb2g_tip: hub::attitude(&angles_at(3)),
             tb2g_anchor: hub::attitude(&angles_at(0)),
-            sun: self.wind.as_ref().map(|_| {
-                let (o_r, v_r) = esail::reference(&self.orbit, t);
-                Sun { t, o_r, v_r }
-            }),
+            t,
         }
     }
 
@@ -1061,6 +1062,7 @@ impl Model {
                 jac.dz.push(b + c, b + 4 + c, -1.0);
             }
         }
+        let esail_load = self.esail_at(j, frame.t);
         for e in 0..nn - 1 {
             let a = base + 8 * e;
             let (q, v, acc) = self.element_input(z, k, a);
@@ -1077,21 +1079,14 @@ impl Model {
                 &self.orbit,
                 o_r,
             ));
-            if let (Some(wind), Some(sun)) = (&self.wind, &frame.sun) {
+            if let Some((wind, c, (o, v))) = &esail_load {
                 // The E-sail load on the x rows of both nodes, by their positions.
                 let x = |at: usize| {
                     Vector3::from_fn(|i, _| {
                         Dual::<6>::from_re(q[at + i]).derivative(at / 4 * 3 + i)
                     })
                 };
-                let c = wind.coefficient(j, sun.t, sun.o_r.norm(), self.voltage_factor(j, sun.t));
-                let (_, dq) = split(&esail::element_load(
-                    wind,
-                    c,
-                    (&sun.o_r, &sun.v_r),
-                    &x(0),
-                    &x(4),
-                ));
+                let (_, dq) = split(&esail::element_load(wind, *c, (o, v), &x(0), &x(4)));
                 for r in [0, 4] {
                     for i in 0..3 {
                         for n in 0..2 {
