@@ -18,6 +18,10 @@ pub struct Controller {
     /// The sail angle (rad): the desired attitude, as the initial one, turned by it about
     /// body x, the orbit normal at t = 0 (`spin.sail_angle_deg`).
     pub sail_angle: f64,
+    /// The rate (rad/s) at which the desired attitude turns about the orbit normal on top of
+    /// `omega_d`: the orbit's rate to hold the sail angle against the turning Sun line
+    /// (`spin.hold = "sunline"`), 0 to hold it in inertial axes.
+    pub hold_rate: f64,
 }
 
 /// Desired Euler angles, rates and accelerations at time `t`.
@@ -59,26 +63,51 @@ impl DesiredMemo {
 }
 
 impl Controller {
-    /// Closed form: `Rz Ry Rx (theta_d) = Rx(delta) exp(S(omega_d) t)` from `theta_d(0) =
-    /// (delta, 0, 0)`, `delta` the sail angle, yaw unwrapped.
+    /// Closed form: `Rz Ry Rx (theta_d) = Rx(delta + n_h t) exp(S(omega_d) t)` from
+    /// `theta_d(0) = (delta, 0, 0)`, `delta` the sail angle and `n_h` the hold rate about body
+    /// x at t = 0 (the orbit normal), yaw unwrapped.
+    ///
+    /// With a hold rate the body rate is `omega = omega_d + n_h R^T x` (the turn about the
+    /// orbit normal, fixed in inertial axes, seen in body axes), and `d omega/dt = -n_h omega x
+    /// R^T x = omega x omega_d`.
     pub fn desired(&self, t: f64) -> Desired {
         let spin = exp_rotation(&self.omega_d, t);
-        let rot = if self.sail_angle == 0.0 {
+        let roll = self.sail_angle + self.hold_rate * t;
+        let rot = if roll == 0.0 {
             spin
         } else {
-            nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), self.sail_angle).into_inner()
-                * spin
+            nalgebra::Rotation3::from_axis_angle(&Vector3::x_axis(), roll).into_inner() * spin
         };
         let angles = zyx_angles(&rot, self.omega_d[2] * t);
         let e = Euler::new(&angles);
         let j = e.euler_rates();
-        let rates = j * self.omega_d;
+        let (omega, omega_dot) = if self.hold_rate == 0.0 {
+            (self.omega_d, Vector3::zeros())
+        } else {
+            let omega = self.omega_d + rot.transpose() * Vector3::x() * self.hold_rate;
+            (omega, omega.cross(&self.omega_d))
+        };
+        let rates = j * omega;
         // d/dt J = -J (d/dt J1) J
         let jdot = -j * e.body_rates_dot(&rates) * j;
         Desired {
             angles,
             rates,
-            accels: jdot * self.omega_d,
+            accels: if self.hold_rate == 0.0 {
+                jdot * omega
+            } else {
+                jdot * omega + j * omega_dot
+            },
+        }
+    }
+
+    /// The desired body rate at `t = 0`, where the hub starts (rad/s): `omega_d`, plus the
+    /// hold rate about the orbit normal (body x).
+    pub fn initial_rate(&self) -> Vector3<f64> {
+        if self.hold_rate == 0.0 {
+            self.omega_d
+        } else {
+            self.omega_d + Vector3::x() * self.hold_rate
         }
     }
 
@@ -119,6 +148,7 @@ mod tests {
                 kd: 1e6,
                 enabled: true,
                 sail_angle,
+                hold_rate: 0.0,
             };
             for t in [0.0, 10.0, 400.0, 749.0, 2000.0] {
                 let h = 1e-3;
@@ -127,6 +157,35 @@ mod tests {
                 assert_relative_eq!((b.rates - a.rates) / (2.0 * h), m.accels, epsilon = 1e-9);
             }
         }
+    }
+
+    #[test]
+    fn a_sunline_hold_turns_the_desired_spin_axis_with_the_sun_line() {
+        // The Sun line is +X_g at t = 0 and turns about +Z_g at the orbit's rate n.
+        let n = 2e-3;
+        let delta = 35f64.to_radians();
+        let c = Controller {
+            omega_d: Vector3::new(0.0, 0.0, 0.48f64.to_radians()),
+            kp: 1e6,
+            kd: 1e6,
+            enabled: true,
+            sail_angle: delta,
+            hold_rate: n,
+        };
+        for t in [0.0, 10.0, 400.0, 749.0] {
+            let d = c.desired(t);
+            let axis = crate::frame::body_to_global(&d.angles)
+                .column(2)
+                .into_owned();
+            let a = delta + n * t;
+            assert_relative_eq!(axis, Vector3::new(a.cos(), a.sin(), 0.0), epsilon = 1e-12);
+            // The Euler rates and accelerations are the derivatives of the angles and rates.
+            let h = 1e-3;
+            let (lo, hi) = (c.desired(t - h), c.desired(t + h));
+            assert_relative_eq!((hi.angles - lo.angles) / (2.0 * h), d.rates, epsilon = 1e-8);
+            assert_relative_eq!((hi.rates - lo.rates) / (2.0 * h), d.accels, epsilon = 1e-8);
+        }
+        assert_relative_eq!(c.initial_rate(), Vector3::new(n, 0.0, 0.48f64.to_radians()));
     }
 
     #[test]
@@ -139,6 +198,7 @@ mod tests {
             kd: 1e6,
             enabled: true,
             sail_angle: delta,
+            hold_rate: 0.0,
         };
         let d = c.desired(0.0);
         let axis = crate::frame::body_to_global(&d.angles)
@@ -160,6 +220,7 @@ mod tests {
             kd: 1e6,
             enabled: true,
             sail_angle: 0.0,
+            hold_rate: 0.0,
         };
         let inertia = Vector3::new(533.3, 533.3, 800.0);
         let d = c.desired(37.0);
@@ -176,6 +237,7 @@ mod tests {
             kd: 1e6,
             enabled: true,
             sail_angle: 0.0,
+            hold_rate: 0.0,
         };
         let memo = DesiredMemo::default();
         let bits =

@@ -2,7 +2,7 @@
 //! drum force, hub rates and attitude, energy, momenta and constraint residuals.
 
 use crate::hub::{self, attitude};
-use crate::system::Model;
+use crate::system::{Model, Power};
 use crate::tether::element::{self, Dofs, Geometry};
 use nalgebra::{Matrix3, Vector3};
 
@@ -60,8 +60,10 @@ pub struct Observation {
 /// The E-sail force at an observation.
 #[derive(Debug, Clone, Default)]
 pub struct EsailObs {
-    /// The total force on the sail (G axes, N).
+    /// The total force on the sail (G axes, N) and its torque about the system's centre of
+    /// mass (G axes, N m).
     pub force: Vector3<f64>,
+    pub torque: Vector3<f64>,
     /// Per tether: its voltage after the ramp (V) and the magnitude of its force (N).
     pub voltage: Vec<f64>,
     pub tether_force: Vec<f64>,
@@ -69,6 +71,9 @@ pub struct EsailObs {
     /// total force (rad).
     pub sun_angle: f64,
     pub thrust_angle: f64,
+    /// The work done since t = 0 (J) by the E-sail loads, the thrusters and the hub's control
+    /// torque (trapezoids of their power over the steps; filled in by the run, zero here).
+    pub work: Power,
 }
 
 impl Observation {
@@ -261,11 +266,20 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
         anchor_residual: anchor_sq.sqrt(),
         material_residual: material_sq.sqrt(),
         esail: model.wind.as_ref().map(|wind| {
-            let forces = model.esail_forces(t, z);
+            let loads = model.esail_node_loads(t, z);
+            let forces: Vec<Vector3<f64>> = loads.iter().map(|l| l.iter().sum()).collect();
             let force: Vector3<f64> = forces.iter().sum();
+            let mut torque = Vector3::zeros();
+            for (j, l) in loads.iter().enumerate() {
+                for (i, q) in l.iter().enumerate() {
+                    torque += (v3(&z[model.node(j, i)..]) - cm).cross(q);
+                }
+            }
             let sun = o_r.normalize();
             EsailObs {
                 force,
+                torque,
+                work: Power::default(),
                 voltage: (0..wind.voltage.len())
                     .map(|j| wind.voltage[j] * wind.ramp(t) * model.voltage_factor(j, t))
                     .collect(),

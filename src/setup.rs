@@ -145,6 +145,11 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         kd: case.spin.kd,
         enabled: case.spin.control && !(case.spin.kp == 0.0 && case.spin.kd == 0.0),
         sail_angle: case.spin.sail_angle_deg.unwrap_or(0.0).to_radians(),
+        hold_rate: if case.spin.hold.as_deref() == Some("sunline") {
+            orbit.rate()
+        } else {
+            0.0
+        },
     };
     let tc = &case.tether;
     let section = section(tc);
@@ -200,13 +205,15 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         });
     }
     let mut model = Model::new(orbit, hubc, control, tethers);
-    model.wind = case
-        .esail
-        .as_ref()
-        .and_then(|e| e.solar_wind(case.tether.count));
+    // Validation has read the tables (and refused bad ones).
+    model.wind = case.esail.as_ref().and_then(|e| {
+        e.solar_wind(case.tether.count)
+            .unwrap_or_else(|e| panic!("an unvalidated case: {e}"))
+    });
 
     let mut z = vec![0.0; model.layout.n_z];
-    z[hub::RATE..hub::RATE + 3].copy_from_slice(rate.as_slice());
+    let rate0 = control.initial_rate();
+    z[hub::RATE..hub::RATE + 3].copy_from_slice(rate0.as_slice());
     // The sail angle: a roll about body x, the orbit normal (`T_b2g = R0 Rx(delta)`), which
     // turns the spin axis from the Sun line towards the orbital motion for delta > 0.
     let delta = control.sail_angle;
@@ -233,7 +240,7 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
                 dir * speed
             };
             let x = t0 * body;
-            let v = t0 * (rate.cross(&body) + stream);
+            let v = t0 * (rate0.cross(&body) + stream);
             let b = model.node(j, i);
             z[b..b + 3].copy_from_slice(x.as_slice());
             z[b + 3] = tether.p_ref[i];

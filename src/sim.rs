@@ -9,7 +9,7 @@ use crate::integrate::linear::{FactorPrecision, SolverKind};
 use crate::integrate::newton::{self, Settings};
 use crate::observe::{Observation, chord_angles, chord_may_wrap, chords_into, observe};
 use crate::setup;
-use crate::system::{AlongTether, Model};
+use crate::system::{AlongTether, Model, Power};
 use crate::tether::Drum;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -162,6 +162,9 @@ pub struct SimState {
     /// written before the sampled laws had a clock of their own.
     #[serde(default)]
     pub thrust_samples: u64,
+    /// The external forces' work so far ([`Simulation::work`]).
+    #[serde(default)]
+    pub work: Power,
 }
 
 /// Why a step could not be taken; the run ends `failed` with this as its message.
@@ -254,6 +257,10 @@ pub struct Simulation {
     /// `thrust_samples * period`.
     thrust_period: Option<f64>,
     thrust_samples: u64,
+    /// The work done since t = 0 by the E-sail loads, the thrusters and the control torque
+    /// (J): the trapezoid of their power over each step, with the step's held thrust. Kept
+    /// with the E-sail force on, whose outputs show it.
+    pub work: Power,
 }
 
 impl Simulation {
@@ -337,6 +344,7 @@ impl Simulation {
             burst: 0,
             thrust_period: case.thrust.sample_period(),
             thrust_samples: 0,
+            work: Power::default(),
             whole_h: 0.0,
             deepest: 0,
             burst_seen: false,
@@ -399,6 +407,7 @@ impl Simulation {
             control: self.adaptive.map(|a| a.control),
             burst: self.burst,
             thrust_samples: self.thrust_samples,
+            work: self.work,
         }
     }
 
@@ -431,6 +440,7 @@ impl Simulation {
         sim.run = st.run;
         sim.burst = st.burst;
         sim.thrust_samples = st.thrust_samples;
+        sim.work = st.work;
         if let (Some(a), Some(c)) = (sim.adaptive.as_mut(), st.control) {
             a.control = c;
         }
@@ -440,7 +450,11 @@ impl Simulation {
 
     pub fn observe(&self) -> Observation {
         let lam = self.multipliers_at_fraction(1.0);
-        observe(&self.model, self.t, &self.z, &lam)
+        let mut obs = observe(&self.model, self.t, &self.z, &lam);
+        if let Some(e) = obs.esail.as_mut() {
+            e.work = self.work;
+        }
+        obs
     }
 
     /// The last step's multipliers, extrapolated linearly from its two stage values to a
@@ -470,13 +484,7 @@ impl Simulation {
             .filter(|j| !j.2)
             .map(|j| j.1)
             .chain(self.next_thrust_sample().filter(|&s| s > after))
-            .chain(
-                self.model
-                    .wind
-                    .iter()
-                    .flat_map(|w| w.corners())
-                    .filter(|&c| c > after),
-            )
+            .chain(self.model.wind.iter().filter_map(|w| w.next_corner(after)))
             .chain(
                 self.model
                     .tethers
@@ -492,18 +500,32 @@ impl Simulation {
     pub fn step(&mut self) -> Result<usize, StepError> {
         // Before the step's end is chosen: the next sample is a landing.
         self.sample_thrust();
-        if self.adaptive.is_some() {
-            return self.adaptive_step();
+        let before = self
+            .model
+            .wind
+            .is_some()
+            .then(|| (self.t, self.model.external_power(self.t, &self.z)));
+        let iterations = if self.adaptive.is_some() {
+            self.adaptive_step()?
+        } else {
+            let h = self.fixed_step_size();
+            let t = self.t;
+            let iterations = self.fixed_step().map_err(|source| StepError::Halved {
+                step: self.steps + 1,
+                t,
+                dt: self.dt,
+                source,
+            })?;
+            self.record_step(h);
+            iterations
+        };
+        if let Some((t0, p0)) = before {
+            let p1 = self.model.external_power(self.t, &self.z);
+            let h = 0.5 * (self.t - t0);
+            self.work.esail += h * (p0.esail + p1.esail);
+            self.work.thrust += h * (p0.thrust + p1.thrust);
+            self.work.control += h * (p0.control + p1.control);
         }
-        let h = self.fixed_step_size();
-        let t = self.t;
-        let iterations = self.fixed_step().map_err(|source| StepError::Halved {
-            step: self.steps + 1,
-            t,
-            dt: self.dt,
-            source,
-        })?;
-        self.record_step(h);
         Ok(iterations)
     }
 

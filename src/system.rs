@@ -504,52 +504,87 @@ impl Model {
         }
     }
 
-    /// What the E-sail load of tether `j`'s elements needs at `t`: the wind, the tether's
-    /// coefficient `C` (its voltage ramped and modulated) and the reference orbit's position
-    /// and velocity; none when the force is off.
-    fn esail_at(&self, j: usize, t: f64) -> Option<EsailAt<'_>> {
+    /// What the E-sail load of tether `j`'s elements needs at `t`: the tether's coefficient
+    /// (its voltage ramped and modulated) and the wind; none when the force is off.
+    fn esail_at(&self, j: usize, t: f64) -> Option<EsailAt> {
         let wind = self.wind.as_ref()?;
-        let (o, v) = esail::reference(&self.orbit, t);
-        let c = wind.coefficient(j, t, o.norm(), self.voltage_factor(j, t));
-        Some((wind, c, (o, v)))
+        let at = wind.at(&self.orbit, t);
+        let c = wind.coefficient(j, t, at.o_r.norm(), self.voltage_factor(j, t));
+        Some((c, at))
     }
 
-    /// The E-sail force on each tether (G axes, N) at `t` and `z`: the sum of its elements'
-    /// nodal loads; empty when the force is off.
-    pub fn esail_forces(&self, t: f64, z: &[f64]) -> Vec<Vector3<f64>> {
-        if self.wind.is_none() {
-            return Vec::new();
-        }
+    /// The E-sail load on every node of every tether (G axes, N) at `t` and `z`: each node
+    /// takes half the force of each element it ends; empty when the force is off.
+    pub fn esail_node_loads(&self, t: f64, z: &[f64]) -> Vec<Vec<Vector3<f64>>> {
         (0..self.tethers.len())
-            .map(|j| {
-                let (wind, c, (o, v)) = self.esail_at(j, t).expect("the force is on");
-                (0..self.tethers[j].elements())
-                    .map(|e| {
-                        let a = self.node(j, e);
-                        let (xa, xb) = (v3(&z[a..]), v3(&z[a + 8..]));
-                        esail::element_load(wind, c, (&o, &v), &xa, &xb) * 2.0
-                    })
-                    .sum()
+            .filter_map(|j| {
+                let (c, wind) = self.esail_at(j, t)?;
+                let ne = self.tethers[j].elements();
+                let mut loads = vec![Vector3::zeros(); ne + 1];
+                for e in 0..ne {
+                    let a = self.node(j, e);
+                    let (xa, xb) = (v3(&z[a..]), v3(&z[a + 8..]));
+                    let q = esail::element_load(&c, &wind, &xa, &xb);
+                    loads[e] += q;
+                    loads[e + 1] += q;
+                }
+                Some(loads)
             })
             .collect()
+    }
+
+    /// The E-sail force on each tether (G axes, N) at `t` and `z`: the sum of its nodal
+    /// loads; empty when the force is off.
+    pub fn esail_forces(&self, t: f64, z: &[f64]) -> Vec<Vector3<f64>> {
+        self.esail_node_loads(t, z)
+            .iter()
+            .map(|loads| loads.iter().sum())
+            .collect()
+    }
+
+    /// The power (W) of each force from outside the tethers and the hub at `t` and `z`,
+    /// with the thrusts as held: what changes the energy of [`crate::observe`] when the
+    /// tethers keep their length and have no damping.
+    pub fn external_power(&self, t: f64, z: &[f64]) -> Power {
+        let mut power = Power::default();
+        for (j, loads) in self.esail_node_loads(t, z).iter().enumerate() {
+            for (i, q) in loads.iter().enumerate() {
+                power.esail += q.dot(&v3(&z[self.node(j, i) + 4..]));
+            }
+        }
+        let att = Euler::new(&v3(&z[hub::ATT..]));
+        let tb2g = att.body_to_global();
+        for (j, tether) in self.tethers.iter().enumerate() {
+            let tip = self.node(j, tether.elements());
+            let thrust = tb2g * tether.spin_direction() * tether.thrust;
+            power.thrust += thrust.dot(&v3(&z[tip + 4..]));
+        }
+        if self.control.enabled {
+            let des = self.desired.desired(&self.control, t);
+            let rate = v3(&z[hub::RATE..]);
+            let torque = self
+                .control
+                .total_torque(&des, &self.hub_inertia(t), &att, &rate);
+            power.control = torque.dot(&rate);
+        }
+        power
     }
 
     /// The factor of tether `j`'s voltage at `t` from its modulation (1 without): from the
     /// spin phase of its anchor in the controller's desired attitude, so a function of time.
     pub fn voltage_factor(&self, j: usize, t: f64) -> f64 {
-        let Some(h) = self.wind.as_ref().and_then(|w| w.modulation) else {
+        let Some(h) = self.wind.as_ref().and_then(|w| w.modulation.as_ref()) else {
             return 1.0;
         };
+        if !h.reads_phase() {
+            return h.factor(j, t, 0.0);
+        }
         let d = crate::frame::body_to_global(&self.desired.desired(&self.control, t).angles);
         let anchor = self.tethers[j].anchor;
         let r = d * Vector3::new(anchor.x, anchor.y, 0.0);
         let u = self.orbit.reference(t).normalize();
-        h.factor(esail::spin_phase(
-            &r,
-            &d.column(2).into_owned(),
-            &u,
-            &Vector3::z(),
-        ))
+        let zeta = esail::spin_phase(&r, &d.column(2).into_owned(), &u, &Vector3::z());
+        h.factor(j, t, zeta)
     }
 
     /// Hub mass after the tether paid out so far (paper Eq. 18).
@@ -735,10 +770,10 @@ impl Model {
                 re[4 + i + 4 * (i / 4)] += rows[i];
             }
         }
-        if let Some((wind, c, (o, v))) = self.esail_at(j, t) {
+        if let Some((c, wind)) = self.esail_at(j, t) {
             for e in 0..nn - 1 {
                 let (xa, xb) = (v3(&zt[8 * e..]), v3(&zt[8 * e + 8..]));
-                let q = esail::element_load(wind, c, (&o, &v), &xa, &xb);
+                let q = esail::element_load(&c, &wind, &xa, &xb);
                 for i in 0..3 {
                     rs[8 * e + 4 + i] -= q[i];
                     rs[8 * e + 12 + i] -= q[i];
@@ -983,8 +1018,23 @@ struct JacobianFrame {
     t: f64,
 }
 
+/// The power (W) of the E-sail loads, the remote units' thrust and the hub's control torque
+/// ([`Model::external_power`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Power {
+    pub esail: f64,
+    pub thrust: f64,
+    pub control: f64,
+}
+
+impl Power {
+    pub fn total(&self) -> f64 {
+        self.esail + self.thrust + self.control
+    }
+}
+
 /// [`Model::esail_at`]'s answer.
-type EsailAt<'a> = (&'a SolarWind, f64, (Vector3<f64>, Vector3<f64>));
+type EsailAt = (esail::Coefficient, esail::WindAt);
 
 impl Model {
     /// [`Dae::jacobian`]'s entries, `flush` called after the hub's and after each tether's.
@@ -1079,14 +1129,14 @@ impl Model {
                 &self.orbit,
                 o_r,
             ));
-            if let Some((wind, c, (o, v))) = &esail_load {
+            if let Some((c, wind)) = &esail_load {
                 // The E-sail load on the x rows of both nodes, by their positions.
                 let x = |at: usize| {
                     Vector3::from_fn(|i, _| {
                         Dual::<6>::from_re(q[at + i]).derivative(at / 4 * 3 + i)
                     })
                 };
-                let (_, dq) = split(&esail::element_load(wind, *c, (o, v), &x(0), &x(4)));
+                let (_, dq) = split(&esail::element_load(c, wind, &x(0), &x(4)));
                 for r in [0, 4] {
                     for i in 0..3 {
                         for n in 0..2 {

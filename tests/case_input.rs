@@ -85,7 +85,13 @@ fn builtin_names_are_the_papers_a_to_j_then_the_deployments_and_the_e_sail() {
     assert_eq!(builtin_names()[..10], paper);
     assert_eq!(
         builtin_names()[10..],
-        ["deploy-2km", "deploy-20km", "esail-160m", "esail-tilted"]
+        [
+            "deploy-2km",
+            "deploy-20km",
+            "esail-160m",
+            "esail-tilted",
+            "esail-deploy-2km"
+        ]
     );
 }
 

@@ -79,7 +79,7 @@ fn a_straight_sail_feels_the_rigid_flat_sail_s_force_and_no_material_load() {
         // The closed form, with the deformed length and the spin axis of the initial state.
         let wind: &SolarWind = model.wind.as_ref().unwrap();
         let (o_r, _) = esail::force::esail::reference(&model.orbit, t);
-        let sigma = wind.coefficient(0, t, o_r.norm(), 1.0) * wind.speed;
+        let sigma = wind.coefficient(0, t, o_r.norm(), 1.0).at(0.0) * wind.speed;
         let x = |j: usize, i: usize| Vector3::from_column_slice(&z[model.node(j, i)..][..3]);
         let length: f64 = (0..elements).map(|i| (x(0, i + 1) - x(0, i)).norm()).sum();
         // The spin axis: the hub's body z (the tethers lie in its plane).
@@ -162,7 +162,40 @@ fn bad_e_sail_input_names_its_key() {
         "esail.voltage_v[2]",
     );
     bad(&["esail.voltage_v=[2e4, 2e4]"], "esail.voltage_v");
-    bad(&["esail.model=\"trapped\""], "esail.model");
+    bad(&["esail.model=\"magic\""], "esail.model");
+    bad(&["esail.modulation.law=\"square\""], "esail.modulation.law");
+    bad(&["spin.sail_angle_deg=95"], "spin.sail_angle_deg");
+    bad(&["spin.hold=\"sun\""], "spin.hold");
+    // The tables: missing, malformed, not increasing, the wrong header or length.
+    let dir = std::env::temp_dir().join(format!("esail-tables-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    };
+    let wind_set = |p: &str| format!("esail.wind_file={p:?}");
+    let table_set = |p: &str| {
+        vec![
+            "esail.modulation.law=\"table\"".to_string(),
+            format!("esail.modulation.file={p:?}"),
+        ]
+    };
+    for text in [
+        "t_s,u_mps,n_m3\n0,4e5,7e6\n0,4e5,7e6\n",
+        "t_s,u_mps\n0,4e5\n",
+        "t_s,u_mps,n_m3\n0,4e5,x\n",
+        "t_s,u_mps,n_m3\n0,-4e5,7e6\n",
+        "t_s,u_mps,n_m3\n",
+    ] {
+        let p = file("wind.csv", text);
+        bad(&[&wind_set(&p)], "esail.wind_file");
+    }
+    bad(&[&wind_set("/nonexistent/wind.csv")], "esail.wind_file");
+    let short = file("g.csv", "t_s,g_1,g_2\n0,1,1\n");
+    let sets = table_set(&short);
+    bad(&[&sets[0], &sets[1]], "esail.modulation.file");
+    bad(&[&sets[0]], "esail.modulation.file");
     bad(&["esail.wind=\"relative\""], "esail.wind");
     bad(&["esail.ramp_s=-1"], "esail.ramp_s");
     bad(&["esail.voltage_v=inf"], "esail.voltage_v");
@@ -198,6 +231,7 @@ fn a_harmonic_modulation_follows_each_tether_s_spin_phase() {
         g0: Some(0.5),
         amplitude: Some(0.4),
         phase_deg: Some(30.0),
+        ..Default::default()
     });
     let (model, _) = setup::build(&c);
     let mut lo_hi = (f64::MAX, f64::MIN);
@@ -229,4 +263,252 @@ fn a_harmonic_modulation_follows_each_tether_s_spin_phase() {
         .iter()
         .fold((f64::MAX, f64::MIN), |(l, h), &x| (l.min(x), h.max(x)));
     assert!(lo < 0.11 && hi > 0.89, "tether 1 over a turn: {lo} .. {hi}");
+}
+
+#[test]
+fn a_voltage_table_and_a_wind_history_are_followed_and_steps_end_on_their_rows() {
+    // Tether 2's voltage halves between t = 1 and 3 s by the table; the observed wind
+    // doubles its density at t = 2 s. Janhunen's force goes as sqrt(n) (V - V_w): the force
+    // on each tether at every row time is the closed form's, and a step ends on every row.
+    let dir = std::env::temp_dir().join(format!("esail-history-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let table = dir.join("g.csv");
+    std::fs::write(&table, "t_s,g_1,g_2,g_3,g_4\n1,1,1,1,1\n3,1,0.5,1,1.5\n").unwrap();
+    let wind = dir.join("wind.csv");
+    std::fs::write(&wind, "t_s,u_mps,n_m3\n0,4e5,7.3e6\n2,4e5,14.6e6\n").unwrap();
+    let mut c = apply_sets(
+        case("esail-160m"),
+        &[
+            "esail.modulation.law=\"table\"".to_string(),
+            format!("esail.modulation.file={:?}", table.display().to_string()),
+            format!("esail.wind_file={:?}", wind.display().to_string()),
+            "integrator.dt_s=0.3".to_string(),
+            "output.interval_s=0.3".to_string(),
+            "integrator.t_end_s=4.0".to_string(),
+        ],
+    )
+    .unwrap();
+    validate(&c).unwrap();
+    // g_4 leaves [0, 1]: clamped, with a warning naming the tether and the time.
+    let warnings = esail::case::warnings(&c);
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("tether 4") && w.contains("t = 3 s")),
+        "{warnings:?}"
+    );
+    c.orbit.gravity = false;
+    let mut sim = esail::sim::Simulation::new(&c);
+    let mut ends = vec![];
+    while !sim.done() {
+        sim.step().unwrap();
+        ends.push(sim.t);
+    }
+    for row in [1.0, 2.0, 3.0] {
+        assert!(ends.contains(&row), "no step ends on {row}: {ends:?}");
+    }
+    let model = &sim.model;
+    let w = model.wind.as_ref().unwrap();
+    let vw = w.deflection_voltage();
+    let force = |t: f64| model.esail_forces(t, &sim.z);
+    let f0 = force(0.5);
+    // The density, linear between the rows: 9.125e6 at 0.5 s.
+    for (t, g, n) in [
+        (0.5, [1.0, 1.0, 1.0, 1.0], 9.125e6),
+        (1.5, [1.0, 0.875, 1.0, 1.0], 12.775e6),
+        (2.0, [1.0, 0.75, 1.0, 1.0], 14.6e6),
+        (2.5, [1.0, 0.625, 1.0, 1.0], 14.6e6),
+        (3.5, [1.0, 0.5, 1.0, 1.0], 14.6e6),
+    ] {
+        let f = force(t);
+        for j in 0..4 {
+            let expect = f0[j].norm() * (g[j] * 2e4 - vw) / (2e4 - vw) * (n / 9.125e6f64).sqrt();
+            let err = (f[j].norm() - expect).abs() / expect;
+            assert!(err < 1e-12, "t = {t}, tether {}: {err:e}", j + 1);
+        }
+    }
+}
+
+#[test]
+fn the_energy_changes_by_the_work_of_the_wind_and_the_controller() {
+    // Constant-length tethers without damping or gravity: the only external forces are the
+    // E-sail loads and the hub's control torque, so energy_j - energy_j(0) is the sum of the
+    // work columns. The trapezoid of the power over 5e-4 s steps is within 1e-5 of it (the
+    // power changes over the coning's ~100 s).
+    let mut c = case("esail-160m");
+    c.orbit.gravity = false;
+    c.integrator.t_end_s = 40.0;
+    c.integrator.dt_s = 0.01;
+    c.integrator.tolerance = 1e-12;
+    let mut sim = esail::sim::Simulation::new(&c);
+    let e0 = sim.observe().energy;
+    while !sim.done() {
+        sim.step().unwrap();
+    }
+    let obs = sim.observe();
+    let work = obs.esail.as_ref().unwrap().work;
+    let de = obs.energy - e0;
+    eprintln!("energy change {de:e}, work {work:?}");
+    assert!(work.esail > 0.0 && work.control != 0.0);
+    let err = (de - work.total()).abs() / work.total().abs();
+    assert!(
+        err < 1e-5,
+        "energy change {de:e} against work {:e}",
+        work.total()
+    );
+}
+
+#[test]
+fn a_harmonic_modulation_gives_the_closed_form_torque_about_the_spin_plane() {
+    // A straight Sun-facing sail of N evenly spread tethers of length L from hub radius R,
+    // tether j at voltage V g_j, g_j = g0 + a cos(zeta_j - phi): tether j feels k sqrt(eps0
+    // m_p n) (V g_j - V_w) u per length along the Sun line u_hat, at arm R + s along e_j.
+    // Summed, sum_j (V g_j - V_w) e_j = V a (N / 2) s_hat(phi) (the cosines of evenly
+    // spread phases), so the torque about the hub is
+    //     M = k sqrt(eps0 m_p n) u V a (N / 2) (R L + L^2 / 2) s_hat(phi) x u_hat,
+    // s_hat(phi) the spin-plane direction at phase phi, at every time and spin phase.
+    for (count, phase) in [(4, 0.0), (5, 40.0), (6, -100.0)] {
+        let mut c = case("esail-160m");
+        c.tether.count = count;
+        c.tether.anchors_m = (0..count)
+            .map(|j| {
+                let a = std::f64::consts::TAU * j as f64 / count as f64;
+                [2.0 * a.cos(), 2.0 * a.sin(), 0.0]
+            })
+            .collect();
+        c.tether.initial_alpha_deg = None;
+        c.tether.initial_beta_deg = None;
+        c.esail.as_mut().unwrap().modulation = Some(esail::case::Modulation {
+            law: Some("harmonic".into()),
+            g0: Some(0.5),
+            amplitude: Some(0.3),
+            phase_deg: Some(phase),
+            ..Default::default()
+        });
+        let (model, z) = setup::build(&c);
+        let t = 0.0;
+        let obs = esail::observe::observe(&model, t, &z, &[]);
+        let torque = obs.esail.as_ref().unwrap().torque;
+        let wind = model.wind.as_ref().unwrap();
+        let (o_r, _) = esail::force::esail::reference(&model.orbit, t);
+        let n = 7.3e6 * (esail::force::gravity::AU_M / o_r.norm()).powi(2);
+        let k = 0.18 * (esail::force::esail::EPS0 * esail::force::esail::PROTON_MASS * n).sqrt();
+        // The deformed length of the pre-stretched tethers, from the state.
+        let x = |i: usize| Vector3::from_column_slice(&z[model.node(0, i)..][..3]);
+        let ne = c.tether.initial_elements;
+        let length: f64 = (0..ne).map(|i| (x(i + 1) - x(i)).norm()).sum();
+        let r = (x(0) - Vector3::from_column_slice(&z[..3])).norm();
+        let u_hat = o_r.normalize();
+        // s_hat(phi): phase 0 along the orbit normal's projection (Sun-facing), turning
+        // about the spin axis.
+        let axis = esail::hub::attitude(&Vector3::from_column_slice(&z[6..9]))
+            .column(2)
+            .into_owned();
+        let s0 = (Vector3::z() - axis * axis.z).normalize();
+        let phi = phase.to_radians();
+        let s_hat = s0 * phi.cos() + axis.cross(&s0) * phi.sin();
+        let expect = s_hat.cross(&u_hat)
+            * (k * wind.speed * 2e4 * 0.3 * count as f64 / 2.0
+                * (r * length + length * length / 2.0));
+        let err = (torque - expect).norm() / expect.norm();
+        assert!(
+            err < 1e-6,
+            "{count} tethers, phase {phase}: {torque:?} against {expect:?} ({err:e})"
+        );
+    }
+}
+
+#[test]
+fn a_sun_facing_sail_cones_downwind_as_statics_says() {
+    // In the frame spinning with the sail at Omega and accelerating with it at a = F / M,
+    // a tether of line density mu with a remote unit m, anchored at radius R, carries the
+    // centrifugal tension T(s) = Omega^2 [m (R + L) + mu ((R + L)^2 - s^2) / 2] at radius s,
+    // and out of the spin plane feels q = sigma - mu a per length (sigma the E-sail force
+    // per length, along the spin axis) and -m a at its tip. For small slopes z' the
+    // balance of the part outboard of s gives T z' = q (R + L - s) - m a, so the remote
+    // unit lies z(R + L) = int_R^(R + L) [q (R + L - s) - m a] / T ds downwind, and the chord
+    // makes the angle beta = atan(z / L) with the spin plane.
+    //
+    // esail-160m at 2 deg/s with the Sun line held still (a vanishing solar gravitational
+    // parameter), the force ramped in over 1,000 s (many times the ~180 s out-of-plane
+    // period, so the swing it leaves is a few per cent), beta averaged over the next 1,000 s.
+    // The linear statics leave out the elastic stretch (0.1 %) and slope^2 (1e-8): 0.5 %.
+    let spin: f64 = 2.0;
+    let mut c = apply_sets(
+        case("esail-160m"),
+        &[
+            format!("spin.rate_degps=[0, 0, {spin}]"),
+            "orbit.gravity=false".into(),
+            "orbit.mu_sun_m3ps2=1.0".into(),
+            "esail.ramp_s=1000".into(),
+            "integrator.t_end_s=2000".into(),
+            "integrator.step=\"adaptive\"".into(),
+            "integrator.refresh=\"cost\"".into(),
+            "output.interval_s=1".into(),
+        ],
+    )
+    .unwrap();
+    validate(&c).unwrap();
+    c.integrator.dt_max_s = 1.0;
+    let mut sim = esail::sim::Simulation::new(&c);
+    let (mut sum, mut weight) = (0.0, 0.0);
+    let mut t_prev = sim.t;
+    let mut force = 0.0;
+    while !sim.done() {
+        sim.step().unwrap();
+        if sim.t > 1000.0 {
+            let obs = sim.observe();
+            let h = sim.t - t_prev;
+            let mean: f64 = obs.tethers.iter().map(|t| t.beta).sum::<f64>() / 4.0;
+            sum += mean * h;
+            weight += h;
+            force = obs.esail.as_ref().unwrap().force.norm();
+        }
+        t_prev = sim.t;
+    }
+    let beta = sum / weight;
+    // The statics.
+    let tc = &c.tether;
+    let mu = tc.density_kgpm3 * std::f64::consts::PI / 4.0 * tc.diameter_m.powi(2);
+    let (m, r, l) = (tc.remote_unit_mass_kg, 2.0, tc.initial_length_m);
+    let total_mass = c.hub.mass_kg + 4.0 * (m + mu * l);
+    let a = force / total_mass;
+    let sigma = force / (4.0 * l);
+    let omega = spin.to_radians();
+    let q = sigma - mu * a;
+    let steps = 20_000;
+    let ds = l / steps as f64;
+    let integrand = |s: f64| {
+        let t = omega * omega * (m * (r + l) + mu * ((r + l).powi(2) - s * s) / 2.0);
+        (q * (r + l - s) - m * a) / t
+    };
+    // Simpson's rule.
+    let z: f64 = (0..=steps)
+        .map(|i| {
+            let w = if i == 0 || i == steps {
+                1.0
+            } else if i % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            w * integrand(r + i as f64 * ds)
+        })
+        .sum::<f64>()
+        * ds
+        / 3.0;
+    let expect = (z / l).atan();
+    let err = (beta - expect).abs() / expect;
+    eprintln!(
+        "beta {:.6e} deg against the statics' {:.6e} deg ({err:.2e})",
+        beta.to_degrees(),
+        expect.to_degrees()
+    );
+    assert!(
+        err < 5e-3,
+        "coning {beta:e} against {expect:e} rad ({err:e})"
+    );
+    // The remote units' share (m a) is 1.5 % of the load: leaving the hub's acceleration out
+    // would fail the tolerance.
+    assert!(m * a > 1e-2 * sigma * l);
 }

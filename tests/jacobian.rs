@@ -150,10 +150,16 @@ fn damped_tether_jacobian_matches_finite_differences() {
 fn e_sail_load_blocks_match_finite_differences() {
     // 2e9 V: a load of ~0.05 N/m, large enough beside the elements' stiffness for a wrong
     // block to show; the aberrated wind, which is not along the reference Sun line.
-    for wind in ["sunline", "aberrated"] {
+    // The trapped-electron law, not linear in the wind across the tether, as well.
+    for (wind, model) in [
+        ("sunline", "janhunen"),
+        ("aberrated", "janhunen"),
+        ("aberrated", "trapped"),
+    ] {
         let mut c = generic_case();
         c.esail = Some(esail::case::Esail {
             enabled: true,
+            model: Some(model.into()),
             voltage_v: Some(esail::case::Voltage::All(2e9)),
             wind: Some(wind.into()),
             // A function of time only: nothing of it may reach the Jacobian.
@@ -162,6 +168,7 @@ fn e_sail_load_blocks_match_finite_differences() {
                 g0: Some(0.6),
                 amplitude: Some(0.3),
                 phase_deg: Some(10.0),
+                ..Default::default()
             }),
             ..Default::default()
         });

@@ -23,8 +23,8 @@ pub(crate) enum Kind {
     Floats(Option<usize>),
     /// One float, or an array of them (one per tether).
     FloatOrFloats,
-    /// An array of `[x, y, z]` points.
-    Points,
+    /// An array of arrays of this many floats (`[x, y, z]` points, `[from, to]` arcs).
+    Tuples(usize),
     /// A table (`[hub]`).
     Table(&'static [Key]),
     /// An array of tables (`[[jam]]`).
@@ -220,12 +220,16 @@ const SPIN: &[Key] = &[
         .unit("deg")
         .range(Range::Between(-90.0, 90.0))
         .default("0")
-        .means("spin axis turned from the Sun line about the orbit normal (> 0: towards the orbital motion, a prograde transverse E-sail thrust), initially and in the controller's desired attitude, held in inertial axes"),
+        .means("spin axis turned from the Sun line about the orbit normal (> 0: towards the orbital motion, a prograde transverse E-sail thrust), initially and in the controller's desired attitude (held as spin.hold says)"),
+    opt("hold", Kind::Str)
+        .range(Range::OneOf(&["inertial", "sunline"]))
+        .default("\"inertial\"")
+        .means("inertial: the desired attitude turns at rate_degps alone (the paper's); sunline: it also turns about the orbit normal at the orbit's rate, holding the sail angle against the turning Sun line (the hub starts at rate_degps plus that rate: leave the orbit rate out of rate_degps)"),
 ];
 
 const TETHER: &[Key] = &[
     req("count", Kind::UInt).range(AtLeast(1.0)).means("number of tethers"),
-    req("anchors_m", Kind::Points).unit("m").range(Finite).means("anchor of each tether on the hub, body frame, one [x, y, z] per tether, off the spin axis"),
+    req("anchors_m", Kind::Tuples(3)).unit("m").range(Finite).means("anchor of each tether on the hub, body frame, one [x, y, z] per tether, off the spin axis"),
     req("density_kgpm3", Kind::Float).unit("kg/m^3").range(Positive).means("tether material density"),
     req("diameter_m", Kind::Float).unit("m").range(Positive).means("tether wire diameter"),
     req("youngs_modulus_pa", Kind::Float).unit("Pa").range(Positive).means("Young's modulus of the tether"),
@@ -397,19 +401,24 @@ pub(crate) const ROOT: &[Key] = &[
 ];
 
 const MODULATION: &[Key] = &[
-    opt("law", Kind::Str).range(Range::OneOf(&["none", "harmonic"])).default("\"none\"").means("harmonic: V_j = V clamp(g0 + amplitude cos(zeta_j - phase_deg), 0, 1), zeta_j tether j's angle in the spin plane from the Sun line's projection (from the orbit normal's when Sun-facing), in the desired attitude"),
+    opt("law", Kind::Str).range(Range::OneOf(&["none", "harmonic", "onoff", "table"])).default("\"none\"").means("harmonic: V_j = V clamp(g0 + amplitude cos(zeta_j - phase_deg), 0, 1), zeta_j tether j's angle in the spin plane from the Sun line's projection (from the orbit normal's when Sun-facing), in the desired attitude; onoff: V_j = V inside arcs_deg of zeta_j, V off outside; table: V_j = V clamp(g_j(t), 0, 1) from file"),
     opt("g0", Kind::Float).range(Range::Between(0.0, 1.0)).default("1").means("harmonic: the mean voltage fraction"),
     opt("amplitude", Kind::Float).range(Range::Between(-1.0, 1.0)).default("0").means("harmonic: the amplitude of the voltage fraction (g0 +- amplitude outside [0, 1] is clamped, with a warning)"),
     opt("phase_deg", Kind::Float).unit("deg").range(Finite).default("0").means("harmonic: the spin phase of the largest voltage"),
+    opt("arcs_deg", Kind::Tuples(2)).unit("deg").range(Finite).default("none (always off)").means("onoff: the arcs [from, to] of spin phase zeta_j where the voltage is on, counted in the spin direction from `from` (a jump in the force at each edge: steps do not land on them)"),
+    opt("off", Kind::Float).range(Range::Between(0.0, 1.0)).default("0").means("onoff: the voltage fraction outside the arcs"),
+    opt("file", Kind::Str).default("none").means("table: a CSV with header t_s,g_1,..,g_N (one column per tether), linear between rows and held outside them, steps ending on its rows; relative to the case file (or the working directory for --set)"),
 ];
 
 const ESAIL: &[Key] = &[
     opt("enabled", Kind::Bool).default("false").means("the E-sail force on; off, the [esail] table is ignored"),
-    opt("model", Kind::Str).range(Range::OneOf(&["janhunen", "sigma"])).default("\"janhunen\"").means("force law: janhunen: C = k max(0, V - V_w) sqrt(eps0 m_p n); sigma: sigma_n_per_m at 1 AU and v_ref_v, scaled by max(0, V - V_w) / (v_ref_v - V_w) and (AU / r)^eta"),
+    opt("model", Kind::Str).range(Range::OneOf(&["janhunen", "trapped", "sigma"])).default("\"janhunen\"").means("force law: janhunen: C = k max(0, V - V_w) sqrt(eps0 m_p n); trapped: with trapped shielding electrons, sigma = 3.09 m_p n u_perp^2 r0 / sqrt(exp[m_p u_perp^2 ln(r0 / r_w) / (e V)] - 1), r0 twice the Debye length (about a fifth of janhunen at 20 kV); sigma: sigma_n_per_m at 1 AU and v_ref_v, scaled by max(0, V - V_w) / (v_ref_v - V_w) and (AU / r)^eta"),
     opt("k", Kind::Float).range(Positive).default("0.18").means("janhunen: the coefficient K (Janhunen's simplified law, no trapped electrons)"),
     opt("sigma_n_per_m", Kind::Float).unit("N/m").range(Positive).default("500e-9").means("sigma: force per length on a tether perpendicular to the wind at 1 AU and v_ref_v"),
     opt("v_ref_v", Kind::Float).unit("V").range(Positive).default("20000").means("sigma: the voltage at which the tether feels sigma_n_per_m, above V_w"),
     opt("eta", Kind::Float).range(Range::Between(0.0, 3.0)).default("1").means("sigma: the force falls as (AU / r)^eta (7/6 for the law with trapped electrons)"),
+    opt("electron_temperature_ev", Kind::Float).unit("eV").range(Positive).default("12").means("trapped: the solar wind's electron temperature at 1 AU, T_e = T_e,1AU (AU / r)^(1/3)"),
+    opt("wire_radius_m", Kind::Float).unit("m").range(Positive).default("1e-5").means("trapped: the radius r_w of the tether's wires"),
     opt("voltage_v", Kind::FloatOrFloats).unit("V").range(NonNegative).default("20000").means("tether voltage: one for all, or one per tether (positive: the E-sail; a negative polarity is the plasma brake, another law)"),
     opt("on_s", Kind::Float).unit("s").range(NonNegative).default("0").means("the voltages switch on at this time"),
     opt("ramp_s", Kind::Float).unit("s").range(NonNegative).default("0 (instant)").means("the voltages rise smoothly (3 s^2 - 2 s^3) to their value over this time; steps end on its start and end"),
@@ -417,6 +426,7 @@ const ESAIL: &[Key] = &[
     opt("density_1au_m3", Kind::Float).unit("m^-3").range(Positive).default("7.3e6").means("proton density at 1 AU; n = n_1AU (AU / r)^2"),
     opt("modulation", Kind::Table(MODULATION)).default("none (constant voltages)").means("the voltages following each tether's spin phase"),
     opt("wind", Kind::Str).range(Range::OneOf(&["sunline", "aberrated"])).default("\"sunline\"").means("sunline: the wind along the Sun line through each element's midpoint; aberrated: minus the orbital velocity as well (about 4.3 deg off the Sun line at 1 AU)"),
+    opt("wind_file", Kind::Str).default("none (the nominal wind; \"\" too)").means("an observed wind at the sail: a CSV with header t_s,u_mps,n_m3, linear between rows and held outside them, steps ending on its rows; it replaces wind_speed_mps and the density n_1AU (AU / r)^2 (V_w keeps wind_speed_mps); relative to the case file (or the working directory for --set)"),
 ];
 
 /// The keys of a section by its name (`""` for the top level, `"jam"` for a `[[jam]]` entry).
@@ -463,7 +473,8 @@ pub(crate) fn describe(kind: Kind) -> String {
         Kind::Floats(Some(n)) => format!("an array of {n} numbers"),
         Kind::Floats(None) => "an array of numbers".into(),
         Kind::FloatOrFloats => "a number or an array of numbers".into(),
-        Kind::Points => "an array of [x, y, z] points".into(),
+        Kind::Tuples(3) => "an array of [x, y, z] points".into(),
+        Kind::Tuples(n) => format!("an array of arrays of {n} numbers"),
         Kind::Table(_) => "a table".into(),
         Kind::Tables(_) => "an array of tables".into(),
     }
@@ -579,9 +590,9 @@ fn check_value(value: &Value, kind: Kind, field: &str) -> Result<(), CaseError> 
         }
         (Kind::FloatOrFloats, Value::Float(_) | Value::Integer(_)) => Ok(()),
         (Kind::FloatOrFloats, Value::Array(_)) => check_value(value, Kind::Floats(None), field),
-        (Kind::Points, Value::Array(items)) => {
+        (Kind::Tuples(n), Value::Array(items)) => {
             for (i, item) in items.iter().enumerate() {
-                check_value(item, Kind::Floats(Some(3)), &format!("{field}[{i}]"))?;
+                check_value(item, Kind::Floats(Some(n)), &format!("{field}[{i}]"))?;
             }
             Ok(())
         }
@@ -768,7 +779,7 @@ mod metadata {
             );
             let numeric = matches!(
                 key.kind,
-                Kind::Float | Kind::UInt | Kind::Floats(_) | Kind::FloatOrFloats | Kind::Points
+                Kind::Float | Kind::UInt | Kind::Floats(_) | Kind::FloatOrFloats | Kind::Tuples(_)
             );
             assert!(
                 !numeric || !matches!(key.range, Range::Any),
@@ -804,6 +815,7 @@ mod metadata {
                     "integrator.error_norm",
                     "thrust.sample_s",
                     "spin.sail_angle_deg",
+                    "spin.hold",
                 ]
                 .contains(&path.as_str())
             {
@@ -843,7 +855,7 @@ mod metadata {
             enabled: true,
             ..Default::default()
         };
-        let wind = on.solar_wind(4).unwrap();
+        let wind = on.solar_wind(4).unwrap().unwrap();
         assert_eq!(wind.law, Law::Janhunen { k: printed("k") });
         assert_eq!(wind.voltage, vec![printed("voltage_v"); 4]);
         assert_eq!(wind.speed, printed("wind_speed_mps"));
@@ -851,14 +863,29 @@ mod metadata {
         assert_eq!(wind.on_s, printed("on_s"));
         let sigma = super::super::Esail {
             model: Some("sigma".into()),
-            ..on
+            ..on.clone()
         };
-        let Law::Sigma { sigma, v_ref, eta } = sigma.solar_wind(4).unwrap().law else {
+        let Law::Sigma { sigma, v_ref, eta } = sigma.solar_wind(4).unwrap().unwrap().law else {
             panic!("the sigma law");
         };
         assert_eq!(
             (sigma, v_ref, eta),
             (printed("sigma_n_per_m"), printed("v_ref_v"), printed("eta"))
+        );
+        let trapped = super::super::Esail {
+            model: Some("trapped".into()),
+            ..on
+        };
+        let Law::Trapped {
+            electron_temperature_ev,
+            wire_radius,
+        } = trapped.solar_wind(4).unwrap().unwrap().law
+        else {
+            panic!("the trapped law");
+        };
+        assert_eq!(
+            (electron_temperature_ev, wire_radius),
+            (printed("electron_temperature_ev"), printed("wire_radius_m"))
         );
     }
 }

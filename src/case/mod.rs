@@ -12,6 +12,7 @@ pub mod estimate;
 mod keys;
 mod presets;
 mod set;
+pub mod table;
 mod validate;
 mod write;
 
@@ -371,7 +372,12 @@ pub fn load(path: &Path) -> Result<Case, CaseError> {
         source,
     })?;
     let text = read_input(file, &origin)?;
-    from_toml_str(&text, &origin)
+    let mut case = from_toml_str(&text, &origin)?;
+    // A case file's tables are found beside it.
+    if let Some(e) = case.esail.as_mut() {
+        e.anchor_paths(path.parent().unwrap_or(Path::new(".")));
+    }
+    Ok(case)
 }
 
 /// Applies `--set` overrides in order, each `dotted.key=VALUE` with VALUE in TOML syntax
@@ -422,7 +428,11 @@ pub fn resolve(source: CaseSource, sets: &[String]) -> Result<Case, CaseError> {
         CaseSource::File(path) => load(&path)?,
         CaseSource::Text(text, origin) => from_toml_str(&text, &origin)?,
     };
-    let case = apply_sets(case, sets)?;
+    let mut case = apply_sets(case, sets)?;
+    // Those set on the command line (or in text from stdin), in the working directory.
+    if let Some(e) = case.esail.as_mut() {
+        e.anchor_paths(Path::new("."));
+    }
     validate(&case)?;
     Ok(case)
 }

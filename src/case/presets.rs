@@ -4,7 +4,9 @@
 //! Case A is the base; B-J change only the deployment speed, the thrust, whether elements
 //! split, and (J) a jam of tether 1 at 100 s. The deployments are case E's sail and reel speed
 //! under the libration law, with a ramped start and stop, a bounded mesh and the adaptive step.
-//! `esail-160m` is the paper's deployed sail pushed by the solar wind (`[esail]`).
+//! `esail-160m` is the paper's deployed sail pushed by the solar wind (`[esail]`);
+//! `esail-tilted` the same at a sail angle, `esail-deploy-2km` the 2 km deployment with the
+//! wind on.
 
 use super::{Case, Deployment, Hub, Integrator, Jam, Orbit, Output, Spin, Tether, Thrust, schema};
 
@@ -27,6 +29,7 @@ pub(crate) const NAMES: &[&str] = &[
     "deploy-20km",
     "esail-160m",
     "esail-tilted",
+    "esail-deploy-2km",
 ];
 
 /// The built-in case of this name (exactly as in [`NAMES`]), if there is one.
@@ -42,6 +45,19 @@ pub(crate) fn preset(name: &str) -> Option<Case> {
                                 towards the orbital motion"
                 .into();
             case.spin.sail_angle_deg = Some(35.0);
+            case
+        }
+        "esail-deploy-2km" => {
+            // The wind on from the start, ramped in over the reel's own 600 s ramp: the
+            // tethers are pushed while they deploy, as a sail switched on at release would be.
+            let mut case = controlled_deployment(name, 2000.0, 8, 11_000.0, 10.0);
+            case.description = format!("{}, with the E-sail force on at 20 kV", case.description);
+            case.esail = Some(schema::Esail {
+                enabled: true,
+                voltage_v: Some(schema::Voltage::All(schema::Esail::VOLTAGE_V)),
+                ramp_s: Some(600.0),
+                ..Default::default()
+            });
             case
         }
         "A" => case_a(),
@@ -111,6 +127,7 @@ fn case_a() -> Case {
             kd: 1.0e6,
             control: true,
             sail_angle_deg: None,
+            hold: None,
         },
         tether: Tether {
             count: 4,

@@ -2,6 +2,7 @@
 //!
 //! `deny_unknown_fields` everywhere: a misspelt key is an error, never silently ignored.
 
+use super::CaseError;
 use serde::{Deserialize, Serialize};
 
 /// One simulation case: a whole case file.
@@ -53,7 +54,7 @@ pub struct Esail {
     /// Off: the table is ignored.
     #[serde(default)]
     pub enabled: bool,
-    /// `"janhunen"` (the default) or `"sigma"`.
+    /// `"janhunen"` (the default), `"trapped"` or `"sigma"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<String>,
     /// Janhunen's coefficient `K` (0.18).
@@ -67,6 +68,11 @@ pub struct Esail {
     /// `"sigma"`: the exponent of `(AU / r)` (1).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub eta: Option<f64>,
+    /// `"trapped"`: the electron temperature at 1 AU (eV, 12) and the wire radius (m, 1e-5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub electron_temperature_ev: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wire_radius_m: Option<f64>,
     /// Volts: one for all tethers, or one per tether (20 kV).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub voltage_v: Option<Voltage>,
@@ -83,16 +89,21 @@ pub struct Esail {
     /// `"sunline"` (the default) or `"aberrated"`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub wind: Option<String>,
+    /// A CSV `t_s,u_mps,n_m3` of an observed wind at the sail, in place of the nominal one
+    /// (none if absent or empty).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wind_file: Option<String>,
     /// `[esail.modulation]`: the voltages following the spin phase; constant if absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub modulation: Option<Modulation>,
 }
 
-/// Voltage modulation with the spin phase (`[esail.modulation]`).
+/// Voltage modulation (`[esail.modulation]`).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Modulation {
-    /// `"none"` (the default) or `"harmonic"`: `g = g0 + amplitude cos(zeta_j - phase)`.
+    /// `"none"` (the default), `"harmonic"` (`g = g0 + amplitude cos(zeta_j - phase)`),
+    /// `"onoff"` (on inside `arcs_deg`, `off` elsewhere) or `"table"` (`file`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub law: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -101,15 +112,58 @@ pub struct Modulation {
     pub amplitude: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub phase_deg: Option<f64>,
+    /// `"onoff"`: the arcs `[from, to]` of spin phase (deg) where the voltage is on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub arcs_deg: Option<Vec<[f64; 2]>>,
+    /// `"onoff"`: the voltage fraction outside the arcs (0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub off: Option<f64>,
+    /// `"table"`: a CSV `t_s,g_1,..,g_N`, one column per tether.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<String>,
 }
 
 impl Modulation {
-    /// The harmonic law of this table; none for `"none"`.
-    pub fn harmonic(&self) -> Option<crate::force::esail::Harmonic> {
-        (self.law.as_deref() == Some("harmonic")).then(|| crate::force::esail::Harmonic {
-            g0: self.g0.unwrap_or(1.0),
-            amplitude: self.amplitude.unwrap_or(0.0),
-            phase: self.phase_deg.unwrap_or(0.0).to_radians(),
+    /// The header a `"table"` file must have for `count` tethers.
+    pub fn table_columns(count: usize) -> Vec<String> {
+        std::iter::once("t_s".to_string())
+            .chain((1..=count).map(|j| format!("g_{j}")))
+            .collect()
+    }
+
+    /// The law of this table for `count` tethers (a table file read); none for `"none"`.
+    pub fn law(&self, count: usize) -> Result<Option<crate::force::esail::Modulation>, CaseError> {
+        use crate::force::esail::Modulation as Law;
+        Ok(match self.law.as_deref().unwrap_or("none") {
+            "harmonic" => Some(Law::Harmonic {
+                g0: self.g0.unwrap_or(1.0),
+                amplitude: self.amplitude.unwrap_or(0.0),
+                phase: self.phase_deg.unwrap_or(0.0).to_radians(),
+            }),
+            "onoff" => Some(Law::OnOff {
+                arcs: self
+                    .arcs_deg
+                    .iter()
+                    .flatten()
+                    .map(|[a, b]| (a.to_radians(), b.to_radians()))
+                    .collect(),
+                off: self.off.unwrap_or(0.0),
+            }),
+            "table" => {
+                let Some(path) = self.file.as_deref().filter(|p| !p.is_empty()) else {
+                    return Err(CaseError::Invalid {
+                        field: "esail.modulation.file".into(),
+                        message: "law = \"table\" needs a file (a CSV t_s,g_1,..,g_N)".into(),
+                    });
+                };
+                let columns = Self::table_columns(count);
+                Some(Law::Table(super::table::read(
+                    path,
+                    "esail.modulation.file",
+                    &columns,
+                )?))
+            }
+            _ => None,
         })
     }
 }
@@ -135,11 +189,15 @@ impl Esail {
         }
     }
 
-    /// The force law and wind of this table, for `count` tethers; none when off.
-    pub fn solar_wind(&self, count: usize) -> Option<crate::force::esail::SolarWind> {
+    /// The force law and wind of this table, for `count` tethers, its files read; none when
+    /// off.
+    pub fn solar_wind(
+        &self,
+        count: usize,
+    ) -> Result<Option<crate::force::esail::SolarWind>, CaseError> {
         use crate::force::esail::{Frame, JANHUNEN_K, Law, SolarWind};
         if !self.enabled {
-            return None;
+            return Ok(None);
         }
         let law = match self.model.as_deref().unwrap_or("janhunen") {
             "sigma" => Law::Sigma {
@@ -147,11 +205,34 @@ impl Esail {
                 v_ref: self.v_ref_v.unwrap_or(Self::VOLTAGE_V),
                 eta: self.eta.unwrap_or(1.0),
             },
+            "trapped" => Law::Trapped {
+                electron_temperature_ev: self.electron_temperature_ev.unwrap_or(12.0),
+                wire_radius: self.wire_radius_m.unwrap_or(1e-5),
+            },
             _ => Law::Janhunen {
                 k: self.k.unwrap_or(JANHUNEN_K),
             },
         };
-        Some(SolarWind {
+        let history = match self.wind_file.as_deref().filter(|p| !p.is_empty()) {
+            Some(path) => {
+                let columns = ["t_s", "u_mps", "n_m3"].map(String::from);
+                let h = super::table::read(path, "esail.wind_file", &columns)?;
+                for (k, name) in [(0, "u_mps"), (1, "n_m3")] {
+                    if let Some(i) = h.columns[k].iter().position(|&x| x <= 0.0) {
+                        return Err(CaseError::Invalid {
+                            field: "esail.wind_file".into(),
+                            message: format!(
+                                "{path}: {name} must be > 0, found {} at t_s = {}",
+                                h.columns[k][i], h.t[i]
+                            ),
+                        });
+                    }
+                }
+                Some(h)
+            }
+            None => None,
+        };
+        Ok(Some(SolarWind {
             law,
             frame: self
                 .wind
@@ -163,8 +244,31 @@ impl Esail {
             voltage: self.voltages(count),
             on_s: self.on_s.unwrap_or(0.0),
             ramp_s: self.ramp_s.unwrap_or(0.0),
-            modulation: self.modulation.as_ref().and_then(Modulation::harmonic),
-        })
+            modulation: match &self.modulation {
+                Some(m) => m.law(count)?,
+                None => None,
+            },
+            history,
+        }))
+    }
+
+    /// The case's relative file paths made absolute against `base` (a case file's folder,
+    /// or the working directory), so that a run directory's copy of the case, and a resume
+    /// from elsewhere, still find them.
+    pub fn anchor_paths(&mut self, base: &std::path::Path) {
+        let files = [
+            self.wind_file.as_mut(),
+            self.modulation.as_mut().and_then(|m| m.file.as_mut()),
+        ];
+        for path in files.into_iter().flatten() {
+            if std::path::Path::new(path.as_str()).is_relative() {
+                let joined = base.join(path.as_str());
+                *path = std::path::absolute(&joined)
+                    .unwrap_or(joined)
+                    .display()
+                    .to_string();
+            }
+        }
     }
 }
 
@@ -213,6 +317,11 @@ pub struct Spin {
     /// held in inertial axes by the controller. 0 (absent): Sun-facing, the paper's sail.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sail_angle_deg: Option<f64>,
+    /// `"inertial"` (absent): the desired attitude turns at `rate_degps` alone; `"sunline"`:
+    /// it also turns about the orbit normal at the orbit's rate, so that the sail angle is
+    /// held against the turning Sun line.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hold: Option<String>,
 }
 
 /// The tethers: all alike except for their anchor (and initial angles).

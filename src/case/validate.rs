@@ -192,7 +192,7 @@ fn check_esail(case: &Case) -> Result<(), CaseError> {
             ),
         );
     }
-    let wind = e.solar_wind(case.tether.count).expect("enabled");
+    let wind = e.solar_wind(case.tether.count)?.expect("enabled");
     if let crate::force::esail::Law::Sigma { v_ref, .. } = wind.law
         && v_ref <= wind.deflection_voltage()
     {
@@ -232,10 +232,12 @@ pub fn warnings(case: &Case) -> Vec<String> {
                 .to_string(),
         );
     }
-    if let Some(wind) = case
+    let wind = case
         .esail
         .as_ref()
-        .and_then(|e| e.solar_wind(case.tether.count))
+        .and_then(|e| e.solar_wind(case.tether.count).ok().flatten());
+    if let Some(wind) = &wind
+        && !matches!(wind.law, crate::force::esail::Law::Trapped { .. })
     {
         for (j, v) in wind.voltage.iter().enumerate() {
             if *v <= wind.deflection_voltage() {
@@ -248,20 +250,31 @@ pub fn warnings(case: &Case) -> Vec<String> {
             }
         }
     }
-    if let Some(h) = case
-        .esail
-        .as_ref()
-        .filter(|e| e.enabled)
-        .and_then(|e| e.modulation.as_ref())
-        .and_then(|m| m.harmonic())
-        && (h.g0 + h.amplitude.abs() > 1.0 || h.g0 - h.amplitude.abs() < 0.0)
-    {
-        out.push(format!(
-            "esail.modulation: g0 +- amplitude = {} .. {} leaves [0, 1]: every tether's voltage \
-             is clamped over part of each turn",
-            h.g0 - h.amplitude.abs(),
-            h.g0 + h.amplitude.abs()
-        ));
+    match wind.as_ref().and_then(|w| w.modulation.as_ref()) {
+        Some(crate::force::esail::Modulation::Harmonic { g0, amplitude, .. })
+            if g0 + amplitude.abs() > 1.0 || g0 - amplitude.abs() < 0.0 =>
+        {
+            out.push(format!(
+                "esail.modulation: g0 +- amplitude = {} .. {} leaves [0, 1]: every tether's \
+                 voltage is clamped over part of each turn",
+                g0 - amplitude.abs(),
+                g0 + amplitude.abs()
+            ))
+        }
+        Some(crate::force::esail::Modulation::Table(series)) => {
+            for (j, g) in series.columns.iter().enumerate() {
+                if let Some(i) = g.iter().position(|g| !(0.0..=1.0).contains(g)) {
+                    out.push(format!(
+                        "esail.modulation.file: tether {} leaves [0, 1] at t = {} s (g = {}): \
+                         clamped",
+                        j + 1,
+                        series.t[i],
+                        g[i]
+                    ));
+                }
+            }
+        }
+        _ => {}
     }
     if law != "constant" && thrust.force_n != 0.0 {
         out.push(format!(

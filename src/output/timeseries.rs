@@ -22,12 +22,18 @@ pub const PER_TETHER: [&str; 12] = [
 ];
 
 /// The columns a run with the E-sail force on adds at the end of each row.
-pub const ESAIL: [&str; 5] = [
+pub const ESAIL: [&str; 11] = [
     "esail_force_x_n",
     "esail_force_y_n",
     "esail_force_z_n",
+    "esail_torque_x_nm",
+    "esail_torque_y_nm",
+    "esail_torque_z_nm",
     "sun_angle_deg",
     "thrust_angle_deg",
+    "work_esail_j",
+    "work_thrust_j",
+    "work_control_j",
 ];
 
 /// ... and per tether after them.
@@ -130,15 +136,21 @@ pub fn line(obs: &Observation, win: &Window) -> String {
         obs.jacobi
     );
     if let Some(e) = &obs.esail {
-        let f = e.force;
+        let (f, m, w) = (e.force, e.torque, e.work);
         let _ = write!(
             s,
-            ",{:e},{:e},{:e},{:e},{:e}",
+            ",{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}",
             f.x,
             f.y,
             f.z,
+            m.x,
+            m.y,
+            m.z,
             deg(e.sun_angle),
-            deg(e.thrust_angle)
+            deg(e.thrust_angle),
+            w.esail,
+            w.thrust,
+            w.control
         );
         for (v, f) in e.voltage.iter().zip(&e.tether_force) {
             let _ = write!(s, ",{v:e},{f:e}");
