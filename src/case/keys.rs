@@ -682,7 +682,7 @@ pub(crate) fn all_keys() -> Vec<(String, &'static Key)> {
 
 /// A value for a message, cut to a readable length.
 fn short(value: &Value) -> String {
-    let text = super::write::inline(value);
+    let text = super::literal::inline(value);
     if text.chars().count() > 40 {
         format!("{}...", text.chars().take(37).collect::<String>())
     } else {

@@ -10,6 +10,7 @@ pub use schema::*;
 
 pub mod estimate;
 mod keys;
+mod literal;
 mod presets;
 mod set;
 mod validate;

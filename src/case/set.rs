@@ -24,7 +24,7 @@ pub(crate) fn apply(root: &mut Table, arg: &str) -> Result<(), CaseError> {
 /// Applies `path = value` to the tree as [`apply`] applies `path=VALUE`; errors quote it as
 /// `path=VALUE` in TOML syntax.
 pub(crate) fn apply_value(root: &mut Table, path: &str, value: Value) -> Result<(), CaseError> {
-    let arg = format!("{path}={}", super::write::inline(&value));
+    let arg = format!("{path}={}", super::literal::inline(&value));
     set_at(root, &arg, path.trim(), value)
 }
 
