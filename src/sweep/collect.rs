@@ -4,7 +4,7 @@
 //! Every column but `wall_s` is a function of the runs' own files (summary, timeseries,
 //! task record), so the table is the same, bit for bit, however the runs were executed.
 
-use super::map;
+use super::map::{self, Row};
 use super::plan::Plan;
 use super::run::Counts;
 use super::task::{self, RunState};
@@ -32,15 +32,6 @@ pub const COLUMNS: [&str; 17] = [
     "unresolved_slack_steps",
     "wall_s",
 ];
-
-/// One finished run, as the map needs it.
-#[derive(Debug, Clone)]
-pub struct Row {
-    pub index: usize,
-    pub values: Vec<String>,
-    pub status: String,
-    pub max_alpha_deg: Option<f64>,
-}
 
 /// What `collect` wrote.
 #[derive(Debug, Clone)]

@@ -3,11 +3,19 @@
 //! smallest to the largest of the sweep, so that a few degrees of difference show), or with
 //! one swept key, max |alpha| against it.
 
-use super::collect::Row;
 use crate::output::figures::{Area, FONT, pe, with_png};
 use anyhow::Result;
 use plotters::prelude::*;
 use std::path::Path;
+
+/// One finished run, as the map draws it: its swept values, how it ended, its max |alpha|.
+#[derive(Debug, Clone)]
+pub struct Row {
+    pub index: usize,
+    pub values: Vec<String>,
+    pub status: String,
+    pub max_alpha_deg: Option<f64>,
+}
 
 /// The range of max |alpha| the colours span: the sweep's own, so that runs a few degrees
 /// apart get different colours (on a fixed 0-90 deg scale 2 and 5 deg looked alike).
