@@ -161,21 +161,9 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
     let m_hub = model.hub_mass(t);
     let inertia = model.hub_inertia(t);
 
-    // Mass and centre of mass first (angular momentum is taken about it).
-    let mut mass = m_hub;
-    let mut first = xs * m_hub;
-    for (j, tether) in model.tethers.iter().enumerate() {
-        for e in 0..tether.elements() {
-            let (q, _) = element_dofs(z, model.node(j, e));
-            let g = Geometry::new(&q);
-            let m = tether.section.mu * g.ell;
-            mass += m;
-            first += (g.xa + g.xb) * (0.5 * m);
-        }
-        mass += tether.tip_mass;
-        first += v3(&z[model.node(j, tether.elements())..]) * tether.tip_mass;
-    }
-    let cm = first / mass;
+    // Angular momentum is taken about the centre of mass.
+    let cm = model.centre_of_mass(t, z);
+    let (momentum, ang) = model.momenta(t, z, &cm);
 
     let o_r = model.orbit.reference(t);
     let mut energy = 0.5 * m_hub * vs.norm_squared()
@@ -187,8 +175,6 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
             .orbit
             .gradient_potential(&o_r, &xs, &tb2g.transpose(), &inertia);
     }
-    let mut momentum = vs * m_hub;
-    let mut ang = (xs - cm).cross(&vs) * m_hub + tb2g * rate.component_mul(&inertia);
     let mut anchor_sq = 0.0;
     let mut material_sq = 0.0;
     let mut tethers = Vec::with_capacity(model.tethers.len());
@@ -202,17 +188,12 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
             energy += element::kinetic_energy(&tether.section, &q, &v)
                 + element::strain_energy(&tether.section, &g)
                 + element::gravity_potential(&tether.section, &g, &model.orbit, &o_r);
-            let (lin, am) = element::momenta(&tether.section, &q, &v, &cm);
-            momentum += lin;
-            ang += am;
         }
         let b1 = model.node(j, 0);
         let bn = model.node(j, ne);
         let (x1, xn, vn) = (v3(&z[b1..]), v3(&z[bn..]), v3(&z[bn + 4..]));
         energy += 0.5 * tether.tip_mass * vn.norm_squared()
             + tether.tip_mass * model.orbit.potential(&o_r, &xn);
-        momentum += vn * tether.tip_mass;
-        ang += (xn - cm).cross(&vn) * tether.tip_mass;
 
         let (alpha, beta) = libration(model, z, j);
         let r = xn - xs;

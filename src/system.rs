@@ -251,7 +251,7 @@ impl Model {
             k >= 2 && k + 1 < self.tethers[j].nodes(),
             "merge of node {k} of tether {j}: not an interior node beyond the drum element"
         );
-        let before = crate::observe::observe(self, t, z, &[]);
+        let before = self.momenta(t, z, &self.centre_of_mass(t, z));
         let at = self.node(j, k);
         let lo = self.layout.lam_off[j];
         let mut zn = Vec::with_capacity(nz - 8);
@@ -293,11 +293,11 @@ impl Model {
         // Node 0 is held by the anchor constraint: only the normal nodes are corrected. A
         // second pass removes what round-off left of the first (iterative refinement).
         for _ in 0..2 {
-            let after = crate::observe::observe(self, t, &zn, &[]);
+            let after = self.momenta(t, &zn, &self.centre_of_mass(t, &zn));
             let delta = merge::momentum_correction(
                 &nodes[1..],
-                before.momentum - after.momentum,
-                before.angular_momentum - after.angular_momentum,
+                before.0 - after.0,
+                before.1 - after.1,
                 length,
             );
             for (i, d) in delta.iter().enumerate() {
@@ -326,6 +326,34 @@ impl Model {
             first += v3(&z[self.node(j, tether.elements())..]) * tether.tip_mass;
         }
         first / mass
+    }
+
+    /// Linear momentum (G axes) and angular momentum about the point `c` (the centre of mass,
+    /// [`Self::centre_of_mass`]) of the whole system: hub, tether material, remote units.
+    pub fn momenta(&self, t: f64, z: &[f64], c: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let m_hub = self.hub_mass(t);
+        let vs = v3(&z[hub::VEL..]);
+        let rate = v3(&z[hub::RATE..]);
+        let tb2g = hub::attitude(&v3(&z[hub::ATT..]));
+        let mut linear = vs * m_hub;
+        let mut angular = (v3(&z[hub::POS..]) - c).cross(&vs) * m_hub
+            + tb2g * rate.component_mul(&self.hub_inertia(t));
+        for (j, tether) in self.tethers.iter().enumerate() {
+            let ne = tether.elements();
+            for e in 0..ne {
+                let a = self.node(j, e);
+                let q = Dofs::from_fn(|i, _| if i < 4 { z[a + i] } else { z[a + 4 + i] });
+                let v = Dofs::from_fn(|i, _| if i < 4 { z[a + 4 + i] } else { z[a + 8 + i] });
+                let (lin, ang) = element::momenta(&tether.section, &q, &v, c);
+                linear += lin;
+                angular += ang;
+            }
+            let bn = self.node(j, ne);
+            let (xn, vn) = (v3(&z[bn..]), v3(&z[bn + 4..]));
+            linear += vn * tether.tip_mass;
+            angular += (xn - c).cross(&vn) * tether.tip_mass;
+        }
+        (linear, angular)
     }
 
     /// Strain of element `e` of tether `j`.
