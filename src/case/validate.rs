@@ -5,6 +5,8 @@
 
 use super::{Case, CaseError};
 use crate::integrate::linear::{FactorPrecision, SolverKind};
+use crate::tether::element::Section;
+use crate::tether::equilibrium::relative_equilibrium;
 
 /// Anchors closer than this (m) to each other or to the spin axis are refused.
 const ANCHOR_TOL_M: f64 = 1e-9;
@@ -365,7 +367,7 @@ fn contraction_on_unresolved_slack(case: &Case) -> Option<f64> {
     if int.adaptive() || int.refresh_by_cost() || t.prestretch {
         return None;
     }
-    let s = crate::setup::section(t);
+    let s = section(t);
     let ell = t.initial_length_m / t.initial_elements.max(1) as f64;
     if s.damping_ratio(ell) >= crate::system::DAMPED_ENOUGH {
         return None;
@@ -521,7 +523,7 @@ fn check_prestretch(case: &Case) -> Result<(), CaseError> {
     if !t.prestretch {
         return Ok(());
     }
-    let section = crate::setup::section(t);
+    let section = section(t);
     let n = t.initial_elements.max(1);
     let ell = vec![t.initial_length_m / n as f64; n];
     let w = case.spin.rate_degps[2].to_radians();
@@ -533,7 +535,7 @@ fn check_prestretch(case: &Case) -> Result<(), CaseError> {
             continue;
         }
         checked.push(r_a);
-        let s = crate::setup::relative_equilibrium(&ell, &section, t.remote_unit_mass_kg, r_a, w);
+        let s = relative_equilibrium(&ell, &section, t.remote_unit_mass_kg, r_a, w);
         if s.iter().all(|x| x.is_finite()) && s.windows(2).all(|p| p[1] > p[0]) {
             continue;
         }
@@ -557,6 +559,16 @@ fn check_prestretch(case: &Case) -> Result<(), CaseError> {
         );
     }
     Ok(())
+}
+
+/// The tether's cross-section as the elements see it (a solid round wire).
+fn section(t: &super::Tether) -> Section {
+    Section::round_wire(
+        t.diameter_m,
+        t.density_kgpm3,
+        t.youngs_modulus_pa,
+        t.axial_damping,
+    )
 }
 
 fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {

@@ -24,6 +24,17 @@ pub struct Section {
 }
 
 impl Section {
+    /// A solid round wire of `diameter` (m), `density` (kg/m^3) and Young's modulus (Pa), with
+    /// axial damping as [`Self::damping`] takes it.
+    pub fn round_wire(diameter: f64, density: f64, youngs_modulus: f64, damping: f64) -> Self {
+        let area = std::f64::consts::PI * diameter * diameter / 4.0;
+        Self {
+            mu: density * area,
+            ea: youngs_modulus * area,
+            damping,
+        }
+    }
+
     /// Kelvin-Voigt coefficient `c` (N s, tension per strain rate) of an element of unstretched
     /// length `ell`. For `damping = -zeta`: `c = zeta ell sqrt(EA mu)`, exactly what a negative
     /// `BA/-zeta` means in MoorDyn, so that a damping ratio carries over between the two.

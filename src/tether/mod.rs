@@ -1,6 +1,7 @@
 //! Tethers: the NPFEM-ALE element, and each tether's mesh, drum, remote unit and thrust law.
 
 pub mod element;
+pub mod equilibrium;
 pub mod merge;
 pub mod split;
 pub mod thrust;
