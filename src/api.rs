@@ -4,6 +4,7 @@
 //! does.
 
 use crate::case::Case;
+use crate::columns;
 use crate::observe::Observation;
 use crate::output::clock::SparseClock;
 use crate::output::geometry;
@@ -168,11 +169,11 @@ impl Memory {
     pub fn new(case: &Case, progress: bool) -> Self {
         let schedule = Schedule::new(case.output.geometry_interval_s);
         Self {
-            timeseries: Columns::new(&timeseries::header(
+            timeseries: Columns::new(&columns::timeseries(
                 case.tether.count,
                 case.esail.as_ref().is_some_and(|e| e.enabled),
             )),
-            geometry: schedule.map(|_| Columns::new(geometry::CSV_HEADER)),
+            geometry: schedule.map(|_| Columns::new(columns::GEOMETRY)),
             schedule,
             bar: run_dir::progress_bar(case, !progress),
             started: Instant::now(),

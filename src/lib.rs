@@ -11,6 +11,7 @@
 pub mod api;
 pub mod bench;
 pub mod case;
+pub mod columns;
 pub mod constraint;
 pub mod control;
 pub mod cpu;

@@ -5,7 +5,7 @@
 //! would take years.
 
 use super::Case;
-use crate::output::{geometry, timeseries};
+use crate::columns;
 
 /// The default of `output.max_bytes`: 10 GB.
 pub const DEFAULT_MAX_BYTES: f64 = 1e10;
@@ -83,10 +83,13 @@ pub fn estimate(case: &Case) -> Estimate {
     let fields = |header: &str| header.split(',').count() as f64;
     let nodes = final_nodes(case);
     let mut bytes = (rows + 1.0)
-        * fields(&timeseries::header(case.tether.count, case.esail_enabled()))
+        * fields(&columns::timeseries(
+            case.tether.count,
+            case.esail_enabled(),
+        ))
         * FIELD_BYTES;
     if let Some(every) = out.geometry_interval_s {
-        bytes += outputs(t_end, every) * nodes * fields(geometry::CSV_HEADER) * FIELD_BYTES;
+        bytes += outputs(t_end, every) * nodes * fields(columns::GEOMETRY) * FIELD_BYTES;
     }
     if let Some(every) = out.vtk_interval_s {
         bytes += outputs(t_end, every) * (nodes * VTK_NODE_BYTES + VTK_FIXED_BYTES);

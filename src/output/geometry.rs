@@ -87,8 +87,6 @@ pub fn hub_outline(model: &Model, z: &[f64], hub_frame: bool) -> Vec<Vec<Vector3
     lines
 }
 
-pub const CSV_HEADER: &str = "t_s,tether,node,x_m,y_m,z_m,p_m,tension_n";
-
 /// `geometry.csv` rows of one snapshot (hub frame), newline-terminated.
 pub fn csv_rows(t: f64, nodes: &[NodeOut]) -> String {
     let mut s = String::new();

@@ -8,6 +8,7 @@ use super::lock::{LockError, RunLock};
 use super::summary::Summary;
 use super::{atomic_write, timeseries};
 use crate::case::{self, Case};
+use crate::columns;
 use crate::observe::Observation;
 use crate::sim::{Outcome, SimState, Simulation, Sink, Status, Window};
 use crate::system::Model;
@@ -377,7 +378,7 @@ impl RunDir {
         writeln!(
             csv,
             "{}",
-            timeseries::header(
+            columns::timeseries(
                 case.tether.count,
                 case.esail.as_ref().is_some_and(|e| e.enabled)
             )
@@ -389,7 +390,7 @@ impl RunDir {
                     inner: BufWriter::new(File::create(dir.join("geometry.csv"))?),
                     bytes: 0,
                 };
-                writeln!(g, "{}", geometry::CSV_HEADER)?;
+                writeln!(g, "{}", columns::GEOMETRY)?;
                 g.flush()?;
                 Some(g)
             }
@@ -570,7 +571,7 @@ impl RunDir {
                         inner: BufWriter::new(File::create(&geo_path)?),
                         bytes: 0,
                     };
-                    writeln!(g, "{}", geometry::CSV_HEADER)?;
+                    writeln!(g, "{}", columns::GEOMETRY)?;
                     g.flush()?;
                     Ok(g)
                 };

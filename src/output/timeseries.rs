@@ -1,88 +1,11 @@
 //! `timeseries.csv`: one row per output interval, written and flushed row by row so that a
 //! run killed at any moment leaves every complete line a complete row.
 
+use crate::columns;
 use crate::observe::Observation;
 use crate::sim::Window;
 use std::fmt::Write as _;
 use std::io::Write;
-
-pub const PER_TETHER: [&str; 12] = [
-    "length_m",
-    "elements",
-    "alpha_deg",
-    "beta_deg",
-    "tension_hub_n",
-    "tension_tip_n",
-    "ru_spin_degps",
-    "drum_force_n",
-    "thrust_n",
-    "ru_vx_mps",
-    "ru_vy_mps",
-    "ru_vz_mps",
-];
-
-/// The columns a run with the E-sail force on adds at the end of each row.
-pub const ESAIL: [&str; 5] = [
-    "esail_force_x_n",
-    "esail_force_y_n",
-    "esail_force_z_n",
-    "sun_angle_deg",
-    "thrust_angle_deg",
-];
-
-/// ... and per tether after them.
-pub const ESAIL_PER_TETHER: [&str; 2] = ["voltage_v", "esail_force_n"];
-
-/// The header of a run with `tethers` tethers, the E-sail columns if `esail`.
-pub fn header(tethers: usize, esail: bool) -> String {
-    let mut cols: Vec<String> = [
-        "t_s",
-        "omega_x_degps",
-        "omega_y_degps",
-        "omega_z_degps",
-        "roll_deg",
-        "pitch_deg",
-        "yaw_deg",
-        "hub_x_m",
-        "hub_y_m",
-        "hub_z_m",
-        "hub_vx_mps",
-        "hub_vy_mps",
-        "hub_vz_mps",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
-    for j in 1..=tethers {
-        for name in &PER_TETHER {
-            cols.push(format!("{name}_{j}"));
-        }
-    }
-    for name in [
-        "newton_iters_max",
-        "newton_residual_max",
-        "constraint_residual_m",
-        "anchor_residual_m",
-        "material_residual_m",
-        "energy_j",
-        "angular_momentum_x_kgm2ps",
-        "angular_momentum_y_kgm2ps",
-        "angular_momentum_z_kgm2ps",
-        "dt_s",
-        "jacobi_j",
-    ] {
-        cols.push(name.to_string());
-    }
-    if esail {
-        cols.extend(ESAIL.iter().map(|s| s.to_string()));
-        for j in 1..=tethers {
-            for name in &ESAIL_PER_TETHER {
-                cols.push(format!("{name}_{j}"));
-            }
-        }
-    }
-    cols.join(",")
-}
 
 /// One CSV line (no newline) for an observation.
 pub fn line(obs: &Observation, win: &Window) -> String {
@@ -153,7 +76,7 @@ pub struct Writer<W: Write> {
 
 impl<W: Write> Writer<W> {
     pub fn new(mut out: W, tethers: usize, esail: bool) -> std::io::Result<Self> {
-        writeln!(out, "{}", header(tethers, esail))?;
+        writeln!(out, "{}", columns::timeseries(tethers, esail))?;
         out.flush()?;
         Ok(Self { out })
     }
