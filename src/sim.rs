@@ -5,8 +5,9 @@ use crate::case::Case;
 use crate::integrate::adaptive::{self, Controller};
 use crate::integrate::gauss_legendre::GaussLegendre;
 use crate::integrate::gauss_legendre::IntegratorState;
-use crate::integrate::linear::{FactorPrecision, SolverKind};
+use crate::integrate::lu::SolverKind;
 use crate::integrate::newton::{self, Settings};
+use crate::integrate::structured::FactorPrecision;
 use crate::observe::{Observation, chord_angles, chord_may_wrap, chords_into, observe};
 use crate::setup;
 use crate::system::{AlongTether, Model};
@@ -64,7 +65,7 @@ pub struct Outcome {
     pub constraint_residual_max: f64,
     pub factorizations: u64,
     /// Chain factorisations that failed the single-precision check and kept double
-    /// precision ([`crate::integrate::linear::FactorPrecision`]).
+    /// precision ([`crate::integrate::structured::FactorPrecision`]).
     #[serde(default)]
     pub single_rejected: u64,
     /// Structured factorisations refused by their pivot or growth check and done by the

@@ -4,7 +4,8 @@
 //! the first failure, in file order, is returned.
 
 use super::{Case, CaseError};
-use crate::integrate::linear::{FactorPrecision, SolverKind};
+use crate::integrate::lu::SolverKind;
+use crate::integrate::structured::FactorPrecision;
 use crate::tether::element::Section;
 use crate::tether::equilibrium::relative_equilibrium;
 

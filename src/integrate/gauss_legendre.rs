@@ -4,10 +4,12 @@
 //! Unknowns of one step: `B = (K_1, K_2, lambda^(1), lambda^(2))`. Stage `i` residual:
 //! `[A(Z_i) K_i - f(Z_i, lambda^(i), t_i); C_v(Z_i, t_i)]`, `Z_i = Z_n + dt sum_j a_ij K_j`.
 
-use super::linear::{FactorPrecision, LinearError, Lu, SolverKind, SparseLu};
+use super::linear::{LinearError, SparseLu};
+use super::lu::{Lu, SolverKind};
 use super::newton::{self, Newton, NonlinearSystem, Report, Settings};
 use super::structured::{
-    Analysis, AnalysisSink, BlockGroup, Blocks, LocatedSink, PartSink, StructuredLu,
+    Analysis, AnalysisSink, BlockGroup, Blocks, FactorPrecision, LocatedSink, PartSink,
+    StructuredLu,
 };
 use super::{Coupling, Dae, StageJacobian, Triplets};
 use std::sync::{Mutex, MutexGuard};
@@ -137,11 +139,11 @@ const PRESCRIBED_APART_UNKNOWNS: usize = 1024;
 /// pays on all but the smallest sails.
 fn auto_from(settings: &Settings, adaptive: bool) -> usize {
     if adaptive {
-        super::linear::AUTO_STRUCTURED_UNKNOWNS_ADAPTIVE
+        super::lu::AUTO_STRUCTURED_UNKNOWNS_ADAPTIVE
     } else if settings.refresh_cost.is_finite() {
-        super::linear::AUTO_STRUCTURED_UNKNOWNS_BY_COST
+        super::lu::AUTO_STRUCTURED_UNKNOWNS_BY_COST
     } else {
-        super::linear::AUTO_STRUCTURED_UNKNOWNS
+        super::lu::AUTO_STRUCTURED_UNKNOWNS
     }
 }
 
@@ -1160,7 +1162,7 @@ mod tests {
             z0: &z0,
             ws: &mut ws,
             match_dt: false,
-            auto_from: super::super::linear::AUTO_STRUCTURED_UNKNOWNS,
+            auto_from: super::super::lu::AUTO_STRUCTURED_UNKNOWNS,
         };
         sys.refresh(&x).unwrap();
         let nj = sys.ws.newton_jac.clone();
@@ -1217,7 +1219,7 @@ mod tests {
                 z0: &z0,
                 ws: &mut ws,
                 match_dt: false,
-                auto_from: super::super::linear::AUTO_STRUCTURED_UNKNOWNS,
+                auto_from: super::super::lu::AUTO_STRUCTURED_UNKNOWNS,
             };
             sys.refresh(&x).unwrap();
             assert_eq!(

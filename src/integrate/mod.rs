@@ -5,6 +5,7 @@
 pub mod adaptive;
 pub mod gauss_legendre;
 pub mod linear;
+pub mod lu;
 pub mod newton;
 mod refactor;
 pub mod structured;

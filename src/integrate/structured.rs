@@ -35,12 +35,58 @@
 //! the groups before, refuses it ([`StructuredLu::factor_values`]), and that matrix goes to the
 //! general sparse LU instead ([`StructuredLu::fall_back`]).
 
-use super::linear::{
-    AUTO_SINGLE_BYTES, FactorPrecision, LinearError, SINGLE_PRECISION_CHECK, SparseLu,
-};
+use super::linear::{LinearError, SparseLu};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::{Mutex, MutexGuard};
+
+/// The precision in which the structured solver applies its factors
+/// (`integrator.factor_precision`). They are always computed in double precision; once
+/// computed they can be rounded to single precision in place, and a solve then reads half the
+/// bytes. A solve of a large
+/// sail is bound by the bytes it streams from memory (every block once a solve: 5.6 KB an
+/// element), so that is up to a third of a step at 100 x 32 (BENCHMARKS.md). The rounded
+/// factors solve a matrix within about 1e-7 of the Newton matrix, which is already an
+/// approximation (simplified Newton reuses it across iterations and steps): Newton's
+/// convergence test on the true residual is unchanged, so is the solution to its tolerance.
+/// Each factorisation is checked chain by chain: a chain whose rounded test solve strays too
+/// far from the double one keeps its double factors ([`SINGLE_PRECISION_CHECK`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FactorPrecision {
+    /// Single precision where the factors take more than [`AUTO_SINGLE_BYTES`] (where they
+    /// no longer fit in a core's caches), double below: a small sail's solves stay as they
+    /// were.
+    #[default]
+    Auto,
+    Double,
+    Single,
+}
+
+/// Factors (in double precision) beyond which `"auto"` applies them in single precision: 8 MiB.
+/// Measured on a 2-core AMD EPYC guest (BENCHMARKS.md): 2-5 % faster steps up to 6 MB of
+/// factors (64 x 16), 7-15 % at 9-12 MB (100 x 16, 64 x 32, 32 x 64), 39 % at 18 MB
+/// (100 x 32). Below it the small gain is not worth the different rounding.
+pub const AUTO_SINGLE_BYTES: usize = 8 << 20;
+
+/// A chain's test solve (its blocks on a right-hand side of ones) with the rounded factors
+/// must agree with the double one to this relative 2-norm, or that chain keeps its double
+/// factors. A solve off by `delta` makes each simplified-Newton iteration contract by about
+/// `delta` at best; the contraction rule refreshes from 1e-2, so 1e-3 keeps the rounding ten
+/// times below what Newton tolerates from a stale matrix. (The whole system's test solve was
+/// off by 3e-7 at 100 x 32, 4e-5 at 4 x 16,000 and 1e-4 at 100 x 640, each at 1.00 Newton
+/// iteration a step.)
+pub const SINGLE_PRECISION_CHECK: f64 = 1e-3;
+
+impl FactorPrecision {
+    pub fn parse(s: &str) -> Option<Self> {
+        match s {
+            "auto" => Some(Self::Auto),
+            "double" => Some(Self::Double),
+            "single" => Some(Self::Single),
+            _ => None,
+        }
+    }
+}
 
 /// Chains at least this many unknowns long in total are processed in parallel; below it the
 /// thread hand-off costs more than the work (the paper's four short tethers).
