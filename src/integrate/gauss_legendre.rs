@@ -4,13 +4,11 @@
 //! Unknowns of one step: `B = (K_1, K_2, lambda^(1), lambda^(2))`. Stage `i` residual:
 //! `[A(Z_i) K_i - f(Z_i, lambda^(i), t_i); C_v(Z_i, t_i)]`, `Z_i = Z_n + dt sum_j a_ij K_j`.
 
+use super::assembly::{AnalysisSink, LocatedSink, PartSink};
 use super::linear::{LinearError, SparseLu};
 use super::lu::{Lu, SolverKind};
 use super::newton::{self, Newton, NonlinearSystem, Report, Settings};
-use super::structured::{
-    Analysis, AnalysisSink, BlockGroup, Blocks, FactorPrecision, LocatedSink, PartSink,
-    StructuredLu,
-};
+use super::structured::{Analysis, BlockGroup, Blocks, FactorPrecision, StructuredLu};
 use super::{Coupling, Dae, StageJacobian, Triplets};
 use std::sync::{Mutex, MutexGuard};
 

@@ -3,6 +3,9 @@
 //! model is seen only through [`Dae`].
 
 pub mod adaptive;
+mod assembly;
+mod block;
+mod chain;
 pub mod gauss_legendre;
 pub mod linear;
 pub mod lu;

@@ -1,0 +1,847 @@
+//! The structured LU against the general sparse LU on matrices of its structure, its
+//! kernels, its fall-backs and its single-precision factors.
+
+use super::super::block::lu_solve_columns;
+use super::*;
+
+fn rng() -> impl FnMut() -> f64 {
+    let mut seed = 12345u64;
+    move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    }
+}
+
+/// A pseudo-random matrix with the structure of `blocks` (diagonally weighted so that it
+/// is well conditioned, but with zero diagonal entries to need pivoting), as triplets.
+/// Eliminated rows: a diagonal and two entries on their group's kept unknowns.
+fn structured_matrix(blocks: &Blocks) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+    let mut rnd = rng();
+    let (mut r, mut c, mut v) = (Vec::new(), Vec::new(), Vec::new());
+    let mut push = |i: usize, j: usize, x: f64| {
+        r.push(i);
+        c.push(j);
+        v.push(x);
+    };
+    for &i in &blocks.border {
+        for &j in &blocks.border {
+            push(i, j, rnd() + if i == j { 4.0 } else { 0.0 });
+        }
+    }
+    for chain in &blocks.chains {
+        for (g, grp) in chain.iter().enumerate() {
+            let all = |gr: &BlockGroup| {
+                gr.kept
+                    .iter()
+                    .chain(&gr.eliminated)
+                    .copied()
+                    .collect::<Vec<_>>()
+            };
+            for (a, &i) in grp.kept.iter().enumerate() {
+                for (b, &j) in grp.kept.iter().enumerate() {
+                    // The first unknown of a group has a zero diagonal: pivoting needed.
+                    let d = if a == b && a > 0 { 6.0 } else { 0.0 };
+                    let x = if a == 0 && b == 0 { 0.0 } else { rnd() + d };
+                    push(i, j, x);
+                }
+                for &j in &grp.eliminated {
+                    push(i, j, rnd());
+                }
+                for nbr in [g.wrapping_sub(1), g + 1] {
+                    if let Some(o) = chain.get(nbr) {
+                        for j in all(o) {
+                            push(i, j, 0.5 * rnd());
+                        }
+                    }
+                }
+                if g == 0 || g + 1 == chain.len() {
+                    for &j in &blocks.border {
+                        push(i, j, 0.5 * rnd());
+                        push(j, i, 0.5 * rnd());
+                    }
+                }
+            }
+            for (a, &i) in grp.eliminated.iter().enumerate() {
+                push(i, i, 1.0 + 0.5 * rnd());
+                let n = grp.kept.len();
+                push(i, grp.kept[a % n], rnd());
+                push(i, grp.kept[(a + 1) % n], rnd());
+                if g == 0 {
+                    // A border row on an eliminated column.
+                    push(blocks.border[a % blocks.border.len()], i, rnd());
+                }
+            }
+        }
+    }
+    // Determined and last pairs.
+    for chain in &blocks.chains {
+        for (g, grp) in chain.iter().enumerate() {
+            let near: Vec<&BlockGroup> = (g.saturating_sub(1)..(g + 2).min(chain.len()))
+                .map(|h| &chain[h])
+                .collect();
+            for (a, &(r, _)) in grp.determined.iter().enumerate() {
+                for (b, &(_, c)) in grp.determined.iter().enumerate() {
+                    // Zero diagonals ask for pivoting here too.
+                    let x = if a == b { 0.0 } else { 3.0 + rnd() };
+                    push(r, c, x);
+                }
+            }
+            for &(_, c) in &grp.determined {
+                for o in &near {
+                    for &i in &o.kept {
+                        push(i, c, rnd());
+                    }
+                }
+                for &i in &grp.eliminated {
+                    push(i, c, rnd());
+                }
+                if g == 0 {
+                    push(blocks.border[1], c, rnd());
+                }
+            }
+            for &(r, c) in &grp.last {
+                push(r, c, 2.0 + rnd());
+                for o in &near {
+                    let cols = o.kept.iter().chain(&o.eliminated).copied();
+                    for j in cols.chain(o.determined.iter().map(|p| p.1)) {
+                        push(r, j, rnd());
+                    }
+                }
+            }
+        }
+    }
+    // A duplicate: entries add.
+    push(blocks.border[0], blocks.border[0], 1.0);
+    (r, c, v)
+}
+
+fn check_against_dense(blocks: Blocks, n: usize) {
+    let (rows, cols, vals) = structured_matrix(&blocks);
+    let mut dense = vec![vec![0.0; n]; n];
+    for k in 0..vals.len() {
+        dense[rows[k]][cols[k]] += vals[k];
+    }
+    let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks).unwrap();
+    lu.factor(&rows, &cols, &vals).unwrap();
+    assert_eq!(lu.fallbacks, 0, "a well-conditioned matrix fell back");
+    let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+    let mut b: Vec<f64> = (0..n)
+        .map(|i| (0..n).map(|j| dense[i][j] * x[j]).sum())
+        .collect();
+    let b0 = b.clone();
+    lu.solve(&mut b);
+    let res: f64 = (0..n)
+        .map(|i| ((0..n).map(|j| dense[i][j] * b[j]).sum::<f64>() - b0[i]).abs())
+        .fold(0.0, f64::max);
+    assert!(res < 1e-12, "residual {res:e}");
+    for i in 0..n {
+        assert!((b[i] - x[i]).abs() < 1e-12, "x[{i}] = {} vs {}", b[i], x[i]);
+    }
+}
+
+fn kept(v: Vec<Vec<usize>>) -> Vec<BlockGroup> {
+    v.into_iter()
+        .map(|kept| BlockGroup {
+            kept,
+            ..Default::default()
+        })
+        .collect()
+}
+
+#[test]
+fn solves_an_arrowhead_of_chains_like_a_dense_lu() {
+    // Border of 3 unknowns, chains of 4 and 2 groups of sizes 3 and 2, numbered out of order.
+    let blocks = Blocks {
+        border: vec![20, 0, 7],
+        chains: vec![
+            kept(vec![
+                vec![1, 2, 3],
+                vec![4, 5, 6],
+                vec![8, 9, 10],
+                vec![11, 12, 13],
+            ]),
+            kept(vec![vec![14, 15], vec![16, 17], vec![18, 19], vec![21, 22]]),
+        ],
+    };
+    check_against_dense(blocks, 23);
+}
+
+/// Two chains over 34 unknowns, one or two eliminated unknowns in every group.
+fn with_eliminated() -> Blocks {
+    let g = |kept: Vec<usize>, eliminated: Vec<usize>| BlockGroup {
+        kept,
+        eliminated,
+        ..Default::default()
+    };
+    Blocks {
+        border: vec![20, 0, 7],
+        chains: vec![
+            vec![
+                g(vec![1, 2, 3], vec![23, 24]),
+                g(vec![4, 5, 6], vec![25]),
+                g(vec![8, 9, 10], vec![26, 27]),
+                g(vec![11, 12, 13], vec![28]),
+            ],
+            vec![
+                g(vec![14, 15], vec![29]),
+                g(vec![16, 17], vec![30, 31]),
+                g(vec![18, 19], vec![32]),
+                g(vec![21, 22], vec![33]),
+            ],
+        ],
+    }
+}
+
+/// [`with_eliminated`] with two determined and one last pair in every group (their rows
+/// and columns different unknowns, as a prescribed state's are), over 58 unknowns: every
+/// kind of place.
+fn with_every_kind() -> (Blocks, usize) {
+    let mut blocks = with_eliminated();
+    let mut next = 34;
+    for chain in &mut blocks.chains {
+        for grp in chain.iter_mut() {
+            let (a, b, c) = (next, next + 1, next + 2);
+            next += 3;
+            // Unknown `a`'s row determines `b`, `b`'s row gives `a` last; `c` pairs
+            // with itself.
+            grp.determined = vec![(a, b), (c, c)];
+            grp.last = vec![(b, a)];
+        }
+    }
+    (blocks, next)
+}
+
+#[test]
+fn determined_and_last_unknowns_solve_like_a_dense_lu() {
+    let (blocks, n) = with_every_kind();
+    check_against_dense(blocks, n);
+}
+
+/// A matrix added in parts in parallel ([`StructuredLu::add_parts`]) has the bits of the
+/// same parts added one after the other; parts that are not the recorded ones are left
+/// to the serial adding, and a part spanning two chains records no parts at all. The
+/// same for a matrix located in parts ([`StructuredLu::add_located_parts`]), and for the
+/// first matrix, analysed in parts ([`Analysis::add_parts`]).
+#[test]
+fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
+    let (blocks, n) = with_every_kind();
+    let (mut rows, mut cols, mut vals) = structured_matrix(&blocks);
+    // The parts: the border's entries, then each chain's (an entry belongs to the chain
+    // of its row, or of its column on a border row), in the order of the list; each part
+    // given for two "stages", the second with half the values.
+    let chain_of = |i: usize| {
+        blocks.chains.iter().position(|ch| {
+            ch.iter().any(|g| {
+                g.kept.contains(&i)
+                    || g.eliminated.contains(&i)
+                    || g.determined.iter().any(|p| p.0 == i || p.1 == i)
+                    || g.last.iter().any(|p| p.0 == i || p.1 == i)
+            })
+        })
+    };
+    let part_of = |k: usize| {
+        chain_of(rows[k])
+            .or_else(|| chain_of(cols[k]))
+            .map_or(0, |c| c + 1)
+    };
+    let count = 1 + blocks.chains.len();
+    let mut parts: Vec<Vec<usize>> = (0..count)
+        .map(|p| (0..vals.len()).filter(|&k| part_of(k) == p).collect())
+        .collect();
+    // Each chain's part also adds to border entries (as a tether's anchor torque does to
+    // the hub's rows), in values whose sum depends on the order.
+    let (b0, b1) = (blocks.border[0], blocks.border[1]);
+    for (p, part) in parts.iter_mut().enumerate().skip(1) {
+        for (r, c) in [(b0, b1), (b1, b1), (b0, b1)] {
+            part.push(vals.len());
+            rows.push(r);
+            cols.push(c);
+            vals.push(1.0 / (3.0 + p as f64) + 1e-3 * vals.len() as f64);
+        }
+    }
+    let (rows, cols, vals) = (rows, cols, vals);
+    let value = |stage: usize, k: usize| vals[k] * [1.0, 0.5][stage];
+    // In turn; `merge`: chains 1 and 2 as one part.
+    let in_turn = |lu: &mut StructuredLu, merge: bool| {
+        lu.clear_values();
+        for stage in 0..2 {
+            for (p, part) in parts.iter().enumerate() {
+                if !(merge && p == 2) {
+                    lu.begin_part(stage, p.min(if merge { 1 } else { p }));
+                }
+                for &k in part {
+                    lu.add(rows[k], cols[k], value(stage, k)).unwrap();
+                }
+            }
+        }
+        lu.factor_values().unwrap();
+    };
+    let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+    let solved = |lu: &mut StructuredLu| {
+        let mut x = b.clone();
+        lu.solve(&mut x);
+        x
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut serial = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
+        in_turn(&mut serial, false);
+        in_turn(&mut serial, false);
+        let expected = solved(&mut serial);
+        let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
+        lu.parallel = true;
+        in_turn(&mut lu, false);
+        assert_eq!(lu.parallel_parts(), Some(count));
+        let (parts, rows, cols) = (&parts, &rows, &cols);
+        let fill = |drop_last: bool| {
+            move |p: usize, sink: &mut PartSink<'_>| {
+                for stage in 0..2 {
+                    sink.begin_part(stage, p);
+                    let part = &parts[p];
+                    let end = part.len() - usize::from(drop_last && p == 1 && stage == 1);
+                    for &k in &part[..end] {
+                        sink.add(rows[k], cols[k], value(stage, k))?;
+                    }
+                }
+                Ok(())
+            }
+        };
+        for _ in 0..2 {
+            lu.clear_values();
+            assert!(lu.add_parts(fill(false)).unwrap());
+            lu.factor_values().unwrap();
+            let x = solved(&mut lu);
+            for i in 0..n {
+                assert_eq!(x[i].to_bits(), expected[i].to_bits(), "x[{i}]");
+            }
+        }
+        // Stage 1 first: refused (a chain sums its terms in stage order).
+        lu.clear_values();
+        let reversed = lu.add_parts(|p, sink| {
+            for stage in [1, 0] {
+                sink.begin_part(stage, p);
+                for &k in &parts[p] {
+                    sink.add(rows[k], cols[k], value(stage, k))?;
+                }
+            }
+            Ok(())
+        });
+        assert!(!reversed.unwrap());
+        // One entry short: refused, the values cleared, the adding in turn still right.
+        lu.clear_values();
+        assert!(!lu.add_parts(fill(true)).unwrap());
+        in_turn(&mut lu, false);
+        let x = solved(&mut lu);
+        for i in 0..n {
+            assert_eq!(x[i].to_bits(), expected[i].to_bits(), "x[{i}]");
+        }
+        // Located in parts in parallel: recorded as in turn (the same places and parts),
+        // or with nothing recorded; the same bits either way.
+        let located = |p: usize, sink: &mut LocatedSink<'_, '_>| {
+            for stage in 0..2 {
+                sink.begin_part(stage, p);
+                for &k in &parts[p] {
+                    sink.add(rows[k], cols[k], value(stage, k))?;
+                }
+            }
+            Ok(())
+        };
+        for unrecorded in [false, true] {
+            let mut other = StructuredLu::analyze(n, rows, cols, blocks.clone()).unwrap();
+            other.parallel = true;
+            if unrecorded {
+                other.give_up();
+            }
+            other.clear_values();
+            assert!(other.locates_parts());
+            assert!(other.add_located_parts(count, located).unwrap());
+            other.factor_values().unwrap();
+            if unrecorded {
+                assert!(!other.replay && other.slots.is_empty());
+            } else {
+                assert!(other.replay);
+                assert_eq!(other.slots, lu.slots);
+                let (a, b) = (other.parts.as_ref().unwrap(), lu.parts.as_ref().unwrap());
+                assert_eq!((&a.starts, &a.chain), (&b.starts, &b.chain));
+            }
+            let x = solved(&mut other);
+            for i in 0..n {
+                assert_eq!(x[i].to_bits(), expected[i].to_bits(), "x[{i}]");
+            }
+        }
+        // The first matrix, analysed in parts in parallel: the bits of the analysis of
+        // the parts in turn.
+        let mut first = StructuredLu::begin(n, blocks.clone()).unwrap();
+        for stage in 0..2 {
+            for part in parts.iter() {
+                for &k in part {
+                    first.add(rows[k], cols[k], value(stage, k)).unwrap();
+                }
+            }
+        }
+        let mut first = first.finish();
+        first.factor_values().unwrap();
+        let expected = solved(&mut first);
+        let analyse = |stray: bool| {
+            let mut a = StructuredLu::begin(n, blocks.clone()).unwrap();
+            let whole = a.add_parts(count, |p, sink| {
+                for stage in 0..2 {
+                    sink.begin_part(stage, p);
+                    for &k in &parts[p] {
+                        sink.add(rows[k], cols[k], value(stage, k))?;
+                    }
+                    // Part 1 adding one of part 2's entries: refused.
+                    if stray && p == 1 {
+                        let k = parts[2][0];
+                        sink.add(rows[k], cols[k], 0.0)?;
+                    }
+                }
+                Ok(())
+            });
+            (whole, a)
+        };
+        let (whole, a) = analyse(false);
+        assert!(whole);
+        let mut lu = a.finish();
+        lu.factor_values().unwrap();
+        let x = solved(&mut lu);
+        for i in 0..n {
+            assert_eq!(x[i].to_bits(), expected[i].to_bits(), "x[{i}]");
+        }
+        assert!(!analyse(true).0);
+        // Chains 1 and 2 in one part: no parts to add in parallel.
+        let mut merged = StructuredLu::analyze(n, rows, cols, blocks.clone()).unwrap();
+        merged.parallel = true;
+        in_turn(&mut merged, true);
+        assert!(merged.replay);
+        assert_eq!(merged.parallel_parts(), None);
+    });
+}
+
+/// Later matrices of a pattern are added at the places recorded from the first one
+/// added after the analysis, with the bits of a solver that locates every entry; a
+/// matrix with fewer or more entries than the recorded one is still added right (its
+/// entries located from then on).
+#[test]
+fn recorded_places_add_later_matrices_like_located_ones() {
+    let (blocks, n) = with_every_kind();
+    let (rows, cols, vals) = structured_matrix(&blocks);
+    let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
+    let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+    let check = |lu: &mut StructuredLu, rows: &[usize], cols: &[usize], vals: &[f64]| {
+        lu.factor(rows, cols, vals).unwrap();
+        // Its first matrix after the analysis: every entry located.
+        let mut fresh = StructuredLu::analyze(n, rows, cols, blocks.clone()).unwrap();
+        fresh.factor(rows, cols, vals).unwrap();
+        let (mut x, mut y) = (b.clone(), b.clone());
+        lu.solve(&mut x);
+        fresh.solve(&mut y);
+        for i in 0..n {
+            assert_eq!(x[i].to_bits(), y[i].to_bits(), "x[{i}]");
+        }
+    };
+    for round in 0..3 {
+        let scaled: Vec<f64> = vals
+            .iter()
+            .map(|v| v * (1.0 + 0.25 * round as f64))
+            .collect();
+        check(&mut lu, &rows, &cols, &scaled);
+        // Recorded by the first, replayed by the others.
+        assert!(lu.replay, "round {round}");
+        assert_eq!(lu.slots.len(), vals.len());
+    }
+    // One entry more (a duplicate of the first): located, and the pattern is located
+    // from then on.
+    fn more<T: Copy>(v: &[T]) -> Vec<T> {
+        [v, &v[..1]].concat()
+    }
+    check(&mut lu, &more(&rows), &more(&cols), &more(&vals));
+    assert!(!lu.replay && lu.unrecorded && lu.slots.is_empty());
+    check(&mut lu, &rows, &cols, &vals);
+    // Fewer: the first ones replayed, then recording given up.
+    let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
+    check(&mut lu, &rows, &cols, &vals);
+    let k = vals.len() - 1;
+    check(&mut lu, &rows[..k], &cols[..k], &vals[..k]);
+    assert!(!lu.replay && lu.unrecorded);
+    check(&mut lu, &rows, &cols, &vals);
+    // A record that ends inside a pair: the pair's first entry replayed, its second
+    // located. The last entry, then one more on its row, as a pair.
+    let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
+    check(&mut lu, &rows, &cols, &vals);
+    assert!(lu.replay);
+    let (r, c) = (rows[k], cols[k]);
+    let other = (0..vals.len())
+        .find(|&i| rows[i] == r && cols[i] != c)
+        .unwrap();
+    lu.clear_values();
+    for i in 0..k {
+        lu.add(rows[i], cols[i], vals[i]).unwrap();
+    }
+    lu.add_pair(r, (c, vals[k]), (cols[other], 0.5)).unwrap();
+    lu.factor_values().unwrap();
+    assert!(!lu.replay && lu.unrecorded);
+    let (mut rows2, mut cols2, mut vals2) = (rows.clone(), cols.clone(), vals.clone());
+    rows2.push(r);
+    cols2.push(cols[other]);
+    vals2.push(0.5);
+    let mut fresh = StructuredLu::analyze(n, &rows2, &cols2, blocks.clone()).unwrap();
+    fresh.factor(&rows2, &cols2, &vals2).unwrap();
+    let (mut x, mut y) = (b.clone(), b.clone());
+    lu.solve(&mut x);
+    fresh.solve(&mut y);
+    for i in 0..n {
+        assert_eq!(x[i].to_bits(), y[i].to_bits(), "x[{i}]");
+    }
+}
+
+/// `A x` for the triplets.
+fn apply(rows: &[usize], cols: &[usize], vals: &[f64], x: &[f64]) -> Vec<f64> {
+    let mut b = vec![0.0; x.len()];
+    for k in 0..vals.len() {
+        b[rows[k]] += vals[k] * x[cols[k]];
+    }
+    b
+}
+
+/// The structured solve of `x_true` through the matrix of triplets `(rows, cols, vals)`
+/// laid out as `blocks`: the largest error of the solution, and the factorisations that
+/// fell back to the sparse LU.
+fn solve_error(
+    blocks: Blocks,
+    (rows, cols, vals): (&[usize], &[usize], &[f64]),
+    x_true: &[f64],
+) -> (f64, u64) {
+    let mut lu = StructuredLu::analyze(x_true.len(), rows, cols, blocks).unwrap();
+    lu.factor(rows, cols, vals).unwrap();
+    let mut x = apply(rows, cols, vals, x_true);
+    lu.solve(&mut x);
+    let err = x
+        .iter()
+        .zip(x_true)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    (err, lu.fallbacks)
+}
+
+/// A chain of two one-unknown groups, `[[p, 1], [1, 1]]`.
+fn two_by_two(p: f64) -> (Blocks, [usize; 4], [usize; 4], [f64; 4]) {
+    let blocks = Blocks {
+        border: vec![],
+        chains: vec![kept(vec![vec![0], vec![1]])],
+    };
+    (blocks, [0, 0, 1, 1], [0, 1, 0, 1], [p, 1.0, 1.0, 1.0])
+}
+
+/// `[[1e-12, 1], [1, 1]]` (condition number 2.6): without pivoting across its two groups
+/// the second block becomes `1 - 1e12` and the solve is off by 7.5e-5; the growth check
+/// sends it to the sparse LU, which pivots on the 1 and solves it to round-off.
+#[test]
+fn a_chain_whose_block_grows_by_1e12_is_solved_to_round_off_by_the_sparse_lu() {
+    let (blocks, rows, cols, vals) = two_by_two(1e-12);
+    let (err, fallbacks) = solve_error(blocks, (&rows, &cols, &vals), &[0.3, -0.7]);
+    assert!(err < 1e-15, "error {err:e}");
+    assert_eq!(fallbacks, 1);
+}
+
+/// `[[0, 1], [1, 1]]` is not singular (its inverse is `[[-1, 1], [1, 0]]`), but its first
+/// group's block is: the sparse LU solves it.
+#[test]
+fn a_chain_with_an_exactly_zero_block_is_solved_by_the_sparse_lu() {
+    let (blocks, rows, cols, vals) = two_by_two(0.0);
+    let (err, fallbacks) = solve_error(blocks, (&rows, &cols, &vals), &[0.3, -0.7]);
+    assert!(err < 1e-15, "error {err:e}");
+    assert_eq!(fallbacks, 1);
+}
+
+/// A chain of three groups of three and a border of two, the last group's block singular
+/// to 1e-15 (its first two rows equal on its kept columns, no entries on the group before,
+/// so the elimination leaves it as it is) while the border's columns and rows make the
+/// whole matrix well conditioned: the block's pivot fails [`PIVOT_MIN`] (no growth follows
+/// it in the chain), and the sparse LU solves it to round-off. The counter counts each
+/// factorisation.
+#[test]
+fn a_chain_with_a_near_singular_last_block_is_solved_by_the_sparse_lu() {
+    let blocks = || Blocks {
+        border: vec![9, 10],
+        chains: vec![kept(vec![vec![0, 1, 2], vec![3, 4, 5], vec![6, 7, 8]])],
+    };
+    let mut rnd = rng();
+    let (mut rows, mut cols, mut vals) = (Vec::new(), Vec::new(), Vec::new());
+    let mut push = |r: usize, c: usize, v: f64| {
+        rows.push(r);
+        cols.push(c);
+        vals.push(v);
+    };
+    let group = |i: usize| i / 3;
+    for r in 0..9 {
+        for c in 0..9 {
+            let (gr, gc) = (group(r), group(c));
+            if gr == 2 && gc == 2 {
+                // Rows 6 and 7 equal but for 1e-15; row 8 independent.
+                let v = [[2.0, 1.0, -1.0], [2.0, 1.0, -1.0], [0.5, 3.0, 1.0]][r - 6][c - 6];
+                push(r, c, v + if (r, c) == (7, 7) { 1e-15 } else { 0.0 });
+            } else if gr == gc {
+                push(r, c, rnd() + if r == c { 4.0 } else { 0.0 });
+            } else if gr + 1 == gc || (gr == gc + 1 && gr != 2) {
+                push(r, c, 0.5 * rnd());
+            }
+        }
+    }
+    // The border tells rows 6 and 7 (and their columns) apart.
+    for (r, c, v) in [(6, 9, 1.0), (7, 10, -1.0), (9, 6, 1.0), (10, 7, 1.0)] {
+        push(r, c, v);
+    }
+    for (r, c, v) in [(9, 9, 1.0), (10, 10, 1.0), (9, 10, 0.2), (10, 9, -0.3)] {
+        push(r, c, v);
+    }
+    let x_true: Vec<f64> = (0..11).map(|i| (0.9 * i as f64).cos()).collect();
+    let (err, fallbacks) = solve_error(blocks(), (&rows, &cols, &vals), &x_true);
+    assert!(err < 1e-13, "error {err:e}");
+    assert_eq!(fallbacks, 1);
+    // Factorised again with the same solver: counted again, solved the same.
+    let mut lu = StructuredLu::analyze(11, &rows, &cols, blocks()).unwrap();
+    for k in 1..=2 {
+        lu.factor(&rows, &cols, &vals).unwrap();
+        assert_eq!(lu.fallbacks, k);
+        assert_eq!(lu.factorizations, k);
+    }
+    let mut x = apply(&rows, &cols, &vals, &x_true);
+    lu.solve(&mut x);
+    let again = x
+        .iter()
+        .zip(&x_true)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(again < 1e-13, "error {again:e}");
+}
+
+/// Factors applied in single precision solve to about single precision's rounding times
+/// the conditioning (this matrix: 5e-6 of the solution), and as the double ones when
+/// asked for double.
+#[test]
+fn single_precision_factors_solve_to_their_rounding() {
+    let n = 34;
+    let (rows, cols, vals) = structured_matrix(&with_eliminated());
+    let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+    let b = apply(&rows, &cols, &vals, &x);
+    let mut solved = Vec::new();
+    for p in [FactorPrecision::Double, FactorPrecision::Single] {
+        let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
+        lu.set_precision(p);
+        lu.factor(&rows, &cols, &vals).unwrap();
+        assert_eq!(lu.single(), p == FactorPrecision::Single);
+        assert_eq!(lu.single_rejected, 0);
+        let mut y = b.clone();
+        lu.solve(&mut y);
+        solved.push(y);
+    }
+    let err = |y: &[f64]| {
+        y.iter()
+            .zip(&x)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    assert!(err(&solved[0]) < 1e-12, "double: {:e}", err(&solved[0]));
+    let e = err(&solved[1]);
+    assert!(e < 2e-5 && e > 1e-12, "single: {e:e}");
+    // Auto keeps a matrix this small in double precision.
+    let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
+    lu.factor(&rows, &cols, &vals).unwrap();
+    assert!(!lu.single());
+    // A second matrix (twice the first: the solution halves) is rounded into the same
+    // storage.
+    let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
+    lu.set_precision(FactorPrecision::Single);
+    lu.factor(&rows, &cols, &vals).unwrap();
+    let twice: Vec<f64> = vals.iter().map(|v| 2.0 * v).collect();
+    lu.factor(&rows, &cols, &twice).unwrap();
+    assert!(lu.single());
+    let mut y = b.clone();
+    lu.solve(&mut y);
+    let e = y
+        .iter()
+        .zip(&x)
+        .map(|(a, b)| (a - 0.5 * b).abs())
+        .fold(0.0, f64::max);
+    assert!(e < 2e-5, "second matrix: {e:e}");
+    // Factorising again without assembling again would factorise the rounded values.
+    assert!(lu.factor_values().is_err());
+}
+
+/// A chain whose rounded factors would solve it badly (two rows equal to 1e-9 of their
+/// size) keeps its double factors, and the rejection is counted; the other chain's pass.
+#[test]
+fn badly_conditioned_factors_stay_double() {
+    let n = 34;
+    let (rows, cols, mut vals) = structured_matrix(&with_eliminated());
+    // Rows 5 and 6 (chain 0, one group's, with the same pattern): row 6 := row 5 + 1e-9
+    // row 6.
+    let at = |r: usize, c: usize| (0..rows.len()).find(|&k| rows[k] == r && cols[k] == c);
+    for k6 in (0..rows.len()).filter(|&k| rows[k] == 6) {
+        let k5 = at(5, cols[k6]).unwrap();
+        vals[k6] = vals[k5] + 1e-9 * vals[k6];
+    }
+    let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+    let b = apply(&rows, &cols, &vals, &x);
+    let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
+    lu.set_precision(FactorPrecision::Single);
+    lu.factor(&rows, &cols, &vals).unwrap();
+    assert!(
+        !lu.chains[0].single,
+        "chain 0's rounded factors should fail their check"
+    );
+    assert!(lu.chains[1].single);
+    assert!(!lu.single());
+    assert_eq!(lu.single_rejected, 1);
+    let mut y = b.clone();
+    lu.solve(&mut y);
+    let r = apply(&rows, &cols, &vals, &y);
+    let res = r
+        .iter()
+        .zip(&b)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(res < 1e-5, "residual: {res:e}");
+}
+
+/// A fold block beyond single precision's range (an eliminated row of diagonal 1e-40 and
+/// no other entries: `J_KE / d` ~ 1e40) keeps its chain double, whatever its blocks.
+#[test]
+fn factors_beyond_single_range_stay_double() {
+    let n = 34;
+    let (rows, cols, mut vals) = structured_matrix(&with_eliminated());
+    for k in (0..rows.len()).filter(|&k| rows[k] == 23) {
+        vals[k] = if cols[k] == 23 { 1e-40 } else { 0.0 };
+    }
+    let mut lu = StructuredLu::analyze(n, &rows, &cols, with_eliminated()).unwrap();
+    lu.set_precision(FactorPrecision::Single);
+    lu.factor(&rows, &cols, &vals).unwrap();
+    assert!(!lu.chains[0].single);
+    assert!(lu.chains[1].single);
+    assert_eq!(lu.single_rejected, 1);
+}
+
+#[test]
+fn eliminated_unknowns_are_condensed_exactly() {
+    // As above, with one or two eliminated unknowns in every group.
+    let blocks = with_eliminated();
+    check_against_dense(blocks, 34);
+}
+
+/// Entries added in pairs (consecutive entries of one row) land where single adds put
+/// them: the same factors and solutions to the bit, first matrix (analysis) and later.
+#[test]
+fn pairs_add_like_single_entries() {
+    let blocks = with_eliminated();
+    let n = 34;
+    let (rows, cols, vals) = structured_matrix(&blocks);
+    let mut single = StructuredLu::begin(n, blocks.clone()).unwrap();
+    let mut paired = StructuredLu::begin(n, blocks).unwrap();
+    let mut pairs = 0;
+    let mut k = 0;
+    while k < vals.len() {
+        single.add(rows[k], cols[k], vals[k]).unwrap();
+        if k + 1 < vals.len() && rows[k + 1] == rows[k] {
+            single.add(rows[k + 1], cols[k + 1], vals[k + 1]).unwrap();
+            let (e0, e1) = ((cols[k], vals[k]), (cols[k + 1], vals[k + 1]));
+            paired.add_pair(rows[k], e0, e1).unwrap();
+            pairs += 1;
+            k += 2;
+        } else {
+            paired.add(rows[k], cols[k], vals[k]).unwrap();
+            k += 1;
+        }
+    }
+    assert!(pairs > 50, "{pairs} pairs");
+    let (mut single, mut paired) = (single.finish(), paired.finish());
+    let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
+    for round in 0..2 {
+        if round == 1 {
+            // A later matrix of the same pattern, values scaled.
+            single.clear_values();
+            paired.clear_values();
+            let mut k = 0;
+            while k < vals.len() {
+                single.add(rows[k], cols[k], 2.0 * vals[k]).unwrap();
+                if k + 1 < vals.len() && rows[k + 1] == rows[k] {
+                    single
+                        .add(rows[k + 1], cols[k + 1], 2.0 * vals[k + 1])
+                        .unwrap();
+                    let e0 = (cols[k], 2.0 * vals[k]);
+                    let e1 = (cols[k + 1], 2.0 * vals[k + 1]);
+                    paired.add_pair(rows[k], e0, e1).unwrap();
+                    k += 2;
+                } else {
+                    paired.add(rows[k], cols[k], 2.0 * vals[k]).unwrap();
+                    k += 1;
+                }
+            }
+        }
+        single.factor_values().unwrap();
+        paired.factor_values().unwrap();
+        let (mut xs, mut xp) = (b.clone(), b.clone());
+        single.solve(&mut xs);
+        paired.solve(&mut xp);
+        for i in 0..n {
+            assert_eq!(xs[i].to_bits(), xp[i].to_bits(), "round {round}, x[{i}]");
+        }
+    }
+}
+
+/// Columns solved two at a time get the bits each gets alone, for the unrolled sizes
+/// and the general one.
+#[test]
+fn paired_column_solves_match_single_ones() {
+    let mut rnd = rng();
+    for n in [3, 10, 16] {
+        let mut a: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
+        for i in 0..n {
+            a[i * n + i] += if i == 0 { 0.0 } else { 3.0 };
+        }
+        let mut piv = vec![0; n];
+        lu_factor(&mut a, n, &mut piv, 0.0).unwrap();
+        let x: Vec<f64> = (0..5 * n).map(|_| rnd()).collect();
+        let mut single = x.clone();
+        for c in single.chunks_exact_mut(n) {
+            lu_solve(&a, n, &piv, c);
+        }
+        let mut paired = x.clone();
+        lu_solve_columns(&a, n, &piv, &mut paired);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&single), bits(&paired), "n = {n}");
+    }
+}
+
+#[test]
+fn rejects_entries_outside_the_declared_structure() {
+    let blocks = Blocks {
+        border: vec![0],
+        chains: vec![kept(vec![vec![1], vec![2], vec![3]])],
+    };
+    // Group 0 coupled to group 2.
+    let err = StructuredLu::analyze(4, &[1, 0, 2, 3], &[3, 0, 2, 3], blocks).err();
+    assert!(matches!(err, Some(LinearError::Symbolic(_))), "{err:?}");
+    // An eliminated row with an entry in the next group.
+    let blocks = Blocks {
+        border: vec![0],
+        chains: vec![vec![
+            BlockGroup {
+                kept: vec![1],
+                eliminated: vec![2],
+                ..Default::default()
+            },
+            BlockGroup {
+                kept: vec![3],
+                ..Default::default()
+            },
+        ]],
+    };
+    let err = StructuredLu::analyze(4, &[2, 2], &[2, 3], blocks).err();
+    assert!(matches!(err, Some(LinearError::Symbolic(_))), "{err:?}");
+}
