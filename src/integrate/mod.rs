@@ -3,8 +3,12 @@
 //! model is seen only through [`Dae`].
 
 pub mod adaptive;
+mod assembly;
+mod block;
+mod chain;
 pub mod gauss_legendre;
 pub mod linear;
+pub mod lu;
 pub mod newton;
 mod refactor;
 pub mod structured;
