@@ -8,6 +8,7 @@
 
 pub mod beyond;
 pub mod deploy;
+pub mod esail;
 pub mod jam;
 pub mod run;
 
@@ -50,11 +51,12 @@ pub struct Section {
 }
 
 /// The sections, in report order.
-pub const SECTIONS: [&Section; 4] = [
+pub const SECTIONS: [&Section; 5] = [
     &jam::SECTION,
     &beyond::SECTION,
     &deploy::SECTION_2KM,
     &deploy::SECTION_20KM,
+    &esail::SECTION,
 ];
 
 fn active(opts: &Options) -> impl Iterator<Item = &'static Section> + '_ {

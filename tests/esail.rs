@@ -399,12 +399,12 @@ fn a_harmonic_modulation_gives_the_closed_form_torque_about_the_spin_plane() {
         let length: f64 = (0..ne).map(|i| (x(i + 1) - x(i)).norm()).sum();
         let r = (x(0) - Vector3::from_column_slice(&z[..3])).norm();
         let u_hat = o_r.normalize();
-        // s_hat(phi): phase 0 along the orbit normal's projection (Sun-facing), turning
+        // s_hat(phi): phase 0 along the spin axis x the orbit normal (Sun-facing), turning
         // about the spin axis.
         let axis = esail::hub::attitude(&Vector3::from_column_slice(&z[6..9]))
             .column(2)
             .into_owned();
-        let s0 = (Vector3::z() - axis * axis.z).normalize();
+        let s0 = axis.cross(&Vector3::z()).normalize();
         let phi = phase.to_radians();
         let s_hat = s0 * phi.cos() + axis.cross(&s0) * phi.sin();
         let expect = s_hat.cross(&u_hat)
@@ -467,37 +467,21 @@ fn a_sun_facing_sail_cones_downwind_as_statics_says() {
         t_prev = sim.t;
     }
     let beta = sum / weight;
-    // The statics.
     let tc = &c.tether;
     let mu = tc.density_kgpm3 * std::f64::consts::PI / 4.0 * tc.diameter_m.powi(2);
-    let (m, r, l) = (tc.remote_unit_mass_kg, 2.0, tc.initial_length_m);
-    let total_mass = c.hub.mass_kg + 4.0 * (m + mu * l);
-    let a = force / total_mass;
-    let sigma = force / (4.0 * l);
-    let omega = spin.to_radians();
-    let q = sigma - mu * a;
-    let steps = 20_000;
-    let ds = l / steps as f64;
-    let integrand = |s: f64| {
-        let t = omega * omega * (m * (r + l) + mu * ((r + l).powi(2) - s * s) / 2.0);
-        (q * (r + l - s) - m * a) / t
+    let tether = esail::tether::equilibrium::SpinningTether {
+        omega: spin.to_radians(),
+        mu,
+        tip_mass: tc.remote_unit_mass_kg,
+        anchor_radius: 2.0,
+        length: tc.initial_length_m,
     };
-    // Simpson's rule.
-    let z: f64 = (0..=steps)
-        .map(|i| {
-            let w = if i == 0 || i == steps {
-                1.0
-            } else if i % 2 == 1 {
-                4.0
-            } else {
-                2.0
-            };
-            w * integrand(r + i as f64 * ds)
-        })
-        .sum::<f64>()
-        * ds
-        / 3.0;
-    let expect = (z / l).atan();
+    let total_mass = c.hub.mass_kg + 4.0 * (tc.remote_unit_mass_kg + mu * tc.initial_length_m);
+    let expect = esail::tether::equilibrium::coning(
+        &tether,
+        force / (4.0 * tc.initial_length_m),
+        force / total_mass,
+    );
     let err = (beta - expect).abs() / expect;
     eprintln!(
         "beta {:.6e} deg against the statics' {:.6e} deg ({err:.2e})",
@@ -510,5 +494,5 @@ fn a_sun_facing_sail_cones_downwind_as_statics_says() {
     );
     // The remote units' share (m a) is 1.5 % of the load: leaving the hub's acceleration out
     // would fail the tolerance.
-    assert!(m * a > 1e-2 * sigma * l);
+    assert!(tc.remote_unit_mass_kg * force / total_mass > 1e-2 * force / 4.0);
 }

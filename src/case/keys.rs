@@ -218,9 +218,9 @@ const SPIN: &[Key] = &[
         .means("false: no control torque at all (kp = kd = 0 does the same)"),
     opt("sail_angle_deg", Kind::Float)
         .unit("deg")
-        .range(Range::Between(-90.0, 90.0))
+        .range(Range::Between(-89.0, 89.0))
         .default("0")
-        .means("spin axis turned from the Sun line about the orbit normal (> 0: towards the orbital motion, a prograde transverse E-sail thrust), initially and in the controller's desired attitude (held as spin.hold says)"),
+        .means("spin axis turned from the Sun line about the orbit normal (> 0: towards the orbital motion, a prograde transverse E-sail thrust), initially and in the controller's desired attitude (held as spin.hold says); edge-on, 90 deg, is out: a quarter turn in, the hub's zyx Euler angles (the paper's) reach pitch 90 deg, where they are singular"),
     opt("hold", Kind::Str)
         .range(Range::OneOf(&["inertial", "sunline"]))
         .default("\"inertial\"")
@@ -401,7 +401,7 @@ pub(crate) const ROOT: &[Key] = &[
 ];
 
 const MODULATION: &[Key] = &[
-    opt("law", Kind::Str).range(Range::OneOf(&["none", "harmonic", "onoff", "table"])).default("\"none\"").means("harmonic: V_j = V clamp(g0 + amplitude cos(zeta_j - phase_deg), 0, 1), zeta_j tether j's angle in the spin plane from the Sun line's projection (from the orbit normal's when Sun-facing), in the desired attitude; onoff: V_j = V inside arcs_deg of zeta_j, V off outside; table: V_j = V clamp(g_j(t), 0, 1) from file"),
+    opt("law", Kind::Str).range(Range::OneOf(&["none", "harmonic", "onoff", "table"])).default("\"none\"").means("harmonic: V_j = V clamp(g0 + amplitude cos(zeta_j - phase_deg), 0, 1), zeta_j tether j's angle in the spin plane from the Sun line's projection (for a Sun-facing sail from the spin axis x the orbit normal, the limit of a small positive sail angle), in the desired attitude; onoff: V_j = V inside arcs_deg of zeta_j, V off outside; table: V_j = V clamp(g_j(t), 0, 1) from file"),
     opt("g0", Kind::Float).range(Range::Between(0.0, 1.0)).default("1").means("harmonic: the mean voltage fraction"),
     opt("amplitude", Kind::Float).range(Range::Between(-1.0, 1.0)).default("0").means("harmonic: the amplitude of the voltage fraction (g0 +- amplitude outside [0, 1] is clamped, with a warning)"),
     opt("phase_deg", Kind::Float).unit("deg").range(Finite).default("0").means("harmonic: the spin phase of the largest voltage"),

@@ -312,7 +312,7 @@ pub struct Spin {
     /// the case-file contract says; any other gains keep the full computed-torque law.
     #[serde(default = "yes")]
     pub control: bool,
-    /// The sail angle (deg, -90 to 90): the spin axis turned from the Sun line about the
+    /// The sail angle (deg, -89 to 89): the spin axis turned from the Sun line about the
     /// orbit normal, towards the orbital motion when positive (a prograde transverse thrust);
     /// held in inertial axes by the controller. 0 (absent): Sun-facing, the paper's sail.
     #[serde(default, skip_serializing_if = "Option::is_none")]

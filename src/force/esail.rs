@@ -180,12 +180,22 @@ impl Series {
 }
 
 /// The spin-plane angle (rad) of the direction `r` about the spin axis `n`, from the
-/// projection of the Sun line `u` on the spin plane; for a Sun-facing sail, whose projection
-/// vanishes, from the projection of the orbit normal `z` instead.
+/// projection of the Sun line `u` on the spin plane.
+///
+/// That projection vanishes for a Sun-facing sail, and its direction there follows the
+/// smallest tilt (the orbit turns the Sun line by 1e-7 rad a second): the reference is the
+/// projection plus `1e-3 n x z` (`z` the orbit normal), which for a sail turned about the
+/// orbit normal by a positive angle points the same way. So a Sun-facing sail counts from `n
+/// x z`, the limit of a small positive sail angle, and a tilted one from the Sun line (within
+/// `1e-3 / sin(delta)` rad where the two part: never for a roll about the orbit normal).
 pub fn spin_phase(r: &Vector3<f64>, n: &Vector3<f64>, u: &Vector3<f64>, z: &Vector3<f64>) -> f64 {
     let project = |v: &Vector3<f64>| v - n * v.dot(n);
-    let s = project(u);
-    let s = if s.norm() > 1e-9 { s } else { project(z) };
+    let mut s = project(u) + project(&n.cross(z)) * 1e-3;
+    if s.norm() < 1e-12 {
+        // A spin axis along the orbit normal, and the Sun in the spin plane's normal: none
+        // of it defines a direction but the orbit's axes.
+        s = project(&Vector3::x());
+    }
     let s = s.normalize();
     n.cross(&s).dot(r).atan2(s.dot(r))
 }
@@ -442,10 +452,26 @@ mod tests {
         assert!(zeta(Vector3::x()).abs() < 1e-12);
         assert!((zeta(Vector3::y()) - 90.0).abs() < 1e-12);
         assert!((zeta(-Vector3::x()).abs() - 180.0).abs() < 1e-12);
-        // Sun-facing: from the orbit normal's projection.
+        // Sun-facing: from n x z, the orbit normal z = +x: from +y.
         let orbit_normal = Vector3::x();
         let along = spin_phase(&Vector3::y(), &n, &n, &orbit_normal).to_degrees();
-        assert!((along - 90.0).abs() < 1e-12, "{along}");
+        assert!(along.abs() < 1e-12, "{along}");
+        // A tilt of 1e-7 rad in any direction leaves it there (it moved by 90 deg or more).
+        for phase in [0.0, 1.0, 2.0, 4.0] {
+            let tiny = Vector3::new(1e-7 * f64::cos(phase), 1e-7 * f64::sin(phase), 1.0);
+            let zeta = spin_phase(&Vector3::y(), &n, &tiny.normalize(), &orbit_normal);
+            assert!(zeta.abs() < 1e-3, "{zeta}");
+        }
+        // A sail turned about the orbit normal by a positive angle counts from the Sun line's
+        // projection exactly: the spin axis (cos d, sin d, 0) about z = +Z, Sun along +X.
+        let d = 0.3f64;
+        let (axis, sun, normal) = (
+            Vector3::new(d.cos(), d.sin(), 0.0),
+            Vector3::x(),
+            Vector3::z(),
+        );
+        let proj = (sun - axis * axis.dot(&sun)).normalize();
+        assert!(spin_phase(&proj, &axis, &sun, &normal).abs() < 1e-15);
         let h = Modulation::Harmonic {
             g0: 0.5,
             amplitude: 0.7,

@@ -1,6 +1,7 @@
 //! The relative equilibrium of a straight tether spinning rigidly with the hub: the node
 //! positions at which the tension balances the centrifugal load of the discrete
-//! (consistent-mass) equations. What a run starts from, pre-stretched.
+//! (consistent-mass) equations. What a run starts from, pre-stretched. And the coning of
+//! such a tether pushed across its spin plane (the E-sail's).
 
 use super::element::Section;
 
@@ -76,6 +77,52 @@ pub fn relative_equilibrium(
         }
     }
     s
+}
+
+/// A straight tether spinning with its hub, for the statics of [`coning`].
+#[derive(Debug, Clone, Copy)]
+pub struct SpinningTether {
+    /// Spin rate (rad/s).
+    pub omega: f64,
+    /// Line density (kg/m), remote unit (kg), anchor radius and length (m).
+    pub mu: f64,
+    pub tip_mass: f64,
+    pub anchor_radius: f64,
+    pub length: f64,
+}
+
+/// The coning angle (rad) of a spinning tether pushed across its spin plane by `sigma` per
+/// length (N/m) while the whole sail accelerates at `accel` (m/s^2) the same way: the angle
+/// `beta = atan(z / L)` of its chord out of the spin plane, from statics in the frame that
+/// spins and accelerates with the sail.
+///
+/// At radius `s` the tether carries the centrifugal tension `T(s) = omega^2 [m (R + L) + mu
+/// ((R + L)^2 - s^2) / 2]`; across the spin plane it feels `q = sigma - mu a` per length, and
+/// `-m a` at its tip. For small slopes the balance of the part outboard of `s` is `T z' = q (R
+/// + L - s) - m a`, so the remote unit lies `z = int_R^(R+L) [q (R + L - s) - m a] / T ds`
+/// downwind. Leaves out the elastic stretch (`T / EA`) and terms in the slope squared.
+pub fn coning(t: &SpinningTether, sigma: f64, accel: f64) -> f64 {
+    let (r, l, m, mu) = (t.anchor_radius, t.length, t.tip_mass, t.mu);
+    let q = sigma - mu * accel;
+    let integrand = |s: f64| {
+        let tension = t.omega * t.omega * (m * (r + l) + mu * ((r + l).powi(2) - s * s) / 2.0);
+        (q * (r + l - s) - m * accel) / tension
+    };
+    // Simpson's rule; the integrand is a smooth ratio of low-order polynomials.
+    let steps = 2000;
+    let ds = l / steps as f64;
+    let sum: f64 = (0..=steps)
+        .map(|i| {
+            let w = match i {
+                0 => 1.0,
+                i if i == steps => 1.0,
+                i if i % 2 == 1 => 4.0,
+                _ => 2.0,
+            };
+            w * integrand(r + i as f64 * ds)
+        })
+        .sum();
+    (sum * ds / 3.0 / l).atan()
 }
 
 /// `-f` solved against the tridiagonal `(sub, diag, sup)` by elimination without pivoting
