@@ -35,8 +35,8 @@ pub struct Observation {
     pub omega: Vector3<f64>,
     /// Euler angles roll, pitch, yaw (rad, yaw unwrapped).
     pub euler: Vector3<f64>,
-    /// Hub centre position and velocity in the Encke frame: G axes, relative to the
-    /// reference orbit point (m, m/s).
+    /// Hub centre position and velocity in the Encke frame: G axes, relative to the case's
+    /// reference orbit point (m, m/s), also after a rectification.
     pub hub_position: Vector3<f64>,
     pub hub_velocity: Vector3<f64>,
     pub tethers: Vec<TetherObs>,
@@ -65,8 +65,8 @@ pub struct EsailObs {
     /// Per tether: its voltage after the ramp (V) and the magnitude of its force (N).
     pub voltage: Vec<f64>,
     pub tether_force: Vec<f64>,
-    /// Angles from the Sun line (through the reference point) of the spin axis and of the
-    /// total force (rad).
+    /// Angles from the Sun line (through the case's reference point) of the spin axis and of
+    /// the total force (rad).
     pub sun_angle: f64,
     pub thrust_angle: f64,
 }
@@ -147,6 +147,31 @@ pub fn in_plane_angle_and_rate(model: &Model, z: &[f64], j: usize) -> (f64, f64)
         rb_dot.dot(&tether.spin_direction()),
     );
     (y.atan2(x), (x * yd - y * xd) / (x * x + y * y))
+}
+
+/// The system's centre of mass and its velocity, relative to the current reference
+/// (G axes, m and m/s): what a rectification re-bases the reference on.
+pub fn centre_of_mass(model: &Model, t: f64, z: &[f64]) -> (Vector3<f64>, Vector3<f64>) {
+    let m_hub = model.hub_mass(t);
+    let mut mass = m_hub;
+    let mut first = v3(&z[hub::POS..]) * m_hub;
+    let mut momentum = v3(&z[hub::VEL..]) * m_hub;
+    let origin = Vector3::zeros();
+    for (j, tether) in model.tethers.iter().enumerate() {
+        for e in 0..tether.elements() {
+            let (q, v) = element_dofs(z, model.node(j, e));
+            let g = Geometry::new(&q);
+            let m = tether.section.mu * g.ell;
+            mass += m;
+            first += (g.xa + g.xb) * (0.5 * m);
+            momentum += element::momenta(&tether.section, &q, &v, &origin).0;
+        }
+        let bn = model.node(j, tether.elements());
+        mass += tether.tip_mass;
+        first += v3(&z[bn..]) * tether.tip_mass;
+        momentum += v3(&z[bn + 4..]) * tether.tip_mass;
+    }
+    (first / mass, momentum / mass)
 }
 
 /// Observe state `z` at time `t`; `lam` are multipliers for the drum force (e.g. the mean of a
@@ -245,6 +270,25 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
     } else {
         0.0
     };
+    // After a rectification the state is relative to another reference than the case's
+    // orbit; the outputs stay relative to the case's, so that none of them jumps.
+    let (mut xs, mut vs, mut cm, mut sun) = (xs, vs, cm, o_r);
+    if let Some(shift) = model.orbit.case_offset(t) {
+        let (dx, dv) = (shift.position, shift.velocity);
+        let o0 = model.orbit.case_path.position(model.orbit.mu, t);
+        // Kinetic energy in the case's frame, and the differential potential about its
+        // reference point: `U0(x + dx) = U(x) + U0(dx) - x.dg0(dx)` (`U0`, `dg0` about the
+        // case's point), summed over the masses.
+        energy += dv.dot(&momentum)
+            + 0.5 * mass * dv.norm_squared()
+            + mass * model.orbit.potential(&o0, &dx)
+            - (cm * mass).dot(&model.orbit.differential(&o0, &dx));
+        momentum += dv * mass;
+        for ru in &mut tethers {
+            ru.ru_velocity += dv;
+        }
+        (xs, vs, cm, sun) = (xs + dx, vs + dv, cm + dx, o0);
+    }
     // About the Encke origin: L_cm + x_cm x P.
     let l_normal = ang.z + cm.cross(&momentum).z;
     Observation {
@@ -263,7 +307,7 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
         esail: model.wind.as_ref().map(|wind| {
             let forces = model.esail_forces(t, z);
             let force: Vector3<f64> = forces.iter().sum();
-            let sun = o_r.normalize();
+            let sun = sun.normalize();
             EsailObs {
                 force,
                 voltage: (0..wind.voltage.len())

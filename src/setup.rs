@@ -128,11 +128,13 @@ pub fn section(tc: &crate::case::Tether) -> Section {
 
 /// The model and its initial state `Z(0)`.
 pub fn build(case: &Case) -> (Model, Vec<f64>) {
-    let orbit = Orbit {
-        radius_m: case.orbit.radius_au * AU_M,
-        mu: case.orbit.mu_sun_m3ps2,
-        gravity: case.orbit.gravity,
-    };
+    let orbit = Orbit::elliptic(
+        case.orbit.radius_au * AU_M,
+        case.orbit.eccentricity.unwrap_or(0.0),
+        case.orbit.true_anomaly_deg.unwrap_or(0.0).to_radians(),
+        case.orbit.mu_sun_m3ps2,
+        case.orbit.gravity,
+    );
     let hubc = Cylinder {
         mass: case.hub.mass_kg,
         radius: case.hub.radius_m,

@@ -2,6 +2,7 @@
 //! between steps (jams, splits, wraps) and hands observations to the output sinks.
 
 use crate::case::Case;
+use crate::force::gravity::Epoch;
 use crate::integrate::adaptive::{self, Controller};
 use crate::integrate::gauss_legendre::GaussLegendre;
 use crate::integrate::gauss_legendre::IntegratorState;
@@ -98,6 +99,10 @@ pub struct Outcome {
     /// Newton's residuals in the step that failed (the message shows only the last few).
     #[serde(default)]
     pub residual_history: Vec<f64>,
+    /// Times the Encke reference was re-based on the centre of mass's osculating orbit
+    /// (`orbit.rectify_m`).
+    #[serde(default)]
+    pub rectifications: u64,
 }
 
 /// Receives the outputs of a run; an error stops the run.
@@ -162,6 +167,10 @@ pub struct SimState {
     /// written before the sampled laws had a clock of their own.
     #[serde(default)]
     pub thrust_samples: u64,
+    /// The Encke reference's epoch state after a rectification; absent while it is the
+    /// case's orbit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<Epoch>,
 }
 
 /// Why a step could not be taken; the run ends `failed` with this as its message.
@@ -254,6 +263,8 @@ pub struct Simulation {
     /// `thrust_samples * period`.
     thrust_period: Option<f64>,
     thrust_samples: u64,
+    /// Re-base the reference when the centre of mass is this far from it (m).
+    rectify_m: f64,
 }
 
 impl Simulation {
@@ -337,6 +348,7 @@ impl Simulation {
             burst: 0,
             thrust_period: case.thrust.sample_period(),
             thrust_samples: 0,
+            rectify_m: case.orbit.rectify_m(),
             whole_h: 0.0,
             deepest: 0,
             burst_seen: false,
@@ -363,6 +375,7 @@ impl Simulation {
                     wrap: None,
                     message: String::new(),
                     residual_history: Vec::new(),
+                    rectifications: 0,
                 },
                 window: Window::default(),
                 next_row: 1,
@@ -399,6 +412,7 @@ impl Simulation {
             control: self.adaptive.map(|a| a.control),
             burst: self.burst,
             thrust_samples: self.thrust_samples,
+            reference: self.model.orbit.epoch(),
         }
     }
 
@@ -431,6 +445,10 @@ impl Simulation {
         sim.run = st.run;
         sim.burst = st.burst;
         sim.thrust_samples = st.thrust_samples;
+        sim.model
+            .orbit
+            .restore(st.reference.as_ref())
+            .ok_or_else(|| anyhow::anyhow!("the checkpoint's reference orbit is not bound"))?;
         if let (Some(a), Some(c)) = (sim.adaptive.as_mut(), st.control) {
             a.control = c;
         }
@@ -957,6 +975,8 @@ impl Simulation {
     /// Jams due at the current time: the drum stops and the thrust switches off; the state is
     /// made consistent with the new velocity constraint (`p_dot_1 := 0`).
     fn apply_events(&mut self) {
+        // First: it carries the predictor over, which a jam may then restart.
+        self.rectify();
         let t = self.t;
         let mut changed = false;
         for (jam, &thrust_off) in self.jams.iter_mut().zip(&self.jam_thrust_off) {
@@ -989,6 +1009,51 @@ impl Simulation {
             self.integrator.reset_history();
             self.integrator.invalidate();
         }
+    }
+
+    /// Re-base the Encke reference on the osculating Kepler orbit of the centre of mass when
+    /// that has drifted `orbit.rectify_m` from it, and shift every stored position and
+    /// velocity by the change, so that the absolute state is the same to the round-off of the
+    /// stored values. The predictor's stage derivatives of the positions (velocities) lose
+    /// the velocity shift; those of the velocities change by the difference of the two
+    /// references' accelerations, a tidal 1e-9 m/s^2 at 100 km, left to Newton. Without
+    /// gravity the reference is not an orbit of anything, and stays.
+    fn rectify(&mut self) {
+        if !self.model.orbit.gravity {
+            return;
+        }
+        let (cm, v) = crate::observe::centre_of_mass(&self.model, self.t, &self.z);
+        if !(cm.norm() > self.rectify_m) {
+            return;
+        }
+        let Some(shift) = self.model.orbit.rectify(self.t, &cm, &v) else {
+            return;
+        };
+        let (dx, dv) = (shift.position, shift.velocity);
+        let nz = self.model.layout.n_z;
+        let mut stages = self.integrator.last_stages().to_vec();
+        let with_stages = stages.len() == 2 * (nz + self.model.layout.n_lam);
+        let mut points = vec![(crate::hub::POS, crate::hub::VEL)];
+        for j in 0..self.model.tethers.len() {
+            for i in 0..self.model.tethers[j].nodes() {
+                let b = self.model.node(j, i);
+                points.push((b, b + 4));
+            }
+        }
+        for (at, vel) in points {
+            for i in 0..3 {
+                self.z[at + i] -= dx[i];
+                self.z[vel + i] -= dv[i];
+                if with_stages {
+                    stages[at + i] -= dv[i];
+                    stages[nz + at + i] -= dv[i];
+                }
+            }
+        }
+        if with_stages {
+            self.integrator.set_history(&self.model, stages);
+        }
+        self.run.outcome.rectifications += 1;
     }
 
     pub fn done(&self) -> bool {

@@ -439,7 +439,7 @@ mod four_at_once {
             t in 0.0..1e5f64,
         ) {
             let s = Section { damping, ..SEC };
-            let orbit = Orbit { radius_m: AU_M, mu: 1.3271244e20, gravity };
+            let orbit = Orbit::circular(AU_M, 1.3271244e20, gravity);
             same_bits(&s, &orbit, t, &inputs);
         }
     }
@@ -449,11 +449,7 @@ mod four_at_once {
         // A slack element at rest, one exactly at its unstretched length, a taut one shortening
         // so fast that the damping clamps its tension to zero, and one with zero velocities
         // (signed zeros in the rows).
-        let orbit = Orbit {
-            radius_m: AU_M,
-            mu: 1.3271244e20,
-            gravity: true,
-        };
+        let orbit = Orbit::circular(AU_M, 1.3271244e20, true);
         let at = |len: f64, rate: f64| -> Input {
             let q = [1.0, 2.0, 3.0, 0.5, 1.0 + len, 2.0, 3.0, 2.5];
             let mut v = [0.0; 8];

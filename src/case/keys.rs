@@ -51,6 +51,8 @@ pub(crate) enum Range {
     Between(f64, f64),
     /// Exclusive `(lo, hi)`.
     Inside(f64, f64),
+    /// `[lo, hi)`.
+    UpTo(f64, f64),
     /// One of these strings.
     OneOf(&'static [&'static str]),
 }
@@ -67,6 +69,7 @@ impl Range {
             Range::Above(x) => format!("> {x}"),
             Range::Between(lo, hi) => format!("{} to {}", number(lo), number(hi)),
             Range::Inside(lo, hi) => format!("strictly between {lo} and {hi}"),
+            Range::UpTo(lo, hi) => format!(">= {} and < {}", number(lo), number(hi)),
             Range::OneOf(words) => words
                 .iter()
                 .map(|w| format!("\"{w}\""))
@@ -91,6 +94,7 @@ impl Range {
             Range::Above(lo) => x > lo,
             Range::Between(lo, hi) => (lo..=hi).contains(&x),
             Range::Inside(lo, hi) => x > lo && x < hi,
+            Range::UpTo(lo, hi) => x >= lo && x < hi,
         };
         if ok {
             Ok(())
@@ -192,7 +196,7 @@ const ORBIT: &[Key] = &[
     req("radius_au", Kind::Float)
         .unit("AU")
         .range(Positive)
-        .means("radius of the circular heliocentric orbit"),
+        .means("radius of the circular heliocentric orbit; the semi-major axis of an elliptic one"),
     req("mu_sun_m3ps2", Kind::Float)
         .unit("m^3/s^2")
         .range(Positive)
@@ -200,6 +204,20 @@ const ORBIT: &[Key] = &[
     opt("gravity", Kind::Bool)
         .default("true")
         .means("false: no solar gravity at all (for checks)"),
+    opt("eccentricity", Kind::Float)
+        .range(Range::UpTo(0.0, 1.0))
+        .default("0")
+        .means("eccentricity of the starting orbit (0: circular, the paper's)"),
+    opt("true_anomaly_deg", Kind::Float)
+        .unit("deg")
+        .range(Range::Between(-360.0, 360.0))
+        .default("0")
+        .means("true anomaly at t = 0: the hub starts on +X_g, the perihelion this far behind it"),
+    opt("rectify_m", Kind::Float)
+        .unit("m")
+        .range(Positive)
+        .default("1e5")
+        .means("re-base the Encke reference on the osculating orbit of the centre of mass when that is this far from it, so that stored positions keep their resolution; outputs stay relative to the case's orbit"),
 ];
 
 const SPIN: &[Key] = &[
@@ -804,6 +822,9 @@ mod metadata {
                     "integrator.error_norm",
                     "thrust.sample_s",
                     "spin.sail_angle_deg",
+                    "orbit.eccentricity",
+                    "orbit.true_anomaly_deg",
+                    "orbit.rectify_m",
                 ]
                 .contains(&path.as_str())
             {

@@ -104,6 +104,9 @@ fn case_a() -> Case {
             radius_au: 1.0,
             mu_sun_m3ps2: 1.3271244e20,
             gravity: true,
+            eccentricity: None,
+            true_anomaly_deg: None,
+            rectify_m: None,
         },
         spin: Spin {
             rate_degps: [1.141e-5, 0.0, 0.48],

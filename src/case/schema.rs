@@ -180,17 +180,36 @@ pub struct Hub {
     pub height_m: f64,
 }
 
-/// The circular heliocentric orbit of the hub's centre of mass.
+/// The heliocentric orbit of the hub's centre of mass: circular by default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Orbit {
-    /// Orbit radius (AU, 1 AU = 1.495978707e11 m).
+    /// Orbit radius, the semi-major axis of an elliptic one (AU, 1 AU = 1.495978707e11 m).
     pub radius_au: f64,
     /// Sun's gravitational parameter (m^3/s^2).
     pub mu_sun_m3ps2: f64,
     /// `false`: no solar gravity at all (for checks).
     #[serde(default = "yes")]
     pub gravity: bool,
+    /// Eccentricity, in `[0, 1)`; 0 (absent): circular, the paper's orbit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eccentricity: Option<f64>,
+    /// True anomaly at `t = 0` (deg): the hub starts on `+X_g`, the perihelion this far
+    /// behind it. 0 (absent): at perihelion.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub true_anomaly_deg: Option<f64>,
+    /// Re-base the Encke reference on the osculating orbit of the centre of mass when that
+    /// is this far from it (m); absent: [`crate::force::gravity::DEFAULT_RECTIFY_M`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rectify_m: Option<f64>,
+}
+
+impl Orbit {
+    /// The rectification threshold (m).
+    pub fn rectify_m(&self) -> f64 {
+        self.rectify_m
+            .unwrap_or(crate::force::gravity::DEFAULT_RECTIFY_M)
+    }
 }
 
 /// The hub's spin and its PD attitude controller.

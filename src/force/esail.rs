@@ -182,9 +182,7 @@ pub fn element_load<T: Field>(
 /// The reference orbit's position and velocity at `t`, which the wind is computed from (also
 /// with gravity off: the reference orbit still moves).
 pub fn reference(orbit: &Orbit, t: f64) -> (Vector3<f64>, Vector3<f64>) {
-    let o_r = orbit.reference(t);
-    let n = orbit.rate();
-    (o_r, Vector3::new(-o_r.y, o_r.x, 0.0) * n)
+    orbit.state(t)
 }
 
 #[cfg(test)]

@@ -659,15 +659,26 @@ impl RunDir {
             && (s.due(sim.t) || force)
         {
             let hub_frame = self.case.output.vtk_frame.as_deref() != Some("encke");
-            let other;
+            // The Encke frame of the case's orbit, also after a rectification.
+            let shift = (!hub_frame)
+                .then(|| sim.model.orbit.case_offset(sim.t))
+                .flatten()
+                .map(|s| s.position);
+            let mut other;
             let n = if hub_frame {
                 nodes.get_or_insert_with(|| get(sim))
             } else {
                 other = geometry::nodes(&sim.model, &sim.z, false);
+                if let Some(dx) = shift {
+                    other.iter_mut().for_each(|node| node.x += dx);
+                }
                 &other
             };
             let index = self.state.vtk_entries.len();
-            let hub = geometry::hub_outline(&sim.model, &sim.z, hub_frame);
+            let mut hub = geometry::hub_outline(&sim.model, &sim.z, hub_frame);
+            if let Some(dx) = shift {
+                hub.iter_mut().flatten().for_each(|p| *p += dx);
+            }
             geometry::write_vtk(
                 &self.dir,
                 index,

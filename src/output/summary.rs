@@ -41,6 +41,10 @@ pub struct Summary {
     pub unresolved_slack_steps: u64,
     /// Adaptive steps rejected and redone.
     pub rejected_steps: u64,
+    /// Times the Encke reference was re-based on the centre of mass's orbit
+    /// (`orbit.rectify_m`).
+    #[serde(default)]
+    pub rectifications: u64,
     /// Smallest and largest accepted step (s).
     pub dt_min_s: f64,
     pub dt_max_s: f64,
@@ -77,6 +81,7 @@ impl Summary {
             substeps: o.substeps,
             unresolved_slack_steps: o.unresolved_switches,
             rejected_steps: o.rejected,
+            rectifications: o.rectifications,
             dt_min_s: o.dt_min,
             dt_max_s: o.dt_max,
             wall_s,
