@@ -1022,12 +1022,21 @@ impl Simulation {
         if !self.model.orbit.gravity {
             return;
         }
-        let (cm, v) = crate::observe::centre_of_mass(&self.model, self.t, &self.z);
-        if !(cm.norm() > self.rectify_m) {
-            return;
+        let (cm, _) = crate::observe::centre_of_mass(&self.model, self.t, &self.z);
+        if cm.norm() > self.rectify_m {
+            self.rectify_now();
         }
+    }
+
+    /// [`Self::rectify`] now, whatever the distance; whether it did (not without gravity, or
+    /// on an unbound orbit).
+    pub fn rectify_now(&mut self) -> bool {
+        if !self.model.orbit.gravity {
+            return false;
+        }
+        let (cm, v) = crate::observe::centre_of_mass(&self.model, self.t, &self.z);
         let Some(shift) = self.model.orbit.rectify(self.t, &cm, &v) else {
-            return;
+            return false;
         };
         let (dx, dv) = (shift.position, shift.velocity);
         let nz = self.model.layout.n_z;
@@ -1054,6 +1063,7 @@ impl Simulation {
             self.integrator.set_history(&self.model, stages);
         }
         self.run.outcome.rectifications += 1;
+        true
     }
 
     pub fn done(&self) -> bool {
