@@ -75,8 +75,8 @@ impl Kepler {
         a: f64,
     ) -> Option<Self> {
         let r0 = position.norm();
-        if !(a > 0.0 && a.is_finite()) || !r0.is_finite() || !velocity.iter().all(|v| v.is_finite())
-        {
+        let finite = a.is_finite() && r0.is_finite() && velocity.iter().all(|v| v.is_finite());
+        if !(a > 0.0 && finite) {
             return None;
         }
         let inv_a = 1.0 / a;
