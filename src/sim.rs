@@ -2,6 +2,7 @@
 //! between steps (jams, splits, wraps) and hands observations to the output sinks.
 
 use crate::case::Case;
+use crate::force::gravity::Epoch;
 use crate::integrate::adaptive::{self, Controller};
 use crate::integrate::gauss_legendre::GaussLegendre;
 use crate::integrate::gauss_legendre::IntegratorState;
@@ -99,6 +100,10 @@ pub struct Outcome {
     /// Newton's residuals in the step that failed (the message shows only the last few).
     #[serde(default)]
     pub residual_history: Vec<f64>,
+    /// Times the Encke reference was re-based on the centre of mass's osculating orbit
+    /// (`orbit.rectify_m`).
+    #[serde(default)]
+    pub rectifications: u64,
 }
 
 /// Receives the outputs of a run; an error stops the run.
@@ -166,6 +171,10 @@ pub struct SimState {
     /// The external forces' work so far ([`Simulation::work`]).
     #[serde(default)]
     pub work: Power,
+    /// The Encke reference's epoch state after a rectification; absent while it is the
+    /// case's orbit.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference: Option<Epoch>,
 }
 
 /// Why a step could not be taken; the run ends `failed` with this as its message.
@@ -262,6 +271,8 @@ pub struct Simulation {
     /// (J): the trapezoid of their power over each step, with the step's held thrust. Kept
     /// with the E-sail force on, whose outputs show it.
     pub work: Power,
+    /// Re-base the reference when the centre of mass is this far from it (m).
+    rectify_m: f64,
 }
 
 impl Simulation {
@@ -346,6 +357,7 @@ impl Simulation {
             thrust_period: case.thrust.sample_period(),
             thrust_samples: 0,
             work: Power::default(),
+            rectify_m: case.orbit.rectify_m(),
             whole_h: 0.0,
             deepest: 0,
             burst_seen: false,
@@ -372,6 +384,7 @@ impl Simulation {
                     wrap: None,
                     message: String::new(),
                     residual_history: Vec::new(),
+                    rectifications: 0,
                 },
                 window: Window::default(),
                 next_row: 1,
@@ -409,6 +422,7 @@ impl Simulation {
             burst: self.burst,
             thrust_samples: self.thrust_samples,
             work: self.work,
+            reference: self.model.orbit.epoch(),
         }
     }
 
@@ -442,6 +456,10 @@ impl Simulation {
         sim.burst = st.burst;
         sim.thrust_samples = st.thrust_samples;
         sim.work = st.work;
+        sim.model
+            .orbit
+            .restore(st.reference.as_ref())
+            .ok_or_else(|| anyhow::anyhow!("the checkpoint's reference orbit is not bound"))?;
         if let (Some(a), Some(c)) = (sim.adaptive.as_mut(), st.control) {
             a.control = c;
         }
@@ -980,6 +998,8 @@ impl Simulation {
     /// Jams due at the current time: the drum stops and the thrust switches off; the state is
     /// made consistent with the new velocity constraint (`p_dot_1 := 0`).
     fn apply_events(&mut self) {
+        // First: it carries the predictor over, which a jam may then restart.
+        self.rectify();
         let t = self.t;
         let mut changed = false;
         for (jam, &thrust_off) in self.jams.iter_mut().zip(&self.jam_thrust_off) {
@@ -1012,6 +1032,61 @@ impl Simulation {
             self.integrator.reset_history();
             self.integrator.invalidate();
         }
+    }
+
+    /// Re-base the Encke reference on the osculating Kepler orbit of the centre of mass when
+    /// that has drifted `orbit.rectify_m` from it, and shift every stored position and
+    /// velocity by the change, so that the absolute state is the same to the round-off of the
+    /// stored values. The predictor's stage derivatives of the positions (velocities) lose
+    /// the velocity shift; those of the velocities change by the difference of the two
+    /// references' accelerations, a tidal 1e-9 m/s^2 at 100 km, left to Newton. Without
+    /// gravity the reference is not an orbit of anything, and stays.
+    fn rectify(&mut self) {
+        if !self.model.orbit.gravity {
+            return;
+        }
+        let (cm, _) = crate::observe::centre_of_mass(&self.model, self.t, &self.z);
+        if cm.norm() > self.rectify_m {
+            self.rectify_now();
+        }
+    }
+
+    /// [`Self::rectify`] now, whatever the distance; whether it did (not without gravity, or
+    /// on an unbound orbit).
+    pub fn rectify_now(&mut self) -> bool {
+        if !self.model.orbit.gravity {
+            return false;
+        }
+        let (cm, v) = crate::observe::centre_of_mass(&self.model, self.t, &self.z);
+        let Some(shift) = self.model.orbit.rectify(self.t, &cm, &v) else {
+            return false;
+        };
+        let (dx, dv) = (shift.position, shift.velocity);
+        let nz = self.model.layout.n_z;
+        let mut stages = self.integrator.last_stages().to_vec();
+        let with_stages = stages.len() == 2 * (nz + self.model.layout.n_lam);
+        let mut points = vec![(crate::hub::POS, crate::hub::VEL)];
+        for j in 0..self.model.tethers.len() {
+            for i in 0..self.model.tethers[j].nodes() {
+                let b = self.model.node(j, i);
+                points.push((b, b + 4));
+            }
+        }
+        for (at, vel) in points {
+            for i in 0..3 {
+                self.z[at + i] -= dx[i];
+                self.z[vel + i] -= dv[i];
+                if with_stages {
+                    stages[at + i] -= dv[i];
+                    stages[nz + at + i] -= dv[i];
+                }
+            }
+        }
+        if with_stages {
+            self.integrator.set_history(&self.model, stages);
+        }
+        self.run.outcome.rectifications += 1;
+        true
     }
 
     pub fn done(&self) -> bool {
