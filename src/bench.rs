@@ -1,11 +1,12 @@
-//! Benchmark suite (issues 6 and 9): steps per second, Newton iterations and factorisations
+//! Benchmark suite: steps per second, Newton iterations and factorisations
 //! per step, wall and CPU time, for
 //!
 //! * `exudyn`: the matched model of the Exudyn peer (`../shared/peers/exudyn/`), pre-stretched
 //!   and unstretched, n = 1, 2, 4, 8, 16 elements a tether, with the peer run beside each
 //!   model when a Python with exudyn is given; targets 8x (pre-stretched) and 5x the peer;
 //! * `caseA`: case A over 10 s, constant length, pre-meshed into n = 1, 2, 4, 8, 16 equal
-//!   elements per tether, with 1 kg tip masses and no pre-stretch (issue 6's comparison);
+//!   elements per tether, with 1 kg tip masses and no pre-stretch (esail alone: the peer
+//!   has no model of case A);
 //! * `caseE`: case E (deployment with splitting) over its first 160 s and its full 750 s,
 //!   default and structured solver; target: the full run in at most 15 s wall;
 //! * `scaling`: constant-length spinning sails of 4, 16, 64, 100 tethers x 1..64 elements;
@@ -103,18 +104,6 @@ pub struct BenchOptions {
 /// Where the peer script is looked for by default (relative to the repository).
 pub const EXUDYN_SCRIPT: &str = "../shared/peers/exudyn/spin_tethers.py";
 
-/// The peer Exudyn model, one thread: steps per second at 1, 2, 4, 8, 16 elements per tether,
-/// as issue 6 recorded them on another CPU (the `caseA` table's ratios; the `exudyn` group
-/// measures the peer in the same run instead).
-pub const EXUDYN_STEPS_PER_S: [(usize, f64); 5] = [
-    (1, 15_650.0),
-    (2, 9_390.0),
-    (4, 6_510.0),
-    (8, 4_110.0),
-    (16, 2_180.0),
-];
-/// `caseA` target: at least this many times Exudyn's steps per second.
-pub const TARGET_EXUDYN_RATIO: f64 = 5.0;
 /// `caseE` target: the full 750 s in at most this wall time (s).
 pub const TARGET_CASE_E_WALL_S: f64 = 15.0;
 /// `scaling` target: 100 tethers x 32 elements at least this many steps per second.
@@ -161,7 +150,6 @@ struct Spec {
     group: &'static str,
     label: String,
     case: Case,
-    reference: Option<f64>,
     mode: Mode,
     /// Run in a pool of this many threads (`None`: the global pool, `--threads`).
     threads: Option<usize>,
@@ -250,13 +238,6 @@ const MATCHED_DAMPING: f64 = -0.001;
 pub const TARGET_PEER_RATIO_PRESTRETCHED: f64 = 8.0;
 pub const TARGET_PEER_RATIO_UNSTRETCHED: f64 = 5.0;
 
-fn exudyn(n: usize) -> Option<f64> {
-    EXUDYN_STEPS_PER_S
-        .iter()
-        .find(|(m, _)| *m == n)
-        .map(|&(_, s)| s)
-}
-
 fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
     let quick = opts.quick;
     let mut specs = Vec::new();
@@ -306,7 +287,6 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
                     group: "exudyn",
                     label: format!("{start} n={n} {variant}"),
                     case,
-                    reference: None,
                     mode: Mode::Window {
                         budget_s: BUDGET_CASE_A_S,
                     },
@@ -326,7 +306,6 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
             group: "caseA",
             label: format!("n={n}"),
             case: case_a(n, a_t)?,
-            reference: exudyn(n),
             mode: Mode::Window {
                 budget_s: BUDGET_CASE_A_S,
             },
@@ -351,7 +330,6 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
                 Some(s) => format!("{t}s {s}"),
             },
             case,
-            reference: None,
             mode: Mode::Run {
                 budget_s: BUDGET_CASE_E_S,
             },
@@ -390,7 +368,6 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
             group: "scaling",
             label: format!("{count}x{n}"),
             case: scaling_case(count, n)?,
-            reference: None,
             mode,
             threads: None,
             peer: None,
@@ -436,7 +413,6 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
             group: "solver",
             label: format!("{count}x{n} {solver} threads={threads}"),
             case,
-            reference: None,
             mode,
             threads: Some(threads),
             peer: None,
@@ -453,7 +429,6 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
                 group: "setup",
                 label: format!("4x{n} {solver} threads={threads}"),
                 case,
-                reference: None,
                 mode: Mode::First,
                 threads: Some(threads),
                 peer: None,
@@ -472,7 +447,6 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
                 group: "refresh",
                 label: format!("{count}x{n} threads={threads}"),
                 case: scaling_case(count, n)?,
-                reference: None,
                 mode: Mode::Refresh { repeats: 10 },
                 threads: Some(threads),
                 peer: None,
@@ -487,7 +461,6 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
                     group: "large",
                     label: format!("{count}x{n} threads={threads}"),
                     case: scaling_case(count, n)?,
-                    reference: None,
                     mode: Mode::Sample {
                         warmup: 1,
                         min_steps: 10,
@@ -773,7 +746,7 @@ fn measure_here(spec: &Spec) -> BenchPoint {
         },
         newton_iters_per_step: timed.newton / steps,
         factorizations_per_step: timed.factorizations as f64 / steps,
-        reference_steps_per_s: spec.reference,
+        reference_steps_per_s: None,
         pair_ratios: Vec::new(),
         note: timed.note,
         mem_kib,
@@ -1229,30 +1202,17 @@ pub fn markdown(points: &[BenchPoint]) -> String {
         let _ = writeln!(
             s,
             "### caseA: case A, constant length, 1 kg tips, no pre-stretch, dt = 5e-4 s\n\n\
-             Target (issue 6): >= {TARGET_EXUDYN_RATIO}x Exudyn's steps/s (one thread) at every n. \
-             The Exudyn figures here are issue 6's, taken on another CPU and not in this run; \
-             the `exudyn` group runs the peer beside the matched model.\n\n\
+             esail alone: the peer has no model of case A (its hub is free and it has no \
+             gravity), so no Exudyn figure is set beside these; the `exudyn` group runs the \
+             peer in the same run beside the matched model.\n\n\
              | n el/tether | simulated s | steps | wall s | cpu s | steps/s | Newton it/step | \
-             factorisations/step | Exudyn steps/s | ratio to Exudyn | ratio to 5x target | \
-             target | note |\n\
-             |---|---|---|---|---|---|---|---|---|---|---|---|---|"
+             factorisations/step | Exudyn steps/s | note |\n\
+             |---|---|---|---|---|---|---|---|---|---|"
         );
         for p in group("caseA") {
-            let (ex, ratio, to_target, pass) = match p.reference_steps_per_s {
-                Some(r) => {
-                    let ratio = p.steps_per_s / r;
-                    (
-                        format!("{r:.0}"),
-                        num(ratio, 2),
-                        num(ratio / TARGET_EXUDYN_RATIO, 2),
-                        verdict(ratio >= TARGET_EXUDYN_RATIO),
-                    )
-                }
-                None => ("-".into(), "-".into(), "-".into(), "-"),
-            };
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {ex} | {ratio} | {to_target} | {pass} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | not run | {} |",
                 p.elements_per_tether,
                 num(p.simulated_s, 3),
                 p.steps,
@@ -1599,6 +1559,17 @@ mod tests {
             md.contains(">= 1500 steps/s: 156 steps/s, **FAIL**"),
             "{md}"
         );
+    }
+
+    /// No peer figure is kept in the code: a `caseA` row, whose model the peer lacks, says
+    /// that the peer was not run.
+    #[test]
+    fn the_case_a_table_says_the_peer_was_not_run() {
+        let mut p = point(4, 2, 1e-5);
+        p.group = "caseA".into();
+        let md = markdown(&[p]);
+        let row = md.lines().find(|l| l.starts_with("| 2 |")).unwrap();
+        assert!(row.contains("| not run |"), "{md}");
     }
 
     #[test]
