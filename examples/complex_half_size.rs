@@ -11,7 +11,7 @@
 //! `cargo run --release --example complex_half_size [TETHERSxELEMENTS ...]` (default 4x1
 //! 4x4 4x16 16x16 100x32).
 
-use esail::bench::scaling_case;
+use esail::case::scaling_case;
 use esail::integrate::gauss_legendre::A;
 use esail::integrate::linear::SparseLu;
 use esail::integrate::{Dae, StageJacobian};

@@ -3,13 +3,14 @@
 //!
 //! What is integrated (`tether`, `hub`, `constraint`, `force`, `control`, assembled in
 //! `system`) is kept apart from how (`integrate`), and both from the edges (`case`,
-//! `output`, the CLI).
+//! `output`). The command line and the study tools above the simulator (benchmarks, the
+//! paper's report and its figures, parameter sweeps) are the `esail` binary's modules, under
+//! `src/bin/esail/`.
 
 // Index loops over DOFs read like the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
 pub mod api;
-pub mod bench;
 pub mod case;
 pub mod columns;
 pub mod constraint;
@@ -22,11 +23,9 @@ pub mod integrate;
 pub mod interrupt;
 pub mod observe;
 pub mod output;
-pub mod paper;
 pub mod scalar;
 pub mod setup;
 pub mod sim;
-pub mod sweep;
 pub mod system;
 pub mod tether;
 pub mod words;

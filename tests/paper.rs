@@ -1,23 +1,29 @@
 //! The report generator of `esail paper` on shortened runs: every figure file and every table,
 //! and the sections past the paper's tables (those of `--beyond` on their own runs only).
 
-use esail::paper::{Options, run};
+use std::path::{Path, PathBuf};
+
+/// Runs `esail paper --out OUT -q ARGS` and returns the report it wrote.
+fn paper(out: &Path, args: &[&str]) -> PathBuf {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_esail"))
+        .arg("paper")
+        .args(["--out", out.to_str().unwrap(), "-q"])
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "esail paper {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out.join("report.md")
+}
 
 #[test]
 fn shortened_study_writes_the_report_and_all_figures() {
     let out = std::env::temp_dir().join(format!("esail-paper-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let opts = Options {
-        out: out.clone(),
-        jobs: 2,
-        t_end: Some(1.0),
-        convergence: false,
-        beyond: false,
-        reuse: false,
-        only: Vec::new(),
-        quiet: true,
-    };
-    let report = run(&opts).unwrap();
+    let report = paper(&out, &["--jobs", "2", "--t-end", "1", "--no-convergence"]);
     let text = std::fs::read_to_string(&report).unwrap();
     for heading in [
         "## Runs",
@@ -91,17 +97,17 @@ fn beyond_sections_write_their_tables_and_figures_from_their_runs_alone() {
         "E_wrap_max8_damp0.8",
         "E_nodal",
     ];
-    let opts = Options {
-        out: out.clone(),
-        jobs: 2,
-        t_end: Some(0.5),
-        convergence: false,
-        beyond: true,
-        reuse: false,
-        only: only.map(String::from).to_vec(),
-        quiet: true,
-    };
-    let text = std::fs::read_to_string(run(&opts).unwrap()).unwrap();
+    let only = only.join(",");
+    let args = [
+        "--jobs",
+        "2",
+        "--t-end",
+        "0.5",
+        "--no-convergence",
+        "--beyond",
+    ];
+    let report = paper(&out, &[&args[..], &["--only", &only]].concat());
+    let text = std::fs::read_to_string(report).unwrap();
     for heading in [
         "## Beyond the paper: cases D and E to the wrap",
         "## Beyond the paper: the paper's case E with a nodal split",

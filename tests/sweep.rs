@@ -4,7 +4,6 @@
 //! tests/slurm_sweep.sh (run by .ci/run).
 
 use esail::case;
-use esail::sweep::sample::latin_hypercube;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -106,27 +105,6 @@ fn plan_expands_the_grid_and_validates_every_case() {
         std::fs::read_to_string(again.join("runs.csv")).unwrap(),
         runs
     );
-}
-
-#[test]
-fn latin_hypercube_puts_one_sample_in_every_stratum() {
-    let ranges = [(0.1, 0.3), (-2.0, 5.0), (4.0, 4.0)];
-    let n = 16;
-    let pts = latin_hypercube(n, &ranges, 7);
-    assert_eq!(pts.len(), n);
-    for (k, &(lo, hi)) in ranges.iter().enumerate() {
-        let mut seen = vec![false; n];
-        for p in &pts {
-            assert!((lo..=hi).contains(&p[k]), "{} outside [{lo}, {hi}]", p[k]);
-            if hi > lo {
-                let stratum = (((p[k] - lo) / (hi - lo)) * n as f64).floor() as usize;
-                seen[stratum.min(n - 1)] = true;
-            }
-        }
-        assert!(hi == lo || seen.iter().all(|&x| x), "key {k}: {seen:?}");
-    }
-    assert_eq!(pts, latin_hypercube(n, &ranges, 7));
-    assert_ne!(pts, latin_hypercube(n, &ranges, 8));
 }
 
 #[test]
@@ -251,9 +229,12 @@ fn interrupt(run: &Path) {
     let dead = child.id();
     child.wait().unwrap();
     std::fs::remove_file(run.join("summary.json")).unwrap();
+    // This host, as the task that finished the run recorded it.
+    let done: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("task.json")).unwrap()).unwrap();
     let record = format!(
-        "{{\"state\":\"running\",\"pid\":{dead},\"host\":\"{}\",\"slurm\":null,\"exit_code\":null,\"message\":\"\"}}",
-        esail::sweep::task::host_name()
+        "{{\"state\":\"running\",\"pid\":{dead},\"host\":{},\"slurm\":null,\"exit_code\":null,\"message\":\"\"}}",
+        done["host"]
     );
     std::fs::write(run.join("task.json"), record).unwrap();
 }

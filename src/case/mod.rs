@@ -167,6 +167,27 @@ pub fn builtin(name: &str) -> Result<Case, CaseError> {
         })
 }
 
+/// A constant-length sail of `count` tethers of `n` elements each: case A otherwise, anchors
+/// evenly spaced on a circle of radius 2 m in the spin plane z = 0, zero initial angles. The
+/// benchmarks' sails of any size (`esail bench`'s scaling, solver, refresh and large groups).
+pub fn scaling_case(count: usize, n: usize) -> Result<Case, CaseError> {
+    let mut c = builtin("A")?;
+    c.name = format!("bench-scaling-{count}x{n}");
+    c.tether.count = count;
+    c.tether.anchors_m = (0..count)
+        .map(|j| {
+            let phi = std::f64::consts::TAU * j as f64 / count as f64;
+            [2.0 * phi.cos(), 2.0 * phi.sin(), 0.0]
+        })
+        .collect();
+    c.tether.initial_alpha_deg = Some(vec![0.0; count]);
+    c.tether.initial_beta_deg = Some(vec![0.0; count]);
+    c.tether.initial_elements = n;
+    // Not a paper case: the default refresh rule, not the presets' paper one.
+    c.integrator.refresh = None;
+    Ok(c)
+}
+
 /// A built-in case as complete TOML text (every key written, defaults included), which
 /// [`from_toml_str`] reads back to an equal [`Case`].
 pub fn builtin_toml(name: &str) -> Result<String, CaseError> {

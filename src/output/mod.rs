@@ -2,10 +2,8 @@
 //! and outcomes, never the integrator.
 
 pub mod clock;
-pub mod figures;
 pub mod geometry;
 pub mod lock;
-pub mod report;
 pub mod run_dir;
 pub mod summary;
 pub mod timeseries;

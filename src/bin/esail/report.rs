@@ -2,7 +2,7 @@
 //! cases B and C, Newton iterations), the convergence evidence where they differ, and the
 //! figures with the CSV files each is drawn from.
 
-use super::summary::Summary;
+use esail::output::summary::Summary;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -282,7 +282,7 @@ pub fn write(
             };
             let case = std::fs::read_to_string(runs[*name].dir.join("case.toml"))
                 .ok()
-                .and_then(|t| crate::case::from_toml_str(&t, "case.toml").ok());
+                .and_then(|t| esail::case::from_toml_str(&t, "case.toml").ok());
             let (dt, ls) = case.map_or((f64::NAN, f64::NAN), |c| {
                 (c.integrator.dt_s, c.deployment.element_length_m)
             });
@@ -361,7 +361,7 @@ pub fn write(
         .iter()
         .map(|(k, v)| (k.clone(), v.dir.clone()))
         .collect();
-    match super::figures::draw_all(&dirs, &figs_dir) {
+    match crate::figures::draw_all(&dirs, &figs_dir) {
         Ok(figs) => {
             for f in figs {
                 let rel_file = f
@@ -392,6 +392,6 @@ pub fn write(
         "\nEvery figure can be redrawn from its CSV files alone: `esail figure N --runs DIR` (the directory of this report)."
     );
     let path = out.join("report.md");
-    super::atomic_write(&path, r.as_bytes())?;
+    esail::output::atomic_write(&path, r.as_bytes())?;
     Ok(path)
 }

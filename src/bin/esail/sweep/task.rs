@@ -4,14 +4,14 @@
 
 use super::plan::Plan;
 use super::{SweepError, run_dir};
-use crate::api;
-use crate::case;
-use crate::output::atomic_write;
-use crate::output::lock::{LockError, RunLock};
-use crate::output::run_dir::Resumed;
-use crate::output::run_dir::{CHECKPOINT, RunDir, RunDirError};
-use crate::output::summary::Summary;
-use crate::sim::Status;
+use esail::api;
+use esail::case;
+use esail::output::atomic_write;
+use esail::output::lock::{LockError, RunLock};
+use esail::output::run_dir::Resumed;
+use esail::output::run_dir::{CHECKPOINT, RunDir, RunDirError};
+use esail::output::summary::Summary;
+use esail::sim::Status;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -272,7 +272,7 @@ pub fn run_task(dir: &Path, index: usize, quiet: bool) -> Result<i32, SweepError
     write_record(&run, &record)?;
     // Ctrl-C, or SIGTERM from Slurm at the time limit or from scancel: finish the step,
     // checkpoint, and leave the run to be resumed.
-    crate::interrupt::watch().map_err(|e| SweepError::Io(format!("signal handlers: {e}")))?;
+    esail::interrupt::watch().map_err(|e| SweepError::Io(format!("signal handlers: {e}")))?;
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| execute(&run, quiet)));
     let code = match result {
         Ok(Ok(summary)) if summary.status == Status::Interrupted.as_str() => {
@@ -282,7 +282,7 @@ pub fn run_task(dir: &Path, index: usize, quiet: bool) -> Result<i32, SweepError
             );
             record.state = "interrupted".into();
             record.message = summary.message;
-            i32::from(crate::interrupt::exit_code())
+            i32::from(esail::interrupt::exit_code())
         }
         Ok(Ok(summary)) => {
             let code = i32::from(summary.failed());

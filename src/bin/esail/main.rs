@@ -1,5 +1,19 @@
 //! `esail`: command-line front end. Exit codes: 0 completed (or wrapped), 1 numerical failure
 //! (or an output that could not be written), 2 bad input (a first step that fails included).
+//!
+//! The study tools above the simulator live here, beside the command line that runs them,
+//! not in the library: the benchmark harness (`bench`), the report generator (`paper`,
+//! `report`, and the figures the report, `esail figure` and `esail plot` draw) and the
+//! parameter studies (`sweep`). They use the library as any other caller does.
+
+// Index loops over DOFs read like the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
+mod bench;
+mod figures;
+mod paper;
+mod report;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 use esail::api::{self, RunError};
@@ -248,6 +262,7 @@ const FIGURES: &str = "Figures (the cases each needs, from `esail paper`):
   13  cases E, J: a jammed tether
   14  cases E, J: geometry snapshots (needs geometry.csv)";
 
+#[derive(Debug)]
 enum Fail {
     /// Exit with this code; the command has said why.
     Code(u8),
@@ -436,7 +451,7 @@ fn resume(dir: &Path, sets: &[String], quiet: bool) -> Result<(), Fail> {
     }
 }
 
-fn paper(opts: esail::paper::Options) -> Result<(), Fail> {
+fn paper(opts: crate::paper::Options) -> Result<(), Fail> {
     if let Some(t) = opts.t_end
         && !(t.is_finite() && t > 0.0)
     {
@@ -444,9 +459,9 @@ fn paper(opts: esail::paper::Options) -> Result<(), Fail> {
             "--t-end: must be a positive number of seconds, found {t}"
         )));
     }
-    esail::paper::check_only(&opts).map_err(Fail::Input)?;
+    crate::paper::check_only(&opts).map_err(Fail::Input)?;
     esail::interrupt::watch().map_err(|e| Fail::Io(format!("installing signal handlers: {e}")))?;
-    let result = esail::paper::run(&opts);
+    let result = crate::paper::run(&opts);
     if esail::interrupt::requested() {
         // Every run stopped after its step with a checkpoint.
         return Err(Fail::Interrupted(format!(
@@ -493,7 +508,7 @@ fn figure(number: u32, runs: &Path, out: Option<PathBuf>) -> Result<(), Fail> {
     };
     std::fs::create_dir_all(&out_dir)
         .map_err(|e| Fail::Io(format!("{}: {e}", out_dir.display())))?;
-    let mut fig = esail::output::figures::draw(number, &dirs, &out_dir)
+    let mut fig = crate::figures::draw(number, &dirs, &out_dir)
         .map_err(|e| Fail::Input(format!("figure {number}: {e:#}")))?;
     if let Some(file) = file
         && file != fig.file
@@ -519,14 +534,14 @@ fn plot(dir: &Path, out: Option<PathBuf>) -> Result<(), Fail> {
         )));
     }
     let file = out.unwrap_or_else(|| dir.join("plot.png"));
-    let file = esail::output::figures::plot_run(dir, &file)
-        .map_err(|e| Fail::Io(format!("plot: {e:#}")))?;
+    let file =
+        crate::figures::plot_run(dir, &file).map_err(|e| Fail::Io(format!("plot: {e:#}")))?;
     eprintln!("{} -> {}", dir.display(), file.display());
     Ok(())
 }
 
-fn bench(opts: esail::bench::BenchOptions, markdown: Option<PathBuf>) -> Result<(), Fail> {
-    let mut show = |p: &esail::bench::BenchPoint| {
+fn bench(opts: crate::bench::BenchOptions, markdown: Option<PathBuf>) -> Result<(), Fail> {
+    let mut show = |p: &crate::bench::BenchPoint| {
         eprintln!(
             "{:>8} {:>12}: {:>9.0} steps/s  {:.3} Newton it/step  {:.4} factorisations/step  {:.2} s wall",
             p.group,
@@ -537,8 +552,8 @@ fn bench(opts: esail::bench::BenchOptions, markdown: Option<PathBuf>) -> Result<
             p.wall_s
         );
     };
-    let points = esail::bench::run(&opts, &mut show).map_err(|e| Fail::Input(format!("{e:#}")))?;
-    let md = esail::bench::markdown(&points);
+    let points = crate::bench::run(&opts, &mut show).map_err(|e| Fail::Input(format!("{e:#}")))?;
+    let md = crate::bench::markdown(&points);
     println!("{md}");
     if let Some(path) = markdown {
         std::fs::write(&path, &md).map_err(|e| Fail::Io(format!("{}: {e}", path.display())))?;
@@ -547,7 +562,7 @@ fn bench(opts: esail::bench::BenchOptions, markdown: Option<PathBuf>) -> Result<
 }
 
 fn sweep(command: SweepCommand) -> Result<(), Fail> {
-    use esail::sweep::{self, SweepError};
+    use crate::sweep::{self, SweepError};
     let fail = |e: SweepError| match e {
         SweepError::Input(m) => Fail::Input(m),
         SweepError::Io(m) => Fail::Io(m),
@@ -685,7 +700,7 @@ fn main() -> ExitCode {
             reuse,
             only,
             quiet,
-        } => paper(esail::paper::Options {
+        } => paper(crate::paper::Options {
             out,
             jobs: jobs
                 .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
@@ -707,14 +722,14 @@ fn main() -> ExitCode {
             large,
             repeat,
         } => bench(
-            esail::bench::BenchOptions {
+            crate::bench::BenchOptions {
                 quick,
                 filter,
                 exudyn_python: exudyn_python
                     .or_else(|| std::env::var_os("ESAIL_EXUDYN_PYTHON").map(PathBuf::from)),
                 exudyn_script: exudyn_script
                     .or_else(|| std::env::var_os("ESAIL_EXUDYN_SCRIPT").map(PathBuf::from))
-                    .unwrap_or_else(|| PathBuf::from(esail::bench::EXUDYN_SCRIPT)),
+                    .unwrap_or_else(|| PathBuf::from(crate::bench::EXUDYN_SCRIPT)),
                 large,
                 repeat: usize::from(repeat),
             },

@@ -1,6 +1,7 @@
-//! The paper's figures drawn from small synthetic run directories.
+//! The figures: their axes and legends, and the paper's figures and `esail plot`'s panels
+//! drawn from small synthetic run directories.
 
-use esail::output::figures::{self, Figure};
+use super::*;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -181,7 +182,7 @@ fn draw_all_draws_every_figure_from_all_cases() {
     let root = scratch("all");
     let runs = make_runs(&root, "ABCDEFGHIJ", "BCDEJ");
     let out = root.join("figures");
-    let figs: Vec<Figure> = figures::draw_all(&runs, &out).unwrap();
+    let figs: Vec<Figure> = draw_all(&runs, &out).unwrap();
     let numbers: Vec<u32> = figs.iter().map(|f| f.number).collect();
     assert_eq!(numbers, (4..=14).collect::<Vec<_>>());
     for f in &figs {
@@ -225,10 +226,10 @@ fn geometry_figures_need_geometry_csv() {
     let root = scratch("nogeom");
     let runs = make_runs(&root, "BC", "B");
     let out = root.join("figures");
-    let err = figures::draw(7, &runs, &out).unwrap_err();
+    let err = draw(7, &runs, &out).unwrap_err();
     assert!(format!("{err:#}").contains("geometry.csv"), "{err:#}");
     // draw_all skips Fig. 7 silently and draws Fig. 8.
-    let figs = figures::draw_all(&runs, &out).unwrap();
+    let figs = draw_all(&runs, &out).unwrap();
     assert_eq!(figs.iter().map(|f| f.number).collect::<Vec<_>>(), vec![8]);
     assert_png(&figs[0].file);
     std::fs::remove_dir_all(&root).ok();
@@ -246,13 +247,13 @@ fn missing_column_is_an_error_naming_it() {
     .unwrap();
     let runs = BTreeMap::from([("A".to_string(), dir)]);
     let out = root.join("figures");
-    let err = figures::draw(4, &runs, &out).unwrap_err();
+    let err = draw(4, &runs, &out).unwrap_err();
     assert!(
         format!("{err:#}").contains("`newton_residual_max`"),
         "{err:#}"
     );
     // draw_all reports it too, after drawing what it can (Figs. 5 and 6 need no residual).
-    let err = figures::draw_all(&runs, &out).unwrap_err();
+    let err = draw_all(&runs, &out).unwrap_err();
     assert!(
         format!("{err:#}").contains("`newton_residual_max`"),
         "{err:#}"
@@ -267,12 +268,12 @@ fn missing_cases_and_unknown_numbers_are_errors() {
     let runs = make_runs(&root, "AE", "");
     let out = root.join("figures");
     for n in [7, 8, 9, 10, 11, 12, 13, 14] {
-        assert!(figures::draw(n, &runs, &out).is_err(), "Fig. {n}");
+        assert!(draw(n, &runs, &out).is_err(), "Fig. {n}");
     }
     for n in [0, 3, 15] {
-        assert!(figures::draw(n, &runs, &out).is_err(), "Fig. {n}");
+        assert!(draw(n, &runs, &out).is_err(), "Fig. {n}");
     }
-    let figs = figures::draw_all(&runs, &out).unwrap();
+    let figs = draw_all(&runs, &out).unwrap();
     assert_eq!(
         figs.iter().map(|f| f.number).collect::<Vec<_>>(),
         vec![4, 5, 6]
@@ -285,7 +286,7 @@ fn parametric_figures_draw_the_cases_present() {
     let root = scratch("param");
     let runs = make_runs(&root, "EG", "");
     let out = root.join("figures");
-    let f = figures::draw(12, &runs, &out).unwrap();
+    let f = draw(12, &runs, &out).unwrap();
     assert_eq!(f.number, 12);
     assert_eq!(f.sources.len(), 2);
     assert!(f.title.contains("E, G"), "{}", f.title);
@@ -302,12 +303,12 @@ fn empty_and_torn_timeseries_still_draw() {
     std::fs::write(dir.join("timeseries.csv"), format!("{}\n", header(None))).unwrap();
     let runs = BTreeMap::from([("A".to_string(), dir.clone())]);
     let out = root.join("figures");
-    assert_eq!(figures::draw_all(&runs, &out).unwrap().len(), 3);
+    assert_eq!(draw_all(&runs, &out).unwrap().len(), 3);
     // A last line torn by a run still writing is ignored.
     let mut ts = timeseries(0, 10, None);
     ts.push_str("50,1.1e-5,0e0,0.4");
     std::fs::write(dir.join("timeseries.csv"), ts).unwrap();
-    assert_png(&figures::draw(5, &runs, &out).unwrap().file);
+    assert_png(&draw(5, &runs, &out).unwrap().file);
     std::fs::remove_dir_all(&root).ok();
 }
 
@@ -318,14 +319,14 @@ fn plot_draws_one_run_and_names_a_missing_column() {
     std::fs::create_dir_all(&run).unwrap();
     std::fs::write(run.join("timeseries.csv"), timeseries(0, 20, None)).unwrap();
     let file = root.join("sub/one.png");
-    assert_eq!(figures::plot_run(&run, &file).unwrap(), file);
+    assert_eq!(plot_run(&run, &file).unwrap(), file);
     assert_png(&file);
     std::fs::write(
         run.join("timeseries.csv"),
         timeseries(0, 20, Some("newton_iters_max")),
     )
     .unwrap();
-    let err = figures::plot_run(&run, &file).unwrap_err();
+    let err = plot_run(&run, &file).unwrap_err();
     assert!(format!("{err:#}").contains("`newton_iters_max`"), "{err:#}");
     std::fs::remove_dir_all(&root).ok();
 }
@@ -335,19 +336,42 @@ fn figure_out_png_writes_that_file() {
     let root = scratch("figure-out");
     std::fs::create_dir_all(root.join("A")).unwrap();
     std::fs::write(root.join("A/timeseries.csv"), timeseries(0, 40, None)).unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_esail"))
-        .args(["figure", "5", "--runs"])
-        .arg(&root)
-        .arg("--out")
-        .arg(root.join("x.png"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    crate::figure(5, &root, Some(root.join("x.png"))).unwrap();
     assert_png(&root.join("x.png"));
     assert!(!root.join("fig05_hub_rates_caseA.png").exists());
     std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+fn a_sliver_of_an_axis_is_labelled_from_an_offset() {
+    // The hub's x rate: 1.141e-5 deg/s give or take 1e-12.
+    let o = axis_offset(1.141e-5 - 1e-12, 1.141e-5 + 1e-12).unwrap();
+    assert_eq!(offset_text(o), "1.141e-5");
+    let ticks = tick_formatter(-1e-12, 1e-12);
+    assert!(ticks(&5e-13).len() <= 8, "{}", ticks(&5e-13));
+    // A range that is not a sliver keeps its own values.
+    assert_eq!(axis_offset(0.0, 0.48), None);
+    assert_eq!(axis_offset(-2.0, 3.0), None);
+}
+
+#[test]
+fn many_curves_list_a_few_in_the_legend() {
+    assert_eq!(legend_entries(4), 4);
+    assert!((0..4).all(|k| in_legend(k, 4)));
+    assert_eq!(legend_entries(100), 5);
+    let listed: Vec<usize> = (0..100).filter(|&k| in_legend(k, 100)).collect();
+    assert_eq!(listed, [0, 1, 2, 99]);
+}
+
+#[test]
+fn curves_alike_get_line_styles_of_their_own() {
+    let styles: Vec<_> = (0..4)
+        .map(|k| {
+            let c = Curve::styled(&[0.0], &[0.0], String::new(), k);
+            (c.width, c.dash)
+        })
+        .collect();
+    for (i, a) in styles.iter().enumerate() {
+        assert!(!styles[..i].contains(a), "style {i} repeats");
+    }
 }

@@ -51,3 +51,29 @@ pub fn latin_hypercube(n: usize, ranges: &[(f64, f64)], seed: u64) -> Vec<Vec<f6
     }
     points
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn latin_hypercube_puts_one_sample_in_every_stratum() {
+        let ranges = [(0.1, 0.3), (-2.0, 5.0), (4.0, 4.0)];
+        let n = 16;
+        let pts = latin_hypercube(n, &ranges, 7);
+        assert_eq!(pts.len(), n);
+        for (k, &(lo, hi)) in ranges.iter().enumerate() {
+            let mut seen = vec![false; n];
+            for p in &pts {
+                assert!((lo..=hi).contains(&p[k]), "{} outside [{lo}, {hi}]", p[k]);
+                if hi > lo {
+                    let stratum = (((p[k] - lo) / (hi - lo)) * n as f64).floor() as usize;
+                    seen[stratum.min(n - 1)] = true;
+                }
+            }
+            assert!(hi == lo || seen.iter().all(|&x| x), "key {k}: {seen:?}");
+        }
+        assert_eq!(pts, latin_hypercube(n, &ranges, 7));
+        assert_ne!(pts, latin_hypercube(n, &ranges, 8));
+    }
+}

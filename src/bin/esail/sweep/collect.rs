@@ -9,7 +9,7 @@ use super::plan::Plan;
 use super::run::Counts;
 use super::task::{self, RunState};
 use super::{SweepError, run_dir};
-use crate::output::atomic_write;
+use esail::output::atomic_write;
 use std::path::{Path, PathBuf};
 
 /// The result columns after the swept keys.
@@ -178,7 +178,6 @@ pub fn collect(dir: &Path) -> Result<Collected, SweepError> {
         ]);
         csv.write_record(&record).map_err(csv_err)?;
         rows.push(Row {
-            index,
             values: plan.values[index].clone(),
             status: f.status,
             max_alpha_deg: stats.max_abs_alpha_deg,

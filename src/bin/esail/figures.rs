@@ -1382,40 +1382,4 @@ pub fn plot_run(run_dir: &Path, file: &Path) -> Result<PathBuf> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_sliver_of_an_axis_is_labelled_from_an_offset() {
-        // The hub's x rate: 1.141e-5 deg/s give or take 1e-12.
-        let o = axis_offset(1.141e-5 - 1e-12, 1.141e-5 + 1e-12).unwrap();
-        assert_eq!(offset_text(o), "1.141e-5");
-        let ticks = tick_formatter(-1e-12, 1e-12);
-        assert!(ticks(&5e-13).len() <= 8, "{}", ticks(&5e-13));
-        // A range that is not a sliver keeps its own values.
-        assert_eq!(axis_offset(0.0, 0.48), None);
-        assert_eq!(axis_offset(-2.0, 3.0), None);
-    }
-
-    #[test]
-    fn many_curves_list_a_few_in_the_legend() {
-        assert_eq!(legend_entries(4), 4);
-        assert!((0..4).all(|k| in_legend(k, 4)));
-        assert_eq!(legend_entries(100), 5);
-        let listed: Vec<usize> = (0..100).filter(|&k| in_legend(k, 100)).collect();
-        assert_eq!(listed, [0, 1, 2, 99]);
-    }
-
-    #[test]
-    fn curves_alike_get_line_styles_of_their_own() {
-        let styles: Vec<_> = (0..4)
-            .map(|k| {
-                let c = Curve::styled(&[0.0], &[0.0], String::new(), k);
-                (c.width, c.dash)
-            })
-            .collect();
-        for (i, a) in styles.iter().enumerate() {
-            assert!(!styles[..i].contains(a), "style {i} repeats");
-        }
-    }
-}
+mod tests;

@@ -164,7 +164,7 @@ fn run_child(exe: &Path, dir: &Path, index: usize) -> String {
 }
 
 /// Runs every run of the sweep that has not finished and is not being run elsewhere. After
-/// Ctrl-C or SIGTERM no further run is started ([`crate::interrupt::requested`] says so).
+/// Ctrl-C or SIGTERM no further run is started ([`esail::interrupt::requested`] says so).
 pub fn run(dir: &Path, opts: &RunOptions) -> Result<Counts, SweepError> {
     if opts.jobs == 0 {
         return Err(SweepError::Input("--jobs: must be at least 1".into()));
@@ -186,14 +186,14 @@ pub fn run(dir: &Path, opts: &RunOptions) -> Result<Counts, SweepError> {
         opts.jobs
     );
     // Ctrl-C reaches the tasks too (they checkpoint and stop); here it stops new ones.
-    crate::interrupt::watch().map_err(|e| SweepError::Io(format!("signal handlers: {e}")))?;
+    esail::interrupt::watch().map_err(|e| SweepError::Io(format!("signal handlers: {e}")))?;
     let next = AtomicUsize::new(0);
     let done = Mutex::new(0usize);
     std::thread::scope(|scope| {
         for _ in 0..opts.jobs.min(todo.len()) {
             scope.spawn(|| {
                 while let Some(&i) = todo.get(next.fetch_add(1, Ordering::SeqCst)) {
-                    if crate::interrupt::requested() {
+                    if esail::interrupt::requested() {
                         break;
                     }
                     let line = run_child(&opts.exe, dir, i);

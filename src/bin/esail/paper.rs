@@ -12,10 +12,10 @@ pub mod esail;
 pub mod jam;
 pub mod run;
 
-use crate::case::{self, Case};
-use crate::output::report::{self, RunRecord};
-use crate::output::run_dir::RunDir;
-use crate::sim::Simulation;
+use crate::report::{self, RunRecord};
+use ::esail::case::{self, Case};
+use ::esail::output::run_dir::RunDir;
+use ::esail::sim::Simulation;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget};
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
@@ -172,7 +172,7 @@ fn finished(dir: &Path, c: &Case) -> Option<RunRecord> {
         return None;
     }
     let json = std::fs::read_to_string(dir.join("summary.json")).ok()?;
-    let summary: crate::output::summary::Summary = serde_json::from_str(&json).ok()?;
+    let summary: ::esail::output::summary::Summary = serde_json::from_str(&json).ok()?;
     matches!(summary.status.as_str(), "completed" | "wrapped").then(|| RunRecord {
         name: c.name.clone(),
         dir: dir.to_path_buf(),

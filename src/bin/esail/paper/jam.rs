@@ -7,9 +7,9 @@
 
 use super::Section;
 use super::run::Run;
-use crate::case::{self, Case};
-use crate::output::figures::{Curve, Panel, T_AXIS, render_panels};
-use crate::output::report::{RunRecord, figure_item};
+use crate::figures::{Curve, Panel, T_AXIS, render_panels};
+use crate::report::{RunRecord, figure_item};
+use esail::case::{self, Case};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

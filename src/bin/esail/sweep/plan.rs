@@ -4,8 +4,8 @@
 use super::sample::latin_hypercube;
 use super::spec::{Base, Spec};
 use super::{SweepError, run_dir};
-use crate::case::{self, Case, CaseError};
-use crate::output::atomic_write;
+use esail::case::{self, Case, CaseError};
+use esail::output::atomic_write;
 use std::path::{Path, PathBuf};
 
 /// A planned sweep, as read back from its directory.

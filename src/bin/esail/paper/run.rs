@@ -1,8 +1,8 @@
 //! A finished run of the study, read back for a report section: its timeseries columns by
 //! name with lookups by time, and the case it ran.
 
-use crate::case::{self, Case};
-use crate::output::report::{RunRecord, Series};
+use crate::report::{RunRecord, Series};
+use esail::case::{self, Case};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 
@@ -145,7 +145,7 @@ impl Run {
             if i > 0 {
                 // The direction turns with the hub: take it mid-interval.
                 let mid = |k: usize| 0.5 * (euler[k][i - 1] + euler[k][i]).to_radians();
-                let rot = crate::hub::attitude(&Vector3::new(mid(0), mid(1), mid(2)));
+                let rot = esail::hub::attitude(&Vector3::new(mid(0), mid(1), mid(2)));
                 let f: Vector3<f64> = dirs
                     .iter()
                     .zip(&thrust)

@@ -3,7 +3,7 @@
 //! smallest to the largest of the sweep, so that a few degrees of difference show), or with
 //! one swept key, max |alpha| against it.
 
-use crate::output::figures::{Area, FONT, pe, with_png};
+use crate::figures::{Area, FONT, pe, with_png};
 use anyhow::Result;
 use plotters::prelude::*;
 use std::path::Path;
@@ -11,7 +11,6 @@ use std::path::Path;
 /// One finished run, as the map draws it: its swept values, how it ended, its max |alpha|.
 #[derive(Debug, Clone)]
 pub struct Row {
-    pub index: usize,
     pub values: Vec<String>,
     pub status: String,
     pub max_alpha_deg: Option<f64>,

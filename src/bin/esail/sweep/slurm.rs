@@ -3,7 +3,7 @@
 
 use super::SweepError;
 use super::plan::Plan;
-use crate::output::atomic_write;
+use esail::output::atomic_write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -27,10 +27,10 @@
 //! freed memory can then hide part of it). Either figure includes allocator slack and page
 //! granularity: only the large points say much.
 
-use crate::case::{self, Case};
-use crate::observe::Observation;
-use crate::sim::{Outcome, Simulation, Sink, Status, Window};
-use crate::system::Model;
+use esail::case::{self, Case};
+use esail::observe::Observation;
+use esail::sim::{Outcome, Simulation, Sink, Status, Window};
+use esail::system::Model;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -184,26 +184,6 @@ fn case_e(t_end_s: f64) -> anyhow::Result<Case> {
     let mut c = case::builtin("E")?;
     c.name = format!("bench-E-{t_end_s}s");
     c.integrator.t_end_s = t_end_s;
-    Ok(c)
-}
-
-/// A constant-length sail of `count` tethers of `n` elements each: case A otherwise, anchors
-/// evenly spaced on a circle of radius 2 m in the spin plane z = 0, zero initial angles.
-pub fn scaling_case(count: usize, n: usize) -> anyhow::Result<Case> {
-    let mut c = case::builtin("A")?;
-    c.name = format!("bench-scaling-{count}x{n}");
-    c.tether.count = count;
-    c.tether.anchors_m = (0..count)
-        .map(|j| {
-            let phi = std::f64::consts::TAU * j as f64 / count as f64;
-            [2.0 * phi.cos(), 2.0 * phi.sin(), 0.0]
-        })
-        .collect();
-    c.tether.initial_alpha_deg = Some(vec![0.0; count]);
-    c.tether.initial_beta_deg = Some(vec![0.0; count]);
-    c.tether.initial_elements = n;
-    // Not a paper case: the default refresh rule, not the presets' paper one.
-    c.integrator.refresh = None;
     Ok(c)
 }
 
@@ -367,7 +347,7 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
         specs.push(Spec {
             group: "scaling",
             label: format!("{count}x{n}"),
-            case: scaling_case(count, n)?,
+            case: case::scaling_case(count, n)?,
             mode,
             threads: None,
             peer: None,
@@ -405,7 +385,7 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
         runs.push((big, "structured double", 1));
     }
     for ((count, n), solver, threads) in runs {
-        let mut case = scaling_case(count, n)?;
+        let mut case = case::scaling_case(count, n)?;
         let (kind, precision) = solver.split_once(' ').unwrap_or((solver, "auto"));
         case.integrator.linear_solver = Some(kind.into());
         case.integrator.factor_precision = Some(precision.into());
@@ -423,7 +403,7 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
     for &n in long {
         // Two threads: each tether's first matrix is computed and analysed by its own.
         for (solver, threads) in [("structured", 1), ("sparse", 1), ("structured", 2)] {
-            let mut case = scaling_case(4, n)?;
+            let mut case = case::scaling_case(4, n)?;
             case.integrator.linear_solver = Some(solver.into());
             specs.push(Spec {
                 group: "setup",
@@ -446,7 +426,7 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
             specs.push(Spec {
                 group: "refresh",
                 label: format!("{count}x{n} threads={threads}"),
-                case: scaling_case(count, n)?,
+                case: case::scaling_case(count, n)?,
                 mode: Mode::Refresh { repeats: 10 },
                 threads: Some(threads),
                 peer: None,
@@ -460,7 +440,7 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
                 specs.push(Spec {
                     group: "large",
                     label: format!("{count}x{n} threads={threads}"),
-                    case: scaling_case(count, n)?,
+                    case: case::scaling_case(count, n)?,
                     mode: Mode::Sample {
                         warmup: 1,
                         min_steps: 10,

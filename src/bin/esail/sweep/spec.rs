@@ -53,14 +53,14 @@ fn bad(origin: &str, message: String) -> SweepError {
 impl Spec {
     /// Reads a sweep file.
     pub fn load(path: &Path) -> Result<Spec, SweepError> {
-        use crate::case::CaseError;
+        use esail::case::CaseError;
         let origin = path.display().to_string();
         let text = std::fs::File::open(path)
             .map_err(|source| CaseError::Io {
                 path: path.to_path_buf(),
                 source,
             })
-            .and_then(|f| crate::case::read_input(f, &origin))
+            .and_then(|f| esail::case::read_input(f, &origin))
             .map_err(|e| match e {
                 CaseError::Io { source, .. } => {
                     SweepError::Input(format!("cannot read sweep file {origin}: {source}"))
@@ -89,7 +89,7 @@ impl Spec {
         }
         let base = match table.get("base") {
             // A built-in name wins over a file of the same name.
-            Some(Value::String(s)) if crate::case::builtin(s).is_ok() => Base::Builtin(s.clone()),
+            Some(Value::String(s)) if esail::case::builtin(s).is_ok() => Base::Builtin(s.clone()),
             Some(Value::String(s)) => Base::File(folder.join(s)),
             Some(other) => {
                 return Err(bad(

@@ -5,9 +5,9 @@
 
 use super::Section;
 use super::run::Run;
-use crate::case::{self, Case};
-use crate::output::figures::{Curve, Panel, T_AXIS, render_panels};
-use crate::output::report::{RunRecord, TABLE4_D, TABLE4_E, TABLE4_LENGTHS, figure_item};
+use crate::figures::{Curve, Panel, T_AXIS, render_panels};
+use crate::report::{RunRecord, TABLE4_D, TABLE4_E, TABLE4_LENGTHS, figure_item};
+use esail::case::{self, Case};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;

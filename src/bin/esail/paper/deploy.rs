@@ -11,9 +11,9 @@
 
 use super::Section;
 use super::run::Run;
-use crate::case::{self, Case};
-use crate::output::figures::{Curve, Panel, T_AXIS, render_panels};
-use crate::output::report::{RunRecord, figure_item};
+use crate::figures::{Curve, Panel, T_AXIS, render_panels};
+use crate::report::{RunRecord, figure_item};
+use esail::case::{self, Case};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -405,7 +405,7 @@ fn section(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::Simulation;
+    use esail::sim::Simulation;
 
     #[test]
     fn the_centrifugal_tension_is_case_as_prestretched_start() {
@@ -422,12 +422,12 @@ mod tests {
     fn the_coriolis_feed_forward_is_the_laws_steady_value() {
         let c = case::builtin("deploy-2km").unwrap();
         let sail = Sail::of(&c);
-        let law = crate::tether::thrust::Law {
-            kind: crate::tether::thrust::Kind::Coriolis,
+        let law = esail::tether::thrust::Law {
+            kind: esail::tether::thrust::Kind::Coriolis,
             spin: sail.omega,
-            ..crate::tether::thrust::Law::constant(0.0)
+            ..esail::tether::thrust::Law::constant(0.0)
         };
-        let reading = crate::tether::thrust::Reading {
+        let reading = esail::tether::thrust::Reading {
             speed: 0.2,
             length: 1000.0,
             chord_rate: 0.2 * (1.0 + 2.0 * sail.tension(1000.0) / sail.ea),

@@ -18,12 +18,12 @@
 
 use super::Section;
 use super::run::Run;
-use crate::case::{self, Case, Modulation};
-use crate::force::esail::{EPS0, PROTON_MASS};
-use crate::force::gravity::AU_M;
-use crate::output::figures::{Curve, Panel, T_AXIS, render_panels};
-use crate::output::report::{RunRecord, figure_item};
-use crate::tether::equilibrium::{self, SpinningTether};
+use crate::figures::{Curve, Panel, T_AXIS, render_panels};
+use crate::report::{RunRecord, figure_item};
+use esail::case::{self, Case, Modulation};
+use esail::force::esail::{EPS0, PROTON_MASS};
+use esail::force::gravity::AU_M;
+use esail::tether::equilibrium::{self, SpinningTether};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -122,7 +122,7 @@ pub fn cone_case(base: &Case, spin: f64, volts: f64) -> Case {
 }
 
 /// The coning (rad) of the sail of `c` spinning at `omega` (rad/s) under a total E-sail force
-/// `force` (N) across its spin plane: [`coning`](crate::tether::equilibrium::coning) at
+/// `force` (N) across its spin plane: [`coning`](esail::tether::equilibrium::coning) at
 /// `sigma = F / (N L)` and the whole sail's acceleration `a = F / M`.
 pub fn coning(c: &Case, omega: f64, force: f64) -> f64 {
     let t = &c.tether;
