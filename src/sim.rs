@@ -273,6 +273,8 @@ pub struct Simulation {
     pub work: Power,
     /// Re-base the reference when the centre of mass is this far from it (m).
     rectify_m: f64,
+    /// The E-sail and control power at the last step's end: its time and state size.
+    power_end: Option<(f64, usize, Power)>,
 }
 
 impl Simulation {
@@ -357,6 +359,7 @@ impl Simulation {
             thrust_period: case.thrust.sample_period(),
             thrust_samples: 0,
             work: Power::default(),
+            power_end: None,
             rectify_m: case.orbit.rectify_m(),
             whole_h: 0.0,
             deepest: 0,
@@ -519,11 +522,16 @@ impl Simulation {
     pub fn step(&mut self) -> Result<usize, StepError> {
         // Before the step's end is chosen: the next sample is a landing.
         self.sample_thrust();
-        let before = self
-            .model
-            .wind
-            .is_some()
-            .then(|| (self.t, self.model.external_power(self.t, &self.z)));
+        // The previous step's end power is this step's start, unless an event between them
+        // (a split, a merge, a rectification) changed the state.
+        let before = self.model.wind.is_some().then(|| {
+            let state = match self.power_end.take() {
+                Some((t, n, p)) if t == self.t && n == self.z.len() => p,
+                _ => self.model.state_power(self.t, &self.z),
+            };
+            let thrust = self.model.thrust_power(self.t, &self.z);
+            (self.t, Power { thrust, ..state })
+        });
         let iterations = if self.adaptive.is_some() {
             self.adaptive_step()?
         } else {
@@ -540,6 +548,7 @@ impl Simulation {
         };
         if let Some((t0, p0)) = before {
             let p1 = self.model.external_power(self.t, &self.z);
+            self.power_end = Some((self.t, self.z.len(), p1));
             let h = 0.5 * (self.t - t0);
             self.work.esail += h * (p0.esail + p1.esail);
             self.work.thrust += h * (p0.thrust + p1.thrust);

@@ -541,24 +541,42 @@ impl Model {
         Some((c, at))
     }
 
+    /// Calls `f(j, e, q)` for every element `e` of every tether `j` with its E-sail load `q`
+    /// on each of its two nodes (G axes, N) at `t` and `z`; nothing when the force is off.
+    fn for_each_esail_load(
+        &self,
+        t: f64,
+        z: &[f64],
+        mut f: impl FnMut(usize, usize, Vector3<f64>),
+    ) {
+        for j in 0..self.tethers.len() {
+            let Some((c, wind)) = self.esail_at(j, t) else {
+                return;
+            };
+            for e in 0..self.tethers[j].elements() {
+                let a = self.node(j, e);
+                let (xa, xb) = (v3(&z[a..]), v3(&z[a + 8..]));
+                f(j, e, esail::element_load(&c, &wind, &xa, &xb));
+            }
+        }
+    }
+
     /// The E-sail load on every node of every tether (G axes, N) at `t` and `z`: each node
     /// takes half the force of each element it ends; empty when the force is off.
     pub fn esail_node_loads(&self, t: f64, z: &[f64]) -> Vec<Vec<Vector3<f64>>> {
-        (0..self.tethers.len())
-            .filter_map(|j| {
-                let (c, wind) = self.esail_at(j, t)?;
-                let ne = self.tethers[j].elements();
-                let mut loads = vec![Vector3::zeros(); ne + 1];
-                for e in 0..ne {
-                    let a = self.node(j, e);
-                    let (xa, xb) = (v3(&z[a..]), v3(&z[a + 8..]));
-                    let q = esail::element_load(&c, &wind, &xa, &xb);
-                    loads[e] += q;
-                    loads[e + 1] += q;
-                }
-                Some(loads)
-            })
-            .collect()
+        if self.wind.is_none() {
+            return Vec::new();
+        }
+        let mut loads: Vec<Vec<Vector3<f64>>> = self
+            .tethers
+            .iter()
+            .map(|tether| vec![Vector3::zeros(); tether.elements() + 1])
+            .collect();
+        self.for_each_esail_load(t, z, |j, e, q| {
+            loads[j][e] += q;
+            loads[j][e + 1] += q;
+        });
+        loads
     }
 
     /// The E-sail force on each tether (G axes, N) at `t` and `z`: the sum of its nodal
@@ -572,22 +590,33 @@ impl Model {
 
     /// The power (W) of each force from outside the tethers and the hub at `t` and `z`,
     /// with the thrusts as held: what changes the energy of [`crate::observe`] when the
-    /// tethers keep their length and have no damping.
+    /// tethers keep their length and have no damping. Velocities are taken relative to the
+    /// case's orbit, as the outputs are (they differ after a rectification).
     pub fn external_power(&self, t: f64, z: &[f64]) -> Power {
+        Power {
+            thrust: self.thrust_power(t, z),
+            ..self.state_power(t, z)
+        }
+    }
+
+    /// The velocity the outputs add to a stored one (0 until a rectification).
+    fn output_velocity(&self, t: f64) -> Vector3<f64> {
+        self.orbit
+            .case_offset(t)
+            .map_or(Vector3::zeros(), |s| s.velocity)
+    }
+
+    /// [`Self::external_power`] of the forces that depend on the state and time alone: the
+    /// E-sail loads and the control torque (the thrust is zero in it).
+    pub fn state_power(&self, t: f64, z: &[f64]) -> Power {
         let mut power = Power::default();
-        for (j, loads) in self.esail_node_loads(t, z).iter().enumerate() {
-            for (i, q) in loads.iter().enumerate() {
-                power.esail += q.dot(&v3(&z[self.node(j, i) + 4..]));
-            }
-        }
-        let att = Euler::new(&v3(&z[hub::ATT..]));
-        let tb2g = att.body_to_global();
-        for (j, tether) in self.tethers.iter().enumerate() {
-            let tip = self.node(j, tether.elements());
-            let thrust = tb2g * tether.spin_direction() * tether.thrust;
-            power.thrust += thrust.dot(&v3(&z[tip + 4..]));
-        }
+        let dv = self.output_velocity(t);
+        self.for_each_esail_load(t, z, |j, e, q| {
+            let a = self.node(j, e);
+            power.esail += q.dot(&(v3(&z[a + 4..]) + v3(&z[a + 12..]) + dv * 2.0));
+        });
         if self.control.enabled {
+            let att = Euler::new(&v3(&z[hub::ATT..]));
             let des = self.desired.desired(&self.control, t);
             let rate = v3(&z[hub::RATE..]);
             let torque = self
@@ -596,6 +625,22 @@ impl Model {
             power.control = torque.dot(&rate);
         }
         power
+    }
+
+    /// The power (W) of the remote units' thrusts as held, at `z`.
+    pub fn thrust_power(&self, t: f64, z: &[f64]) -> f64 {
+        let tb2g = hub::attitude(&v3(&z[hub::ATT..]));
+        let dv = self.output_velocity(t);
+        self.tethers
+            .iter()
+            .enumerate()
+            .filter(|(_, tether)| tether.thrust != 0.0)
+            .map(|(j, tether)| {
+                let tip = self.node(j, tether.elements());
+                let thrust = tb2g * tether.spin_direction() * tether.thrust;
+                thrust.dot(&(v3(&z[tip + 4..]) + dv))
+            })
+            .sum()
     }
 
     /// The factor of tether `j`'s voltage at `t` from its modulation (1 without): from the
