@@ -58,8 +58,8 @@ fn write_2km(runs: &BTreeMap<String, RunRecord>, out: &Path) -> anyhow::Result<S
          The paper's conclusion asks for better deployment control: its constant 0.005 N \
          thrust lets every case lag and, run long enough, wrap (case D wraps at 7556 s with \
          1521 m out). Here four tethers are deployed from 10 m to 2 km at the paper's 0.2 m/s \
-         under the libration law (issue 11's target: `|alpha| <= 5 deg` throughout, no wrap, at \
-         most 2 min wall). Reproduce: `esail run --case deploy-2km`; `esail case deploy-2km` \
+         under the libration law (the aims: `|alpha| <= 5 deg` throughout, no wrap, at most \
+         2 min wall). Reproduce: `esail run --case deploy-2km`; `esail case deploy-2km` \
          prints its settings, and `src/case/presets.rs` (`controlled_deployment`) says why each \
          was chosen.\n",
     );
@@ -71,8 +71,7 @@ fn write_20km(runs: &BTreeMap<String, RunRecord>, out: &Path) -> anyhow::Result<
     let mut r = String::from(
         "## Full-length deployment to 20 km\n\n\
          The size of a real E-sail: four tethers from 10 m to 20 km, the same control as the \
-         2 km deployment with at most 16 elements per tether (issue 11's target: at most 30 min \
-         wall). Reproduce: `esail run --case deploy-20km` (or `esail paper --beyond`).\n",
+         2 km deployment with at most 16 elements per tether (the aim: at most 30 min wall). Reproduce: `esail run --case deploy-20km` (or `esail paper --beyond`).\n",
     );
     section(&mut r, runs, out, NAME_20KM)?;
     Ok(r)
