@@ -27,6 +27,19 @@ fn esail_on(mut c: Case) -> Case {
     c
 }
 
+/// `count` straight radial tethers anchored evenly on the 2 m rim, the first at `phase` (rad).
+fn spread(c: &mut Case, count: usize, phase: f64) {
+    c.tether.count = count;
+    c.tether.anchors_m = (0..count)
+        .map(|j| {
+            let a = phase + std::f64::consts::TAU * j as f64 / count as f64;
+            [2.0 * a.cos(), 2.0 * a.sin(), 0.0]
+        })
+        .collect();
+    c.tether.initial_alpha_deg = None;
+    c.tether.initial_beta_deg = None;
+}
+
 #[test]
 fn a_straight_sail_feels_the_rigid_flat_sail_s_force_and_no_material_load() {
     for (count, elements, sail_angle) in [
@@ -38,17 +51,9 @@ fn a_straight_sail_feels_the_rigid_flat_sail_s_force_and_no_material_load() {
     ] {
         let mut c = esail_on(case("esail-160m"));
         c.spin.sail_angle_deg = Some(sail_angle);
-        c.tether.count = count;
-        c.tether.initial_elements = elements;
         // Evenly around the rim, at an arbitrary phase.
-        c.tether.anchors_m = (0..count)
-            .map(|j| {
-                let a = 0.3 + std::f64::consts::TAU * j as f64 / count as f64;
-                [2.0 * a.cos(), 2.0 * a.sin(), 0.0]
-            })
-            .collect();
-        c.tether.initial_alpha_deg = None;
-        c.tether.initial_beta_deg = None;
+        spread(&mut c, count, 0.3);
+        c.tether.initial_elements = elements;
         let mut off = c.clone();
         off.esail = None;
         let (model, z) = setup::build(&c);
@@ -369,15 +374,7 @@ fn a_harmonic_modulation_gives_the_closed_form_torque_about_the_spin_plane() {
     // s_hat(phi) the spin-plane direction at phase phi, at every time and spin phase.
     for (count, phase) in [(4, 0.0), (5, 40.0), (6, -100.0)] {
         let mut c = case("esail-160m");
-        c.tether.count = count;
-        c.tether.anchors_m = (0..count)
-            .map(|j| {
-                let a = std::f64::consts::TAU * j as f64 / count as f64;
-                [2.0 * a.cos(), 2.0 * a.sin(), 0.0]
-            })
-            .collect();
-        c.tether.initial_alpha_deg = None;
-        c.tether.initial_beta_deg = None;
+        spread(&mut c, count, 0.0);
         c.esail.as_mut().unwrap().modulation = Some(esail::case::Modulation {
             law: Some("harmonic".into()),
             g0: Some(0.5),

@@ -105,7 +105,7 @@ fn runs() -> Vec<(String, Case)> {
 /// vanishing solar gravitational parameter: the reference orbit does not turn, so a
 /// Sun-facing sail stays Sun-facing), the force ramped in over [`CONE_RAMP_S`] (several
 /// out-of-plane periods, which leaves a swing of a few per cent) and run as long again.
-pub fn cone_case(base: &Case, spin: f64, volts: f64) -> Case {
+fn cone_case(base: &Case, spin: f64, volts: f64) -> Case {
     let mut c = base.clone();
     c.spin.rate_degps = [0.0, 0.0, spin];
     c.orbit.gravity = false;
@@ -124,7 +124,7 @@ pub fn cone_case(base: &Case, spin: f64, volts: f64) -> Case {
 /// The coning (rad) of the sail of `c` spinning at `omega` (rad/s) under a total E-sail force
 /// `force` (N) across its spin plane: [`coning`](esail::tether::equilibrium::coning) at
 /// `sigma = F / (N L)` and the whole sail's acceleration `a = F / M`.
-pub fn coning(c: &Case, omega: f64, force: f64) -> f64 {
+fn coning(c: &Case, omega: f64, force: f64) -> f64 {
     let t = &c.tether;
     let mu = t.density_kgpm3 * std::f64::consts::PI / 4.0 * t.diameter_m.powi(2);
     let n = t.count as f64;
