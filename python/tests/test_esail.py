@@ -89,6 +89,8 @@ def test_timeseries_columns_are_the_csv_header_as_float64_arrays():
 
 
 def test_to_pandas_round_trips_the_column_names():
+    # pandas is optional (docs/guide/python.md); CI installs it, so there this runs.
+    pytest.importorskip("pandas")
     r = esail.run("C", set=SPLITTING)
     df = r.to_pandas()
     assert list(df.columns) == list(r.timeseries)
