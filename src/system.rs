@@ -556,7 +556,8 @@ impl Model {
             for e in 0..self.tethers[j].elements() {
                 let a = self.node(j, e);
                 let (xa, xb) = (v3(&z[a..]), v3(&z[a + 8..]));
-                f(j, e, esail::element_load(&c, &wind, &xa, &xb));
+                let (va, vb) = (v3(&z[a + 4..]), v3(&z[a + 12..]));
+                f(j, e, esail::element_load(&c, &wind, (&xa, &xb), (&va, &vb)));
             }
         }
     }
@@ -846,7 +847,8 @@ impl Model {
         if let Some((c, wind)) = self.esail_at(j, t) {
             for e in 0..nn - 1 {
                 let (xa, xb) = (v3(&zt[8 * e..]), v3(&zt[8 * e + 8..]));
-                let q = esail::element_load(&c, &wind, &xa, &xb);
+                let (va, vb) = (v3(&zt[8 * e + 4..]), v3(&zt[8 * e + 12..]));
+                let q = esail::element_load(&c, &wind, (&xa, &xb), (&va, &vb));
                 for i in 0..3 {
                     rs[8 * e + 4 + i] -= q[i];
                     rs[8 * e + 12 + i] -= q[i];
@@ -1203,18 +1205,22 @@ impl Model {
                 o_r,
             ));
             if let Some((c, wind)) = &esail_load {
-                // The E-sail load on the x rows of both nodes, by their positions.
-                let x = |at: usize| {
+                // The E-sail load on the x rows of both nodes, by their positions and (the
+                // relative wind) velocities: the 12 columns x_a, x_b, v_a, v_b.
+                let seeded = |s: &[f64; 8], at: usize, first: usize| {
                     Vector3::from_fn(|i, _| {
-                        Dual::<6>::from_re(q[at + i]).derivative(at / 4 * 3 + i)
+                        Dual::<12>::from_re(s[at + i]).derivative(first + at / 4 * 3 + i)
                     })
                 };
-                let (_, dq) = split(&esail::element_load(c, wind, &x(0), &x(4)));
+                let (xa, xb) = (seeded(&q, 0, 0), seeded(&q, 4, 0));
+                let (va, vb) = (seeded(&v, 0, 6), seeded(&v, 4, 6));
+                let (_, dq) = split(&esail::element_load(c, wind, (&xa, &xb), (&va, &vb)));
                 for r in [0, 4] {
                     for i in 0..3 {
                         for n in 0..2 {
                             for col in 0..3 {
                                 d[(r + i, 4 * n + col)] -= dq[(i, 3 * n + col)];
+                                d[(r + i, 8 + 4 * n + col)] -= dq[(i, 6 + 3 * n + col)];
                             }
                         }
                     }

@@ -14,7 +14,7 @@ mod common;
 
 use common::case;
 use esail::case::{Case, CaseError, Esail, Voltage, apply_sets, validate};
-use esail::force::esail::SolarWind;
+use esail::force::esail::{Coefficient, SolarWind};
 use esail::integrate::Dae;
 use esail::setup;
 use nalgebra::Vector3;
@@ -201,7 +201,7 @@ fn bad_e_sail_input_names_its_key() {
     let sets = table_set(&short);
     bad(&[&sets[0], &sets[1]], "esail.modulation.file");
     bad(&[&sets[0]], "esail.modulation.file");
-    bad(&["esail.wind=\"relative\""], "esail.wind");
+    bad(&["esail.wind=\"solar\""], "esail.wind");
     bad(&["esail.ramp_s=-1"], "esail.ramp_s");
     bad(&["esail.voltage_v=inf"], "esail.voltage_v");
     // One per tether is accepted, and a voltage below V_w warns.
@@ -339,28 +339,32 @@ fn the_energy_changes_by_the_work_of_the_wind_and_the_controller() {
     // Constant-length tethers without damping or gravity: the only external forces are the
     // E-sail loads and the hub's control torque, so energy_j - energy_j(0) is the sum of the
     // work columns. The trapezoid of the power over 5e-4 s steps is within 1e-5 of it (the
-    // power changes over the coning's ~100 s).
-    let mut c = case("esail-160m");
-    c.orbit.gravity = false;
-    c.integrator.t_end_s = 40.0;
-    c.integrator.dt_s = 0.01;
-    c.integrator.tolerance = 1e-12;
-    let mut sim = esail::sim::Simulation::new(&c);
-    let e0 = sim.observe().energy;
-    while !sim.done() {
-        sim.step().unwrap();
+    // power changes over the coning's ~100 s). The relative wind, whose load also drags on
+    // the spin, as well.
+    for wind in ["sunline", "relative"] {
+        let mut c = case("esail-160m");
+        c.orbit.gravity = false;
+        c.integrator.t_end_s = 40.0;
+        c.integrator.dt_s = 0.01;
+        c.integrator.tolerance = 1e-12;
+        c.esail.as_mut().unwrap().wind = Some(wind.into());
+        let mut sim = esail::sim::Simulation::new(&c);
+        let e0 = sim.observe().energy;
+        while !sim.done() {
+            sim.step().unwrap();
+        }
+        let obs = sim.observe();
+        let work = obs.esail.as_ref().unwrap().work;
+        let de = obs.energy - e0;
+        eprintln!("{wind}: energy change {de:e}, work {work:?}");
+        assert!(work.esail > 0.0 && work.control != 0.0);
+        let err = (de - work.total()).abs() / work.total().abs();
+        assert!(
+            err < 1e-5,
+            "{wind}: energy change {de:e} against work {:e}",
+            work.total()
+        );
     }
-    let obs = sim.observe();
-    let work = obs.esail.as_ref().unwrap().work;
-    let de = obs.energy - e0;
-    eprintln!("energy change {de:e}, work {work:?}");
-    assert!(work.esail > 0.0 && work.control != 0.0);
-    let err = (de - work.total()).abs() / work.total().abs();
-    assert!(
-        err < 1e-5,
-        "energy change {de:e} against work {:e}",
-        work.total()
-    );
 }
 
 #[test]
@@ -492,4 +496,67 @@ fn a_sun_facing_sail_cones_downwind_as_statics_says() {
     // The remote units' share (m a) is 1.5 % of the load: leaving the hub's acceleration out
     // would fail the tolerance.
     assert!(tc.remote_unit_mass_kg * force / total_mass > 1e-2 * force / 4.0);
+}
+
+#[test]
+fn the_relative_wind_drags_on_the_spin_as_the_midpoint_rule_of_r_squared_says() {
+    // A straight Sun-facing sail spinning at omega about its axis n: a node at radius r moves
+    // at omega r across its tether and across the wind, so the relative wind adds -C omega r
+    // per length to the load (linear law), and each element of length lam at mid-radius r_m
+    // adds -C lam omega r_m along the spin, torque -C omega lam r_m^2 about n. Summed over an
+    // element mesh of N tethers from radius R to R + L, that is the midpoint rule of
+    // int r^2 dr, low by lam^3 / 12 an element (r^2's second derivative is 2), so
+    //     M_n = -N C omega ((R + L)^3 - R^3) / 3 + N n_e C omega lam^3 / 12
+    // exactly, less than the continuum's by 1.5 % at 8 elements of 20 m. The other wind
+    // modes see none of it; nor does the force, whose parts cancel over evenly spread tethers.
+    for (count, elements) in [(4, 8), (5, 3)] {
+        let torque = |wind: &str| {
+            let mut c = case("esail-160m");
+            spread(&mut c, count, 0.3);
+            c.tether.initial_elements = elements;
+            c.esail.as_mut().unwrap().wind = Some(wind.into());
+            let (model, z) = setup::build(&c);
+            let obs = esail::observe::observe(&model, 0.0, &z, &[]);
+            let e = obs.esail.unwrap();
+            let axis = esail::hub::attitude(&Vector3::from_column_slice(&z[6..9]))
+                .column(2)
+                .into_owned();
+            let x = |i: usize| Vector3::from_column_slice(&z[model.node(0, i)..][..3]);
+            let hub = Vector3::from_column_slice(&z[..3]);
+            let (r, length) = ((x(0) - hub).norm(), (x(elements) - x(0)).norm());
+            let Coefficient::Linear(coefficient) = model.wind.as_ref().unwrap().coefficient(
+                0,
+                0.0,
+                esail::force::gravity::AU_M * c.orbit.radius_au,
+                1.0,
+            ) else {
+                unreachable!("Janhunen's law is linear")
+            };
+            (
+                e.torque.dot(&axis),
+                e.force,
+                coefficient,
+                r,
+                length,
+                c.spin.rate_degps[2],
+            )
+        };
+        let (relative, f_rel, c, r, length, rate) = torque("relative");
+        let (aberrated, f_ab, ..) = torque("aberrated");
+        let omega = rate.to_radians();
+        let lam = length / elements as f64;
+        let n = count as f64;
+        let expect = -n * c * omega * ((r + length).powi(3) - r.powi(3)) / 3.0
+            + n * elements as f64 * c * omega * lam.powi(3) / 12.0;
+        let drag = relative - aberrated;
+        eprintln!("{count} x {elements}: drag {drag:e} N m against {expect:e}");
+        assert!(
+            (drag - expect).abs() <= 1e-6 * expect.abs(),
+            "{count} x {elements}: {drag:e} against {expect:e}"
+        );
+        assert!(
+            (f_rel - f_ab).norm() <= 1e-9 * f_ab.norm(),
+            "{f_rel:?} {f_ab:?}"
+        );
+    }
 }

@@ -30,7 +30,17 @@ enum Wrt {
     L,
 }
 
-fn check(c: &esail::case::Case, seed: u64) {
+/// One block of the Jacobian (by `K`, `Z` or `lambda`): the analytic entries, the central
+/// differences of the residual, and their round-off.
+struct Block {
+    wrt: Wrt,
+    analytic: DMatrix<f64>,
+    fd: DMatrix<f64>,
+    noise: DMatrix<f64>,
+}
+
+/// The three blocks of case `c`'s model at a state perturbed by `seed`.
+fn blocks(c: &esail::case::Case, seed: u64) -> Vec<Block> {
     let (model, z0) = setup::build(c);
     let (nz, nl) = (model.n_states(), model.n_multipliers());
     let mut rng = Lcg(seed);
@@ -41,6 +51,7 @@ fn check(c: &esail::case::Case, seed: u64) {
     let mut jac = StageJacobian::default();
     model.jacobian(t, &z, &k, &lam, &mut jac);
     let nr = nz + nl;
+    let mut out = Vec::new();
     for (wrt, trip, n) in [
         (Wrt::K, &jac.dk, nz),
         (Wrt::Z, &jac.dz, nz),
@@ -81,21 +92,39 @@ fn check(c: &esail::case::Case, seed: u64) {
                 noise[(r, col)] = 1e-14 * rp[r].abs().max(rm[r].abs()) / h;
             }
         }
-        for r in 0..nr {
-            let scale = analytic.row(r).amax().max(fd.row(r).amax()).max(1e-12);
-            for col in 0..n {
-                let (a, f) = (analytic[(r, col)], fd[(r, col)]);
-                assert!(
-                    (a - f).abs() <= 1e-6 * scale + 1e-7 * a.abs() + noise[(r, col)],
-                    "row {r} col {col} ({}): analytic {a:e} vs finite difference {f:e} (row scale {scale:e})",
-                    match wrt {
-                        Wrt::K => "d/dK",
-                        Wrt::Z => "d/dZ",
-                        Wrt::L => "d/dlambda",
-                    }
-                );
-            }
+        out.push(Block {
+            wrt,
+            analytic,
+            fd,
+            noise,
+        });
+    }
+    out
+}
+
+/// Each entry within 1e-6 of its row's largest, 1e-7 of itself and the round-off.
+fn compare(b: &Block) {
+    let (analytic, fd) = (&b.analytic, &b.fd);
+    for r in 0..analytic.nrows() {
+        let scale = analytic.row(r).amax().max(fd.row(r).amax()).max(1e-12);
+        for col in 0..analytic.ncols() {
+            let (a, f) = (analytic[(r, col)], fd[(r, col)]);
+            assert!(
+                (a - f).abs() <= 1e-6 * scale + 1e-7 * a.abs() + b.noise[(r, col)],
+                "row {r} col {col} ({}): analytic {a:e} vs finite difference {f:e} (row scale {scale:e})",
+                match b.wrt {
+                    Wrt::K => "d/dK",
+                    Wrt::Z => "d/dZ",
+                    Wrt::L => "d/dlambda",
+                }
+            );
         }
+    }
+}
+
+fn check(c: &esail::case::Case, seed: u64) {
+    for b in blocks(c, seed) {
+        compare(&b);
     }
 }
 
@@ -173,6 +202,43 @@ fn e_sail_load_blocks_match_finite_differences() {
             ..Default::default()
         });
         check(&c, 7);
+    }
+}
+
+#[test]
+fn the_relative_wind_s_velocity_blocks_match_finite_differences() {
+    // The relative wind's load reads the nodes' velocities: tiny beside the elements'
+    // stiffness in the whole Jacobian's rows (C lam / 2 against EA / ell), so its part is
+    // checked alone, as the difference of the relative and the aberrated wind's Jacobians
+    // (and residuals), at 2e11 V, under both laws.
+    for model in ["janhunen", "trapped"] {
+        let with = |wind: &str| {
+            let mut c = generic_case();
+            c.esail = Some(esail::case::Esail {
+                enabled: true,
+                model: Some(model.into()),
+                voltage_v: Some(esail::case::Voltage::All(2e11)),
+                wind: Some(wind.into()),
+                ..Default::default()
+            });
+            blocks(&c, 8)
+        };
+        let (relative, aberrated) = (with("relative"), with("aberrated"));
+        for (r, a) in relative.iter().zip(&aberrated) {
+            let part = Block {
+                wrt: r.wrt,
+                analytic: &r.analytic - &a.analytic,
+                fd: &r.fd - &a.fd,
+                noise: &r.noise + &a.noise,
+            };
+            if matches!(r.wrt, Wrt::Z) {
+                assert!(
+                    part.analytic.amax() > 0.0,
+                    "{model}: the relative wind changes nothing"
+                );
+            }
+            compare(&part);
+        }
     }
 }
 

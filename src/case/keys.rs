@@ -443,7 +443,7 @@ const ESAIL: &[Key] = &[
     opt("wind_speed_mps", Kind::Float).unit("m/s").range(Positive).default("400e3").means("solar wind speed u (also sets V_w = m_p u^2 / 2e)"),
     opt("density_1au_m3", Kind::Float).unit("m^-3").range(Positive).default("7.3e6").means("proton density at 1 AU; n = n_1AU (AU / r)^2"),
     opt("modulation", Kind::Table(MODULATION)).default("none (constant voltages)").means("the voltages following each tether's spin phase"),
-    opt("wind", Kind::Str).range(Range::OneOf(&["sunline", "aberrated"])).default("\"sunline\"").means("sunline: the wind along the Sun line through each element's midpoint; aberrated: minus the orbital velocity as well (about 4.3 deg off the Sun line at 1 AU)"),
+    opt("wind", Kind::Str).range(Range::OneOf(&["sunline", "aberrated", "relative"])).default("\"sunline\"").means("sunline: the wind along the Sun line through each element's midpoint; aberrated: minus the orbital velocity as well (about 4.3 deg off the Sun line at 1 AU); relative: minus the tether's own velocity too, so that the spin drags on the wind"),
     opt("wind_file", Kind::Str).default("none (the nominal wind; \"\" too)").means("an observed wind at the sail: a CSV with header t_s,u_mps,n_m3, linear between rows and held outside them, steps ending on its rows; it replaces wind_speed_mps and the density n_1AU (AU / r)^2 (V_w keeps wind_speed_mps); relative to the case file (or the working directory for --set)"),
 ];
 

@@ -93,6 +93,9 @@ pub enum Frame {
     /// `w = u u_hat - dO_r/dt`: the wind as seen from the orbiting sail (about 4.3 deg off
     /// the Sun line at 1 AU).
     Aberrated,
+    /// `w = u u_hat - dO_r/dt - v`: the wind as seen from the tether's own material, `v` its
+    /// velocity relative to the reference orbit, so that the spin drags on the wind.
+    Relative,
 }
 
 impl Frame {
@@ -100,6 +103,7 @@ impl Frame {
         match s {
             "sunline" => Some(Self::Sunline),
             "aberrated" => Some(Self::Aberrated),
+            "relative" => Some(Self::Relative),
             _ => None,
         }
     }
@@ -331,29 +335,33 @@ pub struct WindAt {
 }
 
 impl WindAt {
-    /// The wind velocity (G axes, m/s) at relative position `x`.
-    pub fn velocity<T: Real>(&self, x: &Vector3<T>) -> Vector3<T> {
+    /// The wind velocity (G axes, m/s) at relative position `x`, seen from material moving
+    /// at `v` relative to the reference orbit (`v` is read only by the relative wind).
+    pub fn velocity<T: Real>(&self, x: &Vector3<T>, v: &Vector3<T>) -> Vector3<T> {
         let from_sun = x + self.o_r.map(T::c);
         let w = from_sun * (T::c(self.speed) / from_sun.dot(&from_sun).sqrt());
         match self.frame {
             Frame::Sunline => w,
             Frame::Aberrated => w - self.v_r.map(T::c),
+            Frame::Relative => w - self.v_r.map(T::c) - v,
         }
     }
 }
 
 /// The load on each of an element's two nodes, `F_e / 2` (N), with coefficient `c` in the
 /// wind at the element's midpoint: `F_e = c(u_perp) (lam w - (w.Delta) Delta / lam)`, the
-/// bracket `lam w_perp`.
+/// bracket `lam w_perp`. `x` and `v` are the nodes' positions and velocities (`x_dot`, the
+/// nodes' own: the material's velocity `x_dot - (Delta / ell) p_dot` differs from their
+/// mean at the midpoint only along the tether, which does not push).
 pub fn element_load<T: Real>(
     c: &Coefficient,
     wind: &WindAt,
-    xa: &Vector3<T>,
-    xb: &Vector3<T>,
+    (xa, xb): (&Vector3<T>, &Vector3<T>),
+    (va, vb): (&Vector3<T>, &Vector3<T>),
 ) -> Vector3<T> {
     let d = xb - xa;
     let lam = d.dot(&d).sqrt();
-    let w = wind.velocity(&((xa + xb) * T::c(0.5)));
+    let w = wind.velocity(&((xa + xb) * T::c(0.5)), &((va + vb) * T::c(0.5)));
     let perp = w * lam - d * (w.dot(&d) / lam);
     match c {
         Coefficient::Linear(c) => perp * T::c(0.5 * c),
@@ -395,6 +403,12 @@ mod tests {
             Coefficient::Linear(c) => c,
             Coefficient::Trapped { .. } => 0.0,
         }
+    }
+
+    /// The load of an element whose nodes are at rest in the reference frame.
+    fn load<T: Real>(c: &Coefficient, at: &WindAt, xa: &Vector3<T>, xb: &Vector3<T>) -> Vector3<T> {
+        let still = Vector3::from_element(T::zero());
+        element_load(c, at, (xa, xb), (&still, &still))
     }
 
     fn sunline_at_1au(speed: f64) -> WindAt {
@@ -531,21 +545,20 @@ mod tests {
         let at = sunline_at_1au(w.speed);
         let c = w.coefficient(0, 1.0, AU_M, 1.0);
         let xa = Vector3::new(0.0, 1.0, 2.0);
-        let q = element_load(&c, &at, &xa, &(xa + Vector3::new(0.0, 20.0, 0.0)));
+        let q = load(&c, &at, &xa, &(xa + Vector3::new(0.0, 20.0, 0.0)));
         assert!((q.x - 10.0 * f).abs() <= 1e-9 * q.x, "{q:?}");
-        let along = element_load(&c, &at, &xa, &(xa + Vector3::new(20.0, 0.0, 0.0)));
+        let along = load(&c, &at, &xa, &(xa + Vector3::new(20.0, 0.0, 0.0)));
         assert!(along.norm() <= 1e-9 * q.x, "{along:?}");
         let xb = Vector3::new(7.0, 14.0, -2.0);
         let xbd = Vector3::from_fn(|i, _| Dual::<3>::from_re(xb[i]).derivative(i));
-        let (_, dq) = split(&element_load(&c, &at, &xa.map(Dual::<3>::from_re), &xbd));
+        let (_, dq) = split(&load(&c, &at, &xa.map(Dual::<3>::from_re), &xbd));
         for col in 0..3 {
             let h = 1e-6;
             let mut hi = xb;
             let mut lo = xb;
             hi[col] += h;
             lo[col] -= h;
-            let fd =
-                (element_load(&c, &at, &xa, &hi) - element_load(&c, &at, &xa, &lo)) / (2.0 * h);
+            let fd = (load(&c, &at, &xa, &hi) - load(&c, &at, &xa, &lo)) / (2.0 * h);
             for r in 0..3 {
                 assert!(
                     (dq[(r, col)] - fd[r]).abs() <= 1e-6 * dq.norm(),
@@ -584,7 +597,7 @@ mod tests {
             Vector3::<f64>::new(3.0, -4.0, 12.0),
             Vector3::new(0.0, 21.0, 2.0),
         ] {
-            let q = element_load(&Coefficient::Linear(c), &at, &xa, &xb);
+            let q = load(&Coefficient::Linear(c), &at, &xa, &xb);
             let d = xb - xa;
             assert!(q.dot(&d).abs() <= 1e-15 * q.norm() * d.norm(), "{q:?}");
             // Perpendicular to the wind (+x), the load is C u lam / 2 along the wind.
@@ -593,7 +606,7 @@ mod tests {
                 assert!((q.x - expect).abs() <= 1e-9 * expect, "{q:?}");
             }
         }
-        let along = element_load(
+        let along = load(
             &Coefficient::Linear(c),
             &at,
             &xa,
@@ -614,7 +627,7 @@ mod tests {
         let xb = Vector3::new(3.0, 14.0, -2.0);
         let xbd = Vector3::from_fn(|i, _| Dual::<3>::from_re(xb[i]).derivative(i));
         let xad = xa.map(Dual::<3>::from_re);
-        let (_, dq) = split(&element_load(&Coefficient::Linear(c), &at, &xad, &xbd));
+        let (_, dq) = split(&load(&Coefficient::Linear(c), &at, &xad, &xbd));
         let d = xb - xa;
         let e = d.normalize();
         let wv = Vector3::new(w.speed, 0.0, 0.0);
