@@ -487,37 +487,54 @@ impl Model {
     ///
     /// Left out: the material coordinates and their rates (the couplings prescribe them) and
     /// the multipliers (not states). Positions have error order 4, velocities 2
-    /// ([`crate::integrate::adaptive::VELOCITY_ORDER`]). A group's reference magnitude is the
-    /// largest magnitude among its states (a node's velocity is weighed against the tether's
-    /// fastest node, not against its own, possibly tiny, value), except the attitude's: 1 rad,
-    /// since the Euler angles' values (the yaw grows by the spin without bound) say nothing of
-    /// the size of an attitude error.
+    /// ([`crate::integrate::adaptive::VELOCITY_ORDER`]). A tether group's reference magnitude
+    /// is the largest magnitude among its states relative to the hub's position or velocity (a
+    /// node's velocity is weighed against the tether's fastest node, not against its own,
+    /// possibly tiny, value): the reference orbit's place, which thrust moves and
+    /// rectification re-bases, must not loosen or tighten the tethers' error control. The
+    /// hub's position and velocity are weighed against the larger of their own magnitude and
+    /// the tethers' largest (the tethers' groups bound the sail's translation error at that
+    /// scale anyway; with no tethers, a free body's position against its own). The
+    /// attitude's is 1 rad, since the Euler angles' values (the yaw grows by the spin without
+    /// bound) say nothing of the size of an attitude error.
     pub fn error_groups(&self, z: &[f64], out: &mut ErrorGroups) {
         use crate::integrate::adaptive::{ORDER, VELOCITY_ORDER};
         out.clear(z.len());
-        let amax = |it: &mut dyn Iterator<Item = usize>| it.map(|i| z[i].abs()).fold(0.0, f64::max);
+        // The tethers' scales, from their nodes' positions and velocities relative to the
+        // hub's: where the reference orbit lies must not change the error control.
+        let mut tethers = Vec::with_capacity(2 * self.tethers.len());
+        let mut sail = [0.0f64; 2];
+        for (j, t) in self.tethers.iter().enumerate() {
+            let base = self.node(j, 0);
+            let nn = t.nodes();
+            for (k, (off, order)) in [(0, ORDER), (4, VELOCITY_ORDER)].into_iter().enumerate() {
+                let hub = [hub::POS, hub::VEL][k];
+                let idx = move |from: usize| {
+                    (from..nn).flat_map(move |i| (0..3).map(move |c| (base + 8 * i + off + c, c)))
+                };
+                let scale = idx(0)
+                    .map(|(i, c)| (z[i] - z[hub + c]).abs())
+                    .fold(0.0, f64::max);
+                sail[k] = sail[k].max(scale);
+                tethers.push((order, scale, idx(1).map(|(i, _)| i)));
+            }
+        }
         for (g, order) in [ORDER, VELOCITY_ORDER, ORDER, VELOCITY_ORDER]
             .into_iter()
             .enumerate()
         {
             let idx = || 3 * g..3 * g + 3;
-            let scale = if idx().start == hub::ATT {
-                1.0
-            } else {
-                amax(&mut idx())
+            let own = idx().map(|i| z[i].abs()).fold(0.0, f64::max);
+            let scale = match idx().start {
+                hub::ATT => 1.0,
+                hub::POS => own.max(sail[0]),
+                hub::VEL => own.max(sail[1]),
+                _ => own,
             };
             out.push(order, scale, idx());
         }
-        for (j, t) in self.tethers.iter().enumerate() {
-            let base = self.node(j, 0);
-            let nn = t.nodes();
-            for (off, order) in [(0, ORDER), (4, VELOCITY_ORDER)] {
-                let idx = |from: usize| {
-                    (from..nn).flat_map(move |i| (0..3).map(move |c| base + 8 * i + off + c))
-                };
-                let scale = amax(&mut idx(0));
-                out.push(order, scale, idx(1));
-            }
+        for (order, scale, states) in tethers {
+            out.push(order, scale, states);
         }
     }
 

@@ -6,9 +6,9 @@
 //!   in the Encke frame for a year, with and without rectification, on a circular and an
 //!   elliptic reference: its heliocentric position against the closed-form Kepler orbit of
 //!   its initial state.
-//! - A sail under an E-sail force 100 times the paper's sail's (7e-5 m/s^2, so that 12 hours
-//!   carry it as far as 5 days of the real force would), with rectification and without:
-//!   the same outputs, and none of them jumps where the reference is re-based.
+//! - The paper's sail under the nominal E-sail force for 30 days (2,450 km off its orbit), with
+//!   rectification and without: the same steps and outputs. A sail under 100 times that force
+//!   (7e-5 m/s^2): none of its outputs jumps where the reference is re-based.
 //! - A run stopped at a checkpoint after a rectification and resumed is the uninterrupted
 //!   run, bit for bit.
 //! - The keys: bad values exit 2 naming the key.
@@ -120,18 +120,33 @@ fn column<'a>(c: &'a Columns, name: &str) -> &'a [f64] {
 }
 
 #[test]
-fn a_sail_rectified_on_its_way_gives_the_outputs_of_one_that_is_not() {
-    let t_end = 43_200.0;
-    let on = api::run_in_memory(&sail(3.0e3, t_end), false, &mut || false).unwrap();
-    let off = api::run_in_memory(&sail(1e30, t_end), false, &mut || false).unwrap();
+fn a_sail_rectified_for_30_days_gives_the_outputs_of_one_that_is_not() {
+    // The nominal force (20 kV, 7e-7 m/s^2): 2,450 km in 30 days, the default threshold of
+    // 100 km passed 4 times. Both runs at once, on their own threads.
+    let month = 30.0 * 86400.0;
+    let (on, off) = std::thread::scope(|s| {
+        let run = |rectify_m: f64| {
+            s.spawn(move || {
+                let mut c = sail(rectify_m, month);
+                c.esail.as_mut().unwrap().voltage_v = Some(Voltage::All(2.0e4));
+                c.output.interval_s = 3600.0;
+                api::run_in_memory(&c, false, &mut || false).unwrap()
+            })
+        };
+        let (on, off) = (run(1.0e5), run(1e30));
+        (on.join().unwrap(), off.join().unwrap())
+    });
     assert_eq!(on.summary.status, "completed");
     assert_eq!(off.summary.rectifications, 0);
-    // 3 km passed every 9,300 s: 4 times in 12 hours.
     assert!(
         on.summary.rectifications >= 3,
         "{}",
         on.summary.rectifications
     );
+    // The error norm weighs the tethers against the hub, not against the reference: both
+    // runs take the same steps (measured: 76,323 each).
+    let (sa, sb) = (on.summary.steps as f64, off.summary.steps as f64);
+    assert!((sa - sb).abs() <= 0.01 * sb, "{sa} steps against {sb}");
     let (a, b) = (&on.timeseries, &off.timeseries);
     assert_eq!(a.rows(), b.rows());
     let hub = |c: &Columns| {
@@ -146,24 +161,29 @@ fn a_sail_rectified_on_its_way_gives_the_outputs_of_one_that_is_not() {
     };
     let (ha, hb) = (hub(a), hub(b));
     let reach = hb.last().unwrap().norm();
-    assert!(reach > 5e4, "the sail moved only {reach} m");
+    assert!(reach > 2e6, "the sail moved only {reach} m");
     let apart = ha
         .iter()
         .zip(&hb)
         .map(|(p, q)| (p - q).norm())
         .fold(0.0, f64::max);
-    // Measured: 4 rectifications, 4 mm apart at 66 km. Where the reference is re-based the
-    // wind's density is taken up to 3 km further out (4e-8 of the force), and the steps
-    // differ (the error norm scales with |x|).
+    // Measured: 5.6 m apart at 2,456 km (2.3e-6). The wind's density is taken at the
+    // reference's distance from the Sun: without rectification up to 2,450 km nearer than the
+    // sail, 3e-5 too dense at the end (the force 1.6e-5 too strong); with it, within 100 km.
     eprintln!(
-        "{} rectifications; the hub {reach:.4e} m off the case's orbit at the end; \
-         with and without rectification {apart:.3e} m apart",
+        "{} rectifications, {sa} and {sb} steps; the hub {reach:.4e} m off the case's orbit \
+         at the end; with and without rectification {apart:.3e} m apart",
         on.summary.rectifications
     );
-    assert!(apart < 1e-4 * reach, "{apart} m apart");
-    // Not the tensions: the adaptive step leaves the remote units' axial bounce out of its
-    // error norm here ("transverse"), and the bounce of runs with other steps differs by 20 %.
-    for name in ["alpha_deg_1", "beta_deg_2", "omega_z_degps", "energy_j"] {
+    assert!(apart < 1e-5 * reach, "{apart} m apart");
+    // Measured: within 1.7e-5 (alpha), 7e-6 (beta), 8e-10 (spin) and 9.5e-6 (energy, mostly
+    // the hub's drift: the force's difference above) of their largest values.
+    for (name, tol) in [
+        ("alpha_deg_1", 1e-3),
+        ("beta_deg_2", 1e-3),
+        ("omega_z_degps", 1e-6),
+        ("energy_j", 1e-4),
+    ] {
         let (x, y) = (column(a, name), column(b, name));
         let worst = x
             .iter()
@@ -172,7 +192,7 @@ fn a_sail_rectified_on_its_way_gives_the_outputs_of_one_that_is_not() {
             .fold(0.0, f64::max);
         let size = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         eprintln!("{name}: {worst:.3e} apart (of {size:.3e})");
-        assert!(worst <= 1e-3 * size, "{name}: {worst} of {size}");
+        assert!(worst <= tol * size, "{name}: {worst} of {size}");
     }
 }
 
