@@ -154,6 +154,9 @@ pub struct SimState {
     pub seg_steps: u64,
     pub seg_start: f64,
     pub jams_done: Vec<bool>,
+    /// Per jam: whether its release has come (absent in older checkpoints: none has).
+    #[serde(default)]
+    pub jams_released: Vec<bool>,
     pub tethers: Vec<TetherState>,
     pub integrator: IntegratorState,
     pub run: RunState,
@@ -226,6 +229,18 @@ struct Adaptive {
 /// How many times a failing step may be halved before the run fails.
 pub const MAX_HALVINGS: u32 = 6;
 
+/// A `[[jam]]`: tether `tether`'s drum stops at `at` and, given `release`, turns again then.
+#[derive(Debug, Clone, Copy)]
+struct JamEvent {
+    tether: usize,
+    at: f64,
+    release: Option<f64>,
+    /// Whether the jam also switches the tether's thrust off (until its release).
+    thrust_off: bool,
+    jammed: bool,
+    released: bool,
+}
+
 pub struct Simulation {
     pub model: Model,
     pub z: Vec<f64>,
@@ -235,9 +250,10 @@ pub struct Simulation {
     dt: f64,
     t_end: f64,
     interval: f64,
-    jams: Vec<(usize, f64, bool)>,
-    /// Per jam: whether it switches the tether's thrust off.
-    jam_thrust_off: Vec<bool>,
+    jams: Vec<JamEvent>,
+    /// The reel's cruise speed, ramp and length to pay out (`[deployment]`), for a drum that a
+    /// jam's release starts again.
+    reel: (f64, f64, Option<f64>),
     /// Step count inside the current constant-dt segment, and the segment's start time.
     seg_steps: u64,
     seg_start: f64,
@@ -325,13 +341,22 @@ impl Simulation {
             jams: case
                 .jams
                 .iter()
-                .map(|j| (j.tether - 1, j.time_s, false))
+                .map(|j| JamEvent {
+                    tether: j.tether - 1,
+                    at: j.time_s,
+                    release: j.release_s,
+                    thrust_off: j.thrust_off.unwrap_or(false),
+                    jammed: false,
+                    released: false,
+                })
                 .collect(),
-            jam_thrust_off: case
-                .jams
-                .iter()
-                .map(|j| j.thrust_off.unwrap_or(false))
-                .collect(),
+            reel: (
+                case.deployment.speed_mps,
+                case.deployment.ramp_s.unwrap_or(0.0),
+                case.deployment
+                    .target_length_m
+                    .map(|l| l - case.tether.initial_length_m),
+            ),
             seg_steps: 0,
             seg_start: 0.0,
             saved: Vec::new(),
@@ -407,7 +432,8 @@ impl Simulation {
             z: self.z.clone(),
             seg_steps: self.seg_steps,
             seg_start: self.seg_start,
-            jams_done: self.jams.iter().map(|j| j.2).collect(),
+            jams_done: self.jams.iter().map(|j| j.jammed).collect(),
+            jams_released: self.jams.iter().map(|j| j.released).collect(),
             tethers: self
                 .model
                 .tethers
@@ -447,8 +473,14 @@ impl Simulation {
             st.z.len() == sim.model.layout.n_z,
             "checkpoint state has the wrong size"
         );
-        for (j, done) in sim.jams.iter_mut().zip(st.jams_done) {
-            j.2 = done;
+        let released = st
+            .jams_released
+            .iter()
+            .copied()
+            .chain(std::iter::repeat(false));
+        for ((j, done), released) in sim.jams.iter_mut().zip(st.jams_done).zip(released) {
+            j.jammed = done;
+            j.released = released;
         }
         sim.t = st.t;
         sim.steps = st.steps;
@@ -503,8 +535,11 @@ impl Simulation {
         let after = self.t + 1e-9 * self.dt;
         self.jams
             .iter()
-            .filter(|j| !j.2)
-            .map(|j| j.1)
+            .filter_map(|j| match (j.jammed, j.released) {
+                (false, _) => Some(j.at),
+                (true, false) => j.release,
+                (true, true) => None,
+            })
             .chain(self.next_thrust_sample().filter(|&s| s > after))
             .chain(self.model.wind.iter().filter_map(|w| w.next_corner(after)))
             .chain(
@@ -1011,20 +1046,32 @@ impl Simulation {
         self.rectify();
         let t = self.t;
         let mut changed = false;
-        for (jam, &thrust_off) in self.jams.iter_mut().zip(&self.jam_thrust_off) {
-            if jam.2 || jam.1 > t + 1e-12 {
-                continue;
+        for jam in &mut self.jams {
+            let b = self.model.node(jam.tether, 0);
+            let tether = &mut self.model.tethers[jam.tether];
+            if !jam.jammed && jam.at <= t + 1e-12 {
+                jam.jammed = true;
+                tether.drum.stop(t);
+                if jam.thrust_off {
+                    tether.thrust_law.on = false;
+                    tether.thrust = 0.0;
+                }
+                self.z[b + 7] = 0.0;
+                changed = true;
             }
-            jam.2 = true;
-            let tether = &mut self.model.tethers[jam.0];
-            tether.drum.stop(t);
-            if thrust_off {
-                tether.thrust_law.on = false;
-                tether.thrust = 0.0;
+            if jam.jammed && !jam.released && jam.release.is_some_and(|r| r <= t + 1e-12) {
+                // The jam clears: the drum runs its profile again for the rest of the target,
+                // and a thrust the jam switched off comes back on (the next sample sets it).
+                jam.released = true;
+                let (speed, ramp, target) = self.reel;
+                let paid = tether.drum.paid(t);
+                tether.drum = Drum::restarted(speed, ramp, target.map(|l| l - paid), t, paid);
+                if jam.thrust_off {
+                    tether.thrust_law.on = true;
+                }
+                self.z[b + 7] = -tether.drum.speed_at(t);
+                changed = true;
             }
-            let b = self.model.node(jam.0, 0);
-            self.z[b + 7] = 0.0;
-            changed = true;
         }
         // A drum without a ramp stops at its target length as a jam does.
         for j in 0..self.model.tethers.len() {

@@ -171,6 +171,7 @@ fn cases_b_to_j_follow_table_3() {
                     tether: 1,
                     time_s: 100.0,
                     thrust_off: Some(true),
+                    release_s: None,
                 }]
             );
         } else {
@@ -265,11 +266,13 @@ fn optional_fields_round_trip() {
             tether: 2,
             time_s: 1.0,
             thrust_off: None,
+            release_s: None,
         },
         Jam {
             tether: 4,
             time_s: 700.0,
             thrust_off: Some(false),
+            release_s: None,
         },
     ];
     let back = from_toml_str(&to_toml(&c), "t").unwrap();
@@ -597,6 +600,7 @@ fn set_good_values() {
             tether: 1,
             time_s: 100.0,
             thrust_off: None,
+            release_s: None,
         }]
     );
     validate(&c).unwrap();

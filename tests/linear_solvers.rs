@@ -25,6 +25,7 @@ fn sim(solver: &str, precision: &str, elements: Option<usize>) -> Simulation {
         tether: 2,
         time_s: 1.0,
         thrust_off: Some(true),
+        release_s: None,
     }];
     Simulation::new(&c)
 }

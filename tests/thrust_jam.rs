@@ -108,3 +108,88 @@ fn a_jam_stops_one_drum_and_its_thrust_on_a_step_boundary() {
     let expect = c.hub.mass_kg - mu * (0.2 * t_jam) - 3.0 * mu * 0.2 * 4.0;
     assert!((sim.model.hub_mass(4.0) - expect).abs() < 1e-12 * expect);
 }
+
+#[test]
+fn a_jam_that_clears_deploys_the_rest_of_its_target() {
+    // Case E's drums (0.2 m/s) with 5 s ramps and 10 m to pay out (stopping at 55 s);
+    // tether 2 jams at 20 s, 3.5 m out, its thrust off, and clears at 30 s: its drum ramps
+    // up again and pays out the other 6.5 m by 30 + 6.5 / 0.2 + 5 = 67.5 s, 16 m deployed at
+    // 45 s (3.5 + 0.2 (15 - 2.5) m out). Stopped after the release and resumed from its
+    // checkpoint, the run is the uninterrupted one, bit for bit.
+    let mut c = case("E");
+    c.deployment.target_length_m = Some(20.0);
+    c.deployment.ramp_s = Some(5.0);
+    c.integrator.step = "adaptive".into();
+    c.integrator.t_end_s = 80.0;
+    c.output.interval_s = 5.0;
+    c.output.checkpoint_interval_s = Some(5.0);
+    c.jams = vec![esail::case::Jam {
+        tether: 2,
+        time_s: 20.0,
+        thrust_off: Some(true),
+        release_s: Some(30.0),
+    }];
+    let dir = |name: &str| {
+        let d = std::env::temp_dir().join(format!("esail-jam-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        d
+    };
+    let whole = dir("whole");
+    let (mut sink, mut sim) = esail::api::start_dir(&c, &whole, true, false).unwrap();
+    let all = esail::api::execute(&mut sim, &mut sink, &mut || false).unwrap();
+    assert_eq!(all.status, "completed");
+    drop(sink);
+    let rows = esail::api::Columns::read_csv(&whole.join("timeseries.csv")).unwrap();
+    let col = |name: &str| rows.column(name).unwrap_or_else(|| panic!("no {name}"));
+    let (t, length, thrust) = (col("t_s"), col("length_m_2"), col("thrust_n_2"));
+    let row = |at: f64| t.iter().position(|&x| (x - at).abs() < 1e-9).unwrap();
+    let (jammed, cleared) = (row(25.0), row(45.0));
+    assert!(
+        (length[jammed] - 13.5).abs() < 1e-9,
+        "jammed at {} m",
+        length[jammed]
+    );
+    assert_eq!(thrust[jammed], 0.0, "the jam switched the thrust off");
+    assert!(
+        (length[cleared] - 16.0).abs() < 1e-9,
+        "{} m at 45 s",
+        length[cleared]
+    );
+    assert!(thrust[cleared] > 0.0, "the thrust is back on");
+    for j in 1..=4 {
+        let l = *col(&format!("length_m_{j}")).last().unwrap();
+        assert!((l - 20.0).abs() < 1e-9, "tether {j}: {l} m at the end");
+    }
+
+    // The steps to 40 s, after the release: those of the same run ending there (40 s is a
+    // row, landed on either way).
+    let mut short = c.clone();
+    short.integrator.t_end_s = 40.0;
+    let k = esail::api::run_in_memory(&short, false, &mut || false)
+        .unwrap()
+        .summary
+        .steps;
+    let part = dir("part");
+    let (mut sink, mut sim) = esail::api::start_dir(&c, &part, true, false).unwrap();
+    let mut calls = 0;
+    let mut stop = || {
+        calls += 1;
+        calls >= k
+    };
+    let partial = esail::api::execute(&mut sim, &mut sink, &mut stop).unwrap();
+    assert_eq!(partial.status, "interrupted");
+    assert!(
+        sim.t > 30.0 && sim.t < 55.0,
+        "stopped at {} s, not between the release and the stop",
+        sim.t
+    );
+    drop(sink);
+    let (mut sink, mut sim) = esail::output::run_dir::RunDir::resume(&part, true).unwrap();
+    esail::api::execute(&mut sim, &mut sink, &mut || false).unwrap();
+    drop(sink);
+    let (a, b) = (
+        std::fs::read(whole.join("timeseries.csv")).unwrap(),
+        std::fs::read(part.join("timeseries.csv")).unwrap(),
+    );
+    assert!(a == b, "the resumed run's rows differ");
+}

@@ -388,7 +388,12 @@ const JAM: &[Key] = &[
         .means("when it jams, before t_end_s"),
     opt("thrust_off", Kind::Bool)
         .default("false (the thrust law keeps working)")
-        .means("true: the jam also switches the tether's thrust off (the paper's case J)"),
+        .means("true: the jam also switches the tether's thrust off (the paper's case J), until its release"),
+    opt("release_s", Kind::Float)
+        .unit("s")
+        .range(Positive)
+        .default("never")
+        .means("when the jam clears, after time_s: the drum runs deployment's speed profile (ramp_s up to speed_mps) again from then, for what is left of target_length_m"),
 ];
 
 /// The top level of a case file, in the order a case is written out.

@@ -76,6 +76,7 @@ pub(crate) fn preset(name: &str) -> Option<Case> {
                 tether: 1,
                 time_s: 100.0,
                 thrust_off: Some(true),
+                release_s: None,
             }];
             case
         }

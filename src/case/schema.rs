@@ -596,10 +596,14 @@ pub struct Jam {
     pub tether: usize,
     /// When it jams (s), inside (0, integrator.t_end_s).
     pub time_s: f64,
-    /// `true`: the jam also switches this tether's thrust off (the paper's case J). Default
-    /// false: the thrust law keeps working.
+    /// `true`: the jam also switches this tether's thrust off (the paper's case J), until its
+    /// release. Default false: the thrust law keeps working.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub thrust_off: Option<bool>,
+    /// When the jam clears (s), after `time_s`: the drum runs its speed profile again from
+    /// then, for what is left of the target. Default: never.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub release_s: Option<f64>,
 }
 
 fn yes() -> bool {

@@ -149,6 +149,16 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
                 ),
             );
         }
+        if let Some(r) = jam.release_s.filter(|&r| r <= jam.time_s) {
+            return invalid(
+                &format!("jam[{i}].release_s"),
+                format!(
+                    "the jam clears after it starts: must be after jam[{i}].time_s = {} s, \
+                     found {r}",
+                    jam.time_s
+                ),
+            );
+        }
     }
     Ok(())
 }

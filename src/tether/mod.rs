@@ -14,7 +14,8 @@ use nalgebra::Vector3;
 ///
 /// The reel speed is a trapezoid in time: it ramps linearly from 0 to `speed` over `ramp`
 /// seconds (0: an instant start), holds, and, if a target length is set, ramps down to stop at
-/// `t_stop` with exactly the target paid out. A jam stops it for good.
+/// `t_stop` with exactly the target paid out. A jam stops it; a jam's release starts the same
+/// trapezoid anew from the release time, for what is left of the target.
 #[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub struct Drum {
     /// Cruise reel-out speed (m/s); 0 once jammed.
@@ -24,9 +25,13 @@ pub struct Drum {
     /// Duration of each linear ramp (s); 0: instant start and stop.
     #[serde(default)]
     ramp: f64,
-    /// When the drum stops at its target length (s); infinite without a target.
+    /// When the drum stops at its target length (s, from `t_start`); infinite without a
+    /// target.
     #[serde(default = "infinite", skip_serializing_if = "is_infinite")]
     t_stop: f64,
+    /// When the profile starts (s): 0, or the release of a jam.
+    #[serde(default)]
+    t_start: f64,
 }
 
 fn infinite() -> f64 {
@@ -46,6 +51,7 @@ impl Drum {
             t_ref: 0.0,
             ramp: 0.0,
             t_stop: f64::INFINITY,
+            t_start: 0.0,
         }
     }
 
@@ -72,8 +78,22 @@ impl Drum {
         d
     }
 
+    /// The drum started again at `t` (a jam's release), with `paid` paid out so far: the
+    /// profile of [`Drum::profiled`] from `t`, `target` the length still to pay out.
+    pub fn restarted(speed: f64, ramp: f64, target: Option<f64>, t: f64, paid: f64) -> Self {
+        let mut d = Self::profiled(speed, ramp, target.map(|l| l.max(0.0)));
+        if target.is_some_and(|l| l <= 0.0) {
+            d.speed = 0.0;
+        }
+        d.t_start = t;
+        d.t_ref = t;
+        d.paid_ref = paid;
+        d
+    }
+
     /// Reel-out speed at time `t`.
     pub fn speed_at(&self, t: f64) -> f64 {
+        let t = t - self.t_start;
         if t >= self.t_stop {
             0.0
         } else if self.ramp > 0.0 {
@@ -91,9 +111,9 @@ impl Drum {
         self.paid_ref + self.profile(t) - self.profile(self.t_ref)
     }
 
-    /// Integral of the speed profile from 0 to `t` (0 once jammed: `speed` is then 0).
+    /// Integral of the speed profile from `t_start` to `t` (0 once jammed: `speed` is then 0).
     fn profile(&self, t: f64) -> f64 {
-        let t = t.min(self.t_stop);
+        let t = (t - self.t_start).min(self.t_stop);
         let (v, r) = (self.speed, self.ramp);
         if r <= 0.0 {
             return v * t;
@@ -118,7 +138,7 @@ impl Drum {
         } else {
             f64::INFINITY
         };
-        [r, self.t_stop - self.ramp, self.t_stop]
+        [r, self.t_stop - self.ramp, self.t_stop].map(|c| c + self.t_start)
     }
 
     /// Whether the speed jumps at `t` (an instant stop at the target length).
@@ -126,7 +146,7 @@ impl Drum {
         self.speed > 0.0
             && self.ramp <= 0.0
             && self.t_stop.is_finite()
-            && (t - self.t_stop).abs() <= 1e-9 * self.t_stop
+            && (t - self.t_start - self.t_stop).abs() <= 1e-9 * self.t_stop
     }
 
     /// Stop the drum at time `t` (a jam).
@@ -232,5 +252,30 @@ mod tests {
         d.stop(15.0);
         assert_eq!(d.paid(100.0), at);
         assert_eq!(d.speed_at(100.0), 0.0);
+    }
+
+    #[test]
+    fn a_released_drum_runs_its_profile_again_for_what_is_left() {
+        // 50 m with 20 s ramps at 0.2 m/s, jammed at 100 s (18 m out) and released at 160 s:
+        // the same trapezoid from 160 s for the other 32 m, stopping 32 / 0.2 + 20 = 180 s later.
+        let mut d = Drum::profiled(0.2, 20.0, Some(50.0));
+        let at = d.paid(100.0);
+        assert!((at - 18.0).abs() < 1e-12, "{at}");
+        d.stop(100.0);
+        let d = Drum::restarted(0.2, 20.0, Some(50.0 - at), 160.0, d.paid(160.0));
+        assert_eq!(d.paid(160.0), at);
+        assert_eq!(d.speed_at(160.0), 0.0);
+        assert_eq!(d.corners(), [180.0, 320.0, 340.0]);
+        assert!((d.paid(500.0) - 50.0).abs() < 1e-12);
+        assert!((d.speed_at(200.0) - 0.2).abs() < 1e-15);
+        // Nothing left: it stays still.
+        let done = Drum::restarted(0.2, 20.0, Some(0.0), 160.0, 50.0);
+        assert_eq!((done.paid(300.0), done.speed_at(200.0)), (50.0, 0.0));
+        assert_eq!(done.corners(), [f64::INFINITY; 3]);
+        // No ramp: the full speed at once, stopping abruptly on the target.
+        let quick = Drum::restarted(0.2, 0.0, Some(4.0), 10.0, 1.0);
+        assert_eq!(quick.speed_at(10.0), 0.2);
+        assert!(quick.stops_abruptly_at(30.0) && !quick.stops_abruptly_at(20.0));
+        assert!((quick.paid(40.0) - 5.0).abs() < 1e-12);
     }
 }
