@@ -145,61 +145,11 @@ fn lu_solve_n<const N: usize, T: Factor>(a: &[T], piv: &[u32], x: &mut [f64]) {
     x[..N].copy_from_slice(&v);
 }
 
-/// [`lu_solve`] of each column of `x` (consecutive columns of length `n`). For the sizes of
-/// a sail's groups two columns at a time, each with exactly the operations it gets alone:
-/// the factors are read once for both, and the two columns' sums run side by side.
+/// [`lu_solve`] of each column of `x` (consecutive columns of length `n`).
 pub(super) fn lu_solve_columns(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
-    let mut it = x.chunks_exact_mut(2 * n);
-    for c in &mut it {
-        let (x, y) = c.split_at_mut(n);
-        lu_solve_2(a, n, piv, x, y);
-    }
-    for c in it.into_remainder().chunks_exact_mut(n) {
+    for c in x.chunks_exact_mut(n) {
         lu_solve(a, n, piv, c);
     }
-}
-
-/// [`lu_solve`] of `x` and of `y`.
-pub(super) fn lu_solve_2(a: &[f64], n: usize, piv: &[u32], x: &mut [f64], y: &mut [f64]) {
-    match n {
-        6 => lu_solve_n2::<6>(a, piv, x, y),
-        10 => lu_solve_n2::<10>(a, piv, x, y),
-        12 => lu_solve_n2::<12>(a, piv, x, y),
-        16 => lu_solve_n2::<16>(a, piv, x, y),
-        _ => {
-            lu_solve_any(a, n, piv, x);
-            lu_solve_any(a, n, piv, y);
-        }
-    }
-}
-
-/// [`lu_solve_n`] of two columns side by side.
-fn lu_solve_n2<const N: usize>(a: &[f64], piv: &[u32], x: &mut [f64], y: &mut [f64]) {
-    let a = &a[..N * N];
-    let mut v: [f64; N] = x[..N].try_into().expect("block size");
-    let mut w: [f64; N] = y[..N].try_into().expect("block size");
-    for k in 0..N {
-        v.swap(k, piv[k] as usize);
-        w.swap(k, piv[k] as usize);
-    }
-    for k in 0..N {
-        let (f, g) = (v[k], w[k]);
-        for i in k + 1..N {
-            v[i] -= a[k * N + i] * f;
-            w[i] -= a[k * N + i] * g;
-        }
-    }
-    for k in (0..N).rev() {
-        v[k] /= a[k * N + k];
-        w[k] /= a[k * N + k];
-        let (f, g) = (v[k], w[k]);
-        for i in 0..k {
-            v[i] -= a[k * N + i] * f;
-            w[i] -= a[k * N + i] * g;
-        }
-    }
-    x[..N].copy_from_slice(&v);
-    y[..N].copy_from_slice(&w);
 }
 
 fn lu_solve_any<T: Factor>(a: &[T], n: usize, piv: &[u32], x: &mut [f64]) {

@@ -5,8 +5,8 @@
 //! fills is laid out by the analysis.
 
 use super::block::{
-    Disjoint, Factor, lu_factor, lu_solve, lu_solve_2, lu_solve_columns, max_abs, round_in_place,
-    row_dot, single_view, sub_columns, sub_matvec, via_single,
+    Disjoint, Factor, lu_factor, lu_solve, lu_solve_columns, max_abs, round_in_place, row_dot,
+    single_view, sub_columns, sub_matvec, via_single,
 };
 use std::collections::HashMap;
 
@@ -427,8 +427,6 @@ impl Chain {
         for g in g0.iter().copied().min().unwrap_or(ng)..ng {
             let (p, s, d) = (self.ks[g], self.size(g), self.gi[g].off[1]);
             let (dg, piv) = (&self.a[d..d + s * s], &self.piv[p..p + s]);
-            // The columns' solves two at a time (each as alone), after their updates.
-            let mut waiting: Option<&mut [f64]> = None;
             for (col, &g0) in w.chunks_exact_mut(n).zip(g0) {
                 if g < g0 {
                     continue;
@@ -440,13 +438,7 @@ impl Chain {
                     let lo = self.gi[g].off[0];
                     sub_matvec(yg, &self.a[lo..lo + s * sp], &done[p - sp..]);
                 }
-                match waiting.take() {
-                    Some(prev) => lu_solve_2(dg, s, piv, prev, yg),
-                    None => waiting = Some(yg),
-                }
-            }
-            if let Some(prev) = waiting {
-                lu_solve(dg, s, piv, prev);
+                lu_solve(dg, s, piv, yg);
             }
         }
         for g in (0..ng.saturating_sub(1)).rev() {

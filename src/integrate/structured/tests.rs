@@ -1,7 +1,6 @@
 //! The structured LU against the general sparse LU on matrices of its structure, its
 //! kernels, its fall-backs and its single-precision factors.
 
-use super::super::block::lu_solve_columns;
 use super::*;
 
 fn rng() -> impl FnMut() -> f64 {
@@ -791,30 +790,6 @@ fn pairs_add_like_single_entries() {
         for i in 0..n {
             assert_eq!(xs[i].to_bits(), xp[i].to_bits(), "round {round}, x[{i}]");
         }
-    }
-}
-
-/// Columns solved two at a time get the bits each gets alone, for the unrolled sizes
-/// and the general one.
-#[test]
-fn paired_column_solves_match_single_ones() {
-    let mut rnd = rng();
-    for n in [3, 10, 16] {
-        let mut a: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
-        for i in 0..n {
-            a[i * n + i] += if i == 0 { 0.0 } else { 3.0 };
-        }
-        let mut piv = vec![0; n];
-        lu_factor(&mut a, n, &mut piv, 0.0).unwrap();
-        let x: Vec<f64> = (0..5 * n).map(|_| rnd()).collect();
-        let mut single = x.clone();
-        for c in single.chunks_exact_mut(n) {
-            lu_solve(&a, n, &piv, c);
-        }
-        let mut paired = x.clone();
-        lu_solve_columns(&a, n, &piv, &mut paired);
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&single), bits(&paired), "n = {n}");
     }
 }
 
