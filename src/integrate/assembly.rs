@@ -1,10 +1,11 @@
 //! Where each entry of the Newton matrix goes in the structured LU's storage
 //! ([`super::structured`]): an entry's [`Place`] from the owners of its row and column (a
-//! block of a chain, a border row or column, the dense border, or a row solved apart), and
-//! the sinks that write a matrix's entries there, whole or part by part in parallel.
+//! block of a chain, a border row or column, the dense border, or a row solved apart), the
+//! adding of a value there, and the adding of a matrix part by part in parallel.
 
 use super::chain::{Chain, Kind, NONE};
 use super::linear::LinearError;
+use rayon::prelude::*;
 use std::collections::HashMap;
 use std::sync::{Mutex, MutexGuard};
 
@@ -22,6 +23,9 @@ pub(super) struct Owner {
 }
 
 pub(super) const BORDER: u32 = u32::MAX;
+
+/// The owners of the rows and of the columns.
+pub(super) type Owners<'a> = (&'a [Owner], &'a [Owner]);
 
 /// Where one entry of the matrix goes, found from its row's and column's owners (no table
 /// per entry: the storage is addressed by arithmetic, the few sparse lists by lookup).
@@ -239,6 +243,479 @@ pub(super) fn locate_pair<C: Chains + ?Sized>(
     Ok((p0, locate((rows, cols), chains, nb, r, c1)?))
 }
 
+/// An entry's value must be finite: a NaN or infinity would spread through the factors.
+#[inline(always)]
+pub(super) fn finite(r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")))
+    }
+}
+
+/// Entries `((row, column), value)` of `rows` rows as sorted rows: each row's start, the
+/// columns and the values, repeats summed in the order they were added (a stable sort).
+pub(super) fn rows_of(
+    rows: usize,
+    mut entries: Vec<((u32, u32), f64)>,
+) -> (Vec<usize>, Vec<u32>, Vec<f64>) {
+    entries.sort_by_key(|&(key, _)| key);
+    let mut start = vec![0; rows + 1];
+    let mut col = Vec::with_capacity(entries.len());
+    let mut val: Vec<f64> = Vec::with_capacity(entries.len());
+    let mut last = None;
+    for &((e, kc), v) in &entries {
+        if last != Some((e, kc)) {
+            last = Some((e, kc));
+            start[e as usize + 1] += 1;
+            col.push(kc);
+            val.push(0.0);
+        }
+        *val.last_mut().expect("pushed above") += v;
+    }
+    for e in 0..rows {
+        start[e + 1] += start[e];
+    }
+    (start, col, val)
+}
+
+/// Index of `key` in `list` (its value in `vals`), appended if new.
+pub(super) fn intern(
+    map: &mut HashMap<(u32, u32), u32>,
+    list: &mut Vec<(u32, u32)>,
+    vals: &mut Vec<f64>,
+    key: (u32, u32),
+) -> usize {
+    *map.entry(key).or_insert_with(|| {
+        list.push(key);
+        vals.push(0.0);
+        (list.len() - 1) as u32
+    }) as usize
+}
+
+pub(super) type Entries = Vec<((u32, u32), f64)>;
+
+/// While a pattern is analysed, a chain's eliminated rows' entries on kept columns and on
+/// determined ones, in the order added (sorted into rows when the analysis finishes).
+pub(super) type ElimEntries<'a> = (&'a mut Entries, &'a mut Entries);
+
+/// A part's border entries of each stage, `(place in s0, value)` in the order added.
+type StageBorders = [Vec<(usize, f64)>; 2];
+
+/// Add `v` at `place` (the place of entry `(r, c)`): into the border's values `s0` or a
+/// chain's storage. While analysing (`elim` given, the chains' [`ElimEntries`]) the storage
+/// an entry needs is laid out on its first occurrence; after, the entry must be in the
+/// analysed pattern, and its [`Slot`] is returned.
+#[inline(always)]
+pub(super) fn add_at(
+    (s0, chains): (&mut [f64], &mut [Chain]),
+    elim: Option<(&mut [Entries], &mut [Entries])>,
+    place: Place,
+    (r, c, v): (usize, usize, f64),
+) -> Result<Option<Slot>, LinearError> {
+    if let Place::Border(off) = place {
+        s0[off] += v;
+        return Ok(Slot::new(Slot::BORDER, 0, off));
+    }
+    let ci = place.chain();
+    let elim = elim.map(|(e, d)| (&mut e[ci], &mut d[ci]));
+    add_in_chain((ci, &mut chains[ci]), elim, place, (r, c, v))
+}
+
+/// [`add_at`] of a chain's `place`.
+#[inline(always)]
+fn add_in_chain(
+    (ci, ch): (usize, &mut Chain),
+    elim: Option<ElimEntries<'_>>,
+    place: Place,
+    (r, c, v): (usize, usize, f64),
+) -> Result<Option<Slot>, LinearError> {
+    if let Some(elim) = elim {
+        lay_out(ch, elim, place, v);
+        return Ok(None);
+    }
+    let missing =
+        || LinearError::Symbolic(format!("entry ({r}, {c}) is not in the analysed pattern"));
+    let (list, off) = slot_in(ch, place).ok_or_else(missing)?;
+    *chain_entry(ch, list, off).ok_or_else(missing)? += v;
+    Slot::new(list, ci, off).map(Some).ok_or_else(missing)
+}
+
+/// Add `v` at a chain's `place`, into that chain's storage and its eliminated rows'
+/// entries, laying out the storage it needs on first use.
+#[inline(always)]
+fn lay_out(ch: &mut Chain, (elim, det): ElimEntries<'_>, place: Place, v: f64) {
+    match place {
+        Place::Border(_) => unreachable!("a border place in a chain"),
+        Place::Fold(_, b, off) => {
+            if ch.f_off[b] == NONE {
+                let (gr, g) = (b / 3, b / 3 + b % 3 - 1);
+                ch.f_off[b] = ch.f.len();
+                let len = ch.size(gr) * (ch.es[g + 1] - ch.es[g] + ch.ds[g + 1] - ch.ds[g]);
+                ch.f.resize(ch.f.len() + len, 0.0);
+            }
+            ch.f[ch.f_off[b] + off] += v;
+        }
+        Place::Col(_, key) => {
+            let i = intern(&mut ch.col_map, &mut ch.col_idx, &mut ch.col_val, key);
+            ch.col_val[i] += v;
+        }
+        Place::Row(_, key) => {
+            let i = intern(&mut ch.row_map, &mut ch.row_idx, &mut ch.row_val, key);
+            ch.row_val[i] += v;
+        }
+        Place::RowElim(_, key) => {
+            let i = intern(&mut ch.rowe_map, &mut ch.rowe_idx, &mut ch.rowe_val, key);
+            ch.rowe_val[i] += v;
+        }
+        Place::RowDet(_, key) => {
+            let i = intern(&mut ch.rowd_map, &mut ch.rowd_idx, &mut ch.rowd_val, key);
+            ch.rowd_val[i] += v;
+        }
+        Place::Elim(_, key) => elim.push((key, v)),
+        Place::ElimDet(_, key) => det.push((key, v)),
+        _ => {
+            let (list, off) = slot_in(ch, place).expect("laid out by `StructuredLu::begin`");
+            *chain_entry(ch, list, off).expect("laid out by `StructuredLu::begin`") += v;
+        }
+    }
+}
+
+/// The list ([`Slot`]) and offset of a chain's `place` in its analysed pattern; `None` where
+/// the pattern has no such entry.
+#[inline(always)]
+fn slot_in(ch: &Chain, place: Place) -> Option<(u64, usize)> {
+    // Where the entry on column `k` of sorted row `e` lies in the rows' lists.
+    fn sorted(start: &[usize], cols: &[u32], (e, k): (u32, u32)) -> Option<usize> {
+        let (a, b) = (*start.get(e as usize)?, *start.get(e as usize + 1)?);
+        cols[a..b].binary_search(&k).ok().map(|i| a + i)
+    }
+    let interned = |map: &HashMap<(u32, u32), u32>, key| map.get(&key).map(|&i| i as usize);
+    Some(match place {
+        Place::Border(_) => return None,
+        Place::Block(_, off) => (Slot::A, off),
+        Place::Fold(_, b, off) => match ch.f_off[b] {
+            NONE => return None,
+            at => (Slot::F, at + off),
+        },
+        Place::Diag(_, e) => (Slot::E_DIAG, e),
+        Place::Elim(_, key) => (Slot::C_VAL, sorted(&ch.c_start, &ch.c_col, key)?),
+        Place::ElimDet(_, key) => (Slot::CD_VAL, sorted(&ch.cd_start, &ch.cd_col, key)?),
+        Place::Col(_, key) => (Slot::COL_VAL, interned(&ch.col_map, key)?),
+        Place::Row(_, key) => (Slot::ROW_VAL, interned(&ch.row_map, key)?),
+        Place::RowElim(_, key) => (Slot::ROWE_VAL, interned(&ch.rowe_map, key)?),
+        Place::RowDet(_, key) => (Slot::ROWD_VAL, interned(&ch.rowd_map, key)?),
+        Place::DetBlock(_, off) => (Slot::DD, off),
+        Place::LastRow(_, off) => (Slot::LR, off),
+        Place::LastDiag(_, l) => (Slot::L_DIAG, l),
+    })
+}
+
+/// The entry at `off` of chain list `list` ([`Slot`]).
+#[inline(always)]
+pub(super) fn chain_entry(ch: &mut Chain, list: u64, off: usize) -> Option<&mut f64> {
+    match list {
+        Slot::A => ch.a.get_mut(off),
+        Slot::F => ch.f.get_mut(off),
+        Slot::E_DIAG => ch.e_diag.get_mut(off),
+        Slot::C_VAL => ch.c_val.get_mut(off),
+        Slot::CD_VAL => ch.cd_val.get_mut(off),
+        Slot::COL_VAL => ch.col_val.get_mut(off),
+        Slot::ROW_VAL => ch.row_val.get_mut(off),
+        Slot::ROWE_VAL => ch.rowe_val.get_mut(off),
+        Slot::ROWD_VAL => ch.rowd_val.get_mut(off),
+        Slot::DD => ch.dd.get_mut(off),
+        Slot::LR => ch.lr.get_mut(off),
+        Slot::L_DIAG => ch.l_diag.get_mut(off),
+        _ => None,
+    }
+}
+
+/// An entry's place in the storage: which list ([`Slot::BORDER`] .. [`Slot::L_DIAG`]) in
+/// its top 4 bits, the chain in the next 20 and the offset in the low 40. A matrix's slots,
+/// recorded in the order its entries were added, add the next matrices of its pattern
+/// without locating their entries ([`super::structured::StructuredLu::add`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Slot(u64);
+
+impl Slot {
+    pub(super) const BORDER: u64 = 0;
+    const A: u64 = 1;
+    const F: u64 = 2;
+    const E_DIAG: u64 = 3;
+    const C_VAL: u64 = 4;
+    const CD_VAL: u64 = 5;
+    const COL_VAL: u64 = 6;
+    const ROW_VAL: u64 = 7;
+    const ROWE_VAL: u64 = 8;
+    const ROWD_VAL: u64 = 9;
+    const DD: u64 = 10;
+    const LR: u64 = 11;
+    const L_DIAG: u64 = 12;
+
+    /// `None` where a chain or offset does not fit (no such sail is stored here).
+    fn new(list: u64, chain: usize, off: usize) -> Option<Self> {
+        (chain < 1 << 20 && off < 1 << 40)
+            .then_some(Self(list << 60 | (chain as u64) << 40 | off as u64))
+    }
+
+    pub(super) fn parts(self) -> (u64, usize, usize) {
+        (
+            self.0 >> 60,
+            ((self.0 >> 40) & ((1 << 20) - 1)) as usize,
+            (self.0 & ((1 << 40) - 1)) as usize,
+        )
+    }
+}
+
+/// At most this many places are recorded (8 bytes each): on the largest sails, refreshed
+/// rarely, the record would outweigh the storage it speeds up.
+pub(super) const MAX_SLOTS: usize = 1 << 22;
+
+/// A part's places of each stage, in the order added.
+pub(super) type StageSlots = [Vec<Slot>; 2];
+
+/// A chain's storage while parts are added in parallel, and the part that claimed it.
+struct Claim<'a> {
+    chain: &'a mut Chain,
+    /// The analysis's entries of the eliminated rows (none once analysed).
+    elim: Option<ElimEntries<'a>>,
+    by: Option<usize>,
+}
+
+/// One part's hold on its chain, among parts added in parallel: the chain is claimed by the
+/// part's first entry in it, and an entry in any other chain, or in a chain another part
+/// claimed, fails the part (the matrix is then added one entry at a time).
+struct PartClaim<'s, 'a> {
+    part: usize,
+    owners: Owners<'s>,
+    nb: usize,
+    claims: &'s [Mutex<Claim<'a>>],
+    own: Option<(usize, MutexGuard<'s, Claim<'a>>)>,
+}
+
+impl PartClaim<'_, '_> {
+    /// Claim the chain of entry `(r, c)` (none for a border entry); `false` where it is not
+    /// this part's to claim.
+    fn claim(&mut self, r: usize, c: usize) -> bool {
+        let (Some(or), Some(oc)) = (self.owners.0.get(r), self.owners.1.get(c)) else {
+            return false;
+        };
+        let ci = match (or.chain, oc.chain) {
+            (BORDER, BORDER) => return true,
+            (BORDER, ci) | (ci, _) => ci as usize,
+        };
+        if let Some((own, _)) = &self.own {
+            return *own == ci;
+        }
+        let Some(Ok(mut claim)) = self.claims.get(ci).map(Mutex::try_lock) else {
+            return false;
+        };
+        if claim.by.is_some_and(|p| p != self.part) {
+            return false;
+        }
+        claim.by = Some(self.part);
+        self.own = Some((ci, claim));
+        true
+    }
+
+    fn locate(&self, r: usize, c: usize) -> Result<Place, LinearError> {
+        match &self.own {
+            Some((ci, claim)) => locate(self.owners, &OwnChain(*ci, claim.chain), self.nb, r, c),
+            None => locate(self.owners, &[][..], self.nb, r, c),
+        }
+    }
+
+    fn locate_pair(&self, r: usize, c0: usize, c1: usize) -> Result<(Place, Place), LinearError> {
+        match &self.own {
+            Some((ci, claim)) => {
+                locate_pair(self.owners, &OwnChain(*ci, claim.chain), self.nb, r, c0, c1)
+            }
+            None => locate_pair(self.owners, &[][..], self.nb, r, c0, c1),
+        }
+    }
+}
+
+/// Which stages of a part were begun ([`PartSink::begin_part`]).
+#[derive(Default)]
+struct Stages {
+    stage: usize,
+    begun: [bool; 2],
+}
+
+impl Stages {
+    /// Stage `stage` of part `part` of a sink for part `own`; `false` out of order.
+    fn begin(&mut self, own: usize, stage: usize, part: usize) -> bool {
+        // Stage 0 first: a chain sums its terms in stage order.
+        let next = match self.begun {
+            [false, false] => 0,
+            [true, false] => 1,
+            _ => 2,
+        };
+        if part != own || stage != next {
+            return false;
+        }
+        self.begun[stage] = true;
+        self.stage = stage;
+        true
+    }
+
+    fn both(&self) -> bool {
+        self.begun == [true; 2]
+    }
+}
+
+fn strayed() -> LinearError {
+    LinearError::Symbolic("a part outside its own chain".into())
+}
+
+/// One part's entries of a matrix added in parallel ([`add_parts`]): into the part's chain,
+/// its border entries kept for later, and its places recorded where asked.
+pub struct PartSink<'s, 'a> {
+    claim: PartClaim<'s, 'a>,
+    stages: Stages,
+    border: StageBorders,
+    slots: Option<StageSlots>,
+    failed: bool,
+}
+
+impl PartSink<'_, '_> {
+    /// The entries of this part of stage `stage` come next.
+    pub fn begin_part(&mut self, stage: usize, part: usize) {
+        self.failed |= !self.stages.begin(self.claim.part, stage, part);
+    }
+
+    /// `v` at `(r, c)` may be added: finite, and in this part's chain (claimed by its first
+    /// entry there) or the border.
+    #[inline(always)]
+    fn admit(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        finite(r, c, v)?;
+        if self.claim.claim(r, c) {
+            Ok(())
+        } else {
+            Err(strayed())
+        }
+    }
+
+    #[inline(always)]
+    fn put(&mut self, place: Place, rcv: (usize, usize, f64)) -> Result<(), LinearError> {
+        match (place, &mut self.claim.own) {
+            (Place::Border(off), _) => {
+                self.border[self.stages.stage].push((off, rcv.2));
+                if let Some(slots) = &mut self.slots {
+                    slots[self.stages.stage].extend(Slot::new(Slot::BORDER, 0, off));
+                }
+                Ok(())
+            }
+            (_, Some((ci, claim))) => {
+                let Claim { chain, elim, .. } = &mut **claim;
+                let elim = elim.as_mut().map(|(e, d)| (&mut **e, &mut **d));
+                let slot = add_in_chain((*ci, chain), elim, place, rcv)?;
+                if let (Some(slots), Some(slot)) = (&mut self.slots, slot) {
+                    slots[self.stages.stage].push(slot);
+                }
+                Ok(())
+            }
+            // `locate` places nothing in a chain not claimed.
+            (_, None) => Err(strayed()),
+        }
+    }
+
+    #[inline]
+    pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
+        let added = self
+            .admit(r, c, v)
+            .and_then(|()| self.claim.locate(r, c))
+            .and_then(|place| self.put(place, (r, c, v)));
+        self.failed |= added.is_err();
+        added
+    }
+
+    #[inline]
+    pub fn add_pair(
+        &mut self,
+        r: usize,
+        (c0, v0): (usize, f64),
+        (c1, v1): (usize, f64),
+    ) -> Result<(), LinearError> {
+        let added = self
+            .admit(r, c0, v0)
+            .and_then(|()| self.admit(r, c1, v1))
+            .and_then(|()| self.claim.locate_pair(r, c0, c1))
+            .and_then(|(p0, p1)| {
+                self.put(p0, (r, c0, v0))?;
+                self.put(p1, (r, c1, v1))
+            });
+        self.failed |= added.is_err();
+        added
+    }
+}
+
+/// Add a matrix part by part in parallel: `fill(part, sink)` adds part `part` of each stage
+/// in stage order, calling [`PartSink::begin_part`] before each; a part's entries keep to the
+/// border and to one chain that no other part adds to. Each chain then gets its terms in the
+/// order that adding the parts one after the other gives, and the border's are summed here
+/// in that order: the same sums, for any thread count. `elim`: the analysis's entry lists,
+/// where this is the pattern's first matrix ([`add_at`]); else with `record` each part's
+/// places in each stage are returned. `None` where a part strayed into a second chain or
+/// another part's, or added a non-finite entry: then some values are added.
+pub(super) fn add_parts<F>(
+    (s0, chains): (&mut [f64], &mut [Chain]),
+    elim: Option<(&mut [Entries], &mut [Entries])>,
+    (owners, nb, record): (Owners<'_>, usize, bool),
+    count: usize,
+    fill: F,
+) -> Option<Vec<Option<StageSlots>>>
+where
+    F: Fn(usize, &mut PartSink<'_, '_>) -> Result<(), LinearError> + Sync,
+{
+    let record = record && elim.is_none();
+    let mut lists = elim.map(|(e, d)| (e.iter_mut(), d.iter_mut()));
+    let claims: Vec<Mutex<Claim<'_>>> = chains
+        .iter_mut()
+        .map(|chain| {
+            let elim = lists
+                .as_mut()
+                .and_then(|(e, d)| Some((e.next()?, d.next()?)));
+            Mutex::new(Claim {
+                chain,
+                elim,
+                by: None,
+            })
+        })
+        .collect();
+    let parts: Vec<Option<(StageBorders, Option<StageSlots>)>> = (0..count)
+        .into_par_iter()
+        .map(|part| {
+            let mut sink = PartSink {
+                claim: PartClaim {
+                    part,
+                    owners,
+                    nb,
+                    claims: &claims,
+                    own: None,
+                },
+                stages: Stages::default(),
+                border: [Vec::new(), Vec::new()],
+                slots: record.then(|| [Vec::new(), Vec::new()]),
+                failed: false,
+            };
+            let ok = fill(part, &mut sink).is_ok() && !sink.failed && sink.stages.both();
+            ok.then_some((sink.border, sink.slots))
+        })
+        .collect();
+    drop(claims);
+    let parts = parts.into_iter().collect::<Option<Vec<_>>>()?;
+    for stage in 0..2 {
+        for (b, _) in &parts {
+            for &(off, v) in &b[stage] {
+                s0[off] += v;
+            }
+        }
+    }
+    Some(parts.into_iter().map(|(_, slots)| slots).collect())
+}
+
 /// The parts of a recorded matrix (a stage's hub, then each tether, for both stages), where
 /// each part's entries lie in the border and in one chain of its own: then they can be added
 /// in parallel, each part into its chain, with its border entries kept and added afterwards
@@ -295,22 +772,23 @@ impl PartTable {
     }
 }
 
-/// One part's entries of a matrix added in parallel ([`StructuredLu::add_parts`]): its
-/// chain's entries straight into the chain, its border entries kept for later.
-pub struct PartSink<'a> {
-    pub(super) part: usize,
-    pub(super) chain: Option<(usize, &'a mut Chain)>,
-    pub(super) slots: &'a [Slot],
-    pub(super) table: &'a PartTable,
-    pub(super) stages: Stages,
-    pub(super) at: usize,
-    pub(super) end: usize,
-    pub(super) border: StageBorders,
+/// One part's entries of a recorded matrix added in parallel
+/// ([`super::structured::StructuredLu::replay_parts`]), at the recorded places: its chain's
+/// entries straight into the chain, its border entries kept for later.
+pub struct ReplaySink<'a> {
+    part: usize,
+    chain: Option<(usize, &'a mut Chain)>,
+    slots: &'a [Slot],
+    table: &'a PartTable,
+    stages: Stages,
+    at: usize,
+    end: usize,
+    border: StageBorders,
     /// The entries were not the recorded matrix's.
-    pub(super) mismatch: bool,
+    mismatch: bool,
 }
 
-impl PartSink<'_> {
+impl ReplaySink<'_> {
     /// The entries of this part of stage `stage` come next.
     pub fn begin_part(&mut self, stage: usize, part: usize) {
         if self.at != self.end || !self.stages.begin(self.part, stage, part) {
@@ -362,473 +840,64 @@ impl PartSink<'_> {
     }
 }
 
-/// The entry at `off` of chain list `list` ([`Slot`]).
-#[inline(always)]
-pub(super) fn chain_entry(ch: &mut Chain, list: u64, off: usize) -> Option<&mut f64> {
-    match list {
-        Slot::A => ch.a.get_mut(off),
-        Slot::F => ch.f.get_mut(off),
-        Slot::E_DIAG => ch.e_diag.get_mut(off),
-        Slot::C_VAL => ch.c_val.get_mut(off),
-        Slot::CD_VAL => ch.cd_val.get_mut(off),
-        Slot::COL_VAL => ch.col_val.get_mut(off),
-        Slot::ROW_VAL => ch.row_val.get_mut(off),
-        Slot::ROWE_VAL => ch.rowe_val.get_mut(off),
-        Slot::ROWD_VAL => ch.rowd_val.get_mut(off),
-        Slot::DD => ch.dd.get_mut(off),
-        Slot::LR => ch.lr.get_mut(off),
-        Slot::L_DIAG => ch.l_diag.get_mut(off),
-        _ => None,
-    }
-}
-
-/// An entry's place in the storage: which list ([`Slot::BORDER`] .. [`Slot::L_DIAG`]) in
-/// its top 4 bits, the chain in the next 20 and the offset in the low 40.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(super) struct Slot(pub(super) u64);
-
-impl Slot {
-    pub(super) const BORDER: u64 = 0;
-    pub(super) const A: u64 = 1;
-    pub(super) const F: u64 = 2;
-    const E_DIAG: u64 = 3;
-    const C_VAL: u64 = 4;
-    const CD_VAL: u64 = 5;
-    const COL_VAL: u64 = 6;
-    const ROW_VAL: u64 = 7;
-    const ROWE_VAL: u64 = 8;
-    const ROWD_VAL: u64 = 9;
-    const DD: u64 = 10;
-    const LR: u64 = 11;
-    const L_DIAG: u64 = 12;
-
-    /// `None` where a chain or offset does not fit (no such sail is stored here).
-    pub(super) fn new(list: u64, chain: usize, off: usize) -> Option<Self> {
-        (chain < 1 << 20 && off < 1 << 40)
-            .then_some(Self(list << 60 | (chain as u64) << 40 | off as u64))
-    }
-
-    pub(super) fn parts(self) -> (u64, usize, usize) {
-        (
-            self.0 >> 60,
-            ((self.0 >> 40) & ((1 << 20) - 1)) as usize,
-            (self.0 & ((1 << 40) - 1)) as usize,
-        )
-    }
-}
-
-/// At most this many places are recorded (8 bytes each): on the largest sails, refreshed
-/// rarely, the record would outweigh the storage it speeds up.
-pub(super) const MAX_SLOTS: usize = 1 << 22;
-
-/// An entry's value must be finite: a NaN or infinity would spread through the factors.
-#[inline(always)]
-pub(super) fn finite(r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(LinearError::Numeric(format!("non-finite entry ({r}, {c})")))
-    }
-}
-
-/// Entries `((row, column), value)` of `rows` rows as sorted rows: each row's start, the
-/// columns and the values, repeats summed in the order they were added (a stable sort).
-pub(super) fn rows_of(
-    rows: usize,
-    mut entries: Vec<((u32, u32), f64)>,
-) -> (Vec<usize>, Vec<u32>, Vec<f64>) {
-    entries.sort_by_key(|&(key, _)| key);
-    let mut start = vec![0; rows + 1];
-    let mut col = Vec::with_capacity(entries.len());
-    let mut val: Vec<f64> = Vec::with_capacity(entries.len());
-    let mut last = None;
-    for &((e, kc), v) in &entries {
-        if last != Some((e, kc)) {
-            last = Some((e, kc));
-            start[e as usize + 1] += 1;
-            col.push(kc);
-            val.push(0.0);
-        }
-        *val.last_mut().expect("pushed above") += v;
-    }
-    for e in 0..rows {
-        start[e + 1] += start[e];
-    }
-    (start, col, val)
-}
-
-/// Index of `key` in `list` (its value in `vals`), appended if new.
-pub(super) fn intern(
-    map: &mut HashMap<(u32, u32), u32>,
-    list: &mut Vec<(u32, u32)>,
-    vals: &mut Vec<f64>,
-    key: (u32, u32),
-) -> usize {
-    *map.entry(key).or_insert_with(|| {
-        list.push(key);
-        vals.push(0.0);
-        (list.len() - 1) as u32
-    }) as usize
-}
-
-pub(super) type Entries = Vec<((u32, u32), f64)>;
-
-/// A part's border entries of each stage, `(place in s0, value)` in the order added.
-pub(super) type StageBorders = [Vec<(usize, f64)>; 2];
-
-/// A part's places of each stage, in the order added.
-pub(super) type StageSlots = [Vec<Slot>; 2];
-
-/// Add `v` at a chain's `place` (any but a border one), into that chain's storage and its
-/// eliminated rows' entries, laying out the storage it needs on first use.
-#[inline(always)]
-pub(super) fn put_chain(
-    (ch, elim, det): (&mut Chain, &mut Entries, &mut Entries),
-    place: Place,
-    v: f64,
-) {
-    match place {
-        Place::Border(_) => unreachable!("a border place in a chain"),
-        Place::Block(_, off) => ch.a[off] += v,
-        Place::Diag(_, e) => ch.e_diag[e] += v,
-        Place::Fold(_, b, off) => {
-            if ch.f_off[b] == NONE {
-                let (gr, g) = (b / 3, b / 3 + b % 3 - 1);
-                ch.f_off[b] = ch.f.len();
-                let len = ch.size(gr) * (ch.es[g + 1] - ch.es[g] + ch.ds[g + 1] - ch.ds[g]);
-                ch.f.resize(ch.f.len() + len, 0.0);
-            }
-            ch.f[ch.f_off[b] + off] += v;
-        }
-        Place::Col(_, key) => {
-            let i = intern(&mut ch.col_map, &mut ch.col_idx, &mut ch.col_val, key);
-            ch.col_val[i] += v;
-        }
-        Place::Row(_, key) => {
-            let i = intern(&mut ch.row_map, &mut ch.row_idx, &mut ch.row_val, key);
-            ch.row_val[i] += v;
-        }
-        Place::RowElim(_, key) => {
-            let i = intern(&mut ch.rowe_map, &mut ch.rowe_idx, &mut ch.rowe_val, key);
-            ch.rowe_val[i] += v;
-        }
-        Place::Elim(_, key) => elim.push((key, v)),
-        Place::ElimDet(_, key) => det.push((key, v)),
-        Place::DetBlock(_, off) => ch.dd[off] += v,
-        Place::LastRow(_, off) => ch.lr[off] += v,
-        Place::LastDiag(_, l) => ch.l_diag[l] += v,
-        Place::RowDet(_, key) => {
-            let i = intern(&mut ch.rowd_map, &mut ch.rowd_idx, &mut ch.rowd_val, key);
-            ch.rowd_val[i] += v;
+/// Add a recorded matrix part by part in parallel at its places `slots` (its parts in
+/// `table`): `fill(part, sink)` adds part `part` of each stage in stage order, calling
+/// [`ReplaySink::begin_part`] before each. The sums are those of adding the parts one after
+/// the other. `false`: the entries were not the recorded matrix's, or one was not finite
+/// (then some values are added).
+pub(super) fn replay_parts<F>(
+    (s0, chains): (&mut [f64], &mut [Chain]),
+    (slots, table): (&[Slot], &PartTable),
+    fill: F,
+) -> bool
+where
+    F: Fn(usize, &mut ReplaySink<'_>) -> Result<(), LinearError> + Sync,
+{
+    let mut by_chain = vec![None; chains.len()];
+    for (p, c) in table.chain.iter().enumerate() {
+        if let Some(c) = *c {
+            by_chain[c] = Some(p);
         }
     }
-}
-
-/// The storage place of `place`, the place of entry `(r, c)`, in `chains`.
-#[inline(always)]
-pub(super) fn slot_of<C: Chains + ?Sized>(
-    chains: &C,
-    place: Place,
-    r: usize,
-    c: usize,
-) -> Result<Slot, LinearError> {
-    let missing =
-        || LinearError::Symbolic(format!("entry ({r}, {c}) is not in the analysed pattern"));
-    if let Place::Border(off) = place {
-        return Slot::new(Slot::BORDER, 0, off).ok_or_else(missing);
-    }
-    let ci = place.chain();
-    let ch = chains.chain(ci).ok_or_else(missing)?;
-    let interned = |map: &HashMap<(u32, u32), u32>, key| {
-        map.get(&key).map(|&i| i as usize).ok_or_else(missing)
-    };
-    // The `k`th entry of sorted row `e`'s columns `cols[start[e]..start[e + 1]]`.
-    let sorted = |start: &[usize], cols: &[u32], e: u32, k: u32| {
-        let (a, b) = (start[e as usize], start[e as usize + 1]);
-        cols[a..b]
-            .binary_search(&k)
-            .map(|i| a + i)
-            .map_err(|_| missing())
-    };
-    let (list, off) = match place {
-        Place::Border(_) => unreachable!("returned above"),
-        Place::Block(_, off) => (Slot::A, off),
-        Place::Fold(_, b, off) => {
-            if ch.f_off[b] == NONE {
-                return Err(missing());
-            }
-            (Slot::F, ch.f_off[b] + off)
-        }
-        Place::Diag(_, e) => (Slot::E_DIAG, e),
-        Place::Elim(_, (e, kc)) => (Slot::C_VAL, sorted(&ch.c_start, &ch.c_col, e, kc)?),
-        Place::ElimDet(_, (e, d)) => (Slot::CD_VAL, sorted(&ch.cd_start, &ch.cd_col, e, d)?),
-        Place::Col(_, key) => (Slot::COL_VAL, interned(&ch.col_map, key)?),
-        Place::Row(_, key) => (Slot::ROW_VAL, interned(&ch.row_map, key)?),
-        Place::RowElim(_, key) => (Slot::ROWE_VAL, interned(&ch.rowe_map, key)?),
-        Place::RowDet(_, key) => (Slot::ROWD_VAL, interned(&ch.rowd_map, key)?),
-        Place::DetBlock(_, off) => (Slot::DD, off),
-        Place::LastRow(_, off) => (Slot::LR, off),
-        Place::LastDiag(_, l) => (Slot::L_DIAG, l),
-    };
-    Slot::new(list, ci, off).ok_or_else(missing)
-}
-
-/// A chain's storage while parts are added in parallel, and the part that claimed it.
-pub(super) struct Claim<'a> {
-    pub(super) chain: &'a mut Chain,
-    /// The analysis's entries of the eliminated rows (none once analysed).
-    pub(super) elim: Option<(&'a mut Entries, &'a mut Entries)>,
-    by: Option<usize>,
-}
-
-/// One part's hold on its chain, among parts added in parallel: the chain is claimed by the
-/// part's first entry in it, and an entry in any other chain, or in a chain another part
-/// claimed, fails the part (the matrix is then added one entry at a time).
-pub(super) struct PartClaim<'s, 'a> {
-    pub(super) part: usize,
-    pub(super) owners: (&'s [Owner], &'s [Owner]),
-    pub(super) nb: usize,
-    pub(super) claims: &'s [Mutex<Claim<'a>>],
-    pub(super) own: Option<(usize, MutexGuard<'s, Claim<'a>>)>,
-}
-
-impl PartClaim<'_, '_> {
-    /// Claim the chain of entry `(r, c)` (none for a border entry); `false` where it is not
-    /// this part's to claim.
-    pub(super) fn claim(&mut self, r: usize, c: usize) -> bool {
-        let (Some(or), Some(oc)) = (self.owners.0.get(r), self.owners.1.get(c)) else {
-            return false;
-        };
-        let ci = match (or.chain, oc.chain) {
-            (BORDER, BORDER) => return true,
-            (BORDER, ci) | (ci, _) => ci as usize,
-        };
-        if let Some((own, _)) = &self.own {
-            return *own == ci;
-        }
-        let Some(Ok(mut claim)) = self.claims.get(ci).map(Mutex::try_lock) else {
-            return false;
-        };
-        if claim.by.is_some_and(|p| p != self.part) {
-            return false;
-        }
-        claim.by = Some(self.part);
-        self.own = Some((ci, claim));
-        true
-    }
-
-    pub(super) fn locate(&self, r: usize, c: usize) -> Result<Place, LinearError> {
-        match &self.own {
-            Some((ci, claim)) => locate(self.owners, &OwnChain(*ci, claim.chain), self.nb, r, c),
-            None => locate(self.owners, &[][..], self.nb, r, c),
+    let mut own: Vec<Option<(usize, &mut Chain)>> = (0..table.count).map(|_| None).collect();
+    for (c, ch) in chains.iter_mut().enumerate() {
+        if let Some(p) = by_chain[c] {
+            own[p] = Some((c, ch));
         }
     }
-
-    pub(super) fn locate_pair(
-        &self,
-        r: usize,
-        c0: usize,
-        c1: usize,
-    ) -> Result<(Place, Place), LinearError> {
-        match &self.own {
-            Some((ci, claim)) => {
-                locate_pair(self.owners, &OwnChain(*ci, claim.chain), self.nb, r, c0, c1)
-            }
-            None => locate_pair(self.owners, &[][..], self.nb, r, c0, c1),
-        }
-    }
-}
-
-/// The claims on `chains` (with the analysis's entry lists where analysing).
-pub(super) fn claims_of<'a>(
-    chains: &'a mut [Chain],
-    mut elim: Option<(&'a mut [Entries], &'a mut [Entries])>,
-) -> Vec<Mutex<Claim<'a>>> {
-    let mut lists = elim
-        .as_mut()
-        .map(|(e, d)| (std::mem::take(e).iter_mut(), std::mem::take(d).iter_mut()));
-    chains
-        .iter_mut()
-        .map(|chain| {
-            let elim = lists
-                .as_mut()
-                .and_then(|(e, d)| Some((e.next()?, d.next()?)));
-            Mutex::new(Claim {
-                chain,
-                elim,
-                by: None,
-            })
+    let mut sinks: Vec<ReplaySink<'_>> = own
+        .into_iter()
+        .enumerate()
+        .map(|(p, ch)| ReplaySink {
+            part: p,
+            chain: ch,
+            slots,
+            table,
+            stages: Stages::default(),
+            at: 0,
+            end: 0,
+            border: [Vec::new(), Vec::new()],
+            mismatch: false,
         })
-        .collect()
-}
-
-/// Which stages of a part were begun ([`PartSink::begin_part`], [`AnalysisSink::begin_part`],
-/// [`LocatedSink::begin_part`]).
-#[derive(Default)]
-pub(super) struct Stages {
-    pub(super) stage: usize,
-    begun: [bool; 2],
-}
-
-impl Stages {
-    /// Stage `stage` of part `part` of a sink for part `own`; `false` out of order.
-    pub(super) fn begin(&mut self, own: usize, stage: usize, part: usize) -> bool {
-        // Stage 0 first: a chain sums its terms in stage order.
-        let next = match self.begun {
-            [false, false] => 0,
-            [true, false] => 1,
-            _ => 2,
-        };
-        if part != own || stage != next {
-            return false;
-        }
-        self.begun[stage] = true;
-        self.stage = stage;
-        true
-    }
-
-    pub(super) fn both(&self) -> bool {
-        self.begun == [true; 2]
-    }
-}
-
-pub(super) fn strayed() -> LinearError {
-    LinearError::Symbolic("a part outside its own chain".into())
-}
-
-/// One part's entries of the first matrix added in parallel ([`Analysis::add_parts`]): laid
-/// out in the part's chain, its border entries kept for later.
-pub struct AnalysisSink<'s, 'a> {
-    pub(super) claim: PartClaim<'s, 'a>,
-    pub(super) stages: Stages,
-    pub(super) border: StageBorders,
-    pub(super) failed: bool,
-}
-
-impl AnalysisSink<'_, '_> {
-    /// The entries of this part of stage `stage` come next.
-    pub fn begin_part(&mut self, stage: usize, part: usize) {
-        self.failed |= !self.stages.begin(self.claim.part, stage, part);
-    }
-
-    /// `Err` (and the part failed) unless `ok`.
-    pub(super) fn check(&mut self, ok: Result<(), LinearError>) -> Result<(), LinearError> {
-        self.failed |= ok.is_err();
-        ok
-    }
-
-    pub(super) fn put(&mut self, place: Place, v: f64) {
-        match (place, &mut self.claim.own) {
-            (Place::Border(off), _) => self.border[self.stages.stage].push((off, v)),
-            (_, Some((_, claim))) => {
-                let Claim { chain, elim, .. } = &mut **claim;
-                match elim {
-                    Some((elim, det)) => put_chain((chain, elim, det), place, v),
-                    None => unreachable!("an analysis without its entry lists"),
+        .collect();
+    let added: Vec<bool> = sinks
+        .par_iter_mut()
+        .map(|sink| fill(sink.part, sink).is_ok())
+        .collect();
+    // An error (a non-finite entry) is left to the adding one by one, which reports the
+    // first in its order.
+    let whole = added.iter().all(|&a| a)
+        && sinks
+            .iter()
+            .all(|s| !s.mismatch && s.stages.both() && s.at == s.end);
+    if whole {
+        for stage in 0..2 {
+            for sink in &sinks {
+                for &(off, v) in &sink.border[stage] {
+                    s0[off] += v;
                 }
             }
-            // `locate` places nothing in a chain not claimed.
-            (_, None) => unreachable!("a chain place without a claimed chain"),
         }
     }
-
-    /// `v` at `(r, c)` may be added: finite, and in this part's chain (claimed by its first
-    /// entry there) or the border.
-    #[inline(always)]
-    fn admit(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        self.check(finite(r, c, v))?;
-        let claimed = self.claim.claim(r, c);
-        self.check(if claimed { Ok(()) } else { Err(strayed()) })
-    }
-
-    #[inline]
-    pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        self.admit(r, c, v)?;
-        let place = self.claim.locate(r, c);
-        let place = place.inspect_err(|_| self.failed = true)?;
-        self.put(place, v);
-        Ok(())
-    }
-
-    #[inline]
-    pub fn add_pair(
-        &mut self,
-        r: usize,
-        (c0, v0): (usize, f64),
-        (c1, v1): (usize, f64),
-    ) -> Result<(), LinearError> {
-        self.admit(r, c0, v0)?;
-        self.admit(r, c1, v1)?;
-        let places = self.claim.locate_pair(r, c0, c1);
-        let (p0, p1) = places.inspect_err(|_| self.failed = true)?;
-        self.put(p0, v0);
-        self.put(p1, v1);
-        Ok(())
-    }
-}
-
-/// One part's entries of a matrix of an analysed pattern added in parallel, each located
-/// ([`StructuredLu::add_located_parts`]): into the part's chain, its border entries kept for
-/// later, and its places recorded where the solver records them.
-pub struct LocatedSink<'s, 'a> {
-    pub(super) claim: PartClaim<'s, 'a>,
-    pub(super) stages: Stages,
-    pub(super) border: StageBorders,
-    /// Recording only.
-    pub(super) slots: Option<StageSlots>,
-    pub(super) failed: bool,
-}
-
-impl LocatedSink<'_, '_> {
-    /// The entries of this part of stage `stage` come next.
-    pub fn begin_part(&mut self, stage: usize, part: usize) {
-        self.failed |= !self.stages.begin(self.claim.part, stage, part);
-    }
-
-    #[inline]
-    pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        let placed = finite(r, c, v).and_then(|()| self.place(r, c, v));
-        self.failed |= placed.is_err();
-        placed
-    }
-
-    pub(super) fn place(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        if !self.claim.claim(r, c) {
-            return Err(strayed());
-        }
-        let place = self.claim.locate(r, c)?;
-        let slot = match &self.claim.own {
-            Some((ci, claim)) => slot_of(&OwnChain(*ci, claim.chain), place, r, c)?,
-            None => slot_of(&[][..], place, r, c)?,
-        };
-        if let Some(slots) = &mut self.slots {
-            slots[self.stages.stage].push(slot);
-        }
-        let (list, _, off) = slot.parts();
-        if list == Slot::BORDER {
-            self.border[self.stages.stage].push((off, v));
-            return Ok(());
-        }
-        let entry = self
-            .claim
-            .own
-            .as_mut()
-            .and_then(|(_, claim)| chain_entry(claim.chain, list, off));
-        *entry.ok_or_else(strayed)? += v;
-        Ok(())
-    }
-
-    #[inline]
-    pub fn add_pair(
-        &mut self,
-        r: usize,
-        (c0, v0): (usize, f64),
-        (c1, v1): (usize, f64),
-    ) -> Result<(), LinearError> {
-        let both = finite(r, c0, v0).and_then(|()| finite(r, c1, v1));
-        self.failed |= both.is_err();
-        both?;
-        self.add(r, c0, v0)?;
-        self.add(r, c1, v1)
-    }
+    whole
 }

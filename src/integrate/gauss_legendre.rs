@@ -4,7 +4,7 @@
 //! Unknowns of one step: `B = (K_1, K_2, lambda^(1), lambda^(2))`. Stage `i` residual:
 //! `[A(Z_i) K_i - f(Z_i, lambda^(i), t_i); C_v(Z_i, t_i)]`, `Z_i = Z_n + dt sum_j a_ij K_j`.
 
-use super::assembly::{AnalysisSink, LocatedSink, PartSink};
+use super::assembly::{PartSink, ReplaySink};
 use super::linear::{LinearError, SparseLu};
 use super::lu::{Lu, SolverKind};
 use super::newton::{self, Newton, NonlinearSystem, Report, Settings};
@@ -277,7 +277,7 @@ impl<D: Dae> StageSystem<'_, D> {
             Some(lu) => {
                 if let Lu::Structured(lu) = lu {
                     lu.clear_values();
-                    if self.add_parts(x)? {
+                    if self.add_parts(x) {
                         return self.factor_structured(x);
                     }
                 }
@@ -364,29 +364,27 @@ impl<D: Dae> StageSystem<'_, D> {
 
     /// The structured LU's matrix added part by part in parallel, each thread computing its
     /// parts' Jacobians ([`Dae::jacobian_part`]) and adding them into their chains: at the
-    /// places recorded ([`StructuredLu::add_parts`]), or located
-    /// ([`StructuredLu::add_located_parts`]); `false` where neither applies (or the parts
-    /// strayed from their chains: then nothing is added).
-    fn add_parts(&mut self, x: &[f64]) -> Result<bool, LinearError> {
+    /// places recorded ([`StructuredLu::replay_parts`]), or located
+    /// ([`StructuredLu::add_parts`]); `false` where neither applies (or the parts strayed
+    /// from their chains: then nothing is added).
+    fn add_parts(&mut self, x: &[f64]) -> bool {
         let (count, shape) = (self.dae.jacobian_part_count(), self.shape());
         let stages = self.stages(x);
         let ws = &mut *self.ws;
         let Some(Lu::Structured(lu)) = ws.lu.as_mut() else {
-            return Ok(false);
+            return false;
         };
         let jacs = ws.part_jacs.sized_for(rayon::current_num_threads());
         let (dae, zs) = (self.dae, &ws.zs);
         let added = if lu.parallel_parts() == Some(count) {
-            lu.add_parts(|p, sink| fill_part(dae, (zs, &stages), p, shape, jacs, sink))?
-        } else if count >= 2 && lu.locates_parts() {
-            lu.add_located_parts(count, |p, sink| {
-                fill_part(dae, (zs, &stages), p, shape, jacs, sink)
-            })?
+            lu.replay_parts(|p, sink| fill_part(dae, (zs, &stages), p, shape, jacs, sink))
         } else {
-            false
+            lu.add_parts(count, |p, sink| {
+                fill_part(dae, (zs, &stages), p, shape, jacs, sink)
+            })
         };
         ws.parallel_assemblies += u64::from(added);
-        Ok(added)
+        added
     }
 
     /// `(nz, nl, dt)`.
@@ -534,13 +532,7 @@ macro_rules! structured_sink {
     )*};
 }
 
-structured_sink!(
-    Analysis,
-    StructuredLu,
-    AnalysisSink<'_, '_>,
-    LocatedSink<'_, '_>,
-    PartSink<'_>
-);
+structured_sink!(Analysis, StructuredLu, PartSink<'_, '_>, ReplaySink<'_>);
 
 impl<D: Dae> NonlinearSystem for StageSystem<'_, D> {
     fn dim(&self) -> usize {
@@ -821,8 +813,8 @@ impl GaussLegendre {
     }
 
     /// Newton matrices whose Jacobian parts were computed and added in parallel so far:
-    /// analysed ([`Analysis::add_parts`]), located ([`StructuredLu::add_located_parts`]) or
-    /// replayed ([`StructuredLu::add_parts`]).
+    /// analysed ([`Analysis::add_parts`]), located ([`StructuredLu::add_parts`]) or
+    /// replayed ([`StructuredLu::replay_parts`]).
     pub fn parallel_assemblies(&self) -> u64 {
         self.ws.parallel_assemblies
     }

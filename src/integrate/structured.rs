@@ -36,9 +36,8 @@
 //! general sparse LU instead ([`StructuredLu::fall_back`]).
 
 use super::assembly::{
-    AnalysisSink, BORDER, LocatedSink, MAX_SLOTS, Owner, PartClaim, PartSink, PartTable, Place,
-    Slot, StageBorders, StageSlots, Stages, chain_entry, claims_of, finite, intern, locate,
-    locate_pair, put_chain, rows_of, slot_of, strayed,
+    BORDER, Entries, MAX_SLOTS, Owner, PartSink, PartTable, ReplaySink, Slot, add_at, add_parts,
+    chain_entry, finite, intern, locate, locate_pair, replay_parts, rows_of,
 };
 use super::block::{Disjoint, lu_factor, lu_solve, written_zeros};
 use super::chain::{Chain, GroupInfo, Kind, NONE};
@@ -139,7 +138,8 @@ pub struct StructuredLu {
     pub fallbacks: u64,
     /// Where each entry of a matrix went, in the order they were added ([`Slot`]): the model
     /// adds the same entries in the same order for one pattern, so the next matrices are
-    /// added by replaying these places instead of locating each entry again.
+    /// added by replaying these places instead of locating each entry again (measured 1.2x
+    /// faster refactorising steps, BENCHMARKS.md).
     slots: Vec<Slot>,
     /// The next entry's place in `slots`.
     cursor: usize,
@@ -151,7 +151,7 @@ pub struct StructuredLu {
     /// While recording: where each part began, `(stage, part, place in slots)`
     /// ([`Self::begin_part`]).
     marks: Vec<(usize, usize, usize)>,
-    /// The recorded matrix's parts, where they can be added at once ([`Self::add_parts`]).
+    /// The recorded matrix's parts, where they can be added at once ([`Self::replay_parts`]).
     parts: Option<PartTable>,
 }
 
@@ -163,9 +163,9 @@ pub struct Analysis {
     lu: StructuredLu,
     /// Per chain: the eliminated rows' entries on kept columns, `(eliminated, kept)`, and
     /// their values, repeats included, in the order added.
-    elim_entries: Vec<Vec<((u32, u32), f64)>>,
+    elim_entries: Vec<Entries>,
     /// The same for their entries on determined columns, `(eliminated, determined)`.
-    elim_det_entries: Vec<Vec<((u32, u32), f64)>>,
+    elim_det_entries: Vec<Entries>,
 }
 
 impl Analysis {
@@ -175,12 +175,10 @@ impl Analysis {
 
     /// Add `v` to entry `(r, c)` of the matrix (repeats add), placing the entry in the
     /// structure on its first occurrence.
+    #[inline]
     pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        finite(r, c, v)?;
-        let lu = &self.lu;
-        let place = locate((&lu.row_owner, &lu.owner), &lu.chains[..], lu.nb, r, c)?;
-        self.put(place, v);
-        Ok(())
+        let elim = Some((&mut self.elim_entries[..], &mut self.elim_det_entries[..]));
+        self.lu.add_with(elim, r, c, v).map(drop)
     }
 
     /// [`Self::add`] of `v0` to `(r, c0)`, then of `v1` to `(r, c1)` (see
@@ -189,83 +187,30 @@ impl Analysis {
     pub fn add_pair(
         &mut self,
         r: usize,
-        (c0, v0): (usize, f64),
-        (c1, v1): (usize, f64),
+        e0: (usize, f64),
+        e1: (usize, f64),
     ) -> Result<(), LinearError> {
-        finite(r, c0, v0)?;
-        finite(r, c1, v1)?;
-        let lu = &self.lu;
-        let (p0, p1) = locate_pair((&lu.row_owner, &lu.owner), &lu.chains[..], lu.nb, r, c0, c1)?;
-        self.put(p0, v0);
-        self.put(p1, v1);
-        Ok(())
+        let elim = Some((&mut self.elim_entries[..], &mut self.elim_det_entries[..]));
+        self.lu.add_pair_with(elim, r, e0, e1).map(drop)
     }
 
-    /// Add `v` at `place`, laying out the storage it needs on first use.
-    #[inline(always)]
-    fn put(&mut self, place: Place, v: f64) {
-        match place {
-            Place::Border(off) => self.lu.s0[off] += v,
-            _ => {
-                let ci = place.chain();
-                let (elim, det) = (&mut self.elim_entries[ci], &mut self.elim_det_entries[ci]);
-                put_chain((&mut self.lu.chains[ci], elim, det), place, v);
-            }
-        }
-    }
-
-    /// Add the matrix part by part in parallel, as [`StructuredLu::add_parts`] does a
-    /// recorded one: `fill(part, sink)` adds the `count` parts of each stage, each part's
-    /// entries to keep to the border and one chain that no other part adds to. Each chain
-    /// is then laid out from its entries in the order the serial adding gives them, and the
-    /// border's are summed in that order: the same storage and sums. `false` where a part
-    /// strayed into a second chain or another part's, or added a non-finite entry: this
-    /// analysis is then spoilt, to be begun again and added one by one.
+    /// Add the matrix part by part in parallel, as [`StructuredLu::add_parts`] does a later
+    /// one: each chain is laid out from its entries in the order the serial adding gives
+    /// them, the same storage and sums. `false` where a part strayed or added a non-finite
+    /// entry: this analysis is then spoilt, to be begun again and added one by one.
     pub fn add_parts<F>(&mut self, count: usize, fill: F) -> bool
     where
-        F: Fn(usize, &mut AnalysisSink<'_, '_>) -> Result<(), LinearError> + Sync,
+        F: Fn(usize, &mut PartSink<'_, '_>) -> Result<(), LinearError> + Sync,
     {
-        let Self {
-            lu,
-            elim_entries,
-            elim_det_entries,
-        } = self;
-        let claims = claims_of(
-            &mut lu.chains,
-            Some((&mut elim_entries[..], &mut elim_det_entries[..])),
-        );
-        let (owners, nb) = ((&lu.row_owner[..], &lu.owner[..]), lu.nb);
-        let borders: Vec<Option<StageBorders>> = (0..count)
-            .into_par_iter()
-            .map(|part| {
-                let mut sink = AnalysisSink {
-                    claim: PartClaim {
-                        part,
-                        owners,
-                        nb,
-                        claims: &claims,
-                        own: None,
-                    },
-                    stages: Stages::default(),
-                    border: [Vec::new(), Vec::new()],
-                    failed: false,
-                };
-                let ok = fill(part, &mut sink).is_ok() && !sink.failed && sink.stages.both();
-                ok.then_some(sink.border)
-            })
-            .collect();
-        drop(claims);
-        let Some(borders) = borders.into_iter().collect::<Option<Vec<_>>>() else {
-            return false;
-        };
-        for stage in 0..2 {
-            for b in &borders {
-                for &(off, v) in &b[stage] {
-                    lu.s0[off] += v;
-                }
-            }
-        }
-        true
+        let lu = &mut self.lu;
+        add_parts(
+            (&mut lu.s0, &mut lu.chains),
+            Some((&mut self.elim_entries, &mut self.elim_det_entries)),
+            ((&lu.row_owner, &lu.owner), lu.nb, false),
+            count,
+            fill,
+        )
+        .is_some()
     }
 
     /// The solver for the pattern added, holding the values added (to factorise with
@@ -623,16 +568,9 @@ impl StructuredLu {
 
     /// [`Self::add`] of an entry without a recorded place: located, and recorded.
     fn add_located(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
-        let place = locate(
-            (&self.row_owner, &self.owner),
-            &self.chains[..],
-            self.nb,
-            r,
-            c,
-        )?;
-        let slot = self.slot(place, r, c)?;
+        let slot = self.add_with(None, r, c, v)?;
         self.record(slot);
-        self.put_slot(slot, v)
+        Ok(())
     }
 
     /// [`Self::add`] of `v0` to `(r, c0)`, then of `v1` to `(r, c1)`, the second placed from
@@ -654,24 +592,56 @@ impl StructuredLu {
                 None => self.add_located(r, c1, v1),
             };
         }
-        let owners = (&self.row_owner[..], &self.owner[..]);
-        let (p0, p1) = locate_pair(owners, &self.chains[..], self.nb, r, c0, c1)?;
-        let (s0, s1) = (self.slot(p0, r, c0)?, self.slot(p1, r, c1)?);
+        let (s0, s1) = self.add_pair_with(None, r, (c0, v0), (c1, v1))?;
         self.record(s0);
         self.record(s1);
-        self.put_slot(s0, v0)?;
-        self.put_slot(s1, v1)
+        Ok(())
+    }
+
+    /// Locate `(r, c)` and add `v` there (as [`Analysis::add`] where given its entry lists
+    /// `elim`); the entry's [`Slot`] where not analysing.
+    #[inline(always)]
+    fn add_with(
+        &mut self,
+        elim: Option<(&mut [Entries], &mut [Entries])>,
+        r: usize,
+        c: usize,
+        v: f64,
+    ) -> Result<Option<Slot>, LinearError> {
+        finite(r, c, v)?;
+        let owners = (&self.row_owner[..], &self.owner[..]);
+        let place = locate(owners, &self.chains[..], self.nb, r, c)?;
+        add_at((&mut self.s0, &mut self.chains), elim, place, (r, c, v))
+    }
+
+    /// [`Self::add_with`] of two entries of row `r`.
+    #[inline(always)]
+    fn add_pair_with(
+        &mut self,
+        mut elim: Option<(&mut [Entries], &mut [Entries])>,
+        r: usize,
+        (c0, v0): (usize, f64),
+        (c1, v1): (usize, f64),
+    ) -> Result<(Option<Slot>, Option<Slot>), LinearError> {
+        finite(r, c0, v0)?;
+        finite(r, c1, v1)?;
+        let owners = (&self.row_owner[..], &self.owner[..]);
+        let (p0, p1) = locate_pair(owners, &self.chains[..], self.nb, r, c0, c1)?;
+        let first = elim.as_mut().map(|(e, d)| (&mut **e, &mut **d));
+        let s0 = add_at((&mut self.s0, &mut self.chains), first, p0, (r, c0, v0))?;
+        let s1 = add_at((&mut self.s0, &mut self.chains), elim, p1, (r, c1, v1))?;
+        Ok((s0, s1))
     }
 
     /// Part `part` of stage `stage` of the matrix comes next (the model's Jacobian parts:
-    /// noted while recording, for [`Self::add_parts`]).
+    /// noted while recording, for [`Self::replay_parts`]).
     pub fn begin_part(&mut self, stage: usize, part: usize) {
         if !self.replay && !self.unrecorded {
             self.marks.push((stage, part, self.cursor));
         }
     }
 
-    /// Parts a stage of the recorded matrix, where [`Self::add_parts`] adds them in
+    /// Parts a stage of the recorded matrix, where [`Self::replay_parts`] adds them in
     /// parallel (a large matrix and more than one thread).
     pub fn parallel_parts(&self) -> Option<usize> {
         if !self.replay || !self.in_parallel() {
@@ -680,133 +650,55 @@ impl StructuredLu {
         self.parts.as_ref().map(|p| p.count)
     }
 
-    /// Add the matrix (after [`Self::clear_values`]) part by part in parallel:
-    /// `fill(part, sink)` adds part `part` of each stage in stage order, calling
-    /// [`PartSink::begin_part`] before each. The sums are those of adding the parts one after
-    /// the other. `Ok(false)`: the entries were not the recorded matrix's, or one was not
-    /// finite; the values are cleared again, to be added one by one.
-    pub fn add_parts<F>(&mut self, fill: F) -> Result<bool, LinearError>
+    /// Add the recorded matrix (after [`Self::clear_values`]) part by part in parallel at its
+    /// recorded places ([`replay_parts`]). `false`: the entries were not the recorded
+    /// matrix's, or one was not finite; the values are cleared again, to be added one by one.
+    pub fn replay_parts<F>(&mut self, fill: F) -> bool
     where
-        F: Fn(usize, &mut PartSink<'_>) -> Result<(), LinearError> + Sync,
+        F: Fn(usize, &mut ReplaySink<'_>) -> Result<(), LinearError> + Sync,
     {
         let Some(table) = self.parts.as_ref().filter(|_| self.replay) else {
-            return Ok(false);
+            return false;
         };
-        let mut by_chain = vec![None; self.chains.len()];
-        for (p, c) in table.chain.iter().enumerate() {
-            if let Some(c) = *c {
-                by_chain[c] = Some(p);
-            }
-        }
-        let mut own: Vec<Option<(usize, &mut Chain)>> = (0..table.count).map(|_| None).collect();
-        for (c, ch) in self.chains.iter_mut().enumerate() {
-            if let Some(p) = by_chain[c] {
-                own[p] = Some((c, ch));
-            }
-        }
-        let mut sinks: Vec<PartSink<'_>> = own
-            .into_iter()
-            .enumerate()
-            .map(|(p, ch)| PartSink {
-                part: p,
-                chain: ch,
-                slots: &self.slots,
-                table,
-                stages: Stages::default(),
-                at: 0,
-                end: 0,
-                border: [Vec::new(), Vec::new()],
-                mismatch: false,
-            })
-            .collect();
-        let added: Vec<bool> = sinks
-            .par_iter_mut()
-            .map(|sink| fill(sink.part, sink).is_ok())
-            .collect();
-        // An error (a non-finite entry) is left to the adding one by one, which reports the
-        // first in its order.
-        let whole = added.iter().all(|&a| a)
-            && sinks
-                .iter()
-                .all(|s| !s.mismatch && s.stages.both() && s.at == s.end);
-        if whole {
-            for stage in 0..2 {
-                for sink in &sinks {
-                    for &(off, v) in &sink.border[stage] {
-                        *self.s0.get_mut(off).ok_or_else(|| {
-                            LinearError::Symbolic("a recorded place lies outside the border".into())
-                        })? += v;
-                    }
-                }
-            }
-        }
-        drop(sinks);
-        if !whole {
+        let storage = (&mut self.s0[..], &mut self.chains[..]);
+        if !replay_parts(storage, (&self.slots, table), fill) {
             self.clear_values();
-            return Ok(false);
+            return false;
         }
         self.cursor = self.slots.len();
-        Ok(true)
+        true
     }
 
-    /// Whether [`Self::add_located_parts`] would add the next matrix: one of an analysed
-    /// pattern not replayed (being recorded, or never), on a large matrix and more than one
-    /// thread.
-    pub fn locates_parts(&self) -> bool {
-        !self.replay && self.cursor == 0 && self.in_parallel()
-    }
-
-    /// [`Self::add_parts`] for a matrix whose places are not replayed: each part's entries
-    /// located in its own chain (as [`Analysis::add_parts`] claims them), and recorded part by
-    /// part where this matrix is the one recorded, the record then the serial adding's.
-    /// `Ok(false)`: a part strayed out of its chain or added a non-finite entry; the values
-    /// are cleared again, to be added one by one.
-    pub fn add_located_parts<F>(&mut self, count: usize, fill: F) -> Result<bool, LinearError>
+    /// Add a matrix whose places are not replayed (after [`Self::clear_values`]) part by part
+    /// in parallel, each entry located, on a large matrix and more than one thread:
+    /// `fill(part, sink)` adds part `part` of each stage in stage order, calling
+    /// [`PartSink::begin_part`] before each, each part's entries kept to the border and one
+    /// chain that no other part adds to. The sums are those of adding the parts one after the
+    /// other; the places are recorded as that adding records them. `false` where not, or a
+    /// part strayed out of its chain or added a non-finite entry (the values are then cleared
+    /// again, to be added one by one).
+    pub fn add_parts<F>(&mut self, count: usize, fill: F) -> bool
     where
-        F: Fn(usize, &mut LocatedSink<'_, '_>) -> Result<(), LinearError> + Sync,
+        F: Fn(usize, &mut PartSink<'_, '_>) -> Result<(), LinearError> + Sync,
     {
-        if !self.locates_parts() {
-            return Ok(false);
+        if count < 2 || self.replay || self.cursor > 0 || !self.in_parallel() {
+            return false;
         }
         let record = !self.unrecorded;
-        let claims = claims_of(&mut self.chains, None);
-        let (owners, nb) = ((&self.row_owner[..], &self.owner[..]), self.nb);
-        let parts: Vec<Option<(StageBorders, Option<StageSlots>)>> = (0..count)
-            .into_par_iter()
-            .map(|part| {
-                let mut sink = LocatedSink {
-                    claim: PartClaim {
-                        part,
-                        owners,
-                        nb,
-                        claims: &claims,
-                        own: None,
-                    },
-                    stages: Stages::default(),
-                    border: [Vec::new(), Vec::new()],
-                    slots: record.then(|| [Vec::new(), Vec::new()]),
-                    failed: false,
-                };
-                let ok = fill(part, &mut sink).is_ok() && !sink.failed && sink.stages.both();
-                ok.then_some((sink.border, sink.slots))
-            })
-            .collect();
-        drop(claims);
-        let Some(parts) = parts.into_iter().collect::<Option<Vec<_>>>() else {
+        let Some(parts) = add_parts(
+            (&mut self.s0, &mut self.chains),
+            None,
+            ((&self.row_owner, &self.owner), self.nb, record),
+            count,
+            fill,
+        ) else {
             self.clear_values();
-            return Ok(false);
+            return false;
         };
-        for stage in 0..2 {
-            for (border, _) in &parts {
-                for &(off, v) in &border[stage] {
-                    *self.s0.get_mut(off).ok_or_else(strayed)? += v;
-                }
-            }
-        }
         let slots = |stage: usize| {
             parts
                 .iter()
-                .flat_map(move |(_, s)| s.iter().map(move |s| &s[stage]))
+                .flat_map(move |s| s.iter().map(move |s| &s[stage]))
         };
         let total: usize = (0..2).flat_map(slots).map(Vec::len).sum();
         if record && total > MAX_SLOTS {
@@ -823,7 +715,7 @@ impl StructuredLu {
             }
             self.cursor = self.slots.len();
         }
-        Ok(true)
+        true
     }
 
     /// The next recorded place, when a whole matrix's are recorded.
@@ -851,14 +743,14 @@ impl StructuredLu {
         self.parts = None;
     }
 
-    /// Note `slot` as the next entry's place, while recording.
+    /// Note `slot` (none where it cannot be stored) as the next entry's place, while
+    /// recording.
     #[inline(always)]
-    fn record(&mut self, slot: Slot) {
+    fn record(&mut self, slot: Option<Slot>) {
         if !self.unrecorded {
-            if self.slots.len() < MAX_SLOTS {
-                self.slots.push(slot);
-            } else {
-                self.give_up();
+            match slot {
+                Some(slot) if self.slots.len() < MAX_SLOTS => self.slots.push(slot),
+                _ => self.give_up(),
             }
         }
         self.cursor += 1;
@@ -878,12 +770,6 @@ impl StructuredLu {
             // Fewer entries than recorded: not the recorded pattern.
             self.give_up();
         }
-    }
-
-    /// The storage place of `place`, the place of entry `(r, c)`.
-    #[inline(always)]
-    fn slot(&self, place: Place, r: usize, c: usize) -> Result<Slot, LinearError> {
-        slot_of(&self.chains[..], place, r, c)
     }
 
     /// Add `v` at `slot`.

@@ -218,11 +218,12 @@ fn determined_and_last_unknowns_solve_like_a_dense_lu() {
     check_against_dense(blocks, n);
 }
 
-/// A matrix added in parts in parallel ([`StructuredLu::add_parts`]) has the bits of the
-/// same parts added one after the other; parts that are not the recorded ones are left
-/// to the serial adding, and a part spanning two chains records no parts at all. The
-/// same for a matrix located in parts ([`StructuredLu::add_located_parts`]), and for the
-/// first matrix, analysed in parts ([`Analysis::add_parts`]).
+/// A matrix added in parts in parallel at its recorded places
+/// ([`StructuredLu::replay_parts`]) has the bits of the same parts added one after the
+/// other; parts that are not the recorded ones are left to the serial adding, and a part
+/// spanning two chains records no parts at all. The same for a matrix located in parts
+/// ([`StructuredLu::add_parts`]), and for the first matrix, analysed in parts
+/// ([`Analysis::add_parts`]).
 #[test]
 fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
     let (blocks, n) = with_every_kind();
@@ -298,7 +299,7 @@ fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
         assert_eq!(lu.parallel_parts(), Some(count));
         let (parts, rows, cols) = (&parts, &rows, &cols);
         let fill = |drop_last: bool| {
-            move |p: usize, sink: &mut PartSink<'_>| {
+            move |p: usize, sink: &mut ReplaySink<'_>| {
                 for stage in 0..2 {
                     sink.begin_part(stage, p);
                     let part = &parts[p];
@@ -312,7 +313,7 @@ fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
         };
         for _ in 0..2 {
             lu.clear_values();
-            assert!(lu.add_parts(fill(false)).unwrap());
+            assert!(lu.replay_parts(fill(false)));
             lu.factor_values().unwrap();
             let x = solved(&mut lu);
             for i in 0..n {
@@ -321,7 +322,7 @@ fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
         }
         // Stage 1 first: refused (a chain sums its terms in stage order).
         lu.clear_values();
-        let reversed = lu.add_parts(|p, sink| {
+        let reversed = lu.replay_parts(|p, sink| {
             for stage in [1, 0] {
                 sink.begin_part(stage, p);
                 for &k in &parts[p] {
@@ -330,10 +331,10 @@ fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
             }
             Ok(())
         });
-        assert!(!reversed.unwrap());
+        assert!(!reversed);
         // One entry short: refused, the values cleared, the adding in turn still right.
         lu.clear_values();
-        assert!(!lu.add_parts(fill(true)).unwrap());
+        assert!(!lu.replay_parts(fill(true)));
         in_turn(&mut lu, false);
         let x = solved(&mut lu);
         for i in 0..n {
@@ -341,7 +342,7 @@ fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
         }
         // Located in parts in parallel: recorded as in turn (the same places and parts),
         // or with nothing recorded; the same bits either way.
-        let located = |p: usize, sink: &mut LocatedSink<'_, '_>| {
+        let located = |p: usize, sink: &mut PartSink<'_, '_>| {
             for stage in 0..2 {
                 sink.begin_part(stage, p);
                 for &k in &parts[p] {
@@ -357,8 +358,7 @@ fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
                 other.give_up();
             }
             other.clear_values();
-            assert!(other.locates_parts());
-            assert!(other.add_located_parts(count, located).unwrap());
+            assert!(other.add_parts(count, located));
             other.factor_values().unwrap();
             if unrecorded {
                 assert!(!other.replay && other.slots.is_empty());
