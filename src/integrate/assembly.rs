@@ -199,50 +199,6 @@ pub(super) fn locate<C: Chains + ?Sized>(
     })
 }
 
-/// Where entries `(r, c0)` and `(r, c1)` go: two columns of one row, as a stage's `d/dz`
-/// entry gives on both stages' columns. When both columns belong to the same group and kind,
-/// the second entry's place is the first's shifted, without a second search.
-#[inline(always)]
-pub(super) fn locate_pair<C: Chains + ?Sized>(
-    (rows, cols): (&[Owner], &[Owner]),
-    chains: &C,
-    nb: usize,
-    r: usize,
-    c0: usize,
-    c1: usize,
-) -> Result<(Place, Place), LinearError> {
-    let p0 = locate((rows, cols), chains, nb, r, c0)?;
-    if let (Some(o0), Some(o1)) = (cols.get(c0), cols.get(c1))
-        && o0.chain == o1.chain
-        && o0.group == o1.group
-        && o0.kind == o1.kind
-    {
-        let step = (o1.pos as usize).wrapping_sub(o0.pos as usize);
-        // Column `j` of a block starts at `j * rows`: the two entries lie `pos1 - pos0`
-        // columns apart; in a last row's window, `pos1 - pos0` entries. (Border columns and
-        // the other rows are placed otherwise.)
-        let shift = |ci: usize| {
-            let rows = chains
-                .chain(ci)
-                .map_or(0, |ch| ch.gi[rows[r].group as usize].rows);
-            step.wrapping_mul(rows)
-        };
-        match p0 {
-            Place::Block(ci, off) => {
-                return Ok((p0, Place::Block(ci, off.wrapping_add(shift(ci)))));
-            }
-            Place::Fold(ci, b, off) => {
-                return Ok((p0, Place::Fold(ci, b, off.wrapping_add(shift(ci)))));
-            }
-            Place::LastRow(ci, off) => {
-                return Ok((p0, Place::LastRow(ci, off.wrapping_add(step))));
-            }
-            _ => {}
-        }
-    }
-    Ok((p0, locate((rows, cols), chains, nb, r, c1)?))
-}
-
 /// An entry's value must be finite: a NaN or infinity would spread through the factors.
 #[inline(always)]
 pub(super) fn finite(r: usize, c: usize, v: f64) -> Result<(), LinearError> {
@@ -525,15 +481,6 @@ impl PartClaim<'_, '_> {
             None => locate(self.owners, &[][..], self.nb, r, c),
         }
     }
-
-    fn locate_pair(&self, r: usize, c0: usize, c1: usize) -> Result<(Place, Place), LinearError> {
-        match &self.own {
-            Some((ci, claim)) => {
-                locate_pair(self.owners, &OwnChain(*ci, claim.chain), self.nb, r, c0, c1)
-            }
-            None => locate_pair(self.owners, &[][..], self.nb, r, c0, c1),
-        }
-    }
 }
 
 /// Which stages of a part were begun ([`PartSink::begin_part`]).
@@ -627,25 +574,6 @@ impl PartSink<'_, '_> {
             .admit(r, c, v)
             .and_then(|()| self.claim.locate(r, c))
             .and_then(|place| self.put(place, (r, c, v)));
-        self.failed |= added.is_err();
-        added
-    }
-
-    #[inline]
-    pub fn add_pair(
-        &mut self,
-        r: usize,
-        (c0, v0): (usize, f64),
-        (c1, v1): (usize, f64),
-    ) -> Result<(), LinearError> {
-        let added = self
-            .admit(r, c0, v0)
-            .and_then(|()| self.admit(r, c1, v1))
-            .and_then(|()| self.claim.locate_pair(r, c0, c1))
-            .and_then(|(p0, p1)| {
-                self.put(p0, (r, c0, v0))?;
-                self.put(p1, (r, c1, v1))
-            });
         self.failed |= added.is_err();
         added
     }
@@ -826,17 +754,6 @@ impl ReplaySink<'_> {
             },
             _ => Err(self.mismatched()),
         }
-    }
-
-    #[inline]
-    pub fn add_pair(
-        &mut self,
-        r: usize,
-        (c0, v0): (usize, f64),
-        (c1, v1): (usize, f64),
-    ) -> Result<(), LinearError> {
-        self.add(r, c0, v0)?;
-        self.add(r, c1, v1)
     }
 }
 

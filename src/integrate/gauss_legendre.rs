@@ -449,7 +449,8 @@ fn newton_entries<S: Sink>(
     const { assert!(STAGES == 2) };
     for n in 0..jac.dz.len() {
         let (r, c, v) = jac.dz.get(n);
-        f.add_pair(row(r), (c, dt * A[i][0] * v), (nz + c, dt * A[i][1] * v))?;
+        f.add(row(r), c, dt * A[i][0] * v)?;
+        f.add(row(r), nz + c, dt * A[i][1] * v)?;
     }
     for n in 0..jac.dl.len() {
         let (r, c, v) = jac.dl.get(n);
@@ -486,16 +487,6 @@ trait Sink {
     /// Part `part` of stage `stage`'s Jacobian comes next ([`Dae::jacobian_parts`]).
     fn begin_part(&mut self, _stage: usize, _part: usize) {}
     fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), Self::Error>;
-    /// Two entries of row `r`, added in this order (a `d/dz` entry on both stages' columns).
-    fn add_pair(
-        &mut self,
-        r: usize,
-        (c0, v0): (usize, f64),
-        (c1, v1): (usize, f64),
-    ) -> Result<(), Self::Error> {
-        self.add(r, c0, v0)?;
-        self.add(r, c1, v1)
-    }
 }
 
 impl Sink for Triplets {
@@ -507,7 +498,7 @@ impl Sink for Triplets {
     }
 }
 
-/// [`Sink`] for the structured solver's sinks, each of which has the three methods itself.
+/// [`Sink`] for the structured solver's sinks, each of which has the two methods itself.
 macro_rules! structured_sink {
     ($($sink:ty),*) => {$(
         impl Sink for $sink {
@@ -518,15 +509,6 @@ macro_rules! structured_sink {
             #[inline]
             fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
                 <$sink>::add(self, r, c, v)
-            }
-            #[inline]
-            fn add_pair(
-                &mut self,
-                r: usize,
-                e0: (usize, f64),
-                e1: (usize, f64),
-            ) -> Result<(), LinearError> {
-                <$sink>::add_pair(self, r, e0, e1)
             }
         }
     )*};

@@ -37,7 +37,7 @@
 
 use super::assembly::{
     BORDER, Entries, MAX_SLOTS, Owner, PartSink, PartTable, ReplaySink, Slot, add_at, add_parts,
-    chain_entry, finite, intern, locate, locate_pair, replay_parts, rows_of,
+    chain_entry, finite, intern, locate, replay_parts, rows_of,
 };
 use super::block::{Disjoint, lu_factor, lu_solve, written_zeros};
 use super::chain::{Chain, GroupInfo, Kind, NONE};
@@ -179,19 +179,6 @@ impl Analysis {
     pub fn add(&mut self, r: usize, c: usize, v: f64) -> Result<(), LinearError> {
         let elim = Some((&mut self.elim_entries[..], &mut self.elim_det_entries[..]));
         self.lu.add_with(elim, r, c, v).map(drop)
-    }
-
-    /// [`Self::add`] of `v0` to `(r, c0)`, then of `v1` to `(r, c1)` (see
-    /// [`StructuredLu::add_pair`]).
-    #[inline]
-    pub fn add_pair(
-        &mut self,
-        r: usize,
-        e0: (usize, f64),
-        e1: (usize, f64),
-    ) -> Result<(), LinearError> {
-        let elim = Some((&mut self.elim_entries[..], &mut self.elim_det_entries[..]));
-        self.lu.add_pair_with(elim, r, e0, e1).map(drop)
     }
 
     /// Add the matrix part by part in parallel, as [`StructuredLu::add_parts`] does a later
@@ -573,31 +560,6 @@ impl StructuredLu {
         Ok(())
     }
 
-    /// [`Self::add`] of `v0` to `(r, c0)`, then of `v1` to `(r, c1)`, the second placed from
-    /// the first where they share a block (`locate_pair`).
-    #[inline]
-    pub fn add_pair(
-        &mut self,
-        r: usize,
-        (c0, v0): (usize, f64),
-        (c1, v1): (usize, f64),
-    ) -> Result<(), LinearError> {
-        finite(r, c0, v0)?;
-        finite(r, c1, v1)?;
-        if let Some(s0) = self.replayed() {
-            self.put_slot(s0, v0)?;
-            // The record may end between the two.
-            return match self.replayed() {
-                Some(s1) => self.put_slot(s1, v1),
-                None => self.add_located(r, c1, v1),
-            };
-        }
-        let (s0, s1) = self.add_pair_with(None, r, (c0, v0), (c1, v1))?;
-        self.record(s0);
-        self.record(s1);
-        Ok(())
-    }
-
     /// Locate `(r, c)` and add `v` there (as [`Analysis::add`] where given its entry lists
     /// `elim`); the entry's [`Slot`] where not analysing.
     #[inline(always)]
@@ -612,25 +574,6 @@ impl StructuredLu {
         let owners = (&self.row_owner[..], &self.owner[..]);
         let place = locate(owners, &self.chains[..], self.nb, r, c)?;
         add_at((&mut self.s0, &mut self.chains), elim, place, (r, c, v))
-    }
-
-    /// [`Self::add_with`] of two entries of row `r`.
-    #[inline(always)]
-    fn add_pair_with(
-        &mut self,
-        mut elim: Option<(&mut [Entries], &mut [Entries])>,
-        r: usize,
-        (c0, v0): (usize, f64),
-        (c1, v1): (usize, f64),
-    ) -> Result<(Option<Slot>, Option<Slot>), LinearError> {
-        finite(r, c0, v0)?;
-        finite(r, c1, v1)?;
-        let owners = (&self.row_owner[..], &self.owner[..]);
-        let (p0, p1) = locate_pair(owners, &self.chains[..], self.nb, r, c0, c1)?;
-        let first = elim.as_mut().map(|(e, d)| (&mut **e, &mut **d));
-        let s0 = add_at((&mut self.s0, &mut self.chains), first, p0, (r, c0, v0))?;
-        let s1 = add_at((&mut self.s0, &mut self.chains), elim, p1, (r, c1, v1))?;
-        Ok((s0, s1))
     }
 
     /// Part `part` of stage `stage` of the matrix comes next (the model's Jacobian parts:

@@ -469,34 +469,6 @@ fn recorded_places_add_later_matrices_like_located_ones() {
     check(&mut lu, &rows[..k], &cols[..k], &vals[..k]);
     assert!(!lu.replay && lu.unrecorded);
     check(&mut lu, &rows, &cols, &vals);
-    // A record that ends inside a pair: the pair's first entry replayed, its second
-    // located. The last entry, then one more on its row, as a pair.
-    let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
-    check(&mut lu, &rows, &cols, &vals);
-    assert!(lu.replay);
-    let (r, c) = (rows[k], cols[k]);
-    let other = (0..vals.len())
-        .find(|&i| rows[i] == r && cols[i] != c)
-        .unwrap();
-    lu.clear_values();
-    for i in 0..k {
-        lu.add(rows[i], cols[i], vals[i]).unwrap();
-    }
-    lu.add_pair(r, (c, vals[k]), (cols[other], 0.5)).unwrap();
-    lu.factor_values().unwrap();
-    assert!(!lu.replay && lu.unrecorded);
-    let (mut rows2, mut cols2, mut vals2) = (rows.clone(), cols.clone(), vals.clone());
-    rows2.push(r);
-    cols2.push(cols[other]);
-    vals2.push(0.5);
-    let mut fresh = StructuredLu::analyze(n, &rows2, &cols2, blocks.clone()).unwrap();
-    fresh.factor(&rows2, &cols2, &vals2).unwrap();
-    let (mut x, mut y) = (b.clone(), b.clone());
-    lu.solve(&mut x);
-    fresh.solve(&mut y);
-    for i in 0..n {
-        assert_eq!(x[i].to_bits(), y[i].to_bits(), "x[{i}]");
-    }
 }
 
 /// `A x` for the triplets.
@@ -731,66 +703,6 @@ fn eliminated_unknowns_are_condensed_exactly() {
     // As above, with one or two eliminated unknowns in every group.
     let blocks = with_eliminated();
     check_against_dense(blocks, 34);
-}
-
-/// Entries added in pairs (consecutive entries of one row) land where single adds put
-/// them: the same factors and solutions to the bit, first matrix (analysis) and later.
-#[test]
-fn pairs_add_like_single_entries() {
-    let blocks = with_eliminated();
-    let n = 34;
-    let (rows, cols, vals) = structured_matrix(&blocks);
-    let mut single = StructuredLu::begin(n, blocks.clone()).unwrap();
-    let mut paired = StructuredLu::begin(n, blocks).unwrap();
-    let mut pairs = 0;
-    let mut k = 0;
-    while k < vals.len() {
-        single.add(rows[k], cols[k], vals[k]).unwrap();
-        if k + 1 < vals.len() && rows[k + 1] == rows[k] {
-            single.add(rows[k + 1], cols[k + 1], vals[k + 1]).unwrap();
-            let (e0, e1) = ((cols[k], vals[k]), (cols[k + 1], vals[k + 1]));
-            paired.add_pair(rows[k], e0, e1).unwrap();
-            pairs += 1;
-            k += 2;
-        } else {
-            paired.add(rows[k], cols[k], vals[k]).unwrap();
-            k += 1;
-        }
-    }
-    assert!(pairs > 50, "{pairs} pairs");
-    let (mut single, mut paired) = (single.finish(), paired.finish());
-    let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
-    for round in 0..2 {
-        if round == 1 {
-            // A later matrix of the same pattern, values scaled.
-            single.clear_values();
-            paired.clear_values();
-            let mut k = 0;
-            while k < vals.len() {
-                single.add(rows[k], cols[k], 2.0 * vals[k]).unwrap();
-                if k + 1 < vals.len() && rows[k + 1] == rows[k] {
-                    single
-                        .add(rows[k + 1], cols[k + 1], 2.0 * vals[k + 1])
-                        .unwrap();
-                    let e0 = (cols[k], 2.0 * vals[k]);
-                    let e1 = (cols[k + 1], 2.0 * vals[k + 1]);
-                    paired.add_pair(rows[k], e0, e1).unwrap();
-                    k += 2;
-                } else {
-                    paired.add(rows[k], cols[k], 2.0 * vals[k]).unwrap();
-                    k += 1;
-                }
-            }
-        }
-        single.factor_values().unwrap();
-        paired.factor_values().unwrap();
-        let (mut xs, mut xp) = (b.clone(), b.clone());
-        single.solve(&mut xs);
-        paired.solve(&mut xp);
-        for i in 0..n {
-            assert_eq!(xs[i].to_bits(), xp[i].to_bits(), "round {round}, x[{i}]");
-        }
-    }
 }
 
 #[test]
