@@ -626,30 +626,8 @@ unsafe fn axpy_scatter(y: *mut f64, rows: &[u32], vals: &[f64], range: Range<usi
     // SAFETY: the caller's promise.
     unsafe {
         let (r, v) = (rows.as_ptr(), vals.as_ptr());
-        let mut k = range.start;
-        while k + 4 <= range.end {
-            let (i0, i1, i2, i3) = (*r.add(k), *r.add(k + 1), *r.add(k + 2), *r.add(k + 3));
-            let (v0, v1, v2, v3) = (*v.add(k), *v.add(k + 1), *v.add(k + 2), *v.add(k + 3));
-            *y.add(i0 as usize) += v0 * x;
-            *y.add(i1 as usize) += v1 * x;
-            *y.add(i2 as usize) += v2 * x;
-            *y.add(i3 as usize) += v3 * x;
-            k += 4;
-        }
-        // The last one to three entries without a loop.
-        let one = |k: usize| *y.add(*r.add(k) as usize) += *v.add(k) * x;
-        match range.end - k {
-            0 => {}
-            1 => one(k),
-            2 => {
-                one(k);
-                one(k + 1);
-            }
-            _ => {
-                one(k);
-                one(k + 1);
-                one(k + 2);
-            }
+        for k in range {
+            *y.add(*r.add(k) as usize) += *v.add(k) * x;
         }
     }
 }
