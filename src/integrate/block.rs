@@ -111,7 +111,8 @@ pub(super) fn lu_factor(a: &mut [f64], n: usize, piv: &mut [u32], tiny: f64) -> 
 }
 
 /// `x <- A^-1 x` with the factors of [`lu_factor`]. The sizes of a sail's groups get loops
-/// of fixed length (unrolled, in registers); measured 1.5x faster than the general loop.
+/// of fixed length (unrolled, in registers): with [`sub_matvec`]'s, the 100 x 32 sail's run
+/// takes 1.17-1.39x the CPU time without them (BENCHMARKS.md).
 pub(super) fn lu_solve<T: Factor>(a: &[T], n: usize, piv: &[u32], x: &mut [f64]) {
     match n {
         2 => lu_solve_n::<2, T>(a, piv, x),
