@@ -1,7 +1,6 @@
 //! The structured LU against the general sparse LU on matrices of its structure, its
 //! kernels, its fall-backs and its single-precision factors.
 
-use super::super::block::lu_solve_columns;
 use super::*;
 
 fn rng() -> impl FnMut() -> f64 {
@@ -219,11 +218,12 @@ fn determined_and_last_unknowns_solve_like_a_dense_lu() {
     check_against_dense(blocks, n);
 }
 
-/// A matrix added in parts in parallel ([`StructuredLu::add_parts`]) has the bits of the
-/// same parts added one after the other; parts that are not the recorded ones are left
-/// to the serial adding, and a part spanning two chains records no parts at all. The
-/// same for a matrix located in parts ([`StructuredLu::add_located_parts`]), and for the
-/// first matrix, analysed in parts ([`Analysis::add_parts`]).
+/// A matrix added in parts in parallel at its recorded places
+/// ([`StructuredLu::replay_parts`]) has the bits of the same parts added one after the
+/// other; parts that are not the recorded ones are left to the serial adding, and a part
+/// spanning two chains records no parts at all. The same for a matrix located in parts
+/// ([`StructuredLu::add_parts`]), and for the first matrix, analysed in parts
+/// ([`Analysis::add_parts`]).
 #[test]
 fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
     let (blocks, n) = with_every_kind();
@@ -299,7 +299,7 @@ fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
         assert_eq!(lu.parallel_parts(), Some(count));
         let (parts, rows, cols) = (&parts, &rows, &cols);
         let fill = |drop_last: bool| {
-            move |p: usize, sink: &mut PartSink<'_>| {
+            move |p: usize, sink: &mut ReplaySink<'_>| {
                 for stage in 0..2 {
                     sink.begin_part(stage, p);
                     let part = &parts[p];
@@ -313,7 +313,7 @@ fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
         };
         for _ in 0..2 {
             lu.clear_values();
-            assert!(lu.add_parts(fill(false)).unwrap());
+            assert!(lu.replay_parts(fill(false)));
             lu.factor_values().unwrap();
             let x = solved(&mut lu);
             for i in 0..n {
@@ -322,7 +322,7 @@ fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
         }
         // Stage 1 first: refused (a chain sums its terms in stage order).
         lu.clear_values();
-        let reversed = lu.add_parts(|p, sink| {
+        let reversed = lu.replay_parts(|p, sink| {
             for stage in [1, 0] {
                 sink.begin_part(stage, p);
                 for &k in &parts[p] {
@@ -331,10 +331,10 @@ fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
             }
             Ok(())
         });
-        assert!(!reversed.unwrap());
+        assert!(!reversed);
         // One entry short: refused, the values cleared, the adding in turn still right.
         lu.clear_values();
-        assert!(!lu.add_parts(fill(true)).unwrap());
+        assert!(!lu.replay_parts(fill(true)));
         in_turn(&mut lu, false);
         let x = solved(&mut lu);
         for i in 0..n {
@@ -342,7 +342,7 @@ fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
         }
         // Located in parts in parallel: recorded as in turn (the same places and parts),
         // or with nothing recorded; the same bits either way.
-        let located = |p: usize, sink: &mut LocatedSink<'_, '_>| {
+        let located = |p: usize, sink: &mut PartSink<'_, '_>| {
             for stage in 0..2 {
                 sink.begin_part(stage, p);
                 for &k in &parts[p] {
@@ -358,8 +358,7 @@ fn parts_added_in_parallel_sum_like_parts_added_in_turn() {
                 other.give_up();
             }
             other.clear_values();
-            assert!(other.locates_parts());
-            assert!(other.add_located_parts(count, located).unwrap());
+            assert!(other.add_parts(count, located));
             other.factor_values().unwrap();
             if unrecorded {
                 assert!(!other.replay && other.slots.is_empty());
@@ -470,34 +469,6 @@ fn recorded_places_add_later_matrices_like_located_ones() {
     check(&mut lu, &rows[..k], &cols[..k], &vals[..k]);
     assert!(!lu.replay && lu.unrecorded);
     check(&mut lu, &rows, &cols, &vals);
-    // A record that ends inside a pair: the pair's first entry replayed, its second
-    // located. The last entry, then one more on its row, as a pair.
-    let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks.clone()).unwrap();
-    check(&mut lu, &rows, &cols, &vals);
-    assert!(lu.replay);
-    let (r, c) = (rows[k], cols[k]);
-    let other = (0..vals.len())
-        .find(|&i| rows[i] == r && cols[i] != c)
-        .unwrap();
-    lu.clear_values();
-    for i in 0..k {
-        lu.add(rows[i], cols[i], vals[i]).unwrap();
-    }
-    lu.add_pair(r, (c, vals[k]), (cols[other], 0.5)).unwrap();
-    lu.factor_values().unwrap();
-    assert!(!lu.replay && lu.unrecorded);
-    let (mut rows2, mut cols2, mut vals2) = (rows.clone(), cols.clone(), vals.clone());
-    rows2.push(r);
-    cols2.push(cols[other]);
-    vals2.push(0.5);
-    let mut fresh = StructuredLu::analyze(n, &rows2, &cols2, blocks.clone()).unwrap();
-    fresh.factor(&rows2, &cols2, &vals2).unwrap();
-    let (mut x, mut y) = (b.clone(), b.clone());
-    lu.solve(&mut x);
-    fresh.solve(&mut y);
-    for i in 0..n {
-        assert_eq!(x[i].to_bits(), y[i].to_bits(), "x[{i}]");
-    }
 }
 
 /// `A x` for the triplets.
@@ -732,90 +703,6 @@ fn eliminated_unknowns_are_condensed_exactly() {
     // As above, with one or two eliminated unknowns in every group.
     let blocks = with_eliminated();
     check_against_dense(blocks, 34);
-}
-
-/// Entries added in pairs (consecutive entries of one row) land where single adds put
-/// them: the same factors and solutions to the bit, first matrix (analysis) and later.
-#[test]
-fn pairs_add_like_single_entries() {
-    let blocks = with_eliminated();
-    let n = 34;
-    let (rows, cols, vals) = structured_matrix(&blocks);
-    let mut single = StructuredLu::begin(n, blocks.clone()).unwrap();
-    let mut paired = StructuredLu::begin(n, blocks).unwrap();
-    let mut pairs = 0;
-    let mut k = 0;
-    while k < vals.len() {
-        single.add(rows[k], cols[k], vals[k]).unwrap();
-        if k + 1 < vals.len() && rows[k + 1] == rows[k] {
-            single.add(rows[k + 1], cols[k + 1], vals[k + 1]).unwrap();
-            let (e0, e1) = ((cols[k], vals[k]), (cols[k + 1], vals[k + 1]));
-            paired.add_pair(rows[k], e0, e1).unwrap();
-            pairs += 1;
-            k += 2;
-        } else {
-            paired.add(rows[k], cols[k], vals[k]).unwrap();
-            k += 1;
-        }
-    }
-    assert!(pairs > 50, "{pairs} pairs");
-    let (mut single, mut paired) = (single.finish(), paired.finish());
-    let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).cos()).collect();
-    for round in 0..2 {
-        if round == 1 {
-            // A later matrix of the same pattern, values scaled.
-            single.clear_values();
-            paired.clear_values();
-            let mut k = 0;
-            while k < vals.len() {
-                single.add(rows[k], cols[k], 2.0 * vals[k]).unwrap();
-                if k + 1 < vals.len() && rows[k + 1] == rows[k] {
-                    single
-                        .add(rows[k + 1], cols[k + 1], 2.0 * vals[k + 1])
-                        .unwrap();
-                    let e0 = (cols[k], 2.0 * vals[k]);
-                    let e1 = (cols[k + 1], 2.0 * vals[k + 1]);
-                    paired.add_pair(rows[k], e0, e1).unwrap();
-                    k += 2;
-                } else {
-                    paired.add(rows[k], cols[k], 2.0 * vals[k]).unwrap();
-                    k += 1;
-                }
-            }
-        }
-        single.factor_values().unwrap();
-        paired.factor_values().unwrap();
-        let (mut xs, mut xp) = (b.clone(), b.clone());
-        single.solve(&mut xs);
-        paired.solve(&mut xp);
-        for i in 0..n {
-            assert_eq!(xs[i].to_bits(), xp[i].to_bits(), "round {round}, x[{i}]");
-        }
-    }
-}
-
-/// Columns solved two at a time get the bits each gets alone, for the unrolled sizes
-/// and the general one.
-#[test]
-fn paired_column_solves_match_single_ones() {
-    let mut rnd = rng();
-    for n in [3, 10, 16] {
-        let mut a: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
-        for i in 0..n {
-            a[i * n + i] += if i == 0 { 0.0 } else { 3.0 };
-        }
-        let mut piv = vec![0; n];
-        lu_factor(&mut a, n, &mut piv, 0.0).unwrap();
-        let x: Vec<f64> = (0..5 * n).map(|_| rnd()).collect();
-        let mut single = x.clone();
-        for c in single.chunks_exact_mut(n) {
-            lu_solve(&a, n, &piv, c);
-        }
-        let mut paired = x.clone();
-        lu_solve_columns(&a, n, &piv, &mut paired);
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&single), bits(&paired), "n = {n}");
-    }
 }
 
 #[test]
