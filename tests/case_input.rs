@@ -88,6 +88,7 @@ fn builtin_names_are_the_papers_a_to_j_then_the_deployments_and_the_e_sail() {
         [
             "deploy-2km",
             "deploy-20km",
+            "sail-100x20km",
             "esail-160m",
             "esail-tilted",
             "esail-deploy-2km"
@@ -125,6 +126,56 @@ fn the_deployment_cases_are_case_e_under_control_to_2_and_20_km() {
         same.integrator.t_end_s = e.integrator.t_end_s;
         same.output.interval_s = e.output.interval_s;
         assert_eq!(same, e, "{name} differs from E beyond its control");
+    }
+}
+
+#[test]
+fn the_whole_sail_is_deploy_20km_with_100_tethers_evenly_around_the_rim() {
+    let c = case("sail-100x20km");
+    assert_eq!(c.tether.count, 100);
+    assert_eq!(c.tether.anchors_m.len(), 100);
+    assert_eq!(c.tether.initial_alpha_deg.as_ref().map(Vec::len), Some(100));
+    assert_eq!(c.tether.initial_beta_deg.as_ref().map(Vec::len), Some(100));
+    let r = c.hub.radius_m;
+    for (j, a) in c.tether.anchors_m.iter().enumerate() {
+        // On the rim, in the spin plane, 3.6 deg after the one before (the first on +x).
+        assert!(
+            (a[0].hypot(a[1]) - r).abs() < 1e-12 && a[2] == 0.0,
+            "{j}: {a:?}"
+        );
+        let phi = a[1].atan2(a[0]).rem_euclid(std::f64::consts::TAU);
+        let want = std::f64::consts::TAU * j as f64 / 100.0;
+        assert!((phi - want).abs() < 1e-12, "{j}: {phi} against {want}");
+    }
+    // Its spread sums to no net pull on the hub.
+    let sum = c
+        .tether
+        .anchors_m
+        .iter()
+        .fold([0.0; 2], |s, a| [s[0] + a[0], s[1] + a[1]]);
+    assert!(sum[0].abs() < 1e-12 && sum[1].abs() < 1e-12, "{sum:?}");
+    assert!(esail::case::warnings(&c).is_empty());
+    // Everything else is deploy-20km's.
+    let d = case("deploy-20km");
+    let mut same = c.clone();
+    same.name = d.name.clone();
+    same.description = d.description.clone();
+    same.tether.count = d.tether.count;
+    same.tether.anchors_m = d.tether.anchors_m.clone();
+    same.tether.initial_alpha_deg = d.tether.initial_alpha_deg.clone();
+    same.tether.initial_beta_deg = d.tether.initial_beta_deg.clone();
+    assert_eq!(
+        same, d,
+        "sail-100x20km differs from deploy-20km beyond its tethers"
+    );
+    // The library's rim spread is case A's four anchors for four.
+    for (got, want) in esail::case::rim_anchors(4, 2.0)
+        .iter()
+        .zip(&case("A").tether.anchors_m)
+    {
+        for k in 0..3 {
+            assert!((got[k] - want[k]).abs() < 1e-15, "{got:?} against {want:?}");
+        }
     }
 }
 

@@ -143,8 +143,8 @@ pub enum CaseSource {
     Text(String, String),
 }
 
-/// The names of the built-in cases: the paper's `"A"`..`"J"`, then `"deploy-2km"` and
-/// `"deploy-20km"`.
+/// The names of the built-in cases: the paper's `"A"`..`"J"`, then the deployments beyond it
+/// (`"deploy-2km"`, `"deploy-20km"`, `"sail-100x20km"`) and the E-sail's cases.
 pub fn builtin_names() -> &'static [&'static str] {
     presets::NAMES
 }
@@ -174,18 +174,25 @@ pub fn scaling_case(count: usize, n: usize) -> Result<Case, CaseError> {
     let mut c = builtin("A")?;
     c.name = format!("bench-scaling-{count}x{n}");
     c.tether.count = count;
-    c.tether.anchors_m = (0..count)
-        .map(|j| {
-            let phi = std::f64::consts::TAU * j as f64 / count as f64;
-            [2.0 * phi.cos(), 2.0 * phi.sin(), 0.0]
-        })
-        .collect();
+    c.tether.anchors_m = rim_anchors(count, 2.0);
     c.tether.initial_alpha_deg = Some(vec![0.0; count]);
     c.tether.initial_beta_deg = Some(vec![0.0; count]);
     c.tether.initial_elements = n;
     // Not a paper case: the default refresh rule, not the presets' paper one.
     c.integrator.refresh = None;
     Ok(c)
+}
+
+/// `count` anchors evenly spaced on the circle of `radius` (m) in the spin plane z = 0, the
+/// first on +x and the rest counter-clockwise (the spin's sense): case A's four for 4 on its
+/// 2 m rim.
+pub fn rim_anchors(count: usize, radius: f64) -> Vec<[f64; 3]> {
+    (0..count)
+        .map(|j| {
+            let phi = std::f64::consts::TAU * j as f64 / count as f64;
+            [radius * phi.cos(), radius * phi.sin(), 0.0]
+        })
+        .collect()
 }
 
 /// A built-in case as complete TOML text (every key written, defaults included), which

@@ -4,6 +4,8 @@
 //! Case A is the base; B-J change only the deployment speed, the thrust, whether elements
 //! split, and (J) a jam of tether 1 at 100 s. The deployments are case E's sail and reel speed
 //! under the libration law, with a ramped start and stop, a bounded mesh and the adaptive step.
+//! `sail-100x20km` is the whole sail of the E-sail's reference design: 100 tethers deployed
+//! to 20 km as `deploy-20km` deploys its four.
 //! `esail-160m` is the paper's deployed sail pushed by the solar wind (`[esail]`);
 //! `esail-tilted` the same at a sail angle, `esail-deploy-2km` the 2 km deployment with the
 //! wind on.
@@ -27,6 +29,7 @@ pub(crate) const NAMES: &[&str] = &[
     "J",
     "deploy-2km",
     "deploy-20km",
+    "sail-100x20km",
     "esail-160m",
     "esail-tilted",
     "esail-deploy-2km",
@@ -37,6 +40,7 @@ pub(crate) fn preset(name: &str) -> Option<Case> {
     let case = match name {
         "deploy-2km" => controlled_deployment(name, 2000.0, 8, 11_000.0, 10.0),
         "deploy-20km" => controlled_deployment(name, 20_000.0, 16, 101_000.0, 20.0),
+        "sail-100x20km" => sail_100x20km(),
         "esail-160m" => esail_160m(),
         "esail-tilted" => {
             let mut case = esail_160m();
@@ -82,6 +86,39 @@ pub(crate) fn preset(name: &str) -> Option<Case> {
         _ => return None,
     };
     Some(case)
+}
+
+/// The E-sail's reference design (100 tethers of 20 km, about 1 N at 1 AU): `deploy-20km`
+/// with 100 tethers in place of four, all else the same.
+///
+/// - Anchors: evenly around case A's 2 m rim ([`super::rim_anchors`]), 12.6 cm apart on its
+///   12.6 m circumference, the first on +x as case A's. That is room for a reel each; the
+///   model has no contact between tethers, and tethers 3.6 deg apart at their anchors lag
+///   alike, so they do not cross.
+/// - Hub: case A's (400 kg, 2 m x 2 m: `I_z` = 800 kg m^2). A hub's inertia is already
+///   negligible beside four remote units' (1.5 kg at 10 m: 600 kg m^2 at the start, 2.4e9 at
+///   20 km), and the spin controller holds its rate; 100 units only widen that gap. The radial
+///   pulls of evenly spread tethers cancel on the hub, as four's do.
+/// - Control: `deploy-20km`'s, unchanged. Every setting of the libration law, the reel's ramp
+///   and the mesh is chosen per tether (the remote unit's mass, its distance, its drum) and
+///   none depends on how many tethers the hub carries, so what was shown for four holds for
+///   each of the hundred; the hub couples them only through its motion, which its controller
+///   holds.
+/// - Mesh (at most 16 elements a tether), damping, step rule and rows every 20 s: as
+///   `deploy-20km`, so the two runs differ only in the count and their costs can be compared
+///   per tether.
+fn sail_100x20km() -> Case {
+    const COUNT: usize = 100;
+    let mut case = controlled_deployment("sail-100x20km", 20_000.0, 16, 101_000.0, 20.0);
+    case.description = format!(
+        "{COUNT} tethers evenly around the rim, {}",
+        case.description
+    );
+    case.tether.count = COUNT;
+    case.tether.anchors_m = super::rim_anchors(COUNT, case.hub.radius_m);
+    case.tether.initial_alpha_deg = Some(vec![0.0; COUNT]);
+    case.tether.initial_beta_deg = Some(vec![0.0; COUNT]);
+    case
 }
 
 /// The paper's sail at the length it deploys to, pushed by the solar wind instead of its
