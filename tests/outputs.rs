@@ -230,6 +230,50 @@ fn a_numerical_failure_is_reported_and_leaves_valid_outputs() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A `kB` field of `/proc/self/status`, in bytes (`None` off Linux).
+fn proc_status_bytes(key: &str) -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kib: u64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix(key)?.strip_prefix(':'))?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()?;
+    Some(kib * 1024)
+}
+
+#[test]
+fn summary_json_gives_the_peak_memory_of_the_run() {
+    let mut c = case("A");
+    c.integrator.t_end_s = 0.1;
+    let dir = temp("peak-rss");
+    let mut sink = RunDir::create(&dir, &c, true).unwrap();
+    let mut sim = Simulation::new(&c);
+    let out = sim.run(&mut sink).unwrap();
+    let resident = proc_status_bytes("VmRSS");
+    sink.finish(&out).unwrap();
+    let high_water = proc_status_bytes("VmHWM");
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
+    let peak = json["peak_rss_bytes"]
+        .as_u64()
+        .unwrap_or_else(|| panic!("no peak_rss_bytes in {json}"));
+    // More than a process's code and data, less than this machine could hold.
+    assert!(peak > 1 << 20 && peak < 1 << 36, "{peak}");
+    // Bytes, not kilobytes: about what was resident before it was read, or more, and at most
+    // about the kernel's high-water mark after (both of this process, which the other tests
+    // share; a factor 2 either way spares the kernel's approximate per-CPU counters and misses
+    // no unit error, which is a factor 1024).
+    if let (Some(resident), Some(high_water)) = (resident, high_water) {
+        assert!(
+            resident / 2 <= peak && peak <= high_water * 2,
+            "{resident} / 2 <= {peak} <= 2 x {high_water}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn an_adaptive_step_below_dt_min_fails_and_leaves_valid_outputs() {
     // Newton cannot converge: each rejection shrinks the step by 4, below dt_min_s at once.

@@ -55,6 +55,26 @@ fn last_time(csv: &Path) -> f64 {
 }
 
 #[test]
+fn the_peak_memory_in_summary_json_is_the_run_s_own_not_its_parent_s() {
+    // This process (the parent) has held 512 MB; the run needs a few. `getrusage`'s
+    // `ru_maxrss` would report the parent's image that the run was exec'd from.
+    let big = std::hint::black_box(vec![1u8; 512 << 20]);
+    assert_eq!(
+        big.iter().step_by(4096).map(|&b| b as usize).sum::<usize>(),
+        512 << 8
+    );
+    drop(big);
+    let root = temp("peak-rss");
+    let o = run_a(0.05, &["--out", "a"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(root.join("a/summary.json")).unwrap()).unwrap();
+    let peak = summary["peak_rss_bytes"].as_u64().expect("peak_rss_bytes");
+    assert!(peak > 1 << 20 && peak < 256 << 20, "{peak} bytes");
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+#[test]
 fn a_directory_holding_a_run_is_refused_and_force_removes_only_esails_files() {
     let root = temp("force");
     let o = run_a(

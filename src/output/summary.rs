@@ -50,6 +50,10 @@ pub struct Summary {
     pub dt_max_s: f64,
     pub wall_s: f64,
     pub steps_per_s: f64,
+    /// The peak resident memory of the process that wrote this summary, from its start
+    /// ([`peak_rss_bytes`]; 0 where the system does not say).
+    #[serde(default)]
+    pub peak_rss_bytes: u64,
     pub wrap: Option<WrapJson>,
     pub message: String,
     /// Newton's residuals in the step that failed, all of them.
@@ -90,6 +94,7 @@ impl Summary {
             } else {
                 0.0
             },
+            peak_rss_bytes: peak_rss_bytes().unwrap_or(0),
             wrap: o.wrap.as_ref().map(|w| WrapJson {
                 tether: w.tether,
                 time_s: w.time_s,
@@ -103,5 +108,49 @@ impl Summary {
 
     pub fn failed(&self) -> bool {
         self.status == Status::Failed.as_str()
+    }
+}
+
+/// The peak resident set size of this process so far, in bytes.
+///
+/// On Linux, `VmHWM` of `/proc/self/status`: the high-water mark of this process's own
+/// address space. Not `getrusage`'s `ru_maxrss` there, which also keeps the peak of the image
+/// this process was exec'd from: an esail started by a 600 MB Python reported 643 MB for a
+/// 6 MB run. Elsewhere on Unix (and where `/proc` is not mounted) `ru_maxrss` (bytes on
+/// macOS, kilobytes on the others). `None` where neither says.
+pub fn peak_rss_bytes() -> Option<u64> {
+    vm_hwm_bytes().or_else(ru_maxrss_bytes)
+}
+
+/// `VmHWM` (kB) of `/proc/self/status`, in bytes.
+fn vm_hwm_bytes() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kib: u64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()?;
+    Some(kib.saturating_mul(1024))
+}
+
+/// `getrusage(RUSAGE_SELF)`'s `ru_maxrss`, in bytes.
+fn ru_maxrss_bytes() -> Option<u64> {
+    #[cfg(unix)]
+    {
+        // SAFETY: `getrusage` writes one `rusage` into memory we own; zeroed is a valid one.
+        let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+        // SAFETY: as above; RUSAGE_SELF needs nothing else.
+        if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut usage) } != 0 {
+            return None;
+        }
+        let maxrss = u64::try_from(usage.ru_maxrss).ok()?;
+        let unit = if cfg!(target_os = "macos") { 1 } else { 1024 };
+        Some(maxrss.saturating_mul(unit))
+    }
+    #[cfg(not(unix))]
+    {
+        None
     }
 }

@@ -77,6 +77,10 @@ pub struct BenchPoint {
     pub vm_hwm_kib: Option<u64>,
     /// Whether the peak-RSS counter could be reset before the point.
     pub hwm_reset: bool,
+    /// The process's peak RSS (bytes, `getrusage`, as `summary.json`'s `peak_rss_bytes`) read
+    /// after the point: the reset clears it too, so with `hwm_reset` it is the point's own
+    /// peak (what was resident before it included), else the whole process's so far.
+    pub peak_rss_bytes: Option<u64>,
 }
 
 /// What to run.
@@ -703,6 +707,7 @@ fn measure_here(spec: &Spec) -> BenchPoint {
     };
     let rss_alive = proc_status_kib("VmRSS");
     let vm_hwm = proc_status_kib("VmHWM");
+    let peak_rss_bytes = esail::output::summary::peak_rss_bytes();
     drop(sim);
     let mem_kib = match (hwm_reset, rss_before) {
         (true, Some(b)) => vm_hwm.map(|h| h.saturating_sub(b)),
@@ -732,6 +737,7 @@ fn measure_here(spec: &Spec) -> BenchPoint {
         mem_kib,
         vm_hwm_kib: vm_hwm,
         hwm_reset,
+        peak_rss_bytes,
     }
 }
 
@@ -1397,27 +1403,27 @@ pub fn markdown(points: &[BenchPoint]) -> String {
             }
         }
         flatness(&mut s, points);
-        let peak = points.iter().filter_map(|p| p.vm_hwm_kib).max();
-        let reset = points.iter().all(|p| p.hwm_reset);
-        if let Some(peak) = peak {
-            let _ = writeln!(
-                s,
-                "- Peak RSS of the whole run (VmHWM{}): {:.1} MiB",
-                if reset {
-                    ", largest of the per-point peaks"
-                } else {
-                    ", cumulative"
-                },
-                peak as f64 / 1024.0
-            );
-        }
-        if !reset {
+        if !points.iter().all(|p| p.hwm_reset) {
             let _ = writeln!(
                 s,
                 "- The peak-RSS counter could not be reset: mem is the RSS growth while each \
                  point's model was alive, which allocator reuse can understate"
             );
         }
+    }
+    if let Some(peak) = points.iter().filter_map(|p| p.peak_rss_bytes).max() {
+        let reset = points.iter().all(|p| p.hwm_reset);
+        let _ = writeln!(
+            s,
+            "\nPeak memory of the whole run: `peak_rss_bytes` = {peak} ({:.1} MiB; getrusage's \
+             ru_maxrss, as summary.json reports it{})",
+            peak as f64 / (1024.0 * 1024.0),
+            if reset {
+                ", the largest of the per-point peaks"
+            } else {
+                ", cumulative"
+            }
+        );
     }
     s
 }
@@ -1445,6 +1451,7 @@ mod tests {
             mem_kib: Some((tethers * n) as u64 * 10),
             vm_hwm_kib: Some(1000),
             hwm_reset: true,
+            peak_rss_bytes: Some(1_024_000),
         }
     }
 
@@ -1600,7 +1607,13 @@ mod tests {
         }
         // The warm-up step's factorisation may serve every timed step: 0 per step is fine.
         assert!(p.factorizations_per_step.is_finite() && p.factorizations_per_step >= 0.0);
-        assert!(markdown(&pts).contains("| 4 | 1 | 4 | "));
+        let md = markdown(&pts);
+        assert!(md.contains("| 4 | 1 | 4 | "));
+        // The peak memory, as summary.json gives it: more than this process's code and data
+        // (over 1 MB) and less than the machine (a 4 x 1 sail needs a few MB).
+        let peak = p.peak_rss_bytes.expect("getrusage on Linux");
+        assert!(peak > 1 << 20 && peak < 1 << 36, "{peak}");
+        assert!(md.contains(&format!("`peak_rss_bytes` = {peak} (")), "{md}");
         let none = BenchOptions {
             quick: true,
             filter: Some("nothing".into()),

@@ -543,13 +543,17 @@ fn plot(dir: &Path, out: Option<PathBuf>) -> Result<(), Fail> {
 fn bench(opts: crate::bench::BenchOptions, markdown: Option<PathBuf>) -> Result<(), Fail> {
     let mut show = |p: &crate::bench::BenchPoint| {
         eprintln!(
-            "{:>8} {:>12}: {:>9.0} steps/s  {:.3} Newton it/step  {:.4} factorisations/step  {:.2} s wall",
+            "{:>8} {:>12}: {:>9.0} steps/s  {:.3} Newton it/step  {:.4} factorisations/step  {:.2} s wall  peak {}",
             p.group,
             p.label,
             p.steps_per_s,
             p.newton_iters_per_step,
             p.factorizations_per_step,
-            p.wall_s
+            p.wall_s,
+            p.peak_rss_bytes.map_or("-".to_string(), |b| format!(
+                "{:.1} MiB",
+                b as f64 / 1048576.0
+            ))
         );
     };
     let points = crate::bench::run(&opts, &mut show).map_err(|e| Fail::Input(format!("{e:#}")))?;
