@@ -77,7 +77,7 @@ pub struct BenchPoint {
     pub vm_hwm_kib: Option<u64>,
     /// Whether the peak-RSS counter could be reset before the point.
     pub hwm_reset: bool,
-    /// The process's peak RSS (bytes, `getrusage`, as `summary.json`'s `peak_rss_bytes`) read
+    /// The process's peak RSS (bytes, `VmHWM`, as `summary.json`'s `peak_rss_bytes`) read
     /// after the point: the reset clears it too, so with `hwm_reset` it is the point's own
     /// peak (what was resident before it included), else the whole process's so far.
     pub peak_rss_bytes: Option<u64>,
@@ -1415,8 +1415,8 @@ pub fn markdown(points: &[BenchPoint]) -> String {
         let reset = points.iter().all(|p| p.hwm_reset);
         let _ = writeln!(
             s,
-            "\nPeak memory of the whole run: `peak_rss_bytes` = {peak} ({:.1} MiB; getrusage's \
-             ru_maxrss, as summary.json reports it{})",
+            "\nPeak memory of the whole run: `peak_rss_bytes` = {peak} ({:.1} MiB; VmHWM, as \
+             summary.json reports it{})",
             peak as f64 / (1024.0 * 1024.0),
             if reset {
                 ", the largest of the per-point peaks"
@@ -1611,7 +1611,7 @@ mod tests {
         assert!(md.contains("| 4 | 1 | 4 | "));
         // The peak memory, as summary.json gives it: more than this process's code and data
         // (over 1 MB) and less than the machine (a 4 x 1 sail needs a few MB).
-        let peak = p.peak_rss_bytes.expect("getrusage on Linux");
+        let peak = p.peak_rss_bytes.expect("VmHWM on Linux");
         assert!(peak > 1 << 20 && peak < 1 << 36, "{peak}");
         assert!(md.contains(&format!("`peak_rss_bytes` = {peak} (")), "{md}");
         let none = BenchOptions {
