@@ -230,6 +230,49 @@ fn a_numerical_failure_is_reported_and_leaves_valid_outputs() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn a_run_that_dies_partway_leaves_whole_snapshots_listed_up_to_its_checkpoint() {
+    // Snapshots every 0.25 s, a checkpoint every second, and the sink dies at 2.6 s, well
+    // within a second of wall time: the collection is rewritten at most once a wall second,
+    // so only the checkpoint at 2 s can have listed the snapshots up to it.
+    let mut c = case("C");
+    c.integrator.dt_s = 5e-3;
+    c.integrator.t_end_s = 4.0;
+    c.output.interval_s = 0.25;
+    c.output.vtk_interval_s = Some(0.25);
+    c.output.checkpoint_interval_s = Some(1.0);
+    let dir = temp("vtk-dies");
+    let mut sink = Dies {
+        inner: RunDir::create(&dir, &c, true).unwrap(),
+        kill_at: 2.6,
+    };
+    let mut sim = Simulation::new(&c);
+    sink.inner.start(&sim).unwrap();
+    assert!(sim.run(&mut sink).is_err());
+    let pvd = std::fs::read_to_string(dir.join("geometry.pvd")).unwrap();
+    assert!(pvd.ends_with("</Collection>\n</VTKFile>\n"), "{pvd}");
+    let listed: Vec<&str> = pvd
+        .split("file=\"")
+        .skip(1)
+        .map(|r| r.split('"').next().unwrap())
+        .collect();
+    // At least the snapshots at 0, 0.25, ..., 2 s; each listed one whole.
+    assert!(listed.len() >= 9, "{pvd}");
+    for f in &listed {
+        let text = std::fs::read_to_string(dir.join(f)).unwrap();
+        assert!(text.ends_with("</VTKFile>\n"), "{f} is not whole");
+    }
+    // Every snapshot written, listed or not yet, is whole, and none is left half-made.
+    for e in std::fs::read_dir(dir.join("vtk")).unwrap() {
+        let path = e.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        assert!(!name.starts_with('.'), "a temporary file is left: {name}");
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.ends_with("</VTKFile>\n"), "{name} is not whole");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A `kB` field of `/proc/self/status`, in bytes (`None` off Linux).
 fn proc_status_bytes(key: &str) -> Option<u64> {
     let text = std::fs::read_to_string("/proc/self/status").ok()?;

@@ -105,145 +105,240 @@ pub fn csv_rows(t: f64, nodes: &[NodeOut]) -> String {
 /// Piece 2: the hub outline ([`hub_outline`]), with the same arrays (zero, tether 0). Field
 /// data TIME.
 pub fn vtp(t: f64, nodes: &[NodeOut], hub: &[Vec<Vector3<f64>>]) -> String {
-    let mut s = String::new();
+    let mut w = Vtp::Ascii(String::new());
+    polydata(&mut w, t, nodes, hub);
+    match w {
+        Vtp::Ascii(s) => s,
+        Vtp::Appended { .. } => unreachable!("built as text"),
+    }
+}
+
+/// [`vtp`] with its data arrays as raw binary appended data: the bytes of
+/// `appended(&vtp(..))`, written directly (no text to format and parse back: 1700 nodes in
+/// about a twentieth of the time).
+pub fn vtp_appended(t: f64, nodes: &[NodeOut], hub: &[Vec<Vector3<f64>>]) -> Vec<u8> {
+    let mut w = Vtp::Appended {
+        head: String::new(),
+        blob: Vec::new(),
+    };
+    polydata(&mut w, t, nodes, hub);
+    let Vtp::Appended { head, blob } = w else {
+        unreachable!("built as appended data")
+    };
+    let close = head.rfind("</VTKFile>").unwrap_or(head.len());
+    let mut out = Vec::with_capacity(head.len() + blob.len() + 64);
+    out.extend_from_slice(&head.as_bytes()[..close]);
+    out.extend_from_slice(b"<AppendedData encoding=\"raw\">_");
+    out.extend_from_slice(&blob);
+    out.extend_from_slice(b"</AppendedData>\n");
+    out.extend_from_slice(&head.as_bytes()[close..]);
+    out
+}
+
+/// A snapshot being written: XML text with its arrays inline, or the XML head and the
+/// appended binary block its arrays point into.
+enum Vtp {
+    Ascii(String),
+    Appended { head: String, blob: Vec<u8> },
+}
+
+/// How one value of a `Float64` array is written as text.
+#[derive(Clone, Copy)]
+enum Text {
+    /// `{:e}`, each after a space.
+    Exp,
+    /// `{}`, each after a space.
+    Plain,
+    /// `{}`, the one value alone (TIME).
+    Bare,
+}
+
+impl Vtp {
+    fn text(&mut self) -> &mut String {
+        match self {
+            Vtp::Ascii(s) => s,
+            Vtp::Appended { head, .. } => head,
+        }
+    }
+
+    /// The start of an array (`attrs`: its type, name, components), with the offset of its
+    /// data when appended.
+    fn open(&mut self, attrs: &str) {
+        match self {
+            Vtp::Ascii(s) => {
+                let _ = write!(s, r#"<DataArray {attrs} format="ascii">"#);
+            }
+            Vtp::Appended { head, blob } => {
+                let _ = write!(
+                    head,
+                    r#"<DataArray {attrs} format="appended" offset="{}"/>"#,
+                    blob.len()
+                );
+            }
+        }
+    }
+
+    fn close(&mut self) {
+        if let Vtp::Ascii(s) = self {
+            s.push_str("</DataArray>");
+        }
+    }
+
+    /// A `Float64` array (`attrs` without its type).
+    fn f64s(&mut self, attrs: &str, text: Text, values: impl ExactSizeIterator<Item = f64>) {
+        self.open(&format!(r#"type="Float64" {attrs}"#));
+        match self {
+            Vtp::Ascii(s) => {
+                for v in values {
+                    let _ = match text {
+                        Text::Exp => write!(s, " {v:e}"),
+                        Text::Plain => write!(s, " {v}"),
+                        Text::Bare => write!(s, "{v}"),
+                    };
+                }
+            }
+            Vtp::Appended { blob, .. } => {
+                blob.extend_from_slice(&((values.len() * 8) as u32).to_le_bytes());
+                for v in values {
+                    blob.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+        }
+        self.close();
+    }
+
+    /// An `Int32` array (`attrs` without its type).
+    fn i32s(&mut self, attrs: &str, values: impl ExactSizeIterator<Item = usize>) {
+        self.open(&format!(r#"type="Int32" {attrs}"#));
+        match self {
+            Vtp::Ascii(s) => {
+                for v in values {
+                    let _ = write!(s, " {v}");
+                }
+            }
+            Vtp::Appended { blob, .. } => {
+                blob.extend_from_slice(&((values.len() * 4) as u32).to_le_bytes());
+                for v in values {
+                    let v = i32::try_from(v).unwrap_or(i32::MAX);
+                    blob.extend_from_slice(&v.to_le_bytes());
+                }
+            }
+        }
+        self.close();
+    }
+}
+
+fn polydata(w: &mut Vtp, t: f64, nodes: &[NodeOut], hub: &[Vec<Vector3<f64>>]) {
     let tethers = nodes.iter().map(|n| n.tether).max().unwrap_or(0);
+    let s = w.text();
     let _ = writeln!(s, r#"<?xml version="1.0"?>"#);
     let _ = writeln!(
         s,
         r#"<VTKFile type="PolyData" version="0.1" byte_order="LittleEndian">"#
     );
     let _ = writeln!(s, "<PolyData>");
-    let _ = writeln!(
-        s,
-        r#"<FieldData><DataArray type="Float64" Name="TIME" NumberOfTuples="1" format="ascii">{t}</DataArray></FieldData>"#
+    s.push_str("<FieldData>");
+    w.f64s(
+        r#"Name="TIME" NumberOfTuples="1""#,
+        Text::Bare,
+        std::iter::once(t),
     );
+    let _ = writeln!(w.text(), "</FieldData>");
     // The remote units: the last node of each tether.
     let tips: Vec<usize> = (0..nodes.len())
         .filter(|&i| nodes.get(i + 1).is_none_or(|m| m.tether != nodes[i].tether))
         .collect();
     let _ = writeln!(
-        s,
+        w.text(),
         r#"<Piece NumberOfPoints="{}" NumberOfVerts="{}" NumberOfLines="{tethers}">"#,
         nodes.len(),
         tips.len()
     );
-    let _ = writeln!(s, r#"<PointData Scalars="tension_n">"#);
-    let _ = write!(
-        s,
-        r#"<DataArray type="Float64" Name="tension_n" format="ascii">"#
+    let _ = writeln!(w.text(), r#"<PointData Scalars="tension_n">"#);
+    w.f64s(
+        r#"Name="tension_n""#,
+        Text::Exp,
+        nodes.iter().map(|n| n.tension),
     );
-    for n in nodes {
-        let _ = write!(s, " {:e}", n.tension);
-    }
-    let _ = writeln!(s, "</DataArray>");
-    let _ = write!(
-        s,
-        r#"<DataArray type="Float64" Name="material_coordinate_m" format="ascii">"#
+    w.text().push('\n');
+    w.f64s(
+        r#"Name="material_coordinate_m""#,
+        Text::Plain,
+        nodes.iter().map(|n| n.p),
     );
-    for n in nodes {
-        let _ = write!(s, " {}", n.p);
-    }
-    let _ = writeln!(s, "</DataArray>");
-    let _ = write!(
-        s,
-        r#"<DataArray type="Int32" Name="tether" format="ascii">"#
+    w.text().push('\n');
+    w.i32s(r#"Name="tether""#, nodes.iter().map(|n| n.tether));
+    w.text().push_str("\n</PointData>\n<Points>");
+    w.f64s(
+        r#"NumberOfComponents="3""#,
+        Text::Exp,
+        nodes
+            .iter()
+            .flat_map(|n| [n.x.x, n.x.y, n.x.z])
+            .collect::<Vec<_>>()
+            .into_iter(),
     );
-    for n in nodes {
-        let _ = write!(s, " {}", n.tether);
-    }
-    let _ = writeln!(s, "</DataArray>\n</PointData>");
-    let _ = write!(
-        s,
-        r#"<Points><DataArray type="Float64" NumberOfComponents="3" format="ascii">"#
+    w.text().push_str("</Points>\n<Verts>");
+    w.i32s(r#"Name="connectivity""#, tips.iter().copied());
+    w.i32s(r#"Name="offsets""#, 1..tips.len() + 1);
+    w.text().push_str("</Verts>\n<Lines>");
+    w.i32s(r#"Name="connectivity""#, 0..nodes.len());
+    w.text().push('\n');
+    w.i32s(
+        r#"Name="offsets""#,
+        tips.iter().map(|i| i + 1).collect::<Vec<_>>().into_iter(),
     );
-    for n in nodes {
-        let _ = write!(s, " {:e} {:e} {:e}", n.x.x, n.x.y, n.x.z);
-    }
-    let _ = writeln!(s, "</DataArray></Points>");
-    let _ = write!(
-        s,
-        r#"<Verts><DataArray type="Int32" Name="connectivity" format="ascii">"#
-    );
-    for i in &tips {
-        let _ = write!(s, " {i}");
-    }
-    let _ = write!(
-        s,
-        r#"</DataArray><DataArray type="Int32" Name="offsets" format="ascii">"#
-    );
-    for k in 1..=tips.len() {
-        let _ = write!(s, " {k}");
-    }
-    let _ = writeln!(s, "</DataArray></Verts>");
-    let _ = write!(
-        s,
-        r#"<Lines><DataArray type="Int32" Name="connectivity" format="ascii">"#
-    );
-    for i in 0..nodes.len() {
-        let _ = write!(s, " {i}");
-    }
-    let _ = writeln!(s, "</DataArray>");
-    let _ = write!(
-        s,
-        r#"<DataArray type="Int32" Name="offsets" format="ascii">"#
-    );
-    for (i, n) in nodes.iter().enumerate() {
-        if nodes.get(i + 1).is_none_or(|m| m.tether != n.tether) {
-            let _ = write!(s, " {}", i + 1);
-        }
-    }
-    let _ = writeln!(s, "</DataArray></Lines>\n</Piece>");
-    hub_piece(&mut s, hub);
-    let _ = writeln!(s, "</PolyData>\n</VTKFile>");
-    s
+    w.text().push_str("</Lines>\n</Piece>\n");
+    hub_piece(w, hub);
+    let _ = writeln!(w.text(), "</PolyData>\n</VTKFile>");
 }
 
 /// The hub outline as a second piece of polylines.
-fn hub_piece(s: &mut String, lines: &[Vec<Vector3<f64>>]) {
+fn hub_piece(w: &mut Vtp, lines: &[Vec<Vector3<f64>>]) {
     let n: usize = lines.iter().map(Vec::len).sum();
     let _ = writeln!(
-        s,
+        w.text(),
         r#"<Piece NumberOfPoints="{n}" NumberOfLines="{}">"#,
         lines.len()
     );
-    let _ = writeln!(s, r#"<PointData Scalars="tension_n">"#);
-    for (ty, name, zero) in [
-        ("Float64", "tension_n", "0e0"),
-        ("Float64", "material_coordinate_m", "0"),
-        ("Int32", "tether", "0"),
-    ] {
-        let _ = write!(s, r#"<DataArray type="{ty}" Name="{name}" format="ascii">"#);
-        for _ in 0..n {
-            let _ = write!(s, " {zero}");
-        }
-        let _ = writeln!(s, "</DataArray>");
-    }
-    let _ = writeln!(s, "</PointData>");
-    let _ = write!(
-        s,
-        r#"<Points><DataArray type="Float64" NumberOfComponents="3" format="ascii">"#
+    let _ = writeln!(w.text(), r#"<PointData Scalars="tension_n">"#);
+    // Zeros, written as the tethers' arrays write them ("0e0", "0").
+    w.f64s(
+        r#"Name="tension_n""#,
+        Text::Exp,
+        std::iter::repeat_n(0.0, n),
     );
-    for p in lines.iter().flatten() {
-        let _ = write!(s, " {:e} {:e} {:e}", p.x, p.y, p.z);
-    }
-    let _ = writeln!(s, "</DataArray></Points>");
-    let _ = write!(
-        s,
-        r#"<Lines><DataArray type="Int32" Name="connectivity" format="ascii">"#
+    w.text().push('\n');
+    w.f64s(
+        r#"Name="material_coordinate_m""#,
+        Text::Plain,
+        std::iter::repeat_n(0.0, n),
     );
-    for i in 0..n {
-        let _ = write!(s, " {i}");
-    }
-    let _ = write!(
-        s,
-        r#"</DataArray><DataArray type="Int32" Name="offsets" format="ascii">"#
+    w.text().push('\n');
+    w.i32s(r#"Name="tether""#, std::iter::repeat_n(0, n));
+    w.text().push_str("\n</PointData>\n<Points>");
+    w.f64s(
+        r#"NumberOfComponents="3""#,
+        Text::Exp,
+        lines
+            .iter()
+            .flatten()
+            .flat_map(|p| [p.x, p.y, p.z])
+            .collect::<Vec<_>>()
+            .into_iter(),
     );
+    w.text().push_str("</Points>\n<Lines>");
+    w.i32s(r#"Name="connectivity""#, 0..n);
     let mut end = 0;
-    for l in lines {
-        end += l.len();
-        let _ = write!(s, " {end}");
-    }
-    let _ = writeln!(s, "</DataArray></Lines>\n</Piece>");
+    let offsets: Vec<usize> = lines
+        .iter()
+        .map(|l| {
+            end += l.len();
+            end
+        })
+        .collect();
+    w.i32s(r#"Name="offsets""#, offsets.into_iter());
+    w.text().push_str("</Lines>\n</Piece>\n");
 }
 
 /// The same file with every `format="ascii"` data array moved into a raw binary
@@ -306,8 +401,9 @@ pub fn pvd(entries: &[(f64, String)]) -> String {
     s
 }
 
-/// Write one snapshot file and the updated collection (atomically).
-pub fn write_vtk(
+/// Write one snapshot file `vtk/geometry_NNNNNN.vtp` (`index`), whole or not at all, and add
+/// it to `entries`; [`write_pvd`] then lists it.
+pub fn write_snapshot(
     dir: &Path,
     index: usize,
     t: f64,
@@ -318,14 +414,17 @@ pub fn write_vtk(
 ) -> std::io::Result<()> {
     std::fs::create_dir_all(dir.join("vtk"))?;
     let name = format!("vtk/geometry_{index:06}.vtp");
-    super::atomic_write(&dir.join(&name), &{
-        let xml = vtp(t, nodes, hub);
-        if binary {
-            appended(&xml)
-        } else {
-            xml.into_bytes()
-        }
-    })?;
+    let bytes = if binary {
+        vtp_appended(t, nodes, hub)
+    } else {
+        vtp(t, nodes, hub).into_bytes()
+    };
+    super::replace_unsynced(&dir.join(&name), &bytes)?;
     entries.push((t, name));
-    super::atomic_write(&dir.join("geometry.pvd"), pvd(entries).as_bytes())
+    Ok(())
+}
+
+/// Write `geometry.pvd`, the collection of `entries`, replacing the old one whole.
+pub fn write_pvd(dir: &Path, entries: &[(f64, String)]) -> std::io::Result<()> {
+    super::replace_unsynced(&dir.join("geometry.pvd"), pvd(entries).as_bytes())
 }

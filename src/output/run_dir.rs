@@ -229,7 +229,17 @@ pub struct RunDir {
     _lock: RunLock,
     /// A stop asked for by the program rather than by a signal (see [`Self::request_stop`]).
     stop: bool,
+    /// When this process last wrote `geometry.pvd`, and whether snapshots were written since.
+    pvd_at: Option<Instant>,
+    pvd_stale: bool,
 }
+
+/// How often (wall time) `geometry.pvd` is rewritten while snapshots come; also at every
+/// checkpoint and at the end. Replacing it took about 3 ms (ext4 flushes a file renamed over
+/// another), so a rewrite per snapshot dominated a run that snapshots often: 100 one-element
+/// tethers with a snapshot every simulated second (BENCHMARKS.md, "Large sails"). A run killed
+/// outright has every snapshot whole, the last second's of them not yet listed.
+const PVD_EVERY: std::time::Duration = std::time::Duration::from_secs(1);
 
 /// How often a run without a terminal reports progress.
 pub const LOG_EVERY: std::time::Duration = std::time::Duration::from_secs(10);
@@ -423,6 +433,8 @@ impl RunDir {
             t_at_start: 0.0,
             _lock: lock,
             stop: false,
+            pvd_at: None,
+            pvd_stale: false,
         })
     }
 
@@ -614,6 +626,8 @@ impl RunDir {
                 t_at_start: t,
                 _lock: lock,
                 stop: false,
+                pvd_at: None,
+                pvd_stale: false,
             }),
             Box::new(sim),
         ))
@@ -680,7 +694,7 @@ impl RunDir {
             if let Some(dx) = shift {
                 hub.iter_mut().flatten().for_each(|p| *p += dx);
             }
-            geometry::write_vtk(
+            geometry::write_snapshot(
                 &self.dir,
                 index,
                 sim.t,
@@ -690,6 +704,21 @@ impl RunDir {
                 &mut self.state.vtk_entries,
             )
             .with_context(|| format!("writing VTK snapshots in {}", self.dir.display()))?;
+            self.pvd_stale = true;
+            if self.pvd_at.is_none_or(|at| at.elapsed() >= PVD_EVERY) {
+                self.write_pvd()?;
+            }
+        }
+        Ok(())
+    }
+
+    /// `geometry.pvd` listing every snapshot written, if one was written since it last was.
+    fn write_pvd(&mut self) -> anyhow::Result<()> {
+        if self.pvd_stale {
+            geometry::write_pvd(&self.dir, &self.state.vtk_entries)
+                .with_context(|| format!("writing {}", self.dir.join("geometry.pvd").display()))?;
+            self.pvd_at = Some(Instant::now());
+            self.pvd_stale = false;
         }
         Ok(())
     }
@@ -700,6 +729,7 @@ impl RunDir {
     }
 
     fn checkpoint(&mut self, sim: &Simulation) -> anyhow::Result<()> {
+        self.write_pvd()?;
         self.csv.flush()?;
         self.state.timeseries_bytes = self.csv.bytes;
         self.state.geometry_bytes = self.geo.as_ref().map_or(0, |g| g.bytes);
@@ -717,6 +747,7 @@ impl RunDir {
     /// Write `summary.json` (atomically) and clear the progress bar.
     pub fn finish(&mut self, outcome: &Outcome) -> anyhow::Result<Summary> {
         self.bar.finish_and_clear();
+        self.write_pvd()?;
         self.csv.flush()?;
         let wall = self.started.elapsed().as_secs_f64();
         let mut summary = Summary::new(&self.case.name, outcome, wall);
