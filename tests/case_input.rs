@@ -91,7 +91,8 @@ fn builtin_names_are_the_papers_a_to_j_then_the_deployments_and_the_e_sail() {
             "sail-100x20km",
             "esail-160m",
             "esail-tilted",
-            "esail-deploy-2km"
+            "esail-deploy-2km",
+            "esail-sail-100x20km"
         ]
     );
 }
@@ -127,6 +128,36 @@ fn the_deployment_cases_are_case_e_under_control_to_2_and_20_km() {
         same.output.interval_s = e.output.interval_s;
         assert_eq!(same, e, "{name} differs from E beyond its control");
     }
+}
+
+#[test]
+fn the_whole_e_sail_is_the_whole_sail_with_the_wind_on_where_its_drums_stop() {
+    let e = case("esail-sail-100x20km");
+    let d = case("sail-100x20km");
+    let dep = &d.deployment;
+    let drum = esail::tether::Drum::profiled(
+        dep.speed_mps,
+        dep.ramp_s.unwrap(),
+        dep.target_length_m.map(|l| l - d.tether.initial_length_m),
+    );
+    let wind = e.esail.as_ref().expect("the force is on");
+    assert!(wind.enabled);
+    assert_eq!(wind.on_s, Some(drum.corners()[2]));
+    assert!(e.integrator.t_end_s > drum.corners()[2] + wind.ramp_s.unwrap());
+    let mut same = e.clone();
+    same.name = d.name.clone();
+    same.description = d.description.clone();
+    same.esail = None;
+    same.integrator.t_end_s = d.integrator.t_end_s;
+    assert_eq!(
+        same, d,
+        "esail-sail-100x20km differs from sail-100x20km beyond its wind"
+    );
+    assert!(
+        esail::case::warnings(&e).is_empty(),
+        "{:?}",
+        esail::case::warnings(&e)
+    );
 }
 
 #[test]

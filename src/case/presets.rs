@@ -8,7 +8,7 @@
 //! to 20 km as `deploy-20km` deploys its four.
 //! `esail-160m` is the paper's deployed sail pushed by the solar wind (`[esail]`);
 //! `esail-tilted` the same at a sail angle, `esail-deploy-2km` the 2 km deployment with the
-//! wind on.
+//! wind on, `esail-sail-100x20km` the whole sail with the wind on once it is deployed.
 
 use super::{Case, Deployment, Hub, Integrator, Jam, Orbit, Output, Spin, Tether, Thrust, schema};
 
@@ -33,6 +33,7 @@ pub(crate) const NAMES: &[&str] = &[
     "esail-160m",
     "esail-tilted",
     "esail-deploy-2km",
+    "esail-sail-100x20km",
 ];
 
 /// The built-in case of this name (exactly as in [`NAMES`]), if there is one.
@@ -64,6 +65,7 @@ pub(crate) fn preset(name: &str) -> Option<Case> {
             });
             case
         }
+        "esail-sail-100x20km" => esail_sail_100x20km(),
         "A" => case_a(),
         "B" => deploying("B", 0.2, 0.0, false),
         "C" => deploying("C", 0.2, 0.0, true),
@@ -119,6 +121,31 @@ fn sail_100x20km() -> Case {
     case.tether.anchors_m = super::rim_anchors(COUNT, case.hub.radius_m);
     case.tether.initial_alpha_deg = Some(vec![0.0; COUNT]);
     case.tether.initial_beta_deg = Some(vec![0.0; COUNT]);
+    case
+}
+
+/// `sail-100x20km` with the solar wind on once it is deployed: the drums stop at 100,550 s
+/// (19,990 m at 0.2 m/s after the 600 s ramp, and the ramp down), and from then the voltage
+/// (20 kV, Janhunen's law: about 9 mN a tether, 0.9 N in all) ramps in over 600 s, as the
+/// reel's ramp does, so that the step the deployment ended on meets no jump. The run goes on
+/// for 9,450 s with the force, twelve spin periods of 750 s: time for the coning to settle
+/// (its statics: docs/paper-report.md, "The E-sail under the solar wind"). Everything else is
+/// `sail-100x20km`'s, so the two runs are the same up to 100,550 s.
+fn esail_sail_100x20km() -> Case {
+    let mut case = sail_100x20km();
+    case.name = "esail-sail-100x20km".into();
+    case.description = format!(
+        "{}, with the E-sail force on at 20 kV once deployed",
+        case.description
+    );
+    case.esail = Some(schema::Esail {
+        enabled: true,
+        voltage_v: Some(schema::Voltage::All(schema::Esail::VOLTAGE_V)),
+        on_s: Some(100_550.0),
+        ramp_s: Some(600.0),
+        ..Default::default()
+    });
+    case.integrator.t_end_s = 110_000.0;
     case
 }
 
