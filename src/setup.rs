@@ -77,11 +77,20 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         dep.ramp_s.unwrap_or(0.0),
         dep.target_length_m.map(|l| l - tc.initial_length_m),
     );
+    // The paper staggers its four tethers' split lengths by 1 % each, 3 % from the first to
+    // the last, so that their splits do not coincide. N tethers spread the same 3 % evenly:
+    // read literally, 1 % a tether would give the 100th of a sail 1.99 L_s and its elements
+    // twice the length of the first's. For four the factor is 1.0, the paper's exactly.
+    let stagger = if tc.count > 1 {
+        3.0 / (tc.count - 1) as f64
+    } else {
+        1.0
+    };
     let mut tethers = Vec::with_capacity(tc.count);
     for j in 0..tc.count {
         let anchor = Vector3::from(tc.anchors_m[j]);
         let radial = Vector3::new(anchor.x, anchor.y, 0.0).normalize();
-        let ls = (1.0 + 0.01 * j as f64) * case.deployment.element_length_m;
+        let ls = (1.0 + 0.01 * j as f64 * stagger) * case.deployment.element_length_m;
         tethers.push(Tether {
             anchor,
             radial,
