@@ -110,50 +110,10 @@ pub(super) fn lu_factor(a: &mut [f64], n: usize, piv: &mut [u32], tiny: f64) -> 
     Ok(())
 }
 
-/// `x <- A^-1 x` with the factors of [`lu_factor`]. The sizes of a sail's groups get loops
-/// of fixed length (unrolled, in registers): with [`sub_matvec`]'s, the 100 x 32 sail's run
-/// takes 1.17-1.39x the CPU time without them (BENCHMARKS.md).
+/// `x <- A^-1 x` with the factors of [`lu_factor`]. (Loops of fixed length for the sizes of
+/// a sail's groups measured 1.07-1.09x on the 100 x 32 sail, under the 10 % a special path
+/// must pay: BENCHMARKS.md.)
 pub(super) fn lu_solve<T: Factor>(a: &[T], n: usize, piv: &[u32], x: &mut [f64]) {
-    match n {
-        2 => lu_solve_n::<2, T>(a, piv, x),
-        6 => lu_solve_n::<6, T>(a, piv, x),
-        10 => lu_solve_n::<10, T>(a, piv, x),
-        12 => lu_solve_n::<12, T>(a, piv, x),
-        16 => lu_solve_n::<16, T>(a, piv, x),
-        _ => lu_solve_any(a, n, piv, x),
-    }
-}
-
-fn lu_solve_n<const N: usize, T: Factor>(a: &[T], piv: &[u32], x: &mut [f64]) {
-    let a = &a[..N * N];
-    let mut v: [f64; N] = x[..N].try_into().expect("block size");
-    for k in 0..N {
-        v.swap(k, piv[k] as usize);
-    }
-    for k in 0..N {
-        let f = v[k];
-        for i in k + 1..N {
-            v[i] -= a[k * N + i].into() * f;
-        }
-    }
-    for k in (0..N).rev() {
-        v[k] /= a[k * N + k].into();
-        let f = v[k];
-        for i in 0..k {
-            v[i] -= a[k * N + i].into() * f;
-        }
-    }
-    x[..N].copy_from_slice(&v);
-}
-
-/// [`lu_solve`] of each column of `x` (consecutive columns of length `n`).
-pub(super) fn lu_solve_columns(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
-    for c in x.chunks_exact_mut(n) {
-        lu_solve(a, n, piv, c);
-    }
-}
-
-fn lu_solve_any<T: Factor>(a: &[T], n: usize, piv: &[u32], x: &mut [f64]) {
     for k in 0..n {
         x.swap(k, piv[k] as usize);
     }
@@ -176,8 +136,16 @@ fn lu_solve_any<T: Factor>(a: &[T], n: usize, piv: &[u32], x: &mut [f64]) {
     }
 }
 
-/// `y <- y - A x`, `A` column-major `y.len() x x.len()` (fixed-length loops for the sizes of
-/// a sail's groups, as in [`lu_solve`]).
+/// [`lu_solve`] of each column of `x` (consecutive columns of length `n`).
+pub(super) fn lu_solve_columns(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) {
+    for c in x.chunks_exact_mut(n) {
+        lu_solve(a, n, piv, c);
+    }
+}
+
+/// `y <- y - A x`, `A` column-major `y.len() x x.len()`, with loops of fixed length for the
+/// sizes of a sail's groups (unrolled, in registers): 1.08-1.13x on the 100 x 32 sail
+/// (BENCHMARKS.md).
 pub(super) fn sub_matvec<T: Factor>(y: &mut [f64], a: &[T], x: &[f64]) {
     match y.len() {
         6 => sub_matvec_n::<6, T>(y, a, x),
