@@ -500,25 +500,24 @@ impl Model {
     pub fn error_groups(&self, z: &[f64], out: &mut ErrorGroups) {
         use crate::integrate::adaptive::{ORDER, VELOCITY_ORDER};
         out.clear(z.len());
-        // The tethers' scales, from their nodes' positions and velocities relative to the
-        // hub's: where the reference orbit lies must not change the error control.
-        let mut tethers = Vec::with_capacity(2 * self.tethers.len());
-        let mut sail = [0.0f64; 2];
-        for (j, t) in self.tethers.iter().enumerate() {
-            let base = self.node(j, 0);
-            let nn = t.nodes();
-            for (k, (off, order)) in [(0, ORDER), (4, VELOCITY_ORDER)].into_iter().enumerate() {
-                let hub = [hub::POS, hub::VEL][k];
-                let idx = move |from: usize| {
-                    (from..nn).flat_map(move |i| (0..3).map(move |c| (base + 8 * i + off + c, c)))
-                };
-                let scale = idx(0)
-                    .map(|(i, c)| (z[i] - z[hub + c]).abs())
-                    .fold(0.0, f64::max);
-                sail[k] = sail[k].max(scale);
-                tethers.push((order, scale, idx(1).map(|(i, _)| i)));
-            }
-        }
+        // A tether's states of kind `off` (0: positions, 4: velocities) from node `from`, with
+        // their component; its scale measured from the hub's position or velocity, so that
+        // where the reference orbit lies does not change the error control.
+        let states = |j: usize, off: usize, from: usize| {
+            let (base, nn) = (self.node(j, 0), self.tethers[j].nodes());
+            (from..nn).flat_map(move |i| (0..3).map(move |c| (base + 8 * i + off + c, c)))
+        };
+        let scale = |j: usize, off: usize| {
+            let hub = if off == 0 { hub::POS } else { hub::VEL };
+            states(j, off, 0)
+                .map(|(i, c)| (z[i] - z[hub + c]).abs())
+                .fold(0.0, f64::max)
+        };
+        let sail = |off: usize| {
+            (0..self.tethers.len())
+                .map(|j| scale(j, off))
+                .fold(0.0, f64::max)
+        };
         for (g, order) in [ORDER, VELOCITY_ORDER, ORDER, VELOCITY_ORDER]
             .into_iter()
             .enumerate()
@@ -527,14 +526,16 @@ impl Model {
             let own = idx().map(|i| z[i].abs()).fold(0.0, f64::max);
             let scale = match idx().start {
                 hub::ATT => 1.0,
-                hub::POS => own.max(sail[0]),
-                hub::VEL => own.max(sail[1]),
+                hub::POS => own.max(sail(0)),
+                hub::VEL => own.max(sail(4)),
                 _ => own,
             };
             out.push(order, scale, idx());
         }
-        for (order, scale, states) in tethers {
-            out.push(order, scale, states);
+        for j in 0..self.tethers.len() {
+            for (off, order) in [(0, ORDER), (4, VELOCITY_ORDER)] {
+                out.push(order, scale(j, off), states(j, off, 1).map(|(i, _)| i));
+            }
         }
     }
 
