@@ -10,7 +10,8 @@ use crate::hub::{self, Cylinder};
 use crate::system::Model;
 use crate::tether::element::Section;
 use crate::tether::thrust::{self, Law};
-use crate::tether::{Drum, Tether, equilibrium, split};
+use crate::tether::drum::Profile;
+use crate::tether::{Reel, Tether, equilibrium, split};
 use nalgebra::Vector3;
 
 /// The model and its initial state `Z(0)`.
@@ -72,11 +73,27 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         .as_deref()
         .and_then(split::Velocity::parse)
         .unwrap_or(split::Velocity::Material);
-    let drum = Drum::profiled(
-        dep.speed_mps,
-        dep.ramp_s.unwrap_or(0.0),
-        dep.target_length_m.map(|l| l - tc.initial_length_m),
-    );
+    // Bounds of the paid-out length: the target (reeling out) and the minimum (reeling in).
+    let upper = dep.target_length_m.map(|l| l - tc.initial_length_m);
+    let lower = dep.min_length_m.map(|l| l - tc.initial_length_m);
+    let reel_of = |j: usize| match dep.schedule_of(j) {
+        Some(rows) => Reel {
+            profile: Profile::Schedule(rows.to_vec()),
+            upper,
+            lower,
+        },
+        None => Reel {
+            profile: Profile::Trapezoid {
+                speed: dep.speed_mps,
+                ramp: dep.ramp_s.unwrap_or(0.0),
+            },
+            upper,
+            lower,
+        },
+    };
+    let min_ratio = dep
+        .min_element_ratio
+        .unwrap_or(crate::case::Deployment::MIN_ELEMENT_RATIO);
     // The paper staggers its four tethers' split lengths by 1 % each, 3 % from the first to
     // the last, so that their splits do not coincide. N tethers spread the same 3 % evenly:
     // read literally, 1 % a tether would give the 100th of a sail 1.99 L_s and its elements
@@ -91,6 +108,7 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         let anchor = Vector3::from(tc.anchors_m[j]);
         let radial = Vector3::new(anchor.x, anchor.y, 0.0).normalize();
         let ls = (1.0 + 0.01 * j as f64 * stagger) * case.deployment.element_length_m;
+        let reel = reel_of(j);
         tethers.push(Tether {
             anchor,
             radial,
@@ -101,9 +119,11 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
             split_velocity,
             split_length: ls,
             max_length: case.deployment.max_element_ratio * ls,
+            min_length: min_ratio * ls,
             split: case.deployment.split,
             max_elements: case.deployment.max_elements,
-            drum,
+            drum: reel.drum(),
+            reel,
             p_ref: p_ref.clone(),
         });
     }

@@ -12,7 +12,6 @@ use crate::integrate::structured::FactorPrecision;
 use crate::observe::{Observation, chord_angles, chord_may_wrap, chords_into, observe};
 use crate::setup;
 use crate::system::{AlongTether, Model, Power};
-use crate::tether::Drum;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -134,7 +133,7 @@ pub struct RunState {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TetherState {
     pub p_ref: Vec<f64>,
-    pub drum: Drum,
+    pub drum: crate::tether::Drum,
     pub thrust: f64,
     /// The thrust law still on (a jam may switch it off).
     #[serde(default = "on")]
@@ -251,9 +250,6 @@ pub struct Simulation {
     t_end: f64,
     interval: f64,
     jams: Vec<JamEvent>,
-    /// The reel's cruise speed, ramp and length to pay out (`[deployment]`), for a drum that a
-    /// jam's release starts again.
-    reel: (f64, f64, Option<f64>),
     /// Step count inside the current constant-dt segment, and the segment's start time.
     seg_steps: u64,
     seg_start: f64,
@@ -350,13 +346,6 @@ impl Simulation {
                     released: false,
                 })
                 .collect(),
-            reel: (
-                case.deployment.speed_mps,
-                case.deployment.ramp_s.unwrap_or(0.0),
-                case.deployment
-                    .target_length_m
-                    .map(|l| l - case.tether.initial_length_m),
-            ),
             seg_steps: 0,
             seg_start: 0.0,
             saved: Vec::new(),
@@ -440,7 +429,7 @@ impl Simulation {
                 .iter()
                 .map(|t| TetherState {
                     p_ref: t.p_ref.clone(),
-                    drum: t.drum,
+                    drum: t.drum.clone(),
                     thrust: t.thrust,
                     thrust_on: t.thrust_law.on,
                 })
@@ -1060,12 +1049,11 @@ impl Simulation {
                 changed = true;
             }
             if jam.jammed && !jam.released && jam.release.is_some_and(|r| r <= t + 1e-12) {
-                // The jam clears: the drum runs its profile again for the rest of the target,
-                // and a thrust the jam switched off comes back on (the next sample sets it).
+                // The jam clears: the drum runs its reel again for what is left, and a thrust
+                // the jam switched off comes back on (the next sample sets it).
                 jam.released = true;
-                let (speed, ramp, target) = self.reel;
                 let paid = tether.drum.paid(t);
-                tether.drum = Drum::restarted(speed, ramp, target.map(|l| l - paid), t, paid);
+                tether.drum = tether.reel.restarted(t, paid);
                 if jam.thrust_off {
                     tether.thrust_law.on = true;
                 }

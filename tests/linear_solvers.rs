@@ -83,7 +83,7 @@ fn compare(precision: &str, elements: Option<usize>, steps: usize) -> [f64; 3] {
         "the deployment should split elements ({splits})"
     );
     assert!(
-        a.model.tethers[1].drum.speed == 0.0,
+        a.model.tethers[1].drum.jammed(),
         "tether 2 should have jammed"
     );
     assert_eq!(a.integrator.factors_in_single(), precision == "single");

@@ -97,11 +97,11 @@ fn a_jam_stops_one_drum_and_its_thrust_on_a_step_boundary() {
         }
     }
     assert_eq!(sim.model.tethers[0].thrust, 0.0);
-    assert_eq!(sim.model.tethers[0].drum.speed, 0.0);
+    assert!(sim.model.tethers[0].drum.jammed());
     assert!(
         sim.model.tethers[1..]
             .iter()
-            .all(|t| t.thrust == 0.005 && t.drum.speed == 0.2)
+            .all(|t| t.thrust == 0.005 && t.drum.speed_at(sim.t) == 0.2)
     );
     // The hub keeps the mass it had at the jam for tether 1's part.
     let mu = sim.model.tethers[0].section.mu;

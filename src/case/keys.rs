@@ -263,8 +263,8 @@ const TETHER: &[Key] = &[
 const DEPLOYMENT: &[Key] = &[
     req("speed_mps", Kind::Float)
         .unit("m/s")
-        .range(NonNegative)
-        .means("reel-out speed (0: constant length; retrieval is not supported)"),
+        .range(Finite)
+        .means("reel speed: positive reels out, negative reels in (to min_length_m), 0: constant length"),
     req("split", Kind::Bool)
         .means("true: split the drum element past L_max (multiple elements per tether)"),
     req("element_length_m", Kind::Float)
@@ -292,6 +292,31 @@ const DEPLOYMENT: &[Key] = &[
         .range(AtLeast(1.0))
         .default("unbounded")
         .means("elements per tether at most, >= tether.initial_elements: a split beyond it first merges the shortest adjacent pair away from the drum"),
+    opt("min_length_m", Kind::Float)
+        .unit("m")
+        .range(Positive)
+        .default("none; required when a drum reels in")
+        .means("deployed length at which reeling in stops, below initial_length_m"),
+    opt("min_element_ratio", Kind::Float)
+        .range(Range::Inside(0.0, 1.0))
+        .default("0.5")
+        .means("L_min = ratio * L_s: a drum element shorter than this merges into its neighbour (reeling in, with split = true); below max_element_ratio - 1, so that neither a split nor a merge calls for the other"),
+    opt("schedule", Kind::Tuples(2))
+        .range(Finite)
+        .default("none (speed_mps and ramp_s)")
+        .means("[t_s, speed_mps] rows, times increasing from >= 0: the reel speed of every tether, linear between rows and held before the first and after the last, in place of speed_mps and ramp_s; stops on target_length_m or min_length_m; a jam's release resumes it at the release time"),
+    opt("tether_schedule", Kind::Tables(TETHER_SCHEDULE))
+        .default("none")
+        .means("[[deployment.tether_schedule]] entries: one tether's own schedule, overriding schedule and speed_mps for it"),
+];
+
+const TETHER_SCHEDULE: &[Key] = &[
+    req("tether", Kind::UInt)
+        .range(AtLeast(1.0))
+        .means("tether number (1 to tether.count)"),
+    req("schedule", Kind::Tuples(2))
+        .range(Finite)
+        .means("[t_s, speed_mps] rows, as deployment.schedule"),
 ];
 
 const THRUST: &[Key] = &[
@@ -393,7 +418,7 @@ const JAM: &[Key] = &[
         .unit("s")
         .range(Positive)
         .default("never")
-        .means("when the jam clears, after time_s: the drum runs deployment's speed profile (ramp_s up to speed_mps) again from then, for what is left of target_length_m"),
+        .means("when the jam clears, after time_s: the drum runs deployment's speed profile (ramp_s up to speed_mps) again from then, for what is left of target_length_m or min_length_m; a schedule goes on at the release time"),
 ];
 
 /// The top level of a case file, in the order a case is written out.
@@ -408,7 +433,7 @@ pub(crate) const ROOT: &[Key] = &[
     req("spin", Kind::Table(SPIN)).means("the hub's spin and its PD attitude controller"),
     req("tether", Kind::Table(TETHER))
         .means("the tethers, alike except for anchor and initial angles"),
-    req("deployment", Kind::Table(DEPLOYMENT)).means("reeling out and element splitting"),
+    req("deployment", Kind::Table(DEPLOYMENT)).means("reeling out and in, and element splitting and merging"),
     opt("thrust", Kind::Table(THRUST))
         .default("zero thrust")
         .means("thrust at the remote units"),

@@ -225,6 +225,10 @@ fn case_a() -> Case {
             target_length_m: None,
             ramp_s: None,
             max_elements: None,
+            min_length_m: None,
+            min_element_ratio: None,
+            schedule: None,
+            tether_schedule: Vec::new(),
         },
         thrust: Thrust {
             force_n: 0.0,

@@ -386,7 +386,7 @@ pub struct Tether {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Deployment {
-    /// Reel-out speed (m/s), >= 0 (0: constant length).
+    /// Reel speed (m/s): positive reels out, negative reels in, 0: constant length.
     pub speed_mps: f64,
     /// `true`: "multiple elements per tether" (split the drum element past `L_max`).
     pub split: bool,
@@ -411,6 +411,57 @@ pub struct Deployment {
     /// away from the drum first. Unbounded if absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_elements: Option<usize>,
+    /// Deployed length at which reeling in stops (m), below the initial length; required
+    /// when any drum reels in.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_length_m: Option<f64>,
+    /// `L_min = ratio * L_s`: a drum element shorter than this merges into its neighbour;
+    /// default [`Deployment::MIN_ELEMENT_RATIO`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_element_ratio: Option<f64>,
+    /// `[t_s, speed_mps]` rows: the reel speed of every tether, linear between rows and held
+    /// outside them, in place of `speed_mps` and `ramp_s`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub schedule: Option<Vec<[f64; 2]>>,
+    /// Per-tether schedules, overriding `schedule` (or `speed_mps`) for one tether each.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tether_schedule: Vec<TetherSchedule>,
+}
+
+impl Deployment {
+    /// `min_element_ratio`'s default: a drum element shorter than half an element merges,
+    /// leaving one of about 1.5 `L_s`; below the paper's `L_max` = 1.65 `L_s`, so a merge
+    /// never calls for a split, and above the 0.65 `L_s` a split leaves, so a split never
+    /// calls for a merge.
+    pub const MIN_ELEMENT_RATIO: f64 = 0.5;
+
+    /// The speed table tether `j` (from 0) runs, if not the trapezoid of `speed_mps`.
+    pub fn schedule_of(&self, j: usize) -> Option<&[[f64; 2]]> {
+        self.tether_schedule
+            .iter()
+            .rev()
+            .find(|s| s.tether == j + 1)
+            .map(|s| s.schedule.as_slice())
+            .or(self.schedule.as_deref())
+    }
+
+    /// Whether any drum ever reels in.
+    pub fn reels_in(&self, count: usize) -> bool {
+        (0..count).any(|j| match self.schedule_of(j) {
+            Some(rows) => rows.iter().any(|r| r[1] < 0.0),
+            None => self.speed_mps < 0.0,
+        })
+    }
+}
+
+/// `[[deployment.tether_schedule]]`: one tether's own speed table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TetherSchedule {
+    /// Tether number, 1 to `tether.count`.
+    pub tether: usize,
+    /// `[t_s, speed_mps]` rows, as `deployment.schedule`.
+    pub schedule: Vec<[f64; 2]>,
 }
 
 /// Thrust at the remote units.

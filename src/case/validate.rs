@@ -24,12 +24,6 @@ const MAX_NAME: usize = 100;
 pub fn validate(case: &Case) -> Result<(), CaseError> {
     check_name(&case.name)?;
     let dep = &case.deployment;
-    if dep.speed_mps < 0.0 {
-        return invalid(
-            "deployment.speed_mps",
-            "retrieval (negative speed) is not supported".into(),
-        );
-    }
     check_voltage_polarity(case)?;
     super::keys::check_ranges(&super::tree(case)?)?;
 
@@ -47,6 +41,7 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
             ),
         );
     }
+    check_reel(case)?;
     if let Some(max) = dep.max_elements
         && max < case.tether.initial_elements
     {
@@ -164,6 +159,92 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
 }
 
 /// A negative voltage is not this law: say what it would be.
+/// The speed tables (times increasing from >= 0), the bounds of a reel-in, and the gap
+/// between the split and merge lengths.
+fn check_reel(case: &Case) -> Result<(), CaseError> {
+    let dep = &case.deployment;
+    let count = case.tether.count;
+    let rows = |field: &str, rows: &[[f64; 2]]| {
+        if rows.is_empty() {
+            return invalid(field, "needs at least one [t_s, speed_mps] row".into());
+        }
+        if rows[0][0] < 0.0 {
+            return invalid(
+                field,
+                format!("times must be >= 0, found {} in row 1", rows[0][0]),
+            );
+        }
+        for (i, w) in rows.windows(2).enumerate() {
+            if w[1][0] <= w[0][0] {
+                return invalid(
+                    field,
+                    format!(
+                        "times must increase, found {} after {} in row {}",
+                        w[1][0],
+                        w[0][0],
+                        i + 2
+                    ),
+                );
+            }
+        }
+        Ok(())
+    };
+    if let Some(s) = &dep.schedule {
+        rows("deployment.schedule", s)?;
+    }
+    for (i, s) in dep.tether_schedule.iter().enumerate() {
+        let field = format!("deployment.tether_schedule[{i}]");
+        if s.tether > count {
+            return invalid(
+                &format!("{field}.tether"),
+                format!("must be 1 to tether.count = {count}, found {}", s.tether),
+            );
+        }
+        rows(&format!("{field}.schedule"), &s.schedule)?;
+    }
+    if (dep.schedule.is_some() || !dep.tether_schedule.is_empty()) && dep.ramp_s.is_some() {
+        return invalid(
+            "deployment.ramp_s",
+            "a schedule gives the reel speed: its rows make any ramp".into(),
+        );
+    }
+    let initial = case.tether.initial_length_m;
+    if dep.reels_in(count) {
+        match dep.min_length_m {
+            None => {
+                return invalid(
+                    "deployment.min_length_m",
+                    "a drum reels in: give the deployed length at which it stops".into(),
+                );
+            }
+            Some(min) if min >= initial => {
+                return invalid(
+                    "deployment.min_length_m",
+                    format!(
+                        "must be below tether.initial_length_m = {initial} m while reeling in, \
+                         found {min}"
+                    ),
+                );
+            }
+            _ => {}
+        }
+    }
+    let ratio = dep
+        .min_element_ratio
+        .unwrap_or(super::Deployment::MIN_ELEMENT_RATIO);
+    if dep.split && dep.reels_in(count) && ratio >= dep.max_element_ratio - 1.0 {
+        return invalid(
+            "deployment.min_element_ratio",
+            format!(
+                "must be below deployment.max_element_ratio - 1 = {}, found {ratio}: a split \
+                 would leave a drum element short enough to merge",
+                dep.max_element_ratio - 1.0
+            ),
+        );
+    }
+    Ok(())
+}
+
 fn check_voltage_polarity(case: &Case) -> Result<(), CaseError> {
     let Some(e) = case.esail.as_ref() else {
         return Ok(());
