@@ -78,6 +78,11 @@ pub struct Outcome {
     pub merges: u64,
     #[serde(default)]
     pub merge_energy: f64,
+    /// The work the drums did on the system since t = 0 (J, [`Model::drum_power`]'s
+    /// trapezoid over each step): with no external loads, the energy's change less the
+    /// merges'.
+    #[serde(default)]
+    pub drum_work: f64,
     /// Sub-steps (halves, or the parts of a burst) taken where a step's Newton failed or a
     /// slack/taut change was not resolved in time.
     pub substeps: u64,
@@ -173,6 +178,9 @@ pub struct SimState {
     /// The external forces' work so far ([`Simulation::work`]).
     #[serde(default)]
     pub work: Power,
+    /// Each drum's `lambda_2` at the last step's end, with its time ([`Simulation::step`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub drum_lambda: Option<(f64, Vec<f64>)>,
     /// The Encke reference's epoch state after a rectification; absent while it is the
     /// case's orbit.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -287,6 +295,9 @@ pub struct Simulation {
     rectify_m: f64,
     /// The E-sail and control power at the last step's end: its time and state size.
     power_end: Option<(f64, usize, Power)>,
+    /// Each drum's `lambda_2` at the last step's end, and its time: the next step's start
+    /// for the drum's work.
+    drum_lambda: Option<(f64, Vec<f64>)>,
 }
 
 impl Simulation {
@@ -374,6 +385,7 @@ impl Simulation {
             thrust_samples: 0,
             work: Power::default(),
             power_end: None,
+            drum_lambda: None,
             rectify_m: case.orbit.rectify_m(),
             whole_h: 0.0,
             deepest: 0,
@@ -393,6 +405,7 @@ impl Simulation {
                     splits: 0,
                     merges: 0,
                     merge_energy: 0.0,
+                    drum_work: 0.0,
                     substeps: 0,
                     unresolved_switches: 0,
                     rejected: 0,
@@ -440,6 +453,7 @@ impl Simulation {
             burst: self.burst,
             thrust_samples: self.thrust_samples,
             work: self.work,
+            drum_lambda: self.drum_lambda.clone(),
             reference: self.model.orbit.epoch(),
         }
     }
@@ -480,6 +494,7 @@ impl Simulation {
         sim.burst = st.burst;
         sim.thrust_samples = st.thrust_samples;
         sim.work = st.work;
+        sim.drum_lambda = st.drum_lambda;
         sim.model
             .orbit
             .restore(st.reference.as_ref())
@@ -556,6 +571,18 @@ impl Simulation {
             let thrust = self.model.thrust_power(self.t, &self.z);
             (self.t, Power { thrust, ..state })
         });
+        // The drums' power at the step's start, less its multipliers' part where the last
+        // step's end does not give them.
+        let drums = self.model.drums_turn(self.t).then(|| {
+            let (t0, lam) = (self.t, self.drum_lambda.take());
+            let lam = lam.filter(|(t, l)| *t == t0 && l.len() == self.model.tethers.len());
+            let zero = vec![0.0; self.model.tethers.len()];
+            let p0 = self
+                .model
+                .drum_power(t0, &self.z, lam.as_ref().map_or(&zero, |(_, l)| l));
+            let speeds: Vec<f64> = self.model.tethers.iter().map(|x| x.drum.speed_at(t0)).collect();
+            (t0, p0, lam.is_none().then_some(speeds))
+        });
         let iterations = if self.adaptive.is_some() {
             self.adaptive_step()?
         } else {
@@ -570,6 +597,24 @@ impl Simulation {
             self.record_step(h);
             iterations
         };
+        if let Some((t0, mut p0, speeds)) = drums {
+            let lam2 = |theta: f64| {
+                let lam = self.multipliers_at_fraction(theta);
+                (0..self.model.tethers.len())
+                    .map(|j| lam.get(self.model.layout.lam_off[j] + 3).copied().unwrap_or(0.0))
+                    .collect::<Vec<f64>>()
+            };
+            if let Some(speeds) = speeds {
+                // The first step, or one after a change of the state: the multipliers at its
+                // start from its own stages (an adaptive step ends with its second half).
+                let start = if self.adaptive.is_some() { -1.0 } else { 0.0 };
+                p0 += lam2(start).iter().zip(&speeds).map(|(l, v)| l * v).sum::<f64>();
+            }
+            let end = lam2(1.0);
+            let p1 = self.model.drum_power(self.t, &self.z, &end);
+            self.run.outcome.drum_work += 0.5 * (self.t - t0) * (p0 + p1);
+            self.drum_lambda = Some((self.t, end));
+        }
         if let Some((t0, p0)) = before {
             let p1 = self.model.external_power(self.t, &self.z);
             self.power_end = Some((self.t, self.z.len(), p1));
@@ -947,11 +992,16 @@ impl Simulation {
         self.advance_parts(t, h, depth, levels)
     }
 
-    /// Split every drum element that has reached `L_max`; returns how many were split. A
-    /// tether at `deployment.max_elements` first merges two elements away from the drum
+    /// Merge every drum element that, reeling in, has shrunk below `L_min` into its
+    /// neighbour ([`Model::due_drum_merges`]), and split every one that has reached `L_max`;
+    /// returns how many were split (the merges are counted in the outcome). A tether at
+    /// `deployment.max_elements` first merges two elements away from the drum
     /// ([`Model::merge_candidate`]); one with no pair to merge keeps its drum element growing.
     /// The run loop calls it after every step; a caller stepping with [`Self::step`] does too.
     pub fn apply_splits(&mut self) -> u64 {
+        for j in self.model.due_drum_merges(self.t, &self.z) {
+            self.apply_merge(j, 1);
+        }
         let due = self.model.due_splits(&self.z);
         let mut splits = 0;
         for &j in &due {

@@ -151,6 +151,22 @@ impl Model {
             .collect()
     }
 
+    /// Tethers reeling in whose drum element has shrunk below `L_min` and has a neighbour to
+    /// merge into (splitting enabled): [`Self::merge_node`] of node 1 then makes the drum
+    /// element span to node 2, the split run backwards.
+    pub fn due_drum_merges(&self, t: f64, z: &[f64]) -> Vec<usize> {
+        (0..self.tethers.len())
+            .filter(|&j| {
+                let t_j = &self.tethers[j];
+                let b = self.node(j, 0);
+                t_j.split
+                    && t_j.elements() >= 2
+                    && t_j.drum.speed_at(t) < 0.0
+                    && z[b + 11] - z[b + 3] < t_j.min_length
+            })
+            .collect()
+    }
+
     /// Split the drum element of tether `j` (MODEL.md section 7): a material node at
     /// `p_new = p_2 - L_s`, numbered 2. Returns the new state, and `stages` (the integrator's
     /// last stage unknowns `(K_1, K_2, lambda^(1), lambda^(2))`) remapped to the new layout
@@ -233,8 +249,9 @@ impl Model {
             .min_by(|&a, &b| (p[a + 1] - p[a - 1]).total_cmp(&(p[b + 1] - p[b - 1])))
     }
 
-    /// Merge the two elements of tether `j` that share node `k` (an interior normal node, not
-    /// node 1) by removing the node, at time `t` (see [`merge`]). The remaining normal nodes'
+    /// Merge the two elements of tether `j` that share node `k` (an interior normal node; node
+    /// 1 merges the drum element into its neighbour) by removing the node, at time `t` (see
+    /// [`merge`]). The remaining normal nodes'
     /// velocities are corrected so that the linear momentum and the angular momentum about
     /// the (new) centre of mass are those before the merge. Returns the new state and
     /// `stages` remapped to the new layout (node `k`'s stage values dropped).
@@ -248,8 +265,8 @@ impl Model {
     ) -> (Vec<f64>, Vec<f64>) {
         let (nz, nl) = (self.layout.n_z, self.layout.n_lam);
         assert!(
-            k >= 2 && k + 1 < self.tethers[j].nodes(),
-            "merge of node {k} of tether {j}: not an interior node beyond the drum element"
+            k >= 1 && k + 1 < self.tethers[j].nodes(),
+            "merge of node {k} of tether {j}: not an interior normal node"
         );
         let before = self.momenta(t, z, &self.centre_of_mass(t, z));
         let at = self.node(j, k);
@@ -644,6 +661,41 @@ impl Model {
             power.control = torque.dot(&rate);
         }
         power
+    }
+
+    /// The power (W) the drums put into the system at `t`, given each tether's drum multiplier
+    /// `lambda_2` (`lam2[j]`): the drum constraint's force on `p_1` (`-lambda_2`: the residual
+    /// adds it) times `dp_1/dt = -v`; the kinetic energy that the material crossing the drum
+    /// node brings into the drum element, `mu v |u_1|^2 / 2` with `u_1` its material velocity
+    /// (the element is D'Alembert's principle over the material it holds, whose bounds move
+    /// with `p_1`); and the change of the hub's kinetic energy with its mass, `m_dot |V_s|^2 / 2
+    /// + omega . H_dot omega / 2` (its equations keep its velocity as mass leaves). Without
+    /// external loads the energy changes at this rate.
+    pub fn drum_power(&self, t: f64, z: &[f64], lam2: &[f64]) -> f64 {
+        let (mut power, mut m_dot) = (0.0, 0.0);
+        for (j, tether) in self.tethers.iter().enumerate() {
+            let v = tether.drum.speed_at(t);
+            if v == 0.0 {
+                continue;
+            }
+            let b = self.node(j, 0);
+            let mu = tether.section.mu;
+            let d = (v3(&z[b + 8..]) - v3(&z[b..])) / (z[b + 11] - z[b + 3]);
+            let u = v3(&z[b + 4..]) - d * z[b + 7];
+            power += lam2[j] * v + 0.5 * mu * v * u.norm_squared();
+            m_dot -= mu * v;
+        }
+        if m_dot != 0.0 {
+            let (vs, rate) = (v3(&z[hub::VEL..]), v3(&z[hub::RATE..]));
+            power += 0.5 * m_dot * vs.norm_squared()
+                + 0.5 * rate.dot(&self.hub.inertia(m_dot).component_mul(&rate));
+        }
+        power
+    }
+
+    /// Whether any drum turns at `t`.
+    pub fn drums_turn(&self, t: f64) -> bool {
+        self.tethers.iter().any(|x| x.drum.speed_at(t) != 0.0)
     }
 
     /// The power (W) of the remote units' thrusts as held, at `z`.

@@ -35,6 +35,10 @@ pub struct Summary {
     /// Element merges (`deployment.max_elements`) and the total energy change they made (J).
     pub merges: u64,
     pub merge_energy_change_j: f64,
+    /// The work the drums did on the system (J): reeling out against the tension takes
+    /// energy out, reeling in puts it in.
+    #[serde(default)]
+    pub drum_work_j: f64,
     pub substeps: u64,
     /// Steps at the deepest halving that still crossed a slack/taut kink unresolved in time.
     #[serde(default)]
@@ -82,6 +86,7 @@ impl Summary {
             splits: o.splits,
             merges: o.merges,
             merge_energy_change_j: o.merge_energy,
+            drum_work_j: o.drum_work,
             substeps: o.substeps,
             unresolved_slack_steps: o.unresolved_switches,
             rejected_steps: o.rejected,
