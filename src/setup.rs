@@ -8,9 +8,9 @@ use crate::force::gravity::{AU_M, Orbit};
 use crate::frame::r0;
 use crate::hub::{self, Cylinder};
 use crate::system::Model;
+use crate::tether::drum::Profile;
 use crate::tether::element::Section;
 use crate::tether::thrust::{self, Law};
-use crate::tether::drum::Profile;
 use crate::tether::{Reel, Tether, equilibrium, split};
 use nalgebra::Vector3;
 

@@ -580,7 +580,12 @@ impl Simulation {
             let p0 = self
                 .model
                 .drum_power(t0, &self.z, lam.as_ref().map_or(&zero, |(_, l)| l));
-            let speeds: Vec<f64> = self.model.tethers.iter().map(|x| x.drum.speed_at(t0)).collect();
+            let speeds: Vec<f64> = self
+                .model
+                .tethers
+                .iter()
+                .map(|x| x.drum.speed_at(t0))
+                .collect();
             (t0, p0, lam.is_none().then_some(speeds))
         });
         let iterations = if self.adaptive.is_some() {
@@ -601,14 +606,22 @@ impl Simulation {
             let lam2 = |theta: f64| {
                 let lam = self.multipliers_at_fraction(theta);
                 (0..self.model.tethers.len())
-                    .map(|j| lam.get(self.model.layout.lam_off[j] + 3).copied().unwrap_or(0.0))
+                    .map(|j| {
+                        lam.get(self.model.layout.lam_off[j] + 3)
+                            .copied()
+                            .unwrap_or(0.0)
+                    })
                     .collect::<Vec<f64>>()
             };
             if let Some(speeds) = speeds {
                 // The first step, or one after a change of the state: the multipliers at its
                 // start from its own stages (an adaptive step ends with its second half).
                 let start = if self.adaptive.is_some() { -1.0 } else { 0.0 };
-                p0 += lam2(start).iter().zip(&speeds).map(|(l, v)| l * v).sum::<f64>();
+                p0 += lam2(start)
+                    .iter()
+                    .zip(&speeds)
+                    .map(|(l, v)| l * v)
+                    .sum::<f64>();
             }
             let end = lam2(1.0);
             let p1 = self.model.drum_power(self.t, &self.z, &end);

@@ -92,7 +92,9 @@ fn builtin_names_are_the_papers_a_to_j_then_the_deployments_and_the_e_sail() {
             "esail-160m",
             "esail-tilted",
             "esail-deploy-2km",
-            "esail-sail-100x20km"
+            "esail-sail-100x20km",
+            "retrieve-160m",
+            "retrieve-160m-constant"
         ]
     );
 }
@@ -973,12 +975,125 @@ fn each_rule_rejects_a_bad_value_naming_the_field() {
 }
 
 #[test]
-fn retrieval_is_refused_by_name() {
-    let c = with("B", &["deployment.speed_mps=-0.2"]);
-    assert_eq!(
-        validate(&c).unwrap_err().to_string(),
-        "deployment.speed_mps: retrieval (negative speed) is not supported"
+fn a_bad_reel_in_or_schedule_is_refused_by_name() {
+    let cases: &[(&str, &[&str], &str)] = &[
+        // A reel-in needs the length it stops at, below the initial length.
+        (
+            "B",
+            &["deployment.speed_mps=-0.2"],
+            "deployment.min_length_m",
+        ),
+        (
+            "B",
+            &["deployment.speed_mps=-0.2", "deployment.min_length_m=10"],
+            "deployment.min_length_m",
+        ),
+        (
+            "B",
+            &["deployment.speed_mps=-0.2", "deployment.min_length_m=12"],
+            "deployment.min_length_m",
+        ),
+        (
+            "B",
+            &["deployment.schedule=[[0,0.2],[100,-0.2]]"],
+            "deployment.min_length_m",
+        ),
+        // Times that do not increase, or start before 0; speeds that are not finite.
+        (
+            "B",
+            &["deployment.schedule=[[0,0.2],[10,0.1],[10,0.3]]"],
+            "deployment.schedule",
+        ),
+        (
+            "B",
+            &["deployment.schedule=[[0,0.2],[10,0.1],[5,0.3]]"],
+            "deployment.schedule",
+        ),
+        (
+            "B",
+            &["deployment.schedule=[[-1,0.2]]"],
+            "deployment.schedule",
+        ),
+        ("B", &["deployment.schedule=[]"], "deployment.schedule"),
+        (
+            "B",
+            &["deployment.schedule=[[0,0.2],[10,nan]]"],
+            "deployment.schedule[1][1]",
+        ),
+        (
+            "B",
+            &["deployment.schedule=[[0,0.2],[10,inf]]"],
+            "deployment.schedule[1][1]",
+        ),
+        (
+            "B",
+            &["deployment.schedule=[[0,0.2],[inf,0.2]]"],
+            "deployment.schedule[1][0]",
+        ),
+        (
+            "B",
+            &["deployment.tether_schedule=[{tether=2,schedule=[[0,0.2],[0,0.1]]}]"],
+            "deployment.tether_schedule[0].schedule",
+        ),
+        (
+            "B",
+            &["deployment.tether_schedule=[{tether=2,schedule=[[0,-inf]]}]"],
+            "deployment.tether_schedule[0].schedule[0][1]",
+        ),
+        (
+            "B",
+            &["deployment.tether_schedule=[{tether=5,schedule=[[0,0.1]]}]"],
+            "deployment.tether_schedule[0].tether",
+        ),
+        // Merges below max_element_ratio - 1 of L_s, or a split would call for one.
+        (
+            "retrieve-160m",
+            &["deployment.min_element_ratio=0.7"],
+            "deployment.min_element_ratio",
+        ),
+        (
+            "retrieve-160m",
+            &["deployment.min_element_ratio=0"],
+            "deployment.min_element_ratio",
+        ),
+    ];
+    for (base, overrides, field) in cases {
+        assert_invalid(&with(base, overrides), field);
+    }
+    // What is allowed: a ramp beside a schedule (with a warning: the schedule has its own),
+    // a reel-in to above zero, a schedule that reels out only without a minimum, one
+    // tether's own schedule.
+    let ramped = with(
+        "B",
+        &["deployment.schedule=[[0,0.2]]", "deployment.ramp_s=10"],
     );
+    validate(&ramped).unwrap();
+    assert!(
+        esail::case::warnings(&ramped)
+            .iter()
+            .any(|w| w.contains("deployment.ramp_s"))
+    );
+    for ok in [
+        &["deployment.speed_mps=-0.2", "deployment.min_length_m=0.5"][..],
+        &["deployment.schedule=[[5,0.2],[10,0.1]]"],
+        &[
+            "deployment.tether_schedule=[{tether=2,schedule=[[0,-0.1]]}]",
+            "deployment.min_length_m=5",
+        ],
+    ] {
+        let c = with("B", ok);
+        validate(&c).unwrap_or_else(|e| panic!("{ok:?}: {e}"));
+        assert_eq!(from_toml_str(&to_toml(&c), "B").unwrap(), c, "{ok:?}");
+    }
+    // The array-of-tables form in a case file is the same as the inline one.
+    let text = format!(
+        "{}\n[[deployment.tether_schedule]]\ntether = 2\nschedule = [[0.0, -0.1]]\n",
+        to_toml(&with("B", &["deployment.min_length_m=5"]))
+    );
+    let c = from_toml_str(&text, "B").unwrap();
+    assert_eq!(c.deployment.schedule_of(1), Some(&[[0.0, -0.1]][..]));
+    assert_eq!(c.deployment.schedule_of(0), None);
+    validate(&c).unwrap();
 }
 
 #[test]

@@ -186,7 +186,7 @@ def test_threads_mean_what_the_clis_threads_mean():
 
 def test_cases_case_load_and_dumps_agree(tmp_path):
     names = esail.cases()
-    assert list(names) == list("ABCDEFGHIJ") + ["deploy-2km", "deploy-20km", "sail-100x20km", "esail-160m", "esail-tilted", "esail-deploy-2km", "esail-sail-100x20km"]
+    assert list(names) == list("ABCDEFGHIJ") + ["deploy-2km", "deploy-20km", "sail-100x20km", "esail-160m", "esail-tilted", "esail-deploy-2km", "esail-sail-100x20km", "retrieve-160m", "retrieve-160m-constant"]
     assert "thrust" in names["E"]
     e = esail.case("E")
     assert e["thrust"]["force_n"] == 0.005

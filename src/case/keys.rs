@@ -862,6 +862,7 @@ mod metadata {
                     "output.max_bytes",
                     "integrator.error_norm",
                     "thrust.sample_s",
+                    "deployment.min_element_ratio",
                     "spin.sail_angle_deg",
                     "spin.hold",
                     "orbit.eccentricity",

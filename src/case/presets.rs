@@ -6,6 +6,8 @@
 //! under the libration law, with a ramped start and stop, a bounded mesh and the adaptive step.
 //! `sail-100x20km` is the whole sail of the E-sail's reference design: 100 tethers deployed
 //! to 20 km as `deploy-20km` deploys its four.
+//! `retrieve-160m` reels case E's sail back in from 160 m to 10 m under the libration law,
+//! `retrieve-160m-constant` under the constant thrust.
 //! `esail-160m` is the paper's deployed sail pushed by the solar wind (`[esail]`);
 //! `esail-tilted` the same at a sail angle, `esail-deploy-2km` the 2 km deployment with the
 //! wind on, `esail-sail-100x20km` the whole sail with the wind on once it is deployed.
@@ -34,6 +36,8 @@ pub(crate) const NAMES: &[&str] = &[
     "esail-tilted",
     "esail-deploy-2km",
     "esail-sail-100x20km",
+    "retrieve-160m",
+    "retrieve-160m-constant",
 ];
 
 /// The built-in case of this name (exactly as in [`NAMES`]), if there is one.
@@ -66,6 +70,8 @@ pub(crate) fn preset(name: &str) -> Option<Case> {
             case
         }
         "esail-sail-100x20km" => esail_sail_100x20km(),
+        "retrieve-160m" => retrieve_160m(name, true),
+        "retrieve-160m-constant" => retrieve_160m(name, false),
         "A" => case_a(),
         "B" => deploying("B", 0.2, 0.0, false),
         "C" => deploying("C", 0.2, 0.0, true),
@@ -168,6 +174,43 @@ fn esail_160m() -> Case {
         voltage_v: Some(schema::Voltage::All(schema::Esail::VOLTAGE_V)),
         ..Default::default()
     });
+    case
+}
+
+/// Case E's sail reeled back in from the length it deploys to: four 160 m tethers of eight
+/// 20 m elements (case E's mesh there), pre-stretched and straight, reeled in at case E's
+/// 0.2 m/s from the start (the material already streaming in, as case E's streams out) to
+/// 10 m, where the drums stop at 750 s; the run goes on to 800 s to show the tethers held
+/// there. The drum element merges into its neighbour below 10 m (`min_element_ratio` 0.5), so
+/// the mesh comes back down to case E's one element. Everything else is case E's: the spin
+/// controller, gravity, the paper's fixed step and rows.
+///
+/// - `retrieve-160m`: the libration law with `deploy-2km`'s gains. Reeling in, the Coriolis
+///   force pushes the remote unit ahead (along `+y'`) and the law's feed-forward, read from
+///   the chord's rate (negative), pulls it back: `F = 2 Omega [m r_dot + mu L (v/6 + r_dot/3)]`
+///   is -5.03e-3 N at 160 m. The feedback holds what is left.
+/// - `retrieve-160m-constant`: the constant thrust, case E's 0.005 N turned to the reel-in's
+///   side (-0.005 N): it cancels the remote unit's Coriolis force but not the tether's, and
+///   `alpha` grows as the tether shortens (the libration of a shrinking pendulum), to about
+///   30 deg at 10 m, and wraps once the drums have stopped and the thrust pushes on alone.
+fn retrieve_160m(name: &str, libration: bool) -> Case {
+    let mut case = deploying(name, -0.2, -0.005, true);
+    case.tether.initial_length_m = 160.0;
+    case.tether.initial_elements = 8;
+    case.deployment.min_length_m = Some(10.0);
+    case.integrator.t_end_s = 800.0;
+    let law = if libration {
+        case.thrust.force_n = 0.0;
+        case.thrust.law = Some("libration".into());
+        case.thrust.k_alpha_n_per_rad = Some(0.01);
+        case.thrust.k_rate_ns_per_rad = Some(2.0);
+        case.thrust.max_force_n = Some(0.02);
+        "libration law"
+    } else {
+        "constant thrust -0.005 N"
+    };
+    case.description =
+        format!("retrieval 160 m -> 10 m at 0.2 m/s, {law}, multiple elements per tether");
     case
 }
 

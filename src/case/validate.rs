@@ -202,12 +202,6 @@ fn check_reel(case: &Case) -> Result<(), CaseError> {
         }
         rows(&format!("{field}.schedule"), &s.schedule)?;
     }
-    if (dep.schedule.is_some() || !dep.tether_schedule.is_empty()) && dep.ramp_s.is_some() {
-        return invalid(
-            "deployment.ramp_s",
-            "a schedule gives the reel speed: its rows make any ramp".into(),
-        );
-    }
     let initial = case.tether.initial_length_m;
     if dep.reels_in(count) {
         match dep.min_length_m {
@@ -308,6 +302,14 @@ pub fn warnings(case: &Case) -> Vec<String> {
     let thrust = &case.thrust;
     let law = thrust.law.as_deref().unwrap_or("constant");
     let mut out = Vec::new();
+    let dep = &case.deployment;
+    if dep.ramp_s.is_some() && (0..case.tether.count).all(|j| dep.schedule_of(j).is_some()) {
+        out.push(
+            "deployment.ramp_s is not used: every tether runs a schedule, whose rows make \
+             its ramps"
+                .into(),
+        );
+    }
     if law != "libration" {
         for (key, given) in [
             ("thrust.k_alpha_n_per_rad", thrust.k_alpha_n_per_rad),

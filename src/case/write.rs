@@ -74,6 +74,8 @@ fn example(key: &Key) -> String {
             super::keys::Range::OneOf(words) => format!("{:?}", words[0]),
             _ => "\"\"".into(),
         },
+        // A row of a table (deployment.schedule: reel out at 0.2 m/s from the start).
+        Kind::Tuples(_) => "[[0.0, 0.2]]".into(),
         // Above every built-in case's initial length (deployment.target_length_m).
         _ => "1000.0".into(),
     }
@@ -82,8 +84,13 @@ fn example(key: &Key) -> String {
 /// `name = value` lines for the keys of `keys` that are present and not sections.
 fn write_keys(out: &mut String, table: &Table, keys: &[Key], commented: bool) {
     for key in keys {
-        if matches!(key.kind, Kind::Table(_) | Kind::Tables(_)) {
-            continue;
+        // The top level's sections are [`document`]'s; an array of tables inside a section
+        // ([[deployment.tether_schedule]]) is written inline where present.
+        let inside = !std::ptr::eq(keys, ROOT);
+        match key.kind {
+            Kind::Table(_) => continue,
+            Kind::Tables(_) if !inside || !table.contains_key(key.name) => continue,
+            _ => {}
         }
         match table.get(key.name) {
             Some(value) => {

@@ -252,7 +252,13 @@ impl Drum {
         let i = self.segment(s);
         let [t0, v0, d] = self.knots[i];
         let p0 = self.paid_at[i];
-        let constant = || if v0 == 0.0 { p0 } else { v0 * (s - self.lag[i]) };
+        let constant = || {
+            if v0 == 0.0 {
+                p0
+            } else {
+                v0 * (s - self.lag[i])
+            }
+        };
         let Some(&[t1, v1, _]) = self.knots.get(i + 1) else {
             return constant();
         };
@@ -442,7 +448,10 @@ mod tests {
         for i in 0..n {
             let (a, b) = (i as f64 * h, (i + 1) as f64 * h);
             area += 0.5 * h * (d.speed_at(a) + d.speed_at(b));
-            assert!((d.paid(b) - area).abs() <= 1e-6 * (1.0 + area.abs()), "at {b}");
+            assert!(
+                (d.paid(b) - area).abs() <= 1e-6 * (1.0 + area.abs()),
+                "at {b}"
+            );
         }
     }
 
@@ -585,7 +594,8 @@ mod tests {
             assert_eq!(back.paid(t), d.paid(t));
         }
         // The form before speed tables: speed, ramp, stop.
-        let old = r#"{"speed":0.2,"paid_ref":0.0,"t_ref":0.0,"ramp":20.0,"t_stop":270.0,"t_start":0.0}"#;
+        let old =
+            r#"{"speed":0.2,"paid_ref":0.0,"t_ref":0.0,"ramp":20.0,"t_stop":270.0,"t_start":0.0}"#;
         let old: Drum = serde_json::from_str(old).unwrap();
         for t in [3.0, 100.0, 265.0, 300.0] {
             assert_eq!(old.paid(t), d.paid(t));

@@ -171,4 +171,35 @@ mod tests {
         assert_eq!(capped.force(&r2), -1e-3);
         assert_eq!(Law { on: false, ..law }.force(&r), 0.0);
     }
+
+    #[test]
+    fn reeling_in_the_coriolis_law_pulls_back_what_reeling_out_pushes() {
+        // Material moving in feels the Coriolis force along +y', so the law's force is the
+        // reel-out one with the sign turned: odd in the reel speed and the chord's rate.
+        let law = Law {
+            kind: Kind::Coriolis,
+            spin: 0.48f64.to_radians(),
+            ..Law::constant(0.0)
+        };
+        let out = reading();
+        let back = Reading {
+            speed: -0.2,
+            chord_rate: -0.2,
+            ..out
+        };
+        assert!(law.force(&out) > 5e-3);
+        assert_eq!(law.force(&back), -law.force(&out));
+        // The libration law's feedback keeps its sign: it opposes the angle either way.
+        let lib = Law {
+            kind: Kind::Libration,
+            k_alpha: 0.1,
+            k_rate: 0.0,
+            ..law
+        };
+        let lead = Reading {
+            alpha: 0.01,
+            ..back
+        };
+        assert!((lib.force(&lead) - (law.force(&back) - 1e-3)).abs() < 1e-15);
+    }
 }
