@@ -155,6 +155,32 @@ fn out_and_back_keeps_its_angular_momentum_and_changes_its_energy_by_the_drum_wo
 }
 
 #[test]
+fn reeling_in_changes_the_energy_by_the_drum_work_alone() {
+    // retrieve-160m closed, 60 s in (160 m -> 148 m, one drum merge a tether): the energy
+    // changes by the drums' work, each of its terms included. The kinetic energy the material
+    // takes out of the drum element as it crosses the drum node is 6e-6 of the work here (and
+    // cancels out and back), so the tolerance is set below it.
+    let mut c = closed(case("retrieve-160m"));
+    c.thrust.law = None;
+    c.integrator.t_end_s = 60.0;
+    c.output.interval_s = 10.0;
+    let run = run_in_memory(&c, false, &mut || false).unwrap();
+    let s = &run.summary;
+    assert_eq!((s.status.as_str(), s.merges), ("completed", 4));
+    let e = run.timeseries.column("energy_j").unwrap();
+    let de = e[e.len() - 1] - e[0];
+    let work = s.drum_work_j + s.merge_energy_change_j;
+    // Reeling in against the tension puts energy in.
+    assert!(s.drum_work_j > 0.5, "{}", s.drum_work_j);
+    assert!(
+        (de - work).abs() <= 1e-8 * s.drum_work_j,
+        "energy change {de} J, drum work {} J, merges {} J",
+        s.drum_work_j,
+        s.merge_energy_change_j
+    );
+}
+
+#[test]
 fn a_drum_merge_keeps_mass_momentum_and_angular_momentum() {
     // retrieve-160m closed, reeled in until its drum elements are shorter than L_min (10 m of
     // a 20 m element: 50 s at 0.2 m/s), then each drum element merged into its neighbour.
