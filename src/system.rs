@@ -668,9 +668,9 @@ impl Model {
     /// adds it) times `dp_1/dt = -v`; the kinetic energy that the material crossing the drum
     /// node brings into the drum element, `mu v |u_1|^2 / 2` with `u_1` its material velocity
     /// (the element is D'Alembert's principle over the material it holds, whose bounds move
-    /// with `p_1`); and the change of the hub's kinetic energy with its mass, `m_dot |V_s|^2 / 2
-    /// + omega . H_dot omega / 2` (its equations keep its velocity as mass leaves). Without
-    /// external loads the energy changes at this rate.
+    /// with `p_1`); and the change of the hub's kinetic energy with its mass,
+    /// `m_dot |V_s|^2 / 2 + omega . H_dot omega / 2` (its equations keep its velocity as mass
+    /// leaves). Without external loads the energy changes at this rate.
     pub fn drum_power(&self, t: f64, z: &[f64], lam2: &[f64]) -> f64 {
         let (mut power, mut m_dot) = (0.0, 0.0);
         for (j, tether) in self.tethers.iter().enumerate() {
