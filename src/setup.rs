@@ -41,17 +41,11 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         },
     };
     let tc = &case.tether;
-    let section = Section::round_wire(
-        tc.diameter_m,
-        tc.density_kgpm3,
-        tc.youngs_modulus_pa,
-        tc.axial_damping,
-    );
+    // Each tether's own values: the shared ones with its override applied.
+    let values: Vec<_> = (0..tc.count).map(|j| case.tether_values(j)).collect();
     let n_el = tc.initial_elements.max(1);
-    let ell = vec![tc.initial_length_m / n_el as f64; n_el];
-    let p_ref: Vec<f64> = (0..=n_el)
-        .map(|i| i as f64 * tc.initial_length_m / n_el as f64)
-        .collect();
+    let ell = |l: f64| vec![l / n_el as f64; n_el];
+    let p_ref = |l: f64| -> Vec<f64> { (0..=n_el).map(|i| i as f64 * l / n_el as f64).collect() };
     let dep = &case.deployment;
     let thrust_law = Law {
         kind: case
@@ -72,11 +66,6 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         .as_deref()
         .and_then(split::Velocity::parse)
         .unwrap_or(split::Velocity::Material);
-    let drum = Drum::profiled(
-        dep.speed_mps,
-        dep.ramp_s.unwrap_or(0.0),
-        dep.target_length_m.map(|l| l - tc.initial_length_m),
-    );
     // The paper staggers its four tethers' split lengths by 1 % each, 3 % from the first to
     // the last, so that their splits do not coincide. N tethers spread the same 3 % evenly:
     // read literally, 1 % a tether would give the 100th of a sail 1.99 L_s and its elements
@@ -87,15 +76,26 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         1.0
     };
     let mut tethers = Vec::with_capacity(tc.count);
-    for j in 0..tc.count {
+    for (j, v) in values.iter().enumerate() {
         let anchor = Vector3::from(tc.anchors_m[j]);
         let radial = Vector3::new(anchor.x, anchor.y, 0.0).normalize();
         let ls = (1.0 + 0.01 * j as f64 * stagger) * case.deployment.element_length_m;
+        let section = Section::round_wire(
+            v.diameter_m,
+            v.density_kgpm3,
+            v.youngs_modulus_pa,
+            tc.axial_damping,
+        );
+        let drum = Drum::profiled(
+            v.speed_mps,
+            dep.ramp_s.unwrap_or(0.0),
+            dep.target_length_m.map(|l| l - v.initial_length_m),
+        );
         tethers.push(Tether {
             anchor,
             radial,
             section,
-            tip_mass: tc.remote_unit_mass_kg,
+            tip_mass: v.remote_unit_mass_kg,
             thrust: case.thrust.force_n,
             thrust_law,
             split_velocity,
@@ -104,7 +104,7 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
             split: case.deployment.split,
             max_elements: case.deployment.max_elements,
             drum,
-            p_ref: p_ref.clone(),
+            p_ref: p_ref(v.initial_length_m),
         });
     }
     let mut model = Model::new(orbit, hubc, control, tethers);
@@ -129,10 +129,17 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
             + tether.spin_direction() * (beta.cos() * alpha.sin())
             + Vector3::z() * beta.sin();
         let r_a = tether.anchor.xy().norm();
+        let length = values[j].initial_length_m;
         let s = if tc.prestretch {
-            equilibrium::relative_equilibrium(&ell, &section, tether.tip_mass, r_a, rate.z)
+            equilibrium::relative_equilibrium(
+                &ell(length),
+                &tether.section,
+                tether.tip_mass,
+                r_a,
+                rate.z,
+            )
         } else {
-            p_ref.clone()
+            p_ref(length)
         };
         let speed = tether.drum.speed_at(0.0);
         for (i, &si) in s.iter().enumerate() {

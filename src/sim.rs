@@ -251,9 +251,9 @@ pub struct Simulation {
     t_end: f64,
     interval: f64,
     jams: Vec<JamEvent>,
-    /// The reel's cruise speed, ramp and length to pay out (`[deployment]`), for a drum that a
-    /// jam's release starts again.
-    reel: (f64, f64, Option<f64>),
+    /// Each tether's reel: its cruise speed, ramp and length to pay out (`[deployment]` with
+    /// the tether's override), for a drum that a jam's release starts again.
+    reel: Vec<(f64, f64, Option<f64>)>,
     /// Step count inside the current constant-dt segment, and the segment's start time.
     seg_steps: u64,
     seg_start: f64,
@@ -350,13 +350,18 @@ impl Simulation {
                     released: false,
                 })
                 .collect(),
-            reel: (
-                case.deployment.speed_mps,
-                case.deployment.ramp_s.unwrap_or(0.0),
-                case.deployment
-                    .target_length_m
-                    .map(|l| l - case.tether.initial_length_m),
-            ),
+            reel: (0..case.tether.count)
+                .map(|j| {
+                    let v = case.tether_values(j);
+                    (
+                        v.speed_mps,
+                        case.deployment.ramp_s.unwrap_or(0.0),
+                        case.deployment
+                            .target_length_m
+                            .map(|l| l - v.initial_length_m),
+                    )
+                })
+                .collect(),
             seg_steps: 0,
             seg_start: 0.0,
             saved: Vec::new(),
@@ -1063,7 +1068,7 @@ impl Simulation {
                 // The jam clears: the drum runs its profile again for the rest of the target,
                 // and a thrust the jam switched off comes back on (the next sample sets it).
                 jam.released = true;
-                let (speed, ramp, target) = self.reel;
+                let (speed, ramp, target) = self.reel[jam.tether];
                 let paid = tether.drum.paid(t);
                 tether.drum = Drum::restarted(speed, ramp, target.map(|l| l - paid), t, paid);
                 if jam.thrust_off {

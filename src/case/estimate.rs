@@ -50,22 +50,27 @@ fn outputs(t_end: f64, interval: f64) -> f64 {
     whole + 1.0 + last
 }
 
-/// Nodes of the whole sail at the end of the run: the deployed length in elements of the
-/// split length, within `max_elements`.
+/// Nodes of the whole sail at the end of the run: each tether's deployed length in elements
+/// of the split length, within `max_elements`.
 fn final_nodes(case: &Case) -> f64 {
     let (t, d) = (&case.tether, &case.deployment);
-    let mut elements = t.initial_elements.max(1) as f64;
-    if d.split {
-        let reeled = t.initial_length_m + d.speed_mps * case.integrator.t_end_s;
-        let length = d
-            .target_length_m
-            .map_or(reeled, |target| target.min(reeled));
-        elements = elements.max((length / d.element_length_m).ceil());
-        if let Some(max) = d.max_elements {
-            elements = elements.min(max as f64);
-        }
-    }
-    t.count as f64 * (elements + 1.0)
+    (0..t.count)
+        .map(|j| {
+            let mut elements = t.initial_elements.max(1) as f64;
+            if d.split {
+                let v = case.tether_values(j);
+                let reeled = v.initial_length_m + v.speed_mps * case.integrator.t_end_s;
+                let length = d
+                    .target_length_m
+                    .map_or(reeled, |target| target.min(reeled));
+                elements = elements.max((length / d.element_length_m).ceil());
+                if let Some(max) = d.max_elements {
+                    elements = elements.min(max as f64);
+                }
+            }
+            elements + 1.0
+        })
+        .sum()
 }
 
 /// The estimate for `case` (validated or not: a non-finite key gives non-finite numbers,

@@ -258,7 +258,65 @@ const TETHER: &[Key] = &[
     opt("initial_elements", Kind::UInt).range(Range::Between(1.0, MAX_INITIAL_ELEMENTS)).default("1").means("equal elements each tether starts with"),
     opt("prestretch", Kind::Bool).default("true").means("start at the relative equilibrium of the spinning sail"),
     opt("axial_damping", Kind::Float).unit("N s").range(Finite).default("0.0").means("Kelvin-Voigt axial damping while taut: c if >= 0, minus a fraction zeta of critical damping if < 0 (MoorDyn's BA/-zeta: c = zeta ell sqrt(EA mu), ell the element's unstretched length)"),
+    opt("override", Kind::Tables(OVERRIDE)).default("none (all tethers alike)").means("tethers that differ: [[tether.override]] entries, at most one a tether, each replacing the shared values it names for its tether alone"),
 ];
+
+/// `[[tether.override]]`: the shared keys one tether may replace, with the shared keys' units
+/// and ranges (a test checks that they are the same).
+const OVERRIDE: &[Key] = &[
+    req("tether", Kind::UInt)
+        .range(AtLeast(1.0))
+        .means("tether number (1 to tether.count) whose values these are"),
+    opt("initial_length_m", Kind::Float)
+        .unit("m")
+        .range(Positive)
+        .default("tether.initial_length_m")
+        .means("this tether's unstretched starting length"),
+    opt("remote_unit_mass_kg", Kind::Float)
+        .unit("kg")
+        .range(Positive)
+        .default("tether.remote_unit_mass_kg")
+        .means("this tether's remote-unit (tip) mass"),
+    opt("youngs_modulus_pa", Kind::Float)
+        .unit("Pa")
+        .range(Positive)
+        .default("tether.youngs_modulus_pa")
+        .means("this tether's Young's modulus"),
+    opt("density_kgpm3", Kind::Float)
+        .unit("kg/m^3")
+        .range(Positive)
+        .default("tether.density_kgpm3")
+        .means("this tether's material density"),
+    opt("diameter_m", Kind::Float)
+        .unit("m")
+        .range(Positive)
+        .default("tether.diameter_m")
+        .means("this tether's wire diameter"),
+    opt("speed_mps", Kind::Float)
+        .unit("m/s")
+        .range(NonNegative)
+        .default("deployment.speed_mps")
+        .means("this tether's drum cruise reel-out speed (its ramp and target are deployment's)"),
+];
+
+/// The shared key an override key replaces (`deployment.speed_mps`, else `[tether]`'s).
+#[cfg(test)]
+fn shared_key(name: &str) -> Option<&'static Key> {
+    let section = if name == "speed_mps" {
+        DEPLOYMENT
+    } else {
+        TETHER
+    };
+    section.iter().find(|k| k.name == name)
+}
+
+/// The range of an override key (the shared key's).
+pub(crate) fn override_range(name: &str) -> Range {
+    OVERRIDE
+        .iter()
+        .find(|k| k.name == name)
+        .map_or(Range::Any, |k| k.range)
+}
 
 const DEPLOYMENT: &[Key] = &[
     req("speed_mps", Kind::Float)
@@ -452,24 +510,36 @@ const ESAIL: &[Key] = &[
     opt("wind_file", Kind::Str).default("none (the nominal wind; \"\" too)").means("an observed wind at the sail: a CSV with header t_s,u_mps,n_m3, linear between rows and held outside them, steps ending on its rows; it replaces wind_speed_mps and the density n_1AU (AU / r)^2 (V_w keeps wind_speed_mps); relative to the case file (or the working directory for --set)"),
 ];
 
-/// The keys of a section by its name (`""` for the top level, `"jam"` for a `[[jam]]` entry).
+/// The key naming a section by its dotted path (`"tether"`, `"jam"`, `"tether.override"`).
+fn section_key(section: &str) -> Option<&'static Key> {
+    let mut keys = ROOT;
+    let mut found = None;
+    for part in section.split('.') {
+        let key = keys.iter().find(|k| k.name == part)?;
+        keys = match key.kind {
+            Kind::Table(sub) | Kind::Tables(sub) => sub,
+            _ => return None,
+        };
+        found = Some(key);
+    }
+    found
+}
+
+/// The keys of a section by its dotted path (`""` for the top level, `"jam"` for a `[[jam]]`
+/// entry, `"tether.override"` for a `[[tether.override]]` one).
 pub(crate) fn section_keys(section: &str) -> Option<&'static [Key]> {
     if section.is_empty() {
         return Some(ROOT);
     }
-    ROOT.iter()
-        .find(|k| k.name == section)
-        .and_then(|k| match k.kind {
-            Kind::Table(sub) | Kind::Tables(sub) => Some(sub),
-            _ => None,
-        })
+    section_key(section).and_then(|k| match k.kind {
+        Kind::Table(sub) | Kind::Tables(sub) => Some(sub),
+        _ => None,
+    })
 }
 
 /// Where a key of a section is, for messages: "at the top level", "in \[tether\]", "in \[\[jam\]\]".
 pub(crate) fn section_label(section: &str) -> String {
-    let is_array = ROOT
-        .iter()
-        .any(|k| k.name == section && matches!(k.kind, Kind::Tables(_)));
+    let is_array = section_key(section).is_some_and(|k| matches!(k.kind, Kind::Tables(_)));
     if section.is_empty() {
         "at the top level".to_string()
     } else if is_array {
@@ -532,11 +602,15 @@ fn unknown_keys(table: &Table, keys: &'static [Key], section: &str) -> Result<()
             });
         };
         match (key.kind, value) {
-            (Kind::Table(sub), Value::Table(inner)) => unknown_keys(inner, sub, key.name)?,
+            (Kind::Table(sub), Value::Table(inner)) => {
+                unknown_keys(inner, sub, &join(section, key.name))?
+            }
             (Kind::Tables(sub), Value::Array(items)) => {
-                for item in items {
+                let path = join(section, key.name);
+                for (i, item) in items.iter().enumerate() {
                     if let Value::Table(inner) = item {
-                        unknown_keys(inner, sub, key.name)?;
+                        unknown_keys(inner, sub, &path)
+                            .map_err(|e| per_tether(e, &path, i, inner))?;
                     }
                 }
             }
@@ -544,6 +618,20 @@ fn unknown_keys(table: &Table, keys: &'static [Key], section: &str) -> Result<()
         }
     }
     Ok(())
+}
+
+/// An unknown key in an entry of an array of tables inside a section (`[[tether.override]]`),
+/// whose entries are each one tether's: the error names the entry and its tether as well.
+fn per_tether(e: CaseError, path: &str, i: usize, entry: &Table) -> CaseError {
+    let (CaseError::UnknownKey { key, .. }, true, Some(Value::Integer(n))) =
+        (&e, path.contains('.'), entry.get("tether"))
+    else {
+        return e;
+    };
+    CaseError::Invalid {
+        field: format!("{path}[{i}].{key}"),
+        message: format!("tether {n}: {e}"),
+    }
 }
 
 fn join(prefix: &str, name: &str) -> String {
@@ -809,6 +897,30 @@ mod metadata {
                 "{path}: no range"
             );
         }
+    }
+
+    /// An override key takes what the shared key it replaces takes.
+    #[test]
+    fn override_keys_have_the_shared_keys_units_and_ranges() {
+        for key in &OVERRIDE[1..] {
+            let shared =
+                shared_key(key.name).unwrap_or_else(|| panic!("{}: no shared key", key.name));
+            assert_eq!(key.unit, shared.unit, "{}", key.name);
+            assert_eq!(
+                format!("{:?}", key.range),
+                format!("{:?}", shared.range),
+                "{}",
+                key.name
+            );
+            assert!(!shared.required || !key.required, "{}", key.name);
+        }
+        let names: Vec<&str> = crate::case::TetherOverride::default()
+            .values()
+            .iter()
+            .map(|(n, _)| *n)
+            .collect();
+        let keys: Vec<&str> = OVERRIDE[1..].iter().map(|k| k.name).collect();
+        assert_eq!(names, keys);
     }
 
     /// The defaults printed by `esail keys` are what serde supplies when the key is absent.

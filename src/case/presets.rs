@@ -215,6 +215,7 @@ fn case_a() -> Case {
             initial_elements: 1,
             prestretch: true,
             axial_damping: 0.0,
+            overrides: Vec::new(),
         },
         deployment: Deployment {
             speed_mps: 0.0,

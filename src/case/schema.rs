@@ -343,7 +343,7 @@ pub struct Spin {
     pub hold: Option<String>,
 }
 
-/// The tethers: all alike except for their anchor (and initial angles).
+/// The tethers: all alike except for their anchor, initial angles and overrides.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Tether {
@@ -380,6 +380,77 @@ pub struct Tether {
     /// undamped tether.
     #[serde(default)]
     pub axial_damping: f64,
+    /// `[[tether.override]]`: tethers whose own values differ from the shared ones; none by
+    /// default.
+    #[serde(default, rename = "override", skip_serializing_if = "Vec::is_empty")]
+    pub overrides: Vec<TetherOverride>,
+}
+
+/// One tether's own values (`[[tether.override]]`): each key given replaces the shared
+/// `[tether]` (or `[deployment]`) value for that tether alone.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TetherOverride {
+    /// Tether number, from 1.
+    pub tether: usize,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_length_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub remote_unit_mass_kg: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub youngs_modulus_pa: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density_kgpm3: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diameter_m: Option<f64>,
+    /// The drum's cruise reel-out speed (m/s), in place of `deployment.speed_mps`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_mps: Option<f64>,
+}
+
+impl TetherOverride {
+    /// Every overridable key with its value here (`None`: the shared value), in key order.
+    pub fn values(&self) -> [(&'static str, Option<f64>); 6] {
+        [
+            ("initial_length_m", self.initial_length_m),
+            ("remote_unit_mass_kg", self.remote_unit_mass_kg),
+            ("youngs_modulus_pa", self.youngs_modulus_pa),
+            ("density_kgpm3", self.density_kgpm3),
+            ("diameter_m", self.diameter_m),
+            ("speed_mps", self.speed_mps),
+        ]
+    }
+}
+
+/// The values one tether is built with: the shared keys with its override applied.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TetherValues {
+    pub initial_length_m: f64,
+    pub remote_unit_mass_kg: f64,
+    pub youngs_modulus_pa: f64,
+    pub density_kgpm3: f64,
+    pub diameter_m: f64,
+    /// Cruise reel-out speed (m/s).
+    pub speed_mps: f64,
+}
+
+impl Case {
+    /// Tether `j`'s own values (`j` from 0): the shared `[tether]` and `deployment.speed_mps`,
+    /// replaced key by key by its `[[tether.override]]` (validation allows one per tether).
+    pub fn tether_values(&self, j: usize) -> TetherValues {
+        let t = &self.tether;
+        let o = t.overrides.iter().find(|o| o.tether == j + 1);
+        let pick =
+            |f: fn(&TetherOverride) -> Option<f64>, shared: f64| o.and_then(f).unwrap_or(shared);
+        TetherValues {
+            initial_length_m: pick(|o| o.initial_length_m, t.initial_length_m),
+            remote_unit_mass_kg: pick(|o| o.remote_unit_mass_kg, t.remote_unit_mass_kg),
+            youngs_modulus_pa: pick(|o| o.youngs_modulus_pa, t.youngs_modulus_pa),
+            density_kgpm3: pick(|o| o.density_kgpm3, t.density_kgpm3),
+            diameter_m: pick(|o| o.diameter_m, t.diameter_m),
+            speed_mps: pick(|o| o.speed_mps, self.deployment.speed_mps),
+        }
+    }
 }
 
 /// Reeling out and element splitting.

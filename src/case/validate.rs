@@ -31,21 +31,34 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
         );
     }
     check_voltage_polarity(case)?;
+    check_overrides(case)?;
     super::keys::check_ranges(&super::tree(case)?)?;
 
     check_tether(case)?;
     check_esail(case)?;
     check_prestretch(case)?;
-    if let Some(target) = dep.target_length_m
-        && target <= case.tether.initial_length_m
-    {
-        return invalid(
-            "deployment.target_length_m",
-            format!(
-                "must exceed tether.initial_length_m = {} m, found {target}",
-                case.tether.initial_length_m
-            ),
-        );
+    if let Some(target) = dep.target_length_m {
+        if target <= case.tether.initial_length_m {
+            return invalid(
+                "deployment.target_length_m",
+                format!(
+                    "must exceed tether.initial_length_m = {} m, found {target}",
+                    case.tether.initial_length_m
+                ),
+            );
+        }
+        for (i, o) in case.tether.overrides.iter().enumerate() {
+            if let Some(l) = o.initial_length_m.filter(|&l| target <= l) {
+                return invalid(
+                    "deployment.target_length_m",
+                    format!(
+                        "must exceed every tether's initial length: tether {} starts at \
+                         tether.override[{i}].initial_length_m = {l} m, found {target}",
+                        o.tether
+                    ),
+                );
+            }
+        }
     }
     if let Some(max) = dep.max_elements
         && max < case.tether.initial_elements
@@ -158,6 +171,42 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
                     jam.time_s
                 ),
             );
+        }
+    }
+    Ok(())
+}
+
+/// `[[tether.override]]`: each names a tether that exists, once, and gives each key a value
+/// its shared key would take (the same range, from the key table).
+fn check_overrides(case: &Case) -> Result<(), CaseError> {
+    let overrides = &case.tether.overrides;
+    for (i, o) in overrides.iter().enumerate() {
+        let field = |key: &str| format!("tether.override[{i}].{key}");
+        if o.tether < 1 || o.tether > case.tether.count {
+            return invalid(
+                &field("tether"),
+                format!(
+                    "must be a tether number from 1 to tether.count = {}, found {}",
+                    case.tether.count, o.tether
+                ),
+            );
+        }
+        if let Some(k) = overrides[..i].iter().position(|p| p.tether == o.tether) {
+            return invalid(
+                &field("tether"),
+                format!(
+                    "tether {} already has tether.override[{k}]; give each tether at most one \
+                     [[tether.override]], with all its keys",
+                    o.tether
+                ),
+            );
+        }
+        for (key, value) in o.values() {
+            if let Some(x) = value
+                && let Err(why) = super::keys::override_range(key).check(x)
+            {
+                return invalid(&field(key), format!("tether {}: {why}", o.tether));
+            }
         }
     }
     Ok(())
@@ -391,13 +440,17 @@ fn contraction_on_unresolved_slack(case: &Case) -> Option<f64> {
     if int.adaptive() || int.refresh_by_cost() || t.prestretch {
         return None;
     }
-    let s = section(t);
-    let ell = t.initial_length_m / t.initial_elements.max(1) as f64;
-    if s.damping_ratio(ell) >= crate::system::DAMPED_ENOUGH {
-        return None;
-    }
-    let w_dt = s.axial_frequency(ell) * int.dt_s;
-    (w_dt.is_finite() && w_dt > 1.0).then_some(w_dt)
+    // The stiffest undamped tether's.
+    (0..t.count)
+        .filter_map(|j| {
+            let v = case.tether_values(j);
+            let s = section(t, &v);
+            let ell = v.initial_length_m / t.initial_elements.max(1) as f64;
+            (s.damping_ratio(ell) < crate::system::DAMPED_ENOUGH)
+                .then(|| s.axial_frequency(ell) * int.dt_s)
+        })
+        .filter(|w_dt| w_dt.is_finite() && *w_dt > 1.0)
+        .max_by(f64::total_cmp)
 }
 
 /// The run's steps and output against `integrator.max_steps` and `output.max_bytes`, before
@@ -547,25 +600,31 @@ fn check_prestretch(case: &Case) -> Result<(), CaseError> {
     if !t.prestretch {
         return Ok(());
     }
-    let section = section(t);
     let n = t.initial_elements.max(1);
-    let ell = vec![t.initial_length_m / n as f64; n];
     let w = case.spin.rate_degps[2].to_radians();
-    // The equilibrium depends on the anchor's radius alone, which a sail's anchors share.
-    let mut checked: Vec<f64> = Vec::new();
+    // The equilibrium depends on the anchor's radius and the tether's own values alone.
+    let mut checked: Vec<(f64, super::TetherValues)> = Vec::new();
     for (j, a) in t.anchors_m.iter().enumerate() {
         let r_a = a[0].hypot(a[1]);
-        if checked.contains(&r_a) {
+        let v = case.tether_values(j);
+        if checked.contains(&(r_a, v)) {
             continue;
         }
-        checked.push(r_a);
-        let s = relative_equilibrium(&ell, &section, t.remote_unit_mass_kg, r_a, w);
+        checked.push((r_a, v));
+        let section = section(t, &v);
+        let ell = vec![v.initial_length_m / n as f64; n];
+        let s = relative_equilibrium(&ell, &section, v.remote_unit_mass_kg, r_a, w);
         if s.iter().all(|x| x.is_finite()) && s.windows(2).all(|p| p[1] > p[0]) {
             continue;
         }
-        let l = t.initial_length_m;
-        let spin = w * w * (t.remote_unit_mass_kg + section.mu * l / 3.0);
+        let l = v.initial_length_m;
+        let spin = w * w * (v.remote_unit_mass_kg + section.mu * l / 3.0);
         let short = |x: f64| format!("{x:.3e}").replace("e0", "");
+        let own = if t.overrides.iter().any(|o| o.tether == j + 1) {
+            ", with its [[tether.override]]"
+        } else {
+            ""
+        };
         return invalid(
             "tether.prestretch",
             format!(
@@ -573,7 +632,7 @@ fn check_prestretch(case: &Case) -> Result<(), CaseError> {
                  pre-stretched tip would lie on the far side of its anchor, past the wrap at \
                  t = 0. The spin's centrifugal stiffness w^2 (m + mu L / 3) = {} N/m \
                  (spin.rate_degps[2], tether.initial_length_m, tether.remote_unit_mass_kg, \
-                 tether.density_kgpm3) against the axial stiffness E A / L = {} N/m \
+                 tether.density_kgpm3{own}) against the axial stiffness E A / L = {} N/m \
                  (tether.youngs_modulus_pa, tether.diameter_m): spin slower, or take a stiffer \
                  or shorter tether",
                 j + 1,
@@ -585,12 +644,12 @@ fn check_prestretch(case: &Case) -> Result<(), CaseError> {
     Ok(())
 }
 
-/// The tether's cross-section as the elements see it (a solid round wire).
-fn section(t: &super::Tether) -> Section {
+/// A tether's cross-section as the elements see it (a solid round wire), from its own values.
+fn section(t: &super::Tether, v: &super::TetherValues) -> Section {
     Section::round_wire(
-        t.diameter_m,
-        t.density_kgpm3,
-        t.youngs_modulus_pa,
+        v.diameter_m,
+        v.density_kgpm3,
+        v.youngs_modulus_pa,
         t.axial_damping,
     )
 }

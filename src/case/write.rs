@@ -20,28 +20,49 @@ pub(crate) fn document(root: &Table, commented: bool) -> String {
                 }
                 out.push_str(&format!("[{}]\n", key.name));
                 write_keys(&mut out, table, sub, commented);
-            }
-            (Kind::Tables(sub), Some(Value::Array(items))) => {
-                for item in items {
-                    if let Value::Table(table) = item {
-                        out.push_str(&format!("\n[[{}]]\n", key.name));
-                        write_keys(&mut out, table, sub, commented);
-                    }
+                // Its arrays of tables (`[[tether.override]]`), right after its keys.
+                for inner in sub {
+                    let path = format!("{}.{}", key.name, inner.name);
+                    write_entries(&mut out, &path, inner, table.get(inner.name), commented);
                 }
             }
-            (Kind::Tables(sub), None) if commented => {
-                out.push_str(&format!(
-                    "\n# {} (optional):\n# [[{}]]\n",
-                    key.meaning, key.name
-                ));
-                for k in sub {
-                    out.push_str(&format!("# {} = {}  # {}\n", k.name, example(k), note(k)));
-                }
+            (Kind::Tables(_), entries) => {
+                write_entries(&mut out, key.name, key, entries, commented)
             }
             _ => {}
         }
     }
     out
+}
+
+/// The `[[path]]` entries of an array-of-tables key; commented, an example when there are none.
+fn write_entries(
+    out: &mut String,
+    path: &str,
+    key: &Key,
+    entries: Option<&Value>,
+    commented: bool,
+) {
+    let Kind::Tables(sub) = key.kind else {
+        return;
+    };
+    match entries {
+        Some(Value::Array(items)) => {
+            for item in items {
+                if let Value::Table(table) = item {
+                    out.push_str(&format!("\n[[{path}]]\n"));
+                    write_keys(out, table, sub, commented);
+                }
+            }
+        }
+        None if commented => {
+            out.push_str(&format!("\n# {} (optional):\n# [[{path}]]\n", key.meaning));
+            for k in sub {
+                out.push_str(&format!("# {} = {}  # {}\n", k.name, example(k), note(k)));
+            }
+        }
+        _ => {}
+    }
 }
 
 /// The comment for a key: meaning, unit, range, default.
