@@ -99,6 +99,19 @@ fn a_heavier_remote_unit_moves_the_centre_of_mass_and_the_hub_circles_it() {
         "momentum {} against M omega x d = {p0}",
         o0.momentum
     );
+    // Each tether starts pre-stretched to its own relative equilibrium: its tension holds its
+    // own remote unit on its circle, `T = m w^2 r` (the element's own mass, 4e-5 of the
+    // unit's, left out).
+    for (j, t) in sim.model.tethers.iter().enumerate() {
+        let r = (v3(&sim.z[sim.model.node(j, 1)..]) - o0.hub_position).norm();
+        let load = t.tip_mass * omega.norm_squared() * r;
+        let tension = o0.tethers[j].tension_tip;
+        assert!(
+            (tension / load - 1.0).abs() < 1e-4,
+            "tether {}: tension {tension} N against m w^2 r = {load} N",
+            j + 1
+        );
+    }
     let d_body = tb2g.transpose() * d0;
     let cm0 = o0.hub_position + d0;
 

@@ -465,7 +465,7 @@ pub(crate) const ROOT: &[Key] = &[
     req("orbit", Kind::Table(ORBIT)).means("the heliocentric orbit of the hub's centre of mass"),
     req("spin", Kind::Table(SPIN)).means("the hub's spin and its PD attitude controller"),
     req("tether", Kind::Table(TETHER))
-        .means("the tethers, alike except for anchor and initial angles"),
+        .means("the tethers, alike except for anchor, initial angles and [[tether.override]]s"),
     req("deployment", Kind::Table(DEPLOYMENT)).means("reeling out and element splitting"),
     opt("thrust", Kind::Table(THRUST))
         .default("zero thrust")
