@@ -172,6 +172,7 @@ impl Memory {
             timeseries: Columns::new(&columns::timeseries(
                 case.tether.count,
                 case.esail.as_ref().is_some_and(|e| e.enabled),
+                !case.cuts.is_empty(),
             )),
             geometry: schedule.map(|_| Columns::new(columns::GEOMETRY)),
             schedule,

@@ -36,9 +36,13 @@ pub const ESAIL: [&str; 11] = [
 /// ... and per tether after them.
 pub const ESAIL_PER_TETHER: [&str; 2] = ["voltage_v", "esail_force_n"];
 
+/// The column a run with `[[cut]]`s adds per tether at the very end: 1 once the tether is
+/// cut (its other columns then describe its inner part), 0 before.
+pub const CUT_PER_TETHER: &str = "cut";
+
 /// The header of `timeseries.csv` for a run with `tethers` tethers, the E-sail columns if
-/// `esail`.
-pub fn timeseries(tethers: usize, esail: bool) -> String {
+/// `esail`, the cut columns if `cuts`.
+pub fn timeseries(tethers: usize, esail: bool, cuts: bool) -> String {
     let mut cols: Vec<String> = [
         "t_s",
         "omega_x_degps",
@@ -84,6 +88,9 @@ pub fn timeseries(tethers: usize, esail: bool) -> String {
                 cols.push(format!("{name}_{j}"));
             }
         }
+    }
+    if cuts {
+        cols.extend((1..=tethers).map(|j| format!("{CUT_PER_TETHER}_{j}")));
     }
     cols.join(",")
 }

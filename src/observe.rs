@@ -55,6 +55,9 @@ pub struct Observation {
     pub material_residual: f64,
     /// With the E-sail force on (`[esail]`); none when off.
     pub esail: Option<EsailObs>,
+    /// Per tether, whether it has been cut, where the case has `[[cut]]`s (filled in by the
+    /// run); none otherwise.
+    pub cut: Option<Vec<bool>>,
 }
 
 /// The E-sail force at an observation.
@@ -154,8 +157,10 @@ pub fn in_plane_angle_and_rate(model: &Model, z: &[f64], j: usize) -> (f64, f64)
     (y.atan2(x), (x * yd - y * xd) / (x * x + y * y))
 }
 
-/// The system's centre of mass and its velocity, relative to the current reference
-/// (G axes, m and m/s): what a rectification re-bases the reference on.
+/// The sail's centre of mass and its velocity, relative to the current reference (G axes, m
+/// and m/s): what a rectification re-bases the reference on. The sail is the hub and what is
+/// attached to it; the bodies that left at cuts are not, since the reference follows the sail
+/// to keep its positions small ([`Model::centre_of_mass`] is the whole system's).
 pub fn centre_of_mass(model: &Model, t: f64, z: &[f64]) -> (Vector3<f64>, Vector3<f64>) {
     let m_hub = model.hub_mass(t);
     let mut mass = m_hub;
@@ -207,6 +212,9 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
     }
     let mut anchor_sq = 0.0;
     let mut material_sq = 0.0;
+    for d in &model.departed {
+        energy += d.energy(&model.orbit, &o_r);
+    }
     let mut tethers = Vec::with_capacity(model.tethers.len());
     for (j, tether) in model.tethers.iter().enumerate() {
         let ne = tether.elements();
@@ -270,7 +278,8 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
                     let (b1, bn) = (model.node(j, 0), model.node(j, tether.elements()));
                     tether.tip_mass + tether.section.mu * (z[bn + 3] - z[b1 + 3])
                 })
-                .sum::<f64>();
+                .sum::<f64>()
+            + model.departed.iter().map(|d| d.mass).sum::<f64>();
         let o0 = model.orbit.case_path.position(model.orbit.mu, t);
         // Kinetic energy in the case's frame, and the differential potential about its
         // reference point: `U0(x + dx) = U(x) + U0(dx) - x.dg0(dx)` (`U0`, `dg0` about the
@@ -300,6 +309,7 @@ pub fn observe(model: &Model, t: f64, z: &[f64], lam: &[f64]) -> Observation {
         angular_momentum: ang,
         anchor_residual: anchor_sq.sqrt(),
         material_residual: material_sq.sqrt(),
+        cut: None,
         esail: model.wind.as_ref().map(|wind| {
             let loads = model.esail_node_loads(t, z);
             let forces: Vec<Vector3<f64>> = loads.iter().map(|l| l.iter().sum()).collect();

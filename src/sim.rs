@@ -13,6 +13,7 @@ use crate::observe::{Observation, chord_angles, chord_may_wrap, chords_into, obs
 use crate::setup;
 use crate::system::{AlongTether, Model, Power};
 use crate::tether::Drum;
+use crate::tether::cut::Departed;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -104,6 +105,9 @@ pub struct Outcome {
     /// (`orbit.rectify_m`).
     #[serde(default)]
     pub rectifications: u64,
+    /// The cuts so far (`[[cut]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cuts: Vec<CutRecord>,
 }
 
 /// Receives the outputs of a run; an error stops the run.
@@ -178,6 +182,11 @@ pub struct SimState {
     /// case's orbit.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference: Option<Epoch>,
+    /// Per cut: whether it has happened; and the bodies that left.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cuts_done: Vec<bool>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub departed: Vec<Departed>,
 }
 
 /// Why a step could not be taken; the run ends `failed` with this as its message.
@@ -229,6 +238,28 @@ struct Adaptive {
 /// How many times a failing step may be halved before the run fails.
 pub const MAX_HALVINGS: u32 = 6;
 
+/// A `[[cut]]`: tether `tether` breaks at `at`, `fraction` of its deployed length out.
+#[derive(Debug, Clone, Copy)]
+struct CutEvent {
+    tether: usize,
+    at: f64,
+    fraction: f64,
+    done: bool,
+}
+
+/// A cut that happened, for `summary.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CutRecord {
+    /// Tether number, from 1.
+    pub tether: usize,
+    pub time_s: f64,
+    /// Material coordinate of the cut (m) and the deployed length the inner part keeps (m).
+    pub p_m: f64,
+    pub length_m: f64,
+    /// Mass of the departed outer part with its remote unit (kg).
+    pub departed_mass_kg: f64,
+}
+
 /// A `[[jam]]`: tether `tether`'s drum stops at `at` and, given `release`, turns again then.
 #[derive(Debug, Clone, Copy)]
 struct JamEvent {
@@ -251,6 +282,7 @@ pub struct Simulation {
     t_end: f64,
     interval: f64,
     jams: Vec<JamEvent>,
+    cuts: Vec<CutEvent>,
     /// Each tether's reel: its cruise speed, ramp and length to pay out (`[deployment]` with
     /// the tether's override), for a drum that a jam's release starts again.
     reel: Vec<(f64, f64, Option<f64>)>,
@@ -350,6 +382,16 @@ impl Simulation {
                     released: false,
                 })
                 .collect(),
+            cuts: case
+                .cuts
+                .iter()
+                .map(|c| CutEvent {
+                    tether: c.tether - 1,
+                    at: c.time_s,
+                    fraction: c.fraction,
+                    done: false,
+                })
+                .collect(),
             reel: (0..case.tether.count)
                 .map(|j| {
                     let v = case.tether_values(j);
@@ -418,6 +460,7 @@ impl Simulation {
                     message: String::new(),
                     residual_history: Vec::new(),
                     rectifications: 0,
+                    cuts: Vec::new(),
                 },
                 window: Window::default(),
                 next_row: 1,
@@ -457,6 +500,8 @@ impl Simulation {
             thrust_samples: self.thrust_samples,
             work: self.work,
             reference: self.model.orbit.epoch(),
+            cuts_done: self.cuts.iter().map(|c| c.done).collect(),
+            departed: self.model.departed.clone(),
         }
     }
 
@@ -464,9 +509,19 @@ impl Simulation {
     pub fn restore(case: &Case, st: SimState) -> anyhow::Result<Self> {
         let mut sim = Self::new(case);
         anyhow::ensure!(
-            st.tethers.len() == sim.model.tethers.len() && st.jams_done.len() == sim.jams.len(),
+            st.tethers.len() == sim.model.tethers.len()
+                && st.jams_done.len() == sim.jams.len()
+                && st.cuts_done.len() == sim.cuts.len(),
             "the checkpoint does not belong to this case"
         );
+        for (c, done) in sim.cuts.iter_mut().zip(st.cuts_done) {
+            c.done = done;
+            if done {
+                // A cut tether has no remote unit.
+                sim.model.tethers[c.tether].tip_mass = 0.0;
+            }
+        }
+        sim.model.departed = st.departed;
         for (t, s) in sim.model.tethers.iter_mut().zip(st.tethers) {
             t.p_ref = s.p_ref;
             t.drum = s.drum;
@@ -513,6 +568,10 @@ impl Simulation {
         if let Some(e) = obs.esail.as_mut() {
             e.work = self.work;
         }
+        if !self.cuts.is_empty() {
+            let gone = |j| self.model.departed.iter().any(|d| d.tether == j);
+            obs.cut = Some((0..self.model.tethers.len()).map(gone).collect());
+        }
         obs
     }
 
@@ -545,6 +604,7 @@ impl Simulation {
                 (true, false) => j.release,
                 (true, true) => None,
             })
+            .chain(self.cuts.iter().filter(|c| !c.done).map(|c| c.at))
             .chain(self.next_thrust_sample().filter(|&s| s > after))
             .chain(self.model.wind.iter().filter_map(|w| w.next_corner(after)))
             .chain(
@@ -586,6 +646,9 @@ impl Simulation {
             self.record_step(h);
             iterations
         };
+        for d in &mut self.model.departed {
+            d.advance(&self.model.orbit, self.t);
+        }
         if let Some((t0, p0)) = before {
             let p1 = self.model.external_power(self.t, &self.z);
             self.power_end = Some((self.t, self.z.len(), p1));
@@ -1071,7 +1134,8 @@ impl Simulation {
                 let (speed, ramp, target) = self.reel[jam.tether];
                 let paid = tether.drum.paid(t);
                 tether.drum = Drum::restarted(speed, ramp, target.map(|l| l - paid), t, paid);
-                if jam.thrust_off {
+                // A cut tether has no remote unit to thrust (and no tip mass).
+                if jam.thrust_off && tether.tip_mass > 0.0 {
                     tether.thrust_law.on = true;
                 }
                 self.z[b + 7] = -tether.drum.speed_at(t);
@@ -1087,6 +1151,28 @@ impl Simulation {
                 self.z[b + 7] = 0.0;
                 changed = true;
             }
+        }
+        for c in 0..self.cuts.len() {
+            let cut = self.cuts[c];
+            if cut.done || cut.at > t + 1e-12 {
+                continue;
+            }
+            self.cuts[c].done = true;
+            let j = cut.tether;
+            let tether = &self.model.tethers[j];
+            let p_drum = self.z[self.model.node(j, 0) + 3];
+            let p_tip = self.z[self.model.node(j, tether.elements()) + 3];
+            let p_m = p_drum + cut.fraction * (p_tip - p_drum);
+            self.z = self.model.cut(j, p_m, t, &self.z);
+            self.integrator.set_history(&self.model, Vec::new());
+            self.run.outcome.cuts.push(CutRecord {
+                tether: j + 1,
+                time_s: t,
+                p_m,
+                length_m: p_m - p_drum,
+                departed_mass_kg: self.model.departed.last().map_or(0.0, |d| d.mass),
+            });
+            changed = true;
         }
         if changed {
             // The constraint and the thrust changed: restart the predictor and linearise anew.
@@ -1142,6 +1228,10 @@ impl Simulation {
                     stages[nz + at + i] -= dv[i];
                 }
             }
+        }
+        for d in &mut self.model.departed {
+            d.position -= dx;
+            d.velocity -= dv;
         }
         if with_stages {
             self.integrator.set_history(&self.model, stages);

@@ -17,6 +17,7 @@ use crate::integrate::adaptive::ErrorGroups;
 use crate::integrate::{Coupling, Dae, Group, StageJacobian};
 use crate::scalar::{Dual, Real, seed, split};
 use crate::tether::Tether;
+use crate::tether::cut::Departed;
 use crate::tether::element::{self, Dofs};
 use crate::tether::merge;
 use crate::tether::split::{self, NodeKinematics};
@@ -87,6 +88,8 @@ pub struct Model {
     desired: DesiredMemo,
     /// The E-sail force on the tethers' elements (`[esail]`); none when off.
     pub wind: Option<SolarWind>,
+    /// The outer parts of cut tethers, free bodies outside the integrated state.
+    pub departed: Vec<Departed>,
 }
 
 fn v3(s: &[f64]) -> Vector3<f64> {
@@ -109,6 +112,7 @@ impl Model {
             layout: Layout::default(),
             desired: DesiredMemo::default(),
             wind: None,
+            departed: Vec::new(),
         };
         m.relayout();
         m
@@ -310,7 +314,58 @@ impl Model {
         (zn, sn)
     }
 
-    /// Centre of mass of the whole system (hub, tether material, remote units).
+    /// Break tether `j` at material coordinate `p_cut` at time `t` (state `z`): a material
+    /// node is inserted there (none where a node lies within round-off of it), the nodes
+    /// beyond it and the remote unit leave as a [`Departed`] body, and the tether keeps the
+    /// nodes up to it with a free end (no tip mass, no thrust). Returns the new state; the
+    /// system's mass, momentum and angular momentum about any point are unchanged to
+    /// round-off. The integrator's history no longer fits the layout: the caller restarts it.
+    pub fn cut(&mut self, j: usize, p_cut: f64, t: f64, z: &[f64]) -> Vec<f64> {
+        let at = self.node(j, 0);
+        let n = self.tethers[j].nodes();
+        let p = |i: usize| z[at + 8 * i + 3];
+        // The element holding the cut: p(e) < p_cut <= p(e + 1).
+        let e = (0..n - 1).find(|&e| p_cut <= p(e + 1)).unwrap_or(n - 2);
+        let ell = p(e + 1) - p(e);
+        let mut zn;
+        let k = if p(e + 1) - p_cut <= 1e-12 * ell {
+            zn = z.to_vec();
+            e + 1
+        } else {
+            let kin = |b: usize| NodeKinematics {
+                x: v3(&z[b..]),
+                p: z[b + 3],
+                v: v3(&z[b + 4..]),
+                pd: z[b + 7],
+            };
+            let (a, b) = (kin(at + 8 * e), kin(at + 8 * (e + 1)));
+            let node = split::material_node(&a, &b, p_cut);
+            let b = at + 8 * (e + 1);
+            zn = Vec::with_capacity(z.len() + 8);
+            zn.extend_from_slice(&z[..b]);
+            zn.extend_from_slice(node.x.as_slice());
+            zn.push(node.p);
+            zn.extend_from_slice(node.v.as_slice());
+            zn.push(0.0);
+            zn.extend_from_slice(&z[b..]);
+            self.tethers[j].p_ref.insert(e + 1, p_cut);
+            e + 1
+        };
+        let body = Departed::from_nodes(j, &self.tethers[j], &zn, at, k, t, &self.orbit);
+        // The nodes beyond the cut go; node k is the inner part's free end.
+        let tether = &mut self.tethers[j];
+        zn.drain(at + 8 * (k + 1)..at + 8 * tether.nodes());
+        tether.p_ref.truncate(k + 1);
+        tether.tip_mass = 0.0;
+        tether.thrust = 0.0;
+        tether.thrust_law.on = false;
+        self.departed.push(body);
+        self.relayout();
+        zn
+    }
+
+    /// Centre of mass of the whole system (hub, tether material, remote units, departed
+    /// bodies).
     pub fn centre_of_mass(&self, t: f64, z: &[f64]) -> Vector3<f64> {
         let m_hub = self.hub_mass(t);
         let mut mass = m_hub;
@@ -325,11 +380,16 @@ impl Model {
             mass += tether.tip_mass;
             first += v3(&z[self.node(j, tether.elements())..]) * tether.tip_mass;
         }
+        for d in &self.departed {
+            mass += d.mass;
+            first += d.position * d.mass;
+        }
         first / mass
     }
 
     /// Linear momentum (G axes) and angular momentum about the point `c` (the centre of mass,
-    /// [`Self::centre_of_mass`]) of the whole system: hub, tether material, remote units.
+    /// [`Self::centre_of_mass`]) of the whole system: hub, tether material, remote units,
+    /// departed bodies.
     pub fn momenta(&self, t: f64, z: &[f64], c: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
         let m_hub = self.hub_mass(t);
         let vs = v3(&z[hub::VEL..]);
@@ -352,6 +412,11 @@ impl Model {
             let (xn, vn) = (v3(&z[bn..]), v3(&z[bn + 4..]));
             linear += vn * tether.tip_mass;
             angular += (xn - c).cross(&vn) * tether.tip_mass;
+        }
+        for d in &self.departed {
+            let (lin, ang) = d.momenta(c);
+            linear += lin;
+            angular += ang;
         }
         (linear, angular)
     }

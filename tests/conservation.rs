@@ -216,7 +216,7 @@ fn hub_and_remote_unit_columns_carry_the_momentum_and_integrate_to_the_position(
     let mut c = closed(case("A"));
     c.tether.initial_alpha_deg = Some(vec![20.0, 0.0, 0.0, 0.0]);
     c.integrator.dt_s = 2e-3;
-    let names: Vec<String> = esail::columns::timeseries(4, false)
+    let names: Vec<String> = esail::columns::timeseries(4, false, false)
         .split(',')
         .map(str::to_string)
         .collect();

@@ -112,7 +112,7 @@ fn saturation_caps_the_applied_thrust_and_the_column_shows_it() {
     for t in sim.observe().tethers {
         assert_eq!(t.thrust, 0.002);
     }
-    let header = esail::columns::timeseries(4, false);
+    let header = esail::columns::timeseries(4, false, false);
     assert!(header.contains("thrust_n_1") && header.contains("thrust_n_4"));
     assert!(header.ends_with(",dt_s,jacobi_j"));
 }

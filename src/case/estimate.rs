@@ -91,6 +91,7 @@ pub fn estimate(case: &Case) -> Estimate {
         * fields(&columns::timeseries(
             case.tether.count,
             case.esail_enabled(),
+            !case.cuts.is_empty(),
         ))
         * FIELD_BYTES;
     if let Some(every) = out.geometry_interval_s {

@@ -454,6 +454,19 @@ const JAM: &[Key] = &[
         .means("when the jam clears, after time_s: the drum runs deployment's speed profile (ramp_s up to speed_mps) again from then, for what is left of target_length_m"),
 ];
 
+const CUT: &[Key] = &[
+    req("tether", Kind::UInt)
+        .range(AtLeast(1.0))
+        .means("tether number (1 to tether.count) that breaks, at most one [[cut]] a tether"),
+    req("time_s", Kind::Float)
+        .unit("s")
+        .range(Positive)
+        .means("when it breaks, before t_end_s"),
+    req("fraction", Kind::Float)
+        .range(Range::Inside(0.0, 1.0))
+        .means("where: this fraction of the deployed (unstretched) length out from the drum; the outer part leaves with the remote unit as one free rigid body, the inner part stays on the drum with a free end"),
+];
+
 /// The top level of a case file, in the order a case is written out.
 pub(crate) const ROOT: &[Key] = &[
     req("name", Kind::Str)
@@ -476,6 +489,9 @@ pub(crate) const ROOT: &[Key] = &[
     opt("jam", Kind::Tables(JAM))
         .default("none")
         .means("drums that stop: [[jam]] entries"),
+    opt("cut", Kind::Tables(CUT))
+        .default("none")
+        .means("tethers that break: [[cut]] entries"),
     opt("esail", Kind::Table(ESAIL))
         .default("off")
         .means("the solar wind's push on the charged tethers (docs/guide/esail.md)"),

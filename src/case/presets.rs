@@ -261,6 +261,7 @@ fn case_a() -> Case {
             max_bytes: None,
         },
         jams: Vec::new(),
+        cuts: Vec::new(),
         esail: None,
     }
 }

@@ -35,6 +35,9 @@ pub struct Case {
     /// `[[jam]]` entries; none by default.
     #[serde(default, rename = "jam", skip_serializing_if = "Vec::is_empty")]
     pub jams: Vec<Jam>,
+    /// `[[cut]]` entries (tethers that break); none by default.
+    #[serde(default, rename = "cut", skip_serializing_if = "Vec::is_empty")]
+    pub cuts: Vec<Cut>,
     /// `[esail]`: the solar wind's push on the charged tethers; off if absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub esail: Option<Esail>,
@@ -676,6 +679,20 @@ pub struct Jam {
     /// then, for what is left of the target. Default: never.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub release_s: Option<f64>,
+}
+
+/// A tether that breaks at `time_s`, `fraction` of its deployed length out from the drum: the
+/// outer part leaves with its remote unit as a free body, the inner part stays on the drum
+/// with a free end.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cut {
+    /// Tether number, from 1.
+    pub tether: usize,
+    /// When it breaks (s), inside (0, integrator.t_end_s).
+    pub time_s: f64,
+    /// Where: this fraction of the deployed (unstretched) length from the drum, in (0, 1).
+    pub fraction: f64,
 }
 
 fn yes() -> bool {

@@ -173,6 +173,36 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
             );
         }
     }
+    for (i, cut) in case.cuts.iter().enumerate() {
+        if cut.tether < 1 || cut.tether > case.tether.count {
+            return invalid(
+                &format!("cut[{i}].tether"),
+                format!(
+                    "must be a tether number from 1 to tether.count = {}, found {}",
+                    case.tether.count, cut.tether
+                ),
+            );
+        }
+        if let Some(k) = case.cuts[..i].iter().position(|c| c.tether == cut.tether) {
+            return invalid(
+                &format!("cut[{i}].tether"),
+                format!(
+                    "tether {} already breaks in cut[{k}] (at {} s); give each tether at most \
+                     one [[cut]]",
+                    cut.tether, case.cuts[k].time_s
+                ),
+            );
+        }
+        if cut.time_s >= int.t_end_s {
+            return invalid(
+                &format!("cut[{i}].time_s"),
+                format!(
+                    "must lie strictly between 0 and integrator.t_end_s = {} s, found {}",
+                    int.t_end_s, cut.time_s
+                ),
+            );
+        }
+    }
     Ok(())
 }
 

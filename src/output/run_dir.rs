@@ -390,7 +390,8 @@ impl RunDir {
             "{}",
             columns::timeseries(
                 case.tether.count,
-                case.esail.as_ref().is_some_and(|e| e.enabled)
+                case.esail.as_ref().is_some_and(|e| e.enabled),
+                !case.cuts.is_empty()
             )
         )?;
         csv.flush()?;

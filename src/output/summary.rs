@@ -1,6 +1,6 @@
 //! `summary.json`: how the run ended and what it cost.
 
-use crate::sim::{Outcome, Status};
+use crate::sim::{CutRecord, Outcome, Status};
 use serde::{Deserialize, Serialize};
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -55,6 +55,9 @@ pub struct Summary {
     #[serde(default)]
     pub peak_rss_bytes: u64,
     pub wrap: Option<WrapJson>,
+    /// The tethers that broke (`[[cut]]`), in time order; absent without cuts.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cuts: Vec<CutRecord>,
     pub message: String,
     /// Newton's residuals in the step that failed, all of them.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
@@ -101,6 +104,7 @@ impl Summary {
                 length_m: w.length_m,
                 angle: w.angle.to_string(),
             }),
+            cuts: o.cuts.clone(),
             message: o.message.clone(),
             residual_history: o.residual_history.clone(),
         }

@@ -73,6 +73,9 @@ pub fn line(obs: &Observation, win: &Window) -> String {
             let _ = write!(s, ",{v:e},{f:e}");
         }
     }
+    for cut in obs.cut.iter().flatten() {
+        let _ = write!(s, ",{}", u8::from(*cut));
+    }
     s
 }
 
@@ -81,8 +84,8 @@ pub struct Writer<W: Write> {
 }
 
 impl<W: Write> Writer<W> {
-    pub fn new(mut out: W, tethers: usize, esail: bool) -> std::io::Result<Self> {
-        writeln!(out, "{}", columns::timeseries(tethers, esail))?;
+    pub fn new(mut out: W, tethers: usize, esail: bool, cuts: bool) -> std::io::Result<Self> {
+        writeln!(out, "{}", columns::timeseries(tethers, esail, cuts))?;
         out.flush()?;
         Ok(Self { out })
     }

@@ -1,5 +1,6 @@
 //! Tethers: the NPFEM-ALE element, and each tether's mesh, drum, remote unit and thrust law.
 
+pub mod cut;
 pub mod element;
 pub mod equilibrium;
 pub mod merge;

@@ -26,7 +26,7 @@ fn scratch(name: &str) -> PathBuf {
 /// The header the run writer produces, less the column `skip`: the figures must read what
 /// `esail run` writes.
 fn header(skip: Option<&str>) -> String {
-    esail::columns::timeseries(TETHERS, false)
+    esail::columns::timeseries(TETHERS, false, false)
         .split(',')
         .filter(|c| Some(*c) != skip)
         .collect::<Vec<_>>()
