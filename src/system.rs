@@ -315,7 +315,8 @@ impl Model {
     }
 
     /// Break tether `j` at material coordinate `p_cut` at time `t` (state `z`): a material
-    /// node is inserted there (none where a node lies within round-off of it), the nodes
+    /// node is inserted there (none where a normal node lies within 1e-12 of the element's
+    /// length of it: that node is the cut), the nodes
     /// beyond it and the remote unit leave as a [`Departed`] body, and the tether keeps the
     /// nodes up to it with a free end (no tip mass, no thrust). Returns the new state; the
     /// system's mass, momentum and angular momentum about any point are unchanged to
@@ -327,10 +328,14 @@ impl Model {
         // The element holding the cut: p(e) < p_cut <= p(e + 1).
         let e = (0..n - 1).find(|&e| p_cut <= p(e + 1)).unwrap_or(n - 2);
         let ell = p(e + 1) - p(e);
+        let tol = 1e-12 * ell;
         let mut zn;
-        let k = if p(e + 1) - p_cut <= 1e-12 * ell {
+        let k = if p(e + 1) - p_cut <= tol {
             zn = z.to_vec();
             e + 1
+        } else if e > 0 && p_cut - p(e) <= tol {
+            zn = z.to_vec();
+            e
         } else {
             let kin = |b: usize| NodeKinematics {
                 x: v3(&z[b..]),
