@@ -1,7 +1,7 @@
 //! The run: steps the model from its initial state to the end time, handles the events
 //! between steps (jams, splits, wraps) and hands observations to the output sinks.
 
-use crate::case::Case;
+use crate::case::{Case, CutPoint};
 use crate::force::gravity::Epoch;
 use crate::integrate::adaptive::{self, Controller};
 use crate::integrate::gauss_legendre::GaussLegendre;
@@ -238,12 +238,12 @@ struct Adaptive {
 /// How many times a failing step may be halved before the run fails.
 pub const MAX_HALVINGS: u32 = 6;
 
-/// A `[[cut]]`: tether `tether` breaks at `at`, `fraction` of its deployed length out.
+/// A `[[cut]]`: tether `tether` breaks at `at`, at `point`.
 #[derive(Debug, Clone, Copy)]
 struct CutEvent {
     tether: usize,
     at: f64,
-    fraction: f64,
+    point: CutPoint,
     done: bool,
 }
 
@@ -388,7 +388,7 @@ impl Simulation {
                 .map(|c| CutEvent {
                     tether: c.tether - 1,
                     at: c.time_s,
-                    fraction: c.fraction,
+                    point: c.point(),
                     done: false,
                 })
                 .collect(),
@@ -1162,7 +1162,20 @@ impl Simulation {
             let tether = &self.model.tethers[j];
             let p_drum = self.z[self.model.node(j, 0) + 3];
             let p_tip = self.z[self.model.node(j, tether.elements()) + 3];
-            let p_m = p_drum + cut.fraction * (p_tip - p_drum);
+            let p_m = match cut.point {
+                CutPoint::Fraction(f) => p_drum + f * (p_tip - p_drum),
+                CutPoint::Material(p) => p,
+            };
+            if !(p_m > p_drum && p_m < p_tip) {
+                // Validation replays the drum to refuse this; a drum it did not foresee.
+                self.run.outcome.status = Status::Failed;
+                self.run.outcome.message = format!(
+                    "cut[{c}]: p_m = {p_m} m is not in tether {}'s deployed material \
+                     ({p_drum} to {p_tip} m) at t = {t} s",
+                    j + 1
+                );
+                continue;
+            }
             self.z = self.model.cut(j, p_m, t, &self.z);
             self.integrator.set_history(&self.model, Vec::new());
             self.run.outcome.cuts.push(CutRecord {

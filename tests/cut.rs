@@ -133,7 +133,8 @@ fn a_cut_keeps_mass_momentum_angular_momentum_and_energy_to_round_off() {
     c.cuts = vec![Cut {
         tether: 3,
         time_s: 0.5,
-        fraction: 0.3,
+        fraction: Some(0.3),
+        p_m: None,
     }];
     let mut sim = Simulation::new(&c);
     for _ in 0..500 {
@@ -175,7 +176,8 @@ fn a_closed_sail_keeps_its_momenta_through_a_cut() {
     c.cuts = vec![Cut {
         tether: 2,
         time_s: 1.0,
-        fraction: 0.5,
+        fraction: Some(0.5),
+        p_m: None,
     }];
     esail::case::validate(&c).unwrap();
     let mut sim = Simulation::new(&c);
@@ -216,7 +218,8 @@ fn a_cut_is_reported_and_survives_a_resume() {
     c.cuts = vec![Cut {
         tether: 4,
         time_s: 1.2345,
-        fraction: 0.75,
+        fraction: Some(0.75),
+        p_m: None,
     }];
     esail::case::validate(&c).unwrap();
     let temp = |name: &str| {
@@ -304,6 +307,10 @@ fn bad_cuts_exit_2_naming_the_key() {
         ("[{tether=1,time_s=0.5,fraction=1.5}]", "cut[0].fraction"),
         ("[{tether=1,time_s=0.5,fraction=nan}]", "cut[0].fraction"),
         ("[{tether=1,time_s=0.5}]", "cut[0].fraction"),
+        ("[{tether=1,time_s=0.5,fraction=0.5,p_m=2.0}]", "cut[0].p_m"),
+        ("[{tether=1,time_s=0.5,p_m=10.0}]", "cut[0].p_m"),
+        ("[{tether=1,time_s=0.5,p_m=0.0}]", "cut[0].p_m"),
+        ("[{tether=1,time_s=0.5,p_m=inf}]", "cut[0].p_m"),
         ("[{tether=1,time_s=0.5,fraction=0.5,where=1}]", "where"),
     ] {
         let o = std::process::Command::new(env!("CARGO_BIN_EXE_esail"))
@@ -325,4 +332,61 @@ fn bad_cuts_exit_2_naming_the_key() {
         assert!(err.contains(field), "{cut}: {err}");
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A cut at a material coordinate is the cut at the fraction that names the same point, and
+/// one at a coordinate not yet out of the drum at its time is refused (the drum replayed with
+/// its jam).
+#[test]
+fn a_cut_at_a_material_coordinate() {
+    let mut c = closed(librating());
+    c.integrator.t_end_s = 0.6;
+    let with = |point: Cut| {
+        let mut c = c.clone();
+        c.cuts = vec![point];
+        esail::case::validate(&c).unwrap();
+        api::run_in_memory(&c, false, &mut || false).unwrap()
+    };
+    let cut = |fraction, p_m| Cut {
+        tether: 3,
+        time_s: 0.25,
+        fraction,
+        p_m,
+    };
+    // Case A's tethers do not deploy: 0 to 10 m, half way at 5 m.
+    let (a, b) = (with(cut(Some(0.5), None)), with(cut(None, Some(5.0))));
+    assert_eq!(a.summary.cuts[0].p_m, 5.0);
+    let bits = |c: &api::Columns| -> Vec<Vec<u64>> {
+        c.values
+            .iter()
+            .map(|v| v.iter().map(|x| x.to_bits()).collect())
+            .collect()
+    };
+    assert!(a.timeseries.rows() > 2);
+    assert!(bits(&a.timeseries) == bits(&b.timeseries));
+
+    // Case E pays out 0.2 m/s: at 0.5 s the drum node is at -0.1 m, or at -0.02 m when a jam
+    // stopped it at 0.1 s.
+    let mut e = case("E");
+    e.cuts = vec![Cut {
+        tether: 2,
+        time_s: 0.5,
+        fraction: None,
+        p_m: Some(-0.05),
+    }];
+    esail::case::validate(&e).expect("-0.05 m is out at 0.5 s");
+    e.jams = vec![esail::case::Jam {
+        tether: 2,
+        time_s: 0.1,
+        thrust_off: None,
+        release_s: None,
+    }];
+    let err = esail::case::validate(&e).unwrap_err().to_string();
+    assert!(
+        err.contains("cut[0].p_m") && err.contains("tether 2"),
+        "{err}"
+    );
+    // Released at 0.3 s, it has paid out 0.02 + 0.04 m by 0.5 s.
+    e.jams[0].release_s = Some(0.3);
+    esail::case::validate(&e).expect("-0.05 m is out again");
 }

@@ -462,9 +462,15 @@ const CUT: &[Key] = &[
         .unit("s")
         .range(Positive)
         .means("when it breaks, before t_end_s"),
-    req("fraction", Kind::Float)
+    opt("fraction", Kind::Float)
         .range(Range::Inside(0.0, 1.0))
+        .default("none (give fraction or p_m)")
         .means("where: this fraction of the deployed (unstretched) length out from the drum; the outer part leaves with the remote unit as one free rigid body, the inner part stays on the drum with a free end"),
+    opt("p_m", Kind::Float)
+        .unit("m")
+        .range(Finite)
+        .default("none (give fraction or p_m)")
+        .means("or where: the material coordinate of the cut, from 0 at the drum to the tether's initial length at the remote unit (below 0: material paid out after the start), out of the drum at time_s"),
 ];
 
 /// The top level of a case file, in the order a case is written out.

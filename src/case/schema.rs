@@ -681,9 +681,9 @@ pub struct Jam {
     pub release_s: Option<f64>,
 }
 
-/// A tether that breaks at `time_s`, `fraction` of its deployed length out from the drum: the
-/// outer part leaves with its remote unit as a free body, the inner part stays on the drum
-/// with a free end.
+/// A tether that breaks at `time_s`, `fraction` of its deployed length out from the drum or at
+/// the material coordinate `p_m`: the outer part leaves with its remote unit as a free body,
+/// the inner part stays on the drum with a free end.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Cut {
@@ -691,8 +691,35 @@ pub struct Cut {
     pub tether: usize,
     /// When it breaks (s), inside (0, integrator.t_end_s).
     pub time_s: f64,
-    /// Where: this fraction of the deployed (unstretched) length from the drum, in (0, 1).
-    pub fraction: f64,
+    /// Where: this fraction of the deployed (unstretched) length from the drum, in (0, 1);
+    /// or
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fraction: Option<f64>,
+    /// the material coordinate (m) of the cut: the tether's initial material runs from 0 at
+    /// the drum to its initial length at the remote unit, what the drum pays out after it
+    /// below 0. It must be out of the drum at `time_s`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_m: Option<f64>,
+}
+
+/// Where a cut falls.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CutPoint {
+    /// A fraction of the deployed length out from the drum.
+    Fraction(f64),
+    /// A material coordinate (m).
+    Material(f64),
+}
+
+impl Cut {
+    /// Where it falls (validation makes it exactly one of `fraction` and `p_m`).
+    pub fn point(&self) -> CutPoint {
+        match (self.fraction, self.p_m) {
+            (Some(f), _) => CutPoint::Fraction(f),
+            (None, Some(p)) => CutPoint::Material(p),
+            (None, None) => panic!("an unvalidated [[cut]]: neither fraction nor p_m"),
+        }
+    }
 }
 
 fn yes() -> bool {

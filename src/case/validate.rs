@@ -202,8 +202,62 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
                 ),
             );
         }
+        match (cut.fraction, cut.p_m) {
+            (Some(_), Some(_)) => {
+                return invalid(
+                    &format!("cut[{i}].p_m"),
+                    "give fraction or p_m, not both".into(),
+                );
+            }
+            (None, None) => {
+                return invalid(
+                    &format!("cut[{i}].fraction"),
+                    "missing; give where the tether breaks: fraction (of the deployed length \
+                     from the drum, in (0, 1)) or p_m (a material coordinate)"
+                        .into(),
+                );
+            }
+            (None, Some(p)) => {
+                let j = cut.tether - 1;
+                let tip = case.tether_values(j).initial_length_m;
+                let drum = p_drum_at(case, j, cut.time_s);
+                if !(p > drum && p < tip) {
+                    return invalid(
+                        &format!("cut[{i}].p_m"),
+                        format!(
+                            "must lie in tether {}'s deployed material at time_s = {} s, \
+                             strictly between the drum's {} m and the remote unit's {tip} m, \
+                             found {p}",
+                            cut.tether,
+                            cut.time_s,
+                            super::keys::number(drum)
+                        ),
+                    );
+                }
+            }
+            (Some(_), None) => {}
+        }
     }
     Ok(())
+}
+
+/// The material coordinate of tether `j`'s drum node at `t`: its drum's profile as the run
+/// plays it (set-up, then the `[[jam]]`s of that tether: a stop, a restart at the release).
+fn p_drum_at(case: &Case, j: usize, t: f64) -> f64 {
+    use crate::tether::Drum;
+    let v = case.tether_values(j);
+    let dep = &case.deployment;
+    let ramp = dep.ramp_s.unwrap_or(0.0);
+    let target = dep.target_length_m.map(|l| l - v.initial_length_m);
+    let mut drum = Drum::profiled(v.speed_mps, ramp, target);
+    if let Some(jam) = case.jams.iter().find(|k| k.tether == j + 1 && k.time_s < t) {
+        drum.stop(jam.time_s);
+        if let Some(r) = jam.release_s.filter(|&r| r < t) {
+            let paid = drum.paid(r);
+            drum = Drum::restarted(v.speed_mps, ramp, target.map(|l| l - paid), r, paid);
+        }
+    }
+    -drum.paid(t)
 }
 
 /// `[[tether.override]]`: each names a tether that exists, once, and gives each key a value
