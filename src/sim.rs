@@ -1,5 +1,5 @@
 //! The run: steps the model from its initial state to the end time, handles the events
-//! between steps (jams, splits, wraps) and hands observations to the output sinks.
+//! between steps (jams, cuts, splits, wraps) and hands observations to the output sinks.
 
 use crate::case::{Case, CutPoint};
 use crate::force::gravity::Epoch;
@@ -1108,7 +1108,8 @@ impl Simulation {
     }
 
     /// Jams due at the current time: the drum stops and the thrust switches off; the state is
-    /// made consistent with the new velocity constraint (`p_dot_1 := 0`).
+    /// made consistent with the new velocity constraint (`p_dot_1 := 0`). Then the cuts due
+    /// ([`Model::cut`]): the tether loses its outer part to a departed body.
     fn apply_events(&mut self) {
         // First: it carries the predictor over, which a jam may then restart.
         self.rectify();

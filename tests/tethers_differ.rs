@@ -308,7 +308,7 @@ fn a_slower_reel_pays_out_at_its_own_speed_also_after_a_jam() {
     }
 }
 
-/// A case with overrides writes out and reads back the same, commented or not.
+/// A case with overrides (and a cut) writes out and reads back the same, commented or not.
 #[test]
 fn overrides_round_trip_through_case_files() {
     let mut c = case("E");
@@ -326,8 +326,16 @@ fn overrides_round_trip_through_case_files() {
             ..Default::default()
         },
     ];
+    // With a [[cut]] too, the other array of tables.
+    c.cuts = vec![esail::case::Cut {
+        tether: 2,
+        time_s: 100.0,
+        fraction: None,
+        p_m: Some(-3.0),
+    }];
     for text in [esail::case::to_toml(&c), esail::case::to_toml_commented(&c)] {
         assert!(text.contains("[[tether.override]]"), "{text}");
+        assert!(text.contains("[[cut]]"), "{text}");
         let back = esail::case::from_toml_str(&text, "t").unwrap_or_else(|e| panic!("{e}\n{text}"));
         assert_eq!(back, c);
     }
