@@ -8,10 +8,9 @@ use crate::force::gravity::{AU_M, Orbit};
 use crate::frame::r0;
 use crate::hub::{self, Cylinder};
 use crate::system::Model;
-use crate::tether::drum::Profile;
 use crate::tether::element::Section;
 use crate::tether::thrust::{self, Law};
-use crate::tether::{Reel, Tether, equilibrium, split};
+use crate::tether::{Tether, equilibrium, split};
 use nalgebra::Vector3;
 
 /// The model and its initial state `Z(0)`.
@@ -42,17 +41,11 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         },
     };
     let tc = &case.tether;
-    let section = Section::round_wire(
-        tc.diameter_m,
-        tc.density_kgpm3,
-        tc.youngs_modulus_pa,
-        tc.axial_damping,
-    );
+    // Each tether's own values: the shared ones with its override applied.
+    let values: Vec<_> = (0..tc.count).map(|j| case.tether_values(j)).collect();
     let n_el = tc.initial_elements.max(1);
-    let ell = vec![tc.initial_length_m / n_el as f64; n_el];
-    let p_ref: Vec<f64> = (0..=n_el)
-        .map(|i| i as f64 * tc.initial_length_m / n_el as f64)
-        .collect();
+    let ell = |l: f64| vec![l / n_el as f64; n_el];
+    let p_ref = |l: f64| -> Vec<f64> { (0..=n_el).map(|i| i as f64 * l / n_el as f64).collect() };
     let dep = &case.deployment;
     let thrust_law = Law {
         kind: case
@@ -73,24 +66,6 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         .as_deref()
         .and_then(split::Velocity::parse)
         .unwrap_or(split::Velocity::Material);
-    // Bounds of the paid-out length: the target (reeling out) and the minimum (reeling in).
-    let upper = dep.target_length_m.map(|l| l - tc.initial_length_m);
-    let lower = dep.min_length_m.map(|l| l - tc.initial_length_m);
-    let reel_of = |j: usize| match dep.schedule_of(j) {
-        Some(rows) => Reel {
-            profile: Profile::Schedule(rows.to_vec()),
-            upper,
-            lower,
-        },
-        None => Reel {
-            profile: Profile::Trapezoid {
-                speed: dep.speed_mps,
-                ramp: dep.ramp_s.unwrap_or(0.0),
-            },
-            upper,
-            lower,
-        },
-    };
     let min_ratio = dep
         .min_element_ratio
         .unwrap_or(crate::case::Deployment::MIN_ELEMENT_RATIO);
@@ -104,16 +79,22 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         1.0
     };
     let mut tethers = Vec::with_capacity(tc.count);
-    for j in 0..tc.count {
+    for (j, v) in values.iter().enumerate() {
         let anchor = Vector3::from(tc.anchors_m[j]);
         let radial = Vector3::new(anchor.x, anchor.y, 0.0).normalize();
         let ls = (1.0 + 0.01 * j as f64 * stagger) * case.deployment.element_length_m;
-        let reel = reel_of(j);
+        let reel = case.reel(j);
+        let section = Section::round_wire(
+            v.diameter_m,
+            v.density_kgpm3,
+            v.youngs_modulus_pa,
+            tc.axial_damping,
+        );
         tethers.push(Tether {
             anchor,
             radial,
             section,
-            tip_mass: tc.remote_unit_mass_kg,
+            tip_mass: v.remote_unit_mass_kg,
             thrust: case.thrust.force_n,
             thrust_law,
             split_velocity,
@@ -124,7 +105,7 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
             max_elements: case.deployment.max_elements,
             drum: reel.drum(),
             reel,
-            p_ref: p_ref.clone(),
+            p_ref: p_ref(v.initial_length_m),
         });
     }
     let mut model = Model::new(orbit, hubc, control, tethers);
@@ -149,10 +130,17 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
             + tether.spin_direction() * (beta.cos() * alpha.sin())
             + Vector3::z() * beta.sin();
         let r_a = tether.anchor.xy().norm();
+        let length = values[j].initial_length_m;
         let s = if tc.prestretch {
-            equilibrium::relative_equilibrium(&ell, &section, tether.tip_mass, r_a, rate.z)
+            equilibrium::relative_equilibrium(
+                &ell(length),
+                &tether.section,
+                tether.tip_mass,
+                r_a,
+                rate.z,
+            )
         } else {
-            p_ref.clone()
+            p_ref(length)
         };
         let speed = tether.drum.speed_at(0.0);
         for (i, &si) in s.iter().enumerate() {

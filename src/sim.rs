@@ -1,7 +1,7 @@
 //! The run: steps the model from its initial state to the end time, handles the events
-//! between steps (jams, splits, wraps) and hands observations to the output sinks.
+//! between steps (jams, cuts, splits, wraps) and hands observations to the output sinks.
 
-use crate::case::Case;
+use crate::case::{Case, CutPoint};
 use crate::force::gravity::Epoch;
 use crate::integrate::adaptive::{self, Controller};
 use crate::integrate::gauss_legendre::GaussLegendre;
@@ -12,6 +12,7 @@ use crate::integrate::structured::FactorPrecision;
 use crate::observe::{Observation, chord_angles, chord_may_wrap, chords_into, observe};
 use crate::setup;
 use crate::system::{AlongTether, Model, Power};
+use crate::tether::cut::Departed;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -108,6 +109,9 @@ pub struct Outcome {
     /// (`orbit.rectify_m`).
     #[serde(default)]
     pub rectifications: u64,
+    /// The cuts so far (`[[cut]]`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cuts: Vec<CutRecord>,
 }
 
 /// Receives the outputs of a run; an error stops the run.
@@ -185,6 +189,11 @@ pub struct SimState {
     /// case's orbit.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference: Option<Epoch>,
+    /// Per cut: whether it has happened; and the bodies that left.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub cuts_done: Vec<bool>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub departed: Vec<Departed>,
 }
 
 /// Why a step could not be taken; the run ends `failed` with this as its message.
@@ -236,6 +245,28 @@ struct Adaptive {
 /// How many times a failing step may be halved before the run fails.
 pub const MAX_HALVINGS: u32 = 6;
 
+/// A `[[cut]]`: tether `tether` breaks at `at`, at `point`.
+#[derive(Debug, Clone, Copy)]
+struct CutEvent {
+    tether: usize,
+    at: f64,
+    point: CutPoint,
+    done: bool,
+}
+
+/// A cut that happened, for `summary.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct CutRecord {
+    /// Tether number, from 1.
+    pub tether: usize,
+    pub time_s: f64,
+    /// Material coordinate of the cut (m) and the deployed length the inner part keeps (m).
+    pub p_m: f64,
+    pub length_m: f64,
+    /// Mass of the departed outer part with its remote unit (kg).
+    pub departed_mass_kg: f64,
+}
+
 /// A `[[jam]]`: tether `tether`'s drum stops at `at` and, given `release`, turns again then.
 #[derive(Debug, Clone, Copy)]
 struct JamEvent {
@@ -258,6 +289,7 @@ pub struct Simulation {
     t_end: f64,
     interval: f64,
     jams: Vec<JamEvent>,
+    cuts: Vec<CutEvent>,
     /// Step count inside the current constant-dt segment, and the segment's start time.
     seg_steps: u64,
     seg_start: f64,
@@ -357,6 +389,16 @@ impl Simulation {
                     released: false,
                 })
                 .collect(),
+            cuts: case
+                .cuts
+                .iter()
+                .map(|c| CutEvent {
+                    tether: c.tether - 1,
+                    at: c.time_s,
+                    point: c.point(),
+                    done: false,
+                })
+                .collect(),
             seg_steps: 0,
             seg_start: 0.0,
             saved: Vec::new(),
@@ -415,6 +457,7 @@ impl Simulation {
                     message: String::new(),
                     residual_history: Vec::new(),
                     rectifications: 0,
+                    cuts: Vec::new(),
                 },
                 window: Window::default(),
                 next_row: 1,
@@ -455,6 +498,8 @@ impl Simulation {
             work: self.work,
             drum_lambda: self.drum_lambda.clone(),
             reference: self.model.orbit.epoch(),
+            cuts_done: self.cuts.iter().map(|c| c.done).collect(),
+            departed: self.model.departed.clone(),
         }
     }
 
@@ -462,9 +507,19 @@ impl Simulation {
     pub fn restore(case: &Case, st: SimState) -> anyhow::Result<Self> {
         let mut sim = Self::new(case);
         anyhow::ensure!(
-            st.tethers.len() == sim.model.tethers.len() && st.jams_done.len() == sim.jams.len(),
+            st.tethers.len() == sim.model.tethers.len()
+                && st.jams_done.len() == sim.jams.len()
+                && st.cuts_done.len() == sim.cuts.len(),
             "the checkpoint does not belong to this case"
         );
+        for (c, done) in sim.cuts.iter_mut().zip(st.cuts_done) {
+            c.done = done;
+            if done {
+                // A cut tether has no remote unit.
+                sim.model.tethers[c.tether].tip_mass = 0.0;
+            }
+        }
+        sim.model.departed = st.departed;
         for (t, s) in sim.model.tethers.iter_mut().zip(st.tethers) {
             t.p_ref = s.p_ref;
             t.drum = s.drum;
@@ -512,6 +567,10 @@ impl Simulation {
         if let Some(e) = obs.esail.as_mut() {
             e.work = self.work;
         }
+        if !self.cuts.is_empty() {
+            let gone = |j| self.model.departed.iter().any(|d| d.tether == j);
+            obs.cut = Some((0..self.model.tethers.len()).map(gone).collect());
+        }
         obs
     }
 
@@ -544,6 +603,7 @@ impl Simulation {
                 (true, false) => j.release,
                 (true, true) => None,
             })
+            .chain(self.cuts.iter().filter(|c| !c.done).map(|c| c.at))
             .chain(self.next_thrust_sample().filter(|&s| s > after))
             .chain(self.model.wind.iter().filter_map(|w| w.next_corner(after)))
             .chain(
@@ -627,6 +687,9 @@ impl Simulation {
             let p1 = self.model.drum_power(self.t, &self.z, &end);
             self.run.outcome.drum_work += 0.5 * (self.t - t0) * (p0 + p1);
             self.drum_lambda = Some((self.t, end));
+        }
+        for d in &mut self.model.departed {
+            d.advance(&self.model.orbit, self.t);
         }
         if let Some((t0, p0)) = before {
             let p1 = self.model.external_power(self.t, &self.z);
@@ -1092,7 +1155,8 @@ impl Simulation {
     }
 
     /// Jams due at the current time: the drum stops and the thrust switches off; the state is
-    /// made consistent with the new velocity constraint (`p_dot_1 := 0`).
+    /// made consistent with the new velocity constraint (`p_dot_1 := 0`). Then the cuts due
+    /// ([`Model::cut`]): the tether loses its outer part to a departed body.
     fn apply_events(&mut self) {
         // First: it carries the predictor over, which a jam may then restart.
         self.rectify();
@@ -1117,7 +1181,8 @@ impl Simulation {
                 jam.released = true;
                 let paid = tether.drum.paid(t);
                 tether.drum = tether.reel.restarted(t, paid);
-                if jam.thrust_off {
+                // A cut tether has no remote unit to thrust (and no tip mass).
+                if jam.thrust_off && tether.tip_mass > 0.0 {
                     tether.thrust_law.on = true;
                 }
                 self.z[b + 7] = -tether.drum.speed_at(t);
@@ -1133,6 +1198,41 @@ impl Simulation {
                 self.z[b + 7] = 0.0;
                 changed = true;
             }
+        }
+        for c in 0..self.cuts.len() {
+            let cut = self.cuts[c];
+            if cut.done || cut.at > t + 1e-12 {
+                continue;
+            }
+            self.cuts[c].done = true;
+            let j = cut.tether;
+            let tether = &self.model.tethers[j];
+            let p_drum = self.z[self.model.node(j, 0) + 3];
+            let p_tip = self.z[self.model.node(j, tether.elements()) + 3];
+            let p_m = match cut.point {
+                CutPoint::Fraction(f) => p_drum + f * (p_tip - p_drum),
+                CutPoint::Material(p) => p,
+            };
+            if !(p_m > p_drum && p_m < p_tip) {
+                // Validation replays the drum to refuse this; a drum it did not foresee.
+                self.run.outcome.status = Status::Failed;
+                self.run.outcome.message = format!(
+                    "cut[{c}]: p_m = {p_m} m is not in tether {}'s deployed material \
+                     ({p_drum} to {p_tip} m) at t = {t} s",
+                    j + 1
+                );
+                continue;
+            }
+            self.z = self.model.cut(j, p_m, t, &self.z);
+            self.integrator.set_history(&self.model, Vec::new());
+            self.run.outcome.cuts.push(CutRecord {
+                tether: j + 1,
+                time_s: t,
+                p_m,
+                length_m: p_m - p_drum,
+                departed_mass_kg: self.model.departed.last().map_or(0.0, |d| d.mass),
+            });
+            changed = true;
         }
         if changed {
             // The constraint and the thrust changed: restart the predictor and linearise anew.
@@ -1188,6 +1288,10 @@ impl Simulation {
                     stages[nz + at + i] -= dv[i];
                 }
             }
+        }
+        for d in &mut self.model.departed {
+            d.position -= dx;
+            d.velocity -= dv;
         }
         if with_stages {
             self.integrator.set_history(&self.model, stages);

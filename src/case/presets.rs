@@ -258,6 +258,7 @@ fn case_a() -> Case {
             initial_elements: 1,
             prestretch: true,
             axial_damping: 0.0,
+            overrides: Vec::new(),
         },
         deployment: Deployment {
             speed_mps: 0.0,
@@ -307,6 +308,7 @@ fn case_a() -> Case {
             max_bytes: None,
         },
         jams: Vec::new(),
+        cuts: Vec::new(),
         esail: None,
     }
 }

@@ -35,6 +35,9 @@ pub struct Case {
     /// `[[jam]]` entries; none by default.
     #[serde(default, rename = "jam", skip_serializing_if = "Vec::is_empty")]
     pub jams: Vec<Jam>,
+    /// `[[cut]]` entries (tethers that break); none by default.
+    #[serde(default, rename = "cut", skip_serializing_if = "Vec::is_empty")]
+    pub cuts: Vec<Cut>,
     /// `[esail]`: the solar wind's push on the charged tethers; off if absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub esail: Option<Esail>,
@@ -343,7 +346,7 @@ pub struct Spin {
     pub hold: Option<String>,
 }
 
-/// The tethers: all alike except for their anchor (and initial angles).
+/// The tethers: all alike except for their anchor, initial angles and overrides.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Tether {
@@ -380,9 +383,109 @@ pub struct Tether {
     /// undamped tether.
     #[serde(default)]
     pub axial_damping: f64,
+    /// `[[tether.override]]`: tethers whose own values differ from the shared ones; none by
+    /// default.
+    #[serde(default, rename = "override", skip_serializing_if = "Vec::is_empty")]
+    pub overrides: Vec<TetherOverride>,
 }
 
-/// Reeling out and element splitting.
+/// One tether's own values (`[[tether.override]]`): each key given replaces the shared
+/// `[tether]` (or `[deployment]`) value for that tether alone.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TetherOverride {
+    /// Tether number, from 1.
+    pub tether: usize,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_length_m: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub remote_unit_mass_kg: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub youngs_modulus_pa: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub density_kgpm3: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diameter_m: Option<f64>,
+    /// The drum's cruise reel-out speed (m/s), in place of `deployment.speed_mps`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_mps: Option<f64>,
+}
+
+impl TetherOverride {
+    /// Every overridable key with its value here (`None`: the shared value), in key order.
+    pub fn values(&self) -> [(&'static str, Option<f64>); 6] {
+        [
+            ("initial_length_m", self.initial_length_m),
+            ("remote_unit_mass_kg", self.remote_unit_mass_kg),
+            ("youngs_modulus_pa", self.youngs_modulus_pa),
+            ("density_kgpm3", self.density_kgpm3),
+            ("diameter_m", self.diameter_m),
+            ("speed_mps", self.speed_mps),
+        ]
+    }
+}
+
+/// The values one tether is built with: the shared keys with its override applied.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TetherValues {
+    pub initial_length_m: f64,
+    pub remote_unit_mass_kg: f64,
+    pub youngs_modulus_pa: f64,
+    pub density_kgpm3: f64,
+    pub diameter_m: f64,
+    /// Cruise reel-out speed (m/s).
+    pub speed_mps: f64,
+}
+
+impl Case {
+    /// Tether `j`'s own values (`j` from 0): the shared `[tether]` and `deployment.speed_mps`,
+    /// replaced key by key by its `[[tether.override]]` (validation allows one per tether).
+    pub fn tether_values(&self, j: usize) -> TetherValues {
+        let t = &self.tether;
+        let o = t.overrides.iter().find(|o| o.tether == j + 1);
+        let pick =
+            |f: fn(&TetherOverride) -> Option<f64>, shared: f64| o.and_then(f).unwrap_or(shared);
+        TetherValues {
+            initial_length_m: pick(|o| o.initial_length_m, t.initial_length_m),
+            remote_unit_mass_kg: pick(|o| o.remote_unit_mass_kg, t.remote_unit_mass_kg),
+            youngs_modulus_pa: pick(|o| o.youngs_modulus_pa, t.youngs_modulus_pa),
+            density_kgpm3: pick(|o| o.density_kgpm3, t.density_kgpm3),
+            diameter_m: pick(|o| o.diameter_m, t.diameter_m),
+            speed_mps: pick(|o| o.speed_mps, self.deployment.speed_mps),
+        }
+    }
+
+    /// Whether tether `j`'s drum (`j` from 0) ever reels in: its schedule has a negative
+    /// speed, or its own speed is negative.
+    pub fn reels_in(&self, j: usize) -> bool {
+        match self.reel(j).profile {
+            crate::tether::drum::Profile::Schedule(rows) => rows.iter().any(|r| r[1] < 0.0),
+            crate::tether::drum::Profile::Trapezoid { speed, .. } => speed < 0.0,
+        }
+    }
+
+    /// Tether `j`'s reel (`j` from 0): its schedule, or the trapezoid of its own speed and
+    /// `ramp_s`, bounded by the target (reeling out) and the minimum length (reeling in) less
+    /// its own initial length.
+    pub fn reel(&self, j: usize) -> crate::tether::Reel {
+        use crate::tether::drum::Profile;
+        let (dep, v) = (&self.deployment, self.tether_values(j));
+        let profile = match dep.schedule_of(j) {
+            Some(rows) => Profile::Schedule(rows.to_vec()),
+            None => Profile::Trapezoid {
+                speed: v.speed_mps,
+                ramp: dep.ramp_s.unwrap_or(0.0),
+            },
+        };
+        crate::tether::Reel {
+            profile,
+            upper: dep.target_length_m.map(|l| l - v.initial_length_m),
+            lower: dep.min_length_m.map(|l| l - v.initial_length_m),
+        }
+    }
+}
+
+/// Reeling out and in, and element splitting and merging.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Deployment {
@@ -443,14 +546,6 @@ impl Deployment {
             .find(|s| s.tether == j + 1)
             .map(|s| s.schedule.as_slice())
             .or(self.schedule.as_deref())
-    }
-
-    /// Whether any drum ever reels in.
-    pub fn reels_in(&self, count: usize) -> bool {
-        (0..count).any(|j| match self.schedule_of(j) {
-            Some(rows) => rows.iter().any(|r| r[1] < 0.0),
-            None => self.speed_mps < 0.0,
-        })
     }
 }
 
@@ -656,6 +751,47 @@ pub struct Jam {
     /// then, for what is left of the target. Default: never.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub release_s: Option<f64>,
+}
+
+/// A tether that breaks at `time_s`, `fraction` of its deployed length out from the drum or at
+/// the material coordinate `p_m`: the outer part leaves with its remote unit as a free body,
+/// the inner part stays on the drum with a free end.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Cut {
+    /// Tether number, from 1.
+    pub tether: usize,
+    /// When it breaks (s), inside (0, integrator.t_end_s).
+    pub time_s: f64,
+    /// Where: this fraction of the deployed (unstretched) length from the drum, in (0, 1);
+    /// or
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fraction: Option<f64>,
+    /// the material coordinate (m) of the cut: the tether's initial material runs from 0 at
+    /// the drum to its initial length at the remote unit, what the drum pays out after it
+    /// below 0. It must be out of the drum at `time_s`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_m: Option<f64>,
+}
+
+/// Where a cut falls.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CutPoint {
+    /// A fraction of the deployed length out from the drum.
+    Fraction(f64),
+    /// A material coordinate (m).
+    Material(f64),
+}
+
+impl Cut {
+    /// Where it falls (validation makes it exactly one of `fraction` and `p_m`).
+    pub fn point(&self) -> CutPoint {
+        match (self.fraction, self.p_m) {
+            (Some(f), _) => CutPoint::Fraction(f),
+            (None, Some(p)) => CutPoint::Material(p),
+            (None, None) => panic!("an unvalidated [[cut]]: neither fraction nor p_m"),
+        }
+    }
 }
 
 fn yes() -> bool {

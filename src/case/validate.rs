@@ -25,21 +25,34 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
     check_name(&case.name)?;
     let dep = &case.deployment;
     check_voltage_polarity(case)?;
+    check_overrides(case)?;
     super::keys::check_ranges(&super::tree(case)?)?;
 
     check_tether(case)?;
     check_esail(case)?;
     check_prestretch(case)?;
-    if let Some(target) = dep.target_length_m
-        && target <= case.tether.initial_length_m
-    {
-        return invalid(
-            "deployment.target_length_m",
-            format!(
-                "must exceed tether.initial_length_m = {} m, found {target}",
-                case.tether.initial_length_m
-            ),
-        );
+    if let Some(target) = dep.target_length_m {
+        if target <= case.tether.initial_length_m {
+            return invalid(
+                "deployment.target_length_m",
+                format!(
+                    "must exceed tether.initial_length_m = {} m, found {target}",
+                    case.tether.initial_length_m
+                ),
+            );
+        }
+        for (i, o) in case.tether.overrides.iter().enumerate() {
+            if let Some(l) = o.initial_length_m.filter(|&l| target <= l) {
+                return invalid(
+                    "deployment.target_length_m",
+                    format!(
+                        "must exceed every tether's initial length: tether {} starts at \
+                         tether.override[{i}].initial_length_m = {l} m, found {target}",
+                        o.tether
+                    ),
+                );
+            }
+        }
     }
     check_reel(case)?;
     if let Some(max) = dep.max_elements
@@ -155,6 +168,121 @@ pub fn validate(case: &Case) -> Result<(), CaseError> {
             );
         }
     }
+    for (i, cut) in case.cuts.iter().enumerate() {
+        if cut.tether < 1 || cut.tether > case.tether.count {
+            return invalid(
+                &format!("cut[{i}].tether"),
+                format!(
+                    "must be a tether number from 1 to tether.count = {}, found {}",
+                    case.tether.count, cut.tether
+                ),
+            );
+        }
+        if let Some(k) = case.cuts[..i].iter().position(|c| c.tether == cut.tether) {
+            return invalid(
+                &format!("cut[{i}].tether"),
+                format!(
+                    "tether {} already breaks in cut[{k}] (at {} s); give each tether at most \
+                     one [[cut]]",
+                    cut.tether, case.cuts[k].time_s
+                ),
+            );
+        }
+        if cut.time_s >= int.t_end_s {
+            return invalid(
+                &format!("cut[{i}].time_s"),
+                format!(
+                    "must lie strictly between 0 and integrator.t_end_s = {} s, found {}",
+                    int.t_end_s, cut.time_s
+                ),
+            );
+        }
+        match (cut.fraction, cut.p_m) {
+            (Some(_), Some(_)) => {
+                return invalid(
+                    &format!("cut[{i}].p_m"),
+                    "give fraction or p_m, not both".into(),
+                );
+            }
+            (None, None) => {
+                return invalid(
+                    &format!("cut[{i}].fraction"),
+                    "missing; give where the tether breaks: fraction (of the deployed length \
+                     from the drum, in (0, 1)) or p_m (a material coordinate)"
+                        .into(),
+                );
+            }
+            (None, Some(p)) => {
+                let j = cut.tether - 1;
+                let tip = case.tether_values(j).initial_length_m;
+                let drum = p_drum_at(case, j, cut.time_s);
+                if !(p > drum && p < tip) {
+                    return invalid(
+                        &format!("cut[{i}].p_m"),
+                        format!(
+                            "must lie in tether {}'s deployed material at time_s = {} s, \
+                             strictly between the drum's {} m and the remote unit's {tip} m, \
+                             found {p}",
+                            cut.tether,
+                            cut.time_s,
+                            super::keys::number(drum)
+                        ),
+                    );
+                }
+            }
+            (Some(_), None) => {}
+        }
+    }
+    Ok(())
+}
+
+/// The material coordinate of tether `j`'s drum node at `t`: its drum's profile as the run
+/// plays it (set-up, then the `[[jam]]`s of that tether: a stop, a restart at the release).
+fn p_drum_at(case: &Case, j: usize, t: f64) -> f64 {
+    let reel = case.reel(j);
+    let mut drum = reel.drum();
+    if let Some(jam) = case.jams.iter().find(|k| k.tether == j + 1 && k.time_s < t) {
+        drum.stop(jam.time_s);
+        if let Some(r) = jam.release_s.filter(|&r| r < t) {
+            drum = reel.restarted(r, drum.paid(r));
+        }
+    }
+    -drum.paid(t)
+}
+
+/// `[[tether.override]]`: each names a tether that exists, once, and gives each key a value
+/// its shared key would take (the same range, from the key table).
+fn check_overrides(case: &Case) -> Result<(), CaseError> {
+    let overrides = &case.tether.overrides;
+    for (i, o) in overrides.iter().enumerate() {
+        let field = |key: &str| format!("tether.override[{i}].{key}");
+        if o.tether < 1 || o.tether > case.tether.count {
+            return invalid(
+                &field("tether"),
+                format!(
+                    "must be a tether number from 1 to tether.count = {}, found {}",
+                    case.tether.count, o.tether
+                ),
+            );
+        }
+        if let Some(k) = overrides[..i].iter().position(|p| p.tether == o.tether) {
+            return invalid(
+                &field("tether"),
+                format!(
+                    "tether {} already has tether.override[{k}]; give each tether at most one \
+                     [[tether.override]], with all its keys",
+                    o.tether
+                ),
+            );
+        }
+        for (key, value) in o.values() {
+            if let Some(x) = value
+                && let Err(why) = super::keys::override_range(key).check(x)
+            {
+                return invalid(&field(key), format!("tether {}: {why}", o.tether));
+            }
+        }
+    }
     Ok(())
 }
 
@@ -202,31 +330,35 @@ fn check_reel(case: &Case) -> Result<(), CaseError> {
         }
         rows(&format!("{field}.schedule"), &s.schedule)?;
     }
-    let initial = case.tether.initial_length_m;
-    if dep.reels_in(count) {
-        match dep.min_length_m {
-            None => {
-                return invalid(
-                    "deployment.min_length_m",
-                    "a drum reels in: give the deployed length at which it stops".into(),
-                );
-            }
-            Some(min) if min >= initial => {
+    let reeling_in: Vec<usize> = (0..count).filter(|&j| case.reels_in(j)).collect();
+    if let Some(&first) = reeling_in.first() {
+        let Some(min) = dep.min_length_m else {
+            return invalid(
+                "deployment.min_length_m",
+                format!(
+                    "tether {} reels in: give the deployed length at which it stops",
+                    first + 1
+                ),
+            );
+        };
+        for &j in &reeling_in {
+            let initial = case.tether_values(j).initial_length_m;
+            if min >= initial {
                 return invalid(
                     "deployment.min_length_m",
                     format!(
-                        "must be below tether.initial_length_m = {initial} m while reeling in, \
-                         found {min}"
+                        "must be below tether {}'s initial length, {initial} m, while it reels \
+                         in, found {min}",
+                        j + 1
                     ),
                 );
             }
-            _ => {}
         }
     }
     let ratio = dep
         .min_element_ratio
         .unwrap_or(super::Deployment::MIN_ELEMENT_RATIO);
-    if dep.split && dep.reels_in(count) && ratio >= dep.max_element_ratio - 1.0 {
+    if dep.split && !reeling_in.is_empty() && ratio >= dep.max_element_ratio - 1.0 {
         return invalid(
             "deployment.min_element_ratio",
             format!(
@@ -309,6 +441,14 @@ pub fn warnings(case: &Case) -> Vec<String> {
              its ramps"
                 .into(),
         );
+    }
+    for (i, o) in case.tether.overrides.iter().enumerate() {
+        if o.speed_mps.is_some() && dep.schedule_of(o.tether.wrapping_sub(1)).is_some() {
+            out.push(format!(
+                "tether.override[{i}].speed_mps is not used: tether {} runs a schedule",
+                o.tether
+            ));
+        }
     }
     if law != "libration" {
         for (key, given) in [
@@ -474,13 +614,17 @@ fn contraction_on_unresolved_slack(case: &Case) -> Option<f64> {
     if int.adaptive() || int.refresh_by_cost() || t.prestretch {
         return None;
     }
-    let s = section(t);
-    let ell = t.initial_length_m / t.initial_elements.max(1) as f64;
-    if s.damping_ratio(ell) >= crate::system::DAMPED_ENOUGH {
-        return None;
-    }
-    let w_dt = s.axial_frequency(ell) * int.dt_s;
-    (w_dt.is_finite() && w_dt > 1.0).then_some(w_dt)
+    // The stiffest undamped tether's.
+    (0..t.count)
+        .filter_map(|j| {
+            let v = case.tether_values(j);
+            let s = section(t, &v);
+            let ell = v.initial_length_m / t.initial_elements.max(1) as f64;
+            (s.damping_ratio(ell) < crate::system::DAMPED_ENOUGH)
+                .then(|| s.axial_frequency(ell) * int.dt_s)
+        })
+        .filter(|w_dt| w_dt.is_finite() && *w_dt > 1.0)
+        .max_by(f64::total_cmp)
 }
 
 /// The run's steps and output against `integrator.max_steps` and `output.max_bytes`, before
@@ -630,25 +774,31 @@ fn check_prestretch(case: &Case) -> Result<(), CaseError> {
     if !t.prestretch {
         return Ok(());
     }
-    let section = section(t);
     let n = t.initial_elements.max(1);
-    let ell = vec![t.initial_length_m / n as f64; n];
     let w = case.spin.rate_degps[2].to_radians();
-    // The equilibrium depends on the anchor's radius alone, which a sail's anchors share.
-    let mut checked: Vec<f64> = Vec::new();
+    // The equilibrium depends on the anchor's radius and the tether's own values alone.
+    let mut checked: Vec<(f64, super::TetherValues)> = Vec::new();
     for (j, a) in t.anchors_m.iter().enumerate() {
         let r_a = a[0].hypot(a[1]);
-        if checked.contains(&r_a) {
+        let v = case.tether_values(j);
+        if checked.contains(&(r_a, v)) {
             continue;
         }
-        checked.push(r_a);
-        let s = relative_equilibrium(&ell, &section, t.remote_unit_mass_kg, r_a, w);
+        checked.push((r_a, v));
+        let section = section(t, &v);
+        let ell = vec![v.initial_length_m / n as f64; n];
+        let s = relative_equilibrium(&ell, &section, v.remote_unit_mass_kg, r_a, w);
         if s.iter().all(|x| x.is_finite()) && s.windows(2).all(|p| p[1] > p[0]) {
             continue;
         }
-        let l = t.initial_length_m;
-        let spin = w * w * (t.remote_unit_mass_kg + section.mu * l / 3.0);
+        let l = v.initial_length_m;
+        let spin = w * w * (v.remote_unit_mass_kg + section.mu * l / 3.0);
         let short = |x: f64| format!("{x:.3e}").replace("e0", "");
+        let own = if t.overrides.iter().any(|o| o.tether == j + 1) {
+            ", with its [[tether.override]]"
+        } else {
+            ""
+        };
         return invalid(
             "tether.prestretch",
             format!(
@@ -656,7 +806,7 @@ fn check_prestretch(case: &Case) -> Result<(), CaseError> {
                  pre-stretched tip would lie on the far side of its anchor, past the wrap at \
                  t = 0. The spin's centrifugal stiffness w^2 (m + mu L / 3) = {} N/m \
                  (spin.rate_degps[2], tether.initial_length_m, tether.remote_unit_mass_kg, \
-                 tether.density_kgpm3) against the axial stiffness E A / L = {} N/m \
+                 tether.density_kgpm3{own}) against the axial stiffness E A / L = {} N/m \
                  (tether.youngs_modulus_pa, tether.diameter_m): spin slower, or take a stiffer \
                  or shorter tether",
                 j + 1,
@@ -668,12 +818,12 @@ fn check_prestretch(case: &Case) -> Result<(), CaseError> {
     Ok(())
 }
 
-/// The tether's cross-section as the elements see it (a solid round wire).
-fn section(t: &super::Tether) -> Section {
+/// A tether's cross-section as the elements see it (a solid round wire), from its own values.
+fn section(t: &super::Tether, v: &super::TetherValues) -> Section {
     Section::round_wire(
-        t.diameter_m,
-        t.density_kgpm3,
-        t.youngs_modulus_pa,
+        v.diameter_m,
+        v.density_kgpm3,
+        v.youngs_modulus_pa,
         t.axial_damping,
     )
 }
