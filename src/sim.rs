@@ -315,6 +315,7 @@ impl Simulation {
         }
         let mut integrator = GaussLegendre::new(settings);
         integrator.set_factor_cache(case.integrator.adaptive());
+        integrator.set_frequent_refactorisation(crate::case::unresolved_slack(case).is_some());
         integrator.set_linear_solver(
             case.integrator
                 .linear_solver

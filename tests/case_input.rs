@@ -122,7 +122,6 @@ fn the_deployment_cases_are_case_e_under_control_to_2_and_20_km() {
         same.deployment = e.deployment.clone();
         same.tether.axial_damping = e.tether.axial_damping;
         same.integrator.step = e.integrator.step.clone();
-        same.integrator.refresh = e.integrator.refresh.clone();
         same.integrator.dt_max_s = e.integrator.dt_max_s;
         same.integrator.t_end_s = e.integrator.t_end_s;
         same.output.interval_s = e.output.interval_s;
@@ -213,11 +212,7 @@ fn the_whole_sail_is_deploy_20km_with_100_tethers_evenly_around_the_rim() {
 #[test]
 fn case_a_is_the_issue_contract() {
     let parsed = from_toml_str(CASE_A, "CASE_A").unwrap();
-    // The preset adds only the paper cases' Newton refresh rule (the default is another).
-    let mut preset = case("A");
-    assert_eq!(preset.integrator.refresh.as_deref(), Some("contraction"));
-    preset.integrator.refresh = None;
-    assert_eq!(preset, parsed);
+    assert_eq!(case("A"), parsed);
     assert!(parsed.spin.control);
     assert_eq!(parsed.tether.initial_elements, 1);
     assert!(parsed.tether.prestretch);
@@ -378,6 +373,7 @@ fn non_finite_values_are_written_and_read() {
 #[test]
 fn key_schema_matches_the_structs() {
     let mut c = case("J");
+    c.integrator.refresh = Some("cost".into());
     c.output.checkpoint_interval_s = Some(1.0);
     c.output.vtk_interval_s = Some(1.0);
     let text = to_toml(&c);
@@ -1317,13 +1313,17 @@ fn the_key_table_lists_every_settable_key() {
 }
 
 #[test]
-fn the_paper_cases_refresh_by_contraction_and_other_fixed_step_cases_by_cost() {
-    for name in ["A", "B", "C", "D", "E", "F", "G", "H", "I", "J"] {
-        assert!(!case(name).integrator.refresh_by_cost(), "{name}");
+fn fixed_steps_refresh_by_cost_and_adaptive_ones_by_contraction_unless_a_case_says_otherwise() {
+    for name in esail::case::builtin_names() {
+        let c = case(name);
+        assert!(c.integrator.refresh.is_none(), "{name}");
+        assert_eq!(
+            c.integrator.refresh_by_cost(),
+            !c.integrator.adaptive(),
+            "{name}"
+        );
     }
     let mut c = case("A");
-    c.integrator.refresh = None;
-    assert!(c.integrator.refresh_by_cost(), "the fixed step's default");
     assert!(esail::case::warnings(&c).is_empty());
     c.integrator.step = "adaptive".into();
     assert!(
@@ -1354,10 +1354,11 @@ fn the_paper_cases_refresh_by_contraction_and_other_fixed_step_cases_by_cost() {
 }
 
 #[test]
-fn a_paper_case_made_fine_and_unstretched_is_told_about_the_cost_rule() {
+fn fine_unstretched_tethers_refreshing_by_contraction_are_told_about_the_cost_rule() {
     // Case A's 10 m tethers: one element resolves its axial vibration at the paper's dt,
     // sixteen do not. Only the unstretched, undamped start switches between slack and taut.
     let mut c = case("A");
+    c.integrator.refresh = Some("contraction".into());
     c.tether.prestretch = false;
     assert!(esail::case::warnings(&c).is_empty(), "one element a tether");
     c.tether.initial_elements = 16;

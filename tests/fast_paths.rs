@@ -58,13 +58,15 @@ fn reused_factorisation_follows_full_newton() {
 }
 
 /// The Exudyn peer's pre-stretched sail (4 x 4 elements, 1 kg tips, free hub, no gravity)
-/// for `t` s, with Newton refactorising once an iteration leaves more than `contraction`.
+/// for `t` s, with Newton refactorising once an iteration leaves more than `contraction`
+/// (the contraction rule's default 0.01 if `None`).
 fn peer_model(contraction: Option<f64>, t: f64) -> (Simulation, usize) {
     let mut c = case("A");
     c.tether.initial_elements = 4;
     c.tether.remote_unit_mass_kg = 1.0;
     c.spin.control = false;
     c.orbit.gravity = false;
+    c.integrator.refresh = Some("contraction".into());
     c.integrator.refresh_contraction = contraction;
     let mut sim = Simulation::new(&c);
     let mut iterations = 0;

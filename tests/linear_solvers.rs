@@ -19,6 +19,10 @@ fn sim(solver: &str, precision: &str, elements: Option<usize>) -> Simulation {
     }
     c.integrator.dt_s = 1e-3;
     c.integrator.tolerance = 1e-12;
+    // Refreshes by contraction, a per-step threshold: the cost rule's rent carries each
+    // step's iterations into the next refreshes, so a round-off difference in one step's
+    // count moves the later ones too, and the counts could not be compared step by step.
+    c.integrator.refresh = Some("contraction".into());
     c.integrator.linear_solver = Some(solver.into());
     c.integrator.factor_precision = Some(precision.into());
     c.jams = vec![Jam {
@@ -166,5 +170,35 @@ fn an_unknown_factor_precision_is_rejected_naming_the_key() {
         "integrator.factor_precision",
         &["\"half\"", "32"],
         &["\"auto\"", "\"double\"", "\"single\""],
+    );
+}
+
+/// `"auto"` keeps the sparse LU up to 2,048 Newton unknowns at a fixed step (every paper
+/// case: its per-step solve is the faster one), and takes the structured LU, whose
+/// factorisation is cheaper, from 512 where the Newton matrix is refactorised often: with
+/// adaptive steps (from 256) and on unstretched, undamped elements whose slack/taut switches
+/// the step does not resolve.
+#[test]
+fn auto_takes_the_structured_lu_where_the_newton_matrix_is_refactorised_often() {
+    let first_step = |edit: &dyn Fn(&mut esail::case::Case)| {
+        let mut c = case("A");
+        c.tether.initial_elements = 16; // 4 x 16: about 1,270 unknowns
+        edit(&mut c);
+        let mut sim = Simulation::new(&c);
+        sim.step().unwrap();
+        sim.integrator.factors_structured().unwrap()
+    };
+    assert!(!first_step(&|_| {}), "pre-stretched, fixed step");
+    assert!(first_step(&|c| c.tether.prestretch = false), "slack-prone");
+    assert!(
+        !first_step(&|c| {
+            c.tether.prestretch = false;
+            c.tether.axial_damping = -0.8;
+        }),
+        "unstretched but damped"
+    );
+    assert!(
+        first_step(&|c| c.integrator.step = "adaptive".into()),
+        "adaptive"
     );
 }

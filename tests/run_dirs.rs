@@ -598,7 +598,13 @@ fn resume_of_a_file_or_a_corrupt_checkpoint_says_so() {
 #[test]
 fn a_run_from_before_the_refresh_rules_resumes_refreshing_by_contraction() {
     let root = temp("legacy");
-    let o = run_a(0.02, &["--out", "o"], &root);
+    // Such a run refreshed by contraction: the rule is named here so that its lines can be
+    // taken out below as the older esail never wrote them.
+    let o = run_a(
+        0.02,
+        &["--out", "o", "--set", "integrator.refresh=\"contraction\""],
+        &root,
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     // Make it as the older esail wrote it.
     let cp_path = root.join("o/checkpoint");

@@ -17,7 +17,7 @@ pub mod table;
 mod validate;
 mod write;
 
-pub use validate::{validate, warnings};
+pub use validate::{unresolved_slack, validate, warnings};
 
 use std::path::{Path, PathBuf};
 
@@ -178,8 +178,6 @@ pub fn scaling_case(count: usize, n: usize) -> Result<Case, CaseError> {
     c.tether.initial_alpha_deg = Some(vec![0.0; count]);
     c.tether.initial_beta_deg = Some(vec![0.0; count]);
     c.tether.initial_elements = n;
-    // Not a paper case: the default refresh rule, not the presets' paper one.
-    c.integrator.refresh = None;
     Ok(c)
 }
 

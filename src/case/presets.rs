@@ -244,9 +244,7 @@ fn case_a() -> Case {
             dt_min_s: schema::default_dt_min(),
             dt_max_s: schema::default_dt_max(),
             error_norm: None,
-            // The paper cases' rule, with which docs/paper-report.md's iteration counts were
-            // made (the default for other cases is the cost rule).
-            refresh: Some("contraction".into()),
+            refresh: None,
             refresh_contraction: None,
             refresh_cost: None,
         },
@@ -332,8 +330,6 @@ fn controlled_deployment(
     case.deployment.max_elements = Some(max_elements);
     case.tether.axial_damping = -0.5;
     case.integrator.step = "adaptive".into();
-    // Not a paper case: the default rule (contraction, for the adaptive step).
-    case.integrator.refresh = None;
     case.integrator.t_end_s = t_end_s;
     case.output.interval_s = row_s;
     case

@@ -505,9 +505,9 @@ pub struct Integrator {
     pub error_norm: Option<String>,
     /// When Newton refactorises its reused Jacobian: `"cost"` (rent or buy: once the extra
     /// iterations the reused factors cost would exceed `refresh_cost`) or `"contraction"`
-    /// (when an iteration leaves more than `refresh_contraction` of the residual; the paper
-    /// cases' rule). Unset: `"cost"` for the fixed step, `"contraction"` adaptive, or the
-    /// rule whose parameter is set.
+    /// (when an iteration leaves more than `refresh_contraction` of the residual). Unset:
+    /// `"cost"` for the fixed step, `"contraction"` adaptive, or the rule whose parameter is
+    /// set: each measures as fast or faster there on the built-in cases (BENCHMARKS.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refresh: Option<String>,
     /// The `"contraction"` rule's fraction (default 0.01 for the fixed step, 0.9 adaptive).

@@ -383,12 +383,22 @@ pub fn warnings(case: &Case) -> Vec<String> {
 }
 
 /// `omega dt` of the initial elements' axial vibration (as the slack watch reckons it) when
-/// a fixed-step case refreshes by contraction, starts unstretched and undamped as the watch
-/// counts damping (below [`crate::system::DAMPED_ENOUGH`] of critical), and the step does not
-/// resolve that vibration.
+/// a fixed-step case refreshes by contraction and [`unresolved_slack`] holds.
 fn contraction_on_unresolved_slack(case: &Case) -> Option<f64> {
+    if case.integrator.refresh_by_cost() {
+        return None;
+    }
+    unresolved_slack(case)
+}
+
+/// `omega dt` of the initial elements' axial vibration (as the slack watch reckons it) when
+/// a fixed-step case starts unstretched and undamped as the watch counts damping (below
+/// [`crate::system::DAMPED_ENOUGH`] of critical), and the step does not resolve that
+/// vibration: its elements switch between slack and taut within a step, and the Newton
+/// matrix is refactorised at the switches.
+pub fn unresolved_slack(case: &Case) -> Option<f64> {
     let (int, t) = (&case.integrator, &case.tether);
-    if int.adaptive() || int.refresh_by_cost() || t.prestretch {
+    if int.adaptive() || t.prestretch {
         return None;
     }
     let s = section(t);

@@ -130,16 +130,15 @@ impl Workspace {
 /// 1.29x faster (BENCHMARKS.md).
 const PRESCRIBED_APART_UNKNOWNS: usize = 1024;
 
-/// `"auto"`'s threshold for the structured solver under these Newton settings, with the
-/// adaptive mode's factor cache or without. The highest threshold is for the fixed step
-/// under the contraction rule, the paper cases' settings only. The adaptive mode
-/// refactorises at every new step size, where the structured LU's cheaper factorisation
-/// pays on all but the smallest sails.
-fn auto_from(settings: &Settings, adaptive: bool) -> usize {
+/// `"auto"`'s threshold for the structured solver: lowest with the adaptive mode's factor
+/// cache, which refactorises at every new step size; then for a model whose Newton matrix is
+/// refactorised often ([`GaussLegendre::set_frequent_refactorisation`]); highest otherwise,
+/// where the per-step solve decides and the sparse LU's is the faster one.
+fn auto_from(adaptive: bool, frequent: bool) -> usize {
     if adaptive {
         super::lu::AUTO_STRUCTURED_UNKNOWNS_ADAPTIVE
-    } else if settings.refresh_cost.is_finite() {
-        super::lu::AUTO_STRUCTURED_UNKNOWNS_BY_COST
+    } else if frequent {
+        super::lu::AUTO_STRUCTURED_UNKNOWNS_REFACTORISING
     } else {
         super::lu::AUTO_STRUCTURED_UNKNOWNS
     }
@@ -674,6 +673,8 @@ pub struct GaussLegendre {
     pending: bool,
     /// The second set of factors of the adaptive mode ([`Self::set_factor_cache`]).
     spare: Option<Factors>,
+    /// [`Self::set_frequent_refactorisation`].
+    frequent_refactorisation: bool,
 }
 
 /// Whether factors made for step `a` serve a step `b`: equal but for the round-off of
@@ -741,6 +742,19 @@ impl GaussLegendre {
             std::mem::swap(&mut self.ws.jac_point, &mut spare.jac_point);
             std::mem::swap(&mut self.newton.rent, &mut spare.rent);
         }
+    }
+
+    /// Whether the model's Newton matrix is expected to be refactorised often at a fixed step
+    /// (slack/taut switches the step does not resolve): `"auto"` then takes the structured
+    /// LU, whose factorisation is 2-3 times cheaper, from fewer unknowns.
+    pub fn set_frequent_refactorisation(&mut self, on: bool) {
+        self.frequent_refactorisation = on;
+    }
+
+    /// Whether the current factors are the structured LU's (`None` before the first
+    /// factorisation).
+    pub fn factors_structured(&self) -> Option<bool> {
+        self.ws.lu.as_ref().map(|l| matches!(l, Lu::Structured(_)))
     }
 
     /// Choose the linear solver: a change drops the current factors, and the next
@@ -882,7 +896,7 @@ impl GaussLegendre {
             z0: &jp.z0,
             ws: &mut self.ws,
             match_dt: false,
-            auto_from: auto_from(&self.settings, self.spare.is_some()),
+            auto_from: auto_from(self.spare.is_some(), self.frequent_refactorisation),
         };
         sys.refresh(&jp.x)
     }
@@ -1002,7 +1016,7 @@ impl GaussLegendre {
             z0: &*z,
             ws: &mut self.ws,
             match_dt: self.spare.is_some(),
-            auto_from: auto_from(&self.settings, self.spare.is_some()),
+            auto_from: auto_from(self.spare.is_some(), self.frequent_refactorisation),
         };
         let rep = self
             .newton

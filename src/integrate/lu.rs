@@ -9,8 +9,8 @@ use super::structured::StructuredLu;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SolverKind {
     /// [`SolverKind::Sparse`] for Newton systems of fewer than [`AUTO_STRUCTURED_UNKNOWNS`]
-    /// unknowns (with the cost rule of refreshing, [`AUTO_STRUCTURED_UNKNOWNS_BY_COST`]; with
-    /// adaptive steps, [`AUTO_STRUCTURED_UNKNOWNS_ADAPTIVE`]),
+    /// unknowns (for a model refactorised often, [`AUTO_STRUCTURED_UNKNOWNS_REFACTORISING`];
+    /// with adaptive steps, [`AUTO_STRUCTURED_UNKNOWNS_ADAPTIVE`]),
     /// [`SolverKind::Structured`] from there up. Every case of the paper (4 tethers
     /// of at most 16 elements: <= 1,300 unknowns) stays on the general sparse LU, whose
     /// rounding docs/paper-report.md was produced with (the structured solve's different
@@ -28,12 +28,11 @@ pub enum SolverKind {
 /// and multipliers), about 18 per element.
 pub const AUTO_STRUCTURED_UNKNOWNS: usize = 2048;
 
-/// ... where Newton refreshes by cost (the default outside the paper cases, which keep the
-/// threshold above: their numbers were made with the sparse LU's rounding). From here the
-/// structured solve is within 5-8 % of the sparse one a step (4 x 8 to 4 x 32, BENCHMARKS.md),
-/// and its refactorisation 2-3 times cheaper: the unstretched fine meshes refactorise at
-/// their slack/taut switches (matched model, n = 8 and 16: 1.3x and 1.4x faster).
-pub const AUTO_STRUCTURED_UNKNOWNS_BY_COST: usize = 512;
+/// ... where the Newton matrix is refactorised often at a fixed step (unstretched, undamped
+/// elements whose slack/taut switches the step does not resolve). From here the structured
+/// solve is within 5-8 % of the sparse one a step (4 x 8 to 4 x 32, BENCHMARKS.md), and its
+/// refactorisation 2-3 times cheaper: matched model, n = 8 and 16, 1.3x and 1.4x faster.
+pub const AUTO_STRUCTURED_UNKNOWNS_REFACTORISING: usize = 512;
 
 /// ... with adaptive steps, which refactorise at every new step size, where the structured
 /// factorisation is the cheaper one: from four tethers of two elements (264 unknowns) on.
@@ -62,7 +61,7 @@ impl Lu {
     /// Whether `kind` asks for the structured solver on `n` unknowns (it is used where the
     /// model describes its coupling).
     /// `auto_from`: `"auto"`'s threshold ([`AUTO_STRUCTURED_UNKNOWNS`],
-    /// [`AUTO_STRUCTURED_UNKNOWNS_BY_COST`] or [`AUTO_STRUCTURED_UNKNOWNS_ADAPTIVE`]).
+    /// [`AUTO_STRUCTURED_UNKNOWNS_REFACTORISING`] or [`AUTO_STRUCTURED_UNKNOWNS_ADAPTIVE`]).
     pub fn wants_structured(kind: SolverKind, n: usize, auto_from: usize) -> bool {
         match kind {
             SolverKind::Structured => true,

@@ -181,8 +181,6 @@ fn case_a(n: usize, t_end_s: f64) -> anyhow::Result<Case> {
     c.tether.remote_unit_mass_kg = 1.0;
     c.tether.prestretch = false;
     c.integrator.t_end_s = t_end_s;
-    // Not a paper case: the default refresh rule, not the presets' paper one.
-    c.integrator.refresh = None;
     Ok(c)
 }
 
@@ -205,7 +203,6 @@ fn matched_case(n: usize, prestretch: bool, t_end_s: f64) -> anyhow::Result<Case
     c.spin.control = false;
     c.orbit.gravity = false;
     c.integrator.t_end_s = t_end_s;
-    c.integrator.refresh = None;
     Ok(c)
 }
 

@@ -68,7 +68,6 @@ fn runs() -> Vec<(String, Case)> {
         let mut c = base.clone();
         c.spin.sail_angle_deg = Some(deg);
         c.integrator.step = "adaptive".into();
-        c.integrator.refresh = None;
         c.integrator.dt_max_s = 1.0;
         c.output.interval_s = 5.0;
         out.push((angle_name(deg), c));
