@@ -105,13 +105,9 @@ fn example(key: &Key) -> String {
 /// `name = value` lines for the keys of `keys` that are present and not sections.
 fn write_keys(out: &mut String, table: &Table, keys: &[Key], commented: bool) {
     for key in keys {
-        // The top level's sections are [`document`]'s; an array of tables inside a section
-        // ([[deployment.tether_schedule]]) is written inline where present.
-        let inside = !std::ptr::eq(keys, ROOT);
-        match key.kind {
-            Kind::Table(_) => continue,
-            Kind::Tables(_) if !inside || !table.contains_key(key.name) => continue,
-            _ => {}
+        // Sections and arrays of tables ([[jam]], [[tether.override]]) are [`document`]'s.
+        if matches!(key.kind, Kind::Table(_) | Kind::Tables(_)) {
+            continue;
         }
         match table.get(key.name) {
             Some(value) => {

@@ -63,6 +63,17 @@ fn active(opts: &Options) -> impl Iterator<Item = &'static Section> + '_ {
     SECTIONS.into_iter().filter(|s| opts.beyond || !s.beyond)
 }
 
+/// Paper case `name` (A-J) as the report runs it and its variants: Newton refreshing its
+/// factors by contraction, the rule the report's figures were made with. The presets refresh
+/// by the fixed step's default, the cost rule, which gives the same Table 4, wrap times and
+/// lengths to the printed digits, and moves only the Newton means of G, I and J
+/// (BENCHMARKS.md).
+pub fn paper_case(name: &str) -> Result<Case, case::CaseError> {
+    let mut c = case::builtin(name)?;
+    c.integrator.refresh = Some("contraction".into());
+    Ok(c)
+}
+
 /// A convergence run: its name, the case it varies, and the variation.
 type Variant = (&'static str, &'static str, fn(&mut Case));
 
@@ -70,7 +81,7 @@ type Variant = (&'static str, &'static str, fn(&mut Case));
 pub fn plan(opts: &Options) -> Vec<(String, Case)> {
     let mut runs = Vec::new();
     for name in case::paper_names() {
-        if let Ok(c) = case::builtin(name) {
+        if let Ok(c) = paper_case(name) {
             runs.push((name.to_string(), c));
         }
     }
@@ -83,7 +94,7 @@ pub fn plan(opts: &Options) -> Vec<(String, Case)> {
             ("B_dt1e-3", "B", |c| c.integrator.dt_s = 1e-3),
         ];
         for (name, base, edit) in variants {
-            if let Ok(mut c) = case::builtin(base) {
+            if let Ok(mut c) = paper_case(base) {
                 edit(&mut c);
                 c.name = name.to_string();
                 c.description = format!("{} (convergence study)", c.description);

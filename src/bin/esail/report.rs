@@ -246,7 +246,14 @@ pub fn write(
     let _ = writeln!(
         r,
         "The paper reports at most {PAPER_ITERS_MAX} iterations per step in case A (its Fig. 4). esail's exact \
-         Jacobian with the previous step's stages as predictor needs:\n"
+         Jacobian with the previous step's stages as predictor needs (the runs of the paper's cases \
+         and their variants refresh Newton's factors by contraction, `integrator.refresh = \
+         \"contraction\"`, the rule these figures were made with. The presets' default, the cost \
+         rule, gives cases A-J the same angles, wrap times and lengths to the printed digits, with \
+         Newton means of 1.553 in G, 1.013 in I and 1.004 in J; of the variants' figures it moves \
+         three in their last printed digit, within their discretisation or round-off: \
+         D_wrap_dt2e-3's wrap 7555.777 -> 7555.776 s, E_nodal's largest hub tension 2.31e-2 -> \
+         2.30e-2 N and E_damp0.8's hub offset 5.94e-9 -> 5.92e-9 m at 300 s):\n"
     );
     let _ = writeln!(r, "| run | max | mean | paper (case A) |");
     let _ = writeln!(r, "|---|---|---|---|");

@@ -7,7 +7,7 @@ use super::Section;
 use super::run::Run;
 use crate::figures::{Curve, Panel, T_AXIS, render_panels};
 use crate::report::{RunRecord, TABLE4_D, TABLE4_E, TABLE4_LENGTHS, figure_item};
-use esail::case::{self, Case};
+use esail::case::Case;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -122,7 +122,7 @@ fn e_wrap(c: &mut Case, rtol: f64, max_elements: usize) {
 fn runs() -> Vec<(String, Case)> {
     let mut out = Vec::new();
     for (name, base, edit, what) in WRAP_RUNS {
-        if let Ok(mut c) = case::builtin(base) {
+        if let Ok(mut c) = super::paper_case(base) {
             c.integrator.t_end_s = T_WRAP_END_S;
             edit(&mut c);
             c.name = name.into();
@@ -130,7 +130,7 @@ fn runs() -> Vec<(String, Case)> {
             out.push((name.to_string(), c));
         }
     }
-    if let Ok(mut c) = case::builtin("E") {
+    if let Ok(mut c) = super::paper_case("E") {
         c.deployment.split_velocity = Some("nodal".into());
         c.name = NODAL.into();
         c.description = format!("{}, nodal split velocity", c.description);

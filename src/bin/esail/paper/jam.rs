@@ -9,7 +9,7 @@ use super::Section;
 use super::run::Run;
 use crate::figures::{Curve, Panel, T_AXIS, render_panels};
 use crate::report::{RunRecord, figure_item};
-use esail::case::{self, Case};
+use esail::case::Case;
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -34,7 +34,7 @@ fn runs() -> Vec<(String, Case)> {
     let mut out = Vec::new();
     for c in DAMPING {
         for base in ["E", "J"] {
-            if let Ok(mut case) = case::builtin(base) {
+            if let Ok(mut case) = super::paper_case(base) {
                 case.tether.axial_damping = c;
                 case.name = damped_name(base, c);
                 case.description =
