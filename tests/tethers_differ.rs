@@ -410,9 +410,16 @@ fn bad_overrides_exit_2_naming_the_tether_and_the_key() {
             "tether.override[0].initial_length_m",
             "tether 2",
         ),
+        // A tether of its own that reels in needs the length where it stops.
         (
             "E",
             "[{tether=2,speed_mps=-0.1}]",
+            "deployment.min_length_m",
+            "tether 2",
+        ),
+        (
+            "E",
+            "[{tether=2,speed_mps=nan}]",
             "tether.override[0].speed_mps",
             "tether 2",
         ),
