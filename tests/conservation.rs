@@ -79,8 +79,8 @@ fn slack_fine_mesh_keeps_its_energy() {
 
 #[test]
 fn the_cost_rule_rides_through_slack_switches_and_keeps_the_energy() {
-    // The same ringing mesh, Newton refreshing by cost (the default outside the paper cases)
-    // and by contraction (the paper cases' rule): the reused factors, made in one slack
+    // The same ringing mesh, Newton refreshing by cost (the fixed step's default)
+    // and by contraction (the adaptive step's): the reused factors, made in one slack
     // pattern, contract slowly in the next; the cost rule rides through most of these
     // switches instead of refactorising at each, and the closed system's energy stays put.
     let run = |by_cost: bool| {

@@ -595,7 +595,7 @@ pub fn warnings(case: &Case) -> Vec<String> {
     }
     if let Some(w_dt) = contraction_on_unresolved_slack(case) {
         out.push(format!(
-            "integrator.refresh = \"contraction\" (the paper cases' rule) refactorises at the \
+            "integrator.refresh = \"contraction\" refactorises at the \
              slack/taut switches of these unstretched, undamped elements, whose axial vibration \
              the step does not resolve (omega dt = {w_dt:.1}); integrator.refresh = \"cost\" \
              rides through them (4 x 100 such elements, 3 s: over 200 s by contraction, 4.4 s \

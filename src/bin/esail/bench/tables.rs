@@ -184,7 +184,7 @@ pub fn markdown(points: &[BenchPoint]) -> String {
              gravity, dt = 5e-4 s; the peer `spin_tethers.py -n N -T T --linear-solver sparse \
              [--prestretch]`, its printed steps per wall second of the solve (set-up and Python \
              start-up excluded on both sides). esail's solver: `auto` (the default) or \
-             `structured`, Newton refreshing by cost (the default outside the paper cases); \
+             `structured`, Newton refreshing by cost (the fixed step's default); \
              `refresh=1e-4`: by contraction, `integrator.refresh_contraction = 1e-4`; \
              `damping=-0.001`: 0.1 % of critical axial damping, about the peer's own numerical \
              dissipation of these axial modes (the peer's tethers never go slack). With `--repeat N`, \
