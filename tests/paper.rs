@@ -96,6 +96,11 @@ fn beyond_sections_write_their_tables_and_figures_from_their_runs_alone() {
         "E_wrap_max8_Ls10",
         "E_wrap_max8_damp0.8",
         "E_nodal",
+        "retrieve-160m",
+        "retrieve-160m-constant",
+        "sail160",
+        "sail160_cut_drum",
+        "sail160_cut_tip",
     ];
     let only = only.join(",");
     let args = [
@@ -111,12 +116,24 @@ fn beyond_sections_write_their_tables_and_figures_from_their_runs_alone() {
     for heading in [
         "## Beyond the paper: cases D and E to the wrap",
         "## Beyond the paper: the paper's case E with a nodal split",
+        "## Beyond the paper: retrieval with and without control",
+        "## Beyond the paper: losing one of four tethers",
+        "### Momentum and angular momentum across the cut",
     ] {
         assert!(text.contains(heading), "report lacks {heading}");
     }
     // Shortened, nothing wraps, and the table says so.
     assert!(text.contains("| D_wrap | adaptive, rtol 1e-6, rows every 10 s | no wrap"));
-    for name in ["beyond_wrap_DE.png", "beyond_nodal_E.png"] {
+    // The cut moves inside the shortened run, and the tables read it back from its summary.
+    assert!(text.contains(
+        "| sail160_cut_tip | near the remote unit, 0.95 of the length | 152.00 | 1.500049 |"
+    ));
+    for name in [
+        "beyond_wrap_DE.png",
+        "beyond_nodal_E.png",
+        "retrieve_alpha.png",
+        "cut_hub_alpha.png",
+    ] {
         let bytes = std::fs::read(out.join("figures").join(name)).unwrap();
         assert!(bytes.starts_with(b"\x89PNG"), "{name} is not a PNG");
         assert!(

@@ -10,6 +10,7 @@ pub mod beyond;
 pub mod deploy;
 pub mod esail;
 pub mod jam;
+pub mod retrieve;
 pub mod run;
 
 use crate::report::{self, RunRecord};
@@ -51,9 +52,10 @@ pub struct Section {
 }
 
 /// The sections, in report order.
-pub const SECTIONS: [&Section; 5] = [
+pub const SECTIONS: [&Section; 6] = [
     &jam::SECTION,
     &beyond::SECTION,
+    &retrieve::SECTION,
     &deploy::SECTION_2KM,
     &deploy::SECTION_20KM,
     &esail::SECTION,
@@ -126,6 +128,11 @@ pub fn plan(opts: &Options) -> Vec<(String, Case)> {
             c.jams.retain(|j| j.time_s < t);
             for j in c.jams.iter_mut() {
                 j.time_s = j.time_s.min(0.5 * t);
+            }
+            // Cuts move into the shortened run (at most its middle), so that a section's
+            // tables on them still read one.
+            for k in c.cuts.iter_mut() {
+                k.time_s = k.time_s.min(0.5 * t);
             }
         }
     }
