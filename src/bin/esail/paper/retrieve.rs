@@ -187,13 +187,14 @@ fn write_retrieve(
         "## Beyond the paper: retrieval with and without control\n\n\
          Case E's sail reeled back in: four 160 m tethers of eight 20 m elements, pre-stretched \
          and straight, reeled in at the paper's 0.2 m/s (`deployment.speed_mps = -0.2`) to 10 m \
-         (`deployment.min_length_m`), where the drums stop at 750 s; the runs go on to 800 s. \
-         Below 10 m the drum element merges into its neighbour (a merge changes the energy by \
-         the amount in the table). `esail run --case retrieve-160m` steers the remote units by \
+         (`deployment.min_length_m`), where the drums stop; the runs go on to 800 s. A drum \
+         element shorter than 10 m merges into its neighbour (`deployment.min_element_ratio` \
+         0.5), so the mesh comes back down to one element a tether; the table gives the merges \
+         and the energy they change. `esail run --case retrieve-160m` steers the remote units by \
          the libration law (deploy-2km's gains), `--case retrieve-160m-constant` by case E's \
          constant thrust turned to the reel-in's side, -0.005 N; src/case/presets.rs says why. \
-         Largest angles over all four tethers and the whole run; drum work: the work the drums \
-         do on the tethers (`summary.json`'s `drum_work_j`).\n"
+         Largest angles over all four tethers, while the drums turn and over the whole run; \
+         drum work: the work the drums do on the tethers (`summary.json`'s `drum_work_j`).\n"
     );
     let _ = writeln!(
         r,
