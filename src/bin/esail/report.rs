@@ -143,12 +143,7 @@ pub fn write(
     let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|---|");
     for rec in runs.values() {
         let s = &rec.summary;
-        let wrap = s.wrap.as_ref().map_or("-".to_string(), |w| {
-            format!(
-                "tether {} {} at {:.2} s, {:.2} m",
-                w.tether, w.angle, w.time_s, w.length_m
-            )
-        });
+        let wrap = wrap_text(s);
         let _ = writeln!(
             r,
             "| {} | {} | {:.2} | {wrap} | {} | {} / {:.3} | {:.1e} | {:.1e} | {:.1} | {:.0} |",
@@ -401,4 +396,14 @@ pub fn write(
     let path = out.join("report.md");
     esail::output::atomic_write(&path, r.as_bytes())?;
     Ok(path)
+}
+
+/// A run's wrap for a table cell: tether, angle, time and length, or `-`.
+pub fn wrap_text(s: &Summary) -> String {
+    s.wrap.as_ref().map_or("-".to_string(), |w| {
+        format!(
+            "tether {} {} at {:.2} s, {:.2} m",
+            w.tether, w.angle, w.time_s, w.length_m
+        )
+    })
 }

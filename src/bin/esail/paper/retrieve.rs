@@ -219,12 +219,7 @@ fn write_retrieve(
         let a = largest(&run, "alpha_deg_", &js, 0.0);
         let b = largest(&run, "beta_deg_", &js, 0.0);
         let s = &run.record.summary;
-        let wrap = s.wrap.as_ref().map_or("-".to_string(), |w| {
-            format!(
-                "tether {} {} at {:.2} s, {:.2} m",
-                w.tether, w.angle, w.time_s, w.length_m
-            )
-        });
+        let wrap = crate::report::wrap_text(s);
         let _ = writeln!(
             r,
             "| {name} | {what} | {} | {} | {} | {} | {} | {} | {} | {} | {wrap} | {} | {:.2e} | {:.4e} | {:.3} | {:.0} |",
