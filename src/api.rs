@@ -57,6 +57,20 @@ pub fn worker_threads(requested: usize) -> (usize, Option<String>) {
     }
 }
 
+/// `f` run on a worker thread of the global pool, the calling thread waiting meanwhile (as
+/// [`rayon::ThreadPool::install`] does for a pool of its own). A run steps on the thread
+/// that calls it, and hands its per-tether work to the pool: from a worker, that work is
+/// shared with the stepping thread by work stealing; from outside the pool, each hand-over
+/// wakes a worker and then the caller again (futex calls, tens of microseconds each, a dozen
+/// a step), and idle workers spin beside the caller's serial parts. On two cores the 100 x
+/// 32 sail ran two threads 1.42x faster than one from outside the pool and 1.69x from a
+/// worker (BENCHMARKS.md). A thread already in a pool runs `f` where it is.
+pub fn on_workers<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+    let mut out = None;
+    rayon::scope(|_| out = Some(f()));
+    out.expect("a scope runs its body before it returns")
+}
+
 /// `f` run with `threads` workers for its per-tether work, as `--threads` gives the CLI's
 /// runs (None: the global pool, one worker per core): a pool of its own, so that runs in
 /// several threads of one process do not share one. Cap the count with [`worker_threads`]
@@ -66,7 +80,7 @@ pub fn with_threads<T: Send>(
     f: impl FnOnce() -> T + Send,
 ) -> Result<T, String> {
     match threads {
-        None => Ok(f()),
+        None => Ok(on_workers(f)),
         Some(n) => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()

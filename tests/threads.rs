@@ -104,3 +104,20 @@ fn jacobians_assembled_in_parallel_give_the_same_bits() {
     assert_eq!((parallel, matrices), (matrices_one, matrices_one));
     compare(one, two);
 }
+
+/// A run steps on a worker of the pool (so that its per-tether work is shared by work stealing
+/// instead of handed over from outside the pool): the CLI's runs through `on_workers`, the
+/// Python package's through `with_threads`, with and without a thread count.
+#[test]
+fn runs_step_on_a_worker_of_the_pool() {
+    assert_eq!(
+        rayon::current_thread_index(),
+        None,
+        "a test starts outside the pool"
+    );
+    assert!(esail::api::on_workers(rayon::current_thread_index).is_some());
+    for threads in [None, Some(1), Some(2)] {
+        let index = esail::api::with_threads(threads, rayon::current_thread_index).unwrap();
+        assert!(index.is_some(), "threads {threads:?}");
+    }
+}

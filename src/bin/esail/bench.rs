@@ -664,9 +664,10 @@ fn measure(spec: &Spec) -> BenchPoint {
     match spec.threads {
         Some(n) => match rayon::ThreadPoolBuilder::new().num_threads(n).build() {
             Ok(pool) => pool.install(|| measure_here(spec)),
-            Err(_) => measure_here(spec),
+            Err(_) => esail::api::on_workers(|| measure_here(spec)),
         },
-        None => measure_here(spec),
+        // On a worker of the global pool, as `esail run` steps.
+        None => esail::api::on_workers(|| measure_here(spec)),
     }
 }
 

@@ -628,7 +628,8 @@ fn sweep(command: SweepCommand) -> Result<(), Fail> {
             }
         }
         SweepCommand::Task { dir, index, quiet } => {
-            let code = sweep::task::run_task(&dir, index, quiet).map_err(fail)?;
+            let code =
+                api::on_workers(|| sweep::task::run_task(&dir, index, quiet)).map_err(fail)?;
             if code != 0 {
                 return Err(Fail::Code(u8::try_from(code).unwrap_or(1)));
             }
@@ -690,8 +691,8 @@ fn main() -> ExitCode {
             force,
             sets,
             quiet,
-        } => run(file, case, out, force, &sets, quiet),
-        Command::Resume { dir, sets, quiet } => resume(&dir, &sets, quiet),
+        } => api::on_workers(|| run(file, case, out, force, &sets, quiet)),
+        Command::Resume { dir, sets, quiet } => api::on_workers(|| resume(&dir, &sets, quiet)),
         Command::Paper { jobs: Some(0), .. } => {
             Err(Fail::Input("--jobs: must be at least 1".into()))
         }
