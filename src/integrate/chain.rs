@@ -51,7 +51,7 @@ pub(super) enum Kind {
 
 /// A group's blocks, in one record for placing entries: the offsets in `a` of its blocks on
 /// the kept columns of groups `g - 1`, `g`, `g + 1`, and its kept count.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub(super) struct GroupInfo {
     pub(super) off: [usize; 3],
     pub(super) rows: usize,
@@ -457,20 +457,61 @@ impl Chain {
     }
 
     /// First half of a solve: fold the eliminated rows' right-hand sides into the kept rows,
-    /// `y = A_cc^-1 r_c` and `contrib = A_bc y` (with the border rows' fold).
+    /// `y = A_cc^-1 r_c` and `contrib = A_bc y` (with the border rows' fold). In phases that
+    /// [`super::lanes::Batch::forward`] takes in turn, four chains at once.
     pub(super) fn forward(&mut self, rhs: &[f64], nb: usize) {
-        let single = self.single;
+        self.gather(rhs);
         let mut y = std::mem::take(&mut self.y);
-        y.clear();
-        y.extend(self.kept.iter().map(|&i| rhs[i]));
+        for gr in 0..self.groups() {
+            let (k0, kr) = (self.ks[gr], self.size(gr));
+            for p in 0..3 {
+                let off = self.f_off[3 * gr + p];
+                if off == NONE {
+                    continue;
+                }
+                let g = gr + p - 1;
+                // The block's eliminated columns, then its determined ones (each column
+                // applied in turn either way).
+                let be = &self.be[self.es[g]..self.es[g + 1]];
+                let xd = &self.xd[self.ds[g]..self.ds[g + 1]];
+                let (mid, end) = (off + kr * be.len(), off + kr * (be.len() + xd.len()));
+                let yk = &mut y[k0..k0 + kr];
+                if self.single {
+                    let f = single_view(&self.f);
+                    sub_matvec(yk, &f[off..mid], be);
+                    if !xd.is_empty() {
+                        sub_matvec(yk, &f[mid..end], xd);
+                    }
+                } else {
+                    sub_matvec(yk, &self.f[off..mid], be);
+                    if !xd.is_empty() {
+                        sub_matvec(yk, &self.f[mid..end], xd);
+                    }
+                }
+            }
+        }
+        self.border_terms_of_folded(nb);
+        if self.single {
+            self.solve_from(single_view(&self.a), &mut y, 0);
+        } else {
+            self.solve_from(&self.a, &mut y, 0);
+        }
+        self.y = y;
+        self.border_terms_of_kept();
+    }
+
+    /// A solve's right-hand sides into the chain's vectors, by kind; the determined unknowns
+    /// from their rows, group by group, and the eliminated rows' right-hand sides less their
+    /// determined terms.
+    pub(super) fn gather(&mut self, rhs: &[f64]) {
+        self.y.clear();
+        self.y.extend(self.kept.iter().map(|&i| rhs[i]));
         self.be.clear();
         self.be.extend(self.elim.iter().map(|&i| rhs[i]));
         self.xd.clear();
         self.xd.extend(self.det_rows.iter().map(|&i| rhs[i]));
         self.xl.clear();
         self.xl.extend(self.last_rows.iter().map(|&i| rhs[i]));
-        // Group by group: the determined unknowns from their rows, then the eliminated
-        // rows' right-hand sides less their determined terms.
         if !self.det.is_empty() {
             for g in 0..self.groups() {
                 let (d0, nd) = (self.ds[g], self.ds[g + 1] - self.ds[g]);
@@ -492,34 +533,11 @@ impl Chain {
                 }
             }
         }
-        for gr in 0..self.groups() {
-            let (k0, kr) = (self.ks[gr], self.size(gr));
-            for p in 0..3 {
-                let off = self.f_off[3 * gr + p];
-                if off == NONE {
-                    continue;
-                }
-                let g = gr + p - 1;
-                // The block's eliminated columns, then its determined ones (each column
-                // applied in turn either way).
-                let be = &self.be[self.es[g]..self.es[g + 1]];
-                let xd = &self.xd[self.ds[g]..self.ds[g + 1]];
-                let (mid, end) = (off + kr * be.len(), off + kr * (be.len() + xd.len()));
-                let yk = &mut y[k0..k0 + kr];
-                if single {
-                    let f = single_view(&self.f);
-                    sub_matvec(yk, &f[off..mid], be);
-                    if !xd.is_empty() {
-                        sub_matvec(yk, &f[mid..end], xd);
-                    }
-                } else {
-                    sub_matvec(yk, &self.f[off..mid], be);
-                    if !xd.is_empty() {
-                        sub_matvec(yk, &self.f[mid..end], xd);
-                    }
-                }
-            }
-        }
+    }
+
+    /// The border rows' terms on the eliminated and determined unknowns, into a cleared
+    /// `contrib`.
+    pub(super) fn border_terms_of_folded(&mut self, nb: usize) {
         self.contrib.clear();
         self.contrib.resize(nb, 0.0);
         for (&(br, u), &v) in self.rowe_idx.iter().zip(&self.rowe_val) {
@@ -529,15 +547,13 @@ impl Chain {
         for (&(br, d), &v) in self.rowd_idx.iter().zip(&self.rowd_val) {
             self.contrib[br as usize] += v * self.xd[d as usize];
         }
-        if single {
-            self.solve_from(single_view(&self.a), &mut y, 0);
-        } else {
-            self.solve_from(&self.a, &mut y, 0);
-        }
+    }
+
+    /// The border rows' terms on the kept unknowns `y`, added to `contrib`.
+    pub(super) fn border_terms_of_kept(&mut self) {
         for (&(br, lc), &v) in self.row_idx.iter().zip(&self.row_val) {
-            self.contrib[br as usize] += v * y[lc as usize];
+            self.contrib[br as usize] += v * self.y[lc as usize];
         }
-        self.y = y;
     }
 
     /// Second half: `y -= W R x_b`, then the eliminated unknowns from their rows.
@@ -566,23 +582,32 @@ impl Chain {
     }
 
     pub(super) fn backward(&mut self, xb: &[f64]) {
-        let single = self.single;
+        self.border_columns(xb);
+        if self.single {
+            sub_columns(&mut self.y, single_view(&self.w), &self.t);
+        } else {
+            sub_columns(&mut self.y, &self.w, &self.t);
+        }
+        self.eliminate();
+        // Then the last unknowns, each from its row.
+        for g in 0..self.groups() {
+            self.last_rows(g);
+        }
+    }
+
+    /// `t = R x_b`: the border unknowns on the chain's columns of W.
+    pub(super) fn border_columns(&mut self, xb: &[f64]) {
         self.t.clear();
         self.t.resize(self.w_rows.len(), 0.0);
         for (&(k, bc), &v) in self.col_idx.iter().zip(&self.col_val) {
             self.t[k as usize] += v * xb[bc as usize];
         }
-        if single {
-            sub_columns(&mut self.y, single_view(&self.w), &self.t);
-        } else {
-            sub_columns(&mut self.y, &self.w, &self.t);
-        }
+    }
+
+    /// The eliminated unknowns from their rows, once `y` is solved.
+    pub(super) fn eliminate(&mut self) {
         for e in 0..self.elim.len() {
             self.be[e] = self.eliminated(e, self.be[e]);
-        }
-        // Then the last unknowns, each from its row.
-        for g in 0..self.groups() {
-            self.last_rows(g);
         }
     }
 

@@ -7,6 +7,7 @@ mod assembly;
 mod block;
 mod chain;
 pub mod gauss_legendre;
+mod lanes;
 pub mod linear;
 pub mod lu;
 pub mod newton;

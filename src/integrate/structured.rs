@@ -29,6 +29,10 @@
 //! A solve can apply the factors rounded to single precision ([`FactorPrecision`]): the
 //! kernels below take blocks of either, and accumulate in double precision.
 //!
+//! Four consecutive chains of the same shape (a sail's tethers on one mesh) are solved side
+//! by side, one in each SIMD lane, to the same bits ([`super::lanes`]): the 100 x 32 sail's
+//! whole run 1.19x faster on one thread and on two (BENCHMARKS.md).
+//!
 //! Pivoting inside a group cannot choose a pivot from a neighbouring group's rows, so a
 //! factorisation is checked as it goes: a pivot below [`PIVOT_MIN`] of its block row's
 //! largest entry, or a diagonal block grown past [`GROWTH_MAX`] times it by the elimination of
@@ -41,6 +45,7 @@ use super::assembly::{
 };
 use super::block::{Disjoint, lu_factor, lu_solve, written_zeros};
 use super::chain::{Chain, GroupInfo, Kind, NONE};
+use super::lanes::{Batch, LANES};
 use super::linear::{LinearError, SparseLu};
 use rayon::prelude::*;
 
@@ -116,6 +121,9 @@ pub struct StructuredLu {
     nb: usize,
     border: Vec<usize>,
     chains: Vec<Chain>,
+    /// Per [`LANES`] consecutive chains, their factors in lanes where they have the same shape
+    /// (made at each factorisation; empty while none is current).
+    batches: Vec<Option<Batch>>,
     /// Who owns each column, and each row (the same but for `determined` and `last` pairs).
     owner: Vec<Owner>,
     row_owner: Vec<Owner>,
@@ -415,6 +423,7 @@ impl StructuredLu {
                 nb,
                 border: blocks.border,
                 chains,
+                batches: Vec::new(),
                 owner,
                 row_owner,
                 s0: vec![0.0; nb * nb],
@@ -754,6 +763,7 @@ impl StructuredLu {
     pub fn factor_values(&mut self) -> Result<bool, LinearError> {
         self.factored = false;
         self.on_sparse = false;
+        self.batches.clear();
         self.end_recording();
         if self.chains.iter().any(|c| c.single) {
             // Their values were rounded in place by the last factorisation.
@@ -796,6 +806,11 @@ impl StructuredLu {
         if lu_factor(&mut self.s, nb, &mut self.s_piv, 0.0).is_err() {
             return Ok(false);
         }
+        self.batches = if self.in_parallel() {
+            self.chains.par_chunks(LANES).map(Batch::new).collect()
+        } else {
+            self.chains.chunks(LANES).map(Batch::new).collect()
+        };
         self.factored = true;
         self.factorizations += 1;
         Ok(true)
@@ -813,10 +828,20 @@ impl StructuredLu {
         let nb = self.nb;
         {
             let r: &[f64] = rhs;
+            let forward = |(chains, batch): (&mut [Chain], &mut Option<Batch>)| match batch {
+                Some(b) => b.forward(chains, r, nb),
+                None => chains.iter_mut().for_each(|ch| ch.forward(r, nb)),
+            };
             if self.in_parallel() {
-                self.chains.par_iter_mut().for_each(|ch| ch.forward(r, nb));
+                self.chains
+                    .par_chunks_mut(LANES)
+                    .zip(self.batches.par_iter_mut())
+                    .for_each(forward);
             } else {
-                self.chains.iter_mut().for_each(|ch| ch.forward(r, nb));
+                self.chains
+                    .chunks_mut(LANES)
+                    .zip(self.batches.iter_mut())
+                    .for_each(forward);
             }
         }
         for (x, &i) in self.xb.iter_mut().zip(&self.border) {
@@ -829,21 +854,28 @@ impl StructuredLu {
         }
         lu_solve(&self.s, nb, &self.s_piv, &mut self.xb);
         let xb: &[f64] = &self.xb;
-        if self.in_parallel() {
-            let out = Disjoint(rhs.as_mut_ptr(), rhs.len());
-            self.chains.par_iter_mut().for_each(|ch| {
-                ch.backward(xb);
+        let out = Disjoint(rhs.as_mut_ptr(), rhs.len());
+        let backward = |(chains, batch): (&mut [Chain], &mut Option<Batch>)| {
+            match batch {
+                Some(b) => b.backward(chains, xb),
+                None => chains.iter_mut().for_each(|ch| ch.backward(xb)),
+            }
+            for ch in chains.iter() {
                 // SAFETY: `begin` gave every unknown below `n` (the length of `rhs`) to one
                 // chain or the border only, so the chains write disjoint entries.
                 unsafe { ch.put_solution(&out) };
-            });
-        } else {
-            let out = Disjoint(rhs.as_mut_ptr(), rhs.len());
-            for ch in &mut self.chains {
-                ch.backward(xb);
-                // SAFETY: as above, and one chain at a time.
-                unsafe { ch.put_solution(&out) };
             }
+        };
+        if self.in_parallel() {
+            self.chains
+                .par_chunks_mut(LANES)
+                .zip(self.batches.par_iter_mut())
+                .for_each(backward);
+        } else {
+            self.chains
+                .chunks_mut(LANES)
+                .zip(self.batches.iter_mut())
+                .for_each(backward);
         }
         for (&i, &x) in self.border.iter().zip(&self.xb) {
             rhs[i] = x;

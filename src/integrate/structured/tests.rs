@@ -732,3 +732,90 @@ fn rejects_entries_outside_the_declared_structure() {
     let err = StructuredLu::analyze(4, &[2, 2], &[2, 3], blocks).err();
     assert!(matches!(err, Some(LinearError::Symbolic(_))), "{err:?}");
 }
+
+/// Chains of `groups[c]` groups each with every kind of unknown, after a border of three:
+/// chains of equal length have the same shape.
+fn chains_of(groups: &[usize]) -> (Blocks, usize) {
+    let mut next = 3;
+    let mut take = |k: usize| {
+        let v: Vec<usize> = (next..next + k).collect();
+        next += k;
+        v
+    };
+    let chains = groups
+        .iter()
+        .map(|&ng| {
+            (0..ng)
+                .map(|g| {
+                    let kept = take(3);
+                    let eliminated = take(1 + g % 2);
+                    let d = take(3);
+                    BlockGroup {
+                        kept,
+                        eliminated,
+                        determined: vec![(d[0], d[1]), (d[2], d[2])],
+                        last: vec![(d[1], d[0])],
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let blocks = Blocks {
+        border: vec![0, 1, 2],
+        chains,
+    };
+    (blocks, next)
+}
+
+/// Four chains of the same shape are solved side by side in lanes ([`super::lanes`]) to the
+/// bits of solving them one by one, in double and in single precision; the chains after
+/// them, of another shape, one by one. The solution is the dense LU's.
+#[test]
+fn chains_in_lanes_solve_to_the_bits_of_chains_one_by_one() {
+    let (blocks, n) = chains_of(&[5, 5, 5, 5, 5, 4]);
+    let (rows, cols, vals) = structured_matrix(&blocks);
+    let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+    let b = apply(&rows, &cols, &vals, &x);
+    for p in [FactorPrecision::Double, FactorPrecision::Single] {
+        let (blocks, _) = chains_of(&[5, 5, 5, 5, 5, 4]);
+        let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks).unwrap();
+        lu.set_precision(p);
+        lu.factor(&rows, &cols, &vals).unwrap();
+        assert_eq!(lu.fallbacks, 0);
+        assert_eq!(lu.single(), p == FactorPrecision::Single);
+        assert!(
+            lu.batches[0].is_some(),
+            "the first four chains are in lanes"
+        );
+        assert!(
+            lu.batches[1].is_none(),
+            "two chains of different lengths are not"
+        );
+        let mut in_lanes = b.clone();
+        lu.solve(&mut in_lanes);
+        lu.batches.iter_mut().for_each(|b| *b = None);
+        let mut one_by_one = b.clone();
+        lu.solve(&mut one_by_one);
+        for i in 0..n {
+            assert_eq!(
+                in_lanes[i].to_bits(),
+                one_by_one[i].to_bits(),
+                "{p:?}: x[{i}] = {} in lanes, {} one by one",
+                in_lanes[i],
+                one_by_one[i]
+            );
+        }
+        let err = in_lanes
+            .iter()
+            .zip(&x)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        // Single: the rounding (6e-8) times these random blocks' conditioning.
+        let tol = if p == FactorPrecision::Double {
+            1e-12
+        } else {
+            1e-4
+        };
+        assert!(err < tol, "{p:?}: {err:e}");
+    }
+}

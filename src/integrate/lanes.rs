@@ -1,0 +1,389 @@
+//! Chains of the same shape solved side by side, one in each of [`LANES`] lanes: the tethers of
+//! a sail share their mesh, so their chains share every index list, and a solve can walk four
+//! of them at once, each block entry of the four in one vector. A chain's solve is a sequence
+//! of small dependent steps (6 x 6 block substitutions, each waiting on the one before); four
+//! independent ones in the lanes of one instruction keep the core busy while each waits.
+//!
+//! Only what the solve streams through is laid out in lanes, by a copy after each
+//! factorisation ([`Batch::new`]): the blocks, the fold blocks, `W` and the last rows. The
+//! light parts (the gathers, the determined unknowns, the border terms, the eliminated
+//! unknowns, the scatter) stay each chain's own ([`Chain`]'s phases): in lanes as well, the
+//! eliminated unknowns saved 1.5 % (BENCHMARKS.md), too little for the code. Every lane does exactly
+//! the operations of the chain's own solve, in the same order, skipping what it skips, so the
+//! results are the same bits as solving the chains one by one.
+
+use super::block::Factor;
+use super::block::single_view;
+use super::chain::Chain;
+
+/// Chains solved side by side (four doubles fill an AVX2 register).
+pub(super) const LANES: usize = 4;
+
+/// One value of each chain of a batch.
+type Lane = [f64; LANES];
+
+/// Chains whose factors exceed this are not put in lanes: the copy doubles their memory, and
+/// a long chain's solve is bound by memory traffic, which lanes do not shorten. (The 100 x 32
+/// sail's chains hold 63 KB each in single precision.)
+const MAX_CHAIN_BYTES: usize = 256 * 1024;
+
+/// The factors of [`LANES`] chains of the same shape, interleaved entry by entry.
+struct Interleaved<T> {
+    a: Vec<[T; LANES]>,
+    f: Vec<[T; LANES]>,
+    w: Vec<[T; LANES]>,
+    lr: Vec<[T; LANES]>,
+}
+
+enum Factors {
+    Double(Interleaved<f64>),
+    Single(Interleaved<f32>),
+}
+
+/// [`LANES`] consecutive chains of the same shape, their factors in lanes, and a solve's
+/// vectors in lanes.
+pub(super) struct Batch {
+    factors: Factors,
+    piv: Vec<[u32; LANES]>,
+    y: Vec<[f64; LANES]>,
+    be: Vec<[f64; LANES]>,
+    xd: Vec<[f64; LANES]>,
+    t: Vec<[f64; LANES]>,
+    v: Vec<[f64; LANES]>,
+}
+
+/// Whether two chains have the same index lists (and so the same solve, entry for entry).
+fn same_shape(a: &Chain, b: &Chain) -> bool {
+    a.ks == b.ks
+        && a.es == b.es
+        && a.ds == b.ds
+        && a.ls == b.ls
+        && a.f_off == b.f_off
+        && a.lr_off == b.lr_off
+        && a.gi == b.gi
+        && a.a.len() == b.a.len()
+        && a.f.len() == b.f.len()
+        && a.lr.len() == b.lr.len()
+        && a.w_rows.len() == b.w_rows.len()
+        && a.w.len() == b.w.len()
+        && a.single == b.single
+}
+
+fn interleave<T: Copy + Default>(chains: &[Chain], of: impl Fn(&Chain) -> &[T]) -> Vec<[T; LANES]> {
+    let n = of(&chains[0]).len();
+    (0..n)
+        .map(|i| std::array::from_fn(|l| of(&chains[l])[i]))
+        .collect()
+}
+
+/// Put `LANES` chains' vectors (`of`) into lanes (`into`, resized).
+fn to_lanes(into: &mut Vec<[f64; LANES]>, chains: &[Chain], of: impl Fn(&Chain) -> &[f64]) {
+    let n = of(&chains[0]).len();
+    into.clear();
+    into.extend((0..n).map(|i| std::array::from_fn(|l| of(&chains[l])[i])));
+}
+
+/// Take lane `l` of `from` back into `into`.
+fn from_lane(into: &mut [f64], from: &[[f64; LANES]], l: usize) {
+    for (x, v) in into.iter_mut().zip(from) {
+        *x = v[l];
+    }
+}
+
+impl Batch {
+    /// The batch of `chains` (exactly [`LANES`] of them, just factorised), if they have the
+    /// same shape and small enough factors.
+    pub(super) fn new(chains: &[Chain]) -> Option<Batch> {
+        if chains.len() != LANES
+            || chains[0].factor_bytes() > MAX_CHAIN_BYTES
+            || !chains[1..].iter().all(|c| same_shape(&chains[0], c))
+        {
+            return None;
+        }
+        let factors = if chains[0].single {
+            // The rounded factors fill the first half of each list's storage.
+            let view = |v: &[f64]| -> Vec<f32> { single_view(v)[..v.len()].to_vec() };
+            let views: Vec<[Vec<f32>; 4]> = chains
+                .iter()
+                .map(|c| [view(&c.a), view(&c.f), view(&c.w), view(&c.lr)])
+                .collect();
+            let pick = |k: usize| -> Vec<[f32; LANES]> {
+                let n = views[0][k].len();
+                (0..n)
+                    .map(|i| std::array::from_fn(|l| views[l][k][i]))
+                    .collect()
+            };
+            Factors::Single(Interleaved {
+                a: pick(0),
+                f: pick(1),
+                w: pick(2),
+                lr: pick(3),
+            })
+        } else {
+            Factors::Double(Interleaved {
+                a: interleave(chains, |c| &c.a),
+                f: interleave(chains, |c| &c.f),
+                w: interleave(chains, |c| &c.w),
+                lr: interleave(chains, |c| &c.lr),
+            })
+        };
+        Some(Batch {
+            factors,
+            piv: interleave(chains, |c| &c.piv),
+            y: Vec::new(),
+            be: Vec::new(),
+            xd: Vec::new(),
+            t: Vec::new(),
+            v: Vec::new(),
+        })
+    }
+
+    /// [`Chain::forward`] of the batch's chains.
+    pub(super) fn forward(&mut self, chains: &mut [Chain], rhs: &[f64], nb: usize) {
+        for ch in chains.iter_mut() {
+            ch.gather(rhs);
+        }
+        to_lanes(&mut self.y, chains, |c| &c.y);
+        to_lanes(&mut self.be, chains, |c| &c.be);
+        to_lanes(&mut self.xd, chains, |c| &c.xd);
+        let shape = &chains[0];
+        match &self.factors {
+            Factors::Double(x) => {
+                fold(shape, &x.f, &mut self.y, &self.be, &self.xd);
+                solve_from(shape, &x.a, &self.piv, &mut self.y);
+            }
+            Factors::Single(x) => {
+                fold(shape, &x.f, &mut self.y, &self.be, &self.xd);
+                solve_from(shape, &x.a, &self.piv, &mut self.y);
+            }
+        }
+        for (l, ch) in chains.iter_mut().enumerate() {
+            ch.border_terms_of_folded(nb);
+            from_lane(&mut ch.y, &self.y, l);
+            ch.border_terms_of_kept();
+        }
+    }
+
+    /// [`Chain::backward`] of the batch's chains.
+    pub(super) fn backward(&mut self, chains: &mut [Chain], xb: &[f64]) {
+        for ch in chains.iter_mut() {
+            ch.border_columns(xb);
+        }
+        to_lanes(&mut self.t, chains, |c| &c.t);
+        match &self.factors {
+            Factors::Double(x) => sub_columns(&mut self.y, &x.w, &self.t),
+            Factors::Single(x) => sub_columns(&mut self.y, &x.w, &self.t),
+        }
+        for (l, ch) in chains.iter_mut().enumerate() {
+            from_lane(&mut ch.y, &self.y, l);
+            ch.eliminate();
+        }
+        to_lanes(&mut self.be, chains, |c| &c.be);
+        let shape = &chains[0];
+        match &self.factors {
+            Factors::Double(x) => {
+                last_dots(shape, &x.lr, (&self.y, &self.be, &self.xd), &mut self.v)
+            }
+            Factors::Single(x) => {
+                last_dots(shape, &x.lr, (&self.y, &self.be, &self.xd), &mut self.v)
+            }
+        }
+        for (l, ch) in chains.iter_mut().enumerate() {
+            for (i, v) in self.v.iter().enumerate() {
+                ch.xl[i] = (ch.xl[i] - v[l]) / ch.l_diag[i];
+            }
+        }
+    }
+}
+
+/// The fold of [`Chain::forward`] in lanes: each group's kept right-hand sides less its fold
+/// blocks times the eliminated and determined right-hand sides of its neighbours.
+fn fold<T: Factor>(
+    ch: &Chain,
+    f: &[[T; LANES]],
+    y: &mut [[f64; LANES]],
+    be: &[[f64; LANES]],
+    xd: &[[f64; LANES]],
+) {
+    for gr in 0..ch.groups() {
+        let (k0, kr) = (ch.ks[gr], ch.size(gr));
+        for p in 0..3 {
+            let off = ch.f_off[3 * gr + p];
+            if off == super::chain::NONE {
+                continue;
+            }
+            let g = gr + p - 1;
+            let be = &be[ch.es[g]..ch.es[g + 1]];
+            let xd = &xd[ch.ds[g]..ch.ds[g + 1]];
+            let (mid, end) = (off + kr * be.len(), off + kr * (be.len() + xd.len()));
+            let yk = &mut y[k0..k0 + kr];
+            sub_matvec(yk, &f[off..mid], be);
+            if !xd.is_empty() {
+                sub_matvec(yk, &f[mid..end], xd);
+            }
+        }
+    }
+}
+
+/// [`Chain::solve_from`] from the first group, in lanes.
+fn solve_from<T: Factor>(
+    ch: &Chain,
+    a: &[[T; LANES]],
+    piv: &[[u32; LANES]],
+    y: &mut [[f64; LANES]],
+) {
+    let ng = ch.groups();
+    for g in 0..ng {
+        let (p, s) = (ch.ks[g], ch.size(g));
+        let (done, cur) = y.split_at_mut(p);
+        let yg = &mut cur[..s];
+        if g > 0 {
+            let sp = ch.size(g - 1);
+            let lo = ch.gi[g].off[0];
+            sub_matvec(yg, &a[lo..lo + s * sp], &done[p - sp..]);
+        }
+        let d = ch.gi[g].off[1];
+        lu_solve(&a[d..d + s * s], s, &piv[p..p + s], yg);
+    }
+    for g in (0..ng.saturating_sub(1)).rev() {
+        let (p, s, sn) = (ch.ks[g], ch.size(g), ch.size(g + 1));
+        let (head, tail) = y.split_at_mut(p + s);
+        let x = ch.gi[g].off[2];
+        sub_matvec(&mut head[p..], &a[x..x + s * sn], &tail[..sn]);
+    }
+}
+
+/// Each last row's dot product with its window ([`Chain::last_rows`]), in lanes, into `v`
+/// (one per last unknown).
+fn last_dots<T: Factor>(
+    ch: &Chain,
+    lr: &[[T; LANES]],
+    (y, be, xd): (&[Lane], &[Lane], &[Lane]),
+    v: &mut Vec<[f64; LANES]>,
+) {
+    v.clear();
+    for g in 0..ch.groups() {
+        let std::ops::Range { start: h0, end: h1 } = ch.window(g);
+        let xk = &y[ch.ks[h0]..ch.ks[h1]];
+        let xe = &be[ch.es[h0]..ch.es[h1]];
+        let xd = &xd[ch.ds[h0]..ch.ds[h1]];
+        let width = xk.len() + xe.len() + xd.len();
+        for l in ch.ls[g]..ch.ls[g + 1] {
+            let off = ch.lr_off[l];
+            let row = &lr[off..off + width];
+            let (rk, rest) = row.split_at(xk.len());
+            let (re, rd) = rest.split_at(xe.len());
+            let (dk, de, dd) = (dot(rk, xk), dot(re, xe), dot(rd, xd));
+            v.push(std::array::from_fn(|i| dk[i] + de[i] + dd[i]));
+        }
+    }
+}
+
+/// [`super::block::dot`] in lanes: four interleaved partial sums, then the rest, as there.
+fn dot<T: Factor>(a: &[[T; LANES]], b: &[[f64; LANES]]) -> [f64; LANES] {
+    let mut s = [[0.0; LANES]; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for i in 0..4 {
+            for l in 0..LANES {
+                s[i][l] += x[i][l].into() * y[i][l];
+            }
+        }
+    }
+    std::array::from_fn(|l| {
+        let tail: f64 = ra.iter().zip(rb).map(|(&x, y)| x[l].into() * y[l]).sum();
+        (s[0][l] + s[1][l]) + (s[2][l] + s[3][l]) + tail
+    })
+}
+
+/// [`super::block::sub_matvec`] in lanes, with its sizes and its skipping of zeros.
+fn sub_matvec<T: Factor>(y: &mut [[f64; LANES]], a: &[[T; LANES]], x: &[[f64; LANES]]) {
+    match y.len() {
+        6 => sub_matvec_n::<6, T>(y, a, x),
+        8 => sub_matvec_n::<8, T>(y, a, x),
+        10 => sub_matvec_n::<10, T>(y, a, x),
+        12 => sub_matvec_n::<12, T>(y, a, x),
+        16 => sub_matvec_n::<16, T>(y, a, x),
+        _ => sub_matvec_any(y, a, x),
+    }
+}
+
+#[inline(always)]
+fn sub_matvec_n<const R: usize, T: Factor>(
+    y: &mut [[f64; LANES]],
+    a: &[[T; LANES]],
+    x: &[[f64; LANES]],
+) {
+    let mut acc: [[f64; LANES]; R] = y[..R].try_into().expect("block size");
+    for (col, f) in a[..R * x.len()].chunks_exact(R).zip(x) {
+        for i in 0..R {
+            for l in 0..LANES {
+                acc[i][l] -= col[i][l].into() * f[l];
+            }
+        }
+    }
+    y[..R].copy_from_slice(&acc);
+}
+
+fn sub_matvec_any<T: Factor>(y: &mut [[f64; LANES]], a: &[[T; LANES]], x: &[[f64; LANES]]) {
+    let r = y.len();
+    for (j, f) in x.iter().enumerate() {
+        for (yi, aij) in y.iter_mut().zip(&a[j * r..(j + 1) * r]) {
+            for l in 0..LANES {
+                if f[l] != 0.0 {
+                    yi[l] -= aij[l].into() * f[l];
+                }
+            }
+        }
+    }
+}
+
+/// [`super::block::sub_columns`] in lanes.
+fn sub_columns<T: Factor>(y: &mut [[f64; LANES]], w: &[[T; LANES]], t: &[[f64; LANES]]) {
+    let n = y.len();
+    for (k, f) in t.iter().enumerate() {
+        for (yi, wi) in y.iter_mut().zip(&w[k * n..(k + 1) * n]) {
+            for l in 0..LANES {
+                if f[l] != 0.0 {
+                    yi[l] -= wi[l].into() * f[l];
+                }
+            }
+        }
+    }
+}
+
+/// [`super::block::lu_solve`] in lanes, each lane with its own pivots.
+fn lu_solve<T: Factor>(a: &[[T; LANES]], n: usize, piv: &[[u32; LANES]], x: &mut [[f64; LANES]]) {
+    for k in 0..n {
+        for l in 0..LANES {
+            let p = piv[k][l] as usize;
+            let (xk, xp) = (x[k][l], x[p][l]);
+            x[k][l] = xp;
+            x[p][l] = xk;
+        }
+    }
+    for k in 0..n {
+        let f = x[k];
+        for (xi, lv) in x[k + 1..n].iter_mut().zip(&a[k * n + k + 1..(k + 1) * n]) {
+            for l in 0..LANES {
+                if f[l] != 0.0 {
+                    xi[l] -= lv[l].into() * f[l];
+                }
+            }
+        }
+    }
+    for k in (0..n).rev() {
+        for l in 0..LANES {
+            x[k][l] /= a[k * n + k][l].into();
+        }
+        let f = x[k];
+        for (xi, u) in x[..k].iter_mut().zip(&a[k * n..k * n + k]) {
+            for l in 0..LANES {
+                if f[l] != 0.0 {
+                    xi[l] -= u[l].into() * f[l];
+                }
+            }
+        }
+    }
+}
