@@ -14,7 +14,9 @@ use pyo3::exceptions::{
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyByteArray, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::Duration;
 use toml::Value;
 
 /// How often a run in progress looks for a pending Ctrl-C (it takes the GIL to do so).
@@ -282,34 +284,50 @@ fn worker_threads(py: Python<'_>, threads: Option<usize>) -> PyResult<Option<usi
 
 /// Runs `f` without the GIL on `threads` workers (see [`api::with_threads`]); `f` gets a stop
 /// check that is true once Ctrl-C is pending (the signal is then re-raised as the Python
-/// exception its handler makes, KeyboardInterrupt).
+/// exception its handler makes, KeyboardInterrupt). Python runs signal handlers on its main
+/// thread only, and the run steps on a pool worker: so the calling thread waits for the run
+/// and looks for signals meanwhile, every [`SIGNAL_POLL`], and the run's check reads the flag
+/// it sets.
 fn detached<T: Send>(
     py: Python<'_>,
     threads: Option<usize>,
     f: impl FnOnce(&mut dyn FnMut() -> bool) -> T + Send,
 ) -> PyResult<(T, Option<PyErr>)> {
-    let run = || {
-        let mut pending: Option<PyErr> = None;
-        let mut last = Instant::now();
-        let mut stop = || {
-            if pending.is_some() {
-                return true;
-            }
-            if last.elapsed() < SIGNAL_POLL {
-                return false;
-            }
-            last = Instant::now();
-            Python::attach(|py| {
-                if let Err(e) = py.check_signals() {
-                    pending = Some(e);
-                }
+    let stop = AtomicBool::new(false);
+    let (done, result) = mpsc::channel();
+    // Shared with the detached closure below (a receiver alone is not `Sync`).
+    let result = std::sync::Mutex::new(result);
+    let mut pending: Option<PyErr> = None;
+    let out = std::thread::scope(|scope| {
+        let stop = &stop;
+        scope.spawn(move || {
+            let out = api::with_threads(threads, || f(&mut || stop.load(Ordering::Relaxed)));
+            // The receiver waits for this unless it has panicked.
+            let _ = done.send(out);
+        });
+        loop {
+            let next = py.detach(|| match result.lock() {
+                Ok(r) => r.recv_timeout(SIGNAL_POLL),
+                Err(_) => Err(mpsc::RecvTimeoutError::Disconnected),
             });
-            pending.is_some()
-        };
-        let out = f(&mut stop);
-        (out, pending)
-    };
-    py.detach(|| api::with_threads(threads, run))
+            match next {
+                Ok(out) => return out,
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if pending.is_none()
+                        && let Err(e) = py.check_signals()
+                    {
+                        pending = Some(e);
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                }
+                // The run panicked: the scope re-raises its panic.
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    return Err("the run's thread stopped without a result".to_string());
+                }
+            }
+        }
+    });
+    out.map(|out| (out, pending))
         .map_err(pyo3::exceptions::PyRuntimeError::new_err)
 }
 

@@ -224,17 +224,20 @@ def test_a_run_in_a_thread_does_not_block_another_thread():
     assert still_running, "the short run had to wait for the long one (GIL held?)"
 
 
-def test_ctrl_c_raises_keyboard_interrupt_and_leaves_a_resumable_run_directory(tmp_path):
+@pytest.mark.parametrize("threads", [None, 2])
+def test_ctrl_c_raises_keyboard_interrupt_and_leaves_a_resumable_run_directory(tmp_path, threads):
     # A shell starts a background job with SIGINT ignored; Python then installs no handler and
     # interrupt_main does nothing. Install Python's own, as the interactive interpreter has it.
+    # The run steps on a pool worker either way, and Python sees signals on its main thread
+    # only: the wait for the run must look for them.
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        _ctrl_c_check(tmp_path)
+        _ctrl_c_check(tmp_path, threads)
     finally:
         signal.signal(signal.SIGINT, previous)
 
 
-def _ctrl_c_check(tmp_path):
+def _ctrl_c_check(tmp_path, threads):
     out = tmp_path / "run"
     # Far longer than the 0.5 s before the signal on any build (a release build runs 12 s
     # of this case in about 0.45 s); the resume below then ends shortly after the stop.
@@ -244,7 +247,7 @@ def _ctrl_c_check(tmp_path):
     timer.start()
     started = time.monotonic()
     with pytest.raises(KeyboardInterrupt):
-        esail.run("C", set=sets, out=out)
+        esail.run("C", set=sets, out=out, threads=threads)
         time.sleep(30)  # the run ended before the signal: fail below, not here
     assert time.monotonic() - started < 5.0, "Ctrl-C took too long"
     import json
