@@ -3,16 +3,13 @@
 
 mod common;
 
-use common::case;
+use common::{Scratch, case};
 use esail::api::{self, Columns};
 use esail::case::Case;
 use esail::output::run_dir::RunDir;
-use std::path::PathBuf;
 
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("esail-api-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+fn temp(name: &str) -> Scratch {
+    Scratch::new(&format!("api-{name}"))
 }
 
 /// A short deployment with splits, geometry output and checkpoints.

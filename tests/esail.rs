@@ -12,7 +12,7 @@
 
 mod common;
 
-use common::case;
+use common::{Scratch, case};
 use esail::case::{Case, CaseError, Esail, Voltage, apply_sets, validate};
 use esail::force::esail::{Coefficient, SolarWind};
 use esail::integrate::Dae;
@@ -172,8 +172,7 @@ fn bad_e_sail_input_names_its_key() {
     bad(&["spin.sail_angle_deg=95"], "spin.sail_angle_deg");
     bad(&["spin.hold=\"sun\""], "spin.hold");
     // The tables: missing, malformed, not increasing, the wrong header or length.
-    let dir = std::env::temp_dir().join(format!("esail-tables-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::made("tables");
     let file = |name: &str, text: &str| {
         let p = dir.join(name);
         std::fs::write(&p, text).unwrap();
@@ -275,8 +274,7 @@ fn a_voltage_table_and_a_wind_history_are_followed_and_steps_end_on_their_rows()
     // Tether 2's voltage halves between t = 1 and 3 s by the table; the observed wind
     // doubles its density at t = 2 s. Janhunen's force goes as sqrt(n) (V - V_w): the force
     // on each tether at every row time is the closed form's, and a step ends on every row.
-    let dir = std::env::temp_dir().join(format!("esail-history-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::made("history");
     let table = dir.join("g.csv");
     std::fs::write(&table, "t_s,g_1,g_2,g_3,g_4\n1,1,1,1,1\n3,1,0.5,1,1.5\n").unwrap();
     let wind = dir.join("wind.csv");

@@ -1,6 +1,9 @@
 //! The report generator of `esail paper` on shortened runs: every figure file and every table,
 //! and the sections past the paper's tables (those of `--beyond` on their own runs only).
 
+mod common;
+
+use common::Scratch;
 use std::path::{Path, PathBuf};
 
 /// Runs `esail paper --out OUT -q ARGS` and returns the report it wrote.
@@ -82,8 +85,7 @@ fn shortened_study_writes_the_report_and_all_figures() {
 
 #[test]
 fn beyond_sections_write_their_tables_and_figures_from_their_runs_alone() {
-    let out = std::env::temp_dir().join(format!("esail-paper-beyond-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
+    let out = Scratch::new("paper-beyond");
     let only = [
         "D",
         "E",

@@ -3,15 +3,15 @@
 //! Slurm array would), through failures, crashes and interrupted runs. The real Slurm path is
 //! tests/slurm_sweep.sh (run by .ci/run).
 
+mod common;
+
+use common::Scratch;
 use esail::case;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("esail-sweep-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn temp(name: &str) -> Scratch {
+    Scratch::made(&format!("sweep-{name}"))
 }
 
 fn esail(args: &[&str]) -> Output {

@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{case, closed};
+use common::{Scratch, case, closed};
 use esail::observe::Observation;
 use esail::sim::{Simulation, Sink, Window};
 use esail::system::Model;
@@ -129,11 +129,7 @@ fn a_jam_that_clears_deploys_the_rest_of_its_target() {
         thrust_off: Some(true),
         release_s: Some(30.0),
     }];
-    let dir = |name: &str| {
-        let d = std::env::temp_dir().join(format!("esail-jam-{}-{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        d
-    };
+    let dir = |name: &str| Scratch::new(&format!("jam-{name}"));
     let whole = dir("whole");
     let (mut sink, mut sim) = esail::api::start_dir(&c, &whole, true, false).unwrap();
     let all = esail::api::execute(&mut sim, &mut sink, &mut || false).unwrap();
