@@ -110,29 +110,67 @@ pub(super) fn lu_factor(a: &mut [f64], n: usize, piv: &mut [u32], tiny: f64) -> 
     Ok(())
 }
 
+/// The solve kernels below are written for `L` lanes: `L` systems of the same shape, each
+/// value of all of them in one `[T; L]` (the chains of [`super::lanes`]); a single system is
+/// one lane ([`one`], [`one_mut`]). Each lane gets exactly the operations a lone system would,
+/// in the same order, skipping the same zeros: the same bits either way.
+pub(super) fn one<T>(v: &[T]) -> &[[T; 1]] {
+    v.as_chunks::<1>().0
+}
+
+/// [`one`] of a mutable slice.
+pub(super) fn one_mut<T>(v: &mut [T]) -> &mut [[T; 1]] {
+    v.as_chunks_mut::<1>().0
+}
+
+/// `y[i] -= a[i] f` in every lane whose `f` is not zero (a lone system skips the whole
+/// column where its `f` is zero: the same values).
+#[inline(always)]
+fn sub_scaled<T: Factor, const L: usize>(y: &mut [[f64; L]], a: &[[T; L]], f: [f64; L]) {
+    if f.iter().all(|&v| v == 0.0) {
+        return;
+    }
+    for (yi, ai) in y.iter_mut().zip(a) {
+        for l in 0..L {
+            if f[l] != 0.0 {
+                yi[l] -= ai[l].into() * f[l];
+            }
+        }
+    }
+}
+
 /// `x <- A^-1 x` with the factors of [`lu_factor`]. (Loops of fixed length for the sizes of
 /// a sail's groups measured 1.07-1.09x on the 100 x 32 sail, under the 10 % a special path
 /// must pay: BENCHMARKS.md.)
 pub(super) fn lu_solve<T: Factor>(a: &[T], n: usize, piv: &[u32], x: &mut [f64]) {
+    lu_solve_lanes(one(a), n, one(piv), one_mut(x));
+}
+
+/// [`lu_solve`] in lanes, each lane with its own pivots.
+pub(super) fn lu_solve_lanes<T: Factor, const L: usize>(
+    a: &[[T; L]],
+    n: usize,
+    piv: &[[u32; L]],
+    x: &mut [[f64; L]],
+) {
     for k in 0..n {
-        x.swap(k, piv[k] as usize);
+        for l in 0..L {
+            let p = piv[k][l] as usize;
+            let (xk, xp) = (x[k][l], x[p][l]);
+            x[k][l] = xp;
+            x[p][l] = xk;
+        }
     }
     for k in 0..n {
         let f = x[k];
-        if f != 0.0 {
-            for (xi, &l) in x[k + 1..n].iter_mut().zip(&a[k * n + k + 1..(k + 1) * n]) {
-                *xi -= l.into() * f;
-            }
-        }
+        sub_scaled(&mut x[k + 1..n], &a[k * n + k + 1..(k + 1) * n], f);
     }
     for k in (0..n).rev() {
-        x[k] /= a[k * n + k].into();
-        let f = x[k];
-        if f != 0.0 {
-            for (xi, &u) in x[..k].iter_mut().zip(&a[k * n..k * n + k]) {
-                *xi -= u.into() * f;
-            }
+        for l in 0..L {
+            x[k][l] /= a[k * n + k][l].into();
         }
+        let f = x[k];
+        sub_scaled(&mut x[..k], &a[k * n..k * n + k], f);
     }
 }
 
@@ -147,46 +185,61 @@ pub(super) fn lu_solve_columns(a: &[f64], n: usize, piv: &[u32], x: &mut [f64]) 
 /// sizes of a sail's groups (unrolled, in registers): 1.08-1.13x on the 100 x 32 sail
 /// (BENCHMARKS.md).
 pub(super) fn sub_matvec<T: Factor>(y: &mut [f64], a: &[T], x: &[f64]) {
+    sub_matvec_lanes(one_mut(y), one(a), one(x));
+}
+
+/// [`sub_matvec`] in lanes.
+pub(super) fn sub_matvec_lanes<T: Factor, const L: usize>(
+    y: &mut [[f64; L]],
+    a: &[[T; L]],
+    x: &[[f64; L]],
+) {
     match y.len() {
-        6 => sub_matvec_n::<6, T>(y, a, x),
-        8 => sub_matvec_n::<8, T>(y, a, x),
-        10 => sub_matvec_n::<10, T>(y, a, x),
-        12 => sub_matvec_n::<12, T>(y, a, x),
-        16 => sub_matvec_n::<16, T>(y, a, x),
-        _ => sub_matvec_any(y, a, x),
+        6 => sub_matvec_n::<6, T, L>(y, a, x),
+        8 => sub_matvec_n::<8, T, L>(y, a, x),
+        10 => sub_matvec_n::<10, T, L>(y, a, x),
+        12 => sub_matvec_n::<12, T, L>(y, a, x),
+        16 => sub_matvec_n::<16, T, L>(y, a, x),
+        _ => {
+            let r = y.len();
+            for (j, &f) in x.iter().enumerate() {
+                sub_scaled(y, &a[j * r..(j + 1) * r], f);
+            }
+        }
     }
 }
 
-fn sub_matvec_n<const R: usize, T: Factor>(y: &mut [f64], a: &[T], x: &[f64]) {
-    let mut acc: [f64; R] = y[..R].try_into().expect("block size");
-    for (col, &f) in a[..R * x.len()].chunks_exact(R).zip(x) {
+#[inline(always)]
+fn sub_matvec_n<const R: usize, T: Factor, const L: usize>(
+    y: &mut [[f64; L]],
+    a: &[[T; L]],
+    x: &[[f64; L]],
+) {
+    let mut acc: [[f64; L]; R] = y[..R].try_into().expect("block size");
+    for (col, f) in a[..R * x.len()].chunks_exact(R).zip(x) {
         for i in 0..R {
-            acc[i] -= col[i].into() * f;
+            for l in 0..L {
+                acc[i][l] -= col[i][l].into() * f[l];
+            }
         }
     }
     y[..R].copy_from_slice(&acc);
 }
 
-fn sub_matvec_any<T: Factor>(y: &mut [f64], a: &[T], x: &[f64]) {
-    let r = y.len();
-    for (j, &f) in x.iter().enumerate() {
-        if f != 0.0 {
-            for (yi, &aij) in y.iter_mut().zip(&a[j * r..(j + 1) * r]) {
-                *yi -= aij.into() * f;
-            }
-        }
-    }
-}
-
 /// `y <- y - W t`, `W` column-major with `t.len()` columns of `y.len()`.
 pub(super) fn sub_columns<T: Factor>(y: &mut [f64], w: &[T], t: &[f64]) {
+    sub_columns_lanes(one_mut(y), one(w), one(t));
+}
+
+/// [`sub_columns`] in lanes.
+pub(super) fn sub_columns_lanes<T: Factor, const L: usize>(
+    y: &mut [[f64; L]],
+    w: &[[T; L]],
+    t: &[[f64; L]],
+) {
     let n = y.len();
     for (k, &f) in t.iter().enumerate() {
-        if f != 0.0 {
-            for (yi, &wi) in y.iter_mut().zip(&w[k * n..(k + 1) * n]) {
-                *yi -= wi.into() * f;
-            }
-        }
+        sub_scaled(y, &w[k * n..(k + 1) * n], f);
     }
 }
 
@@ -197,25 +250,37 @@ pub(super) fn max_abs(v: &[f64]) -> f64 {
 
 /// A last row's window `row` times its three slices of unknowns.
 pub(super) fn row_dot<T: Factor>(row: &[T], (xk, xe, xd): (&[f64], &[f64], &[f64])) -> f64 {
-    let (rk, rest) = row.split_at(xk.len());
-    let (re, rd) = rest.split_at(xe.len());
-    dot(rk, xk) + dot(re, xe) + dot(rd, xd)
+    row_dot_lanes(one(row), (one(xk), one(xe), one(xd)))[0]
 }
 
-/// `a . b` in four interleaved partial sums (a sequential sum waits on each add).
-pub(super) fn dot<T: Factor>(a: &[T], b: &[f64]) -> f64 {
-    let mut s = [0.0; 4];
+/// A last row's window in lanes: its kept, eliminated and determined unknowns.
+pub(super) type Window<'a, const L: usize> = (&'a [[f64; L]], &'a [[f64; L]], &'a [[f64; L]]);
+
+/// [`row_dot`] in lanes.
+pub(super) fn row_dot_lanes<T: Factor, const L: usize>(
+    row: &[[T; L]],
+    (xk, xe, xd): Window<'_, L>,
+) -> [f64; L] {
+    let (rk, rest) = row.split_at(xk.len());
+    let (re, rd) = rest.split_at(xe.len());
+    let (k, e, d) = (dot(rk, xk), dot(re, xe), dot(rd, xd));
+    std::array::from_fn(|l| k[l] + e[l] + d[l])
+}
+
+/// `a . b` in four interleaved partial sums (a sequential sum waits on each add), per lane.
+fn dot<T: Factor, const L: usize>(a: &[[T; L]], b: &[[f64; L]]) -> [f64; L] {
+    let mut s = [[0.0; L]; 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(&x, y)| x.into() * y)
-        .sum();
+    let (ra, rb) = (ca.remainder(), cb.remainder());
     for (x, y) in ca.zip(cb) {
         for i in 0..4 {
-            s[i] += x[i].into() * y[i];
+            for l in 0..L {
+                s[i][l] += x[i][l].into() * y[i][l];
+            }
         }
     }
-    (s[0] + s[1]) + (s[2] + s[3]) + tail
+    std::array::from_fn(|l| {
+        let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x[l].into() * y[l]).sum();
+        (s[0][l] + s[1][l]) + (s[2][l] + s[3][l]) + tail
+    })
 }

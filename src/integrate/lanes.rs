@@ -8,12 +8,15 @@
 //! factorisation ([`Batch::new`]): the blocks, the fold blocks, `W` and the last rows. The
 //! light parts (the gathers, the determined unknowns, the border terms, the eliminated
 //! unknowns, the scatter) stay each chain's own ([`Chain`]'s phases): in lanes as well, the
-//! eliminated unknowns saved 1.5 % (BENCHMARKS.md), too little for the code. Every lane does exactly
-//! the operations of the chain's own solve, in the same order, skipping what it skips, so the
-//! results are the same bits as solving the chains one by one.
+//! eliminated unknowns saved 1.5 % (BENCHMARKS.md), too little for the code.
+//!
+//! The kernels are [`super::block`]'s, written for any number of lanes (a lone chain is one):
+//! every lane does exactly the operations of the chain's own solve, in the same order,
+//! skipping what it skips, so the results are the same bits as solving the chains one by one.
 
-use super::block::Factor;
-use super::block::single_view;
+use super::block::{
+    Factor, lu_solve_lanes, row_dot_lanes, single_view, sub_columns_lanes, sub_matvec_lanes,
+};
 use super::chain::Chain;
 
 /// Chains solved side by side (four doubles fill an AVX2 register).
@@ -171,8 +174,8 @@ impl Batch {
         }
         to_lanes(&mut self.t, chains, |c| &c.t);
         match &self.factors {
-            Factors::Double(x) => sub_columns(&mut self.y, &x.w, &self.t),
-            Factors::Single(x) => sub_columns(&mut self.y, &x.w, &self.t),
+            Factors::Double(x) => sub_columns_lanes(&mut self.y, &x.w, &self.t),
+            Factors::Single(x) => sub_columns_lanes(&mut self.y, &x.w, &self.t),
         }
         for (l, ch) in chains.iter_mut().enumerate() {
             from_lane(&mut ch.y, &self.y, l);
@@ -217,9 +220,9 @@ fn fold<T: Factor>(
             let xd = &xd[ch.ds[g]..ch.ds[g + 1]];
             let (mid, end) = (off + kr * be.len(), off + kr * (be.len() + xd.len()));
             let yk = &mut y[k0..k0 + kr];
-            sub_matvec(yk, &f[off..mid], be);
+            sub_matvec_lanes(yk, &f[off..mid], be);
             if !xd.is_empty() {
-                sub_matvec(yk, &f[mid..end], xd);
+                sub_matvec_lanes(yk, &f[mid..end], xd);
             }
         }
     }
@@ -240,16 +243,16 @@ fn solve_from<T: Factor>(
         if g > 0 {
             let sp = ch.size(g - 1);
             let lo = ch.gi[g].off[0];
-            sub_matvec(yg, &a[lo..lo + s * sp], &done[p - sp..]);
+            sub_matvec_lanes(yg, &a[lo..lo + s * sp], &done[p - sp..]);
         }
         let d = ch.gi[g].off[1];
-        lu_solve(&a[d..d + s * s], s, &piv[p..p + s], yg);
+        lu_solve_lanes(&a[d..d + s * s], s, &piv[p..p + s], yg);
     }
     for g in (0..ng.saturating_sub(1)).rev() {
         let (p, s, sn) = (ch.ks[g], ch.size(g), ch.size(g + 1));
         let (head, tail) = y.split_at_mut(p + s);
         let x = ch.gi[g].off[2];
-        sub_matvec(&mut head[p..], &a[x..x + s * sn], &tail[..sn]);
+        sub_matvec_lanes(&mut head[p..], &a[x..x + s * sn], &tail[..sn]);
     }
 }
 
@@ -270,120 +273,7 @@ fn last_dots<T: Factor>(
         let width = xk.len() + xe.len() + xd.len();
         for l in ch.ls[g]..ch.ls[g + 1] {
             let off = ch.lr_off[l];
-            let row = &lr[off..off + width];
-            let (rk, rest) = row.split_at(xk.len());
-            let (re, rd) = rest.split_at(xe.len());
-            let (dk, de, dd) = (dot(rk, xk), dot(re, xe), dot(rd, xd));
-            v.push(std::array::from_fn(|i| dk[i] + de[i] + dd[i]));
-        }
-    }
-}
-
-/// [`super::block::dot`] in lanes: four interleaved partial sums, then the rest, as there.
-fn dot<T: Factor>(a: &[[T; LANES]], b: &[[f64; LANES]]) -> [f64; LANES] {
-    let mut s = [[0.0; LANES]; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for i in 0..4 {
-            for l in 0..LANES {
-                s[i][l] += x[i][l].into() * y[i][l];
-            }
-        }
-    }
-    std::array::from_fn(|l| {
-        let tail: f64 = ra.iter().zip(rb).map(|(&x, y)| x[l].into() * y[l]).sum();
-        (s[0][l] + s[1][l]) + (s[2][l] + s[3][l]) + tail
-    })
-}
-
-/// [`super::block::sub_matvec`] in lanes, with its sizes and its skipping of zeros.
-fn sub_matvec<T: Factor>(y: &mut [[f64; LANES]], a: &[[T; LANES]], x: &[[f64; LANES]]) {
-    match y.len() {
-        6 => sub_matvec_n::<6, T>(y, a, x),
-        8 => sub_matvec_n::<8, T>(y, a, x),
-        10 => sub_matvec_n::<10, T>(y, a, x),
-        12 => sub_matvec_n::<12, T>(y, a, x),
-        16 => sub_matvec_n::<16, T>(y, a, x),
-        _ => sub_matvec_any(y, a, x),
-    }
-}
-
-#[inline(always)]
-fn sub_matvec_n<const R: usize, T: Factor>(
-    y: &mut [[f64; LANES]],
-    a: &[[T; LANES]],
-    x: &[[f64; LANES]],
-) {
-    let mut acc: [[f64; LANES]; R] = y[..R].try_into().expect("block size");
-    for (col, f) in a[..R * x.len()].chunks_exact(R).zip(x) {
-        for i in 0..R {
-            for l in 0..LANES {
-                acc[i][l] -= col[i][l].into() * f[l];
-            }
-        }
-    }
-    y[..R].copy_from_slice(&acc);
-}
-
-fn sub_matvec_any<T: Factor>(y: &mut [[f64; LANES]], a: &[[T; LANES]], x: &[[f64; LANES]]) {
-    let r = y.len();
-    for (j, f) in x.iter().enumerate() {
-        for (yi, aij) in y.iter_mut().zip(&a[j * r..(j + 1) * r]) {
-            for l in 0..LANES {
-                if f[l] != 0.0 {
-                    yi[l] -= aij[l].into() * f[l];
-                }
-            }
-        }
-    }
-}
-
-/// [`super::block::sub_columns`] in lanes.
-fn sub_columns<T: Factor>(y: &mut [[f64; LANES]], w: &[[T; LANES]], t: &[[f64; LANES]]) {
-    let n = y.len();
-    for (k, f) in t.iter().enumerate() {
-        for (yi, wi) in y.iter_mut().zip(&w[k * n..(k + 1) * n]) {
-            for l in 0..LANES {
-                if f[l] != 0.0 {
-                    yi[l] -= wi[l].into() * f[l];
-                }
-            }
-        }
-    }
-}
-
-/// [`super::block::lu_solve`] in lanes, each lane with its own pivots.
-fn lu_solve<T: Factor>(a: &[[T; LANES]], n: usize, piv: &[[u32; LANES]], x: &mut [[f64; LANES]]) {
-    for k in 0..n {
-        for l in 0..LANES {
-            let p = piv[k][l] as usize;
-            let (xk, xp) = (x[k][l], x[p][l]);
-            x[k][l] = xp;
-            x[p][l] = xk;
-        }
-    }
-    for k in 0..n {
-        let f = x[k];
-        for (xi, lv) in x[k + 1..n].iter_mut().zip(&a[k * n + k + 1..(k + 1) * n]) {
-            for l in 0..LANES {
-                if f[l] != 0.0 {
-                    xi[l] -= lv[l].into() * f[l];
-                }
-            }
-        }
-    }
-    for k in (0..n).rev() {
-        for l in 0..LANES {
-            x[k][l] /= a[k * n + k][l].into();
-        }
-        let f = x[k];
-        for (xi, u) in x[..k].iter_mut().zip(&a[k * n..k * n + k]) {
-            for l in 0..LANES {
-                if f[l] != 0.0 {
-                    xi[l] -= u[l].into() * f[l];
-                }
-            }
+            v.push(row_dot_lanes(&lr[off..off + width], (xk, xe, xd)));
         }
     }
 }
