@@ -825,24 +825,14 @@ impl StructuredLu {
             lu.solve(rhs);
             return;
         }
-        let nb = self.nb;
+        let (nb, parallel) = (self.nb, self.in_parallel());
         {
             let r: &[f64] = rhs;
             let forward = |(chains, batch): (&mut [Chain], &mut Option<Batch>)| match batch {
                 Some(b) => b.forward(chains, r, nb),
                 None => chains.iter_mut().for_each(|ch| ch.forward(r, nb)),
             };
-            if self.in_parallel() {
-                self.chains
-                    .par_chunks_mut(LANES)
-                    .zip(self.batches.par_iter_mut())
-                    .for_each(forward);
-            } else {
-                self.chains
-                    .chunks_mut(LANES)
-                    .zip(self.batches.iter_mut())
-                    .for_each(forward);
-            }
+            each_batch(&mut self.chains, &mut self.batches, parallel, forward);
         }
         for (x, &i) in self.xb.iter_mut().zip(&self.border) {
             *x = rhs[i];
@@ -866,20 +856,26 @@ impl StructuredLu {
                 unsafe { ch.put_solution(&out) };
             }
         };
-        if self.in_parallel() {
-            self.chains
-                .par_chunks_mut(LANES)
-                .zip(self.batches.par_iter_mut())
-                .for_each(backward);
-        } else {
-            self.chains
-                .chunks_mut(LANES)
-                .zip(self.batches.iter_mut())
-                .for_each(backward);
-        }
+        each_batch(&mut self.chains, &mut self.batches, parallel, backward);
         for (&i, &x) in self.border.iter().zip(&self.xb) {
             rhs[i] = x;
         }
+    }
+}
+
+/// `f` on each [`LANES`] consecutive chains with their batch, on the pool's threads if
+/// `parallel`.
+fn each_batch<F>(chains: &mut [Chain], batches: &mut [Option<Batch>], parallel: bool, f: F)
+where
+    F: Fn((&mut [Chain], &mut Option<Batch>)) + Sync + Send,
+{
+    if parallel {
+        chains
+            .par_chunks_mut(LANES)
+            .zip(batches.par_iter_mut())
+            .for_each(f);
+    } else {
+        chains.chunks_mut(LANES).zip(batches.iter_mut()).for_each(f);
     }
 }
 
