@@ -330,6 +330,9 @@ pub struct Simulation {
     /// Each drum's `lambda_2` at the last step's end, and its time: the next step's start
     /// for the drum's work.
     drum_lambda: Option<(f64, Vec<f64>)>,
+    /// The layout `drum_lambda` was taken in: a split, merge or cut since then leaves it
+    /// another drum element's multipliers.
+    drum_lambda_layout: u64,
 }
 
 impl Simulation {
@@ -429,6 +432,7 @@ impl Simulation {
             work: Power::default(),
             power_end: None,
             drum_lambda: None,
+            drum_lambda_layout: 0,
             rectify_m: case.orbit.rectify_m(),
             whole_h: 0.0,
             deepest: 0,
@@ -551,6 +555,8 @@ impl Simulation {
         sim.thrust_samples = st.thrust_samples;
         sim.work = st.work;
         sim.drum_lambda = st.drum_lambda;
+        // Taken in the layout the checkpoint restores (made between steps, after any event).
+        sim.drum_lambda_layout = sim.model.layout.id;
         sim.model
             .orbit
             .restore(st.reference.as_ref())
@@ -611,8 +617,7 @@ impl Simulation {
                 self.model
                     .tethers
                     .iter()
-                    .flat_map(|t| t.drum.corners())
-                    .filter(|&c| c > after && c.is_finite()),
+                    .filter_map(|t| t.drum.next_corner(after)),
             )
             .min_by(f64::total_cmp)
     }
@@ -636,7 +641,8 @@ impl Simulation {
         // step's end does not give them.
         let drums = self.model.drums_turn(self.t).then(|| {
             let (t0, lam) = (self.t, self.drum_lambda.take());
-            let lam = lam.filter(|(t, l)| *t == t0 && l.len() == self.model.tethers.len());
+            let same_layout = self.drum_lambda_layout == self.model.layout.id;
+            let lam = lam.filter(|(t, _)| *t == t0 && same_layout);
             let zero = vec![0.0; self.model.tethers.len()];
             let p0 = self
                 .model
@@ -688,6 +694,7 @@ impl Simulation {
             let p1 = self.model.drum_power(self.t, &self.z, &end);
             self.run.outcome.drum_work += 0.5 * (self.t - t0) * (p0 + p1);
             self.drum_lambda = Some((self.t, end));
+            self.drum_lambda_layout = self.model.layout.id;
         }
         for d in &mut self.model.departed {
             d.advance(&self.model.orbit, self.t);

@@ -250,7 +250,9 @@ fn the_libration_law_holds_a_retrieval_that_the_constant_thrust_lets_grow() {
     let (held, status) = window("retrieve-160m");
     assert_eq!(status, "completed");
     let (grown, _) = window("retrieve-160m-constant");
-    assert!(held <= 5.0, "{held} deg under the libration law");
+    // The whole run's reel-in stays under 2e-5 deg (docs/paper-report.md): 1e-3 is a margin
+    // of fifty.
+    assert!(held <= 1e-3, "{held} deg under the libration law");
     assert!(
         grown > 10.0 * held,
         "constant {grown} deg, libration {held} deg"

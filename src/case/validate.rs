@@ -286,7 +286,6 @@ fn check_overrides(case: &Case) -> Result<(), CaseError> {
     Ok(())
 }
 
-/// A negative voltage is not this law: say what it would be.
 /// The speed tables (times increasing from >= 0), the bounds of a reel-in, and the gap
 /// between the split and merge lengths.
 fn check_reel(case: &Case) -> Result<(), CaseError> {
@@ -371,6 +370,7 @@ fn check_reel(case: &Case) -> Result<(), CaseError> {
     Ok(())
 }
 
+/// A negative voltage is not this law: say what it would be.
 fn check_voltage_polarity(case: &Case) -> Result<(), CaseError> {
     let Some(e) = case.esail.as_ref() else {
         return Ok(());

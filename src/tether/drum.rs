@@ -307,22 +307,26 @@ impl Drum {
         self.integral(self.knots[i][0] + u)
     }
 
-    /// Times where the speed table has a corner (knots, the stop), for steps to end on.
-    pub fn corners(&self) -> Vec<f64> {
-        if self.jammed {
-            return Vec::new();
-        }
-        let mut c: Vec<f64> = self
-            .knots
-            .iter()
-            .skip(1)
-            .map(|k| k[0])
+    /// Times where the speed table has a corner (knots, the stop), for steps to end on, in
+    /// increasing order.
+    fn corner_times(&self) -> impl Iterator<Item = f64> + '_ {
+        let knots = self.knots.iter().skip(1).map(|k| k[0]);
+        let stop = self.t_stop.is_finite().then_some(self.t_stop);
+        knots
             .filter(|&k| k < self.t_stop)
-            .collect();
-        if self.t_stop.is_finite() {
-            c.push(self.t_stop);
-        }
-        c.into_iter().map(|c| c + self.t_start).collect()
+            .chain(stop)
+            .filter(|_| !self.jammed)
+            .map(|c| c + self.t_start)
+    }
+
+    /// [`Self::corner_times`], all of them.
+    pub fn corners(&self) -> Vec<f64> {
+        self.corner_times().collect()
+    }
+
+    /// The first corner after `after` (checked at every step: no list is made).
+    pub fn next_corner(&self, after: f64) -> Option<f64> {
+        self.corner_times().find(|&c| c > after)
     }
 
     /// Whether the speed jumps to rest at `t` (a stop on a bound at speed).

@@ -98,6 +98,16 @@ fn rel(a: f64, b: f64) -> f64 {
     (a - b) / b.abs()
 }
 
+/// A table cell: `v` to `digits` decimals, `-` where there is none.
+pub fn f(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".into(), |x| format!("{x:.digits$}"))
+}
+
+/// A table cell: `v` in three significant digits, `-` where there is none.
+pub fn sci(v: Option<f64>) -> String {
+    v.map_or("-".into(), |x| format!("{x:.2e}"))
+}
+
 /// The Markdown that lists a figure drawn into `out/figures` (as the figure list does): its
 /// path in the study's directory, not an image link, since the report is also read where the
 /// figures are not (docs/paper-report.md).

@@ -6,7 +6,7 @@
 use super::Section;
 use super::run::Run;
 use crate::figures::{Curve, Panel, T_AXIS, render_panels};
-use crate::report::{RunRecord, TABLE4_D, TABLE4_E, TABLE4_LENGTHS, figure_item};
+use crate::report::{RunRecord, TABLE4_D, TABLE4_E, TABLE4_LENGTHS, f, figure_item};
 use esail::case::Case;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -141,10 +141,6 @@ fn runs() -> Vec<(String, Case)> {
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b) / b.abs()
-}
-
-fn f(v: Option<f64>, digits: usize) -> String {
-    v.map_or("-".into(), |x| format!("{x:.digits$}"))
 }
 
 /// The wrap of a run: (time, tether length, elements of the wrapping tether).

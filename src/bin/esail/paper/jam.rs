@@ -8,7 +8,7 @@
 use super::Section;
 use super::run::Run;
 use crate::figures::{Curve, Panel, T_AXIS, render_panels};
-use crate::report::{RunRecord, figure_item};
+use crate::report::{RunRecord, f, figure_item, sci};
 use esail::case::Case;
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
@@ -92,14 +92,6 @@ struct Claims {
     gap_alpha2: Option<(f64, f64)>,
     gap_tension2: Option<(f64, f64)>,
     gap_spin2: Option<(f64, f64)>,
-}
-
-fn f(v: Option<f64>, digits: usize) -> String {
-    v.map_or("-".into(), |x| format!("{x:.digits$}"))
-}
-
-fn sci(v: Option<f64>) -> String {
-    v.map_or("-".into(), |x| format!("{x:.2e}"))
 }
 
 fn write(runs: &BTreeMap<String, RunRecord>, out: &Path) -> anyhow::Result<String> {

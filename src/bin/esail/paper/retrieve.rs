@@ -7,7 +7,7 @@
 use super::Section;
 use super::run::Run;
 use crate::figures::{Curve, Panel, T_AXIS, render_panels};
-use crate::report::{RunRecord, figure_item};
+use crate::report::{RunRecord, f, figure_item, sci};
 use esail::case::{self, Case, Cut};
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
@@ -82,14 +82,6 @@ fn runs() -> Vec<(String, Case)> {
         out.push((name.into(), c));
     }
     out
-}
-
-fn f(v: Option<f64>, digits: usize) -> String {
-    v.map_or("-".into(), |x| format!("{x:.digits$}"))
-}
-
-fn sci(v: Option<f64>) -> String {
-    v.map_or("-".into(), |x| format!("{x:.2e}"))
 }
 
 /// The largest `|col_j|` over the tethers `js` from `from` on: (value, time, tether).
