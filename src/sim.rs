@@ -344,6 +344,12 @@ impl Simulation {
             ..Settings::default()
         };
         let int = &case.integrator;
+        let slack_prone = crate::case::unresolved_slack(case).is_some();
+        settings.max_unchecked = int.unchecked_corrections.unwrap_or(if slack_prone {
+            0
+        } else {
+            newton::DEFAULT_MAX_UNCHECKED
+        });
         if int.refresh_by_cost() {
             settings.refresh_cost = int.refresh_cost.unwrap_or(newton::DEFAULT_REFRESH_COST);
         } else {
@@ -357,7 +363,7 @@ impl Simulation {
         }
         let mut integrator = GaussLegendre::new(settings);
         integrator.set_factor_cache(case.integrator.adaptive());
-        integrator.set_frequent_refactorisation(crate::case::unresolved_slack(case).is_some());
+        integrator.set_frequent_refactorisation(slack_prone);
         integrator.set_linear_solver(
             case.integrator
                 .linear_solver

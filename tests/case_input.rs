@@ -412,6 +412,7 @@ fn key_schema_matches_the_structs() {
             "refresh",
             "refresh_contraction",
             "refresh_cost",
+            "unchecked_corrections",
             "max_elements",
             "checkpoint_interval_s",
             "vtk_interval_s",

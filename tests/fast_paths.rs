@@ -1,6 +1,7 @@
 //! Every fast path against the reference path: the reused factorisation (simplified Newton,
-//! with its predictor and refresh policy) must give the trajectory of full Newton (a fresh
-//! Jacobian and factorisation at every iteration), through element splits.
+//! with its predictor, refresh policy and unchecked corrections from converged predictors)
+//! must give the trajectory of full Newton (a fresh Jacobian and factorisation at every
+//! iteration), through element splits.
 
 mod common;
 
@@ -9,10 +10,16 @@ use esail::integrate::newton::JacobianPolicy;
 use esail::sim::Simulation;
 
 fn run(policy: JacobianPolicy) -> (Simulation, u64) {
+    run_checking(policy, None)
+}
+
+/// ... with `unchecked` corrections in a row at most (`None`: the default).
+fn run_checking(policy: JacobianPolicy, unchecked: Option<u32>) -> (Simulation, u64) {
     let mut c = case("E");
     c.deployment.element_length_m = 4.0;
     c.integrator.dt_s = 1e-3;
     c.integrator.tolerance = 1e-12;
+    c.integrator.unchecked_corrections = unchecked;
     let mut sim = Simulation::new(&c);
     sim.integrator.settings.policy = policy;
     for _ in 0..3000 {
@@ -27,6 +34,16 @@ fn run(policy: JacobianPolicy) -> (Simulation, u64) {
 fn reused_factorisation_follows_full_newton() {
     let (full, f_full) = run(JacobianPolicy::Full);
     let (fast, f_fast) = run(JacobianPolicy::Reuse);
+    // Unchecked corrections (the default) are those of checking every one, but where a check
+    // would have iterated again: the same trajectory to far below the bounds below.
+    let (checked, _) = run_checking(JacobianPolicy::Reuse, Some(0));
+    let apart = fast
+        .z
+        .iter()
+        .zip(&checked.z)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(apart <= 1e-12, "unchecked against checked: {apart:e}");
     assert!(
         f_fast * 20 < f_full,
         "the fast path should factorise far less ({f_fast} vs {f_full})"

@@ -425,6 +425,7 @@ const INTEGRATOR: &[Key] = &[
     opt("refresh", Kind::Str).range(Range::OneOf(&super::schema::REFRESH_RULES)).default("\"cost\" (fixed step), \"contraction\" (adaptive)").means("when Newton refactorises its reused Jacobian: cost (once the extra iterations the reused factors have cost, plus those still predicted, would exceed refresh_cost) or contraction (when an iteration leaves more than refresh_contraction of the residual); each default measures as fast or faster than the other rule on the built-in cases of its step, the paper cases included (BENCHMARKS.md); unset with one of the two parameters set: that one's rule (with both: contraction, and a warning names refresh_cost)"),
     opt("refresh_contraction", Kind::Float).range(Range::Inside(0.0, 1.0)).default("0.01").means("refresh = contraction: refactorise when an iteration leaves more than this fraction of the residual (unset: 0.01 fixed, 0.9 adaptive); smaller refactorises more often: a Jacobian reused over thousands of steps goes stale as the sail turns, and 1e-4 saves the second iteration of the matched model at 4-16 elements a tether but makes fast deployments (case G) refactorise every few steps (BENCHMARKS.md)"),
     opt("refresh_cost", Kind::Float).range(AtLeast(1.0)).default("32").means("refresh = cost: the price of one refactorisation in Newton iterations; a Jacobian gone stale for good (a turning sail) is refreshed after about this many extra iterations, one disturbed for a few steps (an element switching between slack and taut) is ridden through (BENCHMARKS.md)"),
+    opt("unchecked_corrections", Kind::UInt).range(NonNegative).default("16 (0 where slack/taut switches go unresolved)").means("at most this many steps in a row whose predictor already met the tolerance accept their one correction without evaluating the residual after it, while the factors' last measured contraction predicts at most half the tolerance; the next such step is checked; 0: every correction checked (the residual after it is a fifth of a paper case's run; docs/guide/long-runs.md)"),
 ];
 
 const OUTPUT: &[Key] = &[
@@ -992,6 +993,7 @@ mod metadata {
                     "integrator.refresh",
                     "integrator.refresh_contraction",
                     "integrator.refresh_cost",
+                    "integrator.unchecked_corrections",
                     "integrator.max_steps",
                     "output.max_bytes",
                     "integrator.error_norm",

@@ -295,6 +295,7 @@ fn case_a() -> Case {
             refresh: None,
             refresh_contraction: None,
             refresh_cost: None,
+            unchecked_corrections: None,
         },
         output: Output {
             interval_s: 0.5,

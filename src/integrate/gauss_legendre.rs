@@ -7,7 +7,7 @@
 use super::assembly::{PartSink, ReplaySink};
 use super::linear::{LinearError, SparseLu};
 use super::lu::{Lu, SolverKind};
-use super::newton::{self, Newton, NonlinearSystem, Report, Settings};
+use super::newton::{self, FactorUse, Newton, NonlinearSystem, Report, Settings};
 use super::structured::{Analysis, BlockGroup, Blocks, FactorPrecision, StructuredLu};
 use super::{Coupling, Dae, StageJacobian, Triplets};
 use std::sync::{Mutex, MutexGuard};
@@ -185,6 +185,16 @@ pub struct IntegratorState {
     /// ... and on the spare set's.
     #[serde(default)]
     pub spare_refresh_rent: f64,
+    /// Newton's last measured contraction of the current factors, and of the spare set's
+    /// ([`FactorUse::contraction`]); absent from checkpoints written before unchecked
+    /// corrections, whose runs checked every one (the first solve after a resume then checks).
+    #[serde(default)]
+    pub contraction: Option<f64>,
+    #[serde(default)]
+    pub spare_contraction: Option<f64>,
+    /// [`Newton::unchecked`].
+    #[serde(default)]
+    pub unchecked: u32,
 }
 
 impl<D: Dae> StageSystem<'_, D> {
@@ -689,8 +699,8 @@ struct Factors {
     lu: Option<Lu>,
     structure: u64,
     jac_point: Option<JacPoint>,
-    /// The cost rule's rent on these factors (the current set's is Newton's).
-    rent: f64,
+    /// What Newton has learnt of them (the current set's is Newton's).
+    used: FactorUse,
 }
 
 #[derive(Debug, Clone)]
@@ -740,7 +750,7 @@ impl GaussLegendre {
             std::mem::swap(&mut self.ws.lu, &mut spare.lu);
             std::mem::swap(&mut self.ws.structure, &mut spare.structure);
             std::mem::swap(&mut self.ws.jac_point, &mut spare.jac_point);
-            std::mem::swap(&mut self.newton.rent, &mut spare.rent);
+            std::mem::swap(&mut self.newton.factors, &mut spare.used);
         }
     }
 
@@ -855,8 +865,11 @@ impl GaussLegendre {
                     .then(|| f.jac_point.clone())
                     .flatten()
             }),
-            refresh_rent: Some(self.newton.rent),
-            spare_refresh_rent: self.spare.as_ref().map_or(0.0, |f| f.rent),
+            refresh_rent: Some(self.newton.factors.rent),
+            spare_refresh_rent: self.spare.as_ref().map_or(0.0, |f| f.used.rent),
+            contraction: self.newton.factors.contraction,
+            spare_contraction: self.spare.as_ref().and_then(|f| f.used.contraction),
+            unchecked: self.newton.unchecked,
         }
     }
 
@@ -873,9 +886,16 @@ impl GaussLegendre {
         if let Some(jp) = st.jac_point {
             self.rebuild(dae, &jp)?;
         }
-        self.newton.rent = st.refresh_rent.unwrap_or(0.0);
+        self.newton.factors = FactorUse {
+            rent: st.refresh_rent.unwrap_or(0.0),
+            contraction: st.contraction,
+        };
+        self.newton.unchecked = st.unchecked;
         if let Some(f) = self.spare.as_mut() {
-            f.rent = st.spare_refresh_rent;
+            f.used = FactorUse {
+                rent: st.spare_refresh_rent,
+                contraction: st.spare_contraction,
+            };
         }
         // The rebuild is bookkeeping, not work of the run: keep the saved count.
         self.ws.retired = st

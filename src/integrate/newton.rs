@@ -1,6 +1,14 @@
 //! Newton-Raphson with a Jacobian-reuse policy (simplified Newton): the factorisation is kept
 //! across iterations and steps while the residual contracts fast enough, and refreshed when it
 //! does not. Convergence is the paper's rule, `|g|_2 / n <= tolerance`.
+//!
+//! A correction from an iterate that already meets the tolerance (a good predictor, with the
+//! one correction [`Settings::min_iterations`] asks for) is accepted without evaluating the
+//! residual after it while the factors' last measured contraction says it shrinks the
+//! residual to at most half the tolerance ([`Settings::max_unchecked`]). That second residual
+//! of a step was about a fifth of a paper case's run (case E: residuals 45 %, two a step), and
+//! in the paper's cases no correction from a converged iterate left more than 0.6 of the
+//! tolerance (A, D, E, G and J, every one checked).
 
 use super::linear::LinearError;
 
@@ -20,6 +28,11 @@ pub trait NonlinearSystem {
 /// elements), and on the unstretched matched model it rode through more of the slack/taut
 /// switches than 16 did, for less time (BENCHMARKS.md).
 pub const DEFAULT_REFRESH_COST: f64 = 32.0;
+
+/// [`Settings::max_unchecked`] of a model without unresolved slack/taut switches: one solve
+/// in 17 of those that could go unchecked measures the contraction again (a twentieth of the
+/// evaluations saved; case E's factors, reused across thousands of steps, drift slowly).
+pub const DEFAULT_MAX_UNCHECKED: u32 = 16;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum JacobianPolicy {
@@ -51,6 +64,15 @@ pub struct Settings {
     /// many extra iterations, and one disturbed for a few steps (an element switching between
     /// slack and taut) is ridden through, each at most about twice the cheaper choice's cost.
     pub refresh_cost: f64,
+    /// At most this many solves in a row accept their last correction without evaluating the
+    /// residual after it (0: every correction is checked). Such a correction starts from an
+    /// iterate that met the tolerance and is the last one `min_iterations` asks for, and
+    /// either it is a Newton step from fresh factors or the factors' last measured
+    /// contraction `c < 1` predicts `c |g| / n <= tolerance / 2`. The solve's residual is then
+    /// the one measured before the correction. The checks in between measure the
+    /// contraction again. Off where slack/taut switches make the Jacobian jump: a correction
+    /// with a slack element's factors on a taut one multiplies the residual.
+    pub max_unchecked: u32,
 }
 
 impl Default for Settings {
@@ -63,6 +85,7 @@ impl Default for Settings {
             contraction: 0.01,
             max_predicted: f64::INFINITY,
             refresh_cost: f64::INFINITY,
+            max_unchecked: 0,
         }
     }
 }
@@ -72,7 +95,8 @@ pub struct Report {
     pub iterations: usize,
     pub refreshes: usize,
     pub residual: f64,
-    /// `|g| / n` before each correction, then the final value.
+    /// `|g| / n` before each correction, then the final value (if it was evaluated:
+    /// [`Settings::max_unchecked`]).
     pub history: Vec<f64>,
 }
 
@@ -127,6 +151,17 @@ fn tail(history: &[f64]) -> String {
     }
 }
 
+/// What Newton has learnt of a set of factors since their refresh (part of a checkpoint).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FactorUse {
+    /// Iterations beyond the first of each solve (the cost rule's rent,
+    /// [`Settings::refresh_cost`]).
+    pub rent: f64,
+    /// The last measured contraction, `|g|` after a correction over `|g|` before it
+    /// ([`Settings::max_unchecked`]).
+    pub contraction: Option<f64>,
+}
+
 /// Workspace-owning Newton solver.
 #[derive(Default)]
 pub struct Newton {
@@ -134,9 +169,10 @@ pub struct Newton {
     dx: Vec<f64>,
     x_old: Vec<f64>,
     g_old: Vec<f64>,
-    /// Iterations beyond the first of each solve since the factors were refreshed (the cost
-    /// rule's rent, [`Settings::refresh_cost`]; part of a checkpoint).
-    pub rent: f64,
+    /// Of the current factors.
+    pub factors: FactorUse,
+    /// Solves in a row that accepted their last correction unchecked (part of a checkpoint).
+    pub unchecked: u32,
 }
 
 /// Euclidean norm in four interleaved partial sums: one running sum waits on each addition
@@ -155,6 +191,20 @@ fn norm(v: &[f64]) -> f64 {
 }
 
 impl Newton {
+    /// Whether the correction just made from an iterate of residual `res` may be accepted
+    /// without evaluating the residual after it ([`Settings::max_unchecked`]); `fresh`: the
+    /// factors were linearised at that iterate.
+    fn trusts(&self, set: &Settings, res: f64, fresh: bool) -> bool {
+        set.policy == JacobianPolicy::Reuse
+            && self.unchecked < set.max_unchecked
+            && res <= set.tolerance
+            && (fresh
+                || self
+                    .factors
+                    .contraction
+                    .is_some_and(|c| c < 1.0 && c * res <= 0.5 * set.tolerance))
+    }
+
     pub fn solve<S: NonlinearSystem>(
         &mut self,
         sys: &mut S,
@@ -174,7 +224,7 @@ impl Newton {
             sys.refresh(x)?;
             rep.refreshes += 1;
             fresh = true;
-            self.rent = 0.0;
+            self.factors = FactorUse::default();
         }
         sys.residual(x, &mut self.g);
         let mut res = norm(&self.g) * scale;
@@ -215,8 +265,15 @@ impl Newton {
                 }
             });
             rep.iterations += 1;
+            if rep.iterations >= set.min_iterations && self.trusts(set, res, fresh) {
+                self.unchecked += 1;
+                rep.residual = res;
+                return Ok(rep);
+            }
             sys.residual(x, &mut self.g);
             let mut new = norm(&self.g) * scale;
+            self.factors.contraction = Some(new / res);
+            self.unchecked = 0;
             if new.is_nan() || new >= res {
                 if !fresh {
                     // Stale factors made things worse: go back and linearise where we were.
@@ -226,7 +283,7 @@ impl Newton {
                     sys.refresh(x)?;
                     rep.refreshes += 1;
                     fresh = true;
-                    self.rent = 0.0;
+                    self.factors = FactorUse::default();
                     continue;
                 }
                 // A fresh Newton step that does not decrease the residual (a slack/taut kink
@@ -254,7 +311,7 @@ impl Newton {
                 // Also buy when renting would run out of iterations before converging.
                 new.is_nan() || new >= res || {
                     let more = predicted();
-                    self.rent + more.max(1.0) > set.refresh_cost
+                    self.factors.rent + more.max(1.0) > set.refresh_cost
                         || rep.iterations as f64 + more > set.max_iterations as f64
                 }
             } else {
@@ -268,9 +325,9 @@ impl Newton {
                 sys.refresh(x)?;
                 rep.refreshes += 1;
                 fresh = true;
-                self.rent = 0.0;
+                self.factors = FactorUse::default();
             } else if !converged && by_cost {
-                self.rent += 1.0;
+                self.factors.rent += 1.0;
             }
             res = new;
         }
@@ -396,6 +453,114 @@ mod refresh_rules {
         slopes[5] = 1.5;
         let counts = run(&slopes, &by_cost(32.0));
         assert_eq!(counts[5].0, 1, "{counts:?}");
+    }
+
+    /// [`Line`] counting its residual evaluations.
+    struct Counted {
+        line: Line,
+        residuals: usize,
+    }
+
+    impl NonlinearSystem for Counted {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn residual(&mut self, x: &[f64], g: &mut [f64]) {
+            self.residuals += 1;
+            self.line.residual(x, g);
+        }
+        fn refresh(&mut self, x: &[f64]) -> Result<(), LinearError> {
+            self.line.refresh(x)
+        }
+        fn has_factors(&self) -> bool {
+            self.line.has_factors()
+        }
+        fn solve(&mut self, rhs: &mut [f64]) {
+            self.line.solve(rhs);
+        }
+    }
+
+    /// Solves at `slopes`, the first from 0 (a refresh), each later one from its solution
+    /// moved by `kick` (a predictor that meets the tolerance when `kick` is small): the
+    /// solutions, each solve's residual evaluations, and the refreshes in all.
+    fn from_good_guesses(
+        slopes: &[f64],
+        kick: f64,
+        set: &Settings,
+    ) -> (Vec<f64>, Vec<usize>, usize) {
+        let mut sys = Counted {
+            line: Line {
+                slope: slopes[0],
+                factor: None,
+            },
+            residuals: 0,
+        };
+        let mut newton = Newton::default();
+        let (mut xs, mut evaluations, mut refreshes) = (Vec::new(), Vec::new(), 0);
+        for (i, &s) in slopes.iter().enumerate() {
+            sys.line.slope = s;
+            sys.residuals = 0;
+            let mut x = [if i == 0 { 0.0 } else { 1.0 / s + kick }];
+            refreshes += newton
+                .solve(&mut sys, &mut x, set)
+                .expect("converges")
+                .refreshes;
+            xs.push(x[0]);
+            evaluations.push(sys.residuals);
+        }
+        (xs, evaluations, refreshes)
+    }
+
+    /// From a guess that meets the tolerance, the one correction `min_iterations` asks for
+    /// goes unchecked while the factors contract, `max_unchecked` solves in a row, the next
+    /// one checked; the solutions are those of checking every correction, bit for bit.
+    #[test]
+    fn corrections_from_converged_guesses_go_unchecked_between_checks() {
+        let slopes = [1.0 + 1e-3; 12];
+        let checked = from_good_guesses(&slopes, 1e-11, &Settings::default());
+        assert!(checked.1[1..].iter().all(|&e| e == 2), "{checked:?}");
+        let set = Settings {
+            max_unchecked: 4,
+            ..Settings::default()
+        };
+        let (xs, evaluations, _) = from_good_guesses(&slopes, 1e-11, &set);
+        assert_eq!(evaluations, [2, 1, 1, 1, 1, 2, 1, 1, 1, 1, 2, 1]);
+        assert_eq!(xs, checked.0);
+        // A guess that misses the tolerance is always checked.
+        let (_, evaluations, _) = from_good_guesses(&slopes, 1e-6, &set);
+        assert!(evaluations.iter().all(|&e| e >= 2), "{evaluations:?}");
+    }
+
+    /// A Jacobian that jumps between checks (slope 0.5 to 1.6: the old factors multiply the
+    /// residual by 2.2 a correction) is found by the next check, which refreshes the
+    /// factors; until then the unchecked corrections leave 2.2 times their guesses'
+    /// residual. Without unchecked corrections the first solve at the new slope refreshes.
+    #[test]
+    fn a_jacobian_that_jumps_between_checks_is_refreshed_at_the_next() {
+        let set = Settings {
+            max_unchecked: 4,
+            ..Settings::default()
+        };
+        let mut slopes = vec![0.5; 3];
+        slopes.extend([1.6; 6]);
+        let kick = 1e-11;
+        let (xs, evaluations, refreshes) = from_good_guesses(&slopes, kick, &set);
+        // Solves 1 and 2 unchecked on good factors, 3 and 4 on the jumped ones, 5 checked:
+        // worse than its guess, back to it and refreshed there; 6 checks the new factors,
+        // which then go unchecked.
+        assert_eq!(evaluations, [2, 1, 1, 1, 1, 2, 2, 1, 1], "{evaluations:?}");
+        assert_eq!(refreshes, 2);
+        for (i, (x, s)) in xs.iter().zip(&slopes).enumerate() {
+            let left = (s * x - 1.0).abs() / (s * kick);
+            let bound = if i == 3 || i == 4 { 2.3 } else { 1.0 + 1e-4 };
+            assert!(
+                left <= bound,
+                "solve {i}: {left} of the guess's residual left"
+            );
+        }
+        let (_, evaluations, refreshes) = from_good_guesses(&slopes, kick, &Settings::default());
+        assert_eq!(refreshes, 2);
+        assert!(evaluations.iter().all(|&e| e >= 2), "{evaluations:?}");
     }
 
     /// Stale factors that would converge, but not within the iterations allowed: bought, not
