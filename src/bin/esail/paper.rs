@@ -120,6 +120,11 @@ pub fn plan(opts: &Options) -> Vec<(String, Case)> {
     for (_, c) in runs.iter_mut() {
         // Snapshots for the geometry figures (a section's long run may space them wider).
         c.output.geometry_interval_s.get_or_insert(10.0);
+        // Every Newton correction checked, as the report's numbers were made: unchecked
+        // corrections (the default) move only digits that round-off moves (a wrap at
+        // 7555.777 s of case D at dt 2e-3 s by 1 ms, which of its four like tethers wraps
+        // first, run-to-run differences of 1e-8 deg; BENCHMARKS.md).
+        c.integrator.unchecked_corrections.get_or_insert(0);
         if let Some(t) = opts.t_end {
             c.integrator.t_end_s = t.min(c.integrator.t_end_s);
             // A whole number of steps (validation asks for that).
