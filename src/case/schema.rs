@@ -662,8 +662,8 @@ pub struct Integrator {
     /// The `"cost"` rule's price of a refactorisation, in Newton iterations (default 32).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub refresh_cost: Option<f64>,
-    /// At most this many steps in a row whose predictor met the tolerance accept their one
-    /// correction without evaluating the residual after it (0: every correction checked).
+    /// At most this many Newton solves in a row whose predictor met the tolerance accept their
+    /// one correction without evaluating the residual after it (0: every correction checked).
     /// Unset: [`crate::integrate::newton::DEFAULT_MAX_UNCHECKED`], and 0 on meshes with
     /// unresolved slack/taut switches.
     #[serde(default, skip_serializing_if = "Option::is_none")]

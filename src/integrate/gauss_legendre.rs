@@ -1029,6 +1029,17 @@ impl GaussLegendre {
             self.trial.fill(0.0);
         }
         self.select_factors(dt);
+        if self
+            .ws
+            .jac_point
+            .as_ref()
+            .is_some_and(|p| !same_dt(p.dt, dt))
+        {
+            // Factors made for another step size (a fixed step shortened to a corner, or
+            // halved after a failure) contract by about `|1 - dt / dt_f|`: what was measured
+            // at `dt_f` does not hold here.
+            self.newton.factors.contraction = None;
+        }
         let mut sys = StageSystem {
             dae,
             t,
@@ -1262,6 +1273,37 @@ mod tests {
             gl.step(&Pendulum, i as f64 * dt, dt, &mut z).unwrap();
         }
         z
+    }
+
+    /// Factors made for a shorter step contract worse at a longer one (the single factor
+    /// set of a fixed step, reused across a step shortened to a corner): the first step at
+    /// the longer size checks its correction, though its predictor meets the tolerance and
+    /// the contraction measured at the shorter size would trust it.
+    #[test]
+    fn factors_of_another_step_size_are_checked_before_they_are_trusted() {
+        let settings = Settings {
+            tolerance: 1e-7,
+            max_unchecked: 16,
+            ..Settings::default()
+        };
+        let mut gl = GaussLegendre::new(settings);
+        let mut z = [1.0, 0.0, 0.0, 0.0];
+        let (short, long) = (2e-4, 1e-3);
+        let mut t = 0.0;
+        let checked = |r: &StepReport| r.newton.history.len() > r.newton.iterations;
+        let mut trusted = 0;
+        for _ in 0..6 {
+            let r = gl.step(&Pendulum, t, short, &mut z).unwrap();
+            trusted += usize::from(!checked(&r));
+            t += short;
+        }
+        assert!(
+            trusted > 0,
+            "no correction went unchecked at the short step"
+        );
+        let r = gl.step(&Pendulum, t, long, &mut z).unwrap();
+        assert!(r.newton.history[0] <= 1e-7, "{:?}", r.newton);
+        assert!(checked(&r), "{:?}", r.newton);
     }
 
     #[test]

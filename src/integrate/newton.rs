@@ -68,7 +68,7 @@ pub struct Settings {
     /// residual after it (0: every correction is checked). Such a correction starts from an
     /// iterate that met the tolerance and is the last one `min_iterations` asks for, and
     /// either it is a Newton step from fresh factors or the factors' last measured
-    /// contraction `c < 1` predicts `c |g| / n <= tolerance / 2`. The solve's residual is then
+    /// contraction `c < 1` ([`FactorUse::contraction`]) predicts `c |g| / n <= tolerance / 2`. The solve's residual is then
     /// the one measured before the correction. The checks in between measure the
     /// contraction again. Off where slack/taut switches make the Jacobian jump: a correction
     /// with a slack element's factors on a taut one multiplies the residual.
@@ -157,8 +157,9 @@ pub struct FactorUse {
     /// Iterations beyond the first of each solve (the cost rule's rent,
     /// [`Settings::refresh_cost`]).
     pub rent: f64,
-    /// The last measured contraction, `|g|` after a correction over `|g|` before it
-    /// ([`Settings::max_unchecked`]).
+    /// The last measured contraction, `|g|` after a correction over `|g|` before it, of a
+    /// correction with these factors reused, not fresh ([`Settings::max_unchecked`]; the
+    /// integrator forgets it where the step size is not theirs).
     pub contraction: Option<f64>,
 }
 
@@ -272,7 +273,11 @@ impl Newton {
             }
             sys.residual(x, &mut self.g);
             let mut new = norm(&self.g) * scale;
-            self.factors.contraction = Some(new / res);
+            // A fresh Newton step's contraction (quadratic: often 1e-6) says nothing of how
+            // the factors do once reused: only a reused correction's is kept.
+            if !fresh {
+                self.factors.contraction = Some(new / res);
+            }
             self.unchecked = 0;
             if new.is_nan() || new >= res {
                 if !fresh {
@@ -513,7 +518,9 @@ mod refresh_rules {
 
     /// From a guess that meets the tolerance, the one correction `min_iterations` asks for
     /// goes unchecked while the factors contract, `max_unchecked` solves in a row, the next
-    /// one checked; the solutions are those of checking every correction, bit for bit.
+    /// one checked; the solutions are those of checking every correction, bit for bit. The
+    /// first solve after the refresh is checked: a fresh Newton step's contraction says
+    /// nothing of the factors reused.
     #[test]
     fn corrections_from_converged_guesses_go_unchecked_between_checks() {
         let slopes = [1.0 + 1e-3; 12];
@@ -524,7 +531,7 @@ mod refresh_rules {
             ..Settings::default()
         };
         let (xs, evaluations, _) = from_good_guesses(&slopes, 1e-11, &set);
-        assert_eq!(evaluations, [2, 1, 1, 1, 1, 2, 1, 1, 1, 1, 2, 1]);
+        assert_eq!(evaluations, [2, 2, 1, 1, 1, 1, 2, 1, 1, 1, 1, 2]);
         assert_eq!(xs, checked.0);
         // A guess that misses the tolerance is always checked.
         let (_, evaluations, _) = from_good_guesses(&slopes, 1e-6, &set);
@@ -545,14 +552,18 @@ mod refresh_rules {
         slopes.extend([1.6; 6]);
         let kick = 1e-11;
         let (xs, evaluations, refreshes) = from_good_guesses(&slopes, kick, &set);
-        // Solves 1 and 2 unchecked on good factors, 3 and 4 on the jumped ones, 5 checked:
-        // worse than its guess, back to it and refreshed there; 6 checks the new factors,
-        // which then go unchecked.
-        assert_eq!(evaluations, [2, 1, 1, 1, 1, 2, 2, 1, 1], "{evaluations:?}");
+        // Solve 1 checks the factors, 2 is unchecked on them, 3-5 on the jumped ones, 6
+        // checked: worse than its guess, back to it and refreshed there; 7 checks the new
+        // factors, which then go unchecked.
+        assert_eq!(evaluations, [2, 2, 1, 1, 1, 1, 2, 2, 1], "{evaluations:?}");
         assert_eq!(refreshes, 2);
         for (i, (x, s)) in xs.iter().zip(&slopes).enumerate() {
             let left = (s * x - 1.0).abs() / (s * kick);
-            let bound = if i == 3 || i == 4 { 2.3 } else { 1.0 + 1e-4 };
+            let bound = if (3..=5).contains(&i) {
+                2.3
+            } else {
+                1.0 + 1e-4
+            };
             assert!(
                 left <= bound,
                 "solve {i}: {left} of the guess's residual left"
