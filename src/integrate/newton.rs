@@ -68,10 +68,11 @@ pub struct Settings {
     /// residual after it (0: every correction is checked). Such a correction starts from an
     /// iterate that met the tolerance and is the last one `min_iterations` asks for, and
     /// either it is a Newton step from fresh factors or the factors' last measured
-    /// contraction `c < 1` ([`FactorUse::contraction`]) predicts `c |g| / n <= tolerance / 2`. The solve's residual is then
-    /// the one measured before the correction. The checks in between measure the
-    /// contraction again. Off where slack/taut switches make the Jacobian jump: a correction
-    /// with a slack element's factors on a taut one multiplies the residual.
+    /// contraction `c < 1` ([`FactorUse::contraction`]) predicts
+    /// `c |g| / n <= tolerance / 2`. The solve's residual is then the one measured before the
+    /// correction. The checks in between measure the contraction again. Off where slack/taut
+    /// switches make the Jacobian jump: a correction with a slack element's factors on a taut
+    /// one multiplies the residual.
     pub max_unchecked: u32,
 }
 
