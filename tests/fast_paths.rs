@@ -35,7 +35,8 @@ fn reused_factorisation_follows_full_newton() {
     let (full, f_full) = run(JacobianPolicy::Full);
     let (fast, f_fast) = run(JacobianPolicy::Reuse);
     // Unchecked corrections (the default) are those of checking every one, but where a check
-    // would have iterated again: the same trajectory to far below the bounds below.
+    // would have iterated again, or stepped back and refreshed (the factors then differ from
+    // there on): the same trajectory to far below the bounds below.
     let (checked, _) = run_checking(JacobianPolicy::Reuse, Some(0));
     let apart = fast
         .z
