@@ -819,10 +819,7 @@ impl Simulation {
                     self.z.clone_from(&self.saved[0].0);
                     self.integrator
                         .predict_over(&self.model, &self.first_half, half);
-                    let tolerance = self.integrator.settings.tolerance;
-                    self.integrator.settings.tolerance = tolerance * adaptive::ESTIMATE_TOLERANCE;
                     result = self.integrator.step(&self.model, t0, h, &mut self.z);
-                    self.integrator.settings.tolerance = tolerance;
                     if let Ok(rep) = &result {
                         iterations += rep.newton.iterations;
                     }

@@ -173,26 +173,3 @@ fn adaptive_steps_follow_a_librating_closed_sail_in_far_fewer_steps() {
     );
     assert!(de <= 1e-8, "energy error {de:e}");
 }
-
-#[test]
-fn the_kept_halves_meet_newton_s_tolerance_though_the_estimate_s_full_step_stops_short() {
-    // deploy-2km's first 600 s, whose Newton solves take several iterations: the full step
-    // of step doubling stops at `ESTIMATE_TOLERANCE` times the tolerance (it only makes the
-    // error estimate); the two halves, the solution kept, must still meet the tolerance
-    // itself at every step (the residual reported is theirs).
-    let mut c = case("deploy-2km");
-    c.integrator.t_end_s = 600.0;
-    let tolerance = c.integrator.tolerance;
-    let mut sim = Simulation::new(&c);
-    let outcome = sim.run(&mut Rows(Vec::new())).expect("the run completes");
-    let mean = outcome.newton_iters_total as f64 / outcome.steps as f64;
-    assert!(
-        mean > 6.0,
-        "Newton has work to do: {mean} iterations a step"
-    );
-    assert!(
-        outcome.residual_max <= tolerance,
-        "the kept solution's residual {:e} against the tolerance {tolerance:e}",
-        outcome.residual_max
-    );
-}

@@ -43,8 +43,7 @@
 //! it), and a refresh costs about as much as 15 iterations with the old ones: Newton refreshes
 //! only when an iteration shrinks the residual by less than [`NEWTON_CONTRACTION`] or when, at
 //! the rate of the last iteration, more than [`NEWTON_PREDICTED`] would still be needed. The half
-//! steps are taken first; the full step starts from their stage polynomials and is solved
-//! only as far as the estimate needs ([`ESTIMATE_TOLERANCE`]).
+//! steps are taken first; the full step starts from their stage polynomials.
 
 use serde::{Deserialize, Serialize};
 
@@ -55,16 +54,6 @@ pub const NEWTON_CONTRACTION: f64 = 0.9;
 /// ... or when, at the contraction of its last iteration, Newton would need more than this
 /// many further iterations (a refresh costs about 15 on case E's meshes).
 pub const NEWTON_PREDICTED: f64 = 8.0;
-
-/// The full step's Newton solve stops at this multiple of Newton's tolerance. That step only
-/// makes the error estimate, where its error enters divided by `2^q - 1` (15 in the
-/// positions, 3 in the velocities); the kept solution is the halves', solved to the tolerance.
-/// Its factors serve one solve a step and went stale before it met the halves' tolerance: it
-/// made two thirds of `deploy-20km`'s refactorisations. Over that case's first 8,000 s
-/// (19,990 steps): 3 times, 7,751 factorisations instead of 8,768; 10 times, 6,437 in 19,944
-/// steps, 54 rejected against 47; 30 times, 5,931, but its Newton error began to reject
-/// steps (241); 100 times, 1,167 rejected (BENCHMARKS.md).
-pub const ESTIMATE_TOLERANCE: f64 = 10.0;
 
 /// Global order of the method in the states at position level (the local error is
 /// `O(h^5)`).
