@@ -70,11 +70,18 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
         .min_element_ratio
         .unwrap_or(crate::case::Deployment::MIN_ELEMENT_RATIO);
     // The paper staggers its four tethers' split lengths by 1 % each, 3 % from the first to
-    // the last, so that their splits do not coincide. N tethers spread the same 3 % evenly:
-    // read literally, 1 % a tether would give the 100th of a sail 1.99 L_s and its elements
-    // twice the length of the first's. For four the factor is 1.0, the paper's exactly.
-    let stagger = if tc.count > 1 {
-        3.0 / (tc.count - 1) as f64
+    // the last, so that their splits do not coincide. Up to four tethers spread the same 3 %
+    // evenly (four: 1 %, the paper's exactly); a larger sail takes four such lengths in turn,
+    // tether `j` the `(j mod 4)`-th. Read literally, 1 % a tether would give the 100th of a
+    // sail 1.99 L_s; and every distinct length is a mesh change of its own, after each of
+    // which the whole sail's Newton matrix is analysed and factorised anew: four lengths
+    // instead of 100 run `sail-100x20km`'s first 3,000 s 1.18x faster on two threads (2,031
+    // factorisations against 2,653; BENCHMARKS.md). Every fourth tether of an evenly spread
+    // sail splits at the same instant, and their pulls cancel on the hub as the paper's four
+    // do.
+    let lengths = tc.count.clamp(1, 4);
+    let stagger = if lengths > 1 {
+        3.0 / (lengths - 1) as f64
     } else {
         1.0
     };
@@ -82,7 +89,7 @@ pub fn build(case: &Case) -> (Model, Vec<f64>) {
     for (j, v) in values.iter().enumerate() {
         let anchor = Vector3::from(tc.anchors_m[j]);
         let radial = Vector3::new(anchor.x, anchor.y, 0.0).normalize();
-        let ls = (1.0 + 0.01 * j as f64 * stagger) * case.deployment.element_length_m;
+        let ls = (1.0 + 0.01 * (j % lengths) as f64 * stagger) * case.deployment.element_length_m;
         let reel = case.reel(j);
         let section = Section::round_wire(
             v.diameter_m,

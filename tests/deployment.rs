@@ -240,3 +240,48 @@ fn case_b_wraps_near_the_papers_231_s() {
     assert!(last.1.iter().any(|a| a.abs() > 90.0));
     assert!((wrap.length_m - (10.0 + 0.2 * wrap.time_s)).abs() < 1e-9);
 }
+
+/// Each output row's element counts, tether by tether.
+#[derive(Default)]
+struct Meshes(Vec<Vec<usize>>);
+
+impl Sink for Meshes {
+    fn row(&mut self, _m: &Model, o: &Observation, _w: &Window) -> anyhow::Result<()> {
+        self.0.push(o.tethers.iter().map(|t| t.elements).collect());
+        Ok(())
+    }
+}
+
+/// A sail of more than four tethers takes the paper's four staggered split lengths in turn:
+/// twelve tethers deployed as `deploy-2km` through their first two splits (1,100-2,300 s)
+/// split in four groups, tether `j` with tether `j + 4`, while the four groups' splits are
+/// apart (at least one row, every 10 s, sees the first group split and the last not yet).
+#[test]
+fn a_sail_of_more_than_four_tethers_splits_in_the_paper_s_four_groups() {
+    let mut c = case("deploy-2km");
+    let n = 12;
+    c.tether.count = n;
+    c.tether.anchors_m = esail::case::rim_anchors(n, c.hub.radius_m);
+    c.tether.initial_alpha_deg = Some(vec![0.0; n]);
+    c.tether.initial_beta_deg = Some(vec![0.0; n]);
+    c.integrator.t_end_s = 2500.0;
+    c.output.interval_s = 10.0;
+    let mut rows = Meshes::default();
+    let out = Simulation::new(&c).run(&mut rows).unwrap();
+    assert!(out.splits >= 2 * n as u64, "{} splits", out.splits);
+    for (r, m) in rows.0.iter().enumerate() {
+        for j in 0..n - 4 {
+            assert_eq!(
+                m[j],
+                m[j + 4],
+                "row {r}: tethers {} and {}: {m:?}",
+                j + 1,
+                j + 5
+            );
+        }
+    }
+    assert!(
+        rows.0.iter().any(|m| m[0] > m[3]),
+        "the groups' splits are staggered"
+    );
+}

@@ -328,7 +328,7 @@ const DEPLOYMENT: &[Key] = &[
     req("element_length_m", Kind::Float)
         .unit("m")
         .range(Positive)
-        .means("L_s of tether 1; tether j of N uses [1 + 0.03 (j - 1) / (N - 1)] L_s (the paper's 1 % a tether for its four)"),
+        .means("L_s of tether 1; tether j of N <= 4 uses [1 + 0.03 (j - 1) / (N - 1)] L_s (the paper's 1 % a tether for its four), of more [1 + 0.01 ((j - 1) mod 4)] L_s"),
     req("max_element_ratio", Kind::Float)
         .range(Range::Above(1.0))
         .means("L_max = ratio * L_s"),

@@ -493,8 +493,8 @@ pub struct Deployment {
     pub speed_mps: f64,
     /// `true`: "multiple elements per tether" (split the drum element past `L_max`).
     pub split: bool,
-    /// `L_s` of tether 1; tether `j` of `N` uses `[1 + 0.03 (j - 1) / (N - 1)] L_s` (the
-    /// paper's 1 % a tether for its four).
+    /// `L_s` of tether 1; tether `j` of `N <= 4` uses `[1 + 0.03 (j - 1) / (N - 1)] L_s` (the
+    /// paper's 1 % a tether for its four), of more `[1 + 0.01 ((j - 1) mod 4)] L_s`.
     pub element_length_m: f64,
     /// `L_max = ratio * L_s`.
     pub max_element_ratio: f64,
