@@ -114,8 +114,9 @@ pub(crate) fn preset(name: &str) -> Option<Case> {
 ///   each of the hundred; the hub couples them only through its motion, which its controller
 ///   holds.
 /// - Mesh (at most 16 elements a tether), damping, step rule and rows every 20 s: as
-///   `deploy-20km`, so the two runs differ only in the count and their costs can be compared
-///   per tether.
+///   `deploy-20km`, whose four split lengths the tethers take in turn (`setup`: every fourth
+///   splits at the same instant, so the sail's mesh changes come as often as the four's), so
+///   the two runs differ only in the count and their costs can be compared per tether.
 fn sail_100x20km() -> Case {
     const COUNT: usize = 100;
     let mut case = controlled_deployment("sail-100x20km", 20_000.0, 16, 101_000.0, 20.0);
