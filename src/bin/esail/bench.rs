@@ -112,6 +112,9 @@ pub const EXUDYN_SCRIPT: &str = "../shared/peers/exudyn/spin_tethers.py";
 
 /// `caseE` target: the full 750 s in at most this wall time (s).
 pub const TARGET_CASE_E_WALL_S: f64 = 15.0;
+/// `deploy` group: `sail-100x20km`'s whole run on two threads in at most this many times
+/// `deploy-20km`'s on one.
+pub const TARGET_SAIL_OVER_DEPLOY: f64 = 8.0;
 /// `scaling` target: 100 tethers x 32 elements at least this many steps per second.
 pub const TARGET_100X32_STEPS_PER_S: f64 = 1500.0;
 /// `scaling` target: fitted exponent of seconds per step vs total elements at most this.
@@ -127,6 +130,15 @@ pub const FLAT_MIN_ELEMENTS: usize = 64;
 const BUDGET_CASE_A_S: f64 = 60.0;
 const BUDGET_CASE_E_S: f64 = 180.0;
 const BUDGET_SCALING_S: f64 = 10.0;
+const BUDGET_DEPLOY_S: f64 = 300.0;
+
+/// The `deploy` group's window: the tethers' first 540 m, through their first four splits
+/// (5 elements a tether), about 15 s of wall for the sail on two threads. The whole runs'
+/// ratio is larger: most of their time is spent at 16 elements a tether.
+const DEPLOY_WINDOW_S: f64 = 3000.0;
+
+/// The `deploy` group's two cases and their threads, the four tethers first.
+pub const DEPLOY_PAIR: [(&str, usize); 2] = [("deploy-20km", 1), ("sail-100x20km", 2)];
 
 /// How a point is stepped.
 #[derive(Debug, Clone, Copy)]
@@ -436,6 +448,24 @@ fn plan(opts: &BenchOptions) -> anyhow::Result<Vec<Spec>> {
             });
         }
     }
+    // The whole reference sail and its four-tether twin over the same first seconds, the sail
+    // on two threads and deploy-20km on one, as the target compares their whole runs (which
+    // take minutes and hours: BENCHMARKS.md); `markdown` gives the ratio of their walls.
+    let deployed_s = if quick { 100.0 } else { DEPLOY_WINDOW_S };
+    for (name, threads) in DEPLOY_PAIR {
+        let mut case = case::builtin(name)?;
+        case.integrator.t_end_s = deployed_s;
+        specs.push(Spec {
+            group: "deploy",
+            label: format!("{name} {deployed_s} s threads={threads}"),
+            case,
+            mode: Mode::Run {
+                budget_s: BUDGET_DEPLOY_S,
+            },
+            threads: Some(threads),
+            peer: None,
+        });
+    }
     // The largest sails, behind `--large`: a few steps each, one and two threads.
     if opts.large {
         for (count, n) in [(100, 640), (4, 16_000)] {
@@ -473,7 +503,7 @@ pub fn run(
         .collect();
     if specs.is_empty() {
         anyhow::bail!(
-            "no benchmark point matches filter {:?} (groups: exudyn, caseA, caseE, scaling, solver, setup, refresh, large with --large)",
+            "no benchmark point matches filter {:?} (groups: exudyn, caseA, caseE, scaling, solver, setup, refresh, deploy, large with --large)",
             opts.filter.as_deref().unwrap_or("")
         );
     }
@@ -973,6 +1003,31 @@ mod tests {
         }
     }
 
+    /// The `deploy` table's ratio: the sail's wall and CPU over deploy-20km's, and none where
+    /// one of them stopped short of the window.
+    #[test]
+    fn the_deploy_table_gives_the_sail_s_ratio_to_deploy_20km() {
+        let run = |(name, threads): (&str, usize), wall_s: f64, cpu_s: f64| BenchPoint {
+            group: "deploy".into(),
+            label: format!("{name} 100 s threads={threads}"),
+            simulated_s: 100.0,
+            wall_s,
+            cpu_s,
+            ..point(4, 1, 1e-3)
+        };
+        let four = run(DEPLOY_PAIR[0], 0.5, 0.5);
+        let mut sail = run(DEPLOY_PAIR[1], 6.0, 11.0);
+        let md = markdown(&[four.clone(), sail.clone()]);
+        assert!(
+            md.contains("sail-100x20km over deploy-20km, wall: 12.00x, cpu: 22.00x"),
+            "{md}"
+        );
+        sail.note = "stopped at the 300 s wall budget at t = 50.00 of 100 s".into();
+        sail.simulated_s = 50.0;
+        let md = markdown(&[four, sail]);
+        assert!(md.contains("not both run to the same time"), "{md}");
+    }
+
     #[test]
     fn the_exudyn_table_gives_the_median_of_the_pairs_and_lists_them() {
         assert_eq!(median(&[3.0, 1.0, 2.0]), Some(2.0));
@@ -1099,6 +1154,7 @@ mod tests {
         assert_eq!(full.iter().filter(|s| s.group == "scaling").count(), 28);
         assert_eq!(full.iter().filter(|s| s.group == "large").count(), 4);
         assert_eq!(full.iter().filter(|s| s.group == "exudyn").count(), 35);
+        assert_eq!(full.iter().filter(|s| s.group == "deploy").count(), 2);
     }
 
     #[test]

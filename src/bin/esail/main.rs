@@ -140,7 +140,7 @@ enum Command {
         /// Shorter windows and fewer points (a smoke test).
         #[arg(long)]
         quick: bool,
-        /// Only the groups containing this (exudyn, caseA, caseE, scaling, solver, setup, refresh, large) or one point `group/label`.
+        /// Only the groups containing this (exudyn, caseA, caseE, scaling, solver, setup, refresh, deploy, large) or one point `group/label`.
         #[arg(long)]
         filter: Option<String>,
         /// Also write the tables as Markdown to this file.

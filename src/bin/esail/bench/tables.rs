@@ -2,9 +2,9 @@
 //! fits (the cost's growth with the element count) they rest on.
 
 use super::{
-    BUDGET_SCALING_S, BenchPoint, FLAT_MIN_ELEMENTS, TARGET_100X32_STEPS_PER_S,
+    BUDGET_SCALING_S, BenchPoint, DEPLOY_PAIR, FLAT_MIN_ELEMENTS, TARGET_100X32_STEPS_PER_S,
     TARGET_CASE_E_WALL_S, TARGET_EXPONENT, TARGET_FLAT, TARGET_PEER_RATIO_PRESTRETCHED,
-    TARGET_PEER_RATIO_UNSTRETCHED,
+    TARGET_PEER_RATIO_UNSTRETCHED, TARGET_SAIL_OVER_DEPLOY,
 };
 use std::fmt::Write as _;
 
@@ -172,6 +172,31 @@ pub(super) fn flatness(s: &mut String, points: &[BenchPoint]) {
 }
 
 /// Tables for BENCHMARKS.md, one per group present, with the targets and PASS/FAIL.
+/// The sail's wall over deploy-20km's for the same simulated seconds, where both ran to the
+/// end of the window; the target (`TARGET_SAIL_OVER_DEPLOY`) is of their whole runs.
+fn deploy_ratio<'a>(s: &mut String, points: impl Iterator<Item = &'a BenchPoint>) {
+    let points: Vec<&BenchPoint> = points.collect();
+    let find = |name: &str| {
+        points
+            .iter()
+            .find(|p| p.label.starts_with(name) && p.note.is_empty())
+    };
+    let [(four, _), (sail, _)] = DEPLOY_PAIR;
+    let _ = match (find(four), find(sail)) {
+        (Some(a), Some(b)) if a.simulated_s == b.simulated_s && a.wall_s > 0.0 => writeln!(
+            s,
+            "\n- {sail} over {four}, wall: {}x, cpu: {}x (the target, of their whole runs: \
+             at most {TARGET_SAIL_OVER_DEPLOY}x the wall)",
+            num(b.wall_s / a.wall_s, 2),
+            num(b.cpu_s / a.cpu_s, 2)
+        ),
+        _ => writeln!(
+            s,
+            "\n- {sail} over {four}: not both run to the same time in this run"
+        ),
+    };
+}
+
 pub fn markdown(points: &[BenchPoint]) -> String {
     let mut s = String::new();
     let group = |g: &'static str| points.iter().filter(move |p| p.group == g);
@@ -305,6 +330,12 @@ pub fn markdown(points: &[BenchPoint]) -> String {
             "### large: the largest sails (`--large`), default solver\n\n\
              As the scaling points, with at least 10 timed steps and 1 s.",
         ),
+        (
+            "deploy",
+            "### deploy: the whole sail and deploy-20km over the same first seconds\n\n\
+             `Simulation::run` without output, splits and controller included; the sail on \
+             two threads, deploy-20km on one, in the same run.",
+        ),
     ] {
         if group(g).next().is_none() {
             continue;
@@ -328,6 +359,9 @@ pub fn markdown(points: &[BenchPoint]) -> String {
                 mem(p),
                 p.note
             );
+        }
+        if g == "deploy" {
+            deploy_ratio(&mut s, group("deploy"));
         }
         s.push('\n');
     }
