@@ -171,7 +171,6 @@ pub(super) fn flatness(s: &mut String, points: &[BenchPoint]) {
     }
 }
 
-/// Tables for BENCHMARKS.md, one per group present, with the targets and PASS/FAIL.
 /// The sail's wall over deploy-20km's for the same simulated seconds, where both ran to the
 /// end of the window; the target (`TARGET_SAIL_OVER_DEPLOY`) is of their whole runs.
 fn deploy_ratio<'a>(s: &mut String, points: impl Iterator<Item = &'a BenchPoint>) {
@@ -197,6 +196,7 @@ fn deploy_ratio<'a>(s: &mut String, points: impl Iterator<Item = &'a BenchPoint>
     };
 }
 
+/// Tables for BENCHMARKS.md, one per group present, with the targets and PASS/FAIL.
 pub fn markdown(points: &[BenchPoint]) -> String {
     let mut s = String::new();
     let group = |g: &'static str| points.iter().filter(move |p| p.group == g);
