@@ -575,10 +575,13 @@ impl Model {
     /// Left out: the material coordinates and their rates (the couplings prescribe them) and
     /// the multipliers (not states). Positions have error order 4, velocities 2
     /// ([`crate::integrate::adaptive::VELOCITY_ORDER`]). A tether group's reference magnitude
-    /// is the largest magnitude among its states relative to the hub's position or velocity (a
+    /// is the largest length among its nodes' positions or velocities relative to the hub's (a
     /// node's velocity is weighed against the tether's fastest node, not against its own,
     /// possibly tiny, value): the reference orbit's place, which thrust moves and
-    /// rectification re-bases, must not loosen or tighten the tethers' error control. The
+    /// rectification re-bases, must not loosen or tighten the tethers' error control. Lengths
+    /// of vectors, not their largest components, so that the control does not turn with the
+    /// sail: by components, a tether 45 deg from the frame's axes was weighed against 1 / sqrt 2
+    /// of its speed, and those tethers set the 100-tether sail's step. The
     /// hub's position and velocity are weighed against the larger of their own magnitude and
     /// the tethers' largest (the tethers' groups bound the sail's translation error at that
     /// scale anyway; with no tethers, a free body's position against its own). The
@@ -595,9 +598,10 @@ impl Model {
             (from..nn).flat_map(move |i| (0..3).map(move |c| (base + 8 * i + off + c, c)))
         };
         let scale = |j: usize, off: usize| {
-            let hub = if off == 0 { hub::POS } else { hub::VEL };
-            states(j, off, 0)
-                .map(|(i, c)| (z[i] - z[hub + c]).abs())
+            let hub = v3(&z[if off == 0 { hub::POS } else { hub::VEL }..]);
+            let (base, nn) = (self.node(j, 0), self.tethers[j].nodes());
+            (0..nn)
+                .map(|i| (v3(&z[base + 8 * i + off..]) - hub).norm())
                 .fold(0.0, f64::max)
         };
         let sail = |off: usize| {
@@ -610,7 +614,7 @@ impl Model {
             .enumerate()
         {
             let idx = || 3 * g..3 * g + 3;
-            let own = idx().map(|i| z[i].abs()).fold(0.0, f64::max);
+            let own = v3(&z[3 * g..]).norm();
             let scale = match idx().start {
                 hub::ATT => 1.0,
                 hub::POS => own.max(sail(0)),

@@ -72,10 +72,12 @@ fn adaptive_case_e_follows_the_fixed_step_run_to_200_s() {
     // ~1 deg): Table 4 prints it to 1e-3 deg.
     assert!(alpha <= 1e-5, "alpha off by {alpha:e} deg");
     // The tensions carry the inner elements' axial ringing (about 400 rad/s, undamped, excited
-    // by the splits), whose phase the default norm leaves out (docs/guide/long-runs.md, adaptive steps): they are
-    // not error-controlled here, and agree to 0.5 %.
-    assert!(tip <= 5e-3, "tip tension off by {tip:e}");
-    assert!(hub <= 5e-3, "hub tension off by {hub:e}");
+    // by the splits), whose phase the default norm leaves out (docs/guide/long-runs.md,
+    // adaptive steps): they are not error-controlled here. Two runs in different phases differ
+    // by up to twice the ringing's half-amplitude, which reaches 3.0e-3 of the tip tension at
+    // 140-160 s (the fixed step sampled every 1 ms). Measured: 5.0e-3 at 155 s.
+    assert!(tip <= 7e-3, "tip tension off by {tip:e}");
+    assert!(hub <= 7e-3, "hub tension off by {hub:e}");
 }
 
 #[test]
@@ -172,4 +174,57 @@ fn adaptive_steps_follow_a_librating_closed_sail_in_far_fewer_steps() {
         "alpha {alpha:e}, beta {beta:e} deg"
     );
     assert!(de <= 1e-8, "energy error {de:e}");
+}
+
+#[test]
+fn the_error_norm_does_not_turn_with_the_sail() {
+    // The same librating sail and the same step error, turned about the spin axis: the norm
+    // must not see the turn. Weights by the largest component of the tethers' velocities
+    // (relative to the hub) moved it by up to sqrt 2 (here 1.10x at 45 deg).
+    use esail::integrate::adaptive::{ErrorGroups, error_norm};
+    let mut c = closed(case("A"));
+    c.tether.initial_elements = 3;
+    c.tether.initial_alpha_deg = Some(vec![8.0, -5.0, 3.0, 0.0]);
+    c.tether.initial_beta_deg = Some(vec![2.0, 0.0, -4.0, 1.0]);
+    let sim = Simulation::new(&c);
+    let m = &sim.model;
+    // The first index of every 3-vector of the error norm: the hub's position and velocity,
+    // and each node's position and velocity.
+    let mut vectors = vec![esail::hub::POS, esail::hub::VEL];
+    for j in 0..m.tethers.len() {
+        for i in 0..=m.tethers[j].elements() {
+            vectors.extend([m.node(j, i), m.node(j, i) + 4]);
+        }
+    }
+    let turned = |z: &[f64], angle: f64| {
+        let (s, co) = angle.sin_cos();
+        let mut z = z.to_vec();
+        for &k in &vectors {
+            let (x, y) = (z[k], z[k + 1]);
+            (z[k], z[k + 1]) = (co * x - s * y, s * x + co * y);
+        }
+        z
+    };
+    // A step error on every node, of both kinds and all three directions.
+    let mut coarse = sim.z.clone();
+    for (n, &k) in vectors.iter().enumerate().skip(2) {
+        for d in 0..3 {
+            coarse[k + d] += 1e-9 * (1.0 + ((3 * n + d) % 7) as f64);
+        }
+    }
+    let norm = |angle: f64| {
+        let (fine, coarse) = (turned(&sim.z, angle), turned(&coarse, angle));
+        let mut groups = ErrorGroups::default();
+        m.error_groups(&fine, &mut groups);
+        error_norm(&coarse, &fine, &groups, 1e-7, 1e-9)
+    };
+    let e0 = norm(0.0);
+    assert!(e0 > 1e-3, "the error is seen: {e0}");
+    for deg in [10.0f64, 30.0, 45.0, 120.0] {
+        let e = norm(deg.to_radians());
+        assert!(
+            (e - e0).abs() <= 1e-9 * e0,
+            "turned by {deg} deg: {e} against {e0}"
+        );
+    }
 }
