@@ -14,7 +14,7 @@ use crate::force::gravity::Orbit;
 use crate::frame::Euler;
 use crate::hub::{self, Cylinder};
 use crate::integrate::adaptive::ErrorGroups;
-use crate::integrate::{Coupling, Dae, Group, StageJacobian};
+use crate::integrate::{Coupling, Dae, Group, Like, StageJacobian};
 use crate::scalar::{Dual, Real, seed, split};
 use crate::tether::Tether;
 use crate::tether::cut::Departed;
@@ -565,6 +565,40 @@ impl Model {
         }
     }
 
+    /// Per tether, the first tether before it that it is like ([`Like`]): the same section,
+    /// tip mass, mesh and anchor radius and height, turned by the azimuth between the anchors
+    /// about the hub's spin axis (its body z axis as the global frame has it at zero angles;
+    /// the yaw the spin adds cancels, so the turn is exact for a hub spinning about that axis
+    /// and about right for one that nods). None under the E-sail force, whose load depends on
+    /// each tether's angle to the wind.
+    fn alike(&self) -> Vec<Option<Like>> {
+        if self.wind.is_some() {
+            return Vec::new();
+        }
+        let base = hub::attitude(&Vector3::<f64>::zeros());
+        let azimuth = |t: &Tether| t.anchor.y.atan2(t.anchor.x);
+        let same = |a: &Tether, b: &Tether| {
+            a.section == b.section
+                && a.tip_mass == b.tip_mass
+                && a.p_ref == b.p_ref
+                && (a.anchor.xy().norm() - b.anchor.xy().norm()).abs() <= 1e-12 * a.anchor.norm()
+                && a.anchor.z == b.anchor.z
+        };
+        (0..self.tethers.len())
+            .map(|j| {
+                let tj = &self.tethers[j];
+                let leader = (0..j).find(|&l| same(&self.tethers[l], tj))?;
+                let (s, c) = (azimuth(tj) - azimuth(&self.tethers[leader])).sin_cos();
+                let about_z = Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
+                let r = base * about_z * base.transpose();
+                Some(Like {
+                    leader,
+                    turn: std::array::from_fn(|i| std::array::from_fn(|k| r[(i, k)])),
+                })
+            })
+            .collect()
+    }
+
     /// The groups of the adaptive step's error norm at the step's start `z`
     /// ([`crate::integrate::adaptive::error_norm`], which takes the largest group's RMS):
     ///
@@ -1045,7 +1079,8 @@ impl Dae for Model {
     /// Each tether a chain of its nodes (a node couples only to its elements' other nodes),
     /// coupled to the others only through the hub. The drum node's group holds the anchor
     /// and drum multipliers, every other node's its material-coordinate multiplier. A node's
-    /// position rows (`k - v`) are local to its group.
+    /// position rows (`k - v`) are local to its group. A tether is like the first before it of
+    /// the same section, tip mass, mesh and anchor radius ([`Self::alike`]).
     fn coupling(&self) -> Option<Coupling> {
         let chains = (0..self.tethers.len())
             .map(|j| {
@@ -1075,6 +1110,7 @@ impl Dae for Model {
                 prescribed: Vec::new(),
             }],
             chains,
+            alike: self.alike(),
         })
     }
 

@@ -156,3 +156,64 @@ fn the_fastest_axial_frequency_is_the_elements_highest() {
     }
     assert!(splits > 0, "the drum elements should have split");
 }
+
+/// A sail of eight like tethers on the structured solver, on `threads` threads: the states
+/// every 50 steps, and how many chains it solved with a leader's factors, turned.
+fn like_tethers(solver: &str, threads: usize) -> (Vec<Vec<f64>>, usize, f64) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut c = esail::case::scaling_case(8, 8).unwrap();
+        c.tether.initial_alpha_deg = Some(vec![3.0; 8]);
+        c.integrator.linear_solver = Some(solver.into());
+        let mut sim = Simulation::new(&c);
+        let mut states = Vec::new();
+        let mut iterations = 0;
+        for step in 1..=400 {
+            iterations += sim.step().unwrap();
+            if step % 50 == 0 {
+                states.push(sim.z.clone());
+            }
+        }
+        (
+            states,
+            sim.integrator.turned_chains(),
+            iterations as f64 / 400.0,
+        )
+    })
+}
+
+#[test]
+fn like_tethers_on_their_leaders_turned_factors_follow_the_sparse_lu() {
+    // Seven of the eight tethers solve with the first's factors, turned by the azimuth
+    // between their anchors: a simplified-Newton matrix as good as their own (the sail is
+    // symmetric), so the same iterations a step, the trajectory of the sparse LU to round-off
+    // of Newton's tolerance, and the same bits on one and two threads.
+    let (sparse, none, it_sparse) = like_tethers("sparse", 1);
+    let (turned, followers, it_turned) = like_tethers("structured", 1);
+    let (two, _, _) = like_tethers("structured", 2);
+    assert_eq!(none, 0);
+    assert_eq!(followers, 7, "the tethers were not solved as alike");
+    eprintln!("Newton iterations a step: {it_turned} turned, {it_sparse} sparse");
+    assert!(
+        it_turned <= it_sparse * 1.01,
+        "{it_turned} against {it_sparse}"
+    );
+    let worst = sparse
+        .iter()
+        .zip(&turned)
+        .flat_map(|(a, b)| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs() / x.abs().max(1.0))
+        })
+        .fold(0.0, f64::max);
+    eprintln!("largest state difference from the sparse LU: {worst:e}");
+    // Newton's tolerance is 1e-10 a step; measured 4.6e-10 over the 400.
+    assert!(worst <= 1e-8, "{worst:e}");
+    for (a, b) in turned.iter().zip(&two) {
+        assert!(a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+}

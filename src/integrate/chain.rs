@@ -193,8 +193,15 @@ impl Chain {
 
     /// Condense the eliminated unknowns, block-tridiagonal factorisation, then `W` and this
     /// chain's Schur contribution; with `single`, then [`Self::try_single`]. `Ok(false)`: the
-    /// rounded factors failed their check.
-    pub(super) fn factor(&mut self, nb: usize, single: bool) -> Result<bool, String> {
+    /// rounded factors failed their check. A chain that follows `leader` turned by `turn`
+    /// ([`super::Like`]) factorises only its own light parts and takes `W` from the leader's
+    /// factors: `W = T A_l^-1 T^T E`, its Schur contribution its own border rows times that.
+    pub(super) fn factor(
+        &mut self,
+        nb: usize,
+        single: bool,
+        leader: Option<(&Chain, &Turn)>,
+    ) -> Result<bool, String> {
         self.single = false;
         let ng = self.groups();
         for (e, &d) in self.e_diag.iter().enumerate() {
@@ -247,6 +254,9 @@ impl Chain {
                     let col = &mut self.f[off + el * kr..off + (el + 1) * kr];
                     let inv = 1.0 / self.e_diag[e];
                     col.iter_mut().for_each(|v| *v *= inv);
+                    if leader.is_some() {
+                        continue;
+                    }
                     for ci in self.c_start[e]..self.c_start[e + 1] {
                         let k = self.c_col[ci] as usize - k0;
                         let cv = self.c_val[ci];
@@ -265,7 +275,7 @@ impl Chain {
             self.row_val[rw] -= self.rowe_val[ri] / self.e_diag[u] * self.c_val[ci];
         }
         let mut col = std::mem::take(&mut self.tmp);
-        for g in 0..ng {
+        for g in (0..ng).filter(|_| leader.is_none()) {
             let s = self.size(g);
             let d = self.gi[g].off[1];
             // The block row as assembled: `D_g`, `Lo_g`, `Up_g` lie together from `d` on.
@@ -333,7 +343,20 @@ impl Chain {
             w[nw * n..].fill(1.0);
             g0.push(0);
         }
-        self.solve_columns(&mut w, &g0);
+        if let Some((l, turn)) = leader {
+            // The unit columns turned into the leader's frame (the rows coupled to the border
+            // come in whole 3-vectors), solved with its factors, turned back.
+            for (k, &row) in self.w_rows.iter().enumerate() {
+                let (q, c) = (row / 3 * 3, row % 3);
+                w[k * n + q..k * n + q + 3].copy_from_slice(&turn[c]);
+            }
+            l.solve_columns(&mut w, &g0);
+            for col in w.chunks_exact_mut(n) {
+                turn_vectors(col, turn, false, 3);
+            }
+        } else {
+            self.solve_columns(&mut w, &g0);
+        }
         // Schur contribution A_bc W R, via P = A_bc W (border x w_rows).
         let mut p = vec![0.0; nb * nw];
         for (&(br, lc), &v) in self.row_idx.iter().zip(&self.row_val) {
@@ -500,6 +523,73 @@ impl Chain {
         self.border_terms_of_kept();
     }
 
+    /// [`Self::forward`] of a chain that follows `l` turned by `turn`: its kept and eliminated
+    /// right-hand sides turned into the leader's frame, folded and solved with the leader's
+    /// factors; its border terms its own, in its frame. Its kept and eliminated vectors stay
+    /// turned for [`Self::backward_turned`].
+    pub(super) fn forward_turned(&mut self, rhs: &[f64], nb: usize, l: &Chain, turn: &Turn) {
+        self.gather(rhs);
+        let mut y = std::mem::take(&mut self.y);
+        turn_vectors(&mut y, turn, true, 3);
+        turn_vectors(&mut self.be, turn, true, 4);
+        for gr in 0..self.groups() {
+            let (k0, kr) = (self.ks[gr], self.size(gr));
+            for p in 0..3 {
+                let off = self.f_off[3 * gr + p];
+                if off == NONE {
+                    continue;
+                }
+                let g = gr + p - 1;
+                let be = &self.be[self.es[g]..self.es[g + 1]];
+                let xd = &self.xd[self.ds[g]..self.ds[g + 1]];
+                let (mid, end) = (off + kr * be.len(), off + kr * (be.len() + xd.len()));
+                let yk = &mut y[k0..k0 + kr];
+                sub_matvec(yk, &l.f[off..mid], be);
+                if !xd.is_empty() {
+                    sub_matvec(yk, &l.f[mid..end], xd);
+                }
+            }
+        }
+        turn_vectors(&mut self.be, turn, false, 4);
+        self.border_terms_of_folded(nb);
+        turn_vectors(&mut self.be, turn, true, 4);
+        l.solve_from(&l.a, &mut y, 0);
+        turn_vectors(&mut y, turn, false, 3);
+        self.y = y;
+        self.border_terms_of_kept();
+        turn_vectors(&mut self.y, turn, true, 3);
+    }
+
+    /// [`Self::backward`] after [`Self::forward_turned`], with the leader's `W`, eliminated
+    /// rows and last rows; the unknowns turned back into the chain's frame.
+    pub(super) fn backward_turned(&mut self, xb: &[f64], l: &Chain, turn: &Turn) {
+        self.border_columns(xb);
+        // `T^T W_own = W_l R^T`: each 3-vector of W's columns turned back.
+        turn_vectors(&mut self.t, turn, true, 3);
+        sub_columns(&mut self.y, &l.w, &self.t);
+        for e in 0..self.elim.len() {
+            let mut v = self.be[e];
+            for ci in l.c_start[e]..l.c_start[e + 1] {
+                v -= l.c_val[ci] * self.y[l.c_col[ci] as usize];
+            }
+            self.be[e] = v / l.e_diag[e];
+        }
+        for g in 0..self.groups() {
+            let std::ops::Range { start: h0, end: h1 } = self.window(g);
+            let xk = &self.y[self.ks[h0]..self.ks[h1]];
+            let xe = &self.be[self.es[h0]..self.es[h1]];
+            let xd = &self.xd[self.ds[h0]..self.ds[h1]];
+            let width = xk.len() + xe.len() + xd.len();
+            for k in self.ls[g]..self.ls[g + 1] {
+                let off = self.lr_off[k];
+                let v = row_dot(&l.lr[off..off + width], (xk, xe, xd));
+                self.xl[k] = (self.xl[k] - v) / l.l_diag[k];
+            }
+        }
+        turn_vectors(&mut self.y, turn, false, 3);
+        turn_vectors(&mut self.be, turn, false, 4);
+    }
+
     /// A solve's right-hand sides into the chain's vectors, by kind; the determined unknowns
     /// from their rows, group by group, and the eliminated rows' right-hand sides less their
     /// determined terms.
@@ -637,6 +727,24 @@ impl Chain {
                 row_dot(&self.lr[off..off + width], (xk, xe, xd))
             };
             self.xl[l] = (self.xl[l] - v) / self.l_diag[l];
+        }
+    }
+}
+
+/// A rotation, row-major ([`super::Like::turn`]).
+pub(super) type Turn = [[f64; 3]; 3];
+
+/// The first three of every `stride` entries of `v` turned by `r` (by its transpose with
+/// `transpose`).
+pub(super) fn turn_vectors(v: &mut [f64], r: &Turn, transpose: bool, stride: usize) {
+    for t in v.chunks_exact_mut(stride) {
+        let x = [t[0], t[1], t[2]];
+        for (i, ti) in t[..3].iter_mut().enumerate() {
+            *ti = if transpose {
+                r[0][i] * x[0] + r[1][i] * x[1] + r[2][i] * x[2]
+            } else {
+                r[i][0] * x[0] + r[i][1] * x[1] + r[i][2] * x[2]
+            };
         }
     }
 }

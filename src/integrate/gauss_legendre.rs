@@ -662,6 +662,9 @@ fn stage_blocks(c: &Coupling, nz: usize, nl: usize, apart: bool) -> Blocks {
             .iter()
             .map(|ch| ch.iter().map(expand).collect())
             .collect(),
+        // Turned factors need a group's kept 3-vectors whole, which the prescribed pairs
+        // apart give (a node keeps its velocities).
+        alike: if apart { c.alike.clone() } else { Vec::new() },
     }
 }
 
@@ -804,6 +807,14 @@ impl GaussLegendre {
     /// ([`FactorPrecision`]); false for the sparse LU.
     pub fn factors_in_single(&self) -> bool {
         matches!(&self.ws.lu, Some(Lu::Structured(lu)) if lu.single())
+    }
+
+    /// Chains the structured solver solves with a leader's factors, turned ([`super::Like`]).
+    pub fn turned_chains(&self) -> usize {
+        match &self.ws.lu {
+            Some(Lu::Structured(lu)) => lu.followers(),
+            _ => 0,
+        }
     }
 
     /// Chain factorisations that failed the single-precision check and kept double
@@ -1144,6 +1155,7 @@ mod tests {
             Some(Coupling {
                 border: vec![],
                 chains: vec![vec![group(0), group(1)]],
+                alike: Vec::new(),
             })
         }
     }

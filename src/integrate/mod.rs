@@ -163,6 +163,20 @@ pub struct Group {
 pub struct Coupling {
     pub border: Vec<Group>,
     pub chains: Vec<Vec<Group>>,
+    /// Per chain, the earlier chain it is like, if any ([`Like`]); empty: none is.
+    pub alike: Vec<Option<Like>>,
+}
+
+/// A chain like an earlier one, its `leader`: the same groups, and Newton blocks about the
+/// leader's turned by `turn` (a rotation, row-major): `A = T A_leader T^T`, `T` turning each
+/// 3-vector of the chain's unknowns. The tethers of a sail on one mesh are alike, turned by
+/// the azimuth between their anchors about the spin axis. The structured solver may solve
+/// such a chain with its leader's factors, turned ([`structured`]): a simplified-Newton
+/// matrix, which Newton's residual test checks as it checks one reused from an earlier step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Like {
+    pub leader: usize,
+    pub turn: [[f64; 3]; 3],
 }
 
 /// Coordinate lists `(row, col, value)`; duplicates add. The indices are `usize` or, where

@@ -33,12 +33,22 @@
 //! by side, one in each SIMD lane, to the same bits ([`super::lanes`]): the 100 x 32 sail's
 //! whole run 1.19x faster on one thread and on two (BENCHMARKS.md).
 //!
+//! Chains like an earlier one, their leader ([`super::Like`]: a sail's tethers on one mesh,
+//! turned by the azimuth between their anchors), are solved with the leader's factors,
+//! turned, where at least [`MIN_FOLLOWERS`] follow: a follower keeps only its light parts (its
+//! determined unknowns, its border rows and columns, its part of the Schur complement), and a
+//! solve streams the leaders' factors alone, turning each follower's vectors into its leader's
+//! frame and back. That skips the followers' condensation and block factorisation too: the
+//! deploying 100-tether sail 1.16x faster on two threads at the same Newton iterations
+//! (BENCHMARKS.md). Their factors stay in double precision.
+//!
 //! Pivoting inside a group cannot choose a pivot from a neighbouring group's rows, so a
 //! factorisation is checked as it goes: a pivot below [`PIVOT_MIN`] of its block row's
 //! largest entry, or a diagonal block grown past [`GROWTH_MAX`] times it by the elimination of
 //! the groups before, refuses it ([`StructuredLu::factor_values`]), and that matrix goes to the
 //! general sparse LU instead ([`StructuredLu::fall_back`]).
 
+use super::Like;
 use super::assembly::{
     BORDER, Entries, MAX_SLOTS, Owner, PartSink, PartTable, ReplaySink, Slot, add_at, add_parts,
     chain_entry, finite, intern, locate, replay_parts, rows_of,
@@ -92,6 +102,10 @@ impl FactorPrecision {
 /// thread hand-off costs more than the work (the paper's four short tethers).
 const PARALLEL_UNKNOWNS: usize = 4096;
 
+/// Chains solve with their leaders' factors only where at least this many follow: fewer
+/// alike chains than that are solved side by side in lanes already (a sail of four tethers).
+const MIN_FOLLOWERS: usize = 4;
+
 /// One group of a chain, as indices into the Newton vector.
 #[derive(Debug, Clone, Default)]
 pub struct BlockGroup {
@@ -114,6 +128,8 @@ pub struct BlockGroup {
 pub struct Blocks {
     pub border: Vec<usize>,
     pub chains: Vec<Vec<BlockGroup>>,
+    /// Per chain, the earlier chain it is like ([`super::Coupling::alike`]); empty: none.
+    pub alike: Vec<Option<Like>>,
 }
 
 pub struct StructuredLu {
@@ -121,6 +137,10 @@ pub struct StructuredLu {
     nb: usize,
     border: Vec<usize>,
     chains: Vec<Chain>,
+    /// Per chain, the leader whose factors it solves with, turned ([`Like`]), if the chains
+    /// qualify ([`Self::followers_from`]); the leaders come first, `leaders` of them.
+    alike: Vec<Option<Like>>,
+    leaders: usize,
     /// Per [`LANES`] consecutive chains, their factors in lanes where they have the same shape
     /// (made at each factorisation; empty while none is current).
     batches: Vec<Option<Batch>>,
@@ -244,6 +264,10 @@ impl Analysis {
             total += ch.kept.len() + ch.elim.len() + ch.det.len() + ch.last.len();
         }
         lu.parallel = total >= PARALLEL_UNKNOWNS;
+        lu.leaders = lu.followers_from();
+        if lu.leaders == 0 {
+            lu.alike.clear();
+        }
         lu
     }
 }
@@ -423,6 +447,8 @@ impl StructuredLu {
                 nb,
                 border: blocks.border,
                 chains,
+                alike: blocks.alike,
+                leaders: 0,
                 batches: Vec::new(),
                 owner,
                 row_owner,
@@ -460,6 +486,15 @@ impl StructuredLu {
     }
 
     /// Whether every chain's current factors are applied in single precision.
+    /// Chains solved with a leader's factors, turned ([`Self::followers_from`]).
+    pub fn followers(&self) -> usize {
+        if self.leaders == 0 {
+            0
+        } else {
+            self.chains.len() - self.leaders
+        }
+    }
+
     pub fn single(&self) -> bool {
         self.factored
             && !self.on_sparse
@@ -773,24 +808,43 @@ impl StructuredLu {
                     .into(),
             ));
         }
-        let nb = self.nb;
+        let (nb, parallel, leaders) = (self.nb, self.in_parallel(), self.leaders);
         let bytes: usize = self.chains.iter().map(Chain::factor_bytes).sum();
-        let single = match self.precision {
-            FactorPrecision::Double => false,
-            FactorPrecision::Single => true,
-            FactorPrecision::Auto => bytes > AUTO_SINGLE_BYTES,
+        // The followers' turned solves read their leaders' factors in double precision (a
+        // few chains' worth: what made single precision pay, the bytes streamed, is gone).
+        let single = leaders == 0
+            && match self.precision {
+                FactorPrecision::Double => false,
+                FactorPrecision::Single => true,
+                FactorPrecision::Auto => bytes > AUTO_SINGLE_BYTES,
+            };
+        let own = if leaders == 0 {
+            &mut self.chains[..]
+        } else {
+            &mut self.chains[..leaders]
         };
-        let results: Vec<Result<bool, String>> = if self.in_parallel() {
-            self.chains
-                .par_iter_mut()
-                .map(|ch| ch.factor(nb, single))
+        let mut results: Vec<Result<bool, String>> = if parallel {
+            own.par_iter_mut()
+                .map(|ch| ch.factor(nb, single, None))
                 .collect()
         } else {
-            self.chains
-                .iter_mut()
-                .map(|ch| ch.factor(nb, single))
+            own.iter_mut()
+                .map(|ch| ch.factor(nb, single, None))
                 .collect()
         };
+        if leaders > 0 {
+            let (lead, rest) = self.chains.split_at_mut(leaders);
+            let (lead, alike) = (&*lead, &self.alike[leaders..]);
+            let follow = |(ch, a): (&mut Chain, &Option<Like>)| {
+                let a = a.expect("every chain after the leaders follows one");
+                ch.factor(nb, false, Some((&lead[a.leader], &a.turn)))
+            };
+            if parallel {
+                results.par_extend(rest.par_iter_mut().zip(alike).map(follow));
+            } else {
+                results.extend(rest.iter_mut().zip(alike).map(follow));
+            }
+        }
         // A refused chain's reason is left: the sparse LU's verdict on the matrix is the one
         // that counts.
         let Ok(passed) = results.into_iter().collect::<Result<Vec<bool>, String>>() else {
@@ -806,14 +860,64 @@ impl StructuredLu {
         if lu_factor(&mut self.s, nb, &mut self.s_piv, 0.0).is_err() {
             return Ok(false);
         }
-        self.batches = if self.in_parallel() {
-            self.chains.par_chunks(LANES).map(Batch::new).collect()
+        let own = if leaders == 0 {
+            &self.chains[..]
         } else {
-            self.chains.chunks(LANES).map(Batch::new).collect()
+            &self.chains[..leaders]
+        };
+        self.batches = if self.in_parallel() {
+            own.par_chunks(LANES).map(Batch::new).collect()
+        } else {
+            own.chunks(LANES).map(Batch::new).collect()
         };
         self.factored = true;
         self.factorizations += 1;
         Ok(true)
+    }
+
+    /// Where the followers begin: the chains before are the leaders, each later chain is
+    /// [`Like`] one of them (of its shape, its kept unknowns 3-vectors, its eliminated ones a
+    /// 3-vector and a scalar each, its rows coupled to the border whole 3-vectors, as a
+    /// sail's node's velocities and its position and material coordinate are), and they
+    /// number at least [`MIN_FOLLOWERS`]. Else 0: every chain has its own factors.
+    fn followers_from(&self) -> usize {
+        let n = self.chains.len();
+        let leaders = self.alike.iter().take_while(|a| a.is_none()).count();
+        if self.alike.len() != n || n < leaders + MIN_FOLLOWERS {
+            return 0;
+        }
+        let whole = |ch: &Chain| {
+            ch.ks.windows(2).all(|w| (w[1] - w[0]) % 3 == 0)
+                && ch.es.windows(2).all(|w| (w[1] - w[0]) % 4 == 0)
+                && ch
+                    .w_rows
+                    .chunks(3)
+                    .all(|t| t.len() == 3 && t[0] % 3 == 0 && t[1] == t[0] + 1 && t[2] == t[0] + 2)
+        };
+        let like = |l: &Chain, c: &Chain| {
+            l.ks == c.ks
+                && l.es == c.es
+                && l.ds == c.ds
+                && l.ls == c.ls
+                && l.gi == c.gi
+                && l.f_off == c.f_off
+                && l.lr_off == c.lr_off
+                && l.a.len() == c.a.len()
+                && l.f.len() == c.f.len()
+                && l.lr.len() == c.lr.len()
+                && l.w_rows == c.w_rows
+                && l.c_start == c.c_start
+                && l.c_col == c.c_col
+        };
+        let ok = self.alike[leaders..]
+            .iter()
+            .zip(&self.chains[leaders..])
+            .all(|(a, ch)| {
+                a.is_some_and(|a| {
+                    a.leader < leaders && whole(ch) && like(&self.chains[a.leader], ch)
+                })
+            });
+        if ok { leaders } else { 0 }
     }
 
     /// Solve `A x = rhs` in place with the current factors.
@@ -825,14 +929,29 @@ impl StructuredLu {
             lu.solve(rhs);
             return;
         }
-        let (nb, parallel) = (self.nb, self.in_parallel());
+        let (nb, parallel, leaders) = (self.nb, self.in_parallel(), self.leaders);
         {
             let r: &[f64] = rhs;
             let forward = |(chains, batch): (&mut [Chain], &mut Option<Batch>)| match batch {
                 Some(b) => b.forward(chains, r, nb),
                 None => chains.iter_mut().for_each(|ch| ch.forward(r, nb)),
             };
-            each_batch(&mut self.chains, &mut self.batches, parallel, forward);
+            let (lead, rest) = self.chains.split_at_mut(leaders);
+            if leaders == 0 {
+                each_batch(rest, &mut self.batches, parallel, forward);
+            } else {
+                each_batch(lead, &mut self.batches, parallel, forward);
+                let (lead, alike) = (&*lead, &self.alike[leaders..]);
+                let follow = |(ch, a): (&mut Chain, &Option<Like>)| {
+                    let a = a.expect("every chain after the leaders follows one");
+                    ch.forward_turned(r, nb, &lead[a.leader], &a.turn);
+                };
+                if parallel {
+                    rest.par_iter_mut().zip(alike).for_each(follow);
+                } else {
+                    rest.iter_mut().zip(alike).for_each(follow);
+                }
+            }
         }
         for (x, &i) in self.xb.iter_mut().zip(&self.border) {
             *x = rhs[i];
@@ -856,7 +975,24 @@ impl StructuredLu {
                 unsafe { ch.put_solution(&out) };
             }
         };
-        each_batch(&mut self.chains, &mut self.batches, parallel, backward);
+        let (lead, rest) = self.chains.split_at_mut(leaders);
+        if leaders == 0 {
+            each_batch(rest, &mut self.batches, parallel, backward);
+        } else {
+            each_batch(lead, &mut self.batches, parallel, backward);
+            let (lead, alike) = (&*lead, &self.alike[leaders..]);
+            let follow = |(ch, a): (&mut Chain, &Option<Like>)| {
+                let a = a.expect("every chain after the leaders follows one");
+                ch.backward_turned(xb, &lead[a.leader], &a.turn);
+                // SAFETY: as the leaders' above.
+                unsafe { ch.put_solution(&out) };
+            };
+            if parallel {
+                rest.par_iter_mut().zip(alike).for_each(follow);
+            } else {
+                rest.iter_mut().zip(alike).for_each(follow);
+            }
+        }
         for (&i, &x) in self.border.iter().zip(&self.xb) {
             rhs[i] = x;
         }

@@ -163,6 +163,7 @@ fn solves_an_arrowhead_of_chains_like_a_dense_lu() {
             ]),
             kept(vec![vec![14, 15], vec![16, 17], vec![18, 19], vec![21, 22]]),
         ],
+        alike: Vec::new(),
     };
     check_against_dense(blocks, 23);
 }
@@ -190,6 +191,7 @@ fn with_eliminated() -> Blocks {
                 g(vec![21, 22], vec![33]),
             ],
         ],
+        alike: Vec::new(),
     }
 }
 
@@ -505,6 +507,7 @@ fn two_by_two(p: f64) -> (Blocks, [usize; 4], [usize; 4], [f64; 4]) {
     let blocks = Blocks {
         border: vec![],
         chains: vec![kept(vec![vec![0], vec![1]])],
+        alike: Vec::new(),
     };
     (blocks, [0, 0, 1, 1], [0, 1, 0, 1], [p, 1.0, 1.0, 1.0])
 }
@@ -541,6 +544,7 @@ fn a_chain_with_a_near_singular_last_block_is_solved_by_the_sparse_lu() {
     let blocks = || Blocks {
         border: vec![9, 10],
         chains: vec![kept(vec![vec![0, 1, 2], vec![3, 4, 5], vec![6, 7, 8]])],
+        alike: Vec::new(),
     };
     let mut rnd = rng();
     let (mut rows, mut cols, mut vals) = (Vec::new(), Vec::new(), Vec::new());
@@ -710,6 +714,7 @@ fn rejects_entries_outside_the_declared_structure() {
     let blocks = Blocks {
         border: vec![0],
         chains: vec![kept(vec![vec![1], vec![2], vec![3]])],
+        alike: Vec::new(),
     };
     // Group 0 coupled to group 2.
     let err = StructuredLu::analyze(4, &[1, 0, 2, 3], &[3, 0, 2, 3], blocks).err();
@@ -728,6 +733,7 @@ fn rejects_entries_outside_the_declared_structure() {
                 ..Default::default()
             },
         ]],
+        alike: Vec::new(),
     };
     let err = StructuredLu::analyze(4, &[2, 2], &[2, 3], blocks).err();
     assert!(matches!(err, Some(LinearError::Symbolic(_))), "{err:?}");
@@ -763,6 +769,7 @@ fn chains_of(groups: &[usize]) -> (Blocks, usize) {
     let blocks = Blocks {
         border: vec![0, 1, 2],
         chains,
+        alike: Vec::new(),
     };
     (blocks, next)
 }
@@ -818,4 +825,146 @@ fn chains_in_lanes_solve_to_the_bits_of_chains_one_by_one() {
         };
         assert!(err < tol, "{p:?}: {err:e}");
     }
+}
+
+/// A rotation by `a` about the axis `(1, 2, 3)` normalised, row-major.
+fn rotation(a: f64) -> [[f64; 3]; 3] {
+    let n = 14f64.sqrt();
+    let (x, y, z) = (1.0 / n, 2.0 / n, 3.0 / n);
+    let (s, c) = a.sin_cos();
+    let t = 1.0 - c;
+    [
+        [t * x * x + c, t * x * y - s * z, t * x * z + s * y],
+        [t * x * y + s * z, t * y * y + c, t * y * z - s * x],
+        [t * x * z - s * y, t * y * z + s * x, t * z * z + c],
+    ]
+}
+
+#[test]
+fn chains_like_a_leader_solve_with_its_factors_turned() {
+    // A leader and five chains like it, each its blocks turned by its own rotation (`T M T^T`,
+    // every 3-vector: a group's two kept ones and its eliminated one, beside an eliminated
+    // scalar), and its own border couplings: solved with the leader's factors, turned, the
+    // solution is the dense LU's.
+    const GROUPS: usize = 3;
+    const PER: usize = 10; // 6 kept, then 3 + 1 eliminated
+    let (nb, nc) = (3, 6);
+    let n = nb + nc * GROUPS * PER;
+    let at = |c: usize, local: usize| nb + c * GROUPS * PER + local;
+    let mut rnd = rng();
+    // The leader's own blocks, dense over its local unknowns.
+    let len = GROUPS * PER;
+    let mut m = vec![vec![0.0; len]; len];
+    for g in 0..GROUPS {
+        let o = g * PER;
+        for i in 0..6 {
+            for h in g.saturating_sub(1)..(g + 2).min(GROUPS) {
+                for j in 0..PER {
+                    m[o + i][h * PER + j] = 0.5 * rnd();
+                }
+            }
+            m[o + i][o + i] += 6.0;
+            // Eliminated rows: a diagonal (the same on a 3-vector) and their group's kept.
+            for e in 0..4 {
+                m[o + 6 + e][o + i] = rnd();
+            }
+        }
+        for e in 0..3 {
+            m[o + 6 + e][o + 6 + e] = 1.3;
+        }
+        m[o + 9][o + 9] = 1.7;
+    }
+    let turns: Vec<[[f64; 3]; 3]> = (0..nc).map(|c| rotation(0.4 + 0.9 * c as f64)).collect();
+    // T of chain c as a dense matrix over its local unknowns.
+    let t_of = |c: usize| {
+        let mut t = vec![vec![0.0; len]; len];
+        for g in 0..GROUPS {
+            for v in [0, 3, 6] {
+                let o = g * PER + v;
+                for i in 0..3 {
+                    for j in 0..3 {
+                        t[o + i][o + j] = if c == 0 {
+                            f64::from(u8::from(i == j))
+                        } else {
+                            turns[c][i][j]
+                        };
+                    }
+                }
+            }
+            t[g * PER + 9][g * PER + 9] = 1.0;
+        }
+        t
+    };
+    let mut dense = vec![vec![0.0; n]; n];
+    for c in 0..nc {
+        let t = t_of(c);
+        for i in 0..len {
+            for j in 0..len {
+                let v: f64 = (0..len)
+                    .flat_map(|p| (0..len).map(move |q| (p, q)))
+                    .filter(|&(p, q)| t[i][p] != 0.0 && t[j][q] != 0.0)
+                    .map(|(p, q)| t[i][p] * m[p][q] * t[j][q])
+                    .sum();
+                dense[at(c, i)][at(c, j)] = if v.abs() > 1e-13 { v } else { 0.0 };
+            }
+        }
+        // Its own couplings to the border: its first group's kept rows and columns, and a
+        // border row on an eliminated column.
+        for i in 0..6 {
+            for b in 0..nb {
+                dense[at(c, i)][b] = 0.5 * rnd();
+                dense[b][at(c, i)] = 0.5 * rnd();
+            }
+        }
+        dense[1][at(c, 7)] = rnd();
+    }
+    for i in 0..nb {
+        for j in 0..nb {
+            dense[i][j] = rnd() + if i == j { 40.0 } else { 0.0 };
+        }
+    }
+    let (mut rows, mut cols, mut vals) = (Vec::new(), Vec::new(), Vec::new());
+    for i in 0..n {
+        for j in 0..n {
+            // (A turned diagonal leaves round-off off it: no entry.)
+            if dense[i][j].abs() > 1e-13 {
+                rows.push(i);
+                cols.push(j);
+                vals.push(dense[i][j]);
+            }
+        }
+    }
+    let blocks = Blocks {
+        border: (0..nb).collect(),
+        chains: (0..nc)
+            .map(|c| {
+                (0..GROUPS)
+                    .map(|g| BlockGroup {
+                        kept: (0..6).map(|i| at(c, g * PER + i)).collect(),
+                        eliminated: (6..10).map(|i| at(c, g * PER + i)).collect(),
+                        ..Default::default()
+                    })
+                    .collect()
+            })
+            .collect(),
+        alike: (0..nc)
+            .map(|c| {
+                (c > 0).then_some(super::Like {
+                    leader: 0,
+                    turn: turns[c],
+                })
+            })
+            .collect(),
+    };
+    let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks).unwrap();
+    assert_eq!(lu.leaders, 1, "the chains were not taken as alike");
+    lu.factor(&rows, &cols, &vals).unwrap();
+    assert_eq!(lu.fallbacks, 0);
+    let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+    let mut b: Vec<f64> = (0..n)
+        .map(|i| (0..n).map(|j| dense[i][j] * x[j]).sum())
+        .collect();
+    lu.solve(&mut b);
+    let worst = (0..n).map(|i| (b[i] - x[i]).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-11, "off by {worst:e}");
 }
