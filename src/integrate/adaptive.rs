@@ -17,8 +17,9 @@
 //! largest group's RMS, so that one tether's or the hub's error is not diluted by the
 //! thousands of states of the others. Each group's weight is `atol + rtol scale`, its scale
 //! the largest magnitude among its states, measured from the hub for a tether's and taken
-//! as lengths of vectors, so that it does not turn with the sail (the model says how). Each group's estimate uses its own order: 4 for positions, 2 for
-//! velocities ([`VELOCITY_ORDER`]), measured on the pendulum in `gauss_legendre`'s tests.
+//! as lengths of vectors, so that it does not turn with the sail (the model says how). Each
+//! group's estimate uses its own order: 4 for positions, 2 for velocities
+//! ([`VELOCITY_ORDER`]), measured on the pendulum in `gauss_legendre`'s tests.
 //! Left out: the material coordinates and their rates (prescribed by the couplings), the
 //! multipliers (algebraic, not states: the tensions and the drum force are computed from the
 //! state and the multipliers, and are not error-controlled themselves), and by default the

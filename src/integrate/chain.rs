@@ -485,6 +485,25 @@ impl Chain {
     pub(super) fn forward(&mut self, rhs: &[f64], nb: usize) {
         self.gather(rhs);
         let mut y = std::mem::take(&mut self.y);
+        if self.single {
+            self.fold(single_view(&self.f), &mut y);
+        } else {
+            self.fold(&self.f, &mut y);
+        }
+        self.border_terms_of_folded(nb);
+        if self.single {
+            self.solve_from(single_view(&self.a), &mut y, 0);
+        } else {
+            self.solve_from(&self.a, &mut y, 0);
+        }
+        self.y = y;
+        self.border_terms_of_kept();
+    }
+
+    /// `y -= F (be, xd)`: each group's kept right-hand sides less its fold blocks `f` (this
+    /// chain's, or a leader's of the same shape) times the eliminated and determined
+    /// right-hand sides of its neighbours.
+    fn fold<T: Factor>(&self, f: &[T], y: &mut [f64]) {
         for gr in 0..self.groups() {
             let (k0, kr) = (self.ks[gr], self.size(gr));
             for p in 0..3 {
@@ -499,28 +518,12 @@ impl Chain {
                 let xd = &self.xd[self.ds[g]..self.ds[g + 1]];
                 let (mid, end) = (off + kr * be.len(), off + kr * (be.len() + xd.len()));
                 let yk = &mut y[k0..k0 + kr];
-                if self.single {
-                    let f = single_view(&self.f);
-                    sub_matvec(yk, &f[off..mid], be);
-                    if !xd.is_empty() {
-                        sub_matvec(yk, &f[mid..end], xd);
-                    }
-                } else {
-                    sub_matvec(yk, &self.f[off..mid], be);
-                    if !xd.is_empty() {
-                        sub_matvec(yk, &self.f[mid..end], xd);
-                    }
+                sub_matvec(yk, &f[off..mid], be);
+                if !xd.is_empty() {
+                    sub_matvec(yk, &f[mid..end], xd);
                 }
             }
         }
-        self.border_terms_of_folded(nb);
-        if self.single {
-            self.solve_from(single_view(&self.a), &mut y, 0);
-        } else {
-            self.solve_from(&self.a, &mut y, 0);
-        }
-        self.y = y;
-        self.border_terms_of_kept();
     }
 
     /// [`Self::forward`] of a chain that follows `l` turned by `turn`: its kept and eliminated
@@ -532,24 +535,7 @@ impl Chain {
         let mut y = std::mem::take(&mut self.y);
         turn_vectors(&mut y, turn, true, 3);
         turn_vectors(&mut self.be, turn, true, 4);
-        for gr in 0..self.groups() {
-            let (k0, kr) = (self.ks[gr], self.size(gr));
-            for p in 0..3 {
-                let off = self.f_off[3 * gr + p];
-                if off == NONE {
-                    continue;
-                }
-                let g = gr + p - 1;
-                let be = &self.be[self.es[g]..self.es[g + 1]];
-                let xd = &self.xd[self.ds[g]..self.ds[g + 1]];
-                let (mid, end) = (off + kr * be.len(), off + kr * (be.len() + xd.len()));
-                let yk = &mut y[k0..k0 + kr];
-                sub_matvec(yk, &l.f[off..mid], be);
-                if !xd.is_empty() {
-                    sub_matvec(yk, &l.f[mid..end], xd);
-                }
-            }
-        }
+        self.fold(&l.f, &mut y);
         turn_vectors(&mut self.be, turn, false, 4);
         self.border_terms_of_folded(nb);
         turn_vectors(&mut self.be, turn, true, 4);

@@ -57,6 +57,11 @@ pub(super) struct Batch {
 
 /// Whether two chains have the same index lists (and so the same solve, entry for entry).
 fn same_shape(a: &Chain, b: &Chain) -> bool {
+    same_layout(a, b) && a.w.len() == b.w.len() && a.single == b.single
+}
+
+/// Whether two chains lay out their blocks, fold blocks, last rows and `W` alike.
+pub(super) fn same_layout(a: &Chain, b: &Chain) -> bool {
     a.ks == b.ks
         && a.es == b.es
         && a.ds == b.ds
@@ -68,8 +73,6 @@ fn same_shape(a: &Chain, b: &Chain) -> bool {
         && a.f.len() == b.f.len()
         && a.lr.len() == b.lr.len()
         && a.w_rows.len() == b.w_rows.len()
-        && a.w.len() == b.w.len()
-        && a.single == b.single
 }
 
 fn interleave<T: Copy + Default>(chains: &[Chain], of: impl Fn(&Chain) -> &[T]) -> Vec<[T; LANES]> {

@@ -486,13 +486,18 @@ impl StructuredLu {
     }
 
     /// Whether every chain's current factors are applied in single precision.
+    /// The chains with factors of their own: the leaders, or all where none follows.
+    fn own(&self) -> usize {
+        if self.leaders == 0 {
+            self.chains.len()
+        } else {
+            self.leaders
+        }
+    }
+
     /// Chains solved with a leader's factors, turned ([`Self::followers_from`]).
     pub fn followers(&self) -> usize {
-        if self.leaders == 0 {
-            0
-        } else {
-            self.chains.len() - self.leaders
-        }
+        self.chains.len() - self.own()
     }
 
     pub fn single(&self) -> bool {
@@ -818,32 +823,26 @@ impl StructuredLu {
                 FactorPrecision::Single => true,
                 FactorPrecision::Auto => bytes > AUTO_SINGLE_BYTES,
             };
-        let own = if leaders == 0 {
-            &mut self.chains[..]
-        } else {
-            &mut self.chains[..leaders]
-        };
+        let own = self.own();
+        let (lead, rest) = self.chains.split_at_mut(own);
         let mut results: Vec<Result<bool, String>> = if parallel {
-            own.par_iter_mut()
+            lead.par_iter_mut()
                 .map(|ch| ch.factor(nb, single, None))
                 .collect()
         } else {
-            own.iter_mut()
+            lead.iter_mut()
                 .map(|ch| ch.factor(nb, single, None))
                 .collect()
         };
-        if leaders > 0 {
-            let (lead, rest) = self.chains.split_at_mut(leaders);
-            let (lead, alike) = (&*lead, &self.alike[leaders..]);
-            let follow = |(ch, a): (&mut Chain, &Option<Like>)| {
-                let a = a.expect("every chain after the leaders follows one");
-                ch.factor(nb, false, Some((&lead[a.leader], &a.turn)))
-            };
-            if parallel {
-                results.par_extend(rest.par_iter_mut().zip(alike).map(follow));
-            } else {
-                results.extend(rest.iter_mut().zip(alike).map(follow));
-            }
+        let (lead, alike) = (&*lead, self.alike.get(own..).unwrap_or(&[]));
+        let follow = |(ch, a): (&mut Chain, &Option<Like>)| {
+            let a = a.expect("every chain after the leaders follows one");
+            ch.factor(nb, false, Some((&lead[a.leader], &a.turn)))
+        };
+        if parallel {
+            results.par_extend(rest.par_iter_mut().zip(alike).map(follow));
+        } else {
+            results.extend(rest.iter_mut().zip(alike).map(follow));
         }
         // A refused chain's reason is left: the sparse LU's verdict on the matrix is the one
         // that counts.
@@ -860,11 +859,7 @@ impl StructuredLu {
         if lu_factor(&mut self.s, nb, &mut self.s_piv, 0.0).is_err() {
             return Ok(false);
         }
-        let own = if leaders == 0 {
-            &self.chains[..]
-        } else {
-            &self.chains[..leaders]
-        };
+        let own = &self.chains[..own];
         self.batches = if self.in_parallel() {
             own.par_chunks(LANES).map(Batch::new).collect()
         } else {
@@ -894,17 +889,9 @@ impl StructuredLu {
                     .chunks(3)
                     .all(|t| t.len() == 3 && t[0] % 3 == 0 && t[1] == t[0] + 1 && t[2] == t[0] + 2)
         };
+        // A follower applies the leader's `W` and eliminated rows too: the same rows of both.
         let like = |l: &Chain, c: &Chain| {
-            l.ks == c.ks
-                && l.es == c.es
-                && l.ds == c.ds
-                && l.ls == c.ls
-                && l.gi == c.gi
-                && l.f_off == c.f_off
-                && l.lr_off == c.lr_off
-                && l.a.len() == c.a.len()
-                && l.f.len() == c.f.len()
-                && l.lr.len() == c.lr.len()
+            super::lanes::same_layout(l, c)
                 && l.w_rows == c.w_rows
                 && l.c_start == c.c_start
                 && l.c_col == c.c_col
@@ -929,28 +916,24 @@ impl StructuredLu {
             lu.solve(rhs);
             return;
         }
-        let (nb, parallel, leaders) = (self.nb, self.in_parallel(), self.leaders);
+        let (nb, parallel, own) = (self.nb, self.in_parallel(), self.own());
         {
             let r: &[f64] = rhs;
             let forward = |(chains, batch): (&mut [Chain], &mut Option<Batch>)| match batch {
                 Some(b) => b.forward(chains, r, nb),
                 None => chains.iter_mut().for_each(|ch| ch.forward(r, nb)),
             };
-            let (lead, rest) = self.chains.split_at_mut(leaders);
-            if leaders == 0 {
-                each_batch(rest, &mut self.batches, parallel, forward);
+            let (lead, rest) = self.chains.split_at_mut(own);
+            each_batch(lead, &mut self.batches, parallel, forward);
+            let (lead, alike) = (&*lead, self.alike.get(own..).unwrap_or(&[]));
+            let follow = |(ch, a): (&mut Chain, &Option<Like>)| {
+                let a = a.expect("every chain after the leaders follows one");
+                ch.forward_turned(r, nb, &lead[a.leader], &a.turn);
+            };
+            if parallel {
+                rest.par_iter_mut().zip(alike).for_each(follow);
             } else {
-                each_batch(lead, &mut self.batches, parallel, forward);
-                let (lead, alike) = (&*lead, &self.alike[leaders..]);
-                let follow = |(ch, a): (&mut Chain, &Option<Like>)| {
-                    let a = a.expect("every chain after the leaders follows one");
-                    ch.forward_turned(r, nb, &lead[a.leader], &a.turn);
-                };
-                if parallel {
-                    rest.par_iter_mut().zip(alike).for_each(follow);
-                } else {
-                    rest.iter_mut().zip(alike).for_each(follow);
-                }
+                rest.iter_mut().zip(alike).for_each(follow);
             }
         }
         for (x, &i) in self.xb.iter_mut().zip(&self.border) {
@@ -975,23 +958,19 @@ impl StructuredLu {
                 unsafe { ch.put_solution(&out) };
             }
         };
-        let (lead, rest) = self.chains.split_at_mut(leaders);
-        if leaders == 0 {
-            each_batch(rest, &mut self.batches, parallel, backward);
+        let (lead, rest) = self.chains.split_at_mut(own);
+        each_batch(lead, &mut self.batches, parallel, backward);
+        let (lead, alike) = (&*lead, self.alike.get(own..).unwrap_or(&[]));
+        let follow = |(ch, a): (&mut Chain, &Option<Like>)| {
+            let a = a.expect("every chain after the leaders follows one");
+            ch.backward_turned(xb, &lead[a.leader], &a.turn);
+            // SAFETY: as the leaders' above.
+            unsafe { ch.put_solution(&out) };
+        };
+        if parallel {
+            rest.par_iter_mut().zip(alike).for_each(follow);
         } else {
-            each_batch(lead, &mut self.batches, parallel, backward);
-            let (lead, alike) = (&*lead, &self.alike[leaders..]);
-            let follow = |(ch, a): (&mut Chain, &Option<Like>)| {
-                let a = a.expect("every chain after the leaders follows one");
-                ch.backward_turned(xb, &lead[a.leader], &a.turn);
-                // SAFETY: as the leaders' above.
-                unsafe { ch.put_solution(&out) };
-            };
-            if parallel {
-                rest.par_iter_mut().zip(alike).for_each(follow);
-            } else {
-                rest.iter_mut().zip(alike).for_each(follow);
-            }
+            rest.iter_mut().zip(alike).for_each(follow);
         }
         for (&i, &x) in self.border.iter().zip(&self.xb) {
             rhs[i] = x;
