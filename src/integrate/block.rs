@@ -113,7 +113,39 @@ pub(super) fn lu_factor(a: &mut [f64], n: usize, piv: &mut [u32], tiny: f64) -> 
 /// The solve kernels below are written for `L` lanes: `L` systems of the same shape, each
 /// value of all of them in one `[T; L]` (the chains of [`super::lanes`]); a single system is
 /// one lane ([`one`], [`one_mut`]). Each lane gets exactly the operations a lone system would,
-/// in the same order, skipping the same zeros: the same bits either way.
+/// in the same order, skipping the same zeros: the same bits either way. The factors they
+/// apply are each lane's own (`[T; L]`), or one set for every lane ([`Shared`]).
+pub(super) trait LaneFactor<const L: usize>: Copy + Send + Sync {
+    /// The entry lane `l` applies.
+    fn lane(&self, l: usize) -> f64;
+}
+
+impl<T: Factor, const L: usize> LaneFactor<L> for [T; L] {
+    #[inline(always)]
+    fn lane(&self, l: usize) -> f64 {
+        self[l].into()
+    }
+}
+
+/// A factor entry applied in every lane: a leader's factors, solving its followers side by
+/// side ([`super::lanes::Followers`]).
+#[derive(Clone, Copy)]
+#[repr(transparent)]
+pub(super) struct Shared<T>(T);
+
+impl<T: Factor, const L: usize> LaneFactor<L> for Shared<T> {
+    #[inline(always)]
+    fn lane(&self, _: usize) -> f64 {
+        self.0.into()
+    }
+}
+
+/// `v`'s entries, each for every lane.
+pub(super) fn shared<T>(v: &[T]) -> &[Shared<T>] {
+    // SAFETY: `Shared` is a transparent wrapper of `T`.
+    unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<Shared<T>>(), v.len()) }
+}
+
 pub(super) fn one<T>(v: &[T]) -> &[[T; 1]] {
     v.as_chunks::<1>().0
 }
@@ -126,15 +158,16 @@ pub(super) fn one_mut<T>(v: &mut [T]) -> &mut [[T; 1]] {
 /// `y[i] -= a[i] f` in every lane whose `f` is not zero (a lone system skips the whole
 /// column where its `f` is zero: the same values).
 #[inline(always)]
-fn sub_scaled<T: Factor, const L: usize>(y: &mut [[f64; L]], a: &[[T; L]], f: [f64; L]) {
+fn sub_scaled<E: LaneFactor<L>, const L: usize>(y: &mut [[f64; L]], a: &[E], f: [f64; L]) {
     if f.iter().all(|&v| v == 0.0) {
         return;
     }
     for (yi, ai) in y.iter_mut().zip(a) {
         for l in 0..L {
-            if f[l] != 0.0 {
-                yi[l] -= ai[l].into() * f[l];
-            }
+            // A select, not a branch: the lanes stay in one vector (the 100 x 32 sail
+            // 1.13x faster, BENCHMARKS.md).
+            let v = yi[l] - ai.lane(l) * f[l];
+            yi[l] = if f[l] != 0.0 { v } else { yi[l] };
         }
     }
 }
@@ -147,8 +180,8 @@ pub(super) fn lu_solve<T: Factor>(a: &[T], n: usize, piv: &[u32], x: &mut [f64])
 }
 
 /// [`lu_solve`] in lanes, each lane with its own pivots.
-pub(super) fn lu_solve_lanes<T: Factor, const L: usize>(
-    a: &[[T; L]],
+pub(super) fn lu_solve_lanes<E: LaneFactor<L>, const L: usize>(
+    a: &[E],
     n: usize,
     piv: &[[u32; L]],
     x: &mut [[f64; L]],
@@ -167,7 +200,7 @@ pub(super) fn lu_solve_lanes<T: Factor, const L: usize>(
     }
     for k in (0..n).rev() {
         for l in 0..L {
-            x[k][l] /= a[k * n + k][l].into();
+            x[k][l] /= a[k * n + k].lane(l);
         }
         let f = x[k];
         sub_scaled(&mut x[..k], &a[k * n..k * n + k], f);
@@ -189,17 +222,17 @@ pub(super) fn sub_matvec<T: Factor>(y: &mut [f64], a: &[T], x: &[f64]) {
 }
 
 /// [`sub_matvec`] in lanes.
-pub(super) fn sub_matvec_lanes<T: Factor, const L: usize>(
+pub(super) fn sub_matvec_lanes<E: LaneFactor<L>, const L: usize>(
     y: &mut [[f64; L]],
-    a: &[[T; L]],
+    a: &[E],
     x: &[[f64; L]],
 ) {
     match y.len() {
-        6 => sub_matvec_n::<6, T, L>(y, a, x),
-        8 => sub_matvec_n::<8, T, L>(y, a, x),
-        10 => sub_matvec_n::<10, T, L>(y, a, x),
-        12 => sub_matvec_n::<12, T, L>(y, a, x),
-        16 => sub_matvec_n::<16, T, L>(y, a, x),
+        6 => sub_matvec_n::<6, E, L>(y, a, x),
+        8 => sub_matvec_n::<8, E, L>(y, a, x),
+        10 => sub_matvec_n::<10, E, L>(y, a, x),
+        12 => sub_matvec_n::<12, E, L>(y, a, x),
+        16 => sub_matvec_n::<16, E, L>(y, a, x),
         _ => {
             let r = y.len();
             for (j, &f) in x.iter().enumerate() {
@@ -210,16 +243,16 @@ pub(super) fn sub_matvec_lanes<T: Factor, const L: usize>(
 }
 
 #[inline(always)]
-fn sub_matvec_n<const R: usize, T: Factor, const L: usize>(
+fn sub_matvec_n<const R: usize, E: LaneFactor<L>, const L: usize>(
     y: &mut [[f64; L]],
-    a: &[[T; L]],
+    a: &[E],
     x: &[[f64; L]],
 ) {
     let mut acc: [[f64; L]; R] = y[..R].try_into().expect("block size");
     for (col, f) in a[..R * x.len()].chunks_exact(R).zip(x) {
         for i in 0..R {
             for l in 0..L {
-                acc[i][l] -= col[i][l].into() * f[l];
+                acc[i][l] -= col[i].lane(l) * f[l];
             }
         }
     }
@@ -232,9 +265,9 @@ pub(super) fn sub_columns<T: Factor>(y: &mut [f64], w: &[T], t: &[f64]) {
 }
 
 /// [`sub_columns`] in lanes.
-pub(super) fn sub_columns_lanes<T: Factor, const L: usize>(
+pub(super) fn sub_columns_lanes<E: LaneFactor<L>, const L: usize>(
     y: &mut [[f64; L]],
-    w: &[[T; L]],
+    w: &[E],
     t: &[[f64; L]],
 ) {
     let n = y.len();
@@ -257,8 +290,8 @@ pub(super) fn row_dot<T: Factor>(row: &[T], (xk, xe, xd): (&[f64], &[f64], &[f64
 pub(super) type Window<'a, const L: usize> = (&'a [[f64; L]], &'a [[f64; L]], &'a [[f64; L]]);
 
 /// [`row_dot`] in lanes.
-pub(super) fn row_dot_lanes<T: Factor, const L: usize>(
-    row: &[[T; L]],
+pub(super) fn row_dot_lanes<E: LaneFactor<L>, const L: usize>(
+    row: &[E],
     (xk, xe, xd): Window<'_, L>,
 ) -> [f64; L] {
     let (rk, rest) = row.split_at(xk.len());
@@ -268,19 +301,19 @@ pub(super) fn row_dot_lanes<T: Factor, const L: usize>(
 }
 
 /// `a . b` in four interleaved partial sums (a sequential sum waits on each add), per lane.
-fn dot<T: Factor, const L: usize>(a: &[[T; L]], b: &[[f64; L]]) -> [f64; L] {
+fn dot<E: LaneFactor<L>, const L: usize>(a: &[E], b: &[[f64; L]]) -> [f64; L] {
     let mut s = [[0.0; L]; 4];
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
     let (ra, rb) = (ca.remainder(), cb.remainder());
     for (x, y) in ca.zip(cb) {
         for i in 0..4 {
             for l in 0..L {
-                s[i][l] += x[i][l].into() * y[i][l];
+                s[i][l] += x[i].lane(l) * y[i][l];
             }
         }
     }
     std::array::from_fn(|l| {
-        let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x[l].into() * y[l]).sum();
+        let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x.lane(l) * y[l]).sum();
         (s[0][l] + s[1][l]) + (s[2][l] + s[3][l]) + tail
     })
 }

@@ -526,56 +526,6 @@ impl Chain {
         }
     }
 
-    /// [`Self::forward`] of a chain that follows `l` turned by `turn`: its kept and eliminated
-    /// right-hand sides turned into the leader's frame, folded and solved with the leader's
-    /// factors; its border terms its own, in its frame. Its kept and eliminated vectors stay
-    /// turned for [`Self::backward_turned`].
-    pub(super) fn forward_turned(&mut self, rhs: &[f64], nb: usize, l: &Chain, turn: &Turn) {
-        self.gather(rhs);
-        let mut y = std::mem::take(&mut self.y);
-        turn_vectors(&mut y, turn, true, 3);
-        turn_vectors(&mut self.be, turn, true, 4);
-        self.fold(&l.f, &mut y);
-        turn_vectors(&mut self.be, turn, false, 4);
-        self.border_terms_of_folded(nb);
-        turn_vectors(&mut self.be, turn, true, 4);
-        l.solve_from(&l.a, &mut y, 0);
-        turn_vectors(&mut y, turn, false, 3);
-        self.y = y;
-        self.border_terms_of_kept();
-        turn_vectors(&mut self.y, turn, true, 3);
-    }
-
-    /// [`Self::backward`] after [`Self::forward_turned`], with the leader's `W`, eliminated
-    /// rows and last rows; the unknowns turned back into the chain's frame.
-    pub(super) fn backward_turned(&mut self, xb: &[f64], l: &Chain, turn: &Turn) {
-        self.border_columns(xb);
-        // `T^T W_own = W_l R^T`: each 3-vector of W's columns turned back.
-        turn_vectors(&mut self.t, turn, true, 3);
-        sub_columns(&mut self.y, &l.w, &self.t);
-        for e in 0..self.elim.len() {
-            let mut v = self.be[e];
-            for ci in l.c_start[e]..l.c_start[e + 1] {
-                v -= l.c_val[ci] * self.y[l.c_col[ci] as usize];
-            }
-            self.be[e] = v / l.e_diag[e];
-        }
-        for g in 0..self.groups() {
-            let std::ops::Range { start: h0, end: h1 } = self.window(g);
-            let xk = &self.y[self.ks[h0]..self.ks[h1]];
-            let xe = &self.be[self.es[h0]..self.es[h1]];
-            let xd = &self.xd[self.ds[h0]..self.ds[h1]];
-            let width = xk.len() + xe.len() + xd.len();
-            for k in self.ls[g]..self.ls[g + 1] {
-                let off = self.lr_off[k];
-                let v = row_dot(&l.lr[off..off + width], (xk, xe, xd));
-                self.xl[k] = (self.xl[k] - v) / l.l_diag[k];
-            }
-        }
-        turn_vectors(&mut self.y, turn, false, 3);
-        turn_vectors(&mut self.be, turn, false, 4);
-    }
-
     /// A solve's right-hand sides into the chain's vectors, by kind; the determined unknowns
     /// from their rows, group by group, and the eliminated rows' right-hand sides less their
     /// determined terms.
@@ -683,18 +633,16 @@ impl Chain {
     /// The eliminated unknowns from their rows, once `y` is solved.
     pub(super) fn eliminate(&mut self) {
         for e in 0..self.elim.len() {
-            self.be[e] = self.eliminated(e, self.be[e]);
+            self.be[e] = eliminated(self, &self.y, e, self.be[e]);
         }
     }
 
-    /// Eliminated unknown `e` from its row, whose right-hand side is `b`.
-    #[inline(always)]
-    pub(super) fn eliminated(&self, e: usize, b: f64) -> f64 {
-        let mut v = b;
-        for ci in self.c_start[e]..self.c_start[e + 1] {
-            v -= self.c_val[ci] * self.y[self.c_col[ci] as usize];
+    /// [`Self::eliminate`] with the rows of `l`, a leader this chain follows (its vectors
+    /// turned into the leader's frame).
+    pub(super) fn eliminate_by(&mut self, l: &Chain) {
+        for e in 0..self.elim.len() {
+            self.be[e] = eliminated(l, &self.y, e, self.be[e]);
         }
-        v / self.e_diag[e]
     }
 
     /// Group `g`'s last unknowns: each its row's dot product with the kept, eliminated and
@@ -715,6 +663,17 @@ impl Chain {
             self.xl[l] = (self.xl[l] - v) / self.l_diag[l];
         }
     }
+}
+
+/// Eliminated unknown `e` from its row of `rows` (the chain's own, or its leader's), whose
+/// right-hand side is `b`, with the kept unknowns `y`.
+#[inline(always)]
+fn eliminated(rows: &Chain, y: &[f64], e: usize, b: f64) -> f64 {
+    let mut v = b;
+    for ci in rows.c_start[e]..rows.c_start[e + 1] {
+        v -= rows.c_val[ci] * y[rows.c_col[ci] as usize];
+    }
+    v / rows.e_diag[e]
 }
 
 /// A rotation, row-major ([`super::Like::turn`]).

@@ -10,14 +10,19 @@
 //! unknowns, the scatter) stay each chain's own ([`Chain`]'s phases): in lanes as well, the
 //! eliminated unknowns saved 1.5 % (BENCHMARKS.md), too little for the code.
 //!
+//! Chains that follow a leader ([`super::Like`]) go into lanes four of one leader at a time,
+//! with no copy of factors at all: every lane applies the leader's ([`Followers`]).
+//!
 //! The kernels are [`super::block`]'s, written for any number of lanes (a lone chain is one):
 //! every lane does exactly the operations of the chain's own solve, in the same order,
 //! skipping what it skips, so the results are the same bits as solving the chains one by one.
 
 use super::block::{
-    Factor, lu_solve_lanes, row_dot_lanes, single_view, sub_columns_lanes, sub_matvec_lanes,
+    LaneFactor, lu_solve_lanes, row_dot_lanes, shared, single_view, sub_columns_lanes,
+    sub_matvec_lanes,
 };
-use super::chain::Chain;
+use super::chain::{Chain, Turn, turn_vectors};
+use std::borrow::Borrow;
 
 /// Chains solved side by side (four doubles fill an AVX2 register).
 pub(super) const LANES: usize = 4;
@@ -82,11 +87,17 @@ fn interleave<T: Copy + Default>(chains: &[Chain], of: impl Fn(&Chain) -> &[T]) 
         .collect()
 }
 
-/// Put `LANES` chains' vectors (`of`) into lanes (`into`, resized).
-fn to_lanes(into: &mut Vec<[f64; LANES]>, chains: &[Chain], of: impl Fn(&Chain) -> &[f64]) {
-    let n = of(&chains[0]).len();
+/// Put up to `LANES` chains' vectors (`of`) into lanes (`into`, resized); lanes past the
+/// chains repeat the last one (their results are not read).
+fn to_lanes<C: Borrow<Chain>>(
+    into: &mut Vec<[f64; LANES]>,
+    chains: &[C],
+    of: impl Fn(&Chain) -> &[f64],
+) {
+    let n = of(chains[0].borrow()).len();
+    let last = chains.len() - 1;
     into.clear();
-    into.extend((0..n).map(|i| std::array::from_fn(|l| of(&chains[l])[i])));
+    into.extend((0..n).map(|i| std::array::from_fn(|l| of(chains[l.min(last)].borrow())[i])));
 }
 
 /// Take lane `l` of `from` back into `into`.
@@ -204,9 +215,9 @@ impl Batch {
 
 /// The fold of [`Chain::forward`] in lanes: each group's kept right-hand sides less its fold
 /// blocks times the eliminated and determined right-hand sides of its neighbours.
-fn fold<T: Factor>(
+fn fold<E: LaneFactor<LANES>>(
     ch: &Chain,
-    f: &[[T; LANES]],
+    f: &[E],
     y: &mut [[f64; LANES]],
     be: &[[f64; LANES]],
     xd: &[[f64; LANES]],
@@ -232,9 +243,9 @@ fn fold<T: Factor>(
 }
 
 /// [`Chain::solve_from`] from the first group, in lanes.
-fn solve_from<T: Factor>(
+fn solve_from<E: LaneFactor<LANES>>(
     ch: &Chain,
-    a: &[[T; LANES]],
+    a: &[E],
     piv: &[[u32; LANES]],
     y: &mut [[f64; LANES]],
 ) {
@@ -261,9 +272,9 @@ fn solve_from<T: Factor>(
 
 /// Each last row's dot product with its window ([`Chain::last_rows`]), in lanes, into `v`
 /// (one per last unknown).
-fn last_dots<T: Factor>(
+fn last_dots<E: LaneFactor<LANES>>(
     ch: &Chain,
-    lr: &[[T; LANES]],
+    lr: &[E],
     (y, be, xd): (&[Lane], &[Lane], &[Lane]),
     v: &mut Vec<[f64; LANES]>,
 ) {
@@ -277,6 +288,105 @@ fn last_dots<T: Factor>(
         for l in ch.ls[g]..ch.ls[g + 1] {
             let off = ch.lr_off[l];
             v.push(row_dot_lanes(&lr[off..off + width], (xk, xe, xd)));
+        }
+    }
+}
+
+/// Up to [`LANES`] chains that follow one leader ([`super::Like`]), solved side by side with
+/// the leader's factors shared by every lane: each chain's vectors turned into the leader's
+/// frame, the leader's blocks, fold blocks, `W` and last rows streamed once for all of them.
+/// Each lane does exactly what a follower's solve alone does (its vectors turned in, the
+/// leader's factors applied, its own border terms in its own frame, turned back): the same bits
+/// whether a follower has three others beside it or none (the spare lanes repeat the last).
+pub(super) struct Followers {
+    /// The leader and the followers (indices among the chains), and each follower's turn
+    /// from the leader.
+    pub(super) leader: usize,
+    pub(super) chains: Vec<usize>,
+    turns: Vec<Turn>,
+    /// The leader's pivots in every lane, from its last factorisation.
+    piv: Vec<[u32; LANES]>,
+    y: Vec<Lane>,
+    be: Vec<Lane>,
+    xd: Vec<Lane>,
+    t: Vec<Lane>,
+    v: Vec<Lane>,
+}
+
+impl Followers {
+    /// The chains `chains` (at most [`LANES`]), turned from `leader` by `turns`.
+    pub(super) fn new(leader: usize, chains: Vec<usize>, turns: Vec<Turn>) -> Followers {
+        debug_assert!(chains.len() <= LANES && chains.len() == turns.len());
+        Followers {
+            leader,
+            chains,
+            turns,
+            piv: Vec::new(),
+            y: Vec::new(),
+            be: Vec::new(),
+            xd: Vec::new(),
+            t: Vec::new(),
+            v: Vec::new(),
+        }
+    }
+
+    /// The leader `l` was factorised.
+    pub(super) fn factored(&mut self, l: &Chain) {
+        self.piv.clear();
+        self.piv.extend(l.piv.iter().map(|&p| [p; LANES]));
+    }
+
+    /// [`Chain::forward`] of the followers `chains` (in the order of [`Self::chains`]) with
+    /// the leader `l`'s factors; their kept and eliminated vectors stay turned for
+    /// [`Self::backward`].
+    pub(super) fn forward(&mut self, l: &Chain, chains: &mut [&mut Chain], rhs: &[f64], nb: usize) {
+        for (ch, r) in chains.iter_mut().zip(&self.turns) {
+            ch.gather(rhs);
+            turn_vectors(&mut ch.y, r, true, 3);
+            turn_vectors(&mut ch.be, r, true, 4);
+        }
+        to_lanes(&mut self.y, chains, |c| &c.y);
+        to_lanes(&mut self.be, chains, |c| &c.be);
+        to_lanes(&mut self.xd, chains, |c| &c.xd);
+        fold(l, shared(&l.f), &mut self.y, &self.be, &self.xd);
+        for (ch, r) in chains.iter_mut().zip(&self.turns) {
+            // The border rows are the follower's own, in its frame.
+            turn_vectors(&mut ch.be, r, false, 4);
+            ch.border_terms_of_folded(nb);
+            turn_vectors(&mut ch.be, r, true, 4);
+        }
+        solve_from(l, shared(&l.a), &self.piv, &mut self.y);
+        for ((i, ch), r) in chains.iter_mut().enumerate().zip(&self.turns) {
+            from_lane(&mut ch.y, &self.y, i);
+            turn_vectors(&mut ch.y, r, false, 3);
+            ch.border_terms_of_kept();
+            turn_vectors(&mut ch.y, r, true, 3);
+        }
+    }
+
+    /// [`Chain::backward`] after [`Self::forward`], with the leader's `W`, eliminated rows and
+    /// last rows; the unknowns turned back into each chain's frame.
+    pub(super) fn backward(&mut self, l: &Chain, chains: &mut [&mut Chain], xb: &[f64]) {
+        for (ch, r) in chains.iter_mut().zip(&self.turns) {
+            ch.border_columns(xb);
+            // `T^T W_own = W_l R^T`: each 3-vector of W's columns turned back.
+            turn_vectors(&mut ch.t, r, true, 3);
+        }
+        to_lanes(&mut self.t, chains, |c| &c.t);
+        to_lanes(&mut self.y, chains, |c| &c.y);
+        sub_columns_lanes(&mut self.y, shared(&l.w), &self.t);
+        for (i, ch) in chains.iter_mut().enumerate() {
+            from_lane(&mut ch.y, &self.y, i);
+            ch.eliminate_by(l);
+        }
+        to_lanes(&mut self.be, chains, |c| &c.be);
+        last_dots(l, shared(&l.lr), (&self.y, &self.be, &self.xd), &mut self.v);
+        for ((i, ch), r) in chains.iter_mut().enumerate().zip(&self.turns) {
+            for (k, v) in self.v.iter().enumerate() {
+                ch.xl[k] = (ch.xl[k] - v[i]) / l.l_diag[k];
+            }
+            turn_vectors(&mut ch.y, r, false, 3);
+            turn_vectors(&mut ch.be, r, false, 4);
         }
     }
 }

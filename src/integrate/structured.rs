@@ -40,7 +40,10 @@
 //! solve streams the leaders' factors alone, turning each follower's vectors into its leader's
 //! frame and back. That skips the followers' condensation and block factorisation too: the
 //! deploying 100-tether sail 1.16x faster on two threads at the same Newton iterations
-//! (BENCHMARKS.md). Their factors stay in double precision.
+//! (BENCHMARKS.md). Their factors stay in double precision. Four followers of one leader at a
+//! time are solved side by side in lanes, the leader's factors shared by all four
+//! ([`super::lanes::Followers`]): the 100 x 32 sail 1.22x faster again, the deploying sail
+//! 1.15x on one thread.
 //!
 //! Pivoting inside a group cannot choose a pivot from a neighbouring group's rows, so a
 //! factorisation is checked as it goes: a pivot below [`PIVOT_MIN`] of its block row's
@@ -55,7 +58,7 @@ use super::assembly::{
 };
 use super::block::{Disjoint, lu_factor, lu_solve, written_zeros};
 use super::chain::{Chain, GroupInfo, Kind, NONE};
-use super::lanes::{Batch, LANES};
+use super::lanes::{Batch, Followers, LANES};
 use super::linear::{LinearError, SparseLu};
 use rayon::prelude::*;
 
@@ -141,6 +144,8 @@ pub struct StructuredLu {
     /// qualify ([`Self::followers_from`]); the leaders come first, `leaders` of them.
     alike: Vec<Option<Like>>,
     leaders: usize,
+    /// The followers, at most [`LANES`] of one leader at a time, solved side by side.
+    followers: Vec<Followers>,
     /// Per [`LANES`] consecutive chains, their factors in lanes where they have the same shape
     /// (made at each factorisation; empty while none is current).
     batches: Vec<Option<Batch>>,
@@ -268,6 +273,7 @@ impl Analysis {
         if lu.leaders == 0 {
             lu.alike.clear();
         }
+        lu.followers = side_by_side(&lu.alike, lu.leaders);
         lu
     }
 }
@@ -449,6 +455,7 @@ impl StructuredLu {
                 chains,
                 alike: blocks.alike,
                 leaders: 0,
+                followers: Vec::new(),
                 batches: Vec::new(),
                 owner,
                 row_owner,
@@ -865,6 +872,9 @@ impl StructuredLu {
         } else {
             own.chunks(LANES).map(Batch::new).collect()
         };
+        for fl in &mut self.followers {
+            fl.factored(&own[fl.leader]);
+        }
         self.factored = true;
         self.factorizations += 1;
         Ok(true)
@@ -925,16 +935,11 @@ impl StructuredLu {
             };
             let (lead, rest) = self.chains.split_at_mut(own);
             each_batch(lead, &mut self.batches, parallel, forward);
-            let (lead, alike) = (&*lead, self.alike.get(own..).unwrap_or(&[]));
-            let follow = |(ch, a): (&mut Chain, &Option<Like>)| {
-                let a = a.expect("every chain after the leaders follows one");
-                ch.forward_turned(r, nb, &lead[a.leader], &a.turn);
+            let lead = &*lead;
+            let follow = |(fl, mut chains): Run<'_>| {
+                fl.forward(&lead[fl.leader], &mut chains, r, nb);
             };
-            if parallel {
-                rest.par_iter_mut().zip(alike).for_each(follow);
-            } else {
-                rest.iter_mut().zip(alike).for_each(follow);
-            }
+            each_run(rest, own, &mut self.followers, parallel, follow);
         }
         for (x, &i) in self.xb.iter_mut().zip(&self.border) {
             *x = rhs[i];
@@ -960,18 +965,15 @@ impl StructuredLu {
         };
         let (lead, rest) = self.chains.split_at_mut(own);
         each_batch(lead, &mut self.batches, parallel, backward);
-        let (lead, alike) = (&*lead, self.alike.get(own..).unwrap_or(&[]));
-        let follow = |(ch, a): (&mut Chain, &Option<Like>)| {
-            let a = a.expect("every chain after the leaders follows one");
-            ch.backward_turned(xb, &lead[a.leader], &a.turn);
-            // SAFETY: as the leaders' above.
-            unsafe { ch.put_solution(&out) };
+        let lead = &*lead;
+        let follow = |(fl, mut chains): Run<'_>| {
+            fl.backward(&lead[fl.leader], &mut chains, xb);
+            for ch in &chains {
+                // SAFETY: as the leaders' above.
+                unsafe { ch.put_solution(&out) };
+            }
         };
-        if parallel {
-            rest.par_iter_mut().zip(alike).for_each(follow);
-        } else {
-            rest.iter_mut().zip(alike).for_each(follow);
-        }
+        each_run(rest, own, &mut self.followers, parallel, follow);
         for (&i, &x) in self.border.iter().zip(&self.xb) {
             rhs[i] = x;
         }
@@ -991,6 +993,46 @@ where
             .for_each(f);
     } else {
         chains.chunks_mut(LANES).zip(batches.iter_mut()).for_each(f);
+    }
+}
+
+/// Followers solved side by side, and their chains.
+type Run<'a> = (&'a mut Followers, Vec<&'a mut Chain>);
+
+/// The followers of `alike` (those after the first `leaders` chains), grouped by leader, at
+/// most [`LANES`] at a time in chain order.
+fn side_by_side(alike: &[Option<Like>], leaders: usize) -> Vec<Followers> {
+    let follows = || alike.iter().enumerate().skip(leaders);
+    let mut groups = Vec::new();
+    for leader in 0..leaders {
+        let of: Vec<(usize, &Like)> = follows()
+            .filter_map(|(c, a)| a.as_ref().filter(|a| a.leader == leader).map(|a| (c, a)))
+            .collect();
+        for run in of.chunks(LANES) {
+            let (chains, turns) = run.iter().map(|&(c, a)| (c, a.turn)).unzip();
+            groups.push(Followers::new(leader, chains, turns));
+        }
+    }
+    groups.sort_by_key(|g| g.chains[0]);
+    groups
+}
+
+/// `f` on each of `groups` with its chains, taken from `chains` (the chains from `first` on),
+/// on the pool's threads if `parallel`.
+fn each_run<F>(chains: &mut [Chain], first: usize, groups: &mut [Followers], parallel: bool, f: F)
+where
+    F: Fn(Run<'_>) + Sync + Send,
+{
+    let mut free: Vec<Option<&mut Chain>> = chains.iter_mut().map(Some).collect();
+    let runs = groups.iter_mut().map(|g| {
+        let take = |&c: &usize| free[c - first].take().expect("a follower in one group");
+        let mine = g.chains.iter().map(take).collect();
+        (g, mine)
+    });
+    if parallel {
+        runs.collect::<Vec<_>>().into_par_iter().for_each(f);
+    } else {
+        runs.for_each(f);
     }
 }
 

@@ -842,38 +842,44 @@ fn rotation(a: f64) -> [[f64; 3]; 3] {
 
 #[test]
 fn chains_like_a_leader_solve_with_its_factors_turned() {
-    // A leader and five chains like it, each its blocks turned by its own rotation (`T M T^T`,
-    // every 3-vector: a group's two kept ones and its eliminated one, beside an eliminated
-    // scalar), and its own border couplings: solved with the leader's factors, turned, the
-    // solution is the dense LU's.
+    // Two leaders and nine chains like them, taking turns as a sail's tethers do (chain c
+    // like leader c % 2), each its blocks turned by its own rotation (`T M T^T`, every
+    // 3-vector: a group's two kept ones and its eliminated one, beside an eliminated scalar),
+    // and its own border couplings: solved with its leader's factors, turned, side by side with
+    // up to three others of its leader (five of the first: four, then one alone), the solution
+    // is the dense LU's.
     const GROUPS: usize = 3;
     const PER: usize = 10; // 6 kept, then 3 + 1 eliminated
-    let (nb, nc) = (3, 6);
+    let (nb, nc) = (3, 11);
     let n = nb + nc * GROUPS * PER;
     let at = |c: usize, local: usize| nb + c * GROUPS * PER + local;
     let mut rnd = rng();
-    // The leader's own blocks, dense over its local unknowns.
+    // Each leader's own blocks, dense over its local unknowns.
     let len = GROUPS * PER;
-    let mut m = vec![vec![0.0; len]; len];
-    for g in 0..GROUPS {
-        let o = g * PER;
-        for i in 0..6 {
-            for h in g.saturating_sub(1)..(g + 2).min(GROUPS) {
-                for j in 0..PER {
-                    m[o + i][h * PER + j] = 0.5 * rnd();
+    let mut leader_blocks = || {
+        let mut m = vec![vec![0.0; len]; len];
+        for g in 0..GROUPS {
+            let o = g * PER;
+            for i in 0..6 {
+                for h in g.saturating_sub(1)..(g + 2).min(GROUPS) {
+                    for j in 0..PER {
+                        m[o + i][h * PER + j] = 0.5 * rnd();
+                    }
+                }
+                m[o + i][o + i] += 6.0;
+                // Eliminated rows: a diagonal (the same on a 3-vector) and their group's kept.
+                for e in 0..4 {
+                    m[o + 6 + e][o + i] = rnd();
                 }
             }
-            m[o + i][o + i] += 6.0;
-            // Eliminated rows: a diagonal (the same on a 3-vector) and their group's kept.
-            for e in 0..4 {
-                m[o + 6 + e][o + i] = rnd();
+            for e in 0..3 {
+                m[o + 6 + e][o + 6 + e] = 1.3;
             }
+            m[o + 9][o + 9] = 1.7;
         }
-        for e in 0..3 {
-            m[o + 6 + e][o + 6 + e] = 1.3;
-        }
-        m[o + 9][o + 9] = 1.7;
-    }
+        m
+    };
+    let ms = [leader_blocks(), leader_blocks()];
     let turns: Vec<[[f64; 3]; 3]> = (0..nc).map(|c| rotation(0.4 + 0.9 * c as f64)).collect();
     // T of chain c as a dense matrix over its local unknowns.
     let t_of = |c: usize| {
@@ -883,7 +889,7 @@ fn chains_like_a_leader_solve_with_its_factors_turned() {
                 let o = g * PER + v;
                 for i in 0..3 {
                     for j in 0..3 {
-                        t[o + i][o + j] = if c == 0 {
+                        t[o + i][o + j] = if c < 2 {
                             f64::from(u8::from(i == j))
                         } else {
                             turns[c][i][j]
@@ -897,7 +903,7 @@ fn chains_like_a_leader_solve_with_its_factors_turned() {
     };
     let mut dense = vec![vec![0.0; n]; n];
     for c in 0..nc {
-        let t = t_of(c);
+        let (t, m) = (t_of(c), &ms[c % 2]);
         for i in 0..len {
             for j in 0..len {
                 let v: f64 = (0..len)
@@ -949,15 +955,20 @@ fn chains_like_a_leader_solve_with_its_factors_turned() {
             .collect(),
         alike: (0..nc)
             .map(|c| {
-                (c > 0).then_some(super::Like {
-                    leader: 0,
+                (c > 1).then_some(super::Like {
+                    leader: c % 2,
                     turn: turns[c],
                 })
             })
             .collect(),
     };
     let mut lu = StructuredLu::analyze(n, &rows, &cols, blocks).unwrap();
-    assert_eq!(lu.leaders, 1, "the chains were not taken as alike");
+    assert_eq!(lu.leaders, 2, "the chains were not taken as alike");
+    let side_by_side: Vec<(usize, &[usize])> = (lu.followers.iter())
+        .map(|f| (f.leader, &f.chains[..]))
+        .collect();
+    let expected: [(usize, &[usize]); 3] = [(0, &[2, 4, 6, 8]), (1, &[3, 5, 7, 9]), (0, &[10])];
+    assert_eq!(side_by_side, expected);
     lu.factor(&rows, &cols, &vals).unwrap();
     assert_eq!(lu.fallbacks, 0);
     let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
