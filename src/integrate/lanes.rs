@@ -295,7 +295,7 @@ fn last_dots<E: LaneFactor<LANES>>(
 /// Up to [`LANES`] chains that follow one leader ([`super::Like`]), solved side by side with
 /// the leader's factors shared by every lane: each chain's vectors turned into the leader's
 /// frame, the leader's blocks, fold blocks, `W` and last rows streamed once for all of them.
-/// Each lane does exactly what a follower's solve alone does (its vectors turned in, the
+/// Each lane does exactly what a follower's solve alone would (its vectors turned in, the
 /// leader's factors applied, its own border terms in its own frame, turned back): the same bits
 /// whether a follower has three others beside it or none (the spare lanes repeat the last).
 pub(super) struct Followers {
@@ -337,11 +337,13 @@ impl Followers {
     }
 
     /// [`Chain::forward`] of the followers `chains` (in the order of [`Self::chains`]) with
-    /// the leader `l`'s factors; their kept and eliminated vectors stay turned for
-    /// [`Self::backward`].
+    /// the leader `l`'s factors. Their kept unknowns stay in the lanes, and their eliminated
+    /// right-hand sides in the chains, turned, for [`Self::backward`].
     pub(super) fn forward(&mut self, l: &Chain, chains: &mut [&mut Chain], rhs: &[f64], nb: usize) {
         for (ch, r) in chains.iter_mut().zip(&self.turns) {
             ch.gather(rhs);
+            // The border rows are the follower's own, in its frame.
+            ch.border_terms_of_folded(nb);
             turn_vectors(&mut ch.y, r, true, 3);
             turn_vectors(&mut ch.be, r, true, 4);
         }
@@ -349,18 +351,11 @@ impl Followers {
         to_lanes(&mut self.be, chains, |c| &c.be);
         to_lanes(&mut self.xd, chains, |c| &c.xd);
         fold(l, shared(&l.f), &mut self.y, &self.be, &self.xd);
-        for (ch, r) in chains.iter_mut().zip(&self.turns) {
-            // The border rows are the follower's own, in its frame.
-            turn_vectors(&mut ch.be, r, false, 4);
-            ch.border_terms_of_folded(nb);
-            turn_vectors(&mut ch.be, r, true, 4);
-        }
         solve_from(l, shared(&l.a), &self.piv, &mut self.y);
         for ((i, ch), r) in chains.iter_mut().enumerate().zip(&self.turns) {
             from_lane(&mut ch.y, &self.y, i);
             turn_vectors(&mut ch.y, r, false, 3);
             ch.border_terms_of_kept();
-            turn_vectors(&mut ch.y, r, true, 3);
         }
     }
 
@@ -373,7 +368,6 @@ impl Followers {
             turn_vectors(&mut ch.t, r, true, 3);
         }
         to_lanes(&mut self.t, chains, |c| &c.t);
-        to_lanes(&mut self.y, chains, |c| &c.y);
         sub_columns_lanes(&mut self.y, shared(&l.w), &self.t);
         for (i, ch) in chains.iter_mut().enumerate() {
             from_lane(&mut ch.y, &self.y, i);
