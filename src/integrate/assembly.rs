@@ -408,11 +408,22 @@ impl Slot {
     const DD: u64 = 10;
     const LR: u64 = 11;
     const L_DIAG: u64 = 12;
+    /// An entry no solve reads (a follower's blocks, fold blocks and last rows: its leader's
+    /// serve, [`super::Like`]): replayed, it is dropped.
+    pub(super) const UNREAD: u64 = 13;
 
     /// `None` where a chain or offset does not fit (no such sail is stored here).
     fn new(list: u64, chain: usize, off: usize) -> Option<Self> {
         (chain < 1 << 20 && off < 1 << 40)
             .then_some(Self(list << 60 | (chain as u64) << 40 | off as u64))
+    }
+
+    /// This place, dropped from now on if a follower's solves would not read it.
+    pub(super) fn for_follower(self) -> Self {
+        match self.0 >> 60 {
+            Self::A | Self::F | Self::LR => Self(Self::UNREAD << 60 | (self.0 & ((1 << 60) - 1))),
+            _ => self,
+        }
     }
 
     pub(super) fn parts(self) -> (u64, usize, usize) {
@@ -742,6 +753,9 @@ impl ReplaySink<'_> {
         self.at += 1;
         if list == Slot::BORDER {
             self.border[self.stages.stage].push((off, v));
+            return Ok(());
+        }
+        if list == Slot::UNREAD {
             return Ok(());
         }
         match &mut self.chain {

@@ -239,8 +239,9 @@ impl Chain {
                 ));
             }
         }
-        // Kept rows: J_KK -= (J_KE / d) C, one fold block at a time.
-        for gr in 0..ng {
+        // Kept rows: J_KK -= (J_KE / d) C, one fold block at a time (a follower's are its
+        // leader's).
+        for gr in (0..ng).filter(|_| leader.is_none()) {
             let kr = self.size(gr);
             for p in 0..3 {
                 let off = self.f_off[3 * gr + p];
@@ -254,9 +255,6 @@ impl Chain {
                     let col = &mut self.f[off + el * kr..off + (el + 1) * kr];
                     let inv = 1.0 / self.e_diag[e];
                     col.iter_mut().for_each(|v| *v *= inv);
-                    if leader.is_some() {
-                        continue;
-                    }
                     for ci in self.c_start[e]..self.c_start[e + 1] {
                         let k = self.c_col[ci] as usize - k0;
                         let cv = self.c_val[ci];

@@ -43,7 +43,9 @@
 //! (BENCHMARKS.md). Their factors stay in double precision. Four followers of one leader at a
 //! time are solved side by side in lanes, the leader's factors shared by all four
 //! ([`super::lanes::Followers`]): the 100 x 32 sail 1.22x faster again, the deploying sail
-//! 1.15x on one thread.
+//! 1.15x on one thread. A follower's blocks, fold blocks and last rows are never read, so a
+//! refactorised matrix's entries there are dropped as it is added ([`Slot::UNREAD`]): the
+//! deploying sail 1.18x faster on one thread, 1.09x on two.
 //!
 //! Pivoting inside a group cannot choose a pivot from a neighbouring group's rows, so a
 //! factorisation is checked as it goes: a pivot below [`PIVOT_MIN`] of its block row's
@@ -574,14 +576,19 @@ impl StructuredLu {
             self.marks.clear();
         }
         self.s0.fill(0.0);
-        for ch in &mut self.chains {
+        let own = self.own();
+        for (c, ch) in self.chains.iter_mut().enumerate() {
             // `W` is rebuilt by every factorisation; emptied, no solve can read its rounded
             // bytes as doubles before then.
             ch.single = false;
             ch.w.clear();
+            if c < own {
+                // (A follower's are never read: its leader's serve.)
+                for v in [&mut ch.a, &mut ch.f, &mut ch.lr] {
+                    v.fill(0.0);
+                }
+            }
             for v in [
-                &mut ch.a,
-                &mut ch.f,
                 &mut ch.e_diag,
                 &mut ch.c_val,
                 &mut ch.col_val,
@@ -590,7 +597,6 @@ impl StructuredLu {
                 &mut ch.dd,
                 &mut ch.cd_val,
                 &mut ch.rowd_val,
-                &mut ch.lr,
                 &mut ch.l_diag,
             ] {
                 v.fill(0.0);
@@ -765,6 +771,13 @@ impl StructuredLu {
             self.replay = true;
             self.parts = PartTable::new(&self.marks, &self.slots, self.chains.len());
             self.marks = Vec::new();
+            let own = self.own();
+            for slot in &mut self.slots {
+                let (list, ci, _) = slot.parts();
+                if list != Slot::BORDER && ci >= own {
+                    *slot = slot.for_follower();
+                }
+            }
         } else if self.replay && self.cursor != self.slots.len() {
             // Fewer entries than recorded: not the recorded pattern.
             self.give_up();
@@ -775,6 +788,9 @@ impl StructuredLu {
     #[inline(always)]
     fn put_slot(&mut self, slot: Slot, v: f64) -> Result<(), LinearError> {
         let (list, ci, off) = slot.parts();
+        if list == Slot::UNREAD {
+            return Ok(());
+        }
         let lost = || {
             LinearError::Symbolic(format!(
                 "a recorded place ({slot:?}) lies outside the storage"

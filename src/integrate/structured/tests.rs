@@ -975,7 +975,23 @@ fn chains_like_a_leader_solve_with_its_factors_turned() {
     let mut b: Vec<f64> = (0..n)
         .map(|i| (0..n).map(|j| dense[i][j] * x[j]).sum())
         .collect();
+    let b0 = b.clone();
     lu.solve(&mut b);
     let worst = (0..n).map(|i| (b[i] - x[i]).abs()).fold(0.0, f64::max);
     assert!(worst < 1e-11, "off by {worst:e}");
+    // Twice the matrix, added at the places the first recorded (the followers' blocks,
+    // fold blocks and last rows dropped): half the solution.
+    let twice: Vec<f64> = vals.iter().map(|v| 2.0 * v).collect();
+    lu.factor(&rows, &cols, &twice).unwrap();
+    assert!(
+        lu.replay,
+        "the second matrix was not added at recorded places"
+    );
+    assert_eq!(lu.fallbacks, 0);
+    let mut b = b0;
+    lu.solve(&mut b);
+    let worst = (0..n)
+        .map(|i| (2.0 * b[i] - x[i]).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-11, "replayed, off by {worst:e}");
 }
