@@ -53,11 +53,18 @@ enum Factors {
 pub(super) struct Batch {
     factors: Factors,
     piv: Vec<[u32; LANES]>,
-    y: Vec<[f64; LANES]>,
-    be: Vec<[f64; LANES]>,
-    xd: Vec<[f64; LANES]>,
-    t: Vec<[f64; LANES]>,
-    v: Vec<[f64; LANES]>,
+    lanes: Vectors,
+}
+
+/// A solve's vectors in lanes: the kept, eliminated and determined unknowns, the border
+/// unknowns on `W`'s columns, the last rows' dot products.
+#[derive(Default)]
+struct Vectors {
+    y: Vec<Lane>,
+    be: Vec<Lane>,
+    xd: Vec<Lane>,
+    t: Vec<Lane>,
+    v: Vec<Lane>,
 }
 
 /// Whether two chains have the same index lists (and so the same solve, entry for entry).
@@ -147,11 +154,7 @@ impl Batch {
         Some(Batch {
             factors,
             piv: interleave(chains, |c| &c.piv),
-            y: Vec::new(),
-            be: Vec::new(),
-            xd: Vec::new(),
-            t: Vec::new(),
-            v: Vec::new(),
+            lanes: Vectors::default(),
         })
     }
 
@@ -160,23 +163,35 @@ impl Batch {
         for ch in chains.iter_mut() {
             ch.gather(rhs);
         }
-        to_lanes(&mut self.y, chains, |c| &c.y);
-        to_lanes(&mut self.be, chains, |c| &c.be);
-        to_lanes(&mut self.xd, chains, |c| &c.xd);
+        to_lanes(&mut self.lanes.y, chains, |c| &c.y);
+        to_lanes(&mut self.lanes.be, chains, |c| &c.be);
+        to_lanes(&mut self.lanes.xd, chains, |c| &c.xd);
         let shape = &chains[0];
         match &self.factors {
             Factors::Double(x) => {
-                fold(shape, &x.f, &mut self.y, &self.be, &self.xd);
-                solve_from(shape, &x.a, &self.piv, &mut self.y);
+                fold(
+                    shape,
+                    &x.f,
+                    &mut self.lanes.y,
+                    &self.lanes.be,
+                    &self.lanes.xd,
+                );
+                solve_from(shape, &x.a, &self.piv, &mut self.lanes.y);
             }
             Factors::Single(x) => {
-                fold(shape, &x.f, &mut self.y, &self.be, &self.xd);
-                solve_from(shape, &x.a, &self.piv, &mut self.y);
+                fold(
+                    shape,
+                    &x.f,
+                    &mut self.lanes.y,
+                    &self.lanes.be,
+                    &self.lanes.xd,
+                );
+                solve_from(shape, &x.a, &self.piv, &mut self.lanes.y);
             }
         }
         for (l, ch) in chains.iter_mut().enumerate() {
             ch.border_terms_of_folded(nb);
-            from_lane(&mut ch.y, &self.y, l);
+            from_lane(&mut ch.y, &self.lanes.y, l);
             ch.border_terms_of_kept();
         }
     }
@@ -186,27 +201,33 @@ impl Batch {
         for ch in chains.iter_mut() {
             ch.border_columns(xb);
         }
-        to_lanes(&mut self.t, chains, |c| &c.t);
+        to_lanes(&mut self.lanes.t, chains, |c| &c.t);
         match &self.factors {
-            Factors::Double(x) => sub_columns_lanes(&mut self.y, &x.w, &self.t),
-            Factors::Single(x) => sub_columns_lanes(&mut self.y, &x.w, &self.t),
+            Factors::Double(x) => sub_columns_lanes(&mut self.lanes.y, &x.w, &self.lanes.t),
+            Factors::Single(x) => sub_columns_lanes(&mut self.lanes.y, &x.w, &self.lanes.t),
         }
         for (l, ch) in chains.iter_mut().enumerate() {
-            from_lane(&mut ch.y, &self.y, l);
+            from_lane(&mut ch.y, &self.lanes.y, l);
             ch.eliminate();
         }
-        to_lanes(&mut self.be, chains, |c| &c.be);
+        to_lanes(&mut self.lanes.be, chains, |c| &c.be);
         let shape = &chains[0];
         match &self.factors {
-            Factors::Double(x) => {
-                last_dots(shape, &x.lr, (&self.y, &self.be, &self.xd), &mut self.v)
-            }
-            Factors::Single(x) => {
-                last_dots(shape, &x.lr, (&self.y, &self.be, &self.xd), &mut self.v)
-            }
+            Factors::Double(x) => last_dots(
+                shape,
+                &x.lr,
+                (&self.lanes.y, &self.lanes.be, &self.lanes.xd),
+                &mut self.lanes.v,
+            ),
+            Factors::Single(x) => last_dots(
+                shape,
+                &x.lr,
+                (&self.lanes.y, &self.lanes.be, &self.lanes.xd),
+                &mut self.lanes.v,
+            ),
         }
         for (l, ch) in chains.iter_mut().enumerate() {
-            for (i, v) in self.v.iter().enumerate() {
+            for (i, v) in self.lanes.v.iter().enumerate() {
                 ch.xl[i] = (ch.xl[i] - v[l]) / ch.l_diag[i];
             }
         }
@@ -306,11 +327,7 @@ pub(super) struct Followers {
     turns: Vec<Turn>,
     /// The leader's pivots in every lane, from its last factorisation.
     piv: Vec<[u32; LANES]>,
-    y: Vec<Lane>,
-    be: Vec<Lane>,
-    xd: Vec<Lane>,
-    t: Vec<Lane>,
-    v: Vec<Lane>,
+    lanes: Vectors,
 }
 
 impl Followers {
@@ -322,11 +339,7 @@ impl Followers {
             chains,
             turns,
             piv: Vec::new(),
-            y: Vec::new(),
-            be: Vec::new(),
-            xd: Vec::new(),
-            t: Vec::new(),
-            v: Vec::new(),
+            lanes: Vectors::default(),
         }
     }
 
@@ -347,13 +360,19 @@ impl Followers {
             turn_vectors(&mut ch.y, r, true, 3);
             turn_vectors(&mut ch.be, r, true, 4);
         }
-        to_lanes(&mut self.y, chains, |c| &c.y);
-        to_lanes(&mut self.be, chains, |c| &c.be);
-        to_lanes(&mut self.xd, chains, |c| &c.xd);
-        fold(l, shared(&l.f), &mut self.y, &self.be, &self.xd);
-        solve_from(l, shared(&l.a), &self.piv, &mut self.y);
+        to_lanes(&mut self.lanes.y, chains, |c| &c.y);
+        to_lanes(&mut self.lanes.be, chains, |c| &c.be);
+        to_lanes(&mut self.lanes.xd, chains, |c| &c.xd);
+        fold(
+            l,
+            shared(&l.f),
+            &mut self.lanes.y,
+            &self.lanes.be,
+            &self.lanes.xd,
+        );
+        solve_from(l, shared(&l.a), &self.piv, &mut self.lanes.y);
         for ((i, ch), r) in chains.iter_mut().enumerate().zip(&self.turns) {
-            from_lane(&mut ch.y, &self.y, i);
+            from_lane(&mut ch.y, &self.lanes.y, i);
             turn_vectors(&mut ch.y, r, false, 3);
             ch.border_terms_of_kept();
         }
@@ -367,16 +386,21 @@ impl Followers {
             // `T^T W_own = W_l R^T`: each 3-vector of W's columns turned back.
             turn_vectors(&mut ch.t, r, true, 3);
         }
-        to_lanes(&mut self.t, chains, |c| &c.t);
-        sub_columns_lanes(&mut self.y, shared(&l.w), &self.t);
+        to_lanes(&mut self.lanes.t, chains, |c| &c.t);
+        sub_columns_lanes(&mut self.lanes.y, shared(&l.w), &self.lanes.t);
         for (i, ch) in chains.iter_mut().enumerate() {
-            from_lane(&mut ch.y, &self.y, i);
+            from_lane(&mut ch.y, &self.lanes.y, i);
             ch.eliminate_by(l);
         }
-        to_lanes(&mut self.be, chains, |c| &c.be);
-        last_dots(l, shared(&l.lr), (&self.y, &self.be, &self.xd), &mut self.v);
+        to_lanes(&mut self.lanes.be, chains, |c| &c.be);
+        last_dots(
+            l,
+            shared(&l.lr),
+            (&self.lanes.y, &self.lanes.be, &self.lanes.xd),
+            &mut self.lanes.v,
+        );
         for ((i, ch), r) in chains.iter_mut().enumerate().zip(&self.turns) {
-            for (k, v) in self.v.iter().enumerate() {
+            for (k, v) in self.lanes.v.iter().enumerate() {
                 ch.xl[k] = (ch.xl[k] - v[i]) / l.l_diag[k];
             }
             turn_vectors(&mut ch.y, r, false, 3);

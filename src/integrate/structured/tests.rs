@@ -972,9 +972,7 @@ fn chains_like_a_leader_solve_with_its_factors_turned() {
     lu.factor(&rows, &cols, &vals).unwrap();
     assert_eq!(lu.fallbacks, 0);
     let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
-    let mut b: Vec<f64> = (0..n)
-        .map(|i| (0..n).map(|j| dense[i][j] * x[j]).sum())
-        .collect();
+    let mut b = apply(&rows, &cols, &vals, &x);
     let b0 = b.clone();
     lu.solve(&mut b);
     let worst = (0..n).map(|i| (b[i] - x[i]).abs()).fold(0.0, f64::max);
