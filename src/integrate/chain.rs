@@ -103,13 +103,9 @@ pub(super) struct Chain {
     /// columns (column-major, one chain-length column each; `A_cb = E R`).
     pub(super) w_rows: Vec<usize>,
     pub(super) w: Vec<f64>,
-    pub(super) t: Vec<f64>,
     /// This chain's part of the border system: `A_bc W` (dense, border x border, column-major)
     /// when factorising, `A_bc y` when solving.
     pub(super) schur: Vec<f64>,
-    pub(super) y: Vec<f64>,
-    pub(super) be: Vec<f64>,
-    pub(super) contrib: Vec<f64>,
     pub(super) tmp: Vec<f64>,
     /// Row pivots of the diagonal blocks' LUs, per kept unknown.
     pub(super) piv: Vec<u32>,
@@ -140,12 +136,26 @@ pub(super) struct Chain {
     pub(super) lr_off: Vec<usize>,
     pub(super) lr: Vec<f64>,
     pub(super) l_diag: Vec<f64>,
-    /// A solve's determined unknowns, and the last rows' right-hand sides, then unknowns.
-    pub(super) xd: Vec<f64>,
-    pub(super) xl: Vec<f64>,
     /// `a`, `f` and `w` hold their factors rounded to single precision, in place (the first
     /// half of each list's storage, [`single_view`]), and the solves apply those.
     pub(super) single: bool,
+}
+
+/// A solve's vectors of one chain: its right-hand sides, by kind, becoming its unknowns. Kept
+/// apart from the chain's factors, which a solve only reads: a leader's factors serve its
+/// followers while the leader's own solve runs beside theirs ([`super::Like`]).
+#[derive(Default)]
+pub(super) struct ChainVectors {
+    /// The kept, eliminated and determined unknowns, and the last rows' right-hand sides,
+    /// then unknowns.
+    pub(super) y: Vec<f64>,
+    pub(super) be: Vec<f64>,
+    pub(super) xd: Vec<f64>,
+    pub(super) xl: Vec<f64>,
+    /// The border unknowns on `W`'s columns (`R x_b`).
+    pub(super) t: Vec<f64>,
+    /// The chain's part of the border's right-hand side (`A_bc y`).
+    pub(super) contrib: Vec<f64>,
 }
 
 impl Chain {
@@ -480,28 +490,26 @@ impl Chain {
     /// First half of a solve: fold the eliminated rows' right-hand sides into the kept rows,
     /// `y = A_cc^-1 r_c` and `contrib = A_bc y` (with the border rows' fold). In phases that
     /// [`super::lanes::Batch::forward`] takes in turn, four chains at once.
-    pub(super) fn forward(&mut self, rhs: &[f64], nb: usize) {
-        self.gather(rhs);
-        let mut y = std::mem::take(&mut self.y);
+    pub(super) fn forward(&self, v: &mut ChainVectors, rhs: &[f64], nb: usize) {
+        self.gather(v, rhs);
         if self.single {
-            self.fold(single_view(&self.f), &mut y);
+            self.fold(single_view(&self.f), v);
         } else {
-            self.fold(&self.f, &mut y);
+            self.fold(&self.f, v);
         }
-        self.border_terms_of_folded(nb);
+        self.border_terms_of_folded(v, nb);
         if self.single {
-            self.solve_from(single_view(&self.a), &mut y, 0);
+            self.solve_from(single_view(&self.a), &mut v.y, 0);
         } else {
-            self.solve_from(&self.a, &mut y, 0);
+            self.solve_from(&self.a, &mut v.y, 0);
         }
-        self.y = y;
-        self.border_terms_of_kept();
+        self.border_terms_of_kept(v);
     }
 
     /// `y -= F (be, xd)`: each group's kept right-hand sides less its fold blocks `f` (this
     /// chain's, or a leader's of the same shape) times the eliminated and determined
     /// right-hand sides of its neighbours.
-    fn fold<T: Factor>(&self, f: &[T], y: &mut [f64]) {
+    fn fold<T: Factor>(&self, f: &[T], v: &mut ChainVectors) {
         for gr in 0..self.groups() {
             let (k0, kr) = (self.ks[gr], self.size(gr));
             for p in 0..3 {
@@ -512,10 +520,10 @@ impl Chain {
                 let g = gr + p - 1;
                 // The block's eliminated columns, then its determined ones (each column
                 // applied in turn either way).
-                let be = &self.be[self.es[g]..self.es[g + 1]];
-                let xd = &self.xd[self.ds[g]..self.ds[g + 1]];
+                let be = &v.be[self.es[g]..self.es[g + 1]];
+                let xd = &v.xd[self.ds[g]..self.ds[g + 1]];
                 let (mid, end) = (off + kr * be.len(), off + kr * (be.len() + xd.len()));
-                let yk = &mut y[k0..k0 + kr];
+                let yk = &mut v.y[k0..k0 + kr];
                 sub_matvec(yk, &f[off..mid], be);
                 if !xd.is_empty() {
                     sub_matvec(yk, &f[mid..end], xd);
@@ -527,21 +535,21 @@ impl Chain {
     /// A solve's right-hand sides into the chain's vectors, by kind; the determined unknowns
     /// from their rows, group by group, and the eliminated rows' right-hand sides less their
     /// determined terms.
-    pub(super) fn gather(&mut self, rhs: &[f64]) {
-        self.y.clear();
-        self.y.extend(self.kept.iter().map(|&i| rhs[i]));
-        self.be.clear();
-        self.be.extend(self.elim.iter().map(|&i| rhs[i]));
-        self.xd.clear();
-        self.xd.extend(self.det_rows.iter().map(|&i| rhs[i]));
-        self.xl.clear();
-        self.xl.extend(self.last_rows.iter().map(|&i| rhs[i]));
+    pub(super) fn gather(&self, v: &mut ChainVectors, rhs: &[f64]) {
+        v.y.clear();
+        v.y.extend(self.kept.iter().map(|&i| rhs[i]));
+        v.be.clear();
+        v.be.extend(self.elim.iter().map(|&i| rhs[i]));
+        v.xd.clear();
+        v.xd.extend(self.det_rows.iter().map(|&i| rhs[i]));
+        v.xl.clear();
+        v.xl.extend(self.last_rows.iter().map(|&i| rhs[i]));
         if !self.det.is_empty() {
             for g in 0..self.groups() {
                 let (d0, nd) = (self.ds[g], self.ds[g + 1] - self.ds[g]);
                 if nd > 0 {
                     let off = self.dd_off[g];
-                    let xd = &mut self.xd[d0..d0 + nd];
+                    let xd = &mut v.xd[d0..d0 + nd];
                     lu_solve(
                         &self.dd[off..off + nd * nd],
                         nd,
@@ -549,10 +557,10 @@ impl Chain {
                         xd,
                     );
                 }
-                let be = &mut self.be[self.es[g]..self.es[g + 1]];
+                let be = &mut v.be[self.es[g]..self.es[g + 1]];
                 for (e, b) in (self.es[g]..).zip(be.iter_mut()) {
                     for ci in self.cd_start[e]..self.cd_start[e + 1] {
-                        *b -= self.cd_val[ci] * self.xd[self.cd_col[ci] as usize];
+                        *b -= self.cd_val[ci] * v.xd[self.cd_col[ci] as usize];
                     }
                 }
             }
@@ -561,117 +569,103 @@ impl Chain {
 
     /// The border rows' terms on the eliminated and determined unknowns, into a cleared
     /// `contrib`.
-    pub(super) fn border_terms_of_folded(&mut self, nb: usize) {
-        self.contrib.clear();
-        self.contrib.resize(nb, 0.0);
-        for (&(br, u), &v) in self.rowe_idx.iter().zip(&self.rowe_val) {
+    pub(super) fn border_terms_of_folded(&self, v: &mut ChainVectors, nb: usize) {
+        v.contrib.clear();
+        v.contrib.resize(nb, 0.0);
+        for (&(br, u), &r) in self.rowe_idx.iter().zip(&self.rowe_val) {
             let u = u as usize;
-            self.contrib[br as usize] += v * (self.be[u] / self.e_diag[u]);
+            v.contrib[br as usize] += r * (v.be[u] / self.e_diag[u]);
         }
-        for (&(br, d), &v) in self.rowd_idx.iter().zip(&self.rowd_val) {
-            self.contrib[br as usize] += v * self.xd[d as usize];
+        for (&(br, d), &r) in self.rowd_idx.iter().zip(&self.rowd_val) {
+            v.contrib[br as usize] += r * v.xd[d as usize];
         }
     }
 
     /// The border rows' terms on the kept unknowns `y`, added to `contrib`.
-    pub(super) fn border_terms_of_kept(&mut self) {
-        for (&(br, lc), &v) in self.row_idx.iter().zip(&self.row_val) {
-            self.contrib[br as usize] += v * self.y[lc as usize];
+    pub(super) fn border_terms_of_kept(&self, v: &mut ChainVectors) {
+        for (&(br, lc), &r) in self.row_idx.iter().zip(&self.row_val) {
+            v.contrib[br as usize] += r * v.y[lc as usize];
         }
     }
 
-    /// Second half: `y -= W R x_b`, then the eliminated unknowns from their rows.
-    /// Write the chain's unknowns of the last solve into `out` at their places.
+    /// Write the chain's unknowns of the last solve, `v`, into `out` at their places.
     ///
     /// # Safety
     /// No other thread may touch the entries of this chain's unknowns meanwhile.
-    pub(super) unsafe fn put_solution(&self, out: &Disjoint) {
-        let put = |i: usize, v: f64| {
+    pub(super) unsafe fn put_solution(&self, v: &ChainVectors, out: &Disjoint) {
+        let put = |i: usize, x: f64| {
             assert!(i < out.1);
             // SAFETY: in bounds (asserted); the caller keeps the entry to this thread.
-            unsafe { *out.0.add(i) = v };
+            unsafe { *out.0.add(i) = x };
         };
-        for (&i, &y) in self.kept.iter().zip(&self.y) {
+        for (&i, &y) in self.kept.iter().zip(&v.y) {
             put(i, y);
         }
-        for (&i, &x) in self.elim.iter().zip(&self.be) {
+        for (&i, &x) in self.elim.iter().zip(&v.be) {
             put(i, x);
         }
-        for (&i, &x) in self.det.iter().zip(&self.xd) {
+        for (&i, &x) in self.det.iter().zip(&v.xd) {
             put(i, x);
         }
-        for (&i, &x) in self.last.iter().zip(&self.xl) {
+        for (&i, &x) in self.last.iter().zip(&v.xl) {
             put(i, x);
         }
     }
 
-    pub(super) fn backward(&mut self, xb: &[f64]) {
-        self.border_columns(xb);
+    /// Second half: `y -= W R x_b`, then the eliminated unknowns from their rows, then the
+    /// last unknowns.
+    pub(super) fn backward(&self, v: &mut ChainVectors, xb: &[f64]) {
+        self.border_columns(v, xb);
         if self.single {
-            sub_columns(&mut self.y, single_view(&self.w), &self.t);
+            sub_columns(&mut v.y, single_view(&self.w), &v.t);
         } else {
-            sub_columns(&mut self.y, &self.w, &self.t);
+            sub_columns(&mut v.y, &self.w, &v.t);
         }
-        self.eliminate();
-        // Then the last unknowns, each from its row.
+        self.eliminate(v);
         for g in 0..self.groups() {
-            self.last_rows(g);
+            self.last_rows(v, g);
         }
     }
 
     /// `t = R x_b`: the border unknowns on the chain's columns of W.
-    pub(super) fn border_columns(&mut self, xb: &[f64]) {
-        self.t.clear();
-        self.t.resize(self.w_rows.len(), 0.0);
-        for (&(k, bc), &v) in self.col_idx.iter().zip(&self.col_val) {
-            self.t[k as usize] += v * xb[bc as usize];
+    pub(super) fn border_columns(&self, v: &mut ChainVectors, xb: &[f64]) {
+        v.t.clear();
+        v.t.resize(self.w_rows.len(), 0.0);
+        for (&(k, bc), &r) in self.col_idx.iter().zip(&self.col_val) {
+            v.t[k as usize] += r * xb[bc as usize];
         }
     }
 
-    /// The eliminated unknowns from their rows, once `y` is solved.
-    pub(super) fn eliminate(&mut self) {
+    /// The eliminated unknowns of `v` from these rows, once its `y` is solved: this chain's
+    /// own, or those of a leader whose follower's vectors `v` are (turned into its frame).
+    pub(super) fn eliminate(&self, v: &mut ChainVectors) {
         for e in 0..self.elim.len() {
-            self.be[e] = eliminated(self, &self.y, e, self.be[e]);
-        }
-    }
-
-    /// [`Self::eliminate`] with the rows of `l`, a leader this chain follows (its vectors
-    /// turned into the leader's frame).
-    pub(super) fn eliminate_by(&mut self, l: &Chain) {
-        for e in 0..self.elim.len() {
-            self.be[e] = eliminated(l, &self.y, e, self.be[e]);
+            let mut x = v.be[e];
+            for ci in self.c_start[e]..self.c_start[e + 1] {
+                x -= self.c_val[ci] * v.y[self.c_col[ci] as usize];
+            }
+            v.be[e] = x / self.e_diag[e];
         }
     }
 
     /// Group `g`'s last unknowns: each its row's dot product with the kept, eliminated and
     /// determined unknowns of its window (three slices of the chain's lists).
-    pub(super) fn last_rows(&mut self, g: usize) {
+    fn last_rows(&self, v: &mut ChainVectors, g: usize) {
         let std::ops::Range { start: h0, end: h1 } = self.window(g);
-        let xk = &self.y[self.ks[h0]..self.ks[h1]];
-        let xe = &self.be[self.es[h0]..self.es[h1]];
-        let xd = &self.xd[self.ds[h0]..self.ds[h1]];
+        let xk = &v.y[self.ks[h0]..self.ks[h1]];
+        let xe = &v.be[self.es[h0]..self.es[h1]];
+        let xd = &v.xd[self.ds[h0]..self.ds[h1]];
         let width = xk.len() + xe.len() + xd.len();
         for l in self.ls[g]..self.ls[g + 1] {
             let off = self.lr_off[l];
-            let v = if self.single {
+            let dot = if self.single {
                 row_dot(&single_view(&self.lr)[off..off + width], (xk, xe, xd))
             } else {
                 row_dot(&self.lr[off..off + width], (xk, xe, xd))
             };
-            self.xl[l] = (self.xl[l] - v) / self.l_diag[l];
+            v.xl[l] = (v.xl[l] - dot) / self.l_diag[l];
         }
     }
-}
-
-/// Eliminated unknown `e` from its row of `rows` (the chain's own, or its leader's), whose
-/// right-hand side is `b`, with the kept unknowns `y`.
-#[inline(always)]
-fn eliminated(rows: &Chain, y: &[f64], e: usize, b: f64) -> f64 {
-    let mut v = b;
-    for ci in rows.c_start[e]..rows.c_start[e + 1] {
-        v -= rows.c_val[ci] * y[rows.c_col[ci] as usize];
-    }
-    v / rows.e_diag[e]
 }
 
 /// A rotation, row-major ([`super::Like::turn`]).

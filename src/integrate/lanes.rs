@@ -21,7 +21,7 @@ use super::block::{
     LaneFactor, lu_solve_lanes, row_dot_lanes, shared, single_view, sub_columns_lanes,
     sub_matvec_lanes,
 };
-use super::chain::{Chain, Turn, turn_vectors};
+use super::chain::{Chain, ChainVectors, Turn, turn_vectors};
 use std::borrow::Borrow;
 
 /// Chains solved side by side (four doubles fill an AVX2 register).
@@ -96,15 +96,15 @@ fn interleave<T: Copy + Default>(chains: &[Chain], of: impl Fn(&Chain) -> &[T]) 
 
 /// Put up to `LANES` chains' vectors (`of`) into lanes (`into`, resized); lanes past the
 /// chains repeat the last one (their results are not read).
-fn to_lanes<C: Borrow<Chain>>(
+fn to_lanes<V: Borrow<ChainVectors>>(
     into: &mut Vec<[f64; LANES]>,
-    chains: &[C],
-    of: impl Fn(&Chain) -> &[f64],
+    vectors: &[V],
+    of: impl Fn(&ChainVectors) -> &[f64],
 ) {
-    let n = of(chains[0].borrow()).len();
-    let last = chains.len() - 1;
+    let n = of(vectors[0].borrow()).len();
+    let last = vectors.len() - 1;
     into.clear();
-    into.extend((0..n).map(|i| std::array::from_fn(|l| of(chains[l.min(last)].borrow())[i])));
+    into.extend((0..n).map(|i| std::array::from_fn(|l| of(vectors[l.min(last)].borrow())[i])));
 }
 
 /// Take lane `l` of `from` back into `into`.
@@ -158,14 +158,20 @@ impl Batch {
         })
     }
 
-    /// [`Chain::forward`] of the batch's chains.
-    pub(super) fn forward(&mut self, chains: &mut [Chain], rhs: &[f64], nb: usize) {
-        for ch in chains.iter_mut() {
-            ch.gather(rhs);
+    /// [`Chain::forward`] of the batch's chains, into their vectors `vs`.
+    pub(super) fn forward(
+        &mut self,
+        chains: &[Chain],
+        vs: &mut [ChainVectors],
+        rhs: &[f64],
+        nb: usize,
+    ) {
+        for (ch, v) in chains.iter().zip(vs.iter_mut()) {
+            ch.gather(v, rhs);
         }
-        to_lanes(&mut self.lanes.y, chains, |c| &c.y);
-        to_lanes(&mut self.lanes.be, chains, |c| &c.be);
-        to_lanes(&mut self.lanes.xd, chains, |c| &c.xd);
+        to_lanes(&mut self.lanes.y, vs, |v| &v.y);
+        to_lanes(&mut self.lanes.be, vs, |v| &v.be);
+        to_lanes(&mut self.lanes.xd, vs, |v| &v.xd);
         let shape = &chains[0];
         match &self.factors {
             Factors::Double(x) => {
@@ -189,28 +195,28 @@ impl Batch {
                 solve_from(shape, &x.a, &self.piv, &mut self.lanes.y);
             }
         }
-        for (l, ch) in chains.iter_mut().enumerate() {
-            ch.border_terms_of_folded(nb);
-            from_lane(&mut ch.y, &self.lanes.y, l);
-            ch.border_terms_of_kept();
+        for (l, (ch, v)) in chains.iter().zip(vs.iter_mut()).enumerate() {
+            ch.border_terms_of_folded(v, nb);
+            from_lane(&mut v.y, &self.lanes.y, l);
+            ch.border_terms_of_kept(v);
         }
     }
 
-    /// [`Chain::backward`] of the batch's chains.
-    pub(super) fn backward(&mut self, chains: &mut [Chain], xb: &[f64]) {
-        for ch in chains.iter_mut() {
-            ch.border_columns(xb);
+    /// [`Chain::backward`] of the batch's chains, on their vectors `vs`.
+    pub(super) fn backward(&mut self, chains: &[Chain], vs: &mut [ChainVectors], xb: &[f64]) {
+        for (ch, v) in chains.iter().zip(vs.iter_mut()) {
+            ch.border_columns(v, xb);
         }
-        to_lanes(&mut self.lanes.t, chains, |c| &c.t);
+        to_lanes(&mut self.lanes.t, vs, |v| &v.t);
         match &self.factors {
             Factors::Double(x) => sub_columns_lanes(&mut self.lanes.y, &x.w, &self.lanes.t),
             Factors::Single(x) => sub_columns_lanes(&mut self.lanes.y, &x.w, &self.lanes.t),
         }
-        for (l, ch) in chains.iter_mut().enumerate() {
-            from_lane(&mut ch.y, &self.lanes.y, l);
-            ch.eliminate();
+        for (l, (ch, v)) in chains.iter().zip(vs.iter_mut()).enumerate() {
+            from_lane(&mut v.y, &self.lanes.y, l);
+            ch.eliminate(v);
         }
-        to_lanes(&mut self.lanes.be, chains, |c| &c.be);
+        to_lanes(&mut self.lanes.be, vs, |v| &v.be);
         let shape = &chains[0];
         match &self.factors {
             Factors::Double(x) => last_dots(
@@ -226,9 +232,9 @@ impl Batch {
                 &mut self.lanes.v,
             ),
         }
-        for (l, ch) in chains.iter_mut().enumerate() {
-            for (i, v) in self.lanes.v.iter().enumerate() {
-                ch.xl[i] = (ch.xl[i] - v[l]) / ch.l_diag[i];
+        for (l, (ch, v)) in chains.iter().zip(vs.iter_mut()).enumerate() {
+            for (i, d) in self.lanes.v.iter().enumerate() {
+                v.xl[i] = (v.xl[i] - d[l]) / ch.l_diag[i];
             }
         }
     }
@@ -349,20 +355,27 @@ impl Followers {
         self.piv.extend(l.piv.iter().map(|&p| [p; LANES]));
     }
 
-    /// [`Chain::forward`] of the followers `chains` (in the order of [`Self::chains`]) with
-    /// the leader `l`'s factors. Their kept unknowns stay in the lanes, and their eliminated
-    /// right-hand sides in the chains, turned, for [`Self::backward`].
-    pub(super) fn forward(&mut self, l: &Chain, chains: &mut [&mut Chain], rhs: &[f64], nb: usize) {
-        for (ch, r) in chains.iter_mut().zip(&self.turns) {
-            ch.gather(rhs);
+    /// [`Chain::forward`] of the followers (of `chains`, into their vectors `vs`, in the
+    /// order of [`Self::chains`]) with their leader's factors. Their kept unknowns stay in the
+    /// lanes, and their eliminated right-hand sides in `vs`, turned, for [`Self::backward`].
+    pub(super) fn forward(
+        &mut self,
+        chains: &[Chain],
+        vs: &mut [&mut ChainVectors],
+        rhs: &[f64],
+        nb: usize,
+    ) {
+        let l = &chains[self.leader];
+        for ((&c, v), r) in self.chains.iter().zip(vs.iter_mut()).zip(&self.turns) {
+            chains[c].gather(v, rhs);
             // The border rows are the follower's own, in its frame.
-            ch.border_terms_of_folded(nb);
-            turn_vectors(&mut ch.y, r, true, 3);
-            turn_vectors(&mut ch.be, r, true, 4);
+            chains[c].border_terms_of_folded(v, nb);
+            turn_vectors(&mut v.y, r, true, 3);
+            turn_vectors(&mut v.be, r, true, 4);
         }
-        to_lanes(&mut self.lanes.y, chains, |c| &c.y);
-        to_lanes(&mut self.lanes.be, chains, |c| &c.be);
-        to_lanes(&mut self.lanes.xd, chains, |c| &c.xd);
+        to_lanes(&mut self.lanes.y, vs, |v| &v.y);
+        to_lanes(&mut self.lanes.be, vs, |v| &v.be);
+        to_lanes(&mut self.lanes.xd, vs, |v| &v.xd);
         fold(
             l,
             shared(&l.f),
@@ -371,40 +384,48 @@ impl Followers {
             &self.lanes.xd,
         );
         solve_from(l, shared(&l.a), &self.piv, &mut self.lanes.y);
-        for ((i, ch), r) in chains.iter_mut().enumerate().zip(&self.turns) {
-            from_lane(&mut ch.y, &self.lanes.y, i);
-            turn_vectors(&mut ch.y, r, false, 3);
-            ch.border_terms_of_kept();
+        for (((i, &c), v), r) in self
+            .chains
+            .iter()
+            .enumerate()
+            .zip(vs.iter_mut())
+            .zip(&self.turns)
+        {
+            from_lane(&mut v.y, &self.lanes.y, i);
+            turn_vectors(&mut v.y, r, false, 3);
+            chains[c].border_terms_of_kept(v);
         }
     }
 
     /// [`Chain::backward`] after [`Self::forward`], with the leader's `W`, eliminated rows and
     /// last rows; the unknowns turned back into each chain's frame.
-    pub(super) fn backward(&mut self, l: &Chain, chains: &mut [&mut Chain], xb: &[f64]) {
-        for (ch, r) in chains.iter_mut().zip(&self.turns) {
-            ch.border_columns(xb);
+    pub(super) fn backward(&mut self, chains: &[Chain], vs: &mut [&mut ChainVectors], xb: &[f64]) {
+        let l = &chains[self.leader];
+        for ((&c, v), r) in self.chains.iter().zip(vs.iter_mut()).zip(&self.turns) {
+            chains[c].border_columns(v, xb);
             // `T^T W_own = W_l R^T`: each 3-vector of W's columns turned back.
-            turn_vectors(&mut ch.t, r, true, 3);
+            turn_vectors(&mut v.t, r, true, 3);
         }
-        to_lanes(&mut self.lanes.t, chains, |c| &c.t);
+        to_lanes(&mut self.lanes.t, vs, |v| &v.t);
         sub_columns_lanes(&mut self.lanes.y, shared(&l.w), &self.lanes.t);
-        for (i, ch) in chains.iter_mut().enumerate() {
-            from_lane(&mut ch.y, &self.lanes.y, i);
-            ch.eliminate_by(l);
+        for (i, v) in vs.iter_mut().enumerate() {
+            from_lane(&mut v.y, &self.lanes.y, i);
+            // The leader's rows, on the follower's vectors in its frame.
+            l.eliminate(v);
         }
-        to_lanes(&mut self.lanes.be, chains, |c| &c.be);
+        to_lanes(&mut self.lanes.be, vs, |v| &v.be);
         last_dots(
             l,
             shared(&l.lr),
             (&self.lanes.y, &self.lanes.be, &self.lanes.xd),
             &mut self.lanes.v,
         );
-        for ((i, ch), r) in chains.iter_mut().enumerate().zip(&self.turns) {
-            for (k, v) in self.lanes.v.iter().enumerate() {
-                ch.xl[k] = (ch.xl[k] - v[i]) / l.l_diag[k];
+        for ((i, v), r) in vs.iter_mut().enumerate().zip(&self.turns) {
+            for (k, d) in self.lanes.v.iter().enumerate() {
+                v.xl[k] = (v.xl[k] - d[i]) / l.l_diag[k];
             }
-            turn_vectors(&mut ch.y, r, false, 3);
-            turn_vectors(&mut ch.be, r, false, 4);
+            turn_vectors(&mut v.y, r, false, 3);
+            turn_vectors(&mut v.be, r, false, 4);
         }
     }
 }

@@ -59,7 +59,7 @@ use super::assembly::{
     chain_entry, finite, intern, locate, replay_parts, rows_of,
 };
 use super::block::{Disjoint, lu_factor, lu_solve, written_zeros};
-use super::chain::{Chain, GroupInfo, Kind, NONE};
+use super::chain::{Chain, ChainVectors, GroupInfo, Kind, NONE};
 use super::lanes::{Batch, Followers, LANES};
 use super::linear::{LinearError, SparseLu};
 use rayon::prelude::*;
@@ -142,6 +142,8 @@ pub struct StructuredLu {
     nb: usize,
     border: Vec<usize>,
     chains: Vec<Chain>,
+    /// Per chain, a solve's vectors.
+    vectors: Vec<ChainVectors>,
     /// Per chain, the leader whose factors it solves with, turned ([`Like`]), if the chains
     /// qualify ([`Self::followers_from`]); the leaders come first, `leaders` of them.
     alike: Vec<Option<Like>>,
@@ -454,6 +456,7 @@ impl StructuredLu {
                 n,
                 nb,
                 border: blocks.border,
+                vectors: chains.iter().map(|_| ChainVectors::default()).collect(),
                 chains,
                 alike: blocks.alike,
                 leaders: 0,
@@ -943,77 +946,116 @@ impl StructuredLu {
             return;
         }
         let (nb, parallel, own) = (self.nb, self.in_parallel(), self.own());
-        {
-            let r: &[f64] = rhs;
-            let forward = |(chains, batch): (&mut [Chain], &mut Option<Batch>)| match batch {
-                Some(b) => b.forward(chains, r, nb),
-                None => chains.iter_mut().for_each(|ch| ch.forward(r, nb)),
-            };
-            let (lead, rest) = self.chains.split_at_mut(own);
-            each_batch(lead, &mut self.batches, parallel, forward);
-            let lead = &*lead;
-            let follow = |(fl, mut chains): Run<'_>| {
-                fl.forward(&lead[fl.leader], &mut chains, r, nb);
-            };
-            each_run(rest, own, &mut self.followers, parallel, follow);
-        }
+        let chains = &self.chains[..];
+        let r: &[f64] = rhs;
+        let tasks = Task::all(
+            own,
+            &mut self.vectors,
+            &mut self.batches,
+            &mut self.followers,
+        );
+        each_task(tasks, parallel, |task| match task {
+            Task::Own(first, vs, Some(b)) => b.forward(&chains[first..first + vs.len()], vs, r, nb),
+            Task::Own(first, vs, None) => {
+                for (ch, v) in chains[first..].iter().zip(vs.iter_mut()) {
+                    ch.forward(v, r, nb);
+                }
+            }
+            Task::Follow(fl, mut vs) => fl.forward(chains, &mut vs, r, nb),
+        });
         for (x, &i) in self.xb.iter_mut().zip(&self.border) {
             *x = rhs[i];
         }
-        for ch in &self.chains {
-            for (x, c) in self.xb.iter_mut().zip(&ch.contrib) {
+        for v in &self.vectors {
+            for (x, c) in self.xb.iter_mut().zip(&v.contrib) {
                 *x -= c;
             }
         }
         lu_solve(&self.s, nb, &self.s_piv, &mut self.xb);
         let xb: &[f64] = &self.xb;
         let out = Disjoint(rhs.as_mut_ptr(), rhs.len());
-        let backward = |(chains, batch): (&mut [Chain], &mut Option<Batch>)| {
-            match batch {
-                Some(b) => b.backward(chains, xb),
-                None => chains.iter_mut().for_each(|ch| ch.backward(xb)),
-            }
-            for ch in chains.iter() {
+        let tasks = Task::all(
+            own,
+            &mut self.vectors,
+            &mut self.batches,
+            &mut self.followers,
+        );
+        each_task(tasks, parallel, |task| {
+            let put = |c: usize, v: &ChainVectors| {
                 // SAFETY: `begin` gave every unknown below `n` (the length of `rhs`) to one
                 // chain or the border only, so the chains write disjoint entries.
-                unsafe { ch.put_solution(&out) };
+                unsafe { chains[c].put_solution(v, &out) };
+            };
+            match task {
+                Task::Own(first, vs, batch) => {
+                    let mine = &chains[first..first + vs.len()];
+                    match batch {
+                        Some(b) => b.backward(mine, vs, xb),
+                        None => mine
+                            .iter()
+                            .zip(vs.iter_mut())
+                            .for_each(|(ch, v)| ch.backward(v, xb)),
+                    }
+                    vs.iter().enumerate().for_each(|(k, v)| put(first + k, v));
+                }
+                Task::Follow(fl, mut vs) => {
+                    fl.backward(chains, &mut vs, xb);
+                    fl.chains.iter().zip(&vs).for_each(|(&c, v)| put(c, v));
+                }
             }
-        };
-        let (lead, rest) = self.chains.split_at_mut(own);
-        each_batch(lead, &mut self.batches, parallel, backward);
-        let lead = &*lead;
-        let follow = |(fl, mut chains): Run<'_>| {
-            fl.backward(&lead[fl.leader], &mut chains, xb);
-            for ch in &chains {
-                // SAFETY: as the leaders' above.
-                unsafe { ch.put_solution(&out) };
-            }
-        };
-        each_run(rest, own, &mut self.followers, parallel, follow);
+        });
         for (&i, &x) in self.border.iter().zip(&self.xb) {
             rhs[i] = x;
         }
     }
 }
 
-/// `f` on each [`LANES`] consecutive chains with their batch, on the pool's threads if
-/// `parallel`.
-fn each_batch<F>(chains: &mut [Chain], batches: &mut [Option<Batch>], parallel: bool, f: F)
-where
-    F: Fn((&mut [Chain], &mut Option<Batch>)) + Sync + Send,
-{
-    if parallel {
-        chains
-            .par_chunks_mut(LANES)
-            .zip(batches.par_iter_mut())
-            .for_each(f);
-    } else {
-        chains.chunks_mut(LANES).zip(batches.iter_mut()).for_each(f);
+/// A share of a solve's phase, run on whichever thread of the pool takes it: at most
+/// [`LANES`] consecutive chains with their own factors (the first's index, their vectors and
+/// their batch), or followers with their vectors. The followers read their leader's factors
+/// only, never its vectors, so the leaders' solves run beside theirs in one phase.
+enum Task<'a> {
+    Own(usize, &'a mut [ChainVectors], &'a mut Option<Batch>),
+    Follow(&'a mut Followers, Vec<&'a mut ChainVectors>),
+}
+
+impl<'a> Task<'a> {
+    /// The tasks of a solve's phase: the chains before `own` by [`LANES`] with their
+    /// `batches`, and the `followers` (of the chains from `own` on) by group.
+    fn all(
+        own: usize,
+        vectors: &'a mut [ChainVectors],
+        batches: &'a mut [Option<Batch>],
+        followers: &'a mut [Followers],
+    ) -> Vec<Task<'a>> {
+        let (lead, rest) = vectors.split_at_mut(own);
+        let mut tasks: Vec<Task<'a>> = lead
+            .chunks_mut(LANES)
+            .zip(batches.iter_mut())
+            .enumerate()
+            .map(|(k, (vs, b))| Task::Own(k * LANES, vs, b))
+            .collect();
+        let mut free: Vec<Option<&'a mut ChainVectors>> = rest.iter_mut().map(Some).collect();
+        for fl in followers {
+            let take = |&c: &usize| free[c - own].take().expect("a follower in one group");
+            let mine = fl.chains.iter().map(take).collect();
+            tasks.push(Task::Follow(fl, mine));
+        }
+        tasks
     }
 }
 
-/// Followers solved side by side, and their chains.
-type Run<'a> = (&'a mut Followers, Vec<&'a mut Chain>);
+/// `f` on each of `tasks`, on the pool's threads if `parallel`.
+fn each_task<F>(tasks: Vec<Task<'_>>, parallel: bool, f: F)
+where
+    F: Fn(Task<'_>) + Sync + Send,
+{
+    if parallel {
+        tasks.into_par_iter().for_each(f);
+    } else {
+        tasks.into_iter().for_each(f);
+    }
+}
 
 /// The followers of `alike` (those after the first `leaders` chains), grouped by leader, at
 /// most [`LANES`] at a time in chain order.
@@ -1031,25 +1073,6 @@ fn side_by_side(alike: &[Option<Like>], leaders: usize) -> Vec<Followers> {
     }
     groups.sort_by_key(|g| g.chains[0]);
     groups
-}
-
-/// `f` on each of `groups` with its chains, taken from `chains` (the chains from `first` on),
-/// on the pool's threads if `parallel`.
-fn each_run<F>(chains: &mut [Chain], first: usize, groups: &mut [Followers], parallel: bool, f: F)
-where
-    F: Fn(Run<'_>) + Sync + Send,
-{
-    let mut free: Vec<Option<&mut Chain>> = chains.iter_mut().map(Some).collect();
-    let runs = groups.iter_mut().map(|g| {
-        let take = |&c: &usize| free[c - first].take().expect("a follower in one group");
-        let mine = g.chains.iter().map(take).collect();
-        (g, mine)
-    });
-    if parallel {
-        runs.collect::<Vec<_>>().into_par_iter().for_each(f);
-    } else {
-        runs.for_each(f);
-    }
 }
 
 #[cfg(test)]
