@@ -175,7 +175,7 @@ pub struct SimState {
     /// switches); absent from checkpoints written before it, whose runs had none.
     #[serde(default)]
     pub burst: u32,
-    /// Thrust samples taken so far ([`Simulation::sample_thrust`]); absent from checkpoints
+    /// Thrust samples taken so far (`Simulation::sample_thrust`); absent from checkpoints
     /// written before the sampled laws had a clock of their own.
     #[serde(default)]
     pub thrust_samples: u64,
@@ -1272,7 +1272,7 @@ impl Simulation {
         }
     }
 
-    /// [`Self::rectify`] now, whatever the distance; whether it did (not without gravity, or
+    /// `Self::rectify` now, whatever the distance; whether it did (not without gravity, or
     /// on an unbound orbit).
     pub fn rectify_now(&mut self) -> bool {
         if !self.model.orbit.gravity {

@@ -1080,7 +1080,7 @@ impl Dae for Model {
     /// coupled to the others only through the hub. The drum node's group holds the anchor
     /// and drum multipliers, every other node's its material-coordinate multiplier. A node's
     /// position rows (`k - v`) are local to its group. A tether is like the first before it of
-    /// the same section, tip mass, mesh and anchor radius ([`Self::alike`]).
+    /// the same section, tip mass, mesh and anchor radius (`Self::alike`).
     fn coupling(&self) -> Option<Coupling> {
         let chains = (0..self.tethers.len())
             .map(|j| {

@@ -30,26 +30,26 @@
 //! kernels below take blocks of either, and accumulate in double precision.
 //!
 //! Four consecutive chains of the same shape (a sail's tethers on one mesh) are solved side
-//! by side, one in each SIMD lane, to the same bits ([`super::lanes`]): the 100 x 32 sail's
+//! by side, one in each SIMD lane, to the same bits (`lanes`): the 100 x 32 sail's
 //! whole run 1.19x faster on one thread and on two (BENCHMARKS.md).
 //!
 //! Chains like an earlier one, their leader ([`super::Like`]: a sail's tethers on one mesh,
 //! turned by the azimuth between their anchors), are solved with the leader's factors,
-//! turned, where at least [`MIN_FOLLOWERS`] follow: a follower keeps only its light parts (its
+//! turned, where at least `MIN_FOLLOWERS` follow: a follower keeps only its light parts (its
 //! determined unknowns, its border rows and columns, its part of the Schur complement), and a
 //! solve streams the leaders' factors alone, turning each follower's vectors into its leader's
 //! frame and back. That skips the followers' condensation and block factorisation too: the
 //! deploying 100-tether sail 1.16x faster on two threads at the same Newton iterations
 //! (BENCHMARKS.md). Their factors stay in double precision. Four followers of one leader at a
 //! time are solved side by side in lanes, the leader's factors shared by all four
-//! ([`super::lanes::Followers`]): the 100 x 32 sail 1.22x faster again, the deploying sail
+//! (`lanes::Followers`): the 100 x 32 sail 1.22x faster again, the deploying sail
 //! 1.15x on one thread. A follower's blocks, fold blocks and last rows are never read, so a
-//! refactorised matrix's entries there are dropped as it is added ([`Slot::UNREAD`]): the
+//! refactorised matrix's entries there are dropped as it is added (`Slot::UNREAD`): the
 //! deploying sail 1.18x faster on one thread, 1.09x on two.
 //!
 //! Pivoting inside a group cannot choose a pivot from a neighbouring group's rows, so a
-//! factorisation is checked as it goes: a pivot below [`PIVOT_MIN`] of its block row's
-//! largest entry, or a diagonal block grown past [`GROWTH_MAX`] times it by the elimination of
+//! factorisation is checked as it goes: a pivot below `PIVOT_MIN` of its block row's
+//! largest entry, or a diagonal block grown past `GROWTH_MAX` times it by the elimination of
 //! the groups before, refuses it ([`StructuredLu::factor_values`]), and that matrix goes to the
 //! general sparse LU instead ([`StructuredLu::fall_back`]).
 
@@ -74,7 +74,7 @@ use rayon::prelude::*;
 /// approximation (simplified Newton reuses it across iterations and steps): Newton's
 /// convergence test on the true residual is unchanged, so is the solution to its tolerance.
 /// Each factorisation is checked chain by chain: a chain whose rounded test solve strays too
-/// far from the double one keeps its double factors ([`SINGLE_PRECISION_CHECK`]).
+/// far from the double one keeps its double factors (`SINGLE_PRECISION_CHECK`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum FactorPrecision {
     /// Single precision where the factors take more than [`AUTO_SINGLE_BYTES`] (where they
@@ -165,7 +165,7 @@ pub struct StructuredLu {
     factored: bool,
     pub factorizations: u64,
     precision: FactorPrecision,
-    /// Chains whose rounded factors failed [`SINGLE_PRECISION_CHECK`] (solved in double
+    /// Chains whose rounded factors failed `SINGLE_PRECISION_CHECK` (solved in double
     /// precision instead), over all factorisations.
     pub single_rejected: u64,
     /// The general sparse LU that refused factorisations go to ([`Self::fall_back`]),
@@ -507,7 +507,7 @@ impl StructuredLu {
         }
     }
 
-    /// Chains solved with a leader's factors, turned ([`Self::followers_from`]).
+    /// Chains solved with a leader's factors, turned (`Self::followers_from`).
     pub fn followers(&self) -> usize {
         self.chains.len() - self.own()
     }
@@ -659,7 +659,7 @@ impl StructuredLu {
     }
 
     /// Add the recorded matrix (after [`Self::clear_values`]) part by part in parallel at its
-    /// recorded places ([`replay_parts`]). `false`: the entries were not the recorded
+    /// recorded places (`replay_parts`). `false`: the entries were not the recorded
     /// matrix's, or one was not finite; the values are cleared again, to be added one by one.
     pub fn replay_parts<F>(&mut self, fill: F) -> bool
     where
@@ -680,7 +680,7 @@ impl StructuredLu {
     /// Add a matrix whose places are not replayed (after [`Self::clear_values`]) part by part
     /// in parallel, each entry located, on a large matrix and more than one thread:
     /// `fill(part, sink)` adds part `part` of each stage in stage order, calling
-    /// [`PartSink::begin_part`] before each, each part's entries kept to the border and one
+    /// `PartSink::begin_part` before each, each part's entries kept to the border and one
     /// chain that no other part adds to. The sums are those of adding the parts one after the
     /// other; the places are recorded as that adding records them. `false` where not, or a
     /// part strayed out of its chain or added a non-finite entry (the values are then cleared
@@ -823,7 +823,7 @@ impl StructuredLu {
     }
 
     /// Numeric factorisation of the values added since [`Self::clear_values`]. `Ok(false)`:
-    /// refused (a pivot or a block's growth failed its check, [`PIVOT_MIN`], [`GROWTH_MAX`],
+    /// refused (a pivot or a block's growth failed its check, `PIVOT_MIN`, `GROWTH_MAX`,
     /// or a pivot was zero): nothing is factorised, and the matrix goes to
     /// [`Self::fall_back`].
     pub fn factor_values(&mut self) -> Result<bool, LinearError> {

@@ -119,7 +119,7 @@ impl Departed {
     }
 
     /// Propagate to `t`: a straight line without gravity, velocity-Verlet substeps of at most
-    /// [`MAX_SUBSTEP_S`] in the differential gravity with it.
+    /// `MAX_SUBSTEP_S` in the differential gravity with it.
     pub fn advance(&mut self, orbit: &Orbit, t: f64) {
         let span = t - self.t;
         if span <= 0.0 {

@@ -319,7 +319,7 @@ impl Drum {
             .map(|c| c + self.t_start)
     }
 
-    /// [`Self::corner_times`], all of them.
+    /// `Self::corner_times`, all of them.
     pub fn corners(&self) -> Vec<f64> {
         self.corner_times().collect()
     }
