@@ -47,6 +47,10 @@
 //! refactorised matrix's entries there are dropped as it is added (`Slot::UNREAD`): the
 //! deploying sail 1.18x faster on one thread, 1.09x on two.
 //!
+//! A solve only reads the factors: each chain's vectors of a solve are kept apart from its
+//! factors (`ChainVectors`), so every chain's factors are shared by all the threads and each
+//! half of a solve is one parallel phase, the leaders' solves beside their followers'.
+//!
 //! Pivoting inside a group cannot choose a pivot from a neighbouring group's rows, so a
 //! factorisation is checked as it goes: a pivot below `PIVOT_MIN` of its block row's
 //! largest entry, or a diagonal block grown past `GROWTH_MAX` times it by the elimination of
