@@ -67,6 +67,33 @@ struct Vectors {
     v: Vec<Lane>,
 }
 
+impl Vectors {
+    /// The forward half in lanes of the chains of `shape` with the factors `f` (fold blocks)
+    /// and `a` (blocks, pivots `piv`): [`fold`], then [`solve_from`].
+    fn fold_and_solve<E: LaneFactor<LANES>>(
+        &mut self,
+        shape: &Chain,
+        (f, a): (&[E], &[E]),
+        piv: &[[u32; LANES]],
+    ) {
+        fold(shape, f, &mut self.y, &self.be, &self.xd);
+        solve_from(shape, a, piv, &mut self.y);
+    }
+
+    /// The last unknowns of lane `l` into `xl` (holding their rows' right-hand sides), after
+    /// [`Self::last_dots`], with the last rows' diagonal `l_diag`.
+    fn last_unknowns(&self, l: usize, l_diag: &[f64], xl: &mut [f64]) {
+        for ((x, d), &g) in xl.iter_mut().zip(&self.v).zip(l_diag) {
+            *x = (*x - d[l]) / g;
+        }
+    }
+
+    /// [`last_dots`] of the chains of `shape` with the last rows `lr`, into `v`.
+    fn last_dots<E: LaneFactor<LANES>>(&mut self, shape: &Chain, lr: &[E]) {
+        last_dots(shape, lr, (&self.y, &self.be, &self.xd), &mut self.v);
+    }
+}
+
 /// Whether two chains have the same index lists (and so the same solve, entry for entry).
 fn same_shape(a: &Chain, b: &Chain) -> bool {
     same_layout(a, b) && a.w.len() == b.w.len() && a.single == b.single
@@ -172,28 +199,10 @@ impl Batch {
         to_lanes(&mut self.lanes.y, vs, |v| &v.y);
         to_lanes(&mut self.lanes.be, vs, |v| &v.be);
         to_lanes(&mut self.lanes.xd, vs, |v| &v.xd);
-        let shape = &chains[0];
+        let (shape, lanes, piv) = (&chains[0], &mut self.lanes, &self.piv);
         match &self.factors {
-            Factors::Double(x) => {
-                fold(
-                    shape,
-                    &x.f,
-                    &mut self.lanes.y,
-                    &self.lanes.be,
-                    &self.lanes.xd,
-                );
-                solve_from(shape, &x.a, &self.piv, &mut self.lanes.y);
-            }
-            Factors::Single(x) => {
-                fold(
-                    shape,
-                    &x.f,
-                    &mut self.lanes.y,
-                    &self.lanes.be,
-                    &self.lanes.xd,
-                );
-                solve_from(shape, &x.a, &self.piv, &mut self.lanes.y);
-            }
+            Factors::Double(x) => lanes.fold_and_solve(shape, (&x.f, &x.a), piv),
+            Factors::Single(x) => lanes.fold_and_solve(shape, (&x.f, &x.a), piv),
         }
         for (l, (ch, v)) in chains.iter().zip(vs.iter_mut()).enumerate() {
             ch.border_terms_of_folded(v, nb);
@@ -219,23 +228,11 @@ impl Batch {
         to_lanes(&mut self.lanes.be, vs, |v| &v.be);
         let shape = &chains[0];
         match &self.factors {
-            Factors::Double(x) => last_dots(
-                shape,
-                &x.lr,
-                (&self.lanes.y, &self.lanes.be, &self.lanes.xd),
-                &mut self.lanes.v,
-            ),
-            Factors::Single(x) => last_dots(
-                shape,
-                &x.lr,
-                (&self.lanes.y, &self.lanes.be, &self.lanes.xd),
-                &mut self.lanes.v,
-            ),
+            Factors::Double(x) => self.lanes.last_dots(shape, &x.lr),
+            Factors::Single(x) => self.lanes.last_dots(shape, &x.lr),
         }
         for (l, (ch, v)) in chains.iter().zip(vs.iter_mut()).enumerate() {
-            for (i, d) in self.lanes.v.iter().enumerate() {
-                v.xl[i] = (v.xl[i] - d[l]) / ch.l_diag[i];
-            }
+            self.lanes.last_unknowns(l, &ch.l_diag, &mut v.xl);
         }
     }
 }
@@ -376,14 +373,8 @@ impl Followers {
         to_lanes(&mut self.lanes.y, vs, |v| &v.y);
         to_lanes(&mut self.lanes.be, vs, |v| &v.be);
         to_lanes(&mut self.lanes.xd, vs, |v| &v.xd);
-        fold(
-            l,
-            shared(&l.f),
-            &mut self.lanes.y,
-            &self.lanes.be,
-            &self.lanes.xd,
-        );
-        solve_from(l, shared(&l.a), &self.piv, &mut self.lanes.y);
+        let factors = (shared(&l.f), shared(&l.a));
+        self.lanes.fold_and_solve(l, factors, &self.piv);
         for (((i, &c), v), r) in self
             .chains
             .iter()
@@ -414,16 +405,9 @@ impl Followers {
             l.eliminate(v);
         }
         to_lanes(&mut self.lanes.be, vs, |v| &v.be);
-        last_dots(
-            l,
-            shared(&l.lr),
-            (&self.lanes.y, &self.lanes.be, &self.lanes.xd),
-            &mut self.lanes.v,
-        );
+        self.lanes.last_dots(l, shared(&l.lr));
         for ((i, v), r) in vs.iter_mut().enumerate().zip(&self.turns) {
-            for (k, d) in self.lanes.v.iter().enumerate() {
-                v.xl[k] = (v.xl[k] - d[i]) / l.l_diag[k];
-            }
+            self.lanes.last_unknowns(i, &l.l_diag, &mut v.xl);
             turn_vectors(&mut v.y, r, false, 3);
             turn_vectors(&mut v.be, r, false, 4);
         }

@@ -959,10 +959,14 @@ impl StructuredLu {
             &mut self.followers,
         );
         each_task(tasks, parallel, |task| match task {
-            Task::Own(first, vs, Some(b)) => b.forward(&chains[first..first + vs.len()], vs, r, nb),
-            Task::Own(first, vs, None) => {
-                for (ch, v) in chains[first..].iter().zip(vs.iter_mut()) {
-                    ch.forward(v, r, nb);
+            Task::Own(first, vs, batch) => {
+                let mine = &chains[first..first + vs.len()];
+                match batch {
+                    Some(b) => b.forward(mine, vs, r, nb),
+                    None => mine
+                        .iter()
+                        .zip(vs.iter_mut())
+                        .for_each(|(ch, v)| ch.forward(v, r, nb)),
                 }
             }
             Task::Follow(fl, mut vs) => fl.forward(chains, &mut vs, r, nb),
